@@ -1,0 +1,253 @@
+//! Contact laws, eqs. (19)-(24), and the force of one pair.
+//!
+//! Sign conventions (docs/theory.md): the normal `n` points from particle i to particle j;
+//! the force computed is the force **on j** (on i it is the opposite); the contact point lies
+//! on the branch line at `x_i + s_i n`, `s_i = (d + r_i - r_j)/2`, shared by both partners so
+//! that angular momentum is conserved exactly. The tangential displacement `u_t` is that of
+//! j's contact point relative to i's; the tangential force on j is `-k_t u_t`.
+
+use crate::math::{Dim, Vector};
+
+/// Unbonded contact: linear normal spring (compression only, eq. 20) and a tangential spring
+/// capped by Coulomb friction (eqs. 21, 24).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactLaw {
+    /// Normal stiffness k_n (2D: Pa = N/m per unit thickness; 3D: N/m).
+    pub kn: f64,
+    /// Tangential stiffness k_t.
+    pub kt: f64,
+    /// Coulomb friction coefficient mu.
+    pub friction: f64,
+}
+
+/// Cohesive bond: linear in both directions (eqs. 20-21), perfectly brittle (eqs. 22-23).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BondLaw {
+    pub kn: f64,
+    pub kt: f64,
+    /// Interface strength in tension R_n (2D: N/m; 3D: N).
+    pub strength_normal: f64,
+    /// Interface strength in shear R_t.
+    pub strength_tangential: f64,
+    /// Never breaks (e.g. inside a coupling overlap).
+    pub unbreakable: bool,
+}
+
+/// A bond between two particles, with its reference state: the bonded state is stress free.
+#[derive(Clone, Debug)]
+pub struct Bond<D: Dim> {
+    /// Global ids of the partners (stable across reordering).
+    pub gid_i: u64,
+    pub gid_j: u64,
+    /// Local indices of the partners.
+    pub i: u32,
+    pub j: u32,
+    /// Reference distance between the centres.
+    pub d0: f64,
+    /// Vectors from each centre to the bond's contact point at bonding, in the particle's body
+    /// frame. Rotated by the current orientation they give the material points whose relative
+    /// displacement is the bond's total shear displacement.
+    pub body_i: D::V,
+    pub body_j: D::V,
+    pub law: BondLaw,
+    pub intact: bool,
+}
+
+/// What happened to a bonded pair in the step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum PairEvent {
+    #[default]
+    None,
+    BrokeTension,
+    BrokeShear,
+}
+
+/// Result of one pair's force evaluation.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PairForce<D: Dim> {
+    /// Force on j.
+    pub f: D::V,
+    /// Torques on i and j.
+    pub ti: D::A,
+    pub tj: D::A,
+}
+
+/// Geometry of a pair at x^n.
+#[derive(Clone, Copy, Debug)]
+pub struct PairGeometry<D: Dim> {
+    /// Branch vector x_j - x_i (minimum image).
+    pub branch: D::V,
+    pub dist: f64,
+    /// Unit normal from i to j.
+    pub n: D::V,
+    /// Distances from the centres to the contact point along the branch line.
+    pub s_i: f64,
+    pub s_j: f64,
+}
+
+impl<D: Dim> PairGeometry<D> {
+    #[inline(always)]
+    pub fn new(branch: D::V, r_i: f64, r_j: f64) -> Self {
+        let dist = branch.norm();
+        let n = if dist > 0.0 {
+            branch * (1.0 / dist)
+        } else {
+            D::v_from(&[1.0, 0.0, 0.0][..D::D])
+        };
+        let s_i = 0.5 * (dist + r_i - r_j);
+        Self {
+            branch,
+            dist,
+            n,
+            s_i,
+            s_j: dist - s_i,
+        }
+    }
+    /// Torques on i and j of the force `f` on j applied at the shared contact point.
+    #[inline(always)]
+    pub fn torques(&self, f: D::V) -> (D::A, D::A) {
+        let c = D::cross(self.n, f);
+        (c * (-self.s_i), c * (-self.s_j))
+    }
+}
+
+/// Outcome of the frictional contact law for one contact.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ContactOutcome<D: Dim> {
+    /// Force on the second body (j, or the particle against a wall).
+    pub f: D::V,
+    pub energy: f64,
+    pub dissipated: f64,
+    pub fn_mag: f64,
+}
+
+/// Unbonded contact with overlap `overlap > 0` (eqs. 20, 21, 24), updating the incremental
+/// tangential spring `shear` in place. `v_rel` is the velocity of the second body's contact
+/// point relative to the first's; `twist` the mean spin about `n` of the pair.
+///
+/// The history is objective: it is first carried onto the current tangent plane (keeping its
+/// length) and turned with the pair about `n`, then incremented by the tangential relative
+/// motion of this step. When `k_t |u_t| > mu F_n` it slides: `u_t` is scaled back onto the
+/// friction limit and the work of sliding, `mu F_n * slip`, is dissipated.
+#[inline(always)]
+pub fn frictional_contact<D: Dim>(
+    law: &ContactLaw,
+    n: D::V,
+    overlap: f64,
+    v_rel: D::V,
+    twist: f64,
+    dt: f64,
+    shear: &mut D::V,
+) -> ContactOutcome<D> {
+    let fn_mag = law.kn * overlap;
+    let mut u = *shear;
+    let u2 = u.norm2();
+    if u2 > 0.0 {
+        let proj = u - n * u.dot(n);
+        let p2 = proj.norm2();
+        u = if p2 > 0.0 {
+            proj * (u2 / p2).sqrt()
+        } else {
+            D::V::zero()
+        };
+        if twist != 0.0 {
+            u = D::rotate_about(n, twist * dt, u);
+        }
+    }
+    let vt = v_rel - n * v_rel.dot(n);
+    u += vt * dt;
+    let mut dissipated = 0.0;
+    let ut = u.norm();
+    let limit = law.friction * fn_mag;
+    if law.kt * ut > limit {
+        let u_new = if ut > 0.0 { limit / law.kt } else { 0.0 };
+        dissipated = limit * (ut - u_new);
+        u = if ut > 0.0 { u * (u_new / ut) } else { u };
+    }
+    *shear = u;
+    let f = n * fn_mag - u * law.kt;
+    ContactOutcome {
+        f,
+        energy: 0.5 * law.kn * overlap * overlap + 0.5 * law.kt * u.norm2(),
+        dissipated,
+        fn_mag,
+    }
+}
+
+/// The tangential spring left by a bond that broke: its shear displacement, capped by friction.
+#[inline(always)]
+pub fn capped_shear<D: Dim>(law: &ContactLaw, overlap: f64, ut: D::V) -> D::V {
+    if overlap <= 0.0 {
+        return D::V::zero();
+    }
+    let limit = law.friction * law.kn * overlap / law.kt;
+    let m = ut.norm();
+    if m > limit {
+        ut * (limit / m)
+    } else {
+        ut
+    }
+}
+
+/// Everything a bond computes at x^n.
+#[derive(Clone, Copy, Debug)]
+pub struct BondState<D: Dim> {
+    /// Normal force, tension positive (eq. 20).
+    pub fn_tension: f64,
+    /// Total tangential displacement u_t (eq. 21).
+    pub ut: D::V,
+    pub energy: f64,
+    /// Force on j.
+    pub f: D::V,
+}
+
+/// Bond force in total form: normal from the change of distance, tangential from the relative
+/// displacement of the two material points that met at bonding (each particle's rotation and
+/// the rotation of the branch vector since bonding), projected on the current tangent plane.
+/// Path independent, so a bonded network stores and returns energy without drift.
+#[inline(always)]
+pub fn bond_state<D: Dim>(
+    bond: &Bond<D>,
+    g: &PairGeometry<D>,
+    rot_i: D::R,
+    rot_j: D::R,
+) -> BondState<D> {
+    let un = g.dist - bond.d0;
+    let p_i = D::rot_apply(rot_i, bond.body_i);
+    let p_j = D::rot_apply(rot_j, bond.body_j);
+    let rel = g.branch + p_j - p_i;
+    let ut = rel - g.n * rel.dot(g.n);
+    let fn_tension = bond.law.kn * un;
+    let f = g.n * (-fn_tension) - ut * bond.law.kt;
+    BondState {
+        fn_tension,
+        ut,
+        energy: 0.5 * bond.law.kn * un * un + 0.5 * bond.law.kt * ut.norm2(),
+        f,
+    }
+}
+
+/// Creates a bond between i and j in their current configuration (stress free).
+#[allow(clippy::too_many_arguments)]
+pub fn make_bond<D: Dim>(
+    i: usize,
+    j: usize,
+    gid_i: u64,
+    gid_j: u64,
+    g: &PairGeometry<D>,
+    rot_i: D::R,
+    rot_j: D::R,
+    law: BondLaw,
+) -> Bond<D> {
+    Bond {
+        gid_i,
+        gid_j,
+        i: i as u32,
+        j: j as u32,
+        d0: g.dist,
+        body_i: D::rot_inv_apply(rot_i, g.n * g.s_i),
+        body_j: D::rot_inv_apply(rot_j, g.n * (-g.s_j)),
+        law,
+        intact: true,
+    }
+}

@@ -1,0 +1,78 @@
+//! Energy bookkeeping of the particle system.
+//!
+//! Kinetic energy is taken at the time-centred level `1/2 v^(n-1/2) . M v^(n+1/2)`, works as
+//! trapezoidal sums `1/2 (f^n + f^(n+1)) . (x^(n+1) - x^n)`. With these two choices the
+//! balance of a linear elastic system is exact for central difference, not blurred by its
+//! O(dt^2) energy fluctuation (docs/theory.md, "Energy").
+
+use serde::Serialize;
+
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct Energy {
+    pub kinetic_translational: f64,
+    pub kinetic_rotational: f64,
+    pub bond_elastic: f64,
+    /// Elastic energy of unbonded contacts, particle-particle and particle-wall.
+    pub contact_elastic: f64,
+    /// Work of gravity and other body forces on free particles.
+    pub work_body_forces: f64,
+    pub work_walls: f64,
+    /// Work of particles with prescribed motion on the rest of the system.
+    pub work_prescribed: f64,
+    pub dissipated_damping: f64,
+    pub dissipated_friction: f64,
+    pub released_breakage: f64,
+}
+
+impl Energy {
+    pub fn kinetic(&self) -> f64 {
+        self.kinetic_translational + self.kinetic_rotational
+    }
+    pub fn stored(&self) -> f64 {
+        self.kinetic() + self.bond_elastic + self.contact_elastic
+    }
+    pub fn external_work(&self) -> f64 {
+        self.work_body_forces + self.work_walls + self.work_prescribed
+    }
+    pub fn dissipated(&self) -> f64 {
+        self.dissipated_damping + self.dissipated_friction + self.released_breakage
+    }
+}
+
+/// The ledger over a run: the energies at the current level and the scales for the error.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct EnergyLedger {
+    /// Energies at the last completed level n.
+    pub level: Energy,
+    /// Stored energy at the first level.
+    pub stored_initial: Option<f64>,
+    /// Largest |external work| and largest stored energy seen.
+    pub max_input: f64,
+    pub max_stored: f64,
+}
+
+impl EnergyLedger {
+    /// Records the energies of a new level.
+    pub fn record(&mut self, e: Energy) {
+        self.level = e;
+        if self.stored_initial.is_none() {
+            self.stored_initial = Some(e.stored());
+        }
+        self.max_input = self.max_input.max(e.external_work().abs());
+        self.max_stored = self.max_stored.max(e.stored().abs());
+    }
+    /// change of stored energy - external work + dissipated.
+    pub fn residual(&self) -> f64 {
+        let e = &self.level;
+        e.stored() - self.stored_initial.unwrap_or(0.0) - e.external_work() + e.dissipated()
+    }
+    /// `energy_balance_error` = |residual| / max(input work, largest stored energy).
+    pub fn balance_error(&self) -> f64 {
+        let scale = self.max_input.max(self.max_stored);
+        if scale > 0.0 {
+            self.residual().abs() / scale
+        } else {
+            0.0
+        }
+    }
+}

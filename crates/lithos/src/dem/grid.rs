@@ -1,0 +1,230 @@
+//! Contact detection: a cell list with a Verlet skin, cost linear in N.
+//!
+//! Every pair closer than `r_i + r_j + skin` is listed; the list stays valid until some
+//! particle has moved more than half the skin since it was built (then two particles can
+//! have closed the gap by at most a whole skin). Periodic directions use the minimum image.
+
+use crate::math::{Dim, Vector};
+
+/// The simulation box: bounds and periodicity of each direction.
+#[derive(Clone, Debug)]
+pub struct Domain {
+    pub periodic: [bool; 3],
+    pub lo: [f64; 3],
+    pub hi: [f64; 3],
+}
+
+impl Default for Domain {
+    fn default() -> Self {
+        Self {
+            periodic: [false; 3],
+            lo: [0.0; 3],
+            hi: [0.0; 3],
+        }
+    }
+}
+
+impl Domain {
+    pub fn any_periodic(&self) -> bool {
+        self.periodic.iter().any(|&p| p)
+    }
+    pub fn length(&self, k: usize) -> f64 {
+        self.hi[k] - self.lo[k]
+    }
+    /// `b - a` under the minimum-image convention.
+    #[inline(always)]
+    pub fn delta<D: Dim>(&self, a: D::V, b: D::V) -> D::V {
+        let d = b - a;
+        if !self.any_periodic() {
+            return d;
+        }
+        let mut c = d.to3();
+        for (k, ck) in c.iter_mut().enumerate().take(D::D) {
+            if self.periodic[k] {
+                let l = self.length(k);
+                *ck -= l * (*ck / l).round();
+            }
+        }
+        D::v_from(&c[..D::D])
+    }
+    /// Maps a position back into the box along periodic directions.
+    pub fn wrap<D: Dim>(&self, x: D::V) -> D::V {
+        if !self.any_periodic() {
+            return x;
+        }
+        let mut c = x.to3();
+        for (k, ck) in c.iter_mut().enumerate().take(D::D) {
+            if self.periodic[k] {
+                let l = self.length(k);
+                *ck -= l * ((*ck - self.lo[k]) / l).floor();
+            }
+        }
+        D::v_from(&c[..D::D])
+    }
+}
+
+/// Reusable buffers of the cell list (no allocation once warmed up).
+#[derive(Default, Clone, Debug)]
+pub struct CellList {
+    cell_of: Vec<u32>,
+    cell_start: Vec<u32>,
+    items: Vec<u32>,
+    scratch: Vec<u32>,
+}
+
+impl CellList {
+    /// Lists every pair `i < j` with `|x_j - x_i| < r_i + r_j + skin`, sorted by `(i, j)`,
+    /// skipping pairs whose both members are in `skip_pair_of_both` (fixed particles).
+    #[allow(clippy::too_many_arguments)]
+    pub fn build_pairs<D: Dim>(
+        &mut self,
+        x: &[D::V],
+        radius: &[f64],
+        skip_both: &[bool],
+        domain: &Domain,
+        skin: f64,
+        out_i: &mut Vec<u32>,
+        out_j: &mut Vec<u32>,
+    ) {
+        out_i.clear();
+        out_j.clear();
+        let n = x.len();
+        if n == 0 {
+            return;
+        }
+        let rmax = radius.iter().cloned().fold(0.0, f64::max);
+        let cs = 2.0 * rmax + skin;
+        // Box of the cells: the domain along periodic directions, the particles' extent otherwise.
+        let mut lo = [0.0; 3];
+        let mut ncell = [1usize; 3];
+        let mut csk = [cs; 3];
+        for k in 0..D::D {
+            if domain.periodic[k] {
+                lo[k] = domain.lo[k];
+                let l = domain.length(k);
+                ncell[k] = ((l / cs).floor() as usize).max(1);
+                csk[k] = l / ncell[k] as f64;
+            } else {
+                let (mut a, mut b) = (f64::INFINITY, f64::NEG_INFINITY);
+                for p in x {
+                    let c = p.to3()[k];
+                    a = a.min(c);
+                    b = b.max(c);
+                }
+                lo[k] = a;
+                ncell[k] = (((b - a) / cs).floor() as usize + 1).min(1 << 20);
+            }
+        }
+        let total = ncell[0] * ncell[1] * ncell[2];
+        let coord = |p: [f64; 3], k: usize| -> usize {
+            let c = ((p[k] - lo[k]) / csk[k]).floor();
+            if c < 0.0 {
+                if domain.periodic[k] {
+                    ncell[k] - 1
+                } else {
+                    0
+                }
+            } else {
+                (c as usize).min(ncell[k] - 1)
+            }
+        };
+        self.cell_of.clear();
+        self.cell_start.clear();
+        self.cell_start.resize(total + 1, 0);
+        for p in x {
+            let q = domain.wrap::<D>(*p).to3();
+            let c = coord(q, 0) + ncell[0] * (coord(q, 1) + ncell[1] * coord(q, 2));
+            self.cell_of.push(c as u32);
+            self.cell_start[c + 1] += 1;
+        }
+        for c in 0..total {
+            self.cell_start[c + 1] += self.cell_start[c];
+        }
+        self.items.clear();
+        self.items.resize(n, 0);
+        {
+            let mut fill = self.cell_start.clone();
+            for (i, &c) in self.cell_of.iter().enumerate() {
+                self.items[fill[c as usize] as usize] = i as u32;
+                fill[c as usize] += 1;
+            }
+        }
+        let span = |k: usize| -> i64 {
+            if k < D::D {
+                1
+            } else {
+                0
+            }
+        };
+        let mut neigh: Vec<usize> = Vec::with_capacity(27);
+        for i in 0..n {
+            let c = self.cell_of[i] as usize;
+            let ci = [c % ncell[0], (c / ncell[0]) % ncell[1], c / (ncell[0] * ncell[1])];
+            neigh.clear();
+            for dz in -span(2)..=span(2) {
+                for dy in -span(1)..=span(1) {
+                    'dx: for dx in -span(0)..=span(0) {
+                        let d = [dx, dy, dz];
+                        let mut cc = [0usize; 3];
+                        for k in 0..3 {
+                            let v = ci[k] as i64 + d[k];
+                            let nk = ncell[k] as i64;
+                            cc[k] = if v < 0 || v >= nk {
+                                if domain.periodic[k] {
+                                    v.rem_euclid(nk) as usize
+                                } else {
+                                    continue 'dx;
+                                }
+                            } else {
+                                v as usize
+                            };
+                        }
+                        neigh.push(cc[0] + ncell[0] * (cc[1] + ncell[1] * cc[2]));
+                    }
+                }
+            }
+            neigh.sort_unstable();
+            neigh.dedup();
+            self.scratch.clear();
+            let xi = x[i];
+            let ri = radius[i];
+            for &cn in &neigh {
+                let (a, b) = (self.cell_start[cn] as usize, self.cell_start[cn + 1] as usize);
+                for &j in &self.items[a..b] {
+                    let j = j as usize;
+                    if j <= i || (skip_both[i] && skip_both[j]) {
+                        continue;
+                    }
+                    let cut = ri + radius[j] + skin;
+                    if domain.delta::<D>(xi, x[j]).norm2() < cut * cut {
+                        self.scratch.push(j as u32);
+                    }
+                }
+            }
+            self.scratch.sort_unstable();
+            for &j in &self.scratch {
+                out_i.push(i as u32);
+                out_j.push(j);
+            }
+        }
+    }
+}
+
+/// The same pairs by an O(N^2) search: the reference for the cell list's tests.
+pub fn brute_force_pairs<D: Dim>(
+    x: &[D::V],
+    radius: &[f64],
+    domain: &Domain,
+    skin: f64,
+) -> Vec<(u32, u32)> {
+    let mut out = vec![];
+    for i in 0..x.len() {
+        for j in i + 1..x.len() {
+            let cut = radius[i] + radius[j] + skin;
+            if domain.delta::<D>(x[i], x[j]).norm2() < cut * cut {
+                out.push((i as u32, j as u32));
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,10 @@
+//! Discrete elements: particles, contact detection, contact and bond laws, walls, the
+//! critical time step and the energy ledger (Sec. 2 of the paper).
+
+pub mod contact;
+pub mod energy;
+pub mod grid;
+pub mod pairs;
+pub mod particles;
+pub mod timestep;
+pub mod walls;

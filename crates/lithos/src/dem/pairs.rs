@@ -1,0 +1,291 @@
+//! The persistent pair store: every listed neighbour pair with its history (tangential spring,
+//! bond), the per-pair force slots of the current step, and the fixed-order gather.
+//!
+//! Determinism: pairs are evaluated in fixed-size chunks (independent of the thread count),
+//! each pair writes its own slot, and each particle sums its slots in the fixed order of its
+//! adjacency list. No float reduction depends on how threads were scheduled.
+
+use super::contact::{
+    bond_state, capped_shear, frictional_contact, Bond, ContactLaw, PairEvent, PairForce,
+    PairGeometry,
+};
+use super::grid::Domain;
+use super::particles::Particles;
+use crate::math::{Dim, Vector};
+use rayon::prelude::*;
+
+/// Marks a pair that carries no bond.
+pub const NO_BOND: u32 = u32::MAX;
+/// Work unit of the parallel loops; fixed so that results do not depend on the thread count.
+pub const CHUNK: usize = 1024;
+
+/// Energies summed over the pairs of one chunk.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PairEnergy {
+    pub bond: f64,
+    pub contact: f64,
+    pub friction_dissipated: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct Pairs<D: Dim> {
+    pub i: Vec<u32>,
+    pub j: Vec<u32>,
+    /// Index into the bond list, or `NO_BOND`.
+    pub bond: Vec<u32>,
+    /// Incremental tangential spring of an unbonded contact.
+    pub shear: Vec<D::V>,
+    /// Force slots of the current step.
+    pub out: Vec<PairForce<D>>,
+    pub event: Vec<PairEvent>,
+    pub chunk_energy: Vec<PairEnergy>,
+    /// Adjacency (CSR): for particle p, `refs[offsets[p]..offsets[p+1]]` are `2*pair + side`
+    /// (side 0: p is i, side 1: p is j), in increasing pair order.
+    pub offsets: Vec<u32>,
+    pub refs: Vec<u32>,
+}
+
+impl<D: Dim> Default for Pairs<D> {
+    fn default() -> Self {
+        Self {
+            i: vec![],
+            j: vec![],
+            bond: vec![],
+            shear: vec![],
+            out: vec![],
+            event: vec![],
+            chunk_energy: vec![],
+            offsets: vec![0],
+            refs: vec![],
+        }
+    }
+}
+
+impl<D: Dim> Pairs<D> {
+    pub fn len(&self) -> usize {
+        self.i.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.i.is_empty()
+    }
+
+    /// Replaces the list by the neighbour pairs `(new_i, new_j)` (sorted) plus every intact
+    /// bond, carrying each surviving pair's tangential history over.
+    pub fn rebuild(&mut self, new_i: &[u32], new_j: &[u32], bonds: &[Bond<D>], n_particles: usize) {
+        let mut bond_keys: Vec<(u32, u32, u32)> = bonds
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| b.intact)
+            .map(|(k, b)| (b.i.min(b.j), b.i.max(b.j), k as u32))
+            .collect();
+        bond_keys.sort_unstable();
+        let old_i = std::mem::take(&mut self.i);
+        let old_j = std::mem::take(&mut self.j);
+        let old_shear = std::mem::take(&mut self.shear);
+        let cap = new_i.len() + bond_keys.len();
+        let (mut ni, mut nj, mut nb, mut ns) = (
+            Vec::with_capacity(cap),
+            Vec::with_capacity(cap),
+            Vec::with_capacity(cap),
+            Vec::with_capacity(cap),
+        );
+        let (mut a, mut b, mut o) = (0usize, 0usize, 0usize);
+        loop {
+            let ka = (a < new_i.len()).then(|| (new_i[a], new_j[a]));
+            let kb = (b < bond_keys.len()).then(|| (bond_keys[b].0, bond_keys[b].1));
+            let (key, bond) = match (ka, kb) {
+                (None, None) => break,
+                (Some(x), None) => {
+                    a += 1;
+                    (x, NO_BOND)
+                }
+                (None, Some(y)) => {
+                    b += 1;
+                    (y, bond_keys[b - 1].2)
+                }
+                (Some(x), Some(y)) => {
+                    if x < y {
+                        a += 1;
+                        (x, NO_BOND)
+                    } else if y < x {
+                        b += 1;
+                        (y, bond_keys[b - 1].2)
+                    } else {
+                        a += 1;
+                        b += 1;
+                        (x, bond_keys[b - 1].2)
+                    }
+                }
+            };
+            while o < old_i.len() && (old_i[o], old_j[o]) < key {
+                o += 1;
+            }
+            let sh = if o < old_i.len() && (old_i[o], old_j[o]) == key {
+                old_shear[o]
+            } else {
+                D::V::zero()
+            };
+            ni.push(key.0);
+            nj.push(key.1);
+            nb.push(bond);
+            ns.push(sh);
+        }
+        self.i = ni;
+        self.j = nj;
+        self.bond = nb;
+        self.shear = ns;
+        let n = self.i.len();
+        self.out.clear();
+        self.out.resize(n, PairForce::default());
+        self.event.clear();
+        self.event.resize(n, PairEvent::None);
+        self.chunk_energy.clear();
+        self.chunk_energy.resize(n.div_ceil(CHUNK), PairEnergy::default());
+        // adjacency
+        self.offsets.clear();
+        self.offsets.resize(n_particles + 1, 0);
+        for k in 0..n {
+            self.offsets[self.i[k] as usize + 1] += 1;
+            self.offsets[self.j[k] as usize + 1] += 1;
+        }
+        for p in 0..n_particles {
+            self.offsets[p + 1] += self.offsets[p];
+        }
+        self.refs.clear();
+        self.refs.resize(2 * n, 0);
+        let mut fill: Vec<u32> = self.offsets[..n_particles].to_vec();
+        for k in 0..n {
+            let (pi, pj) = (self.i[k] as usize, self.j[k] as usize);
+            self.refs[fill[pi] as usize] = 2 * k as u32;
+            fill[pi] += 1;
+            self.refs[fill[pj] as usize] = 2 * k as u32 + 1;
+            fill[pj] += 1;
+        }
+    }
+
+    /// Evaluates every pair at x^n (eqs. 19-24) into its slot; bonds that exceed their
+    /// strength (eqs. 22-23) are flagged in `event` and already act as contacts this step.
+    pub fn compute_forces(
+        &mut self,
+        p: &Particles<D>,
+        bonds: &[Bond<D>],
+        law: &ContactLaw,
+        domain: &Domain,
+        dt: f64,
+    ) {
+        let (pi_all, pj_all, pb_all) = (&self.i, &self.j, &self.bond);
+        self.out
+            .par_chunks_mut(CHUNK)
+            .zip(self.shear.par_chunks_mut(CHUNK))
+            .zip(self.event.par_chunks_mut(CHUNK))
+            .zip(self.chunk_energy.par_iter_mut())
+            .enumerate()
+            .for_each(|(c, (((out, shear), event), energy))| {
+                let base = c * CHUNK;
+                let mut e = PairEnergy::default();
+                for (k, ((o, sh), ev)) in out
+                    .iter_mut()
+                    .zip(shear.iter_mut())
+                    .zip(event.iter_mut())
+                    .enumerate()
+                {
+                    let kk = base + k;
+                    let (i, j) = (pi_all[kk] as usize, pj_all[kk] as usize);
+                    let g = PairGeometry::<D>::new(
+                        domain.delta::<D>(p.x[i], p.x[j]),
+                        p.radius[i],
+                        p.radius[j],
+                    );
+                    let b = pb_all[kk];
+                    *ev = PairEvent::None;
+                    let mut breaking = false;
+                    if b != NO_BOND {
+                        let bond = &bonds[b as usize];
+                        if bond.intact {
+                            let s = bond_state(bond, &g, p.rot[i], p.rot[j]);
+                            let ft = bond.law.kt * s.ut.norm();
+                            if bond.law.unbreakable
+                                || (s.fn_tension <= bond.law.strength_normal
+                                    && ft <= bond.law.strength_tangential)
+                            {
+                                let (ti, tj) = g.torques(s.f);
+                                *o = PairForce { f: s.f, ti, tj };
+                                e.bond += s.energy;
+                                continue;
+                            }
+                            *ev = if s.fn_tension > bond.law.strength_normal {
+                                PairEvent::BrokeTension
+                            } else {
+                                PairEvent::BrokeShear
+                            };
+                            // The broken pair is an ordinary contact from this step on; its
+                            // tangential spring starts from the bond's, capped by friction.
+                            *sh = capped_shear::<D>(law, p.radius[i] + p.radius[j] - g.dist, s.ut);
+                            breaking = true;
+                        }
+                    }
+                    let overlap = p.radius[i] + p.radius[j] - g.dist;
+                    if overlap <= 0.0 {
+                        *sh = D::V::zero();
+                        *o = PairForce::default();
+                        continue;
+                    }
+                    let (v_rel, twist) = if breaking {
+                        (D::V::zero(), 0.0)
+                    } else {
+                        (
+                            (p.v[j] + D::ang_cross(p.w[j], g.n * (-g.s_j)))
+                                - (p.v[i] + D::ang_cross(p.w[i], g.n * g.s_i)),
+                            0.5 * (D::ang_along(p.w[i], g.n) + D::ang_along(p.w[j], g.n)),
+                        )
+                    };
+                    let r = frictional_contact::<D>(law, g.n, overlap, v_rel, twist, dt, sh);
+                    let (ti, tj) = g.torques(r.f);
+                    *o = PairForce { f: r.f, ti, tj };
+                    e.contact += r.energy;
+                    e.friction_dissipated += r.dissipated;
+                }
+                *energy = e;
+            });
+    }
+
+    /// Sums the pair slots into the particles' contact force and torque, per particle in
+    /// adjacency order.
+    pub fn gather(&self, f: &mut [D::V], t: &mut [D::A]) {
+        let (offsets, refs, out) = (&self.offsets, &self.refs, &self.out);
+        f.par_chunks_mut(CHUNK)
+            .zip(t.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, (fc, tc))| {
+                let base = c * CHUNK;
+                for (k, (fp, tp)) in fc.iter_mut().zip(tc.iter_mut()).enumerate() {
+                    let p = base + k;
+                    let mut fs = D::V::zero();
+                    let mut ts = D::A::zero();
+                    for &r in &refs[offsets[p] as usize..offsets[p + 1] as usize] {
+                        let o = &out[(r >> 1) as usize];
+                        if r & 1 == 0 {
+                            fs -= o.f;
+                            ts += o.ti;
+                        } else {
+                            fs += o.f;
+                            ts += o.tj;
+                        }
+                    }
+                    *fp = fs;
+                    *tp = ts;
+                }
+            });
+    }
+
+    /// Energies of the last evaluation, summed in chunk order.
+    pub fn energy(&self) -> PairEnergy {
+        let mut e = PairEnergy::default();
+        for c in &self.chunk_energy {
+            e.bond += c.bond;
+            e.contact += c.contact;
+            e.friction_dissipated += c.friction_dissipated;
+        }
+        e
+    }
+}

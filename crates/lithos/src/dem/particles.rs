@@ -1,0 +1,123 @@
+//! The particle store: one array per quantity (structure of arrays), eqs. (1)-(9).
+//!
+//! A particle is addressed by its local index (its slot in these arrays, which a later
+//! reordering or domain split may change) and carries a global id `gid` that never changes.
+
+use crate::math::{Dim, Vector};
+
+/// How a particle moves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Motion {
+    /// Integrated by eqs. (10)-(15).
+    Free,
+    /// Held in place; not integrated. Pairs of two fixed particles are never computed.
+    Fixed,
+    /// Translational and angular velocity prescribed (`presc_v`, `presc_w`, ramped).
+    Prescribed,
+}
+
+#[derive(Clone, Debug)]
+pub struct Particles<D: Dim> {
+    pub gid: Vec<u64>,
+    /// Position x^n.
+    pub x: Vec<D::V>,
+    /// Reference (undisplaced) position, for displacement output.
+    pub x_ref: Vec<D::V>,
+    /// Half-step velocity: v^(n-1/2) before the velocity update of a step, v^(n+1/2) after.
+    pub v: Vec<D::V>,
+    /// Half-step angular velocity, like `v`.
+    pub w: Vec<D::A>,
+    /// Orientation, tracked in total (needed by the bond's total shear displacement).
+    pub rot: Vec<D::R>,
+    /// Resultant contact force F^cont at x^n.
+    pub f: Vec<D::V>,
+    /// Resultant contact torque T^cont at x^n.
+    pub t: Vec<D::A>,
+    pub radius: Vec<f64>,
+    pub mass: Vec<f64>,
+    pub inertia: Vec<f64>,
+    pub inv_mass: Vec<f64>,
+    pub inv_inertia: Vec<f64>,
+    pub motion: Vec<Motion>,
+    /// Prescribed (target) velocity and angular velocity of `Motion::Prescribed` particles.
+    pub presc_v: Vec<D::V>,
+    pub presc_w: Vec<D::A>,
+    /// Smooth start-up time of the prescribed motion (0: immediate).
+    pub presc_ramp: Vec<f64>,
+}
+
+impl<D: Dim> Default for Particles<D> {
+    fn default() -> Self {
+        Self {
+            gid: vec![],
+            x: vec![],
+            x_ref: vec![],
+            v: vec![],
+            w: vec![],
+            rot: vec![],
+            f: vec![],
+            t: vec![],
+            radius: vec![],
+            mass: vec![],
+            inertia: vec![],
+            inv_mass: vec![],
+            inv_inertia: vec![],
+            motion: vec![],
+            presc_v: vec![],
+            presc_w: vec![],
+            presc_ramp: vec![],
+        }
+    }
+}
+
+impl<D: Dim> Particles<D> {
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    /// Adds a particle at rest; returns its local index.
+    pub fn push(&mut self, x: D::V, radius: f64, density: f64, sphere_2d: bool) -> usize {
+        let (m, j) = D::mass_inertia(density, radius, sphere_2d);
+        let k = self.len();
+        self.gid.push(k as u64);
+        self.x.push(x);
+        self.x_ref.push(x);
+        self.v.push(D::V::zero());
+        self.w.push(D::A::zero());
+        self.rot.push(D::rot_identity());
+        self.f.push(D::V::zero());
+        self.t.push(D::A::zero());
+        self.radius.push(radius);
+        self.mass.push(m);
+        self.inertia.push(j);
+        self.inv_mass.push(1.0 / m);
+        self.inv_inertia.push(1.0 / j);
+        self.motion.push(Motion::Free);
+        self.presc_v.push(D::V::zero());
+        self.presc_w.push(D::A::zero());
+        self.presc_ramp.push(0.0);
+        k
+    }
+
+    pub fn is_free(&self, k: usize) -> bool {
+        self.motion[k] == Motion::Free
+    }
+
+    pub fn max_radius(&self) -> f64 {
+        self.radius.iter().cloned().fold(0.0, f64::max)
+    }
+}
+
+/// Smooth ramp from 0 to 1 over `ramp` seconds: (1 - cos(pi t / ramp)) / 2.
+pub fn ramp_factor(t: f64, ramp: f64) -> f64 {
+    if ramp <= 0.0 || t >= ramp {
+        1.0
+    } else if t <= 0.0 {
+        0.0
+    } else {
+        0.5 * (1.0 - (std::f64::consts::PI * t / ramp).cos())
+    }
+}

@@ -1,0 +1,171 @@
+//! The critical time step, eqs. (16)-(18), as a guaranteed bound.
+//!
+//! Central difference is stable for `dt <= 2 / omega_max`, omega_max^2 the largest eigenvalue
+//! of `M^-1/2 K M^-1/2` over all translational and rotational degrees of freedom. A
+//! per-contact estimate is not a bound (on a hexagonal lattice it is about twice too large),
+//! so lithos bounds the eigenvalue by the block Gershgorin theorem: with one block per
+//! particle's translation and one per its rotation,
+//! `lambda_max <= max_a sum_b ||A_ab||_2`, `A = M^-1/2 K M^-1/2`.
+//!
+//! A pair with normal `n`, stiffnesses `k_n, k_t` and contact-point distances `s_i, s_j`
+//! contributes (docs/theory.md derives it):
+//! - diagonal: translation `D = k_t I + (k_n - k_t) n n^T`, rotation `k_t s_i^2 (I - n n^T)`
+//!   (2D: `k_t s_i^2`), translation-rotation coupling `k_t s_i [n]x` (summed over the pairs
+//!   before taking norms: on a symmetric lattice they cancel);
+//! - off-diagonal norms: `max(k_n, k_t)` (u-u), `k_t s_j` (u_i-theta_j), `k_t s_i` (theta_i-u_j),
+//!   `k_t s_i s_j` (theta-theta).
+//!
+//! Every listed pair counts, touching or not (any of them may touch before the next rebuild),
+//! intact bonds with the bond's stiffness, the rest with the contact law's; walls add diagonal
+//! terms. Prescribed and fixed particles are not degrees of freedom: their off-diagonal blocks
+//! drop out.
+
+use super::contact::{Bond, ContactLaw};
+use super::pairs::{Pairs, NO_BOND};
+use super::particles::{Motion, Particles};
+use super::walls::Wall;
+use crate::math::{Dim, Vector};
+
+/// Row sums of one particle's blocks.
+#[derive(Clone, Copy, Default)]
+struct Rows {
+    /// Symmetric 3x3 translation diagonal block (xx, yy, zz, xy, xz, yz).
+    dt: [f64; 6],
+    /// Symmetric rotation diagonal block (3D), or its only entry in slot 0 (2D).
+    dr: [f64; 6],
+    /// Sum of k_t s n (translation-rotation coupling of the particle with itself).
+    coupling: [f64; 3],
+    off_t: f64,
+    off_r: f64,
+}
+
+fn add_sym(m: &mut [f64; 6], a: f64, b: f64, n: [f64; 3]) {
+    // a I + b n n^T
+    m[0] += a + b * n[0] * n[0];
+    m[1] += a + b * n[1] * n[1];
+    m[2] += a + b * n[2] * n[2];
+    m[3] += b * n[0] * n[1];
+    m[4] += b * n[0] * n[2];
+    m[5] += b * n[1] * n[2];
+}
+
+/// Upper bound on the spectral radius of a symmetric 3x3 block: its largest absolute row sum.
+fn sym_norm_bound(m: &[f64; 6], d: usize) -> f64 {
+    if d == 2 {
+        let r0 = m[0].abs() + m[3].abs();
+        let r1 = m[3].abs() + m[1].abs();
+        return r0.max(r1);
+    }
+    let r0 = m[0].abs() + m[3].abs() + m[4].abs();
+    let r1 = m[3].abs() + m[1].abs() + m[5].abs();
+    let r2 = m[4].abs() + m[5].abs() + m[2].abs();
+    r0.max(r1).max(r2)
+}
+
+/// Guaranteed upper bound on omega_max^2 of the particle network.
+pub fn omega_max_squared<D: Dim>(
+    p: &Particles<D>,
+    pairs: &Pairs<D>,
+    bonds: &[Bond<D>],
+    law: &ContactLaw,
+    walls: &[Wall<D>],
+    domain: &super::grid::Domain,
+) -> f64 {
+    let n = p.len();
+    let mut rows = vec![Rows::default(); n];
+    let free = |k: usize| p.motion[k] == Motion::Free;
+    for k in 0..pairs.len() {
+        let (i, j) = (pairs.i[k] as usize, pairs.j[k] as usize);
+        let (kn, kt) = match pairs.bond[k] {
+            b if b != NO_BOND && bonds[b as usize].intact => {
+                (bonds[b as usize].law.kn, bonds[b as usize].law.kt)
+            }
+            _ => (law.kn, law.kt),
+        };
+        let branch = domain.delta::<D>(p.x[i], p.x[j]);
+        let d = branch.norm();
+        if d == 0.0 {
+            continue;
+        }
+        let nv = (branch * (1.0 / d)).to3();
+        let s_i = (0.5 * (d + p.radius[i] - p.radius[j])).max(p.radius[i]);
+        let s_j = (d - 0.5 * (d + p.radius[i] - p.radius[j])).max(p.radius[j]);
+        let kmax = kn.max(kt);
+        for (a, b, sa, sb, sign) in [(i, j, s_i, s_j, 1.0), (j, i, s_j, s_i, -1.0)] {
+            if !free(a) {
+                continue;
+            }
+            let r = &mut rows[a];
+            add_sym(&mut r.dt, kt, kn - kt, nv);
+            if D::DR == 1 {
+                r.dr[0] += kt * sa * sa;
+            } else {
+                add_sym(&mut r.dr, kt * sa * sa, -kt * sa * sa, nv);
+            }
+            for q in 0..3 {
+                r.coupling[q] += sign * kt * sa * nv[q];
+            }
+            if free(b) {
+                r.off_t += kmax / (p.mass[a] * p.mass[b]).sqrt()
+                    + kt * sb / (p.mass[a] * p.inertia[b]).sqrt();
+                r.off_r += kt * sa / (p.inertia[a] * p.mass[b]).sqrt()
+                    + kt * sa * sb / (p.inertia[a] * p.inertia[b]).sqrt();
+            }
+        }
+    }
+    for w in walls {
+        let nv = w.normal.to3();
+        for &c in &w.contacts {
+            let a = c as usize;
+            if !free(a) {
+                continue;
+            }
+            let s = p.radius[a];
+            let r = &mut rows[a];
+            add_sym(&mut r.dt, w.law.kt, w.law.kn - w.law.kt, nv);
+            if D::DR == 1 {
+                r.dr[0] += w.law.kt * s * s;
+            } else {
+                add_sym(&mut r.dr, w.law.kt * s * s, -w.law.kt * s * s, nv);
+            }
+            // lever from the centre to the contact point is -s n (pairs: +s_i n for i)
+            for q in 0..3 {
+                r.coupling[q] -= w.law.kt * s * nv[q];
+            }
+        }
+    }
+    let mut lam: f64 = 0.0;
+    for (a, r) in rows.iter().enumerate() {
+        if !free(a) {
+            continue;
+        }
+        let (m, jj) = (p.mass[a], p.inertia[a]);
+        let c = (r.coupling[0].powi(2) + r.coupling[1].powi(2) + r.coupling[2].powi(2)).sqrt();
+        let diag_r = if D::DR == 1 {
+            r.dr[0].abs()
+        } else {
+            sym_norm_bound(&r.dr, 3)
+        };
+        let row_t = sym_norm_bound(&r.dt, D::D) / m + c / (m * jj).sqrt() + r.off_t;
+        let row_r = diag_r / jj + c / (m * jj).sqrt() + r.off_r;
+        lam = lam.max(row_t).max(row_r);
+    }
+    lam
+}
+
+/// Critical time step 2 / omega_max from the bound (infinite with nothing to integrate).
+pub fn critical_time_step<D: Dim>(
+    p: &Particles<D>,
+    pairs: &Pairs<D>,
+    bonds: &[Bond<D>],
+    law: &ContactLaw,
+    walls: &[Wall<D>],
+    domain: &super::grid::Domain,
+) -> f64 {
+    let lam = omega_max_squared(p, pairs, bonds, law, walls, domain);
+    if lam > 0.0 {
+        2.0 / lam.sqrt()
+    } else {
+        f64::INFINITY
+    }
+}

@@ -1,0 +1,13 @@
+//! lithos: multiscale simulation of rock with bonded discrete elements, explicit finite
+//! elements and their coupling (Rojek & Onate). Equation numbers in comments refer to that
+//! paper; docs/theory.md gives the equations as implemented.
+
+pub mod dem;
+pub mod io;
+pub mod math;
+pub mod run;
+pub mod step;
+pub mod world;
+
+pub use math::{Dim, Vector, D2, D3};
+pub use world::{Damping, SimError, TimeStepChoice, World};

@@ -1,0 +1,255 @@
+//! The dimension, hidden behind one trait so that every algorithm is written once.
+//!
+//! `D2` works on the plane (discs per unit thickness, rotation about z as a scalar),
+//! `D3` in space (spheres, rotation as a vector, orientation as a quaternion).
+//! Linear vectors are glam's `DVec2`/`DVec3`; angular vectors are `f64` in 2D
+//! (the z component) and `DVec3` in 3D.
+
+use glam::{DQuat, DVec2, DVec3};
+use std::fmt::Debug;
+use std::ops::{Add, AddAssign, Mul, Neg, Sub, SubAssign};
+
+/// The small vector algebra both linear and angular vectors share.
+pub trait Vector:
+    Copy
+    + Default
+    + Debug
+    + PartialEq
+    + Send
+    + Sync
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<f64, Output = Self>
+    + Neg<Output = Self>
+    + AddAssign
+    + SubAssign
+    + 'static
+{
+    fn dot(self, o: Self) -> f64;
+    fn norm2(self) -> f64 {
+        self.dot(self)
+    }
+    fn norm(self) -> f64 {
+        self.norm2().sqrt()
+    }
+    fn zero() -> Self {
+        Self::default()
+    }
+    /// Components, padded to three with zeros (for output).
+    fn to3(self) -> [f64; 3];
+    /// Largest absolute component.
+    fn max_abs(self) -> f64 {
+        let a = self.to3();
+        a[0].abs().max(a[1].abs()).max(a[2].abs())
+    }
+    fn is_finite_vec(self) -> bool {
+        let a = self.to3();
+        a[0].is_finite() && a[1].is_finite() && a[2].is_finite()
+    }
+}
+
+impl Vector for f64 {
+    fn dot(self, o: Self) -> f64 {
+        self * o
+    }
+    fn to3(self) -> [f64; 3] {
+        [0.0, 0.0, self]
+    }
+}
+impl Vector for DVec2 {
+    fn dot(self, o: Self) -> f64 {
+        DVec2::dot(self, o)
+    }
+    fn to3(self) -> [f64; 3] {
+        [self.x, self.y, 0.0]
+    }
+}
+impl Vector for DVec3 {
+    fn dot(self, o: Self) -> f64 {
+        DVec3::dot(self, o)
+    }
+    fn to3(self) -> [f64; 3] {
+        self.to_array()
+    }
+}
+
+/// The dimension of a simulation: 2 (discs) or 3 (spheres).
+pub trait Dim: Copy + Clone + Debug + Default + Send + Sync + 'static {
+    /// Number of spatial dimensions.
+    const D: usize;
+    /// Rotational degrees of freedom per particle (1 in 2D, 3 in 3D).
+    const DR: usize;
+    /// Linear vector.
+    type V: Vector;
+    /// Angular vector (angular velocity, torque, rotation increment).
+    type A: Vector;
+    /// Orientation: total angle in 2D, unit quaternion in 3D.
+    type R: Copy + Debug + Send + Sync + 'static;
+
+    /// `a x b` (in 2D the z component).
+    fn cross(a: Self::V, b: Self::V) -> Self::A;
+    /// `w x r` for an angular vector `w`.
+    fn ang_cross(w: Self::A, r: Self::V) -> Self::V;
+    /// Component of an angular vector along the unit vector `n` (2D: zero, no twist in the plane).
+    fn ang_along(w: Self::A, n: Self::V) -> f64;
+    /// Rotate `v` about the axis `n` by `angle` (2D: identity, the plane has no such axis).
+    fn rotate_about(n: Self::V, angle: f64, v: Self::V) -> Self::V;
+
+    fn rot_identity() -> Self::R;
+    /// Orientation after the incremental rotation `dtheta` (eq. 15), applied in the spatial frame.
+    fn rot_integrate(q: Self::R, dtheta: Self::A) -> Self::R;
+    /// Rotate a body-frame vector into the spatial frame.
+    fn rot_apply(q: Self::R, v: Self::V) -> Self::V;
+    /// Rotate a spatial vector into the body frame.
+    fn rot_inv_apply(q: Self::R, v: Self::V) -> Self::V;
+    /// Orientation for output: 2D angle in the z slot, 3D rotation vector.
+    fn rot_to3(q: Self::R) -> [f64; 3];
+
+    /// Vector from a slice of exactly `D` numbers (the caller checks the length).
+    fn v_from(s: &[f64]) -> Self::V;
+    /// Angular vector from a slice of `DR` numbers.
+    fn a_from(s: &[f64]) -> Self::A;
+    fn v_comp(v: Self::V, k: usize) -> f64 {
+        v.to3()[k]
+    }
+    fn v_with(v: Self::V, k: usize, x: f64) -> Self::V {
+        let mut a = v.to3();
+        a[k] = x;
+        Self::v_from(&a[..Self::D])
+    }
+    /// Mass and moment of inertia of a particle of radius `r` and density `rho`.
+    /// 2D: per unit thickness (m = rho pi r^2, J = m r^2 / 2) unless `sphere_2d`,
+    /// which gives discs the mass and inertia of spheres (LAMMPS' 2D convention).
+    fn mass_inertia(rho: f64, r: f64, sphere_2d: bool) -> (f64, f64);
+    /// Volume (2D: area per unit thickness) of a particle.
+    fn particle_volume(r: f64) -> f64;
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+pub struct D2;
+#[derive(Clone, Copy, Debug, Default)]
+pub struct D3;
+
+fn sphere_mass_inertia(rho: f64, r: f64) -> (f64, f64) {
+    let m = 4.0 / 3.0 * std::f64::consts::PI * r * r * r * rho;
+    (m, 0.4 * m * r * r)
+}
+
+impl Dim for D2 {
+    const D: usize = 2;
+    const DR: usize = 1;
+    type V = DVec2;
+    type A = f64;
+    type R = f64;
+    #[inline(always)]
+    fn cross(a: DVec2, b: DVec2) -> f64 {
+        a.x * b.y - a.y * b.x
+    }
+    #[inline(always)]
+    fn ang_cross(w: f64, r: DVec2) -> DVec2 {
+        DVec2::new(-w * r.y, w * r.x)
+    }
+    #[inline(always)]
+    fn ang_along(_w: f64, _n: DVec2) -> f64 {
+        0.0
+    }
+    #[inline(always)]
+    fn rotate_about(_n: DVec2, _angle: f64, v: DVec2) -> DVec2 {
+        v
+    }
+    fn rot_identity() -> f64 {
+        0.0
+    }
+    #[inline(always)]
+    fn rot_integrate(q: f64, dtheta: f64) -> f64 {
+        q + dtheta
+    }
+    #[inline(always)]
+    fn rot_apply(q: f64, v: DVec2) -> DVec2 {
+        DVec2::from_angle(q).rotate(v)
+    }
+    #[inline(always)]
+    fn rot_inv_apply(q: f64, v: DVec2) -> DVec2 {
+        DVec2::from_angle(-q).rotate(v)
+    }
+    fn rot_to3(q: f64) -> [f64; 3] {
+        [0.0, 0.0, q]
+    }
+    fn v_from(s: &[f64]) -> DVec2 {
+        DVec2::new(s[0], s[1])
+    }
+    fn a_from(s: &[f64]) -> f64 {
+        s[0]
+    }
+    fn mass_inertia(rho: f64, r: f64, sphere_2d: bool) -> (f64, f64) {
+        if sphere_2d {
+            sphere_mass_inertia(rho, r)
+        } else {
+            let m = std::f64::consts::PI * r * r * rho;
+            (m, 0.5 * m * r * r)
+        }
+    }
+    fn particle_volume(r: f64) -> f64 {
+        std::f64::consts::PI * r * r
+    }
+}
+
+impl Dim for D3 {
+    const D: usize = 3;
+    const DR: usize = 3;
+    type V = DVec3;
+    type A = DVec3;
+    type R = DQuat;
+    #[inline(always)]
+    fn cross(a: DVec3, b: DVec3) -> DVec3 {
+        a.cross(b)
+    }
+    #[inline(always)]
+    fn ang_cross(w: DVec3, r: DVec3) -> DVec3 {
+        w.cross(r)
+    }
+    #[inline(always)]
+    fn ang_along(w: DVec3, n: DVec3) -> f64 {
+        w.dot(n)
+    }
+    #[inline(always)]
+    fn rotate_about(n: DVec3, angle: f64, v: DVec3) -> DVec3 {
+        // Rodrigues' formula; n is a unit vector.
+        let (s, c) = angle.sin_cos();
+        v * c + n.cross(v) * s + n * (n.dot(v) * (1.0 - c))
+    }
+    fn rot_identity() -> DQuat {
+        DQuat::IDENTITY
+    }
+    #[inline(always)]
+    fn rot_integrate(q: DQuat, dtheta: DVec3) -> DQuat {
+        let a = dtheta.length();
+        if a == 0.0 {
+            return q;
+        }
+        (DQuat::from_axis_angle(dtheta / a, a) * q).normalize()
+    }
+    #[inline(always)]
+    fn rot_apply(q: DQuat, v: DVec3) -> DVec3 {
+        q * v
+    }
+    #[inline(always)]
+    fn rot_inv_apply(q: DQuat, v: DVec3) -> DVec3 {
+        q.inverse() * v
+    }
+    fn rot_to3(q: DQuat) -> [f64; 3] {
+        q.to_scaled_axis().to_array()
+    }
+    fn v_from(s: &[f64]) -> DVec3 {
+        DVec3::new(s[0], s[1], s[2])
+    }
+    fn a_from(s: &[f64]) -> DVec3 {
+        DVec3::new(s[0], s[1], s[2])
+    }
+    fn mass_inertia(rho: f64, r: f64, _sphere_2d: bool) -> (f64, f64) {
+        sphere_mass_inertia(rho, r)
+    }
+    fn particle_volume(r: f64) -> f64 {
+        4.0 / 3.0 * std::f64::consts::PI * r * r * r
+    }
+}

@@ -1,0 +1,300 @@
+//! The time step: central difference, eqs. (10)-(15), in named stages.
+//!
+//! State on entry: positions x^n, half-step velocities v^(n-1/2). One step:
+//! 1. contact and bond forces at x^n, in per-pair slots, gathered per particle (eqs. 19-24);
+//!    walls add theirs;
+//! 2. bonds that exceeded their strength this step are broken and logged (eqs. 22-23);
+//! 3. external forces and damping (eqs. 25-26); half-step velocities v^(n+1/2) (eqs. 10-11,
+//!    13-14); the energy ledger at level n;
+//! 4. positions x^(n+1) and orientations (eqs. 12, 15); walls move;
+//! 5. the neighbour list is rebuilt if anything moved more than half the skin, and the
+//!    critical step re-evaluated on the new network.
+
+use crate::dem::contact::{bond_state, PairEvent, PairGeometry};
+use crate::dem::energy::Energy;
+use crate::dem::pairs::{CHUNK, NO_BOND};
+use crate::dem::particles::{ramp_factor, Motion};
+use crate::math::{Dim, Vector};
+use crate::world::{BreakEvent, SimError, World};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Unit vector of `v`, zero at zero (damping acts against the motion, none at rest).
+#[inline(always)]
+fn direction<V: Vector>(v: V) -> V {
+    let n = v.norm();
+    if n > 0.0 {
+        v * (1.0 / n)
+    } else {
+        V::zero()
+    }
+}
+
+impl<D: Dim> World<D> {
+    /// Advances one step. On error the state is that of the failed step; outputs written
+    /// before it stay valid.
+    pub fn step(&mut self) -> Result<(), SimError> {
+        debug_assert!(self.initialized, "World::initialize must be called first");
+        let t0 = Instant::now();
+        // 1. forces at x^n
+        let (pair_e, wall_e) = self.compute_contact_forces();
+        // 2. bond breakage of this step
+        let released = self.process_breaks();
+        let t1 = Instant::now();
+        self.timers.forces += t1 - t0;
+        // 3. velocities, energy ledger at level n
+        let s = self.update_velocities();
+        let first = self.steps == 0;
+        let r = &mut self.running;
+        let half = 0.5 * self.dt;
+        let mut wall_minus = 0.0;
+        let mut wall_plus = 0.0;
+        for w in &self.walls {
+            let fw = w.force_on_particles;
+            wall_minus += half * fw.dot(w.velocity_at(self.time - half));
+            wall_plus += half * fw.dot(w.velocity_at(self.time + half));
+        }
+        if !first {
+            r.work_body_forces += s[2];
+            r.dissipated_damping += s[4];
+            r.work_prescribed += s[6];
+            r.work_walls += wall_minus;
+        }
+        r.dissipated_friction += pair_e.friction_dissipated + wall_e.1;
+        r.released_breakage += released;
+        let level = Energy {
+            kinetic_translational: s[0],
+            kinetic_rotational: s[1],
+            bond_elastic: pair_e.bond,
+            contact_elastic: pair_e.contact + wall_e.0,
+            ..*r
+        };
+        self.energy.record(level);
+        r.work_body_forces += s[3];
+        r.dissipated_damping += s[5];
+        r.work_prescribed += s[7];
+        r.work_walls += wall_plus;
+        // 4. positions, walls
+        let (max_disp2, finite) = self.update_positions();
+        for w in self.walls.iter_mut() {
+            let dx = w.velocity_at(self.time + half) * self.dt;
+            w.point += dx;
+            w.displacement += dx;
+        }
+        self.time += self.dt;
+        self.steps += 1;
+        let t2 = Instant::now();
+        self.timers.integrate += t2 - t1;
+        if !finite {
+            return Err(SimError::Unstable {
+                step: self.steps,
+                time: self.time,
+                what: "a particle position or velocity is no longer finite".into(),
+            });
+        }
+        // 5. neighbour list
+        let wall_move = self
+            .walls
+            .iter()
+            .zip(&self.wall_disp_at_build)
+            .map(|(w, d0)| (w.displacement - *d0).norm())
+            .fold(0.0, f64::max);
+        if max_disp2.sqrt() + wall_move > 0.5 * self.skin {
+            self.rebuild_neighbours();
+            if self.dt > self.critical_time_step && !self.force_time_step {
+                return Err(SimError::Unstable {
+                    step: self.steps,
+                    time: self.time,
+                    what: format!(
+                        "the time step {:.4e} s now exceeds the critical step {:.4e} s of the \
+                         current contact network",
+                        self.dt, self.critical_time_step
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Stage 1: contact, bond and wall forces at x^n into `particles.f`, `particles.t`.
+    /// Returns the pair energies and the walls' (elastic, friction dissipated).
+    pub(crate) fn compute_contact_forces(&mut self) -> (crate::dem::pairs::PairEnergy, (f64, f64)) {
+        self.pairs.compute_forces(
+            &self.particles,
+            &self.bonds,
+            &self.contact_law,
+            &self.domain,
+            self.dt,
+        );
+        let p = &mut self.particles;
+        self.pairs.gather(&mut p.f, &mut p.t);
+        let mut we = (0.0, 0.0);
+        let v_half = self.time - 0.5 * self.dt;
+        for w in self.walls.iter_mut() {
+            let vw = w.velocity_at(v_half);
+            let e = w.compute_forces(&p.x, &p.v, &p.w, &p.radius, vw, self.dt, &mut p.f, &mut p.t);
+            we.0 += e.elastic;
+            we.1 += e.friction_dissipated;
+        }
+        (self.pairs.energy(), we)
+    }
+
+    /// Stage 2: marks the bonds flagged by the force stage as broken and logs them.
+    /// Returns the elastic energy released.
+    fn process_breaks(&mut self) -> f64 {
+        let mut released = 0.0;
+        for k in 0..self.pairs.len() {
+            let ev = self.pairs.event[k];
+            if ev == PairEvent::None {
+                continue;
+            }
+            let b = self.pairs.bond[k];
+            debug_assert!(b != NO_BOND);
+            let p = &self.particles;
+            let (i, j) = (self.pairs.i[k] as usize, self.pairs.j[k] as usize);
+            let g = PairGeometry::<D>::new(
+                self.domain.delta::<D>(p.x[i], p.x[j]),
+                p.radius[i],
+                p.radius[j],
+            );
+            let bond = &mut self.bonds[b as usize];
+            let s = bond_state(bond, &g, p.rot[i], p.rot[j]);
+            let overlap = p.radius[i] + p.radius[j] - g.dist;
+            let law = &self.contact_law;
+            let e_after = if overlap > 0.0 {
+                0.5 * law.kn * overlap * overlap + 0.5 * law.kt * self.pairs.shear[k].norm2()
+            } else {
+                0.0
+            };
+            bond.intact = false;
+            let e = s.energy - e_after;
+            released += e;
+            self.breaks.push(BreakEvent {
+                time: self.time,
+                step: self.steps,
+                gid_i: p.gid[i],
+                gid_j: p.gid[j],
+                position: p.x[i] + g.n * g.s_i,
+                mode: ev,
+                fn_tension: s.fn_tension,
+                ft: bond.law.kt * s.ut.norm(),
+                released: e,
+            });
+            self.pairs.event[k] = PairEvent::None;
+        }
+        released
+    }
+
+    /// Stage 3: v^(n+1/2) from v^(n-1/2) for free particles (external force, non-viscous
+    /// damping), prescribed velocities for the others. Returns, summed in chunk order:
+    /// [KE_trans, KE_rot (time-centred), W_body-, W_body+, D_damp-, D_damp+, W_presc-, W_presc+],
+    /// the `-`/`+` halves being dt/2 f^n . v^(n-1/2) and dt/2 f^n . v^(n+1/2).
+    fn update_velocities(&mut self) -> [f64; 8] {
+        let dt = self.dt;
+        let half = 0.5 * dt;
+        let t_next = self.time + half;
+        let g = self.gravity;
+        let damp = self.damping;
+        let p = &mut self.particles;
+        let (f, t, m, im, jj, ij, motion, pv, pw, pr) = (
+            &p.f,
+            &p.t,
+            &p.mass,
+            &p.inv_mass,
+            &p.inertia,
+            &p.inv_inertia,
+            &p.motion,
+            &p.presc_v,
+            &p.presc_w,
+            &p.presc_ramp,
+        );
+        p.v.par_chunks_mut(CHUNK)
+            .zip(p.w.par_chunks_mut(CHUNK))
+            .zip(self.chunk_sums.par_iter_mut())
+            .enumerate()
+            .for_each(|(c, ((vc, wc), sums))| {
+                let base = c * CHUNK;
+                let mut s = [0.0; 10];
+                for (k, (v, w)) in vc.iter_mut().zip(wc.iter_mut()).enumerate() {
+                    let k = base + k;
+                    let (v0, w0) = (*v, *w);
+                    match motion[k] {
+                        Motion::Free => {
+                            let f_ext = g * m[k];
+                            // eq. (25): against the motion, scaled by the unbalanced force;
+                            // eq. (26) with ||T_ext + T_cont|| (as printed it is circular).
+                            let f_damp = direction(v0) * (-damp.alpha_t * (f_ext + f[k]).norm());
+                            let t_damp = direction(w0) * (-damp.alpha_r * t[k].norm());
+                            let v1 = v0 + (f[k] + f_ext + f_damp) * (dt * im[k]);
+                            let w1 = w0 + (t[k] + t_damp) * (dt * ij[k]);
+                            s[0] += 0.5 * m[k] * v0.dot(v1);
+                            s[1] += 0.5 * jj[k] * w0.dot(w1);
+                            s[2] += half * f_ext.dot(v0);
+                            s[3] += half * f_ext.dot(v1);
+                            s[4] -= half * (f_damp.dot(v0) + t_damp.dot(w0));
+                            s[5] -= half * (f_damp.dot(v1) + t_damp.dot(w1));
+                            *v = v1;
+                            *w = w1;
+                        }
+                        Motion::Prescribed => {
+                            let r = ramp_factor(t_next, pr[k]);
+                            let v1 = pv[k] * r;
+                            let w1 = pw[k] * r;
+                            // work done on the rest of the system through this particle
+                            s[6] -= half * (f[k].dot(v0) + t[k].dot(w0));
+                            s[7] -= half * (f[k].dot(v1) + t[k].dot(w1));
+                            *v = v1;
+                            *w = w1;
+                        }
+                        Motion::Fixed => {}
+                    }
+                }
+                *sums = s;
+            });
+        let mut tot = [0.0; 8];
+        for s in &self.chunk_sums {
+            for q in 0..8 {
+                tot[q] += s[q];
+            }
+        }
+        tot
+    }
+
+    /// Stage 4: x^(n+1) = x^n + dt v^(n+1/2), orientations by the incremental rotation
+    /// dt w^(n+1/2) (eq. 15). Returns the largest squared displacement since the last rebuild
+    /// and whether every position stayed finite.
+    fn update_positions(&mut self) -> (f64, bool) {
+        let dt = self.dt;
+        let p = &mut self.particles;
+        let (v, w, motion, xb) = (&p.v, &p.w, &p.motion, &self.x_at_build);
+        p.x.par_chunks_mut(CHUNK)
+            .zip(p.rot.par_chunks_mut(CHUNK))
+            .zip(self.chunk_sums.par_iter_mut())
+            .enumerate()
+            .for_each(|(c, ((xc, rc), sums))| {
+                let base = c * CHUNK;
+                let mut dmax: f64 = 0.0;
+                let mut finite = true;
+                for (k, (x, q)) in xc.iter_mut().zip(rc.iter_mut()).enumerate() {
+                    let k = base + k;
+                    if motion[k] == Motion::Fixed {
+                        continue;
+                    }
+                    *x += v[k] * dt;
+                    *q = D::rot_integrate(*q, w[k] * dt);
+                    let d2 = (*x - xb[k]).norm2();
+                    finite &= d2.is_finite();
+                    dmax = dmax.max(d2);
+                }
+                sums[8] = dmax;
+                sums[9] = if finite { 0.0 } else { 1.0 };
+            });
+        let mut dmax: f64 = 0.0;
+        let mut finite = true;
+        for s in &self.chunk_sums {
+            dmax = dmax.max(s[8]);
+            finite &= s[9] == 0.0;
+        }
+        (dmax, finite)
+    }
+}

@@ -1,0 +1,301 @@
+//! Everything one simulation holds, and its set-up (bonding, time step, start-up).
+
+use crate::dem::contact::{make_bond, Bond, BondLaw, ContactLaw, PairEvent, PairGeometry};
+use crate::dem::energy::EnergyLedger;
+use crate::dem::grid::{CellList, Domain};
+use crate::dem::pairs::{Pairs, CHUNK};
+use crate::dem::particles::{ramp_factor, Motion, Particles};
+use crate::dem::timestep::critical_time_step;
+use crate::dem::walls::Wall;
+use crate::math::{Dim, Vector};
+use std::time::Duration;
+use thiserror::Error;
+
+/// Non-viscous damping constants, eqs. (25)-(26).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Damping {
+    pub alpha_t: f64,
+    pub alpha_r: f64,
+}
+
+/// How the time step is chosen.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TimeStepChoice {
+    /// This step in seconds.
+    Fixed(f64),
+    /// This fraction of the guaranteed critical step.
+    Factor(f64),
+}
+
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum SimError {
+    #[error(
+        "time step {dt:.4e} s exceeds the critical time step {critical:.4e} s (guaranteed bound, eqs. 16-18); \
+         lower [time] time_step, use time_step_factor <= 1, or set force_time_step = true"
+    )]
+    TimeStepTooLarge { dt: f64, critical: f64 },
+    #[error("run unstable at step {step} (t = {time:.6e} s): {what}")]
+    Unstable { step: u64, time: f64, what: String },
+}
+
+/// One bond breakage, as logged in `bond_breaks.csv`.
+#[derive(Clone, Debug)]
+pub struct BreakEvent<D: Dim> {
+    pub time: f64,
+    pub step: u64,
+    pub gid_i: u64,
+    pub gid_j: u64,
+    pub position: D::V,
+    pub mode: PairEvent,
+    pub fn_tension: f64,
+    pub ft: f64,
+    pub released: f64,
+}
+
+/// Wall time spent in each stage of the step.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Timers {
+    pub neighbours: Duration,
+    pub forces: Duration,
+    pub integrate: Duration,
+    pub rebuilds: u64,
+}
+
+pub struct World<D: Dim> {
+    pub particles: Particles<D>,
+    pub pairs: Pairs<D>,
+    pub bonds: Vec<Bond<D>>,
+    pub walls: Vec<Wall<D>>,
+    pub contact_law: ContactLaw,
+    pub domain: Domain,
+    pub gravity: D::V,
+    pub damping: Damping,
+    /// Verlet skin of the neighbour list.
+    pub skin: f64,
+    pub dt: f64,
+    /// Time t^n of the current level.
+    pub time: f64,
+    pub steps: u64,
+    /// Guaranteed critical step at the last neighbour rebuild.
+    pub critical_time_step: f64,
+    /// Smallest critical step seen in the run.
+    pub critical_time_step_min: f64,
+    /// Accept a time step above the bound.
+    pub force_time_step: bool,
+    pub energy: EnergyLedger,
+    pub breaks: Vec<BreakEvent<D>>,
+    pub timers: Timers,
+    pub(crate) cells: CellList,
+    pub(crate) x_at_build: Vec<D::V>,
+    pub(crate) wall_disp_at_build: Vec<D::V>,
+    pub(crate) new_i: Vec<u32>,
+    pub(crate) new_j: Vec<u32>,
+    pub(crate) chunk_sums: Vec<[f64; 10]>,
+    /// Running sums of works and dissipations (trapezoidal, see dem::energy).
+    pub(crate) running: crate::dem::energy::Energy,
+    pub(crate) initialized: bool,
+}
+
+impl<D: Dim> World<D> {
+    pub fn new(contact_law: ContactLaw) -> Self {
+        Self {
+            particles: Particles::default(),
+            pairs: Pairs::default(),
+            bonds: vec![],
+            walls: vec![],
+            contact_law,
+            domain: Domain::default(),
+            gravity: D::V::zero(),
+            damping: Damping::default(),
+            skin: 0.0,
+            dt: 0.0,
+            time: 0.0,
+            steps: 0,
+            critical_time_step: f64::INFINITY,
+            critical_time_step_min: f64::INFINITY,
+            force_time_step: false,
+            energy: EnergyLedger::default(),
+            breaks: vec![],
+            timers: Timers::default(),
+            cells: CellList::default(),
+            x_at_build: vec![],
+            wall_disp_at_build: vec![],
+            new_i: vec![],
+            new_j: vec![],
+            chunk_sums: vec![],
+            running: Default::default(),
+            initialized: false,
+        }
+    }
+
+    /// Bonds every pair of neighbours whose gap is at most `gap` (relative to r_i + r_j, or in
+    /// metres if `absolute`), in the current configuration: the bonded state is stress free.
+    /// Pairs of two non-free particles are not bonded. Returns the number of new bonds.
+    pub fn create_bonds(&mut self, gap: f64, absolute: bool, law: BondLaw) -> usize {
+        let p = &self.particles;
+        let rmax = p.max_radius();
+        let window = if absolute { gap } else { gap * 2.0 * rmax };
+        let skip: Vec<bool> = p.motion.iter().map(|m| *m != Motion::Free).collect();
+        let (mut ii, mut jj) = (vec![], vec![]);
+        self.cells.build_pairs::<D>(
+            &p.x,
+            &p.radius,
+            &skip,
+            &self.domain,
+            window.max(0.0) * 1.000001 + 1e-300,
+            &mut ii,
+            &mut jj,
+        );
+        let mut made = 0;
+        for (&i, &j) in ii.iter().zip(jj.iter()) {
+            let (i, j) = (i as usize, j as usize);
+            let branch = self.domain.delta::<D>(p.x[i], p.x[j]);
+            let sum = p.radius[i] + p.radius[j];
+            let allowed = if absolute { gap } else { gap * sum };
+            if branch.norm() - sum <= allowed {
+                let g = PairGeometry::<D>::new(branch, p.radius[i], p.radius[j]);
+                self.bonds.push(make_bond(
+                    i, j, p.gid[i], p.gid[j], &g, p.rot[i], p.rot[j], law,
+                ));
+                made += 1;
+            }
+        }
+        made
+    }
+
+    /// Bonds `i` and `j` with a given reference distance (e.g. a specimen file's rest length);
+    /// the bond's contact point is placed on the current branch line.
+    pub fn add_bond(&mut self, i: usize, j: usize, rest_length: f64, law: BondLaw) {
+        let p = &self.particles;
+        let (i, j) = (i.min(j), i.max(j));
+        let branch = self.domain.delta::<D>(p.x[i], p.x[j]);
+        let mut g = PairGeometry::<D>::new(branch, p.radius[i], p.radius[j]);
+        g.dist = rest_length;
+        g.s_i = 0.5 * (rest_length + p.radius[i] - p.radius[j]);
+        g.s_j = rest_length - g.s_i;
+        self.bonds.push(make_bond(
+            i, j, p.gid[i], p.gid[j], &g, p.rot[i], p.rot[j], law,
+        ));
+    }
+
+    pub fn bonds_intact(&self) -> usize {
+        self.bonds.iter().filter(|b| b.intact).count()
+    }
+
+    /// Skin used when none is given: a tenth of the smallest particle radius.
+    pub fn default_skin(&self) -> f64 {
+        let rmin = self
+            .particles
+            .radius
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
+        if rmin.is_finite() {
+            0.1 * rmin
+        } else {
+            0.0
+        }
+    }
+
+    /// Rebuilds the neighbour list and the walls' contact lists, and re-evaluates the critical
+    /// time step on the new network.
+    pub fn rebuild_neighbours(&mut self) {
+        let t0 = std::time::Instant::now();
+        let p = &mut self.particles;
+        if self.domain.any_periodic() {
+            for x in p.x.iter_mut() {
+                *x = self.domain.wrap::<D>(*x);
+            }
+        }
+        let skip: Vec<bool> = p.motion.iter().map(|m| *m == Motion::Fixed).collect();
+        self.cells.build_pairs::<D>(
+            &p.x,
+            &p.radius,
+            &skip,
+            &self.domain,
+            self.skin,
+            &mut self.new_i,
+            &mut self.new_j,
+        );
+        self.pairs
+            .rebuild(&self.new_i, &self.new_j, &self.bonds, p.len());
+        for w in self.walls.iter_mut() {
+            w.rebuild(p, self.skin);
+        }
+        self.x_at_build.clear();
+        self.x_at_build.extend_from_slice(&p.x);
+        self.wall_disp_at_build = self.walls.iter().map(|w| w.displacement).collect();
+        self.critical_time_step = critical_time_step(
+            &self.particles,
+            &self.pairs,
+            &self.bonds,
+            &self.contact_law,
+            &self.walls,
+            &self.domain,
+        );
+        self.critical_time_step_min = self.critical_time_step_min.min(self.critical_time_step);
+        self.chunk_sums
+            .resize(self.particles.len().div_ceil(CHUNK), [0.0; 10]);
+        self.timers.rebuilds += 1;
+        self.timers.neighbours += t0.elapsed();
+    }
+
+    /// Prepares the run: neighbour list, critical step, the time step, and the start-up
+    /// half-step velocity v^(-1/2) = v^0 - dt/2 a^0, so that the first step gives
+    /// v^(1/2) = v^0 + dt/2 a^0.
+    pub fn initialize(&mut self, choice: TimeStepChoice) -> Result<(), SimError> {
+        if self.skin <= 0.0 {
+            self.skin = self.default_skin();
+        }
+        self.rebuild_neighbours();
+        let crit = self.critical_time_step;
+        self.dt = match choice {
+            TimeStepChoice::Fixed(dt) => dt,
+            TimeStepChoice::Factor(f) => f * crit,
+        };
+        if !self.dt.is_finite() || self.dt <= 0.0 {
+            return Err(SimError::Unstable {
+                step: 0,
+                time: 0.0,
+                what: format!(
+                    "no usable time step ({:e} s): nothing stiff to bound it; give [time] time_step",
+                    self.dt
+                ),
+            });
+        }
+        if self.dt > crit && !self.force_time_step {
+            return Err(SimError::TimeStepTooLarge {
+                dt: self.dt,
+                critical: crit,
+            });
+        }
+        // Forces at x^0 without advancing any history (dt = 0 in the contact laws).
+        let dt = self.dt;
+        self.dt = 0.0;
+        self.compute_contact_forces();
+        self.dt = dt;
+        let g = self.gravity;
+        let p = &mut self.particles;
+        for k in 0..p.len() {
+            match p.motion[k] {
+                Motion::Free => {
+                    let a = (p.f[k] + g * p.mass[k]) * p.inv_mass[k];
+                    p.v[k] -= a * (0.5 * dt);
+                    let alpha = p.t[k] * p.inv_inertia[k];
+                    p.w[k] -= alpha * (0.5 * dt);
+                }
+                Motion::Prescribed => {
+                    let r = ramp_factor(-0.5 * dt, p.presc_ramp[k]);
+                    p.v[k] = p.presc_v[k] * r;
+                    p.w[k] = p.presc_w[k] * r;
+                }
+                Motion::Fixed => {
+                    p.v[k] = D::V::zero();
+                    p.w[k] = D::A::zero();
+                }
+            }
+        }
+        self.initialized = true;
+        Ok(())
+    }
+}

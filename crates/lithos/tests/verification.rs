@@ -1,0 +1,7 @@
+//! Verification tests: numbers asserted against analytical solutions, conservation laws and
+//! independent computations. One binary, one module per topic.
+
+mod verification {
+    pub mod common;
+    mod pair_dynamics;
+}
