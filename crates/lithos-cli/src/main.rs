@@ -1,1 +1,183 @@
-fn main() {}
+//! `lithos`: the command-line program.
+
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use lithos::run::{run_case_file, Progress, RunOptions};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(
+    name = "lithos",
+    version,
+    about = "Coupled discrete/finite element simulation of rock"
+)]
+struct Cli {
+    /// Worker threads (default: all cores). Results are the same bits for any number.
+    #[arg(long, global = true)]
+    threads: Option<usize>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a case file (any job: the file says which).
+    Run {
+        /// The case file (TOML).
+        case: PathBuf,
+        /// Output folder (default: out/<case name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// No progress display.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Measure microseconds per particle-step on the shared benchmark workloads.
+    Bench {
+        /// Folder with the workload states (gen/*.xyzr, gen/*.bonds).
+        #[arg(long, default_value = "../shared/bench")]
+        data: PathBuf,
+        /// Workloads: B1_s, B1_l, B2, B3 (comma separated).
+        #[arg(long, default_value = "B1_s,B2,B3")]
+        workloads: String,
+        /// Steps per workload (default: the peers' counts).
+        #[arg(long)]
+        steps: Option<u64>,
+        /// Repetitions; the fastest is reported.
+        #[arg(long, default_value_t = 1)]
+        repeat: usize,
+    },
+}
+
+fn main() {
+    let cli = Cli::parse();
+    if let Some(n) = cli.threads {
+        if n == 0 {
+            eprintln!("error: --threads must be at least 1");
+            std::process::exit(2);
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .ok();
+    }
+    let code = match cli.command {
+        Command::Run { case, out, quiet } => run(&case, out, quiet),
+        Command::Bench {
+            data,
+            workloads,
+            steps,
+            repeat,
+        } => bench(&data, &workloads, steps, repeat),
+    };
+    std::process::exit(code);
+}
+
+fn run(case: &Path, out: Option<PathBuf>, quiet: bool) -> i32 {
+    let out_dir = out.unwrap_or_else(|| {
+        let stem = case
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "case".into());
+        PathBuf::from("out").join(stem)
+    });
+    if let Err(e) = std::fs::create_dir_all(&out_dir) {
+        eprintln!(
+            "error: cannot create the output folder {}: {e}",
+            out_dir.display()
+        );
+        return 1;
+    }
+    let interrupt = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupt.clone();
+        ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)).ok();
+    }
+    let terminal = std::io::stderr().is_terminal() && !quiet;
+    let bar = terminal.then(|| {
+        let b = ProgressBar::new(1);
+        b.set_style(
+            ProgressStyle::with_template("{bar:40.cyan/blue} {pos}/{len} steps  {msg}  ETA {eta}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        b
+    });
+    let last_log = Mutex::new(Instant::now());
+    let report = |p: &Progress| {
+        if let Some(b) = &bar {
+            b.set_length(p.total_steps);
+            b.set_position(p.step);
+            b.set_message(format!(
+                "t = {:.4e} s  {:.0} steps/s",
+                p.time, p.steps_per_s
+            ));
+        } else if !quiet {
+            let mut l = last_log.lock().unwrap_or_else(|e| e.into_inner());
+            if l.elapsed().as_secs_f64() > 5.0 {
+                *l = Instant::now();
+                eprintln!(
+                    "step {}/{}  t = {:.4e} s  {:.0} steps/s  ETA {:.0} s",
+                    p.step, p.total_steps, p.time, p.steps_per_s, p.eta_s
+                );
+            }
+        }
+    };
+    let opts = RunOptions {
+        out_dir: out_dir.clone(),
+        progress: Some(&report),
+        interrupt: interrupt.clone(),
+    };
+    let result = run_case_file(case, &opts);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    match result {
+        Ok(s) => {
+            if !quiet {
+                eprintln!(
+                    "{}: {} particles, {} steps (dt = {:.3e} s), {} of {} bonds broken, energy balance error {:.2e}, {:.2} s -> {}",
+                    s["status"].as_str().unwrap_or(""),
+                    s["particles"],
+                    s["steps"],
+                    s["time_step_s"].as_f64().unwrap_or(0.0),
+                    s["bonds_broken"],
+                    s["bonds_initial"],
+                    s["energy_balance_error"].as_f64().unwrap_or(0.0),
+                    s["wall_time_s"].as_f64().unwrap_or(0.0),
+                    out_dir.display()
+                );
+            }
+            if interrupt.load(Ordering::Relaxed) {
+                130
+            } else {
+                0
+            }
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.exit_code()
+        }
+    }
+}
+
+fn bench(data: &Path, workloads: &str, steps: Option<u64>, repeat: usize) -> i32 {
+    let mut code = 0;
+    for w in workloads
+        .split(',')
+        .map(|s| s.trim())
+        .filter(|s| !s.is_empty())
+    {
+        match lithos::bench::run_workload(data, w, steps, repeat.max(1)) {
+            Ok(r) => println!("{}", serde_json::to_string(&r).unwrap_or_default()),
+            Err(e) => {
+                eprintln!("error: {w}: {e}");
+                code = 2;
+            }
+        }
+    }
+    code
+}

@@ -107,7 +107,8 @@ impl<D: Dim> World<D> {
                     time: self.time,
                     what: format!(
                         "the time step {:.4e} s now exceeds the critical step {:.4e} s of the \
-                         current contact network",
+                         current contact network (it stiffened since the start); give a smaller \
+                         [time] time_step or time_step_factor, or force_time_step = true",
                         self.dt, self.critical_time_step
                     ),
                 });
@@ -168,7 +169,17 @@ impl<D: Dim> World<D> {
             };
             bond.intact = false;
             let e = s.energy - e_after;
-            released += e;
+            // The pair's force jumps from the bond's to the contact's at this level, while
+            // the ledger's trapezoidal rule over [n-1, n] assumes one force law. The half of
+            // the jump's work over the last step is what the integrator did not see:
+            // released as far as the ledger is concerned (docs/theory.md, "Energy").
+            let post = self.pairs.out[k];
+            let (ti_b, tj_b) = g.torques(s.f);
+            let dt = self.dt;
+            let jump_work = (post.f - s.f).dot((p.v[j] - p.v[i]) * dt)
+                + (post.ti - ti_b).dot(p.w[i] * dt)
+                + (post.tj - tj_b).dot(p.w[j] * dt);
+            released += e - 0.5 * jump_work;
             self.breaks.push(BreakEvent {
                 time: self.time,
                 step: self.steps,

@@ -130,12 +130,12 @@ impl<D: Dim> World<D> {
 
     /// Bonds every pair of neighbours whose gap is at most `gap` (relative to r_i + r_j, or in
     /// metres if `absolute`), in the current configuration: the bonded state is stress free.
-    /// Pairs of two non-free particles are not bonded. Returns the number of new bonds.
+    /// Pairs of two fixed particles are not bonded. Returns the number of new bonds.
     pub fn create_bonds(&mut self, gap: f64, absolute: bool, law: BondLaw) -> usize {
         let p = &self.particles;
         let rmax = p.max_radius();
         let window = if absolute { gap } else { gap * 2.0 * rmax };
-        let skip: Vec<bool> = p.motion.iter().map(|m| *m != Motion::Free).collect();
+        let skip: Vec<bool> = p.motion.iter().map(|m| *m == Motion::Fixed).collect();
         let (mut ii, mut jj) = (vec![], vec![]);
         self.cells.build_pairs::<D>(
             &p.x,

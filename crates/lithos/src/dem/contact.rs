@@ -128,7 +128,8 @@ pub struct ContactOutcome<D: Dim> {
 /// The history is objective: it is first carried onto the current tangent plane (keeping its
 /// length) and turned with the pair about `n`, then incremented by the tangential relative
 /// motion of this step. When `k_t |u_t| > mu F_n` it slides: `u_t` is scaled back onto the
-/// friction limit and the work of sliding, `mu F_n * slip`, is dissipated.
+/// friction limit, and the work of the tangential force not stored in the spring is
+/// dissipated.
 #[inline(always)]
 pub fn frictional_contact<D: Dim>(
     law: &ContactLaw,
@@ -154,15 +155,20 @@ pub fn frictional_contact<D: Dim>(
             u = D::rotate_about(n, twist * dt, u);
         }
     }
+    let u_old = u;
     let vt = v_rel - n * v_rel.dot(n);
     u += vt * dt;
     let mut dissipated = 0.0;
     let ut = u.norm();
     let limit = law.friction * fn_mag;
     if law.kt * ut > limit {
-        let u_new = if ut > 0.0 { limit / law.kt } else { 0.0 };
-        dissipated = limit * (ut - u_new);
-        u = if ut > 0.0 { u * (u_new / ut) } else { u };
+        // slide back onto the friction limit: u <- c u_trial
+        let c = if ut > 0.0 { limit / (law.kt * ut) } else { 0.0 };
+        // Work of the tangential force over the step by the trapezoidal rule, minus the
+        // change of the spring's energy: the same rule as the energy ledger, so that the
+        // balance closes (0.5 kt (1-c)(u_old . u_trial + c |u_trial|^2), zero for c = 1).
+        dissipated = 0.5 * law.kt * (1.0 - c) * (u_old.dot(u) + c * u.norm2());
+        u = u * c;
     }
     *shear = u;
     let f = n * fn_mag - u * law.kt;

@@ -159,7 +159,11 @@ impl CellList {
         let mut neigh: Vec<usize> = Vec::with_capacity(27);
         for i in 0..n {
             let c = self.cell_of[i] as usize;
-            let ci = [c % ncell[0], (c / ncell[0]) % ncell[1], c / (ncell[0] * ncell[1])];
+            let ci = [
+                c % ncell[0],
+                (c / ncell[0]) % ncell[1],
+                c / (ncell[0] * ncell[1]),
+            ];
             neigh.clear();
             for dz in -span(2)..=span(2) {
                 for dy in -span(1)..=span(1) {
@@ -189,7 +193,10 @@ impl CellList {
             let xi = x[i];
             let ri = radius[i];
             for &cn in &neigh {
-                let (a, b) = (self.cell_start[cn] as usize, self.cell_start[cn + 1] as usize);
+                let (a, b) = (
+                    self.cell_start[cn] as usize,
+                    self.cell_start[cn + 1] as usize,
+                );
                 for &j in &self.items[a..b] {
                     let j = j as usize;
                     if j <= i || (skip_both[i] && skip_both[j]) {

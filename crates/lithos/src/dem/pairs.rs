@@ -140,7 +140,8 @@ impl<D: Dim> Pairs<D> {
         self.event.clear();
         self.event.resize(n, PairEvent::None);
         self.chunk_energy.clear();
-        self.chunk_energy.resize(n.div_ceil(CHUNK), PairEnergy::default());
+        self.chunk_energy
+            .resize(n.div_ceil(CHUNK), PairEnergy::default());
         // adjacency
         self.offsets.clear();
         self.offsets.resize(n_particles + 1, 0);

@@ -63,6 +63,9 @@ fn sym_norm_bound(m: &[f64; 6], d: usize) -> f64 {
 }
 
 /// Guaranteed upper bound on omega_max^2 of the particle network.
+///
+/// With no free particle the bound is taken as if all particles were free, so that a run of
+/// driven particles only still gets a step that would resolve their contacts.
 pub fn omega_max_squared<D: Dim>(
     p: &Particles<D>,
     pairs: &Pairs<D>,
@@ -71,9 +74,26 @@ pub fn omega_max_squared<D: Dim>(
     walls: &[Wall<D>],
     domain: &super::grid::Domain,
 ) -> f64 {
+    let lam = bound(p, pairs, bonds, law, walls, domain, false);
+    if lam > 0.0 {
+        lam
+    } else {
+        bound(p, pairs, bonds, law, walls, domain, true)
+    }
+}
+
+fn bound<D: Dim>(
+    p: &Particles<D>,
+    pairs: &Pairs<D>,
+    bonds: &[Bond<D>],
+    law: &ContactLaw,
+    walls: &[Wall<D>],
+    domain: &super::grid::Domain,
+    all_free: bool,
+) -> f64 {
     let n = p.len();
     let mut rows = vec![Rows::default(); n];
-    let free = |k: usize| p.motion[k] == Motion::Free;
+    let free = |k: usize| all_free || p.motion[k] == Motion::Free;
     for k in 0..pairs.len() {
         let (i, j) = (pairs.i[k] as usize, pairs.j[k] as usize);
         let (kn, kt) = match pairs.bond[k] {
@@ -102,8 +122,8 @@ pub fn omega_max_squared<D: Dim>(
             } else {
                 add_sym(&mut r.dr, kt * sa * sa, -kt * sa * sa, nv);
             }
-            for q in 0..3 {
-                r.coupling[q] += sign * kt * sa * nv[q];
+            for (c, nq) in r.coupling.iter_mut().zip(nv) {
+                *c += sign * kt * sa * nq;
             }
             if free(b) {
                 r.off_t += kmax / (p.mass[a] * p.mass[b]).sqrt()
@@ -129,8 +149,8 @@ pub fn omega_max_squared<D: Dim>(
                 add_sym(&mut r.dr, w.law.kt * s * s, -w.law.kt * s * s, nv);
             }
             // lever from the centre to the contact point is -s n (pairs: +s_i n for i)
-            for q in 0..3 {
-                r.coupling[q] -= w.law.kt * s * nv[q];
+            for (c, nq) in r.coupling.iter_mut().zip(nv) {
+                *c -= w.law.kt * s * nq;
             }
         }
     }

@@ -1,1 +1,37 @@
-//! Input and output.
+//! Input and output: case files, expressions, VTU/PVD, CSV, summary.json.
+
+pub mod case;
+pub mod expr;
+pub mod vtu;
+
+use std::io::{self, Write};
+use std::path::Path;
+
+/// Writes a file through a temporary in the same folder and a rename, so that a reader never
+/// sees a half-written file and a crash leaves the previous version intact.
+pub fn atomic_write(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp"));
+    {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_data().ok();
+    }
+    std::fs::rename(&tmp, path)
+}
+
+/// A CSV table: header and rows of numbers, written atomically.
+pub fn write_csv(path: &Path, header: &[String], rows: &[Vec<f64>]) -> io::Result<()> {
+    let mut s = header.join(",");
+    s.push('\n');
+    for r in rows {
+        let line: Vec<String> = r.iter().map(|v| format!("{v:.10e}")).collect();
+        s.push_str(&line.join(","));
+        s.push('\n');
+    }
+    atomic_write(path, s.as_bytes())
+}

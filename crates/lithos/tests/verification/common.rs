@@ -5,11 +5,21 @@ use lithos::dem::contact::{BondLaw, ContactLaw};
 use lithos::{Dim, TimeStepChoice, World};
 
 pub fn contact_law(kn: f64, kt: f64, mu: f64) -> ContactLaw {
-    ContactLaw { kn, kt, friction: mu }
+    ContactLaw {
+        kn,
+        kt,
+        friction: mu,
+    }
 }
 
 pub fn bond_law(kn: f64, kt: f64, rn: f64, rt: f64) -> BondLaw {
-    BondLaw { kn, kt, strength_normal: rn, strength_tangential: rt, unbreakable: false }
+    BondLaw {
+        kn,
+        kt,
+        strength_normal: rn,
+        strength_tangential: rt,
+        unbreakable: false,
+    }
 }
 
 /// Two equal particles of radius r touching along x, bonded, then j moved by `stretch` along x.

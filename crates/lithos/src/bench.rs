@@ -1,0 +1,182 @@
+//! The shared benchmark workloads (B1 granular box, B2 bonded specimen, B3 bonded 2D block),
+//! built from their state files exactly as the peers' decks define them.
+
+use crate::dem::contact::{BondLaw, ContactLaw};
+use crate::dem::particles::Motion;
+use crate::dem::walls::Wall;
+use crate::math::{Dim, D2, D3};
+use crate::world::{TimeStepChoice, World};
+use serde_json::{json, Value};
+use std::path::Path;
+use std::time::Instant;
+
+const DT: f64 = 2.5e-7;
+const SKIN: f64 = 1e-4;
+const RHO: f64 = 2500.0;
+
+fn law() -> ContactLaw {
+    ContactLaw {
+        kn: 1e6,
+        kt: 2.5e5,
+        friction: 0.5,
+    }
+}
+
+/// Reads `# box xlo xhi ylo yhi zlo zhi` and rows `x y z r [frozen]`.
+fn read_xyzr(path: &Path) -> Result<([f64; 6], Vec<[f64; 5]>), String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut bx = [0.0; 6];
+    let mut rows = vec![];
+    for (ln, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if let Some(rest) = line.strip_prefix("# box") {
+            for (k, s) in rest.split_whitespace().take(6).enumerate() {
+                bx[k] = s
+                    .parse()
+                    .map_err(|_| format!("{}:{}: bad box", path.display(), ln + 1))?;
+            }
+            continue;
+        }
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .map(|s| s.parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| format!("{}:{}: not numbers", path.display(), ln + 1))?;
+        if v.len() < 4 {
+            return Err(format!("{}:{}: expected x y z r", path.display(), ln + 1));
+        }
+        rows.push([v[0], v[1], v[2], v[3], v.get(4).copied().unwrap_or(0.0)]);
+    }
+    Ok((bx, rows))
+}
+
+fn read_bonds<D: Dim>(w: &mut World<D>, path: &Path) -> Result<(), String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let bl = BondLaw {
+        kn: 1e6,
+        kt: 2.5e5,
+        strength_normal: 10.0,
+        strength_tangential: 10.0,
+        unbreakable: false,
+    };
+    for line in text.lines() {
+        let f: Vec<&str> = line.split_whitespace().collect();
+        if f.len() < 3 || line.starts_with('#') {
+            continue;
+        }
+        let (i, j, l) = (
+            f[0].parse::<usize>().map_err(|e| e.to_string())?,
+            f[1].parse::<usize>().map_err(|e| e.to_string())?,
+            f[2].parse::<f64>().map_err(|e| e.to_string())?,
+        );
+        w.add_bond(i, j, l, bl);
+    }
+    Ok(())
+}
+
+fn build<D: Dim>(data: &Path, name: &str) -> Result<(World<D>, u64), String> {
+    let gen = data.join("gen");
+    let (file, steps) = match name {
+        "B1_s" => ("B1_s", 2000),
+        "B1_l" => ("B1_l", 500),
+        "B2" => ("B2", 1000),
+        "B3" => ("B3", 1000),
+        _ => {
+            return Err(format!(
+                "unknown workload {name}; known: B1_s, B1_l, B2, B3"
+            ))
+        }
+    };
+    let (bx, rows) = read_xyzr(&gen.join(format!("{file}.xyzr")))?;
+    let mut w = World::<D>::new(law());
+    for r in &rows {
+        let k = w
+            .particles
+            .push(D::v_from(&r[..D::D]), r[3], RHO, D::D == 2);
+        if r[4] != 0.0 {
+            w.particles.motion[k] = Motion::Fixed;
+        }
+    }
+    if name == "B2" || name == "B3" {
+        read_bonds(&mut w, &gen.join(format!("{file}.bonds")))?;
+        // platens normal to the last axis: fixed at lo, moving down at 0.25 m/s from hi
+        let ax = D::D - 1;
+        let (lo, hi) = (bx[2 * ax], bx[2 * ax + 1]);
+        let mut e = [0.0; 3];
+        e[ax] = 1.0;
+        let up = D::v_from(&e[..D::D]);
+        let mut pl = [0.0; 3];
+        pl[ax] = lo;
+        w.walls
+            .push(Wall::new("bottom", D::v_from(&pl[..D::D]), up, law()));
+        pl[ax] = hi;
+        let mut top = Wall::new("top", D::v_from(&pl[..D::D]), up * -1.0, law());
+        top.velocity = up * -0.25;
+        w.walls.push(top);
+    }
+    w.skin = SKIN;
+    w.force_time_step = true;
+    w.initialize(TimeStepChoice::Fixed(DT))
+        .map_err(|e| e.to_string())?;
+    Ok((w, steps))
+}
+
+fn time_run<D: Dim>(data: &Path, name: &str, steps: Option<u64>) -> Result<Value, String> {
+    let (mut w, default_steps) = build::<D>(data, name)?;
+    let n = steps.unwrap_or(default_steps);
+    let t0 = Instant::now();
+    for _ in 0..n {
+        w.step().map_err(|e| e.to_string())?;
+    }
+    let secs = t0.elapsed().as_secs_f64();
+    let np = w.particles.len();
+    Ok(json!({
+        "workload": name,
+        "particles": np,
+        "steps": n,
+        "threads": rayon::current_num_threads(),
+        "seconds": secs,
+        "us_per_particle_step": secs * 1e6 / (np as f64 * n as f64),
+        "energy_bookkeeping": true,
+        "bonds": w.bonds.len(),
+        "bonds_broken": w.breaks.len(),
+        "neighbour_rebuilds": w.timers.rebuilds,
+        "critical_time_step_s": w.critical_time_step_min,
+        "time_step_s": w.dt,
+        "kinetic_energy_j": w.energy.level.kinetic(),
+        "stage_s": {
+            "neighbours": w.timers.neighbours.as_secs_f64(),
+            "forces": w.timers.forces.as_secs_f64(),
+            "integrate": w.timers.integrate.as_secs_f64(),
+        }
+    }))
+}
+
+/// Runs one workload `repeat` times and reports the fastest.
+pub fn run_workload(
+    data: &Path,
+    name: &str,
+    steps: Option<u64>,
+    repeat: usize,
+) -> Result<Value, String> {
+    let mut best: Option<Value> = None;
+    for _ in 0..repeat {
+        let r = if name == "B3" {
+            time_run::<D2>(data, name, steps)?
+        } else {
+            time_run::<D3>(data, name, steps)?
+        };
+        let better = best.as_ref().is_none_or(|b| {
+            r["us_per_particle_step"].as_f64() < b["us_per_particle_step"].as_f64()
+        });
+        if better {
+            best = Some(r);
+        }
+    }
+    best.ok_or_else(|| "no repetition".into())
+}

@@ -1,0 +1,372 @@
+//! Case files: TOML, SI units. docs/case-reference.md lists every key.
+//!
+//! Parsing rejects unknown keys and wrong types with the line of the offending key; the
+//! checks of values (`CaseError::at`) name the key, the value and what is allowed.
+
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::Path;
+
+/// An error in a case file: where, and what is wrong.
+#[derive(Debug, Clone)]
+pub struct CaseError {
+    pub file: String,
+    pub line: Option<usize>,
+    pub message: String,
+}
+
+impl fmt::Display for CaseError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.line {
+            Some(l) => write!(f, "{}:{}: {}", self.file, l, self.message),
+            None => write!(f, "{}: {}", self.file, self.message),
+        }
+    }
+}
+
+impl std::error::Error for CaseError {}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    /// What the file asks for; only "simulation" so far.
+    #[serde(default = "default_job")]
+    pub job: String,
+    pub dimension: u8,
+    pub title: Option<String>,
+    /// Seed of every random choice of the case.
+    #[serde(default)]
+    pub seed: u64,
+    /// Gravitational acceleration, m/s^2.
+    pub gravity: Option<Vec<f64>>,
+    /// 2D only: give discs the mass and inertia of spheres of the same radius.
+    #[serde(default)]
+    pub sphere_inertia_2d: bool,
+    /// Named constants usable in expressions.
+    #[serde(default)]
+    pub constants: BTreeMap<String, f64>,
+    pub time: TimeSection,
+    #[serde(default)]
+    pub output: OutputSection,
+    #[serde(default)]
+    pub particles: Vec<ParticleSource>,
+    #[serde(default)]
+    pub prescribed: Vec<PrescribedRegion>,
+    pub contact: Option<ContactSection>,
+    pub bonds: Option<BondSection>,
+    #[serde(default)]
+    pub damping: DampingSection,
+    pub domain: Option<DomainSection>,
+    #[serde(default)]
+    pub walls: Vec<WallSection>,
+    pub initial: Option<InitialSection>,
+    #[serde(default)]
+    pub stop: StopSection,
+}
+
+fn default_job() -> String {
+    "simulation".into()
+}
+
+#[derive(Debug, Deserialize, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSection {
+    /// Simulated time, s (or `steps`).
+    pub duration: Option<f64>,
+    pub steps: Option<u64>,
+    /// Time step, s. Default: `time_step_factor` times the critical step.
+    pub time_step: Option<f64>,
+    pub time_step_factor: Option<f64>,
+    #[serde(default)]
+    pub force_time_step: bool,
+    /// Verlet skin, m (default: 0.1 r_min).
+    pub skin: Option<f64>,
+}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    /// Number of VTU snapshots over the run, besides the initial one.
+    #[serde(default = "default_snapshots")]
+    pub snapshots: u64,
+    /// Number of rows of history.csv over the run.
+    #[serde(default = "default_history")]
+    pub history_rows: u64,
+    /// Write the bonds as line cells.
+    #[serde(default = "yes")]
+    pub bonds: bool,
+}
+
+fn default_snapshots() -> u64 {
+    20
+}
+fn default_history() -> u64 {
+    1000
+}
+fn yes() -> bool {
+    true
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        Self {
+            snapshots: default_snapshots(),
+            history_rows: default_history(),
+            bonds: true,
+        }
+    }
+}
+
+#[derive(Debug, Deserialize, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleSource {
+    pub name: Option<String>,
+    /// "list", "lattice", "random" or "file".
+    pub kind: String,
+    /// kg/m^3.
+    pub density: f64,
+    pub radius: Option<f64>,
+    pub radius_min: Option<f64>,
+    pub radius_max: Option<f64>,
+    /// kind = "list".
+    pub positions: Option<Vec<Vec<f64>>>,
+    pub radii: Option<Vec<f64>>,
+    /// kind = "lattice": "hexagonal" or "square" (2D), "cubic" or "fcc" (3D).
+    pub lattice: Option<String>,
+    /// kind = "lattice" / "random": the box that holds the particles.
+    pub min: Option<Vec<f64>>,
+    pub max: Option<Vec<f64>>,
+    /// kind = "random": number of particles.
+    pub count: Option<usize>,
+    /// kind = "file": a text file `x y z r [fixed]` a line, '#' comments.
+    pub path: Option<String>,
+    /// "free" (default), "fixed" or "prescribed".
+    pub motion: Option<String>,
+    pub velocity: Option<Vec<f64>>,
+    pub angular_velocity: Option<Vec<f64>>,
+    pub ramp_time: Option<f64>,
+}
+
+#[derive(Debug, Deserialize, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct PrescribedRegion {
+    /// Particles whose centres lie in this box.
+    pub min: Vec<f64>,
+    pub max: Vec<f64>,
+    /// "fixed" or "prescribed".
+    pub motion: String,
+    pub velocity: Option<Vec<f64>>,
+    pub angular_velocity: Option<Vec<f64>>,
+    pub ramp_time: Option<f64>,
+}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSection {
+    pub kn: f64,
+    pub kt: f64,
+    #[serde(default)]
+    pub friction: f64,
+}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct BondSection {
+    /// Bond neighbours whose gap is at most gap * (r_i + r_j).
+    pub gap: Option<f64>,
+    /// Or at most this many metres.
+    pub gap_absolute: Option<f64>,
+    pub kn: f64,
+    pub kt: f64,
+    pub strength_normal: f64,
+    pub strength_tangential: f64,
+    #[serde(default)]
+    pub unbreakable: bool,
+    /// Bond list `i j rest_length` a line (0-based particle indices), instead of the gap rule.
+    pub file: Option<String>,
+}
+
+#[derive(Debug, Deserialize, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct DampingSection {
+    #[serde(default)]
+    pub alpha_t: f64,
+    #[serde(default)]
+    pub alpha_r: f64,
+}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct DomainSection {
+    pub periodic: Vec<bool>,
+    pub min: Vec<f64>,
+    pub max: Vec<f64>,
+}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct WallSection {
+    pub name: Option<String>,
+    pub point: Vec<f64>,
+    /// Points into the particles' side.
+    pub normal: Vec<f64>,
+    pub velocity: Option<Vec<f64>>,
+    pub ramp_time: Option<f64>,
+    pub kn: Option<f64>,
+    pub kt: Option<f64>,
+    pub friction: Option<f64>,
+}
+
+#[derive(Debug, Deserialize, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct InitialSection {
+    /// Expressions of x, y, z and the constants, one per component.
+    pub velocity: Option<Vec<String>>,
+    pub displacement: Option<Vec<String>>,
+    pub angular_velocity: Option<Vec<String>>,
+    /// Only particles whose centres lie in this box get the fields.
+    pub support_min: Option<Vec<f64>>,
+    pub support_max: Option<Vec<f64>>,
+}
+
+#[derive(Debug, Deserialize, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct StopSection {
+    /// Stop once this many bonds have broken ...
+    pub bonds_broken: Option<usize>,
+    /// ... and this much simulated time has passed since (s).
+    #[serde(default)]
+    pub delay: f64,
+}
+
+/// A parsed case with its text, for locating keys in error messages.
+pub struct CaseFile {
+    pub case: Case,
+    pub source: String,
+    pub path: String,
+    pub dir: std::path::PathBuf,
+}
+
+impl CaseFile {
+    pub fn read(path: &Path) -> Result<Self, CaseError> {
+        let p = path.display().to_string();
+        let source = std::fs::read_to_string(path).map_err(|e| CaseError {
+            file: p.clone(),
+            line: None,
+            message: format!("cannot read the case file: {e}"),
+        })?;
+        Self::parse(&source, &p, path.parent().unwrap_or(Path::new(".")))
+    }
+
+    pub fn parse(source: &str, path: &str, dir: &Path) -> Result<Self, CaseError> {
+        let case: Case = toml::from_str(source).map_err(|e| {
+            let line = e
+                .span()
+                .map(|s| source[..s.start.min(source.len())].matches('\n').count() + 1);
+            CaseError {
+                file: path.to_string(),
+                line,
+                message: e.message().trim().to_string(),
+            }
+        })?;
+        Ok(Self {
+            case,
+            source: source.to_string(),
+            path: path.to_string(),
+            dir: dir.to_path_buf(),
+        })
+    }
+
+    /// An error about `key` (a dotted path such as `bonds.kn` or `walls[1].normal`).
+    pub fn err(&self, key: &str, message: impl Into<String>) -> CaseError {
+        CaseError {
+            file: self.path.clone(),
+            line: self.line_of(key),
+            message: format!("`{key}`: {}", message.into()),
+        }
+    }
+
+    /// Best-effort line of a key: the first `name =` after the header of its table.
+    fn line_of(&self, key: &str) -> Option<usize> {
+        let parts: Vec<&str> = key.split('.').collect();
+        let name = parts.last()?.split('[').next()?;
+        let table = if parts.len() > 1 {
+            Some(parts[parts.len() - 2].split('[').next()?)
+        } else {
+            None
+        };
+        let mut start = 0;
+        if let Some(t) = table {
+            let index: usize = parts[parts.len() - 2]
+                .split('[')
+                .nth(1)
+                .and_then(|s| s.trim_end_matches(']').parse().ok())
+                .unwrap_or(0);
+            let mut seen = 0;
+            for (k, l) in self.source.lines().enumerate() {
+                let l = l.trim();
+                if l == format!("[{t}]") || l == format!("[[{t}]]") {
+                    if seen == index {
+                        start = k;
+                        break;
+                    }
+                    seen += 1;
+                }
+            }
+        }
+        for (k, l) in self.source.lines().enumerate().skip(start) {
+            let l = l.trim_start();
+            if let Some(rest) = l.strip_prefix(name) {
+                if rest.trim_start().starts_with('=') {
+                    return Some(k + 1);
+                }
+            }
+        }
+        None
+    }
+
+    /// A vector of exactly `dim` components, or an error naming the key.
+    pub fn vector(&self, key: &str, v: &[f64], dim: usize) -> Result<Vec<f64>, CaseError> {
+        if v.len() != dim {
+            return Err(self.err(
+                key,
+                format!(
+                    "has {} components {:?}; a {dim}D case needs {dim}",
+                    v.len(),
+                    v
+                ),
+            ));
+        }
+        if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+            return Err(self.err(key, format!("component {x} is not finite")));
+        }
+        Ok(v.to_vec())
+    }
+
+    /// A number that must be > 0 (or >= 0 with `allow_zero`).
+    pub fn positive(&self, key: &str, v: f64, allow_zero: bool) -> Result<f64, CaseError> {
+        let ok = v.is_finite() && (v > 0.0 || (allow_zero && v == 0.0));
+        if ok {
+            Ok(v)
+        } else {
+            Err(self.err(
+                key,
+                format!(
+                    "is {v}; it must be a finite number {}",
+                    if allow_zero { ">= 0" } else { "> 0" }
+                ),
+            ))
+        }
+    }
+
+    /// A path relative to the case file's folder.
+    pub fn resolve(&self, p: &str) -> std::path::PathBuf {
+        let pb = Path::new(p);
+        if pb.is_absolute() {
+            pb.to_path_buf()
+        } else {
+            self.dir.join(pb)
+        }
+    }
+}

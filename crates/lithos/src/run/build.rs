@@ -1,0 +1,676 @@
+//! From a case file to a `World`: particles, motions, bonds, walls, initial fields.
+
+use crate::dem::contact::{BondLaw, ContactLaw};
+use crate::dem::grid::Domain;
+use crate::dem::particles::Motion;
+use crate::dem::walls::Wall;
+use crate::io::case::{CaseError, CaseFile, ParticleSource};
+use crate::io::expr::Expr;
+use crate::math::{Dim, Vector};
+use crate::world::{Damping, TimeStepChoice, World};
+use rand::{RngExt, SeedableRng};
+
+/// Default fraction of the guaranteed critical step.
+pub const DEFAULT_TIME_STEP_FACTOR: f64 = 0.8;
+
+/// Builds the world of a case and tells how to choose its time step.
+pub fn build_world<D: Dim>(cf: &CaseFile) -> Result<(World<D>, TimeStepChoice), CaseError> {
+    let c = &cf.case;
+    let d = D::D;
+    let contact = match &c.contact {
+        Some(s) => ContactLaw {
+            kn: cf.positive("contact.kn", s.kn, false)?,
+            kt: cf.positive("contact.kt", s.kt, true)?,
+            friction: cf.positive("contact.friction", s.friction, true)?,
+        },
+        None => {
+            return Err(cf.err(
+                "contact",
+                "is missing: give [contact] kn, kt (stiffnesses) and friction",
+            ))
+        }
+    };
+    let mut w = World::<D>::new(contact);
+    if let Some(g) = &c.gravity {
+        w.gravity = D::v_from(&cf.vector("gravity", g, d)?);
+    }
+    w.damping = Damping {
+        alpha_t: unit_interval(cf, "damping.alpha_t", c.damping.alpha_t)?,
+        alpha_r: unit_interval(cf, "damping.alpha_r", c.damping.alpha_r)?,
+    };
+    if let Some(dom) = &c.domain {
+        let mut domain = Domain::default();
+        if dom.periodic.len() != d {
+            return Err(cf.err(
+                "domain.periodic",
+                format!("has {} entries; a {d}D case needs {d}", dom.periodic.len()),
+            ));
+        }
+        let lo = cf.vector("domain.min", &dom.min, d)?;
+        let hi = cf.vector("domain.max", &dom.max, d)?;
+        for k in 0..d {
+            domain.periodic[k] = dom.periodic[k];
+            domain.lo[k] = lo[k];
+            domain.hi[k] = hi[k];
+            if hi[k] <= lo[k] {
+                return Err(cf.err("domain.max", "must exceed domain.min in every component"));
+            }
+        }
+        w.domain = domain;
+    }
+    if c.particles.is_empty() {
+        return Err(cf.err(
+            "particles",
+            "no [[particles]] given: add at least one source (kind = list, lattice, random or file)",
+        ));
+    }
+    for (k, src) in c.particles.iter().enumerate() {
+        add_source(cf, &mut w, src, k)?;
+    }
+    for (k, reg) in c.prescribed.iter().enumerate() {
+        let key = format!("prescribed[{k}]");
+        let lo = cf.vector(&format!("{key}.min"), &reg.min, d)?;
+        let hi = cf.vector(&format!("{key}.max"), &reg.max, d)?;
+        let motion = parse_motion(cf, &format!("{key}.motion"), &reg.motion)?;
+        let v = opt_vec::<D>(cf, &format!("{key}.velocity"), &reg.velocity, d)?;
+        let om = opt_ang::<D>(
+            cf,
+            &format!("{key}.angular_velocity"),
+            &reg.angular_velocity,
+        )?;
+        let mut hit = 0;
+        for p in 0..w.particles.len() {
+            let x = w.particles.x[p].to3();
+            if (0..d).all(|q| x[q] >= lo[q] && x[q] <= hi[q]) {
+                set_motion(&mut w, p, motion, v, om, reg.ramp_time.unwrap_or(0.0));
+                hit += 1;
+            }
+        }
+        if hit == 0 {
+            return Err(cf.err(&format!("{key}.min"), "the box holds no particle centre"));
+        }
+    }
+    if let Some(b) = &c.bonds {
+        let law = BondLaw {
+            kn: cf.positive("bonds.kn", b.kn, false)?,
+            kt: cf.positive("bonds.kt", b.kt, true)?,
+            strength_normal: cf.positive("bonds.strength_normal", b.strength_normal, true)?,
+            strength_tangential: cf.positive(
+                "bonds.strength_tangential",
+                b.strength_tangential,
+                true,
+            )?,
+            unbreakable: b.unbreakable,
+        };
+        if let Some(file) = &b.file {
+            read_bond_file(cf, &mut w, file, law)?;
+        } else {
+            match (b.gap, b.gap_absolute) {
+                (Some(_), Some(_)) => {
+                    return Err(cf.err("bonds.gap", "give either gap or gap_absolute, not both"))
+                }
+                (_, Some(g)) => {
+                    w.create_bonds(cf.positive("bonds.gap_absolute", g, true)?, true, law);
+                }
+                (g, None) => {
+                    w.create_bonds(
+                        cf.positive("bonds.gap", g.unwrap_or(0.0), true)?,
+                        false,
+                        law,
+                    );
+                }
+            };
+        }
+    }
+    for (k, ws) in c.walls.iter().enumerate() {
+        let key = format!("walls[{k}]");
+        let point = D::v_from(&cf.vector(&format!("{key}.point"), &ws.point, d)?);
+        let normal = D::v_from(&cf.vector(&format!("{key}.normal"), &ws.normal, d)?);
+        if normal.norm() == 0.0 {
+            return Err(cf.err(&format!("{key}.normal"), "is the zero vector"));
+        }
+        let law = ContactLaw {
+            kn: cf.positive(&format!("{key}.kn"), ws.kn.unwrap_or(contact.kn), false)?,
+            kt: cf.positive(&format!("{key}.kt"), ws.kt.unwrap_or(contact.kt), true)?,
+            friction: cf.positive(
+                &format!("{key}.friction"),
+                ws.friction.unwrap_or(contact.friction),
+                true,
+            )?,
+        };
+        let name = ws.name.clone().unwrap_or_else(|| format!("wall{k}"));
+        let mut wall = Wall::new(&name, point, normal, law);
+        if let Some(v) = opt_vec::<D>(cf, &format!("{key}.velocity"), &ws.velocity, d)? {
+            wall.velocity = v;
+        }
+        wall.ramp = cf.positive(
+            &format!("{key}.ramp_time"),
+            ws.ramp_time.unwrap_or(0.0),
+            true,
+        )?;
+        w.walls.push(wall);
+    }
+    if let Some(init) = &c.initial {
+        apply_initial_fields(cf, &mut w, init)?;
+    }
+    if let Some(s) = c.time.skin {
+        w.skin = cf.positive("time.skin", s, false)?;
+    }
+    w.force_time_step = c.time.force_time_step;
+    let choice = match (c.time.time_step, c.time.time_step_factor) {
+        (Some(_), Some(_)) => {
+            return Err(cf.err(
+                "time.time_step",
+                "give either time_step or time_step_factor, not both",
+            ))
+        }
+        (Some(dt), None) => TimeStepChoice::Fixed(cf.positive("time.time_step", dt, false)?),
+        (None, f) => TimeStepChoice::Factor(cf.positive(
+            "time.time_step_factor",
+            f.unwrap_or(DEFAULT_TIME_STEP_FACTOR),
+            false,
+        )?),
+    };
+    Ok((w, choice))
+}
+
+fn unit_interval(cf: &CaseFile, key: &str, v: f64) -> Result<f64, CaseError> {
+    if (0.0..1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(cf.err(key, format!("is {v}; allowed is 0 <= value < 1")))
+    }
+}
+
+fn parse_motion(cf: &CaseFile, key: &str, s: &str) -> Result<Motion, CaseError> {
+    match s {
+        "free" => Ok(Motion::Free),
+        "fixed" => Ok(Motion::Fixed),
+        "prescribed" => Ok(Motion::Prescribed),
+        other => Err(cf.err(
+            key,
+            format!("is \"{other}\"; allowed are \"free\", \"fixed\", \"prescribed\""),
+        )),
+    }
+}
+
+fn opt_vec<D: Dim>(
+    cf: &CaseFile,
+    key: &str,
+    v: &Option<Vec<f64>>,
+    d: usize,
+) -> Result<Option<D::V>, CaseError> {
+    v.as_ref()
+        .map(|v| cf.vector(key, v, d).map(|v| D::v_from(&v)))
+        .transpose()
+}
+
+fn opt_ang<D: Dim>(
+    cf: &CaseFile,
+    key: &str,
+    v: &Option<Vec<f64>>,
+) -> Result<Option<D::A>, CaseError> {
+    v.as_ref()
+        .map(|v| cf.vector(key, v, D::DR).map(|v| D::a_from(&v)))
+        .transpose()
+}
+
+fn set_motion<D: Dim>(
+    w: &mut World<D>,
+    p: usize,
+    motion: Motion,
+    v: Option<D::V>,
+    om: Option<D::A>,
+    ramp: f64,
+) {
+    let ps = &mut w.particles;
+    ps.motion[p] = motion;
+    if motion == Motion::Prescribed {
+        ps.presc_v[p] = v.unwrap_or_default();
+        ps.presc_w[p] = om.unwrap_or_default();
+        ps.presc_ramp[p] = ramp;
+    }
+}
+
+fn add_source<D: Dim>(
+    cf: &CaseFile,
+    w: &mut World<D>,
+    src: &ParticleSource,
+    index: usize,
+) -> Result<(), CaseError> {
+    let d = D::D;
+    let key = format!("particles[{index}]");
+    let k = |s: &str| format!("{key}.{s}");
+    let rho = cf.positive(&k("density"), src.density, false)?;
+    let sphere = cf.case.sphere_inertia_2d;
+    let start = w.particles.len();
+    let need = |v: Option<f64>, name: &str| -> Result<f64, CaseError> {
+        match v {
+            Some(x) => cf.positive(&k(name), x, false),
+            None => Err(cf.err(&k(name), format!("is required for kind = \"{}\"", src.kind))),
+        }
+    };
+    let boxed = |name: &str, v: &Option<Vec<f64>>| -> Result<Vec<f64>, CaseError> {
+        match v {
+            Some(v) => cf.vector(&k(name), v, d),
+            None => Err(cf.err(&k(name), format!("is required for kind = \"{}\"", src.kind))),
+        }
+    };
+    let mut fixed_flags: Vec<bool> = vec![];
+    match src.kind.as_str() {
+        "list" => {
+            let pos = src
+                .positions
+                .as_ref()
+                .ok_or_else(|| cf.err(&k("positions"), "is required for kind = \"list\""))?;
+            for (q, x) in pos.iter().enumerate() {
+                let x = cf.vector(&format!("{key}.positions[{q}]"), x, d)?;
+                let r = match (&src.radii, src.radius) {
+                    (Some(rs), _) => {
+                        let r = *rs.get(q).ok_or_else(|| {
+                            cf.err(
+                                &k("radii"),
+                                format!("has {} entries for {} positions", rs.len(), pos.len()),
+                            )
+                        })?;
+                        cf.positive(&k("radii"), r, false)?
+                    }
+                    (None, r) => need(r, "radius")?,
+                };
+                w.particles.push(D::v_from(&x), r, rho, sphere);
+            }
+        }
+        "lattice" => {
+            let r = need(src.radius, "radius")?;
+            let lo = boxed("min", &src.min)?;
+            let hi = boxed("max", &src.max)?;
+            let kind = src
+                .lattice
+                .as_deref()
+                .unwrap_or(if d == 2 { "hexagonal" } else { "fcc" });
+            let pts = lattice_points(&lo, &hi, r, kind, d).ok_or_else(|| {
+                cf.err(
+                    &k("lattice"),
+                    format!(
+                        "is \"{kind}\"; allowed are {}",
+                        if d == 2 {
+                            "\"hexagonal\", \"square\""
+                        } else {
+                            "\"cubic\", \"fcc\""
+                        }
+                    ),
+                )
+            })?;
+            if pts.is_empty() {
+                return Err(cf.err(&k("max"), "the box is too small to hold one particle"));
+            }
+            for x in pts {
+                w.particles.push(D::v_from(&x[..d]), r, rho, sphere);
+            }
+        }
+        "random" => {
+            let lo = boxed("min", &src.min)?;
+            let hi = boxed("max", &src.max)?;
+            let rmin = need(src.radius_min.or(src.radius), "radius_min")?;
+            let rmax = need(src.radius_max.or(src.radius), "radius_max")?;
+            if rmax < rmin {
+                return Err(cf.err(&k("radius_max"), "is smaller than radius_min"));
+            }
+            let count = src
+                .count
+                .ok_or_else(|| cf.err(&k("count"), "is required for kind = \"random\""))?;
+            let pts = random_placement(&lo, &hi, rmin, rmax, count, d, cf.case.seed ^ index as u64)
+                .map_err(|placed| {
+                    cf.err(
+                        &k("count"),
+                        format!(
+                            "is {count}, but only {placed} non-overlapping particles fit by random placement; lower count or enlarge the box"
+                        ),
+                    )
+                })?;
+            for (x, r) in pts {
+                w.particles.push(D::v_from(&x[..d]), r, rho, sphere);
+            }
+        }
+        "file" => {
+            let path = src
+                .path
+                .as_ref()
+                .ok_or_else(|| cf.err(&k("path"), "is required for kind = \"file\""))?;
+            let full = cf.resolve(path);
+            let text = std::fs::read_to_string(&full)
+                .map_err(|e| cf.err(&k("path"), format!("cannot read {}: {e}", full.display())))?;
+            for (ln, line) in text.lines().enumerate() {
+                let line = line.trim();
+                if line.is_empty() || line.starts_with('#') {
+                    continue;
+                }
+                let nums: Result<Vec<f64>, _> =
+                    line.split_whitespace().map(|s| s.parse::<f64>()).collect();
+                let nums = nums.ok().filter(|v| v.len() >= 4).ok_or_else(|| {
+                    cf.err(
+                        &k("path"),
+                        format!(
+                            "{}:{}: expected `x y z r [fixed]`, found \"{line}\"",
+                            full.display(),
+                            ln + 1
+                        ),
+                    )
+                })?;
+                if nums[3] <= 0.0 || nums.iter().any(|x| !x.is_finite()) {
+                    return Err(cf.err(
+                        &k("path"),
+                        format!(
+                            "{}:{}: radius must be > 0 and numbers finite",
+                            full.display(),
+                            ln + 1
+                        ),
+                    ));
+                }
+                w.particles
+                    .push(D::v_from(&nums[..d]), nums[3], rho, sphere);
+                fixed_flags.push(nums.get(4).is_some_and(|f| *f != 0.0));
+            }
+        }
+        other => {
+            return Err(cf.err(
+                &k("kind"),
+                format!("is \"{other}\"; allowed are \"list\", \"lattice\", \"random\", \"file\""),
+            ))
+        }
+    }
+    let motion = parse_motion(cf, &k("motion"), src.motion.as_deref().unwrap_or("free"))?;
+    let v = opt_vec::<D>(cf, &k("velocity"), &src.velocity, d)?;
+    let om = opt_ang::<D>(cf, &k("angular_velocity"), &src.angular_velocity)?;
+    for p in start..w.particles.len() {
+        if motion != Motion::Free {
+            set_motion(w, p, motion, v, om, src.ramp_time.unwrap_or(0.0));
+        } else {
+            if let Some(v) = v {
+                w.particles.v[p] = v;
+            }
+            if let Some(om) = om {
+                w.particles.w[p] = om;
+            }
+        }
+        if fixed_flags.get(p - start).copied().unwrap_or(false) {
+            w.particles.motion[p] = Motion::Fixed;
+        }
+    }
+    Ok(())
+}
+
+/// Centres of a regular lattice of particles of radius r inside the box [lo, hi].
+pub fn lattice_points(
+    lo: &[f64],
+    hi: &[f64],
+    r: f64,
+    kind: &str,
+    d: usize,
+) -> Option<Vec<[f64; 3]>> {
+    let mut out = vec![];
+    let inside = |p: &[f64; 3]| {
+        (0..d).all(|k| p[k] >= lo[k] + r - 1e-12 * r && p[k] <= hi[k] - r + 1e-12 * r)
+    };
+    match (d, kind) {
+        (2, "hexagonal") => {
+            let dy = r * 3f64.sqrt();
+            let mut row = 0;
+            loop {
+                let y = lo[1] + r + row as f64 * dy;
+                if y > hi[1] - r + 1e-12 * r {
+                    break;
+                }
+                let mut x = lo[0] + r + if row % 2 == 1 { r } else { 0.0 };
+                while x <= hi[0] - r + 1e-12 * r {
+                    out.push([x, y, 0.0]);
+                    x += 2.0 * r;
+                }
+                row += 1;
+            }
+        }
+        (2, "square") | (3, "cubic") => {
+            let n: Vec<usize> = (0..d)
+                .map(|k| (((hi[k] - lo[k]) / (2.0 * r)) + 1e-9).floor() as usize)
+                .collect();
+            let nz = if d == 3 { n[2] } else { 1 };
+            for c in 0..nz {
+                for b in 0..n[1] {
+                    for a in 0..n[0] {
+                        let z = if d == 3 {
+                            lo[2] + r + 2.0 * r * c as f64
+                        } else {
+                            0.0
+                        };
+                        out.push([
+                            lo[0] + r + 2.0 * r * a as f64,
+                            lo[1] + r + 2.0 * r * b as f64,
+                            z,
+                        ]);
+                    }
+                }
+            }
+        }
+        (3, "fcc") => {
+            let a = 2.0 * 2f64.sqrt() * r;
+            let basis = [
+                [0.0, 0.0, 0.0],
+                [0.5, 0.5, 0.0],
+                [0.5, 0.0, 0.5],
+                [0.0, 0.5, 0.5],
+            ];
+            let n: Vec<usize> = (0..3)
+                .map(|k| ((hi[k] - lo[k]) / a).ceil() as usize + 1)
+                .collect();
+            for c in 0..n[2] {
+                for b in 0..n[1] {
+                    for aa in 0..n[0] {
+                        for bs in &basis {
+                            let p = [
+                                lo[0] + r + a * (aa as f64 + bs[0]),
+                                lo[1] + r + a * (b as f64 + bs[1]),
+                                lo[2] + r + a * (c as f64 + bs[2]),
+                            ];
+                            if inside(&p) {
+                                out.push(p);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        _ => return None,
+    }
+    Some(out)
+}
+
+/// Random sequential placement of `count` non-overlapping particles, radii uniform in
+/// [rmin, rmax], wholly inside the box. Deterministic for a seed; a cell grid keeps each
+/// overlap test local. Err(placed) when it cannot place them all.
+pub fn random_placement(
+    lo: &[f64],
+    hi: &[f64],
+    rmin: f64,
+    rmax: f64,
+    count: usize,
+    d: usize,
+    seed: u64,
+) -> Result<Vec<([f64; 3], f64)>, usize> {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    let cs = 2.0 * rmax;
+    let n: Vec<usize> = (0..3)
+        .map(|k| {
+            if k < d {
+                (((hi[k] - lo[k]) / cs).ceil() as usize).max(1)
+            } else {
+                1
+            }
+        })
+        .collect();
+    let mut cells: Vec<Vec<usize>> = vec![vec![]; n[0] * n[1] * n[2]];
+    let cell = |p: &[f64; 3]| -> [usize; 3] {
+        let mut c = [0; 3];
+        for k in 0..d {
+            c[k] = (((p[k] - lo[k]) / cs).floor().max(0.0) as usize).min(n[k] - 1);
+        }
+        c
+    };
+    let mut out: Vec<([f64; 3], f64)> = Vec::with_capacity(count);
+    let mut attempts = 0usize;
+    let max_attempts = 1000 * count.max(1);
+    while out.len() < count {
+        attempts += 1;
+        if attempts > max_attempts {
+            return Err(out.len());
+        }
+        let r = if rmax > rmin {
+            rng.random_range(rmin..rmax)
+        } else {
+            rmin
+        };
+        let mut p = [0.0; 3];
+        for k in 0..d {
+            if hi[k] - lo[k] < 2.0 * r {
+                return Err(out.len());
+            }
+            p[k] = rng.random_range(lo[k] + r..hi[k] - r);
+        }
+        let c = cell(&p);
+        let mut ok = true;
+        let span = |k: usize| if k < d { 1i64 } else { 0 };
+        'search: for dz in -span(2)..=span(2) {
+            for dy in -span(1)..=span(1) {
+                for dx in -span(0)..=span(0) {
+                    let q = [c[0] as i64 + dx, c[1] as i64 + dy, c[2] as i64 + dz];
+                    if (0..3).any(|k| q[k] < 0 || q[k] >= n[k] as i64) {
+                        continue;
+                    }
+                    let idx = q[0] as usize + n[0] * (q[1] as usize + n[1] * q[2] as usize);
+                    for &o in &cells[idx] {
+                        let (x, ro) = out[o];
+                        let dist2: f64 = (0..d).map(|k| (x[k] - p[k]).powi(2)).sum();
+                        if dist2 < (r + ro) * (r + ro) {
+                            ok = false;
+                            break 'search;
+                        }
+                    }
+                }
+            }
+        }
+        if ok {
+            cells[c[0] + n[0] * (c[1] + n[1] * c[2])].push(out.len());
+            out.push((p, r));
+        }
+    }
+    Ok(out)
+}
+
+fn read_bond_file<D: Dim>(
+    cf: &CaseFile,
+    w: &mut World<D>,
+    file: &str,
+    law: BondLaw,
+) -> Result<(), CaseError> {
+    let full = cf.resolve(file);
+    let text = std::fs::read_to_string(&full)
+        .map_err(|e| cf.err("bonds.file", format!("cannot read {}: {e}", full.display())))?;
+    let n = w.particles.len();
+    for (ln, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let f: Vec<&str> = line.split_whitespace().collect();
+        let parsed = (f.len() >= 3).then(|| {
+            (
+                f[0].parse::<usize>(),
+                f[1].parse::<usize>(),
+                f[2].parse::<f64>(),
+            )
+        });
+        match parsed {
+            Some((Ok(i), Ok(j), Ok(l))) if i < n && j < n && i != j && l > 0.0 => {
+                w.add_bond(i, j, l, law)
+            }
+            _ => {
+                return Err(cf.err(
+                    "bonds.file",
+                    format!(
+                        "{}:{}: expected `i j rest_length` with 0 <= i != j < {n} and rest_length > 0, found \"{line}\"",
+                        full.display(),
+                        ln + 1
+                    ),
+                ))
+            }
+        }
+    }
+    Ok(())
+}
+
+fn apply_initial_fields<D: Dim>(
+    cf: &CaseFile,
+    w: &mut World<D>,
+    init: &crate::io::case::InitialSection,
+) -> Result<(), CaseError> {
+    let d = D::D;
+    let parse =
+        |key: &str, v: &Option<Vec<String>>, n: usize| -> Result<Option<Vec<Expr>>, CaseError> {
+            match v {
+                None => Ok(None),
+                Some(list) => {
+                    if list.len() != n {
+                        return Err(cf.err(
+                            key,
+                            format!("has {} expressions; this case needs {n}", list.len()),
+                        ));
+                    }
+                    list.iter()
+                        .map(|s| Expr::parse(s, &cf.case.constants).map_err(|e| cf.err(key, e)))
+                        .collect::<Result<Vec<_>, _>>()
+                        .map(Some)
+                }
+            }
+        };
+    let vel = parse("initial.velocity", &init.velocity, d)?;
+    let disp = parse("initial.displacement", &init.displacement, d)?;
+    let omega = parse("initial.angular_velocity", &init.angular_velocity, D::DR)?;
+    let lo = init
+        .support_min
+        .as_ref()
+        .map(|v| cf.vector("initial.support_min", v, d))
+        .transpose()?;
+    let hi = init
+        .support_max
+        .as_ref()
+        .map(|v| cf.vector("initial.support_max", v, d))
+        .transpose()?;
+    let eval = |key: &str, es: &[Expr], x: [f64; 3]| -> Result<Vec<f64>, CaseError> {
+        es.iter()
+            .map(|e| e.eval(x, 0.0).map_err(|m| cf.err(key, m)))
+            .collect()
+    };
+    for p in 0..w.particles.len() {
+        if w.particles.motion[p] != Motion::Free {
+            continue;
+        }
+        let x = w.particles.x_ref[p].to3();
+        let inside = (0..d).all(|k| {
+            lo.as_ref().is_none_or(|l| x[k] >= l[k]) && hi.as_ref().is_none_or(|h| x[k] <= h[k])
+        });
+        if !inside {
+            continue;
+        }
+        if let Some(es) = &vel {
+            w.particles.v[p] = D::v_from(&eval("initial.velocity", es, x)?);
+        }
+        if let Some(es) = &omega {
+            w.particles.w[p] = D::a_from(&eval("initial.angular_velocity", es, x)?);
+        }
+        if let Some(es) = &disp {
+            // bonds stay referenced to the undisplaced positions: the field carries strain
+            let u = D::v_from(&eval("initial.displacement", es, x)?);
+            w.particles.x[p] += u;
+        }
+    }
+    Ok(())
+}

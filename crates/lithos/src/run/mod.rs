@@ -1,0 +1,271 @@
+//! Running a case file: `lithos run CASE --out DIR` lands here, whatever the job.
+
+pub mod build;
+pub mod output;
+
+use crate::io::case::{CaseError, CaseFile};
+use crate::math::{Dim, Vector, D2, D3};
+use crate::world::{SimError, TimeStepChoice, World};
+use output::Output;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Where a run stands, for progress displays.
+#[derive(Clone, Copy, Debug)]
+pub struct Progress {
+    pub step: u64,
+    pub total_steps: u64,
+    pub time: f64,
+    pub steps_per_s: f64,
+    pub eta_s: f64,
+}
+
+pub struct RunOptions<'a> {
+    pub out_dir: PathBuf,
+    /// Called a few times a second.
+    pub progress: Option<&'a (dyn Fn(&Progress) + Sync)>,
+    /// Set (e.g. by Ctrl-C) to stop cleanly after the current step, outputs written.
+    pub interrupt: Arc<AtomicBool>,
+}
+
+#[derive(Debug)]
+pub enum RunError {
+    /// Wrong input: exit code 2.
+    Case(CaseError),
+    /// The run went unstable: exit code 3; the outputs up to the last good state are kept.
+    Sim(SimError),
+    /// Writing outputs failed: exit code 1.
+    Io(std::io::Error),
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunError::Case(e) => write!(f, "{e}"),
+            RunError::Sim(e) => write!(f, "{e}"),
+            RunError::Io(e) => write!(f, "cannot write outputs: {e}"),
+        }
+    }
+}
+
+impl RunError {
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            RunError::Case(_) => 2,
+            RunError::Sim(_) => 3,
+            RunError::Io(_) => 1,
+        }
+    }
+}
+
+impl From<CaseError> for RunError {
+    fn from(e: CaseError) -> Self {
+        RunError::Case(e)
+    }
+}
+impl From<std::io::Error> for RunError {
+    fn from(e: std::io::Error) -> Self {
+        RunError::Io(e)
+    }
+}
+
+/// Reads and runs a case file; returns its summary (also written to summary.json).
+pub fn run_case_file(path: &Path, opts: &RunOptions) -> Result<Value, RunError> {
+    let cf = CaseFile::read(path)?;
+    match cf.case.job.as_str() {
+        "simulation" => {}
+        other => {
+            return Err(cf
+                .err("job", format!("is \"{other}\"; allowed is \"simulation\""))
+                .into())
+        }
+    }
+    match cf.case.dimension {
+        2 => run_particles::<D2>(&cf, opts),
+        3 => run_particles::<D3>(&cf, opts),
+        d => Err(cf
+            .err("dimension", format!("is {d}; allowed are 2 and 3"))
+            .into()),
+    }
+}
+
+fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunError> {
+    let wall_clock = Instant::now();
+    let (mut world, choice) = build::build_world::<D>(cf)?;
+    let bonds_initial = world.bonds.len();
+    if let Err(e) = world.initialize(choice) {
+        let key = match choice {
+            TimeStepChoice::Fixed(_) => "time.time_step",
+            TimeStepChoice::Factor(_) => "time.time_step_factor",
+        };
+        return Err(cf.err(key, e.to_string()).into());
+    }
+    let t = &cf.case.time;
+    let total_steps = match (t.steps, t.duration) {
+        (Some(_), Some(_)) => {
+            return Err(cf
+                .err("time.steps", "give either steps or duration, not both")
+                .into())
+        }
+        (Some(n), None) => n,
+        (None, Some(d)) => (cf.positive("time.duration", d, false)? / world.dt).ceil() as u64,
+        (None, None) => {
+            return Err(cf
+                .err("time", "give the run's length: duration (s) or steps")
+                .into())
+        }
+    };
+    let o = &cf.case.output;
+    let mut out = Output::new(&opts.out_dir, &world, o.bonds)?;
+    let snap_every = total_steps
+        .checked_div(o.snapshots)
+        .map_or(u64::MAX, |k| k.max(1));
+    let hist_every = (total_steps / o.history_rows.max(1)).max(1);
+    out.snapshot(&world)?;
+    let stop_after = cf.case.stop.bonds_broken;
+    let mut stop_time: Option<f64> = None;
+    let mut status = "completed";
+    let mut failure: Option<SimError> = None;
+    let mut max_balance_error: f64 = 0.0;
+    let loop_start = Instant::now();
+    let mut last_report = Instant::now();
+    while world.steps < total_steps {
+        if let Err(e) = world.step() {
+            status = "unstable";
+            failure = Some(e);
+            break;
+        }
+        max_balance_error = max_balance_error.max(world.energy.balance_error());
+        if world.steps % hist_every == 0 || world.steps == 1 {
+            out.record_history(&world);
+        }
+        if world.steps % snap_every == 0 && world.steps < total_steps {
+            out.snapshot(&world)?;
+            out.write_history()?;
+            out.write_breaks(&world)?;
+        }
+        if let Some(n) = stop_after {
+            if stop_time.is_none() && world.breaks.len() >= n {
+                stop_time = Some(world.time + cf.case.stop.delay);
+            }
+            if stop_time.is_some_and(|ts| world.time >= ts) {
+                status = "stopped";
+                break;
+            }
+        }
+        if opts.interrupt.load(Ordering::Relaxed) {
+            status = "interrupted";
+            break;
+        }
+        if let Some(cb) = opts.progress {
+            if last_report.elapsed().as_secs_f64() > 0.2 {
+                last_report = Instant::now();
+                let sps = world.steps as f64 / loop_start.elapsed().as_secs_f64().max(1e-9);
+                cb(&Progress {
+                    step: world.steps,
+                    total_steps,
+                    time: world.time,
+                    steps_per_s: sps,
+                    eta_s: (total_steps - world.steps) as f64 / sps.max(1e-9),
+                });
+            }
+        }
+    }
+    let loop_time = loop_start.elapsed().as_secs_f64();
+    if failure.is_none() {
+        out.record_history(&world);
+        out.snapshot(&world)?;
+    }
+    out.write_history()?;
+    out.write_breaks(&world)?;
+    let summary = summary(
+        &world,
+        bonds_initial,
+        loop_time,
+        wall_clock.elapsed().as_secs_f64(),
+        max_balance_error,
+        status,
+        failure.as_ref(),
+        cf,
+    );
+    crate::io::atomic_write(
+        &opts.out_dir.join("summary.json"),
+        serde_json::to_string_pretty(&summary)
+            .unwrap_or_default()
+            .as_bytes(),
+    )?;
+    match failure {
+        Some(e) => Err(RunError::Sim(e)),
+        None => Ok(summary),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn summary<D: Dim>(
+    w: &World<D>,
+    bonds_initial: usize,
+    loop_time: f64,
+    wall_time: f64,
+    max_balance_error: f64,
+    status: &str,
+    failure: Option<&SimError>,
+    cf: &CaseFile,
+) -> Value {
+    let e = &w.energy.level;
+    let walls: Vec<Value> = w
+        .walls
+        .iter()
+        .map(|wall| {
+            json!({
+                "name": wall.name,
+                "force_n": (-wall.force_on_particles).to3()[..D::D].to_vec(),
+                "displacement_m": wall.displacement.to3()[..D::D].to_vec(),
+            })
+        })
+        .collect();
+    let n = w.particles.len();
+    let finite = |x: f64| if x.is_finite() { json!(x) } else { Value::Null };
+    json!({
+        "title": cf.case.title.clone().unwrap_or_default(),
+        "job": "simulation",
+        "status": status,
+        "message": failure.map(|f| f.to_string()).unwrap_or_default(),
+        "dimension": D::D,
+        "particles": n,
+        "steps": w.steps,
+        "simulated_time_s": w.time,
+        "time_step_s": w.dt,
+        "critical_time_step_s": finite(w.critical_time_step_min),
+        "bonds_initial": bonds_initial,
+        "bonds_broken": w.breaks.len(),
+        "first_break_time_s": w.breaks.first().map(|b| b.time),
+        "wall_time_s": wall_time,
+        "loop_time_s": loop_time,
+        "particle_steps_per_s": if loop_time > 0.0 { (n as f64 * w.steps as f64) / loop_time } else { 0.0 },
+        "threads": rayon::current_num_threads(),
+        "neighbour_rebuilds": w.timers.rebuilds,
+        "energy_balance_error": w.energy.balance_error(),
+        "energy_balance_error_max": max_balance_error,
+        "energy_j": {
+            "kinetic_translational": e.kinetic_translational,
+            "kinetic_rotational": e.kinetic_rotational,
+            "bond_elastic": e.bond_elastic,
+            "contact_elastic": e.contact_elastic,
+            "work_body_forces": e.work_body_forces,
+            "work_walls": e.work_walls,
+            "work_prescribed": e.work_prescribed,
+            "dissipated_damping": e.dissipated_damping,
+            "dissipated_friction": e.dissipated_friction,
+            "released_breakage": e.released_breakage,
+        },
+        "walls": walls,
+        "stage_time_s": {
+            "neighbours": w.timers.neighbours.as_secs_f64(),
+            "forces": w.timers.forces.as_secs_f64(),
+            "integrate": w.timers.integrate.as_secs_f64(),
+        },
+    })
+}

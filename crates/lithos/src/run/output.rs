@@ -1,0 +1,239 @@
+//! What a particle run leaves in its output folder: VTU snapshots and .pvd series,
+//! history.csv, bond_breaks.csv, summary.json.
+
+use crate::dem::contact::{bond_state, PairEvent, PairGeometry};
+use crate::dem::particles::Motion;
+use crate::io::vtu::{write_pvd, write_vtu, ArrayValues, DataArray, Grid, VTK_LINE, VTK_VERTEX};
+use crate::io::{atomic_write, write_csv};
+use crate::math::{Dim, Vector};
+use crate::world::World;
+use std::io;
+use std::path::{Path, PathBuf};
+
+pub struct Output {
+    pub dir: PathBuf,
+    pub write_bonds: bool,
+    particles_pvd: Vec<(f64, String)>,
+    bonds_pvd: Vec<(f64, String)>,
+    pub history_header: Vec<String>,
+    pub history: Vec<Vec<f64>>,
+    snapshot: usize,
+}
+
+impl Output {
+    pub fn new<D: Dim>(dir: &Path, world: &World<D>, write_bonds: bool) -> io::Result<Self> {
+        std::fs::create_dir_all(dir.join("vtk"))?;
+        let mut h: Vec<String> = [
+            "time",
+            "step",
+            "kinetic_translational",
+            "kinetic_rotational",
+            "bond_elastic",
+            "contact_elastic",
+            "work_body_forces",
+            "work_walls",
+            "work_prescribed",
+            "dissipated_damping",
+            "dissipated_friction",
+            "released_breakage",
+            "energy_balance_error",
+            "bonds_broken",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        let comps = ["x", "y", "z"];
+        for w in &world.walls {
+            for c in comps.iter().take(D::D) {
+                h.push(format!("wall_{}_force_{c}", w.name));
+            }
+            for c in comps.iter().take(D::D) {
+                h.push(format!("wall_{}_displacement_{c}", w.name));
+            }
+        }
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            write_bonds: write_bonds && !world.bonds.is_empty(),
+            particles_pvd: vec![],
+            bonds_pvd: vec![],
+            history_header: h,
+            history: vec![],
+            snapshot: 0,
+        })
+    }
+
+    /// A history row for the energy level just completed (time t^n = time - dt).
+    pub fn record_history<D: Dim>(&mut self, w: &World<D>) {
+        let e = &w.energy.level;
+        let t_level = if w.steps > 0 { w.time - w.dt } else { w.time };
+        let mut row = vec![
+            t_level,
+            w.steps.saturating_sub(1) as f64,
+            e.kinetic_translational,
+            e.kinetic_rotational,
+            e.bond_elastic,
+            e.contact_elastic,
+            e.work_body_forces,
+            e.work_walls,
+            e.work_prescribed,
+            e.dissipated_damping,
+            e.dissipated_friction,
+            e.released_breakage,
+            w.energy.balance_error(),
+            w.breaks.len() as f64,
+        ];
+        for wall in &w.walls {
+            // force the particles exert on the wall (the reaction)
+            row.extend_from_slice(&(-wall.force_on_particles).to3()[..D::D]);
+            row.extend_from_slice(&wall.displacement.to3()[..D::D]);
+        }
+        self.history.push(row);
+    }
+
+    pub fn write_history(&self) -> io::Result<()> {
+        if self.history.is_empty() {
+            return Ok(());
+        }
+        write_csv(
+            &self.dir.join("history.csv"),
+            &self.history_header,
+            &self.history,
+        )
+    }
+
+    pub fn write_breaks<D: Dim>(&self, w: &World<D>) -> io::Result<()> {
+        if w.breaks.is_empty() {
+            return Ok(());
+        }
+        let comps = ["x", "y", "z"];
+        let mut s = String::from("time,step,id_i,id_j");
+        for c in comps.iter().take(D::D) {
+            s.push_str(&format!(",{c}"));
+        }
+        s.push_str(",mode,normal_force,tangential_force,released_energy\n");
+        for b in &w.breaks {
+            s.push_str(&format!(
+                "{:.10e},{},{},{}",
+                b.time, b.step, b.gid_i, b.gid_j
+            ));
+            for c in &b.position.to3()[..D::D] {
+                s.push_str(&format!(",{c:.10e}"));
+            }
+            let mode = if b.mode == PairEvent::BrokeTension {
+                "tension"
+            } else {
+                "shear"
+            };
+            s.push_str(&format!(
+                ",{mode},{:.10e},{:.10e},{:.10e}\n",
+                b.fn_tension, b.ft, b.released
+            ));
+        }
+        atomic_write(&self.dir.join("bond_breaks.csv"), s.as_bytes())
+    }
+
+    /// Writes a VTU snapshot of the particles (and bonds) and updates the .pvd series.
+    pub fn snapshot<D: Dim>(&mut self, w: &World<D>) -> io::Result<()> {
+        let p = &w.particles;
+        let n = p.len();
+        let mut points = Vec::with_capacity(3 * n);
+        let (mut vel, mut om, mut force, mut disp, mut rot) =
+            (Vec::with_capacity(3 * n), vec![], vec![], vec![], vec![]);
+        for k in 0..n {
+            points.extend_from_slice(&p.x[k].to3());
+            vel.extend_from_slice(&p.v[k].to3());
+            om.extend_from_slice(&p.w[k].to3());
+            force.extend_from_slice(&p.f[k].to3());
+            disp.extend_from_slice(&(p.x[k] - p.x_ref[k]).to3());
+            rot.extend_from_slice(&D::rot_to3(p.rot[k]));
+        }
+        let gid: Vec<i64> = p.gid.iter().map(|g| *g as i64).collect();
+        let motion: Vec<i64> = p
+            .motion
+            .iter()
+            .map(|m| match m {
+                Motion::Free => 0,
+                Motion::Fixed => 1,
+                Motion::Prescribed => 2,
+            })
+            .collect();
+        let conn: Vec<i64> = (0..n as i64).collect();
+        let offs: Vec<i64> = (1..=n as i64).collect();
+        let types = vec![VTK_VERTEX; n];
+        let name = format!("vtk/particles_{:06}.vtu", self.snapshot);
+        let grid = Grid {
+            points: &points,
+            connectivity: &conn,
+            offsets: &offs,
+            types: &types,
+            point_data: vec![
+                arr("radius", 1, ArrayValues::F64(&p.radius)),
+                arr("mass", 1, ArrayValues::F64(&p.mass)),
+                arr("velocity", 3, ArrayValues::F64(&vel)),
+                arr("angular_velocity", 3, ArrayValues::F64(&om)),
+                arr("contact_force", 3, ArrayValues::F64(&force)),
+                arr("displacement", 3, ArrayValues::F64(&disp)),
+                arr("rotation", 3, ArrayValues::F64(&rot)),
+                arr("id", 1, ArrayValues::I64(&gid)),
+                arr("motion", 1, ArrayValues::I64(&motion)),
+            ],
+            cell_data: vec![],
+        };
+        write_vtu(&self.dir.join(&name), &grid)?;
+        let t = w.time;
+        self.particles_pvd.push((t, name));
+        write_pvd(&self.dir.join("particles.pvd"), &self.particles_pvd)?;
+        if self.write_bonds {
+            let nb = w.bonds.len();
+            let (mut c2, mut o2, mut state, mut fnv, mut ftv) =
+                (Vec::with_capacity(2 * nb), vec![], vec![], vec![], vec![]);
+            for (k, b) in w.bonds.iter().enumerate() {
+                c2.push(b.i as i64);
+                c2.push(b.j as i64);
+                o2.push(2 * (k as i64 + 1));
+                state.push(b.intact as i64);
+                let (i, j) = (b.i as usize, b.j as usize);
+                if b.intact {
+                    let g = PairGeometry::<D>::new(
+                        w.domain.delta::<D>(p.x[i], p.x[j]),
+                        p.radius[i],
+                        p.radius[j],
+                    );
+                    let s = bond_state(b, &g, p.rot[i], p.rot[j]);
+                    fnv.push(s.fn_tension);
+                    ftv.push(b.law.kt * s.ut.norm());
+                } else {
+                    fnv.push(0.0);
+                    ftv.push(0.0);
+                }
+            }
+            let t2 = vec![VTK_LINE; nb];
+            let name = format!("vtk/bonds_{:06}.vtu", self.snapshot);
+            let grid = Grid {
+                points: &points,
+                connectivity: &c2,
+                offsets: &o2,
+                types: &t2,
+                point_data: vec![],
+                cell_data: vec![
+                    arr("intact", 1, ArrayValues::I64(&state)),
+                    arr("normal_force", 1, ArrayValues::F64(&fnv)),
+                    arr("tangential_force", 1, ArrayValues::F64(&ftv)),
+                ],
+            };
+            write_vtu(&self.dir.join(&name), &grid)?;
+            self.bonds_pvd.push((t, name));
+            write_pvd(&self.dir.join("bonds.pvd"), &self.bonds_pvd)?;
+        }
+        self.snapshot += 1;
+        Ok(())
+    }
+}
+
+fn arr<'a>(name: &'a str, components: usize, values: ArrayValues<'a>) -> DataArray<'a> {
+    DataArray {
+        name,
+        components,
+        values,
+    }
+}
