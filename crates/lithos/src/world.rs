@@ -240,6 +240,16 @@ impl<D: Dim> World<D> {
         self.timers.neighbours += t0.elapsed();
     }
 
+    /// Contact, bond and wall forces at the current positions into `particles.f` and
+    /// `particles.t`, without advancing any tangential history (the contact laws see dt = 0).
+    /// Needs a built neighbour list (`initialize` or `rebuild_neighbours`).
+    pub fn forces_at_rest(&mut self) {
+        let dt = self.dt;
+        self.dt = 0.0;
+        self.compute_contact_forces();
+        self.dt = dt;
+    }
+
     /// Prepares the run: neighbour list, critical step, the time step, and the start-up
     /// half-step velocity v^(-1/2) = v^0 - dt/2 a^0, so that the first step gives
     /// v^(1/2) = v^0 + dt/2 a^0.
@@ -269,11 +279,8 @@ impl<D: Dim> World<D> {
                 critical: crit,
             });
         }
-        // Forces at x^0 without advancing any history (dt = 0 in the contact laws).
+        self.forces_at_rest();
         let dt = self.dt;
-        self.dt = 0.0;
-        self.compute_contact_forces();
-        self.dt = dt;
         let g = self.gravity;
         let p = &mut self.particles;
         for k in 0..p.len() {

@@ -99,11 +99,9 @@ impl CellList {
         let mut ncell = [1usize; 3];
         let mut csk = [cs; 3];
         for k in 0..D::D {
-            if domain.periodic[k] {
+            let extent = if domain.periodic[k] {
                 lo[k] = domain.lo[k];
-                let l = domain.length(k);
-                ncell[k] = ((l / cs).floor() as usize).max(1);
-                csk[k] = l / ncell[k] as f64;
+                domain.length(k)
             } else {
                 let (mut a, mut b) = (f64::INFINITY, f64::NEG_INFINITY);
                 for p in x {
@@ -112,8 +110,20 @@ impl CellList {
                     b = b.max(c);
                 }
                 lo[k] = a;
-                ncell[k] = (((b - a) / cs).floor() as usize + 1).min(1 << 20);
-            }
+                b - a
+            };
+            // cells at least `cs` wide, so that neighbours are in adjacent cells
+            let nk = (extent / cs).floor();
+            ncell[k] = if nk.is_finite() && nk >= 1.0 { nk.min(1e9) as usize } else { 1 };
+            csk[k] = if ncell[k] > 1 { extent / ncell[k] as f64 } else { cs.max(extent) };
+        }
+        // A scattered (e.g. exploded) system would need more cells than particles: coarsen.
+        let limit = 64 * n + 4096;
+        while ncell[0] * ncell[1] * ncell[2] > limit {
+            let k = (0..D::D).max_by_key(|&k| ncell[k]).unwrap_or(0);
+            let extent = csk[k] * ncell[k] as f64;
+            ncell[k] = ncell[k].div_ceil(2);
+            csk[k] = extent / ncell[k] as f64;
         }
         let total = ncell[0] * ncell[1] * ncell[2];
         let coord = |p: [f64; 3], k: usize| -> usize {
