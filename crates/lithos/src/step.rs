@@ -101,7 +101,9 @@ impl<D: Dim> World<D> {
             .fold(0.0, f64::max);
         if max_disp2.sqrt() + wall_move > 0.5 * self.skin {
             self.rebuild_neighbours();
-            if self.dt > self.critical_time_step && !self.force_time_step {
+            // The bound moves with the geometry; a step chosen at the bound itself (factor
+            // 1) must not trip on round-off-sized changes of it.
+            if self.dt > self.critical_time_step * (1.0 + 1e-3) && !self.force_time_step {
                 return Err(SimError::Unstable {
                     step: self.steps,
                     time: self.time,
@@ -174,7 +176,7 @@ impl<D: Dim> World<D> {
             // the jump's work over the last step is what the integrator did not see:
             // released as far as the ledger is concerned (docs/theory.md, "Energy").
             let post = self.pairs.out[k];
-            let (ti_b, tj_b) = g.torques(s.f);
+            let (ti_b, tj_b) = (s.ti, s.tj);
             let dt = self.dt;
             let jump_work = (post.f - s.f).dot((p.v[j] - p.v[i]) * dt)
                 + (post.ti - ti_b).dot(p.w[i] * dt)

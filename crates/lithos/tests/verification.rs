@@ -3,5 +3,6 @@
 
 mod verification {
     pub mod common;
+    mod lattice;
     mod pair_dynamics;
 }

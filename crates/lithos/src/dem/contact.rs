@@ -200,17 +200,25 @@ pub fn capped_shear<D: Dim>(law: &ContactLaw, overlap: f64, ut: D::V) -> D::V {
 pub struct BondState<D: Dim> {
     /// Normal force, tension positive (eq. 20).
     pub fn_tension: f64,
-    /// Total tangential displacement u_t (eq. 21).
+    /// Total tangential displacement u_t (eq. 21); the tangential spring force is k_t |u_t|.
     pub ut: D::V,
     pub energy: f64,
-    /// Force on j.
+    /// Force on j and torques on i and j.
     pub f: D::V,
+    pub ti: D::A,
+    pub tj: D::A,
 }
 
 /// Bond force in total form: normal from the change of distance, tangential from the relative
-/// displacement of the two material points that met at bonding (each particle's rotation and
-/// the rotation of the branch vector since bonding), projected on the current tangent plane.
-/// Path independent, so a bonded network stores and returns energy without drift.
+/// displacement `Delta` of the two material points that met at bonding (each particle's
+/// rotation and the rotation of the branch vector since bonding), projected on the current
+/// tangent plane: `u_t = Delta - (Delta . n) n`. Path independent.
+///
+/// Forces and torques are the exact gradient of `E = 1/2 k_n u_n^2 + 1/2 k_t |u_t|^2`
+/// (docs/theory.md): on j `F = -k_n u_n n + (1 - Delta.n / d) f_t` with `f_t = -k_t u_t`,
+/// torques `p_j x f_t` on j and `-p_i x f_t` on i, `p` the rotated material vectors. So a
+/// bonded network conserves energy up to the integrator's exact time-centred invariant, and
+/// angular momentum exactly (the torques about the origin sum to `u_t x f_t = 0`).
 #[inline(always)]
 pub fn bond_state<D: Dim>(
     bond: &Bond<D>,
@@ -222,14 +230,18 @@ pub fn bond_state<D: Dim>(
     let p_i = D::rot_apply(rot_i, bond.body_i);
     let p_j = D::rot_apply(rot_j, bond.body_j);
     let rel = g.branch + p_j - p_i;
-    let ut = rel - g.n * rel.dot(g.n);
+    let rel_n = rel.dot(g.n);
+    let ut = rel - g.n * rel_n;
     let fn_tension = bond.law.kn * un;
-    let f = g.n * (-fn_tension) - ut * bond.law.kt;
+    let f_t = ut * (-bond.law.kt);
+    let f = g.n * (-fn_tension) + f_t * (1.0 - rel_n / g.dist);
     BondState {
         fn_tension,
         ut,
         energy: 0.5 * bond.law.kn * un * un + 0.5 * bond.law.kt * ut.norm2(),
         f,
+        ti: -D::cross(p_i, f_t),
+        tj: D::cross(p_j, f_t),
     }
 }
 

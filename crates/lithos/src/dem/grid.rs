@@ -114,8 +114,16 @@ impl CellList {
             };
             // cells at least `cs` wide, so that neighbours are in adjacent cells
             let nk = (extent / cs).floor();
-            ncell[k] = if nk.is_finite() && nk >= 1.0 { nk.min(1e9) as usize } else { 1 };
-            csk[k] = if ncell[k] > 1 { extent / ncell[k] as f64 } else { cs.max(extent) };
+            ncell[k] = if nk.is_finite() && nk >= 1.0 {
+                nk.min(1e9) as usize
+            } else {
+                1
+            };
+            csk[k] = if ncell[k] > 1 {
+                extent / ncell[k] as f64
+            } else {
+                cs.max(extent)
+            };
         }
         // A scattered (e.g. exploded) system would need more cells than particles: coarsen.
         let limit = 64 * n + 4096;

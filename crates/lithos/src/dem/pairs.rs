@@ -209,8 +209,11 @@ impl<D: Dim> Pairs<D> {
                                 || (s.fn_tension <= bond.law.strength_normal
                                     && ft <= bond.law.strength_tangential)
                             {
-                                let (ti, tj) = g.torques(s.f);
-                                *o = PairForce { f: s.f, ti, tj };
+                                *o = PairForce {
+                                    f: s.f,
+                                    ti: s.ti,
+                                    tj: s.tj,
+                                };
                                 e.bond += s.energy;
                                 continue;
                             }

@@ -115,8 +115,14 @@ fn free_pair_growth<D: Dim>(frac: f64, sphere_2d: bool, kt_ratio: f64) -> f64 {
     let (r, kn) = (1e-3, 1e7);
     let a0 = 1e-9;
     let mut w = World::<D>::new(contact_law(kn, kn * kt_ratio, 0.5));
-    w.particles.push(D::v_from(&[0.0, 0.0, 0.0][..D::D]), r, 2500.0, sphere_2d);
-    w.particles.push(D::v_from(&[2.0 * r, 0.0, 0.0][..D::D]), r, 2500.0, sphere_2d);
+    w.particles
+        .push(D::v_from(&[0.0, 0.0, 0.0][..D::D]), r, 2500.0, sphere_2d);
+    w.particles.push(
+        D::v_from(&[2.0 * r, 0.0, 0.0][..D::D]),
+        r,
+        2500.0,
+        sphere_2d,
+    );
     w.create_bonds(1e-6, false, bond_law(kn, kn * kt_ratio, 1e30, 1e30));
     w.particles.x[1] = D::v_from(&[2.0 * r + a0, 0.0, 0.0][..D::D]);
     let m = w.particles.mass[0];
@@ -137,9 +143,18 @@ fn free_pair_growth<D: Dim>(frac: f64, sphere_2d: bool, kt_ratio: f64) -> f64 {
 fn free_pair_is_stable_below_and_diverges_above_its_exact_critical_step() {
     // discs (kt <= kn/3), spheres and sphere-inertia discs (kt <= 2kn/7)
     let growth = [
-        (free_pair_growth::<D2>(0.99, false, 1.0 / 3.0), free_pair_growth::<D2>(1.01, false, 1.0 / 3.0)),
-        (free_pair_growth::<D3>(0.99, false, 2.0 / 7.0), free_pair_growth::<D3>(1.01, false, 2.0 / 7.0)),
-        (free_pair_growth::<D2>(0.99, true, 2.0 / 7.0), free_pair_growth::<D2>(1.01, true, 2.0 / 7.0)),
+        (
+            free_pair_growth::<D2>(0.99, false, 1.0 / 3.0),
+            free_pair_growth::<D2>(1.01, false, 1.0 / 3.0),
+        ),
+        (
+            free_pair_growth::<D3>(0.99, false, 2.0 / 7.0),
+            free_pair_growth::<D3>(1.01, false, 2.0 / 7.0),
+        ),
+        (
+            free_pair_growth::<D2>(0.99, true, 2.0 / 7.0),
+            free_pair_growth::<D2>(1.01, true, 2.0 / 7.0),
+        ),
     ];
     for (stable, unstable) in growth {
         assert!(stable < 10.0, "0.99: amplitude grew {stable}x");
@@ -157,7 +172,9 @@ fn the_bound_is_below_the_exact_step_of_a_free_pair() {
     assert!(est <= exact && est > 0.5 * exact, "{est} vs {exact}");
     // a step above the bound is refused unless forced
     let mut w = bonded_pair::<D2>(r, 2500.0, bond_law(kn, kn / 3.0, 1e30, 1e30), 0.0);
-    let e = w.initialize(lithos::TimeStepChoice::Fixed(1.01 * est)).unwrap_err();
+    let e = w
+        .initialize(lithos::TimeStepChoice::Fixed(1.01 * est))
+        .unwrap_err();
     assert!(matches!(e, lithos::SimError::TimeStepTooLarge { .. }));
 }
 
@@ -168,7 +185,10 @@ fn translational_damping_keeps_one_minus_alpha_over_one_plus_alpha_per_cycle() {
         let (r, kn) = (1e-3, 1e7);
         let mut w = bonded_pair::<D2>(r, 2500.0, bond_law(kn, 0.0, 1e30, 1e30), 1e-7);
         w.particles.motion[0] = Motion::Fixed;
-        w.damping = Damping { alpha_t: alpha, alpha_r: 0.0 };
+        w.damping = Damping {
+            alpha_t: alpha,
+            alpha_r: 0.0,
+        };
         let m = w.particles.mass[1];
         let period = 2.0 * std::f64::consts::PI * (m / kn).sqrt();
         init(&mut w, period / 2000.0, false);
@@ -178,7 +198,10 @@ fn translational_damping_keeps_one_minus_alpha_over_one_plus_alpha_per_cycle() {
         let expected = (1.0 - alpha) / (1.0 + alpha);
         for k in 1..peaks.len().min(3) {
             let ratio = peaks[k] / peaks[k - 1];
-            assert!((ratio / expected - 1.0).abs() < 1e-3, "alpha {alpha}: {ratio} vs {expected}");
+            assert!(
+                (ratio / expected - 1.0).abs() < 1e-3,
+                "alpha {alpha}: {ratio} vs {expected}"
+            );
         }
         assert!(peaks.len() >= 2);
     }
@@ -214,7 +237,10 @@ fn rotational_damping_keeps_one_minus_alpha_over_one_plus_alpha_per_cycle() {
         w.particles.motion[0] = Motion::Fixed;
         w.particles.motion[2] = Motion::Fixed;
         w.particles.w[1] = 1.0;
-        w.damping = Damping { alpha_t: 0.0, alpha_r: alpha };
+        w.damping = Damping {
+            alpha_t: 0.0,
+            alpha_r: alpha,
+        };
         let j = w.particles.inertia[1];
         let period = 2.0 * std::f64::consts::PI * (j / (2.0 * kt * r * r)).sqrt();
         init(&mut w, period / 2000.0, false);
@@ -223,9 +249,15 @@ fn rotational_damping_keeps_one_minus_alpha_over_one_plus_alpha_per_cycle() {
         assert!(peaks.len() >= 2);
         for k in 1..peaks.len().min(3) {
             let ratio = peaks[k] / peaks[k - 1];
-            assert!((ratio / expected - 1.0).abs() < 1e-3, "alpha_r {alpha}: {ratio} vs {expected}");
+            assert!(
+                (ratio / expected - 1.0).abs() < 1e-3,
+                "alpha_r {alpha}: {ratio} vs {expected}"
+            );
         }
-        assert!(w.particles.x[1].length() < 1e-12, "the middle disc must not translate");
+        assert!(
+            w.particles.x[1].length() < 1e-12,
+            "the middle disc must not translate"
+        );
     }
 }
 
@@ -247,7 +279,10 @@ fn tangential_bond_force_gives_the_angular_acceleration_of_eq_2() {
     let w_half = w.particles.w[1]; // start-up: w^(1/2) = dt/2 * alpha
     assert!((w_half / (0.5 * dt * alpha) - 1.0).abs() < 1e-5, "{w_half}");
     let vy = D2::v_comp(w.particles.v[1], 1);
-    assert!((vy / (-0.5 * dt * kt * delta / m) - 1.0).abs() < 1e-5, "{vy}");
+    assert!(
+        (vy / (-0.5 * dt * kt * delta / m) - 1.0).abs() < 1e-5,
+        "{vy}"
+    );
 }
 
 /// Relative tangential velocity includes both spins: discs turning the same way (like gears
@@ -258,7 +293,8 @@ fn relative_tangential_velocity_includes_both_spins() {
         let r = 1e-3;
         let mut w = World::<D2>::new(contact_law(1e7, 1e6, 10.0));
         w.particles.push(D2::v_from(&[0.0, 0.0]), r, 2500.0, false);
-        w.particles.push(D2::v_from(&[2.0 * r - 1e-7, 0.0]), r, 2500.0, false);
+        w.particles
+            .push(D2::v_from(&[2.0 * r - 1e-7, 0.0]), r, 2500.0, false);
         w.particles.motion[0] = Motion::Prescribed;
         w.particles.motion[1] = Motion::Prescribed;
         w.particles.presc_w[0] = wi;
@@ -272,7 +308,10 @@ fn relative_tangential_velocity_includes_both_spins() {
         // j's contact point moves with w_j x (-s_j n) = -w_j s_j t, i's with +w_i s_i t:
         // j relative to i: -(w_i + w_j) r t, t = z x n = +y
         let want = -expect * r * 2.0 * dt;
-        assert!((D2::v_comp(sh, 1) - want).abs() < 1e-3 * r * dt, "{sh:?} vs {want}");
+        assert!(
+            (D2::v_comp(sh, 1) - want).abs() < 1e-3 * r * dt,
+            "{sh:?} vs {want}"
+        );
     }
 }
 
@@ -285,7 +324,8 @@ fn rigid_rotation<D: Dim>(rotate: impl Fn(D::V) -> D::V, rot_incr: D::A) {
     init(&mut w, 1e-9, false);
     w.forces_at_rest();
     let f0 = w.particles.f[1];
-    let n0 = (w.particles.x[1] - w.particles.x[0]) * (1.0 / (w.particles.x[1] - w.particles.x[0]).norm());
+    let n0 = (w.particles.x[1] - w.particles.x[0])
+        * (1.0 / (w.particles.x[1] - w.particles.x[0]).norm());
     let ft0 = f0 - n0 * f0.dot(n0);
     for k in 0..2 {
         w.particles.x[k] = rotate(w.particles.x[k]);
@@ -293,9 +333,13 @@ fn rigid_rotation<D: Dim>(rotate: impl Fn(D::V) -> D::V, rot_incr: D::A) {
     }
     w.forces_at_rest();
     let f1 = w.particles.f[1];
-    let n1 = (w.particles.x[1] - w.particles.x[0]) * (1.0 / (w.particles.x[1] - w.particles.x[0]).norm());
+    let n1 = (w.particles.x[1] - w.particles.x[0])
+        * (1.0 / (w.particles.x[1] - w.particles.x[0]).norm());
     let ft1 = f1 - n1 * f1.dot(n1);
-    assert!((ft1.norm() / ft0.norm() - 1.0).abs() < 1e-9, "{ft0:?} {ft1:?}");
+    assert!(
+        (ft1.norm() / ft0.norm() - 1.0).abs() < 1e-9,
+        "{ft0:?} {ft1:?}"
+    );
     assert!((f1.dot(n1) - f0.dot(n0)).abs() < 1e-9 * f0.norm());
     assert!(ft1.dot(n1).abs() < 1e-9 * ft1.norm());
     assert!(ft1.norm() > 0.09 * kt * 1e-7);
