@@ -70,6 +70,21 @@ impl<D: Dim> World<D> {
             ..*r
         };
         self.energy.record(level);
+        if self.energy.diverging() {
+            return Err(SimError::Unstable {
+                step: self.steps,
+                time: self.time,
+                what: format!(
+                    "the elastic energy ({:.3e} J) exceeds a hundred times the energy put in \
+                     ({:.3e} J): the integration diverges (time step {:.3e} s, critical step \
+                     {:.3e} s)",
+                    level.bond_elastic + level.contact_elastic,
+                    self.energy.stored_initial.unwrap_or(0.0).abs() + self.energy.max_input,
+                    self.dt,
+                    self.critical_time_step
+                ),
+            });
+        }
         r.work_body_forces += s[3];
         r.dissipated_damping += s[5];
         r.work_prescribed += s[7];

@@ -3,6 +3,8 @@
 
 mod verification {
     pub mod common;
+    mod friction;
     mod lattice;
+    mod neighbours;
     mod pair_dynamics;
 }

@@ -61,6 +61,16 @@ impl EnergyLedger {
         self.max_input = self.max_input.max(e.external_work().abs());
         self.max_stored = self.max_stored.max(e.stored().abs());
     }
+    /// Central difference past its stability limit keeps its time-centred energy invariant
+    /// (the kinetic term turns negative) while the elastic energy grows without bound; no
+    /// stable run can store more than the energy it started with plus the work put in.
+    pub fn diverging(&self) -> bool {
+        let e = &self.level;
+        let budget = self.stored_initial.unwrap_or(0.0).abs() + self.max_input;
+        let elastic = e.bond_elastic + e.contact_elastic;
+        elastic > 100.0 * budget && elastic > 0.0 || !e.stored().is_finite()
+    }
+
     /// change of stored energy - external work + dissipated.
     pub fn residual(&self) -> f64 {
         let e = &self.level;

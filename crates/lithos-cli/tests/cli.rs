@@ -1,0 +1,188 @@
+//! The program as a user meets it: exit codes, error messages, outputs.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn lithos() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_lithos"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("lithos-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+const PAIR: &str = r#"
+dimension = 2
+[time]
+steps = 200
+[contact]
+kn = 1e7
+kt = 2e6
+friction = 0.5
+[bonds]
+gap = 1e-3
+kn = 1e7
+kt = 2e6
+strength_normal = 1.0
+strength_tangential = 1.0
+[[particles]]
+kind = "list"
+density = 2500.0
+radius = 1e-3
+positions = [[0.0, 0.0], [2e-3, 0.0]]
+"#;
+
+/// Runs a case text; returns (exit code, stderr, output folder).
+fn run_text(name: &str, text: &str) -> (i32, String, PathBuf) {
+    let d = tmp(name);
+    let case = d.join("case.toml");
+    std::fs::write(&case, text).unwrap();
+    let out = d.join("out");
+    let o = lithos()
+        .args([
+            "run",
+            case.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+        out,
+    )
+}
+
+#[test]
+fn unknown_key_is_refused_with_its_line() {
+    let text = PAIR.replace("friction = 0.5", "friction = 0.5\nfricton = 0.3");
+    let (code, err, _) = run_text("unknown", &text);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains(":9:") && err.contains("fricton"), "{err}");
+}
+
+#[test]
+fn wrong_type_is_refused_with_its_line() {
+    let text = PAIR.replace(
+        "kn = 1e7\nkt = 2e6\nfriction",
+        "kn = \"stiff\"\nkt = 2e6\nfriction",
+    );
+    let (code, err, _) = run_text("type", &text);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains(":6:"), "{err}");
+}
+
+#[test]
+fn bad_values_name_the_key_the_value_and_what_is_allowed() {
+    let (code, err, _) = run_text(
+        "density",
+        &PAIR.replace("density = 2500.0", "density = -1.0"),
+    );
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("particles[0].density") && err.contains("-1") && err.contains("> 0"),
+        "{err}"
+    );
+    let (code, err, _) = run_text("dim", &PAIR.replace("dimension = 2", "dimension = 4"));
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("dimension") && err.contains("2 and 3"),
+        "{err}"
+    );
+    let (code, err, _) = run_text("vec", &PAIR.replace("[2e-3, 0.0]]", "[2e-3, 0.0, 1.0]]"));
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("positions[1]") && err.contains("needs 2"),
+        "{err}"
+    );
+    let (code, err, _) = run_text(
+        "expr",
+        &format!("{PAIR}[initial]\nvelocity = [\"A*x\", \"0\"]\n"),
+    );
+    assert_eq!(code, 2);
+    assert!(err.contains("unknown name `A`"), "{err}");
+    let (code, err, _) = run_text("missing", "dimension = 2\n");
+    assert_eq!(code, 2);
+    assert!(err.contains("time"), "{err}");
+}
+
+#[test]
+fn a_time_step_above_the_bound_is_refused_unless_forced() {
+    let text = PAIR.replace("steps = 200", "steps = 200\ntime_step = 1e-3");
+    let (code, err, _) = run_text("dt", &text);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("time.time_step") && err.contains("critical"),
+        "{err}"
+    );
+    // forced: the run goes unstable, stops with a diagnostic and keeps its outputs
+    let text = PAIR.replace(
+        "steps = 200",
+        "steps = 2000\ntime_step = 1e-3\nforce_time_step = true",
+    );
+    let text = format!("{text}[initial]\nvelocity = [\"5*x\", \"0\"]\n");
+    let text = text
+        .replace("strength_normal = 1.0", "strength_normal = 1e30")
+        .replace("strength_tangential = 1.0", "strength_tangential = 1e30");
+    let (code, err, out) = run_text("unstable", &text);
+    assert_eq!(code, 3, "{err}");
+    assert!(err.contains("unstable"), "{err}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["status"], "unstable");
+    assert!(out.join("particles.pvd").exists() && out.join("history.csv").exists());
+}
+
+fn summary(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn the_bond_pull_example_breaks_its_bond_and_reports_it() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let out = tmp("pull");
+    let o = lithos()
+        .current_dir(&root)
+        .args([
+            "run",
+            "examples/bond_pull_2d.toml",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = summary(&out);
+    for key in [
+        "dimension",
+        "particles",
+        "steps",
+        "time_step_s",
+        "critical_time_step_s",
+        "bonds_initial",
+        "bonds_broken",
+        "wall_time_s",
+        "particle_steps_per_s",
+        "energy_balance_error",
+    ] {
+        assert!(s.get(key).is_some(), "summary lacks {key}");
+    }
+    assert_eq!(s["bonds_initial"], 1);
+    assert_eq!(s["bonds_broken"], 1);
+    assert_eq!(s["status"], "stopped");
+    assert!(s["energy_balance_error"].as_f64().unwrap() < 1e-8);
+    // break at un = Rn / kn = 5e-8 m, reached after the 20 us ramp at 0.01 m/s:
+    // x(t) = v (t - T/2) for t > T  ->  t = un / v + T / 2 = 15 us
+    let t = s["first_break_time_s"].as_f64().unwrap();
+    assert!(
+        (t - 15e-6).abs() < 2.0 * s["time_step_s"].as_f64().unwrap(),
+        "{t}"
+    );
+    let breaks = std::fs::read_to_string(out.join("bond_breaks.csv")).unwrap();
+    assert!(breaks.lines().nth(1).unwrap().contains("tension"));
+}
