@@ -55,17 +55,24 @@ enum Command {
 
 fn main() {
     let cli = Cli::parse();
-    if let Some(n) = cli.threads {
-        if n == 0 {
-            eprintln!("error: --threads must be at least 1");
-            std::process::exit(2);
-        }
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global()
-            .ok();
+    if cli.threads == Some(0) {
+        eprintln!("error: --threads must be at least 1");
+        std::process::exit(2);
     }
-    let code = match cli.command {
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = cli.threads {
+        builder = builder.num_threads(n);
+    }
+    let pool = match builder.build() {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: cannot start the worker threads: {e}");
+            std::process::exit(1);
+        }
+    };
+    // The whole run executes on a pool thread, so that the step's parallel loops run inline
+    // there instead of waking another thread several times a step.
+    let code = pool.install(|| match cli.command {
         Command::Run { case, out, quiet } => run(&case, out, quiet),
         Command::Bench {
             data,
@@ -73,7 +80,7 @@ fn main() {
             steps,
             repeat,
         } => bench(&data, &workloads, steps, repeat),
-    };
+    });
     std::process::exit(code);
 }
 

@@ -144,6 +144,7 @@ fn time_run<D: Dim>(data: &Path, name: &str, steps: Option<u64>) -> Result<Value
         "us_per_particle_step": secs * 1e6 / (np as f64 * n as f64),
         "energy_bookkeeping": true,
         "bonds": w.bonds.len(),
+        "listed_pairs": w.pairs.len(),
         "bonds_broken": w.breaks.len(),
         "neighbour_rebuilds": w.timers.rebuilds,
         "critical_time_step_s": w.critical_time_step_min,
@@ -152,6 +153,8 @@ fn time_run<D: Dim>(data: &Path, name: &str, steps: Option<u64>) -> Result<Value
         "stage_s": {
             "neighbours": w.timers.neighbours.as_secs_f64(),
             "forces": w.timers.forces.as_secs_f64(),
+            "forces_pairs": w.timers.pairs.as_secs_f64(),
+            "forces_gather": w.timers.gather.as_secs_f64(),
             "integrate": w.timers.integrate.as_secs_f64(),
         }
     }))

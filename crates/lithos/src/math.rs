@@ -92,8 +92,9 @@ pub trait Dim: Copy + Clone + Debug + Default + Send + Sync + 'static {
     fn ang_cross(w: Self::A, r: Self::V) -> Self::V;
     /// Component of an angular vector along the unit vector `n` (2D: zero, no twist in the plane).
     fn ang_along(w: Self::A, n: Self::V) -> f64;
-    /// Rotate `v` about the axis `n` by `angle` (2D: identity, the plane has no such axis).
-    fn rotate_about(n: Self::V, angle: f64, v: Self::V) -> Self::V;
+    /// Rotate `v`, perpendicular to the unit vector `n`, about `n` by `angle` (2D: identity,
+    /// the plane has no such axis).
+    fn twist_tangent(n: Self::V, angle: f64, v: Self::V) -> Self::V;
 
     fn rot_identity() -> Self::R;
     /// Orientation after the incremental rotation `dtheta` (eq. 15), applied in the spatial frame.
@@ -154,7 +155,7 @@ impl Dim for D2 {
         0.0
     }
     #[inline(always)]
-    fn rotate_about(_n: DVec2, _angle: f64, v: DVec2) -> DVec2 {
+    fn twist_tangent(_n: DVec2, _angle: f64, v: DVec2) -> DVec2 {
         v
     }
     fn rot_identity() -> f64 {
@@ -213,21 +214,37 @@ impl Dim for D3 {
         w.dot(n)
     }
     #[inline(always)]
-    fn rotate_about(n: DVec3, angle: f64, v: DVec3) -> DVec3 {
-        // Rodrigues' formula; n is a unit vector.
-        let (s, c) = angle.sin_cos();
-        v * c + n.cross(v) * s + n * (n.dot(v) * (1.0 - c))
+    fn twist_tangent(n: DVec3, angle: f64, v: DVec3) -> DVec3 {
+        // Rodrigues' formula with n . v = 0: v cos a + (n x v) sin a. The twist of one time
+        // step is tiny: the series (angle error a^3/6, length kept to a^4) spares sin/cos.
+        let a2 = angle * angle;
+        if a2 < 1e-8 {
+            v * (1.0 - 0.5 * a2) + n.cross(v) * angle
+        } else {
+            let (s, c) = angle.sin_cos();
+            v * c + n.cross(v) * s
+        }
     }
     fn rot_identity() -> DQuat {
         DQuat::IDENTITY
     }
     #[inline(always)]
     fn rot_integrate(q: DQuat, dtheta: DVec3) -> DQuat {
-        let a = dtheta.length();
-        if a == 0.0 {
-            return q;
-        }
-        (DQuat::from_axis_angle(dtheta / a, a) * q).normalize()
+        let a2 = dtheta.length_squared();
+        // rotation by |dtheta| about dtheta: (cos(a/2), sin(a/2)/a * dtheta); for the small
+        // increments of a time step the series is exact to round-off (error a^6/46080)
+        let (w, s) = if a2 < 1e-6 {
+            (
+                1.0 - a2 / 8.0 + a2 * a2 / 384.0,
+                0.5 - a2 / 48.0 + a2 * a2 / 3840.0,
+            )
+        } else {
+            let a = a2.sqrt();
+            let (sn, cs) = (0.5 * a).sin_cos();
+            (cs, sn / a)
+        };
+        let dq = DQuat::from_xyzw(s * dtheta.x, s * dtheta.y, s * dtheta.z, w);
+        (dq * q).normalize()
     }
     #[inline(always)]
     fn rot_apply(q: DQuat, v: DVec3) -> DVec3 {

@@ -42,8 +42,9 @@ impl<D: Dim> World<D> {
         let released = self.process_breaks();
         let t1 = Instant::now();
         self.timers.forces += t1 - t0;
-        // 3. velocities, energy ledger at level n
-        let s = self.update_velocities();
+        // 3.-4. velocities v^(n+1/2) and positions x^(n+1) in one pass; ledger at level n
+        let s = self.integrate();
+        let (max_disp2, finite) = (s[8], s[9] == 0.0);
         let first = self.steps == 0;
         let r = &mut self.running;
         let half = 0.5 * self.dt;
@@ -89,8 +90,7 @@ impl<D: Dim> World<D> {
         r.dissipated_damping += s[5];
         r.work_prescribed += s[7];
         r.work_walls += wall_plus;
-        // 4. positions, walls
-        let (max_disp2, finite) = self.update_positions();
+        // 4. walls move
         for w in self.walls.iter_mut() {
             let dx = w.velocity_at(self.time + half) * self.dt;
             w.point += dx;
@@ -137,6 +137,7 @@ impl<D: Dim> World<D> {
     /// Stage 1: contact, bond and wall forces at x^n into `particles.f`, `particles.t`.
     /// Returns the pair energies and the walls' (elastic, friction dissipated).
     pub(crate) fn compute_contact_forces(&mut self) -> (crate::dem::pairs::PairEnergy, (f64, f64)) {
+        let t0 = Instant::now();
         self.pairs.compute_forces(
             &self.particles,
             &self.bonds,
@@ -144,8 +145,11 @@ impl<D: Dim> World<D> {
             &self.domain,
             self.dt,
         );
+        let t1 = Instant::now();
         let p = &mut self.particles;
         self.pairs.gather(&mut p.f, &mut p.t);
+        self.timers.pairs += t1 - t0;
+        self.timers.gather += t1.elapsed();
         let mut we = (0.0, 0.0);
         let v_half = self.time - 0.5 * self.dt;
         for w in self.walls.iter_mut() {
@@ -213,18 +217,22 @@ impl<D: Dim> World<D> {
         released
     }
 
-    /// Stage 3: v^(n+1/2) from v^(n-1/2) for free particles (external force, non-viscous
-    /// damping), prescribed velocities for the others. Returns, summed in chunk order:
-    /// [KE_trans, KE_rot (time-centred), W_body-, W_body+, D_damp-, D_damp+, W_presc-, W_presc+],
+    /// Stages 3-4, one pass over the particles: v^(n+1/2) from v^(n-1/2) for free particles
+    /// (external force, non-viscous damping; eqs. 10-11, 13-14, 25-26), prescribed velocities
+    /// for the others; then x^(n+1) = x^n + dt v^(n+1/2) and the orientations by the
+    /// incremental rotation dt w^(n+1/2) (eqs. 12, 15). Returns, summed in chunk order:
+    /// [KE_trans, KE_rot (time-centred), W_body-, W_body+, D_damp-, D_damp+, W_presc-, W_presc+,
+    /// largest squared displacement since the last rebuild, 1 if a position is not finite],
     /// the `-`/`+` halves being dt/2 f^n . v^(n-1/2) and dt/2 f^n . v^(n+1/2).
-    fn update_velocities(&mut self) -> [f64; 8] {
+    fn integrate(&mut self) -> [f64; 10] {
         let dt = self.dt;
         let half = 0.5 * dt;
         let t_next = self.time + half;
         let g = self.gravity;
         let damp = self.damping;
+        let damped = damp.alpha_t != 0.0 || damp.alpha_r != 0.0;
         let p = &mut self.particles;
-        let (f, t, m, im, jj, ij, motion, pv, pw, pr) = (
+        let (f, t, m, im, jj, ij, motion, pv, pw, pr, xb) = (
             &p.f,
             &p.t,
             &p.mass,
@@ -235,15 +243,24 @@ impl<D: Dim> World<D> {
             &p.presc_v,
             &p.presc_w,
             &p.presc_ramp,
+            &self.x_at_build,
         );
         p.v.par_chunks_mut(CHUNK)
             .zip(p.w.par_chunks_mut(CHUNK))
+            .zip(p.x.par_chunks_mut(CHUNK))
+            .zip(p.rot.par_chunks_mut(CHUNK))
             .zip(self.chunk_sums.par_iter_mut())
             .enumerate()
-            .for_each(|(c, ((vc, wc), sums))| {
+            .for_each(|(c, ((((vc, wc), xc), rc), sums))| {
                 let base = c * CHUNK;
                 let mut s = [0.0; 10];
-                for (k, (v, w)) in vc.iter_mut().zip(wc.iter_mut()).enumerate() {
+                for (k, (((v, w), x), q)) in vc
+                    .iter_mut()
+                    .zip(wc.iter_mut())
+                    .zip(xc.iter_mut())
+                    .zip(rc.iter_mut())
+                    .enumerate()
+                {
                     let k = base + k;
                     let (v0, w0) = (*v, *w);
                     match motion[k] {
@@ -251,8 +268,14 @@ impl<D: Dim> World<D> {
                             let f_ext = g * m[k];
                             // eq. (25): against the motion, scaled by the unbalanced force;
                             // eq. (26) with ||T_ext + T_cont|| (as printed it is circular).
-                            let f_damp = direction(v0) * (-damp.alpha_t * (f_ext + f[k]).norm());
-                            let t_damp = direction(w0) * (-damp.alpha_r * t[k].norm());
+                            let (f_damp, t_damp) = if damped {
+                                (
+                                    direction(v0) * (-damp.alpha_t * (f_ext + f[k]).norm()),
+                                    direction(w0) * (-damp.alpha_r * t[k].norm()),
+                                )
+                            } else {
+                                (D::V::zero(), D::A::zero())
+                            };
                             let v1 = v0 + (f[k] + f_ext + f_damp) * (dt * im[k]);
                             let w1 = w0 + (t[k] + t_damp) * (dt * ij[k]);
                             s[0] += 0.5 * m[k] * v0.dot(v1);
@@ -274,55 +297,26 @@ impl<D: Dim> World<D> {
                             *v = v1;
                             *w = w1;
                         }
-                        Motion::Fixed => {}
+                        Motion::Fixed => continue,
                     }
+                    *x += *v * dt;
+                    *q = D::rot_integrate(*q, *w * dt);
+                    let d2 = (*x - xb[k]).norm2();
+                    if !d2.is_finite() {
+                        s[9] = 1.0;
+                    }
+                    s[8] = s[8].max(d2);
                 }
                 *sums = s;
             });
-        let mut tot = [0.0; 8];
+        let mut tot = [0.0; 10];
         for s in &self.chunk_sums {
             for q in 0..8 {
                 tot[q] += s[q];
             }
+            tot[8] = tot[8].max(s[8]);
+            tot[9] = tot[9].max(s[9]);
         }
         tot
-    }
-
-    /// Stage 4: x^(n+1) = x^n + dt v^(n+1/2), orientations by the incremental rotation
-    /// dt w^(n+1/2) (eq. 15). Returns the largest squared displacement since the last rebuild
-    /// and whether every position stayed finite.
-    fn update_positions(&mut self) -> (f64, bool) {
-        let dt = self.dt;
-        let p = &mut self.particles;
-        let (v, w, motion, xb) = (&p.v, &p.w, &p.motion, &self.x_at_build);
-        p.x.par_chunks_mut(CHUNK)
-            .zip(p.rot.par_chunks_mut(CHUNK))
-            .zip(self.chunk_sums.par_iter_mut())
-            .enumerate()
-            .for_each(|(c, ((xc, rc), sums))| {
-                let base = c * CHUNK;
-                let mut dmax: f64 = 0.0;
-                let mut finite = true;
-                for (k, (x, q)) in xc.iter_mut().zip(rc.iter_mut()).enumerate() {
-                    let k = base + k;
-                    if motion[k] == Motion::Fixed {
-                        continue;
-                    }
-                    *x += v[k] * dt;
-                    *q = D::rot_integrate(*q, w[k] * dt);
-                    let d2 = (*x - xb[k]).norm2();
-                    finite &= d2.is_finite();
-                    dmax = dmax.max(d2);
-                }
-                sums[8] = dmax;
-                sums[9] = if finite { 0.0 } else { 1.0 };
-            });
-        let mut dmax: f64 = 0.0;
-        let mut finite = true;
-        for s in &self.chunk_sums {
-            dmax = dmax.max(s[8]);
-            finite &= s[9] == 0.0;
-        }
-        (dmax, finite)
     }
 }

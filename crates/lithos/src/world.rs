@@ -56,6 +56,10 @@ pub struct BreakEvent<D: Dim> {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Timers {
     pub neighbours: Duration,
+    /// Pair forces into their slots (part of `forces`).
+    pub pairs: Duration,
+    /// Gather of the slots per particle (part of `forces`).
+    pub gather: Duration,
     pub forces: Duration,
     pub integrate: Duration,
     pub rebuilds: u64,
@@ -197,6 +201,52 @@ impl<D: Dim> World<D> {
         }
     }
 
+    /// Renumbers the particles in the order of the cells they lie in, so that neighbours sit
+    /// close in memory (the pair loop's gathers then hit the cache). Global ids, bonds, pair
+    /// and wall histories follow; the neighbour list is rebuilt.
+    pub fn reorder_spatially(&mut self) {
+        let p = &self.particles;
+        let n = p.len();
+        if n < 2 {
+            return;
+        }
+        let cs = 2.0 * p.max_radius() + self.skin;
+        let mut lo = [f64::INFINITY; 3];
+        for x in &p.x {
+            let c = x.to3();
+            for k in 0..3 {
+                lo[k] = lo[k].min(c[k]);
+            }
+        }
+        let key = |x: D::V| -> [u64; 3] {
+            let c = x.to3();
+            let q = |k: usize| ((c[k] - lo[k]) / cs).floor().clamp(0.0, 1e9) as u64;
+            [q(2), q(1), q(0)]
+        };
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by_key(|&k| (key(p.x[k]), k));
+        let mut new_of = vec![0usize; n];
+        for (new, &old) in order.iter().enumerate() {
+            new_of[old] = new;
+        }
+        self.particles.permute(&order);
+        for b in self.bonds.iter_mut() {
+            let (a, c) = (new_of[b.i as usize] as u32, new_of[b.j as usize] as u32);
+            if a < c {
+                (b.i, b.j) = (a, c);
+            } else {
+                (b.i, b.j) = (c, a);
+                std::mem::swap(&mut b.body_i, &mut b.body_j);
+                std::mem::swap(&mut b.gid_i, &mut b.gid_j);
+            }
+        }
+        self.pairs.renumber(&new_of);
+        for w in self.walls.iter_mut() {
+            w.renumber(&new_of);
+        }
+        self.rebuild_neighbours();
+    }
+
     /// Rebuilds the neighbour list and the walls' contact lists, and re-evaluates the critical
     /// time step on the new network.
     pub fn rebuild_neighbours(&mut self) {
@@ -257,7 +307,7 @@ impl<D: Dim> World<D> {
         if self.skin <= 0.0 {
             self.skin = self.default_skin();
         }
-        self.rebuild_neighbours();
+        self.reorder_spatially();
         let crit = self.critical_time_step;
         self.dt = match choice {
             TimeStepChoice::Fixed(dt) => dt,

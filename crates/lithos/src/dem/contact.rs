@@ -88,11 +88,12 @@ pub struct PairGeometry<D: Dim> {
 impl<D: Dim> PairGeometry<D> {
     #[inline(always)]
     pub fn new(branch: D::V, r_i: f64, r_j: f64) -> Self {
-        let dist = branch.norm();
-        let n = if dist > 0.0 {
-            branch * (1.0 / dist)
+        let d2 = branch.norm2();
+        let (dist, n) = if d2 > 0.0 {
+            let inv = 1.0 / d2.sqrt();
+            (d2 * inv, branch * inv)
         } else {
-            D::v_from(&[1.0, 0.0, 0.0][..D::D])
+            (0.0, D::v_from(&[1.0, 0.0, 0.0][..D::D]))
         };
         let s_i = 0.5 * (dist + r_i - r_j);
         Self {
@@ -144,30 +145,36 @@ pub fn frictional_contact<D: Dim>(
     let mut u = *shear;
     let u2 = u.norm2();
     if u2 > 0.0 {
-        let proj = u - n * u.dot(n);
-        let p2 = proj.norm2();
-        u = if p2 > 0.0 {
-            proj * (u2 / p2).sqrt()
+        // onto the new tangent plane, length kept: (u - u_n n) sqrt(u2 / (u2 - u_n^2)); the
+        // normal turns little in a step, so the series in x = u_n^2/u2 serves (exact to
+        // round-off for x < 1e-6) and spares a square root
+        let un = u.dot(n);
+        let x = un * un / u2;
+        let scale = if x < 1e-6 {
+            1.0 + x * (0.5 + 0.375 * x)
+        } else if x < 1.0 {
+            (1.0 / (1.0 - x)).sqrt()
         } else {
-            D::V::zero()
+            0.0
         };
+        u = (u - n * un) * scale;
         if twist != 0.0 {
-            u = D::rotate_about(n, twist * dt, u);
+            u = D::twist_tangent(n, twist * dt, u);
         }
     }
     let u_old = u;
     let vt = v_rel - n * v_rel.dot(n);
     u += vt * dt;
     let mut dissipated = 0.0;
-    let ut = u.norm();
     let limit = law.friction * fn_mag;
-    if law.kt * ut > limit {
+    let ut2 = u.norm2();
+    if law.kt * law.kt * ut2 > limit * limit {
         // slide back onto the friction limit: u <- c u_trial
-        let c = if ut > 0.0 { limit / (law.kt * ut) } else { 0.0 };
+        let c = limit / (law.kt * ut2.sqrt());
         // Work of the tangential force over the step by the trapezoidal rule, minus the
         // change of the spring's energy: the same rule as the energy ledger, so that the
         // balance closes (0.5 kt (1-c)(u_old . u_trial + c |u_trial|^2), zero for c = 1).
-        dissipated = 0.5 * law.kt * (1.0 - c) * (u_old.dot(u) + c * u.norm2());
+        dissipated = 0.5 * law.kt * (1.0 - c) * (u_old.dot(u) + c * ut2);
         u = u * c;
     }
     *shear = u;

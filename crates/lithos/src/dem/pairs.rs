@@ -164,6 +164,29 @@ impl<D: Dim> Pairs<D> {
         }
     }
 
+    /// Renumbers the particles (`new_of[old]`), keeping `i < j` (a swapped pair's tangential
+    /// history changes sign: it is j's displacement relative to i's) and the `(i, j)` order.
+    pub fn renumber(&mut self, new_of: &[usize]) {
+        let mut rows: Vec<(u32, u32, u32, D::V)> = (0..self.len())
+            .map(|k| {
+                let (a, b) = (
+                    new_of[self.i[k] as usize] as u32,
+                    new_of[self.j[k] as usize] as u32,
+                );
+                if a < b {
+                    (a, b, self.bond[k], self.shear[k])
+                } else {
+                    (b, a, self.bond[k], -self.shear[k])
+                }
+            })
+            .collect();
+        rows.sort_unstable_by_key(|r| (r.0, r.1));
+        self.i = rows.iter().map(|r| r.0).collect();
+        self.j = rows.iter().map(|r| r.1).collect();
+        self.bond = rows.iter().map(|r| r.2).collect();
+        self.shear = rows.iter().map(|r| r.3).collect();
+    }
+
     /// Evaluates every pair at x^n (eqs. 19-24) into its slot; bonds that exceed their
     /// strength (eqs. 22-23) are flagged in `event` and already act as contacts this step.
     pub fn compute_forces(
@@ -192,13 +215,17 @@ impl<D: Dim> Pairs<D> {
                 {
                     let kk = base + k;
                     let (i, j) = (pi_all[kk] as usize, pj_all[kk] as usize);
-                    let g = PairGeometry::<D>::new(
-                        domain.delta::<D>(p.x[i], p.x[j]),
-                        p.radius[i],
-                        p.radius[j],
-                    );
                     let b = pb_all[kk];
                     *ev = PairEvent::None;
+                    let branch = domain.delta::<D>(p.x[i], p.x[j]);
+                    let touch = p.radius[i] + p.radius[j];
+                    if b == NO_BOND && branch.norm2() >= touch * touch {
+                        // listed neighbours not in contact (the common case): no force
+                        *sh = D::V::zero();
+                        *o = PairForce::default();
+                        continue;
+                    }
+                    let g = PairGeometry::<D>::new(branch, p.radius[i], p.radius[j]);
                     let mut breaking = false;
                     if b != NO_BOND {
                         let bond = &bonds[b as usize];

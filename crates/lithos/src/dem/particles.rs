@@ -106,6 +106,31 @@ impl<D: Dim> Particles<D> {
         self.motion[k] == Motion::Free
     }
 
+    /// Reorders every per-particle array: new slot `k` takes old slot `order[k]`.
+    pub fn permute(&mut self, order: &[usize]) {
+        fn apply<T: Copy>(v: &mut Vec<T>, order: &[usize]) {
+            let old = std::mem::take(v);
+            v.extend(order.iter().map(|&k| old[k]));
+        }
+        apply(&mut self.gid, order);
+        apply(&mut self.x, order);
+        apply(&mut self.x_ref, order);
+        apply(&mut self.v, order);
+        apply(&mut self.w, order);
+        apply(&mut self.rot, order);
+        apply(&mut self.f, order);
+        apply(&mut self.t, order);
+        apply(&mut self.radius, order);
+        apply(&mut self.mass, order);
+        apply(&mut self.inertia, order);
+        apply(&mut self.inv_mass, order);
+        apply(&mut self.inv_inertia, order);
+        apply(&mut self.motion, order);
+        apply(&mut self.presc_v, order);
+        apply(&mut self.presc_w, order);
+        apply(&mut self.presc_ramp, order);
+    }
+
     pub fn max_radius(&self) -> f64 {
         self.radius.iter().cloned().fold(0.0, f64::max)
     }

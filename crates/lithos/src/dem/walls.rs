@@ -59,6 +59,19 @@ impl<D: Dim> Wall<D> {
         (x - self.point).dot(self.normal)
     }
 
+    /// Renumbers the particles (`new_of[old]`), keeping the contacts in increasing order.
+    pub fn renumber(&mut self, new_of: &[usize]) {
+        let mut rows: Vec<(u32, D::V)> = self
+            .contacts
+            .iter()
+            .zip(&self.shear)
+            .map(|(&c, &s)| (new_of[c as usize] as u32, s))
+            .collect();
+        rows.sort_unstable_by_key(|r| r.0);
+        self.contacts = rows.iter().map(|r| r.0).collect();
+        self.shear = rows.iter().map(|r| r.1).collect();
+    }
+
     /// Lists the particles within `radius + skin` of the wall, keeping surviving histories.
     pub fn rebuild(&mut self, p: &Particles<D>, skin: f64) {
         let old_c = std::mem::take(&mut self.contacts);
