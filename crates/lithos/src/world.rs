@@ -208,6 +208,7 @@ impl<D: Dim> World<D> {
         let p = &self.particles;
         let n = p.len();
         if n < 2 {
+            self.rebuild_neighbours();
             return;
         }
         let cs = 2.0 * p.max_radius() + self.skin;
