@@ -244,7 +244,13 @@ impl Dim for D3 {
             (cs, sn / a)
         };
         let dq = DQuat::from_xyzw(s * dtheta.x, s * dtheta.y, s * dtheta.z, w);
-        (dq * q).normalize()
+        let q1 = dq * q;
+        // both factors are unit to round-off: renormalise only once the drift shows
+        if (q1.length_squared() - 1.0).abs() > 1e-13 {
+            q1.normalize()
+        } else {
+            q1
+        }
     }
     #[inline(always)]
     fn rot_apply(q: DQuat, v: DVec3) -> DVec3 {

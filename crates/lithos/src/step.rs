@@ -254,6 +254,23 @@ impl<D: Dim> World<D> {
             .for_each(|(c, ((((vc, wc), xc), rc), sums))| {
                 let base = c * CHUNK;
                 let mut s = [0.0; 10];
+                // chunk-local views of exactly the chunk's length: no bounds checks below
+                let r = base..base + vc.len();
+                let (f, t, m, im, jj, ij) = (
+                    &f[r.clone()],
+                    &t[r.clone()],
+                    &m[r.clone()],
+                    &im[r.clone()],
+                    &jj[r.clone()],
+                    &ij[r.clone()],
+                );
+                let (motion, pv, pw, pr, xb) = (
+                    &motion[r.clone()],
+                    &pv[r.clone()],
+                    &pw[r.clone()],
+                    &pr[r.clone()],
+                    &xb[r],
+                );
                 for (k, (((v, w), x), q)) in vc
                     .iter_mut()
                     .zip(wc.iter_mut())
@@ -261,7 +278,6 @@ impl<D: Dim> World<D> {
                     .zip(rc.iter_mut())
                     .enumerate()
                 {
-                    let k = base + k;
                     let (v0, w0) = (*v, *w);
                     match motion[k] {
                         Motion::Free => {

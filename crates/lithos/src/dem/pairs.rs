@@ -205,17 +205,20 @@ impl<D: Dim> Pairs<D> {
             .zip(self.chunk_energy.par_iter_mut())
             .enumerate()
             .for_each(|(c, (((out, shear), event), energy))| {
-                let base = c * CHUNK;
+                let range = c * CHUNK..c * CHUNK + out.len();
                 let mut e = PairEnergy::default();
-                for (k, ((o, sh), ev)) in out
+                for (((o, sh), ev), ((&i, &j), &b)) in out
                     .iter_mut()
                     .zip(shear.iter_mut())
                     .zip(event.iter_mut())
-                    .enumerate()
+                    .zip(
+                        pi_all[range.clone()]
+                            .iter()
+                            .zip(&pj_all[range.clone()])
+                            .zip(&pb_all[range]),
+                    )
                 {
-                    let kk = base + k;
-                    let (i, j) = (pi_all[kk] as usize, pj_all[kk] as usize);
-                    let b = pb_all[kk];
+                    let (i, j) = (i as usize, j as usize);
                     *ev = PairEvent::None;
                     let branch = domain.delta::<D>(p.x[i], p.x[j]);
                     let touch = p.radius[i] + p.radius[j];
