@@ -268,8 +268,8 @@ impl<D: Dim> Pairs<D> {
                         (D::V::zero(), 0.0)
                     } else {
                         (
-                            (p.v[j] + D::ang_cross(p.w[j], g.n * (-g.s_j)))
-                                - (p.v[i] + D::ang_cross(p.w[i], g.n * g.s_i)),
+                            // w_j x (-s_j n) - w_i x (s_i n) = -(s_j w_j + s_i w_i) x n
+                            p.v[j] - p.v[i] - D::ang_cross(p.w[j] * g.s_j + p.w[i] * g.s_i, g.n),
                             0.5 * (D::ang_along(p.w[i], g.n) + D::ang_along(p.w[j], g.n)),
                         )
                     };

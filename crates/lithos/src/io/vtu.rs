@@ -134,3 +134,64 @@ pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> io::Result<()> {
     s.push_str("  </Collection>\n</VTKFile>\n");
     atomic_write(path, s.as_bytes())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Reads back the appended block: every array's offset must point at a UInt64 byte count
+    /// followed by exactly that many bytes, the next array starting right after.
+    #[test]
+    fn appended_arrays_are_where_the_header_says() {
+        let dir = std::env::temp_dir().join(format!("lithos-vtu-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.vtu");
+        let pts = [0.0, 0.0, 0.0, 1.0, 2.0, 3.0];
+        let radius = [0.5, 0.25];
+        let conn = [0i64, 1];
+        let offs = [2i64];
+        let types = [VTK_LINE];
+        let grid = Grid {
+            points: &pts,
+            connectivity: &conn,
+            offsets: &offs,
+            types: &types,
+            point_data: vec![DataArray {
+                name: "radius",
+                components: 1,
+                values: ArrayValues::F64(&radius),
+            }],
+            cell_data: vec![],
+        };
+        write_vtu(&path, &grid).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let text = String::from_utf8_lossy(&bytes);
+        let start = bytes.windows(2).position(|w| w == b" _").unwrap() + 2;
+        let mut offsets: Vec<usize> = text
+            .match_indices("offset=\"")
+            .map(|(k, _)| {
+                let rest = &text[k + 8..];
+                rest[..rest.find('"').unwrap()].parse().unwrap()
+            })
+            .collect();
+        offsets.sort();
+        let expect_sizes = [16usize, 48, 16, 8, 1]; // radius, points, connectivity, offsets, types
+        let mut pos = 0;
+        for (k, off) in offsets.iter().enumerate() {
+            assert_eq!(
+                *off, pos,
+                "array {k} does not start where the previous ended"
+            );
+            let n = u64::from_le_bytes(bytes[start + off..start + off + 8].try_into().unwrap());
+            assert_eq!(n as usize, expect_sizes[k]);
+            pos = off + 8 + n as usize;
+        }
+        let first = f64::from_le_bytes(bytes[start + 8..start + 16].try_into().unwrap());
+        assert_eq!(first, 0.5);
+        assert!(text.contains("NumberOfPoints=\"2\" NumberOfCells=\"1\""));
+        write_pvd(&dir.join("t.pvd"), &[(0.0, "t.vtu".into())]).unwrap();
+        assert!(std::fs::read_to_string(dir.join("t.pvd"))
+            .unwrap()
+            .contains("file=\"t.vtu\""));
+    }
+}

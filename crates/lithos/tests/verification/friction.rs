@@ -67,6 +67,14 @@ fn slide_to_roll<D: Dim>(rolling_fraction: f64) {
     let ts_ = t_stick.expect("never stopped slipping");
     assert!((ts_ / t_star - 1.0).abs() < 0.01, "t* {ts_} vs {t_star}");
     let v_end = D::v_comp(w.particles.v[k], 0);
+    println!(
+        "{}D slide-to-roll: deceleration/(mu g) {:.5}, spin-up/expected {:.5}, t*/expected {:.5}, rolling speed/expected {:.5}",
+        D::D,
+        decel / (MU * G),
+        spin_up / expected,
+        ts_ / t_star,
+        v_end / (rolling_fraction * v0)
+    );
     assert!(
         (v_end / (rolling_fraction * v0) - 1.0).abs() < 0.01,
         "rolls at {v_end}"

@@ -33,12 +33,24 @@ fn normal_period<D: Dim>(dt_frac: f64) -> (f64, f64, f64) {
 fn bonded_pair_normal_period_matches_central_difference() {
     for frac in [0.5, 0.3] {
         let (p, e, _) = normal_period::<D2>(frac);
+        println!(
+            "2D period at {frac} dt_crit: relative error {:.2e}",
+            p / e - 1.0
+        );
         assert!((p / e - 1.0).abs() < 1e-4, "2D dt={frac}: {p} vs {e}");
         let (p, e, _) = normal_period::<D3>(frac);
+        println!(
+            "3D period at {frac} dt_crit: relative error {:.2e}",
+            p / e - 1.0
+        );
         assert!((p / e - 1.0).abs() < 1e-4, "3D dt={frac}: {p} vs {e}");
     }
     // and tends to the continuous period as dt -> 0
     let (p, _, exact) = normal_period::<D2>(0.01);
+    println!(
+        "period at 0.01 dt_crit vs 2 pi sqrt(m_red/kn): {:.2e}",
+        p / exact - 1.0
+    );
     assert!((p / exact - 1.0).abs() < 2e-4, "{p} vs {exact}");
 }
 
@@ -169,6 +181,10 @@ fn the_bound_is_below_the_exact_step_of_a_free_pair() {
     init(&mut w, 1e-9, false);
     let exact = (2.0 * w.particles.mass[0] / kn).sqrt();
     let est = w.critical_time_step;
+    println!(
+        "bonded disc pair: bound / exact critical step = {:.4}",
+        est / exact
+    );
     assert!(est <= exact && est > 0.5 * exact, "{est} vs {exact}");
     // a step above the bound is refused unless forced
     let mut w = bonded_pair::<D2>(r, 2500.0, bond_law(kn, kn / 3.0, 1e30, 1e30), 0.0);
@@ -198,6 +214,10 @@ fn translational_damping_keeps_one_minus_alpha_over_one_plus_alpha_per_cycle() {
         let expected = (1.0 - alpha) / (1.0 + alpha);
         for k in 1..peaks.len().min(3) {
             let ratio = peaks[k] / peaks[k - 1];
+            println!(
+                "damping alpha_t {alpha}: ratio/expected - 1 = {:.2e}",
+                ratio / expected - 1.0
+            );
             assert!(
                 (ratio / expected - 1.0).abs() < 1e-3,
                 "alpha {alpha}: {ratio} vs {expected}"
@@ -249,6 +269,10 @@ fn rotational_damping_keeps_one_minus_alpha_over_one_plus_alpha_per_cycle() {
         assert!(peaks.len() >= 2);
         for k in 1..peaks.len().min(3) {
             let ratio = peaks[k] / peaks[k - 1];
+            println!(
+                "damping alpha_r {alpha}: ratio/expected - 1 = {:.2e}",
+                ratio / expected - 1.0
+            );
             assert!(
                 (ratio / expected - 1.0).abs() < 1e-3,
                 "alpha_r {alpha}: {ratio} vs {expected}"
