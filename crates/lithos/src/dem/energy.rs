@@ -64,11 +64,13 @@ impl EnergyLedger {
     /// Central difference past its stability limit keeps its time-centred energy invariant
     /// (the kinetic term turns negative) while the elastic energy grows without bound; no
     /// stable run can store more than the energy it started with plus the work put in.
+    /// Below 1e-9 J nothing is judged: the energies of a lattice at rest are round-off there,
+    /// and a diverging run passes that level within a few dozen steps.
     pub fn diverging(&self) -> bool {
         let e = &self.level;
         let budget = self.stored_initial.unwrap_or(0.0).abs() + self.max_input;
         let elastic = e.bond_elastic + e.contact_elastic;
-        elastic > 100.0 * budget && elastic > 0.0 || !e.stored().is_finite()
+        (elastic > 100.0 * budget && elastic > 1e-9) || !e.stored().is_finite()
     }
 
     /// change of stored energy - external work + dissipated.
