@@ -69,27 +69,23 @@ pub fn write_vtu(path: &Path, grid: &Grid) -> io::Result<()> {
     xml.push_str(&format!(
         "    <Piece NumberOfPoints=\"{n_points}\" NumberOfCells=\"{n_cells}\">\n"
     ));
-    xml.push_str("      <PointData>\n");
-    for a in &grid.point_data {
-        push(
-            &mut xml,
-            a.name,
-            a.values.vtk_type(),
-            a.components,
-            a.values.bytes(),
-        );
+    for (tag, arrays) in [
+        ("PointData", &grid.point_data),
+        ("CellData", &grid.cell_data),
+    ] {
+        xml.push_str(&format!("      <{tag}>\n"));
+        for a in arrays {
+            push(
+                &mut xml,
+                a.name,
+                a.values.vtk_type(),
+                a.components,
+                a.values.bytes(),
+            );
+        }
+        xml.push_str(&format!("      </{tag}>\n"));
     }
-    xml.push_str("      </PointData>\n      <CellData>\n");
-    for a in &grid.cell_data {
-        push(
-            &mut xml,
-            a.name,
-            a.values.vtk_type(),
-            a.components,
-            a.values.bytes(),
-        );
-    }
-    xml.push_str("      </CellData>\n      <Points>\n");
+    xml.push_str("      <Points>\n");
     push(
         &mut xml,
         "Points",

@@ -3,6 +3,7 @@
 use super::common::*;
 use lithos::dem::contact::PairEvent;
 use lithos::dem::particles::Motion;
+use lithos::world::BreakEvent;
 use lithos::{Damping, Dim, Vector, World, D2, D3};
 
 fn normal_period<D: Dim>(dt_frac: f64) -> (f64, f64, f64) {
@@ -54,19 +55,21 @@ fn bonded_pair_normal_period_matches_central_difference() {
     assert!((p / exact - 1.0).abs() < 2e-4, "{p} vs {exact}");
 }
 
-/// Normal break: the fixed-i, pulled-j pair breaks at the first step whose Fn exceeds Rn.
-fn tension_break<D: Dim>() {
-    let (r, kn, rn) = (1e-3, 1e7, 2.0);
-    let mut w = bonded_pair::<D>(r, 2500.0, bond_law(kn, kn / 4.0, rn, 1e30), 0.0);
+/// Holds particle 0, moves particle 1 at `velocity`, and steps until the bond breaks.
+/// Returns the first step at which `over_strength` predicted a break, and the break.
+fn run_until_break<D: Dim>(
+    mut w: World<D>,
+    velocity: [f64; 3],
+    over_strength: impl Fn(&World<D>) -> bool,
+) -> (Option<u64>, BreakEvent<D>, World<D>) {
     w.particles.motion[0] = Motion::Fixed;
     w.particles.motion[1] = Motion::Prescribed;
-    w.particles.presc_v[1] = D::v_from(&[1e-3, 0.0, 0.0][..D::D]);
+    w.particles.presc_v[1] = D::v_from(&velocity[..D::D]);
     init(&mut w, 1e-6, false);
     let mut expected_step = None;
     for _ in 0..2000 {
-        // Fn at the level about to be computed
-        let fn_now = kn * ((w.particles.x[1] - w.particles.x[0]).norm() - 2.0 * r);
-        if expected_step.is_none() && fn_now > rn {
+        // the state about to be evaluated at this step
+        if expected_step.is_none() && over_strength(&w) {
             expected_step = Some(w.steps);
         }
         w.step().unwrap();
@@ -74,8 +77,18 @@ fn tension_break<D: Dim>() {
             break;
         }
     }
-    let b = &w.breaks[0];
-    assert_eq!(Some(b.step), expected_step);
+    let b = w.breaks.first().cloned().expect("the bond never broke");
+    (expected_step, b, w)
+}
+
+/// Normal break: the pulled pair breaks at the first step whose Fn exceeds Rn.
+fn tension_break<D: Dim>() {
+    let (r, kn, rn) = (1e-3, 1e7, 2.0);
+    let w = bonded_pair::<D>(r, 2500.0, bond_law(kn, kn / 4.0, rn, 1e30), 0.0);
+    let (expected, b, w) = run_until_break(w, [1e-3, 0.0, 0.0], |w| {
+        kn * ((w.particles.x[1] - w.particles.x[0]).norm() - 2.0 * r) > rn
+    });
+    assert_eq!(Some(b.step), expected);
     assert_eq!(b.mode, PairEvent::BrokeTension);
     assert!(b.fn_tension > rn && b.fn_tension < rn * 1.01);
     assert!(!w.bonds[0].intact);
@@ -90,28 +103,15 @@ fn bond_breaks_in_tension_at_the_first_step_over_strength() {
 /// Shear break: j moved tangentially with rotations held, |Ft| = kt u_t first exceeds Rt.
 fn shear_break<D: Dim>() {
     let (r, kt, rt) = (1e-3, 2e6, 1.0);
-    let mut w = bonded_pair::<D>(r, 2500.0, bond_law(1e7, kt, 1e30, rt), 0.0);
-    w.particles.motion[0] = Motion::Fixed;
-    w.particles.motion[1] = Motion::Prescribed;
-    w.particles.presc_v[1] = D::v_from(&[0.0, 1e-3, 0.0][..D::D]);
-    init(&mut w, 1e-6, false);
-    let mut expected_step = None;
-    for _ in 0..2000 {
+    let w = bonded_pair::<D>(r, 2500.0, bond_law(1e7, kt, 1e30, rt), 0.0);
+    let (expected, b, _) = run_until_break(w, [0.0, 1e-3, 0.0], |w| {
         let y = D::v_comp(w.particles.x[1], 1);
         let d = (w.particles.x[1] - w.particles.x[0]).norm();
         // tangential displacement of the contact points: the offset's component normal to
         // the branch line (rotations are held at zero)
-        let ut = y * (2.0 * r) / d;
-        if expected_step.is_none() && kt * ut > rt {
-            expected_step = Some(w.steps);
-        }
-        w.step().unwrap();
-        if !w.breaks.is_empty() {
-            break;
-        }
-    }
-    let b = &w.breaks[0];
-    assert_eq!(Some(b.step), expected_step);
+        kt * y * (2.0 * r) / d > rt
+    });
+    assert_eq!(Some(b.step), expected);
     assert_eq!(b.mode, PairEvent::BrokeShear);
     assert!(b.ft > rt && b.ft < rt * 1.01, "{}", b.ft);
 }
