@@ -88,7 +88,12 @@ pub struct PairGeometry<D: Dim> {
 impl<D: Dim> PairGeometry<D> {
     #[inline(always)]
     pub fn new(branch: D::V, r_i: f64, r_j: f64) -> Self {
-        let d2 = branch.norm2();
+        Self::with_norm2(branch, branch.norm2(), r_i, r_j)
+    }
+
+    /// The same, with `|branch|^2` already at hand.
+    #[inline(always)]
+    pub fn with_norm2(branch: D::V, d2: f64, r_i: f64, r_j: f64) -> Self {
         let (dist, n) = if d2 > 0.0 {
             let inv = 1.0 / d2.sqrt();
             (d2 * inv, branch * inv)
@@ -167,7 +172,7 @@ pub fn frictional_contact<D: Dim>(
     u += vt * dt;
     let mut dissipated = 0.0;
     let limit = law.friction * fn_mag;
-    let ut2 = u.norm2();
+    let mut ut2 = u.norm2();
     if law.kt * law.kt * ut2 > limit * limit {
         // slide back onto the friction limit: u <- c u_trial
         let c = limit / (law.kt * ut2.sqrt());
@@ -176,12 +181,13 @@ pub fn frictional_contact<D: Dim>(
         // balance closes (0.5 kt (1-c)(u_old . u_trial + c |u_trial|^2), zero for c = 1).
         dissipated = 0.5 * law.kt * (1.0 - c) * (u_old.dot(u) + c * ut2);
         u = u * c;
+        ut2 *= c * c;
     }
     *shear = u;
     let f = n * fn_mag - u * law.kt;
     ContactOutcome {
         f,
-        energy: 0.5 * law.kn * overlap * overlap + 0.5 * law.kt * u.norm2(),
+        energy: 0.5 * law.kn * overlap * overlap + 0.5 * law.kt * ut2,
         dissipated,
         fn_mag,
     }

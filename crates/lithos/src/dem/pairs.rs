@@ -222,13 +222,14 @@ impl<D: Dim> Pairs<D> {
                     *ev = PairEvent::None;
                     let branch = domain.delta::<D>(p.x[i], p.x[j]);
                     let touch = p.radius[i] + p.radius[j];
-                    if b == NO_BOND && branch.norm2() >= touch * touch {
+                    let d2 = branch.norm2();
+                    if b == NO_BOND && d2 >= touch * touch {
                         // listed neighbours not in contact (the common case): no force
                         *sh = D::V::zero();
                         *o = PairForce::default();
                         continue;
                     }
-                    let g = PairGeometry::<D>::new(branch, p.radius[i], p.radius[j]);
+                    let g = PairGeometry::<D>::with_norm2(branch, d2, p.radius[i], p.radius[j]);
                     let mut breaking = false;
                     if b != NO_BOND {
                         let bond = &bonds[b as usize];
