@@ -226,11 +226,20 @@ impl<D: Dim> World<D> {
         };
         let mut order: Vec<usize> = (0..n).collect();
         order.sort_by_key(|&k| (key(p.x[k]), k));
+        self.renumber(&order);
+        self.rebuild_neighbours();
+    }
+
+    /// Renumbers the particles: new slot `k` takes old slot `order[k]`. Bonds, pair and wall
+    /// histories follow (a pair whose order flips changes the sign of its tangential spring).
+    /// The neighbour list must be rebuilt before the next step (`rebuild_neighbours`).
+    pub fn renumber(&mut self, order: &[usize]) {
+        let n = self.particles.len();
         let mut new_of = vec![0usize; n];
         for (new, &old) in order.iter().enumerate() {
             new_of[old] = new;
         }
-        self.particles.permute(&order);
+        self.particles.permute(order);
         for b in self.bonds.iter_mut() {
             let (a, c) = (new_of[b.i as usize] as u32, new_of[b.j as usize] as u32);
             if a < c {
@@ -245,7 +254,10 @@ impl<D: Dim> World<D> {
         for w in self.walls.iter_mut() {
             w.renumber(&new_of);
         }
-        self.rebuild_neighbours();
+        if self.x_at_build.len() == n {
+            let old = std::mem::take(&mut self.x_at_build);
+            self.x_at_build.extend(order.iter().map(|&k| old[k]));
+        }
     }
 
     /// Rebuilds the neighbour list and the walls' contact lists, and re-evaluates the critical

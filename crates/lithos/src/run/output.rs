@@ -50,6 +50,7 @@ impl Output {
             for c in comps.iter().take(D::D) {
                 h.push(format!("wall_{}_displacement_{c}", w.name));
             }
+            h.push(format!("wall_{}_position", w.name));
         }
         Ok(Self {
             dir: dir.to_path_buf(),
@@ -86,6 +87,8 @@ impl Output {
             // force the particles exert on the wall (the reaction)
             row.extend_from_slice(&(-wall.force_on_particles).to3()[..D::D]);
             row.extend_from_slice(&wall.displacement.to3()[..D::D]);
+            // signed distance of the plane from the origin along its normal
+            row.push(wall.point.dot(wall.normal));
         }
         self.history.push(row);
     }

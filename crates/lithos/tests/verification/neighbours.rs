@@ -109,3 +109,64 @@ fn same_bits_on_one_and_two_threads() {
     let b = final_state(2);
     assert!(a == b, "results differ between 1 and 2 threads");
 }
+
+/// Renumbering the particles in the middle of a run carries every history along: tangential
+/// springs (whose sign flips when a pair's order flips), bonds and wall contacts. The run
+/// goes on as without it, up to the round-off of a changed summation order.
+#[test]
+fn renumbering_mid_run_keeps_every_history() {
+    let run = |reorder_at: Option<usize>| {
+        let law = contact_law(1e4, 3e3, 0.4);
+        let mut w = World::<D2>::new(law);
+        let pts = lithos::run::build::random_placement(
+            &[0.0, 0.0],
+            &[0.02, 0.02],
+            4e-4,
+            6e-4,
+            300,
+            2,
+            11,
+        )
+        .unwrap();
+        // reversed order, so that the spatial renumbering permutes a lot
+        for (x, r) in pts.iter().rev() {
+            w.particles.push(D2::v_from(&x[..2]), *r, 2500.0, false);
+        }
+        w.create_bonds(0.3, false, bond_law(1e4, 3e3, 1e30, 1e30));
+        for (k, b) in w.bonds.iter_mut().enumerate() {
+            b.intact = k % 2 == 0; // half the bonded pairs act as frictional contacts
+        }
+        w.gravity = D2::v_from(&[0.0, -9.81]);
+        w.walls.push(Wall::new(
+            "floor",
+            D2::v_from(&[0.0, 0.0]),
+            D2::v_from(&[0.0, 1.0]),
+            law,
+        ));
+        w.initialize(lithos::TimeStepChoice::Factor(0.5)).unwrap();
+        for s in 0..1520 {
+            if Some(s) == reorder_at {
+                // reverse the current order first, then renumber spatially again
+                let rev: Vec<usize> = (0..w.particles.len()).rev().collect();
+                w.renumber(&rev);
+                w.reorder_spatially();
+            }
+            w.step().unwrap();
+        }
+        let mut by_gid: Vec<(u64, [f64; 3])> = (0..w.particles.len())
+            .map(|k| (w.particles.gid[k], w.particles.x[k].to3()))
+            .collect();
+        by_gid.sort_by_key(|e| e.0);
+        (by_gid, w.energy.level.dissipated_friction)
+    };
+    let (a, fa) = run(None);
+    let (b, fb) = run(Some(1500)); // 20 steps on: granular flow amplifies round-off
+    assert!(fa > 0.0, "friction must act before the renumbering");
+    let dmax = a
+        .iter()
+        .zip(&b)
+        .map(|(p, q)| (0..2).map(|k| (p.1[k] - q.1[k]).abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
+    assert!(dmax < 1e-12, "trajectories differ by {dmax} m");
+    assert!((fa / fb - 1.0).abs() < 1e-9, "{fa} vs {fb}");
+}
