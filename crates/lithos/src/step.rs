@@ -12,8 +12,8 @@
 
 use crate::dem::contact::{bond_state, PairEvent, PairGeometry};
 use crate::dem::energy::Energy;
-use crate::dem::pairs::{CHUNK, NO_BOND};
-use crate::dem::particles::{ramp_factor, Motion};
+use crate::dem::pairs::{Kinematics, CHUNK, NO_BOND};
+use crate::dem::particles::{ramp_factor, Motion, Particles};
 use crate::math::{Dim, Vector};
 use crate::world::{BreakEvent, SimError, World};
 use rayon::prelude::*;
@@ -138,18 +138,36 @@ impl<D: Dim> World<D> {
     /// Returns the pair energies and the walls' (elastic, friction dissipated).
     pub(crate) fn compute_contact_forces(&mut self) -> (crate::dem::pairs::PairEnergy, (f64, f64)) {
         let t0 = Instant::now();
-        self.pairs.compute_forces(
-            &self.particles,
-            &self.bonds,
-            &self.contact_law,
-            &self.domain,
-            self.dt,
-        );
-        let t1 = Instant::now();
+        let Particles {
+            x,
+            v,
+            w,
+            rot,
+            radius,
+            f,
+            t,
+            ..
+        } = &mut self.particles;
+        let kin = Kinematics {
+            x,
+            v,
+            w,
+            rot,
+            radius,
+        };
+        let (bonds, law, domain, dt) = (&self.bonds, &self.contact_law, &self.domain, self.dt);
+        if rayon::current_num_threads() == 1 {
+            self.pairs
+                .compute_forces_serial(&kin, bonds, law, domain, dt, f, t);
+            self.timers.pairs += t0.elapsed();
+        } else {
+            self.pairs.compute_forces(&kin, bonds, law, domain, dt);
+            let t1 = Instant::now();
+            self.pairs.gather(f, t);
+            self.timers.pairs += t1 - t0;
+            self.timers.gather += t1.elapsed();
+        }
         let p = &mut self.particles;
-        self.pairs.gather(&mut p.f, &mut p.t);
-        self.timers.pairs += t1 - t0;
-        self.timers.gather += t1.elapsed();
         let mut we = (0.0, 0.0);
         let v_half = self.time - 0.5 * self.dt;
         for w in self.walls.iter_mut() {

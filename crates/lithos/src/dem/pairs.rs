@@ -10,7 +10,6 @@ use super::contact::{
     PairGeometry,
 };
 use super::grid::Domain;
-use super::particles::Particles;
 use crate::math::{Dim, Vector};
 use rayon::prelude::*;
 
@@ -187,11 +186,12 @@ impl<D: Dim> Pairs<D> {
         self.shear = rows.iter().map(|r| r.3).collect();
     }
 
-    /// Evaluates every pair at x^n (eqs. 19-24) into its slot; bonds that exceed their
-    /// strength (eqs. 22-23) are flagged in `event` and already act as contacts this step.
+    /// Evaluates every pair at x^n (eqs. 19-24) into its slot, in parallel chunks; bonds that
+    /// exceed their strength (eqs. 22-23) are flagged in `event` and already act as contacts
+    /// this step. `gather` then sums the slots per particle.
     pub fn compute_forces(
         &mut self,
-        p: &Particles<D>,
+        kin: &Kinematics<D>,
         bonds: &[Bond<D>],
         law: &ContactLaw,
         domain: &Domain,
@@ -218,70 +218,47 @@ impl<D: Dim> Pairs<D> {
                             .zip(&pb_all[range]),
                     )
                 {
-                    let (i, j) = (i as usize, j as usize);
-                    *ev = PairEvent::None;
-                    let branch = domain.delta::<D>(p.x[i], p.x[j]);
-                    let touch = p.radius[i] + p.radius[j];
-                    let d2 = branch.norm2();
-                    if b == NO_BOND && d2 >= touch * touch {
-                        // listed neighbours not in contact (the common case): no force
-                        *sh = D::V::zero();
-                        *o = PairForce::default();
-                        continue;
-                    }
-                    let g = PairGeometry::<D>::with_norm2(branch, d2, p.radius[i], p.radius[j]);
-                    let mut breaking = false;
-                    if b != NO_BOND {
-                        let bond = &bonds[b as usize];
-                        if bond.intact {
-                            let s = bond_state(bond, &g, p.rot[i], p.rot[j]);
-                            let ft = bond.law.kt * s.ut.norm();
-                            if bond.law.unbreakable
-                                || (s.fn_tension <= bond.law.strength_normal
-                                    && ft <= bond.law.strength_tangential)
-                            {
-                                *o = PairForce {
-                                    f: s.f,
-                                    ti: s.ti,
-                                    tj: s.tj,
-                                };
-                                e.bond += s.energy;
-                                continue;
-                            }
-                            *ev = if s.fn_tension > bond.law.strength_normal {
-                                PairEvent::BrokeTension
-                            } else {
-                                PairEvent::BrokeShear
-                            };
-                            // The broken pair is an ordinary contact from this step on; its
-                            // tangential spring starts from the bond's, capped by friction.
-                            *sh = capped_shear::<D>(law, p.radius[i] + p.radius[j] - g.dist, s.ut);
-                            breaking = true;
-                        }
-                    }
-                    let overlap = p.radius[i] + p.radius[j] - g.dist;
-                    if overlap <= 0.0 {
-                        *sh = D::V::zero();
-                        *o = PairForce::default();
-                        continue;
-                    }
-                    let (v_rel, twist) = if breaking {
-                        (D::V::zero(), 0.0)
-                    } else {
-                        (
-                            // w_j x (-s_j n) - w_i x (s_i n) = -(s_j w_j + s_i w_i) x n
-                            p.v[j] - p.v[i] - D::ang_cross(p.w[j] * g.s_j + p.w[i] * g.s_i, g.n),
-                            0.5 * (D::ang_along(p.w[i], g.n) + D::ang_along(p.w[j], g.n)),
-                        )
-                    };
-                    let r = frictional_contact::<D>(law, g.n, overlap, v_rel, twist, dt, sh);
-                    let (ti, tj) = g.torques(r.f);
-                    *o = PairForce { f: r.f, ti, tj };
-                    e.contact += r.energy;
-                    e.friction_dissipated += r.dissipated;
+                    *o = pair_force(kin, bonds, law, domain, dt, i, j, b, sh, ev, &mut e);
                 }
                 *energy = e;
             });
+    }
+
+    /// The same evaluation on one thread, each pair's force added straight into the
+    /// particles' sums (`f`, `t` are overwritten). Every particle receives its pairs'
+    /// contributions in increasing pair order starting from zero, exactly as `gather` sums
+    /// them, and energies are summed per chunk: the same bits as the parallel path, without
+    /// the slots and the second pass.
+    pub fn compute_forces_serial(
+        &mut self,
+        kin: &Kinematics<D>,
+        bonds: &[Bond<D>],
+        law: &ContactLaw,
+        domain: &Domain,
+        dt: f64,
+        f: &mut [D::V],
+        t: &mut [D::A],
+    ) {
+        f.fill(D::V::zero());
+        t.fill(D::A::zero());
+        for (c, energy) in self.chunk_energy.iter_mut().enumerate() {
+            let range = c * CHUNK..(c * CHUNK + CHUNK).min(self.i.len());
+            let mut e = PairEnergy::default();
+            for (((sh, ev), &i), (&j, &b)) in self.shear[range.clone()]
+                .iter_mut()
+                .zip(self.event[range.clone()].iter_mut())
+                .zip(&self.i[range.clone()])
+                .zip(self.j[range.clone()].iter().zip(&self.bond[range]))
+            {
+                let o = pair_force(kin, bonds, law, domain, dt, i, j, b, sh, ev, &mut e);
+                let (i, j) = (i as usize, j as usize);
+                f[i] -= o.f;
+                t[i] += o.ti;
+                f[j] += o.f;
+                t[j] += o.tj;
+            }
+            *energy = e;
+        }
     }
 
     /// Sums the pair slots into the particles' contact force and torque, per particle in
@@ -323,4 +300,90 @@ impl<D: Dim> Pairs<D> {
         }
         e
     }
+}
+
+/// What the pair loop reads of the particles.
+pub struct Kinematics<'a, D: Dim> {
+    pub x: &'a [D::V],
+    pub v: &'a [D::V],
+    pub w: &'a [D::A],
+    pub rot: &'a [D::R],
+    pub radius: &'a [f64],
+}
+
+/// Force and torques of one pair at x^n: an intact bond (total form, eqs. 20-23) or an
+/// unbonded contact (eqs. 20, 21, 24). Updates the pair's tangential spring and flags a
+/// breakage in `ev`; adds the pair's energies to `e`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn pair_force<D: Dim>(
+    p: &Kinematics<D>,
+    bonds: &[Bond<D>],
+    law: &ContactLaw,
+    domain: &Domain,
+    dt: f64,
+    i: u32,
+    j: u32,
+    b: u32,
+    sh: &mut D::V,
+    ev: &mut PairEvent,
+    e: &mut PairEnergy,
+) -> PairForce<D> {
+    let (i, j) = (i as usize, j as usize);
+    *ev = PairEvent::None;
+    let branch = domain.delta::<D>(p.x[i], p.x[j]);
+    let touch = p.radius[i] + p.radius[j];
+    let d2 = branch.norm2();
+    if b == NO_BOND && d2 >= touch * touch {
+        // listed neighbours not in contact (the common case): no force
+        *sh = D::V::zero();
+        return PairForce::default();
+    }
+    let g = PairGeometry::<D>::with_norm2(branch, d2, p.radius[i], p.radius[j]);
+    let mut breaking = false;
+    if b != NO_BOND {
+        let bond = &bonds[b as usize];
+        if bond.intact {
+            let s = bond_state(bond, &g, p.rot[i], p.rot[j]);
+            let ft = bond.law.kt * s.ut.norm();
+            if bond.law.unbreakable
+                || (s.fn_tension <= bond.law.strength_normal && ft <= bond.law.strength_tangential)
+            {
+                e.bond += s.energy;
+                return PairForce {
+                    f: s.f,
+                    ti: s.ti,
+                    tj: s.tj,
+                };
+            }
+            *ev = if s.fn_tension > bond.law.strength_normal {
+                PairEvent::BrokeTension
+            } else {
+                PairEvent::BrokeShear
+            };
+            // The broken pair is an ordinary contact from this step on; its tangential
+            // spring starts from the bond's, capped by friction.
+            *sh = capped_shear::<D>(law, touch - g.dist, s.ut);
+            breaking = true;
+        }
+    }
+    let overlap = touch - g.dist;
+    if overlap <= 0.0 {
+        *sh = D::V::zero();
+        return PairForce::default();
+    }
+    let (v_rel, twist) = if breaking {
+        (D::V::zero(), 0.0)
+    } else {
+        (
+            // w_j x (-s_j n) - w_i x (s_i n) = -(s_j w_j + s_i w_i) x n
+            p.v[j] - p.v[i] - D::ang_cross(p.w[j] * g.s_j + p.w[i] * g.s_i, g.n),
+            0.5 * (D::ang_along(p.w[i], g.n) + D::ang_along(p.w[j], g.n)),
+        )
+    };
+    let r = frictional_contact::<D>(law, g.n, overlap, v_rel, twist, dt, sh);
+    let (ti, tj) = g.torques(r.f);
+    e.contact += r.energy;
+    e.friction_dissipated += r.dissipated;
+    PairForce { f: r.f, ti, tj }
 }
