@@ -12,7 +12,7 @@
 
 use crate::dem::contact::{bond_state, PairEvent, PairGeometry};
 use crate::dem::energy::Energy;
-use crate::dem::pairs::{Kinematics, PairContext, CHUNK, NO_BOND};
+use crate::dem::pairs::{Kinematics, CHUNK, NO_BOND};
 use crate::dem::particles::{ramp_factor, Motion, Particles};
 use crate::math::{Dim, Vector};
 use crate::world::{BreakEvent, SimError, World};
@@ -148,24 +148,20 @@ impl<D: Dim> World<D> {
             t,
             ..
         } = &mut self.particles;
-        let ctx = PairContext {
-            kin: Kinematics {
-                x,
-                v,
-                w,
-                rot,
-                radius,
-            },
-            bonds: &self.bonds,
-            law: &self.contact_law,
-            domain: &self.domain,
-            dt: self.dt,
+        let kin = Kinematics {
+            x,
+            v,
+            w,
+            rot,
+            radius,
         };
+        let (bonds, law, domain, dt) = (&self.bonds, &self.contact_law, &self.domain, self.dt);
         if rayon::current_num_threads() == 1 {
-            self.pairs.compute_forces_serial(&ctx, f, t);
+            self.pairs
+                .compute_forces_serial(&kin, bonds, law, domain, dt, f, t);
             self.timers.pairs += t0.elapsed();
         } else {
-            self.pairs.compute_forces(&ctx);
+            self.pairs.compute_forces(&kin, bonds, law, domain, dt);
             let t1 = Instant::now();
             self.pairs.gather(f, t);
             self.timers.pairs += t1 - t0;

@@ -189,7 +189,14 @@ impl<D: Dim> Pairs<D> {
     /// Evaluates every pair at x^n (eqs. 19-24) into its slot, in parallel chunks; bonds that
     /// exceed their strength (eqs. 22-23) are flagged in `event` and already act as contacts
     /// this step. `gather` then sums the slots per particle.
-    pub fn compute_forces(&mut self, ctx: &PairContext<D>) {
+    pub fn compute_forces(
+        &mut self,
+        kin: &Kinematics<D>,
+        bonds: &[Bond<D>],
+        law: &ContactLaw,
+        domain: &Domain,
+        dt: f64,
+    ) {
         let (pi_all, pj_all, pb_all) = (&self.i, &self.j, &self.bond);
         self.out
             .par_chunks_mut(CHUNK)
@@ -211,7 +218,7 @@ impl<D: Dim> Pairs<D> {
                             .zip(&pb_all[range]),
                     )
                 {
-                    *o = pair_force(ctx, i, j, b, sh, ev, &mut e);
+                    *o = pair_force(kin, bonds, law, domain, dt, i, j, b, sh, ev, &mut e);
                 }
                 *energy = e;
             });
@@ -222,7 +229,19 @@ impl<D: Dim> Pairs<D> {
     /// contributions in increasing pair order starting from zero, exactly as `gather` sums
     /// them, and energies are summed per chunk: the same bits as the parallel path, without
     /// the slots and the second pass.
-    pub fn compute_forces_serial(&mut self, ctx: &PairContext<D>, f: &mut [D::V], t: &mut [D::A]) {
+    // The kernel's inputs stay separate arguments: bundled in a struct they cost 7 % (the
+    // compiler then reloads them in the loop).
+    #[allow(clippy::too_many_arguments)]
+    pub fn compute_forces_serial(
+        &mut self,
+        kin: &Kinematics<D>,
+        bonds: &[Bond<D>],
+        law: &ContactLaw,
+        domain: &Domain,
+        dt: f64,
+        f: &mut [D::V],
+        t: &mut [D::A],
+    ) {
         f.fill(D::V::zero());
         t.fill(D::A::zero());
         for (c, energy) in self.chunk_energy.iter_mut().enumerate() {
@@ -234,7 +253,7 @@ impl<D: Dim> Pairs<D> {
                 .zip(&self.i[range.clone()])
                 .zip(self.j[range.clone()].iter().zip(&self.bond[range]))
             {
-                let o = pair_force(ctx, i, j, b, sh, ev, &mut e);
+                let o = pair_force(kin, bonds, law, domain, dt, i, j, b, sh, ev, &mut e);
                 let (i, j) = (i as usize, j as usize);
                 f[i] -= o.f;
                 t[i] += o.ti;
@@ -295,21 +314,17 @@ pub struct Kinematics<'a, D: Dim> {
     pub radius: &'a [f64],
 }
 
-/// Everything a pair's force depends on besides its own history.
-pub struct PairContext<'a, D: Dim> {
-    pub kin: Kinematics<'a, D>,
-    pub bonds: &'a [Bond<D>],
-    pub law: &'a ContactLaw,
-    pub domain: &'a Domain,
-    pub dt: f64,
-}
-
 /// Force and torques of one pair at x^n: an intact bond (total form, eqs. 20-23) or an
 /// unbonded contact (eqs. 20, 21, 24). Updates the pair's tangential spring and flags a
 /// breakage in `ev`; adds the pair's energies to `e`.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn pair_force<D: Dim>(
-    ctx: &PairContext<D>,
+    p: &Kinematics<D>,
+    bonds: &[Bond<D>],
+    law: &ContactLaw,
+    domain: &Domain,
+    dt: f64,
     i: u32,
     j: u32,
     b: u32,
@@ -317,10 +332,9 @@ fn pair_force<D: Dim>(
     ev: &mut PairEvent,
     e: &mut PairEnergy,
 ) -> PairForce<D> {
-    let (p, bonds, law, dt) = (&ctx.kin, ctx.bonds, ctx.law, ctx.dt);
     let (i, j) = (i as usize, j as usize);
     *ev = PairEvent::None;
-    let branch = ctx.domain.delta::<D>(p.x[i], p.x[j]);
+    let branch = domain.delta::<D>(p.x[i], p.x[j]);
     let touch = p.radius[i] + p.radius[j];
     let d2 = branch.norm2();
     if b == NO_BOND && d2 >= touch * touch {
