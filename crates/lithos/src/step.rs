@@ -249,6 +249,7 @@ impl<D: Dim> World<D> {
         let g = self.gravity;
         let damp = self.damping;
         let damped = damp.alpha_t != 0.0 || damp.alpha_r != 0.0;
+        let track_orientation = self.track_orientation;
         let p = &mut self.particles;
         let (f, t, m, im, jj, ij, motion, pv, pw, pr, xb) = (
             &p.f,
@@ -334,7 +335,9 @@ impl<D: Dim> World<D> {
                         Motion::Fixed => continue,
                     }
                     *x += *v * dt;
-                    *q = D::rot_integrate(*q, *w * dt);
+                    if track_orientation {
+                        *q = D::rot_integrate(*q, *w * dt);
+                    }
                     let d2 = (*x - xb[k]).norm2();
                     if !d2.is_finite() {
                         s[9] = 1.0;

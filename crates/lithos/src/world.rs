@@ -86,6 +86,10 @@ pub struct World<D: Dim> {
     pub critical_time_step_min: f64,
     /// Accept a time step above the bound.
     pub force_time_step: bool,
+    /// Integrate the particles' orientations. Only bonds need them (their shear displacement
+    /// is in total form), so `initialize` turns this on when there are bonds; set it to have
+    /// orientations in the output of a run without bonds.
+    pub track_orientation: bool,
     pub energy: EnergyLedger,
     pub breaks: Vec<BreakEvent<D>>,
     pub timers: Timers,
@@ -118,6 +122,7 @@ impl<D: Dim> World<D> {
             critical_time_step: f64::INFINITY,
             critical_time_step_min: f64::INFINITY,
             force_time_step: false,
+            track_orientation: false,
             energy: EnergyLedger::default(),
             breaks: vec![],
             timers: Timers::default(),
@@ -320,6 +325,7 @@ impl<D: Dim> World<D> {
         if self.skin <= 0.0 {
             self.skin = self.default_skin();
         }
+        self.track_orientation |= !self.bonds.is_empty();
         self.reorder_spatially();
         let crit = self.critical_time_step;
         self.dt = match choice {

@@ -96,6 +96,9 @@ pub struct OutputSection {
     /// Write the bonds as line cells.
     #[serde(default = "yes")]
     pub bonds: bool,
+    /// Track and write the particles' orientations even without bonds.
+    #[serde(default)]
+    pub orientation: bool,
 }
 
 fn default_snapshots() -> u64 {
@@ -114,6 +117,7 @@ impl Default for OutputSection {
             snapshots: default_snapshots(),
             history_rows: default_history(),
             bonds: true,
+            orientation: false,
         }
     }
 }

@@ -157,6 +157,7 @@ pub fn build_world<D: Dim>(cf: &CaseFile) -> Result<(World<D>, TimeStepChoice), 
         w.skin = cf.positive("time.skin", s, false)?;
     }
     w.force_time_step = c.time.force_time_step;
+    w.track_orientation = c.output.orientation;
     let choice = match (c.time.time_step, c.time.time_step_factor) {
         (Some(_), Some(_)) => {
             return Err(cf.err(

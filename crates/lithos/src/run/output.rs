@@ -164,7 +164,7 @@ impl Output {
         let offs: Vec<i64> = (1..=n as i64).collect();
         let types = vec![VTK_VERTEX; n];
         let name = format!("vtk/particles_{:06}.vtu", self.snapshot);
-        let grid = Grid {
+        let mut grid = Grid {
             points: &points,
             connectivity: &conn,
             offsets: &offs,
@@ -176,12 +176,15 @@ impl Output {
                 arr("angular_velocity", 3, ArrayValues::F64(&om)),
                 arr("contact_force", 3, ArrayValues::F64(&force)),
                 arr("displacement", 3, ArrayValues::F64(&disp)),
-                arr("rotation", 3, ArrayValues::F64(&rot)),
                 arr("id", 1, ArrayValues::I64(&gid)),
                 arr("motion", 1, ArrayValues::I64(&motion)),
             ],
             cell_data: vec![],
         };
+        if w.track_orientation {
+            grid.point_data
+                .push(arr("rotation", 3, ArrayValues::F64(&rot)));
+        }
         write_vtu(&self.dir.join(&name), &grid)?;
         let t = w.time;
         self.particles_pvd.push((t, name));
