@@ -4,6 +4,7 @@
 
 pub mod bench;
 pub mod dem;
+pub mod fem;
 pub mod io;
 pub mod math;
 pub mod run;

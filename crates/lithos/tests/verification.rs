@@ -3,6 +3,7 @@
 
 mod verification {
     pub mod common;
+    mod fem_elements;
     mod friction;
     mod lattice;
     mod neighbours;

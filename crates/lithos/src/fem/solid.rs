@@ -1,0 +1,253 @@
+//! An explicit finite element subdomain, eqs. (27)-(33): lumped mass (eq. 28), internal
+//! forces (eq. 29), small-strain linear kinematics.
+//!
+//! The paper writes eq. (27) in the current configuration; lithos evaluates the element
+//! integrals on the reference configuration (small strain), which is what the coupling and
+//! wave problems need. Every integral carries a weight per integration point (`ip_weight`,
+//! 1 by default) so that the coupling's blending factor alpha (eqs. 77-79) scales mass and
+//! forces without another element code path.
+
+use super::element::{point_gradients, ElementKind};
+use super::material::{Material, Voigt};
+use super::mesh::Mesh;
+use crate::math::{Dim, Vector};
+
+/// Precomputed shape-function data of one integration point.
+#[derive(Clone, Debug)]
+struct IpData {
+    /// dN_a/dx for the element's nodes.
+    grad: Vec<[f64; 3]>,
+    n: Vec<f64>,
+    dvol: f64,
+}
+
+pub struct Solid<D: Dim, M: Material> {
+    pub mesh: Mesh,
+    pub material: M,
+    /// Nodal displacement u^n and half-step velocity.
+    pub u: Vec<D::V>,
+    pub v: Vec<D::V>,
+    /// Internal nodal forces f_int of the last evaluation.
+    pub f_int: Vec<D::V>,
+    /// Weight of every integration point (element-major).
+    pub ip_weight: Vec<f64>,
+    /// Strain, stress and material state at every integration point.
+    pub strain: Vec<Voigt>,
+    pub stress: Vec<Voigt>,
+    pub state: Vec<M::State>,
+    ips: Vec<IpData>,
+    ips_per_element: usize,
+}
+
+impl<D: Dim, M: Material> Solid<D, M> {
+    /// Builds the subdomain; refuses a mesh of the wrong dimension or with an inverted or
+    /// degenerate element.
+    pub fn new(mesh: Mesh, material: M) -> Result<Self, String> {
+        if mesh.kind.dimension() != D::D {
+            return Err(format!(
+                "{} elements are {}D; this is a {}D simulation",
+                mesh.kind.name(),
+                mesh.kind.dimension(),
+                D::D
+            ));
+        }
+        let quad = mesh.kind.quadrature();
+        let mut ips = Vec::with_capacity(mesh.elements() * quad.len());
+        for e in 0..mesh.elements() {
+            let x = mesh.element_coords(e);
+            for q in &quad {
+                let g = point_gradients(mesh.kind, &x, q).ok_or_else(|| {
+                    format!(
+                        "element {e} ({}, nodes {:?}) is inverted or degenerate",
+                        mesh.kind.name(),
+                        mesh.element_nodes(e)
+                    )
+                })?;
+                ips.push(IpData {
+                    grad: g.grad,
+                    n: g.n,
+                    dvol: g.dvol,
+                });
+            }
+        }
+        let nn = mesh.nodes.len();
+        let nip = ips.len();
+        Ok(Self {
+            mesh,
+            material,
+            u: vec![D::V::zero(); nn],
+            v: vec![D::V::zero(); nn],
+            f_int: vec![D::V::zero(); nn],
+            ip_weight: vec![1.0; nip],
+            strain: vec![[0.0; 6]; nip],
+            stress: vec![[0.0; 6]; nip],
+            state: vec![M::State::default(); nip],
+            ips,
+            ips_per_element: quad.len(),
+        })
+    }
+
+    pub fn kind(&self) -> ElementKind {
+        self.mesh.kind
+    }
+
+    /// Lumped (diagonal) mass: the row sums of the consistent mass of eq. (28),
+    /// `m_a = sum_ip w rho N_a dV`.
+    pub fn lumped_mass(&self) -> Vec<f64> {
+        let rho = self.material.density();
+        let mut m = vec![0.0; self.mesh.nodes.len()];
+        for e in 0..self.mesh.elements() {
+            let nodes = self.mesh.element_nodes(e);
+            for q in 0..self.ips_per_element {
+                let k = e * self.ips_per_element + q;
+                let ip = &self.ips[k];
+                for (a, &node) in nodes.iter().enumerate() {
+                    m[node as usize] += self.ip_weight[k] * rho * ip.n[a] * ip.dvol;
+                }
+            }
+        }
+        m
+    }
+
+    /// Internal forces `f_int = sum_ip w B^T sigma dV` (eq. 29) at the current displacement,
+    /// with the strains and stresses of every integration point; returns the strain energy
+    /// `sum_ip w 1/2 sigma : epsilon dV`. Elements are visited in order, so the sums are the
+    /// same bits every time.
+    pub fn internal_forces(&mut self) -> f64 {
+        let d = D::D;
+        for f in self.f_int.iter_mut() {
+            *f = D::V::zero();
+        }
+        let mut energy = 0.0;
+        let npe = self.mesh.kind.nodes();
+        for e in 0..self.mesh.elements() {
+            let nodes = &self.mesh.connectivity[e * npe..(e + 1) * npe];
+            for q in 0..self.ips_per_element {
+                let k = e * self.ips_per_element + q;
+                let ip = &self.ips[k];
+                // grad u = sum_a u_a (x) grad N_a
+                let mut h = [[0.0; 3]; 3];
+                for (a, &node) in nodes.iter().enumerate() {
+                    let ua = self.u[node as usize].to3();
+                    for (hi, ui) in h.iter_mut().zip(ua).take(d) {
+                        for (hij, gj) in hi.iter_mut().zip(ip.grad[a]).take(d) {
+                            *hij += ui * gj;
+                        }
+                    }
+                }
+                let mut eps = [
+                    h[0][0],
+                    h[1][1],
+                    h[2][2],
+                    h[1][2] + h[2][1],
+                    h[0][2] + h[2][0],
+                    h[0][1] + h[1][0],
+                ];
+                let s = self.material.stress(&mut eps, &mut self.state[k]);
+                let wdv = self.ip_weight[k] * ip.dvol;
+                energy += 0.5 * wdv * (0..6).map(|c| s[c] * eps[c]).sum::<f64>();
+                let sig = [[s[0], s[5], s[4]], [s[5], s[1], s[3]], [s[4], s[3], s[2]]];
+                for (a, &node) in nodes.iter().enumerate() {
+                    let g = ip.grad[a];
+                    let mut fa = [0.0; 3];
+                    for (i, fi) in fa.iter_mut().enumerate().take(d) {
+                        for j in 0..d {
+                            *fi += sig[i][j] * g[j];
+                        }
+                    }
+                    self.f_int[node as usize] += D::v_from(&fa[..d]) * wdv;
+                }
+                self.strain[k] = eps;
+                self.stress[k] = s;
+            }
+        }
+        energy
+    }
+
+    /// Characteristic length of every element (smallest altitude for T3/T4, area over the
+    /// longest diagonal for Q4, volume over the largest face for H8).
+    pub fn characteristic_lengths(&self) -> Vec<f64> {
+        (0..self.mesh.elements())
+            .map(|e| characteristic_length(self.mesh.kind, &self.mesh.element_coords(e)))
+            .collect()
+    }
+
+    /// Stable time step estimate: min over elements of L_e / c (c the dilatational wave
+    /// speed), before any safety factor.
+    pub fn time_step_estimate(&self) -> f64 {
+        let c = self.material.wave_speed();
+        self.characteristic_lengths()
+            .iter()
+            .fold(f64::INFINITY, |m, l| m.min(l / c))
+    }
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+fn norm(a: [f64; 3]) -> f64 {
+    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+}
+
+/// Characteristic length of one element (see `Solid::characteristic_lengths`).
+pub fn characteristic_length(kind: ElementKind, x: &[[f64; 3]]) -> f64 {
+    match kind {
+        ElementKind::Tri3 => {
+            let area = 0.5 * norm(cross(sub(x[1], x[0]), sub(x[2], x[0])));
+            let longest = (0..3)
+                .map(|a| norm(sub(x[(a + 1) % 3], x[a])))
+                .fold(0.0, f64::max);
+            2.0 * area / longest
+        }
+        ElementKind::Quad4 => {
+            let area = 0.5 * norm(cross(sub(x[2], x[0]), sub(x[3], x[1])));
+            let diag = norm(sub(x[2], x[0])).max(norm(sub(x[3], x[1])));
+            area / diag
+        }
+        ElementKind::Tet4 => {
+            let vol = (cross(sub(x[1], x[0]), sub(x[2], x[0]))
+                .iter()
+                .zip(sub(x[3], x[0]))
+                .map(|(a, b)| a * b)
+                .sum::<f64>()
+                / 6.0)
+                .abs();
+            let faces = [[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]];
+            let largest = faces
+                .iter()
+                .map(|f| 0.5 * norm(cross(sub(x[f[1]], x[f[0]]), sub(x[f[2]], x[f[0]]))))
+                .fold(0.0, f64::max);
+            3.0 * vol / largest
+        }
+        ElementKind::Hex8 => {
+            // volume by the divergence theorem over 12 triangles of the 6 (possibly warped)
+            // faces, and the largest face area
+            let faces = [
+                [0, 3, 2, 1],
+                [4, 5, 6, 7],
+                [0, 1, 5, 4],
+                [1, 2, 6, 5],
+                [2, 3, 7, 6],
+                [3, 0, 4, 7],
+            ];
+            let mut vol = 0.0;
+            let mut largest: f64 = 0.0;
+            for f in &faces {
+                let a = 0.5 * norm(cross(sub(x[f[2]], x[f[0]]), sub(x[f[3]], x[f[1]])));
+                largest = largest.max(a);
+                for t in [[f[0], f[1], f[2]], [f[0], f[2], f[3]]] {
+                    let c = cross(x[t[1]], x[t[2]]);
+                    vol -= (x[t[0]][0] * c[0] + x[t[0]][1] * c[1] + x[t[0]][2] * c[2]) / 6.0;
+                }
+            }
+            vol.abs() / largest
+        }
+    }
+}

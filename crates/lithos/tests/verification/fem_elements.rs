@@ -1,0 +1,264 @@
+//! Finite elements: patch tests on distorted meshes, lumped mass, critical time step.
+
+use lithos::fem::element::ElementKind;
+use lithos::fem::material::{Kinematics2D, LinearElastic, Material};
+use lithos::fem::mesh::{cuboid, rectangle, Mesh};
+use lithos::fem::solid::Solid;
+use lithos::{Dim, Vector, D2, D3};
+use rand::{RngExt, SeedableRng};
+
+/// Moves every interior node by up to `frac * h` (a random vector no longer than that;
+/// deterministic).
+fn distort(mesh: &mut Mesh, h: f64, frac: f64, seed: u64) {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    let d = mesh.kind.dimension();
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in &mesh.nodes {
+        for k in 0..d {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    for p in mesh.nodes.iter_mut() {
+        let interior = (0..d).all(|k| p[k] > lo[k] + 1e-12 && p[k] < hi[k] - 1e-12);
+        if interior {
+            let scale = frac * h / (d as f64).sqrt();
+            for c in p.iter_mut().take(d) {
+                *c += scale * rng.random_range(-1.0..1.0);
+            }
+        }
+    }
+}
+
+fn boundary(mesh: &Mesh) -> Vec<bool> {
+    let mut b = vec![false; mesh.nodes.len()];
+    let names: &[&str] = if mesh.kind.dimension() == 2 {
+        &["left", "right", "bottom", "top"]
+    } else {
+        &["xmin", "xmax", "ymin", "ymax", "zmin", "zmax"]
+    };
+    for n in names {
+        for &a in &mesh.node_sets[*n] {
+            b[a as usize] = true;
+        }
+    }
+    b
+}
+
+const GRAD: [[f64; 3]; 3] = [
+    [1.3e-4, -0.7e-4, 0.4e-4],
+    [0.5e-4, -2.1e-4, 0.9e-4],
+    [-0.6e-4, 0.3e-4, 1.7e-4],
+];
+
+/// All nodes on u = A x + b: interior forces vanish, every point's stress is C : sym(A).
+fn patch<D: Dim>(mesh: Mesh, mat: LinearElastic) {
+    let kind = mesh.kind;
+    let is_boundary = boundary(&mesh);
+    let mut s = Solid::<D, LinearElastic>::new(mesh, mat).unwrap();
+    let d = D::D;
+    for (a, p) in s.mesh.nodes.clone().iter().enumerate() {
+        let mut u = [0.0; 3];
+        for i in 0..d {
+            u[i] = 1e-6 + (0..d).map(|j| GRAD[i][j] * p[j]).sum::<f64>();
+        }
+        s.u[a] = D::v_from(&u[..d]);
+    }
+    s.internal_forces();
+    let typical = (0..s.f_int.len())
+        .filter(|&a| is_boundary[a])
+        .map(|a| s.f_int[a].norm())
+        .fold(0.0, f64::max);
+    let interior = (0..s.f_int.len())
+        .filter(|&a| !is_boundary[a])
+        .map(|a| s.f_int[a].norm())
+        .fold(0.0, f64::max);
+    assert!(typical > 0.0);
+    assert!(
+        interior < 1e-12 * typical,
+        "{}: interior force {interior:e} vs {typical:e}",
+        kind.name()
+    );
+    // the exact stress of the linear field
+    let mut eps = [0.0; 6];
+    eps[0] = GRAD[0][0];
+    eps[1] = GRAD[1][1];
+    eps[5] = GRAD[0][1] + GRAD[1][0];
+    if d == 3 {
+        eps[2] = GRAD[2][2];
+        eps[3] = GRAD[1][2] + GRAD[2][1];
+        eps[4] = GRAD[0][2] + GRAD[2][0];
+    }
+    let exact = mat.stress(&mut eps, &mut ());
+    let scale = exact.iter().map(|x| x.abs()).fold(0.0, f64::max);
+    for sig in &s.stress {
+        for c in 0..6 {
+            assert!(
+                (sig[c] - exact[c]).abs() < 1e-12 * scale,
+                "{}: {sig:?} vs {exact:?}",
+                kind.name()
+            );
+        }
+    }
+}
+
+fn steel(plane: Option<Kinematics2D>) -> LinearElastic {
+    LinearElastic {
+        youngs_modulus: 2e11,
+        poisson_ratio: 0.3,
+        density: 7800.0,
+        plane,
+    }
+}
+
+#[test]
+fn patch_test_on_distorted_meshes_for_every_element_type() {
+    let h = 0.1;
+    for kind in [ElementKind::Tri3, ElementKind::Quad4] {
+        for plane in [Kinematics2D::PlaneStrain, Kinematics2D::PlaneStress] {
+            let mut m = rectangle([0.0, 0.0], [0.5, 0.4], 5, 4, kind).unwrap();
+            distort(&mut m, h, 0.2, 1);
+            patch::<D2>(m, steel(Some(plane)));
+        }
+    }
+    for kind in [ElementKind::Tet4, ElementKind::Hex8] {
+        let mut m = cuboid([0.0; 3], [0.4, 0.3, 0.3], [4, 3, 3], kind).unwrap();
+        distort(&mut m, h, 0.2, 2);
+        patch::<D3>(m, steel(None));
+    }
+}
+
+#[test]
+fn plane_strain_reports_sigma_zz_and_plane_stress_epsilon_zz() {
+    let mut eps = [1e-4, -2e-4, 0.0, 0.0, 0.0, 3e-4];
+    let s = steel(Some(Kinematics2D::PlaneStrain)).stress(&mut eps, &mut ());
+    assert!((s[2] - 0.3 * (s[0] + s[1])).abs() < 1e-9 * s[0].abs());
+    let mut eps = [1e-4, -2e-4, 0.0, 0.0, 0.0, 3e-4];
+    let s = steel(Some(Kinematics2D::PlaneStress)).stress(&mut eps, &mut ());
+    assert_eq!(s[2], 0.0);
+    assert!((eps[2] + 0.3 / 0.7 * (1e-4 - 2e-4)).abs() < 1e-18);
+    // plane stress: sigma_xx = E/(1-nu^2) (eps_xx + nu eps_yy)
+    assert!((s[0] / (2e11 / 0.91 * (1e-4 - 0.3 * 2e-4)) - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn lumped_mass_adds_up_to_the_body_mass_and_is_positive() {
+    let mut q = rectangle([0.0, 0.0], [0.5, 0.4], 5, 4, ElementKind::Quad4).unwrap();
+    distort(&mut q, 0.1, 0.2, 3);
+    let mut t = rectangle([0.0, 0.0], [0.5, 0.4], 5, 4, ElementKind::Tri3).unwrap();
+    distort(&mut t, 0.1, 0.2, 3);
+    for m in [q, t] {
+        let s = Solid::<D2, _>::new(m, steel(Some(Kinematics2D::PlaneStrain))).unwrap();
+        let mass = s.lumped_mass();
+        assert!(mass.iter().all(|&x| x > 0.0));
+        let total: f64 = mass.iter().sum();
+        assert!(
+            (total / (7800.0 * 0.5 * 0.4) - 1.0).abs() < 1e-12,
+            "{total}"
+        );
+    }
+    for kind in [ElementKind::Tet4, ElementKind::Hex8] {
+        let mut m = cuboid([0.0; 3], [0.4, 0.3, 0.3], [4, 3, 3], kind).unwrap();
+        distort(&mut m, 0.1, 0.2, 4);
+        let s = Solid::<D3, _>::new(m, steel(None)).unwrap();
+        let total: f64 = s.lumped_mass().iter().sum();
+        assert!(
+            (total / (7800.0 * 0.4 * 0.3 * 0.3) - 1.0).abs() < 1e-12,
+            "{total}"
+        );
+    }
+}
+
+/// omega_max^2 of M^-1 K by power iteration, K applied through the internal forces.
+fn omega_max_squared<D: Dim>(s: &mut Solid<D, LinearElastic>) -> f64 {
+    let m = s.lumped_mass();
+    let n = s.u.len();
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+    let mut x: Vec<D::V> = (0..n)
+        .map(|_| {
+            let c: Vec<f64> = (0..D::D).map(|_| rng.random_range(-1.0..1.0)).collect();
+            D::v_from(&c)
+        })
+        .collect();
+    let mut lam = 0.0;
+    for _ in 0..20000 {
+        // y = M^-1 K x, normalised in the mass norm
+        s.u.clone_from(&x);
+        s.internal_forces();
+        let y: Vec<D::V> = (0..n).map(|a| s.f_int[a] * (1.0 / m[a])).collect();
+        // Rayleigh quotient x.Kx / x.Mx
+        let xkx: f64 = (0..n).map(|a| x[a].dot(s.f_int[a])).sum();
+        let xmx: f64 = (0..n).map(|a| m[a] * x[a].norm2()).sum();
+        lam = xkx / xmx;
+        let ymy: f64 = (0..n).map(|a| m[a] * y[a].norm2()).sum::<f64>().sqrt();
+        x = y.iter().map(|v| *v * (1.0 / ymy)).collect();
+    }
+    lam
+}
+
+#[test]
+fn element_time_step_lies_between_half_and_one_exact_critical_step() {
+    let safety = 0.9;
+    let cases: Vec<(Mesh, bool)> = vec![
+        (
+            rectangle([0.0, 0.0], [0.5, 0.4], 5, 4, ElementKind::Quad4).unwrap(),
+            false,
+        ),
+        (
+            rectangle([0.0, 0.0], [0.5, 0.4], 5, 4, ElementKind::Tri3).unwrap(),
+            false,
+        ),
+        (
+            rectangle([0.0, 0.0], [0.5, 0.4], 5, 4, ElementKind::Quad4).unwrap(),
+            true,
+        ),
+        (
+            rectangle([0.0, 0.0], [0.5, 0.4], 5, 4, ElementKind::Tri3).unwrap(),
+            true,
+        ),
+    ];
+    for (mut m, distorted) in cases {
+        if distorted {
+            distort(&mut m, 0.1, 0.2, 5);
+        }
+        let kind = m.kind;
+        let mut s = Solid::<D2, _>::new(m, steel(Some(Kinematics2D::PlaneStrain))).unwrap();
+        let used = safety * s.time_step_estimate();
+        let exact = 2.0 / omega_max_squared(&mut s).sqrt();
+        let r = used / exact;
+        println!(
+            "{} {}: used step / exact critical step = {r:.3}",
+            kind.name(),
+            if distorted { "distorted" } else { "structured" }
+        );
+        assert!(r > 0.5 && r <= 1.0, "{}: {r}", kind.name());
+    }
+    for kind in [ElementKind::Tet4, ElementKind::Hex8] {
+        for distorted in [false, true] {
+            let mut m = cuboid([0.0; 3], [0.4, 0.3, 0.3], [4, 3, 3], kind).unwrap();
+            if distorted {
+                distort(&mut m, 0.1, 0.2, 6);
+            }
+            let mut s = Solid::<D3, _>::new(m, steel(None)).unwrap();
+            let used = safety * s.time_step_estimate();
+            let exact = 2.0 / omega_max_squared(&mut s).sqrt();
+            let r = used / exact;
+            println!(
+                "{} {}: used step / exact critical step = {r:.3}",
+                kind.name(),
+                if distorted { "distorted" } else { "structured" }
+            );
+            assert!(r > 0.5 && r <= 1.0, "{}: {r}", kind.name());
+        }
+    }
+}
+
+#[test]
+fn inverted_elements_are_refused_by_name() {
+    let mut m = rectangle([0.0, 0.0], [0.2, 0.1], 2, 1, ElementKind::Quad4).unwrap();
+    m.connectivity.swap(1, 3); // element 0 now runs clockwise
+    let e = Solid::<D2, _>::new(m, steel(Some(Kinematics2D::PlaneStrain)))
+        .err()
+        .unwrap();
+    assert!(e.contains("element 0"), "{e}");
+}
