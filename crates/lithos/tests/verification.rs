@@ -3,7 +3,8 @@
 
 mod verification {
     pub mod common;
-    mod fem_elements;
+    mod fem_dynamics;
+    pub mod fem_elements;
     mod friction;
     mod lattice;
     mod neighbours;

@@ -39,6 +39,68 @@ impl Mesh {
             .collect()
     }
 
+    /// Node lists of an element's facets (edges in 2D, faces in 3D), outward oriented.
+    pub fn element_facets(&self, e: usize) -> Vec<Vec<u32>> {
+        let n = self.element_nodes(e);
+        let local: &[&[usize]] = match self.kind {
+            ElementKind::Tri3 => &[&[0, 1], &[1, 2], &[2, 0]],
+            ElementKind::Quad4 => &[&[0, 1], &[1, 2], &[2, 3], &[3, 0]],
+            ElementKind::Tet4 => &[&[0, 2, 1], &[0, 1, 3], &[1, 2, 3], &[0, 3, 2]],
+            ElementKind::Hex8 => &[
+                &[0, 3, 2, 1],
+                &[4, 5, 6, 7],
+                &[0, 1, 5, 4],
+                &[1, 2, 6, 5],
+                &[2, 3, 7, 6],
+                &[3, 0, 4, 7],
+            ],
+        };
+        local
+            .iter()
+            .map(|f| f.iter().map(|&a| n[a]).collect())
+            .collect()
+    }
+
+    /// Facets that belong to one element only, in element order.
+    pub fn boundary_facets(&self) -> Vec<Vec<u32>> {
+        let mut count: std::collections::HashMap<Vec<u32>, u32> = Default::default();
+        let mut all = vec![];
+        for e in 0..self.elements() {
+            for f in self.element_facets(e) {
+                let mut key = f.clone();
+                key.sort_unstable();
+                *count.entry(key).or_insert(0) += 1;
+                all.push(f);
+            }
+        }
+        all.into_iter()
+            .filter(|f| {
+                let mut key = f.clone();
+                key.sort_unstable();
+                count[&key] == 1
+            })
+            .collect()
+    }
+
+    /// Length (2D) or area (3D) of a facet.
+    pub fn facet_measure(&self, facet: &[u32]) -> f64 {
+        let p = |k: usize| self.nodes[facet[k] as usize];
+        let d = |a: [f64; 3], b: [f64; 3]| [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+        let cross = |a: [f64; 3], b: [f64; 3]| {
+            [
+                a[1] * b[2] - a[2] * b[1],
+                a[2] * b[0] - a[0] * b[2],
+                a[0] * b[1] - a[1] * b[0],
+            ]
+        };
+        let norm = |a: [f64; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+        match facet.len() {
+            2 => norm(d(p(0), p(1))),
+            3 => 0.5 * norm(cross(d(p(0), p(1)), d(p(0), p(2)))),
+            _ => 0.5 * norm(cross(d(p(0), p(2)), d(p(1), p(3)))),
+        }
+    }
+
     /// Checks every element (positive Jacobian at every integration point) and reports the
     /// mesh quality; an inverted or degenerate element is an error naming it.
     pub fn check(&self) -> Result<Quality, String> {

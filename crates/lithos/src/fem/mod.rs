@@ -2,6 +2,7 @@
 //! finite element subdomain that advances with the particles' central-difference step.
 
 pub mod element;
+pub mod explicit;
 pub mod material;
 pub mod mesh;
 pub mod solid;

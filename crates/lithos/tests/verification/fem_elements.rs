@@ -9,7 +9,7 @@ use rand::{RngExt, SeedableRng};
 
 /// Moves every interior node by up to `frac * h` (a random vector no longer than that;
 /// deterministic).
-fn distort(mesh: &mut Mesh, h: f64, frac: f64, seed: u64) {
+pub fn distort(mesh: &mut Mesh, h: f64, frac: f64, seed: u64) {
     let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
     let d = mesh.kind.dimension();
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
@@ -30,7 +30,7 @@ fn distort(mesh: &mut Mesh, h: f64, frac: f64, seed: u64) {
     }
 }
 
-fn boundary(mesh: &Mesh) -> Vec<bool> {
+pub fn boundary(mesh: &Mesh) -> Vec<bool> {
     let mut b = vec![false; mesh.nodes.len()];
     let names: &[&str] = if mesh.kind.dimension() == 2 {
         &["left", "right", "bottom", "top"]
@@ -45,7 +45,7 @@ fn boundary(mesh: &Mesh) -> Vec<bool> {
     b
 }
 
-const GRAD: [[f64; 3]; 3] = [
+pub const GRAD: [[f64; 3]; 3] = [
     [1.3e-4, -0.7e-4, 0.4e-4],
     [0.5e-4, -2.1e-4, 0.9e-4],
     [-0.6e-4, 0.3e-4, 1.7e-4],
@@ -102,7 +102,7 @@ fn patch<D: Dim>(mesh: Mesh, mat: LinearElastic) {
     }
 }
 
-fn steel(plane: Option<Kinematics2D>) -> LinearElastic {
+pub fn steel(plane: Option<Kinematics2D>) -> LinearElastic {
     LinearElastic {
         youngs_modulus: 2e11,
         poisson_ratio: 0.3,
@@ -223,7 +223,7 @@ fn element_time_step_lies_between_half_and_one_exact_critical_step() {
         }
         let kind = m.kind;
         let mut s = Solid::<D2, _>::new(m, steel(Some(Kinematics2D::PlaneStrain))).unwrap();
-        let used = safety * s.time_step_estimate();
+        let used = safety * s.stable_time_step();
         let exact = 2.0 / omega_max_squared(&mut s).sqrt();
         let r = used / exact;
         println!(
@@ -239,8 +239,16 @@ fn element_time_step_lies_between_half_and_one_exact_critical_step() {
             if distorted {
                 distort(&mut m, 0.1, 0.2, 6);
             }
+            // the characteristic-length estimate L/c is not a bound for fully integrated H8
+            let s0 = Solid::<D3, _>::new(m.clone(), steel(None)).unwrap();
+            println!(
+                "{} {}: characteristic-length estimate / guaranteed bound = {:.3}",
+                kind.name(),
+                if distorted { "distorted" } else { "structured" },
+                s0.time_step_estimate() / s0.critical_time_step()
+            );
             let mut s = Solid::<D3, _>::new(m, steel(None)).unwrap();
-            let used = safety * s.time_step_estimate();
+            let used = safety * s.stable_time_step();
             let exact = 2.0 / omega_max_squared(&mut s).sqrt();
             let r = used / exact;
             println!(
@@ -250,6 +258,15 @@ fn element_time_step_lies_between_half_and_one_exact_critical_step() {
             );
             assert!(r > 0.5 && r <= 1.0, "{}: {r}", kind.name());
         }
+        // a bar one element thick
+        let m = cuboid([0.0; 3], [0.05, 1e-3, 1e-3], [50, 1, 1], kind).unwrap();
+        let mut s = Solid::<D3, _>::new(m, steel(None)).unwrap();
+        let r = safety * s.stable_time_step() / (2.0 / omega_max_squared(&mut s).sqrt());
+        println!(
+            "{} bar: used step / exact critical step = {r:.3}",
+            kind.name()
+        );
+        assert!(r > 0.5 && r <= 1.0, "{} bar: {r}", kind.name());
     }
 }
 

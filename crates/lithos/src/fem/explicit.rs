@@ -1,0 +1,186 @@
+//! Central-difference integration of a finite element subdomain, eqs. (31)-(33), with
+//! boundary conditions on named node sets and the time-centred energy ledger.
+//!
+//! State on entry to a step: u^n, v^(n-1/2). The step computes f_int(u^n) (eq. 29),
+//! a^n = M^-1 (f_ext - f_int - c M v^(n-1/2)) (eq. 31, with optional mass-proportional
+//! damping c), v^(n+1/2) (eq. 32), u^(n+1) (eq. 33). Constrained components follow their
+//! prescribed velocity instead; their reactions are recorded.
+
+use super::material::Material;
+use super::solid::Solid;
+use crate::math::{Dim, Vector};
+
+/// A constrained component of a node: its velocity is prescribed (zero for a fixed one).
+#[derive(Clone, Copy, Debug)]
+pub struct Constraint {
+    pub node: u32,
+    pub component: u8,
+    pub velocity: f64,
+}
+
+/// Energies of the subdomain at level n (docs/theory.md, "Energy").
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FeEnergy {
+    /// 1/2 v^(n-1/2) . M v^(n+1/2).
+    pub kinetic: f64,
+    pub strain: f64,
+    /// Work of external nodal forces (tractions, body forces), trapezoidal.
+    pub work_external: f64,
+    /// Work done through the constrained components (reactions times their motion).
+    pub work_constraints: f64,
+    pub dissipated_damping: f64,
+}
+
+impl FeEnergy {
+    pub fn stored(&self) -> f64 {
+        self.kinetic + self.strain
+    }
+    /// change of stored energy - work + dissipated, against an initial stored energy.
+    pub fn residual(&self, stored_initial: f64) -> f64 {
+        self.stored() - stored_initial - self.work_external - self.work_constraints
+            + self.dissipated_damping
+    }
+}
+
+/// The explicit driver of one subdomain.
+pub struct Explicit<D: Dim> {
+    pub mass: Vec<f64>,
+    /// External nodal forces (constant in time here).
+    pub f_ext: Vec<D::V>,
+    pub constraints: Vec<Constraint>,
+    /// Mass-proportional damping coefficient c (1/s).
+    pub damping: f64,
+    pub dt: f64,
+    pub steps: u64,
+    /// Ledger: running works (trapezoidal halves, as for the particles).
+    pub energy: FeEnergy,
+    /// Reaction forces of the constrained components at the last step.
+    pub reactions: Vec<f64>,
+    constrained: Vec<[bool; 3]>,
+}
+
+impl<D: Dim> Explicit<D> {
+    pub fn new<M: Material>(solid: &Solid<D, M>, dt: f64) -> Self {
+        let n = solid.u.len();
+        Self {
+            mass: solid.lumped_mass(),
+            f_ext: vec![D::V::zero(); n],
+            constraints: vec![],
+            damping: 0.0,
+            dt,
+            steps: 0,
+            energy: FeEnergy::default(),
+            reactions: vec![],
+            constrained: vec![[false; 3]; n],
+        }
+    }
+
+    /// Constrains component `component` of every node in `nodes` to move at `velocity`.
+    pub fn constrain(&mut self, nodes: &[u32], component: usize, velocity: f64) {
+        for &a in nodes {
+            self.constraints.push(Constraint {
+                node: a,
+                component: component as u8,
+                velocity,
+            });
+            self.constrained[a as usize][component] = true;
+        }
+        self.reactions = vec![0.0; self.constraints.len()];
+    }
+
+    /// Adds a uniform traction `t` (N/m^2; 2D: N/m per unit thickness) on the boundary facets
+    /// whose nodes all lie in `nodes`, as consistent nodal forces (a facet's load split
+    /// equally among its nodes, exact for linear facets and flat bilinear ones).
+    pub fn add_traction<M: Material>(&mut self, solid: &Solid<D, M>, nodes: &[u32], t: D::V) {
+        let mut in_set = vec![false; solid.u.len()];
+        for &a in nodes {
+            in_set[a as usize] = true;
+        }
+        for facet in solid.mesh.boundary_facets() {
+            if !facet.iter().all(|&a| in_set[a as usize]) {
+                continue;
+            }
+            let area = solid.mesh.facet_measure(&facet);
+            let share = area / facet.len() as f64;
+            for &a in &facet {
+                self.f_ext[a as usize] += t * share;
+            }
+        }
+    }
+
+    /// Sets v^(-1/2) = v^0 - dt/2 a^0 (so that the first step gives v^(1/2) = v^0 + dt/2 a^0)
+    /// and the constrained components to their velocities.
+    pub fn start<M: Material>(&mut self, solid: &mut Solid<D, M>) {
+        solid.internal_forces();
+        for a in 0..solid.u.len() {
+            let acc = (self.f_ext[a] - solid.f_int[a]) * (1.0 / self.mass[a]);
+            solid.v[a] -= acc * (0.5 * self.dt);
+        }
+        for c in &self.constraints {
+            let a = c.node as usize;
+            solid.v[a] = D::v_with(solid.v[a], c.component as usize, c.velocity);
+        }
+    }
+
+    /// One central-difference step; returns the energies at level n.
+    pub fn step<M: Material>(&mut self, solid: &mut Solid<D, M>) -> FeEnergy {
+        let dt = self.dt;
+        let half = 0.5 * dt;
+        let strain = solid.internal_forces();
+        let first = self.steps == 0;
+        let (mut ke, mut w_ext_m, mut w_ext_p, mut d_m, mut d_p) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for a in 0..solid.u.len() {
+            let m = self.mass[a];
+            let v0 = solid.v[a];
+            let mut f_damp = v0 * (-self.damping * m);
+            for (k, fixed) in self.constrained[a].iter().enumerate().take(D::D) {
+                if *fixed {
+                    f_damp = D::v_with(f_damp, k, 0.0);
+                }
+            }
+            let mut v1 = v0 + (self.f_ext[a] - solid.f_int[a] + f_damp) * (dt / m);
+            for (k, fixed) in self.constrained[a].iter().enumerate().take(D::D) {
+                if *fixed {
+                    v1 = D::v_with(v1, k, D::v_comp(v0, k));
+                }
+            }
+            ke += 0.5 * m * v0.dot(v1);
+            w_ext_m += half * self.f_ext[a].dot(v0);
+            w_ext_p += half * self.f_ext[a].dot(v1);
+            d_m -= half * f_damp.dot(v0);
+            d_p -= half * f_damp.dot(v1);
+            solid.v[a] = v1;
+        }
+        // reactions: what the constraint must supply to hold the prescribed motion,
+        // R = m a_prescribed - (f_ext - f_int + f_damp) = f_int - f_ext (a = 0 at constant
+        // velocity; damping is not applied to constrained components)
+        let (mut w_c_m, mut w_c_p) = (0.0, 0.0);
+        for (r, c) in self.reactions.iter_mut().zip(&self.constraints) {
+            let a = c.node as usize;
+            let k = c.component as usize;
+            *r = D::v_comp(solid.f_int[a], k) - D::v_comp(self.f_ext[a], k);
+            w_c_m += half * *r * c.velocity;
+            w_c_p += half * *r * c.velocity;
+        }
+        let e = &mut self.energy;
+        if !first {
+            e.work_external += w_ext_m;
+            e.dissipated_damping += d_m;
+            e.work_constraints += w_c_m;
+        }
+        let level = FeEnergy {
+            kinetic: ke,
+            strain,
+            ..*e
+        };
+        e.work_external += w_ext_p;
+        e.dissipated_damping += d_p;
+        e.work_constraints += w_c_p;
+        for a in 0..solid.u.len() {
+            let v = solid.v[a];
+            solid.u[a] += v * dt;
+        }
+        self.steps += 1;
+        level
+    }
+}
