@@ -186,3 +186,56 @@ fn the_bond_pull_example_breaks_its_bond_and_reports_it() {
     let breaks = std::fs::read_to_string(out.join("bond_breaks.csv")).unwrap();
     assert!(breaks.lines().nth(1).unwrap().contains("tension"));
 }
+
+/// The finite element strip example: the pulse passes the probes at the dilatational wave
+/// speed, the energy balance is exact, and the summary has the element keys.
+#[test]
+fn the_fem_wave_example_carries_its_pulse_at_the_wave_speed() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let out = tmp("fem-wave");
+    let o = lithos()
+        .current_dir(&root)
+        .args([
+            "run",
+            "examples/wave_strip_fem_2d.toml",
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = summary(&out);
+    for key in [
+        "elements",
+        "nodes",
+        "time_step_s",
+        "critical_time_step_s",
+        "wall_time_s",
+        "element_steps_per_s",
+        "energy_balance_error",
+    ] {
+        assert!(s.get(key).is_some(), "summary lacks {key}");
+    }
+    assert_eq!(s["elements"], 3000);
+    assert!(s["energy_balance_error"].as_f64().unwrap() < 1e-12);
+    let text = std::fs::read_to_string(out.join("history.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (ct, c50, c150) = (col("time"), col("probe_x50_ux"), col("probe_x150_ux"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    // time of the first peak at each probe (before the reflection comes back)
+    let peak = |c: usize, t_max: f64| {
+        rows.iter()
+            .filter(|r| r[ct] < t_max)
+            .max_by(|a, b| a[c].total_cmp(&b[c]))
+            .unwrap()[ct]
+    };
+    let c = (2e11 * 0.7 / (7800.0 * 1.3 * 0.4f64)).sqrt();
+    let (t50, t150) = (peak(c50, 0.1 / c), peak(c150, 0.2 / c));
+    let speed = 0.1 / (t150 - t50);
+    assert!((speed / c - 1.0).abs() < 0.02, "{speed} vs {c}");
+}

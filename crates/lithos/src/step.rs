@@ -63,11 +63,25 @@ impl<D: Dim> World<D> {
         }
         r.dissipated_friction += pair_e.friction_dissipated + wall_e.1;
         r.released_breakage += released;
+        // finite elements: forces at u^n, v^(n+1/2), u^(n+1) (eqs. 29-33)
+        let fe = match self.fem.as_mut() {
+            Some(fe) => {
+                let t_fe = Instant::now();
+                let e = fe.driver.step(&mut fe.solid);
+                self.timers.fem += t_fe.elapsed();
+                e
+            }
+            None => Default::default(),
+        };
         let level = Energy {
             kinetic_translational: s[0],
             kinetic_rotational: s[1],
             bond_elastic: pair_e.bond,
             contact_elastic: pair_e.contact + wall_e.0,
+            fe_kinetic: fe.kinetic,
+            fe_strain: fe.strain,
+            fe_work: fe.work_external + fe.work_constraints,
+            fe_dissipated_damping: fe.dissipated_damping,
             ..*r
         };
         self.energy.record(level);
@@ -79,7 +93,7 @@ impl<D: Dim> World<D> {
                     "the elastic energy ({:.3e} J) exceeds a hundred times the energy put in \
                      ({:.3e} J): the integration diverges (time step {:.3e} s, critical step \
                      {:.3e} s)",
-                    level.bond_elastic + level.contact_elastic,
+                    level.elastic(),
                     self.energy.stored_initial.unwrap_or(0.0).abs() + self.energy.max_input,
                     self.dt,
                     self.critical_time_step

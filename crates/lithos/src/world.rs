@@ -62,11 +62,15 @@ pub struct Timers {
     pub gather: Duration,
     pub forces: Duration,
     pub integrate: Duration,
+    /// Finite element step (part of `integrate`).
+    pub fem: Duration,
     pub rebuilds: u64,
 }
 
 pub struct World<D: Dim> {
     pub particles: Particles<D>,
+    /// Finite element subdomain advancing with the same step (none for a particle run).
+    pub fem: Option<crate::fem::FeBody<D>>,
     pub pairs: Pairs<D>,
     pub bonds: Vec<Bond<D>>,
     pub walls: Vec<Wall<D>>,
@@ -108,6 +112,7 @@ impl<D: Dim> World<D> {
     pub fn new(contact_law: ContactLaw) -> Self {
         Self {
             particles: Particles::default(),
+            fem: None,
             pairs: Pairs::default(),
             bonds: vec![],
             walls: vec![],
@@ -327,7 +332,13 @@ impl<D: Dim> World<D> {
         }
         self.track_orientation |= !self.bonds.is_empty();
         self.reorder_spatially();
-        let crit = self.critical_time_step;
+        // the run's step: the smallest of the subdomains' limits
+        let crit = match &self.fem {
+            Some(fe) => self.critical_time_step.min(fe.time_step_limit()),
+            None => self.critical_time_step,
+        };
+        self.critical_time_step = crit;
+        self.critical_time_step_min = self.critical_time_step_min.min(crit);
         self.dt = match choice {
             TimeStepChoice::Fixed(dt) => dt,
             TimeStepChoice::Factor(f) => f * crit,
@@ -350,6 +361,10 @@ impl<D: Dim> World<D> {
         }
         self.forces_at_rest();
         let dt = self.dt;
+        if let Some(fe) = self.fem.as_mut() {
+            fe.driver.dt = dt;
+            fe.driver.start(&mut fe.solid);
+        }
         let g = self.gravity;
         let p = &mut self.particles;
         for k in 0..p.len() {

@@ -22,20 +22,32 @@ pub struct Energy {
     pub dissipated_damping: f64,
     pub dissipated_friction: f64,
     pub released_breakage: f64,
+    /// Finite elements: time-centred kinetic energy, strain energy, work of external and
+    /// constraint forces, energy taken by their damping.
+    pub fe_kinetic: f64,
+    pub fe_strain: f64,
+    pub fe_work: f64,
+    pub fe_dissipated_damping: f64,
 }
 
 impl Energy {
     pub fn kinetic(&self) -> f64 {
-        self.kinetic_translational + self.kinetic_rotational
+        self.kinetic_translational + self.kinetic_rotational + self.fe_kinetic
+    }
+    pub fn elastic(&self) -> f64 {
+        self.bond_elastic + self.contact_elastic + self.fe_strain
     }
     pub fn stored(&self) -> f64 {
-        self.kinetic() + self.bond_elastic + self.contact_elastic
+        self.kinetic() + self.elastic()
     }
     pub fn external_work(&self) -> f64 {
-        self.work_body_forces + self.work_walls + self.work_prescribed
+        self.work_body_forces + self.work_walls + self.work_prescribed + self.fe_work
     }
     pub fn dissipated(&self) -> f64 {
-        self.dissipated_damping + self.dissipated_friction + self.released_breakage
+        self.dissipated_damping
+            + self.dissipated_friction
+            + self.released_breakage
+            + self.fe_dissipated_damping
     }
 }
 
@@ -69,7 +81,7 @@ impl EnergyLedger {
     pub fn diverging(&self) -> bool {
         let e = &self.level;
         let budget = self.stored_initial.unwrap_or(0.0).abs() + self.max_input;
-        let elastic = e.bond_elastic + e.contact_elastic;
+        let elastic = e.elastic();
         (elastic > 100.0 * budget && elastic > 1e-9) || !e.stored().is_finite()
     }
 

@@ -63,6 +63,77 @@ pub struct Case {
     pub initial: Option<InitialSection>,
     #[serde(default)]
     pub stop: StopSection,
+    /// A finite element subdomain.
+    pub fem: Option<FemSection>,
+}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct FemSection {
+    pub mesh: MeshSection,
+    pub material: MaterialSection,
+    /// Mass-proportional damping coefficient, 1/s (default 0).
+    #[serde(default)]
+    pub damping: f64,
+    /// Fraction of the stable element step (default 0.9, at most 0.9).
+    pub safety_factor: Option<f64>,
+    #[serde(default)]
+    pub constraints: Vec<ConstraintSection>,
+    #[serde(default)]
+    pub tractions: Vec<TractionSection>,
+    pub initial: Option<InitialSection>,
+    #[serde(default)]
+    pub probes: Vec<ProbeSection>,
+}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct MeshSection {
+    /// "rectangle" (2D) or "box" (3D): a structured mesh.
+    pub kind: String,
+    /// "T3" or "Q4" (rectangle), "T4" or "H8" (box).
+    pub element: String,
+    pub min: Vec<f64>,
+    pub max: Vec<f64>,
+    /// Cells along each direction.
+    pub cells: Vec<usize>,
+}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSection {
+    pub youngs_modulus: f64,
+    pub poisson_ratio: f64,
+    pub density: f64,
+    /// 2D: "strain" (default) or "stress".
+    pub plane: Option<String>,
+}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct ConstraintSection {
+    /// A node set of the mesh (structured meshes: left, right, bottom, top / xmin ... zmax, all).
+    pub set: String,
+    /// Constrained components: "x", "y", "z".
+    pub components: Vec<String>,
+    /// Prescribed velocity of each listed component (default 0: fixed).
+    pub velocity: Option<Vec<f64>>,
+}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct TractionSection {
+    pub set: String,
+    /// Pa (2D: N/m per unit thickness on an edge).
+    pub traction: Vec<f64>,
+}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct ProbeSection {
+    pub name: String,
+    /// The probe is the node nearest to this point.
+    pub point: Vec<f64>,
 }
 
 fn default_job() -> String {

@@ -23,6 +23,12 @@ pub fn build_world<D: Dim>(cf: &CaseFile) -> Result<(World<D>, TimeStepChoice), 
             kt: cf.positive("contact.kt", s.kt, true)?,
             friction: cf.positive("contact.friction", s.friction, true)?,
         },
+        // a finite element run without particles needs no contact law
+        None if c.particles.is_empty() && c.fem.is_some() => ContactLaw {
+            kn: 0.0,
+            kt: 0.0,
+            friction: 0.0,
+        },
         None => {
             return Err(cf.err(
                 "contact",
@@ -58,11 +64,14 @@ pub fn build_world<D: Dim>(cf: &CaseFile) -> Result<(World<D>, TimeStepChoice), 
         }
         w.domain = domain;
     }
-    if c.particles.is_empty() {
+    if c.particles.is_empty() && c.fem.is_none() {
         return Err(cf.err(
             "particles",
-            "no [[particles]] given: add at least one source (kind = list, lattice, random or file)",
+            "no [[particles]] and no [fem] given: add at least one particle source (kind = list, lattice, random or file) or a finite element mesh",
         ));
+    }
+    if let Some(fs) = &c.fem {
+        w.fem = Some(build_fem::<D>(cf, fs)?);
     }
     for (k, src) in c.particles.iter().enumerate() {
         add_source(cf, &mut w, src, k)?;
@@ -674,4 +683,247 @@ fn apply_initial_fields<D: Dim>(
         }
     }
     Ok(())
+}
+
+/// The finite element subdomain of `[fem]`.
+fn build_fem<D: Dim>(
+    cf: &CaseFile,
+    fs: &crate::io::case::FemSection,
+) -> Result<crate::fem::FeBody<D>, CaseError> {
+    use crate::fem::element::ElementKind;
+    use crate::fem::explicit::Explicit;
+    use crate::fem::material::{Kinematics2D, LinearElastic};
+    use crate::fem::mesh::{cuboid, rectangle};
+    use crate::fem::solid::Solid;
+    let d = D::D;
+    let m = &fs.mesh;
+    let kind = match m.element.as_str() {
+        "T3" => ElementKind::Tri3,
+        "Q4" => ElementKind::Quad4,
+        "T4" => ElementKind::Tet4,
+        "H8" => ElementKind::Hex8,
+        other => {
+            return Err(cf.err(
+                "fem.mesh.element",
+                format!("is \"{other}\"; allowed are \"T3\", \"Q4\" (2D), \"T4\", \"H8\" (3D)"),
+            ))
+        }
+    };
+    if kind.dimension() != d {
+        return Err(cf.err(
+            "fem.mesh.element",
+            format!(
+                "{} elements are {}D; this case is {d}D",
+                kind.name(),
+                kind.dimension()
+            ),
+        ));
+    }
+    let lo = cf.vector("fem.mesh.min", &m.min, d)?;
+    let hi = cf.vector("fem.mesh.max", &m.max, d)?;
+    if m.cells.len() != d || m.cells.contains(&0) {
+        return Err(cf.err(
+            "fem.mesh.cells",
+            format!("is {:?}; give {d} cell counts, each at least 1", m.cells),
+        ));
+    }
+    if (0..d).any(|k| hi[k] <= lo[k]) {
+        return Err(cf.err(
+            "fem.mesh.max",
+            "must exceed fem.mesh.min in every component",
+        ));
+    }
+    let mesh = match (m.kind.as_str(), d) {
+        ("rectangle", 2) => rectangle([lo[0], lo[1]], [hi[0], hi[1]], m.cells[0], m.cells[1], kind),
+        ("box", 3) => cuboid(
+            [lo[0], lo[1], lo[2]],
+            [hi[0], hi[1], hi[2]],
+            [m.cells[0], m.cells[1], m.cells[2]],
+            kind,
+        ),
+        (other, _) => {
+            return Err(cf.err(
+                "fem.mesh.kind",
+                format!("is \"{other}\"; allowed are \"rectangle\" (2D) and \"box\" (3D)"),
+            ))
+        }
+    }
+    .map_err(|e| cf.err("fem.mesh", e))?;
+    let mat = &fs.material;
+    let nu = mat.poisson_ratio;
+    if !(nu > -1.0 && nu < 0.5) {
+        return Err(cf.err(
+            "fem.material.poisson_ratio",
+            format!("is {nu}; allowed is -1 < nu < 0.5"),
+        ));
+    }
+    let plane = if d == 2 {
+        match mat.plane.as_deref().unwrap_or("strain") {
+            "strain" => Some(Kinematics2D::PlaneStrain),
+            "stress" => Some(Kinematics2D::PlaneStress),
+            other => {
+                return Err(cf.err(
+                    "fem.material.plane",
+                    format!("is \"{other}\"; allowed are \"strain\" and \"stress\""),
+                ))
+            }
+        }
+    } else {
+        None
+    };
+    let material = LinearElastic {
+        youngs_modulus: cf.positive("fem.material.youngs_modulus", mat.youngs_modulus, false)?,
+        poisson_ratio: nu,
+        density: cf.positive("fem.material.density", mat.density, false)?,
+        plane,
+    };
+    let quality = mesh.check().map_err(|e| cf.err("fem.mesh", e))?;
+    eprintln!(
+        "mesh: {} {} elements, {} nodes; smallest relative Jacobian {:.3}, worst aspect ratio {:.2}",
+        mesh.elements(),
+        kind.name(),
+        mesh.nodes.len(),
+        quality.min_relative_jacobian,
+        quality.worst_aspect_ratio
+    );
+    let mut solid =
+        Solid::<D, LinearElastic>::new(mesh, material).map_err(|e| cf.err("fem.mesh", e))?;
+    let mut driver = Explicit::new(&solid, 0.0);
+    driver.damping = cf.positive("fem.damping", fs.damping, true)?;
+    let set = |key: &str, name: &str| -> Result<Vec<u32>, CaseError> {
+        solid.mesh.node_sets.get(name).cloned().ok_or_else(|| {
+            let known: Vec<&str> = solid.mesh.node_sets.keys().map(|s| s.as_str()).collect();
+            cf.err(
+                key,
+                format!(
+                    "names no node set \"{name}\"; the mesh has {}",
+                    known.join(", ")
+                ),
+            )
+        })
+    };
+    let mut reaction_groups = vec![];
+    for (k, c) in fs.constraints.iter().enumerate() {
+        let key = format!("fem.constraints[{k}]");
+        let nodes = set(&format!("{key}.set"), &c.set)?;
+        if let Some(v) = &c.velocity {
+            if v.len() != c.components.len() {
+                return Err(cf.err(
+                    &format!("{key}.velocity"),
+                    format!(
+                        "has {} values for {} components",
+                        v.len(),
+                        c.components.len()
+                    ),
+                ));
+            }
+        }
+        for (q, comp) in c.components.iter().enumerate() {
+            let axis = match comp.as_str() {
+                "x" => 0,
+                "y" => 1,
+                "z" if d == 3 => 2,
+                other => {
+                    return Err(cf.err(
+                        &format!("{key}.components"),
+                        format!(
+                            "has \"{other}\"; allowed are {}",
+                            if d == 2 {
+                                "\"x\", \"y\""
+                            } else {
+                                "\"x\", \"y\", \"z\""
+                            }
+                        ),
+                    ))
+                }
+            };
+            let v = c.velocity.as_ref().map_or(0.0, |v| v[q]);
+            let start = driver.constraints.len();
+            driver.constrain(&nodes, axis, v);
+            reaction_groups.push((format!("{}_{comp}", c.set), start..driver.constraints.len()));
+        }
+    }
+    for (k, t) in fs.tractions.iter().enumerate() {
+        let key = format!("fem.tractions[{k}]");
+        let nodes = set(&format!("{key}.set"), &t.set)?;
+        let tv = D::v_from(&cf.vector(&format!("{key}.traction"), &t.traction, d)?);
+        driver.add_traction(&solid, &nodes, tv);
+    }
+    if let Some(init) = &fs.initial {
+        let parse = |key: &str, v: &Option<Vec<String>>| -> Result<Option<Vec<Expr>>, CaseError> {
+            match v {
+                None => Ok(None),
+                Some(list) if list.len() != d => Err(cf.err(
+                    key,
+                    format!("has {} expressions; this case needs {d}", list.len()),
+                )),
+                Some(list) => list
+                    .iter()
+                    .map(|s| Expr::parse(s, &cf.case.constants).map_err(|e| cf.err(key, e)))
+                    .collect::<Result<Vec<_>, _>>()
+                    .map(Some),
+            }
+        };
+        let disp = parse("fem.initial.displacement", &init.displacement)?;
+        let vel = parse("fem.initial.velocity", &init.velocity)?;
+        let lo = init
+            .support_min
+            .as_ref()
+            .map(|v| cf.vector("fem.initial.support_min", v, d))
+            .transpose()?;
+        let hi = init
+            .support_max
+            .as_ref()
+            .map(|v| cf.vector("fem.initial.support_max", v, d))
+            .transpose()?;
+        for a in 0..solid.mesh.nodes.len() {
+            let x = solid.mesh.nodes[a];
+            let inside = (0..d).all(|k| {
+                lo.as_ref().is_none_or(|l| x[k] >= l[k]) && hi.as_ref().is_none_or(|h| x[k] <= h[k])
+            });
+            if !inside {
+                continue;
+            }
+            let eval = |key: &str, es: &[Expr]| -> Result<Vec<f64>, CaseError> {
+                es.iter()
+                    .map(|e| e.eval(x, 0.0).map_err(|m| cf.err(key, m)))
+                    .collect()
+            };
+            if let Some(es) = &disp {
+                solid.u[a] = D::v_from(&eval("fem.initial.displacement", es)?);
+            }
+            if let Some(es) = &vel {
+                solid.v[a] = D::v_from(&eval("fem.initial.velocity", es)?);
+            }
+        }
+    }
+    let mut probes = vec![];
+    for (k, p) in fs.probes.iter().enumerate() {
+        let x = cf.vector(&format!("fem.probes[{k}].point"), &p.point, d)?;
+        let a = (0..solid.mesh.nodes.len())
+            .min_by(|&a, &b| {
+                let dist = |n: usize| {
+                    (0..d)
+                        .map(|q| (solid.mesh.nodes[n][q] - x[q]).powi(2))
+                        .sum::<f64>()
+                };
+                dist(a).total_cmp(&dist(b))
+            })
+            .unwrap_or(0);
+        probes.push((p.name.clone(), a as u32));
+    }
+    let safety = fs.safety_factor.unwrap_or(0.9);
+    if !(safety > 0.0 && safety <= 0.9) {
+        return Err(cf.err(
+            "fem.safety_factor",
+            format!("is {safety}; allowed is 0 < value <= 0.9"),
+        ));
+    }
+    Ok(crate::fem::FeBody {
+        solid,
+        driver,
+        probes,
+        reaction_groups,
+        safety,
+    })
 }

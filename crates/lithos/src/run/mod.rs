@@ -228,7 +228,7 @@ fn summary<D: Dim>(
         .collect();
     let n = w.particles.len();
     let finite = |x: f64| if x.is_finite() { json!(x) } else { Value::Null };
-    json!({
+    let mut s = json!({
         "title": cf.case.title.clone().unwrap_or_default(),
         "job": "simulation",
         "status": status,
@@ -266,6 +266,25 @@ fn summary<D: Dim>(
             "neighbours": w.timers.neighbours.as_secs_f64(),
             "forces": w.timers.forces.as_secs_f64(),
             "integrate": w.timers.integrate.as_secs_f64(),
+            "finite_elements": w.timers.fem.as_secs_f64(),
         },
-    })
+    });
+    if let Some(fe) = &w.fem {
+        let ne = fe.solid.mesh.elements();
+        s["elements"] = json!(ne);
+        s["nodes"] = json!(fe.solid.mesh.nodes.len());
+        s["element_type"] = json!(fe.solid.mesh.kind.name());
+        s["element_steps_per_s"] = json!(if loop_time > 0.0 {
+            ne as f64 * w.steps as f64 / loop_time
+        } else {
+            0.0
+        });
+        let reactions: serde_json::Map<String, Value> = fe
+            .reactions()
+            .into_iter()
+            .map(|(k, v)| (k, json!(v)))
+            .collect();
+        s["fe_reactions_n"] = Value::Object(reactions);
+    }
+    s
 }

@@ -18,6 +18,7 @@ pub struct Output {
     pub history_header: Vec<String>,
     pub history: Vec<Vec<f64>>,
     snapshot: usize,
+    mesh_pvd: Vec<(f64, String)>,
 }
 
 impl Output {
@@ -43,6 +44,26 @@ impl Output {
         .map(|s| s.to_string())
         .collect();
         let comps = ["x", "y", "z"];
+        if let Some(fe) = &world.fem {
+            for name in [
+                "fe_kinetic",
+                "fe_strain",
+                "fe_work",
+                "fe_dissipated_damping",
+            ] {
+                h.push(name.to_string());
+            }
+            for (name, _) in &fe.reaction_groups {
+                h.push(format!("reaction_{name}"));
+            }
+            for (name, _) in &fe.probes {
+                for q in ["u", "v"] {
+                    for c in comps.iter().take(D::D) {
+                        h.push(format!("probe_{name}_{q}{c}"));
+                    }
+                }
+            }
+        }
         for w in &world.walls {
             for c in comps.iter().take(D::D) {
                 h.push(format!("wall_{}_force_{c}", w.name));
@@ -60,6 +81,7 @@ impl Output {
             history_header: h,
             history: vec![],
             snapshot: 0,
+            mesh_pvd: vec![],
         })
     }
 
@@ -83,6 +105,19 @@ impl Output {
             w.energy.balance_error(),
             w.breaks.len() as f64,
         ];
+        if let Some(fe) = &w.fem {
+            row.extend([
+                e.fe_kinetic,
+                e.fe_strain,
+                e.fe_work,
+                e.fe_dissipated_damping,
+            ]);
+            row.extend(fe.reactions().iter().map(|r| r.1));
+            for (_, a) in &fe.probes {
+                row.extend_from_slice(&fe.solid.u[*a as usize].to3()[..D::D]);
+                row.extend_from_slice(&fe.solid.v[*a as usize].to3()[..D::D]);
+            }
+        }
         for wall in &w.walls {
             // force the particles exert on the wall (the reaction)
             row.extend_from_slice(&(-wall.force_on_particles).to3()[..D::D]);
@@ -135,8 +170,16 @@ impl Output {
         atomic_write(&self.dir.join("bond_breaks.csv"), s.as_bytes())
     }
 
-    /// Writes a VTU snapshot of the particles (and bonds) and updates the .pvd series.
+    /// Writes a VTU snapshot of the particles (and bonds, and the mesh) and updates the .pvd
+    /// series.
     pub fn snapshot<D: Dim>(&mut self, w: &World<D>) -> io::Result<()> {
+        if let Some(fe) = &w.fem {
+            self.mesh_snapshot(fe, w.time)?;
+        }
+        if w.particles.is_empty() {
+            self.snapshot += 1;
+            return Ok(());
+        }
         let p = &w.particles;
         let n = p.len();
         let mut points = Vec::with_capacity(3 * n);
@@ -233,6 +276,61 @@ impl Output {
         }
         self.snapshot += 1;
         Ok(())
+    }
+}
+
+impl Output {
+    /// The mesh in its reference configuration with nodal displacement and velocity and, per
+    /// element, the mean strain and stress of its integration points (6 components in
+    /// ParaView's order xx, yy, zz, xy, yz, xz) and von Mises. Apply *Warp By Vector* with
+    /// `displacement` to see the deformed shape.
+    fn mesh_snapshot<D: Dim>(&mut self, fe: &crate::fem::FeBody<D>, t: f64) -> io::Result<()> {
+        let s = &fe.solid;
+        let m = &s.mesh;
+        let points: Vec<f64> = m.nodes.iter().flat_map(|p| *p).collect();
+        let conn: Vec<i64> = m.connectivity.iter().map(|&a| a as i64).collect();
+        let npe = m.kind.nodes();
+        let ne = m.elements();
+        let offs: Vec<i64> = (1..=ne).map(|e| (e * npe) as i64).collect();
+        let types = vec![m.kind.vtk_type(); ne];
+        let disp: Vec<f64> = s.u.iter().flat_map(|u| u.to3()).collect();
+        let vel: Vec<f64> = s.v.iter().flat_map(|v| v.to3()).collect();
+        let nip = s.stress.len() / ne.max(1);
+        let (mut strain, mut stress, mut vm) = (vec![], vec![], vec![]);
+        for e in 0..ne {
+            let mut se = [0.0; 6];
+            let mut ee = [0.0; 6];
+            for q in 0..nip {
+                for c in 0..6 {
+                    se[c] += s.stress[e * nip + q][c] / nip as f64;
+                    ee[c] += s.strain[e * nip + q][c] / nip as f64;
+                }
+            }
+            // Voigt [xx, yy, zz, yz, xz, xy] to ParaView [xx, yy, zz, xy, yz, xz];
+            // tensor strains (half the engineering shears)
+            stress.extend([se[0], se[1], se[2], se[5], se[3], se[4]]);
+            strain.extend([ee[0], ee[1], ee[2], 0.5 * ee[5], 0.5 * ee[3], 0.5 * ee[4]]);
+            vm.push(crate::fem::material::von_mises(&se));
+        }
+        let name = format!("vtk/mesh_{:06}.vtu", self.snapshot);
+        let grid = Grid {
+            points: &points,
+            connectivity: &conn,
+            offsets: &offs,
+            types: &types,
+            point_data: vec![
+                arr("displacement", 3, ArrayValues::F64(&disp)),
+                arr("velocity", 3, ArrayValues::F64(&vel)),
+            ],
+            cell_data: vec![
+                arr("strain", 6, ArrayValues::F64(&strain)),
+                arr("stress", 6, ArrayValues::F64(&stress)),
+                arr("von_mises", 1, ArrayValues::F64(&vm)),
+            ],
+        };
+        write_vtu(&self.dir.join(&name), &grid)?;
+        self.mesh_pvd.push((t, name));
+        write_pvd(&self.dir.join("mesh.pvd"), &self.mesh_pvd)
     }
 }
 
