@@ -41,7 +41,8 @@ enum Command {
         /// Folder with the workload states (gen/*.xyzr, gen/*.bonds).
         #[arg(long, default_value = "../shared/bench")]
         data: PathBuf,
-        /// Workloads: B1_s, B1_l, B2, B3 (comma separated).
+        /// Workloads: B1_s, B1_l, B2, B3 (particles), F1_H8, F1_T4, F1_Q4, F1_T3 (finite
+        /// elements), comma separated.
         #[arg(long, default_value = "B1_s,B2,B3")]
         workloads: String,
         /// Steps per workload (default: the peers' counts).

@@ -4,7 +4,7 @@
 use crate::dem::contact::{BondLaw, ContactLaw};
 use crate::dem::particles::Motion;
 use crate::dem::walls::Wall;
-use crate::math::{Dim, D2, D3};
+use crate::math::{Dim, Vector, D2, D3};
 use crate::world::{TimeStepChoice, World};
 use serde_json::{json, Value};
 use std::path::Path;
@@ -160,6 +160,89 @@ fn time_run<D: Dim>(data: &Path, name: &str, steps: Option<u64>) -> Result<Value
     }))
 }
 
+/// F1: explicit linear-elastic steel block on a structured grid (the shared CalculiX deck),
+/// bottom fixed, every other node starting at 1 m/s towards it.
+fn time_fem<D: Dim>(name: &str, steps: Option<u64>) -> Result<Value, String> {
+    use crate::fem::element::ElementKind;
+    use crate::fem::explicit::Explicit;
+    use crate::fem::material::{Kinematics2D, LinearElastic};
+    use crate::fem::mesh::{cuboid, rectangle};
+    use crate::fem::solid::Solid;
+    let (mesh, dt, fixed) = match name {
+        "F1_H8" => (
+            cuboid(
+                [0.0; 3],
+                [0.05, 0.05, 0.04],
+                [50, 50, 40],
+                ElementKind::Hex8,
+            )?,
+            1e-7,
+            "zmin",
+        ),
+        "F1_T4" => (
+            cuboid(
+                [0.0; 3],
+                [0.06, 0.06, 0.038],
+                [30, 30, 19],
+                ElementKind::Tet4,
+            )?,
+            1.8e-8,
+            "zmin",
+        ),
+        "F1_Q4" => (
+            rectangle([0.0; 2], [0.32, 0.32], 320, 320, ElementKind::Quad4)?,
+            1e-7,
+            "bottom",
+        ),
+        "F1_T3" => (
+            rectangle([0.0; 2], [0.448, 0.448], 224, 224, ElementKind::Tri3)?,
+            4e-8,
+            "bottom",
+        ),
+        _ => return Err(format!("unknown workload {name}")),
+    };
+    let plane = (D::D == 2).then_some(Kinematics2D::PlaneStrain);
+    let mat = LinearElastic {
+        youngs_modulus: 2e11,
+        poisson_ratio: 0.3,
+        density: 7800.0,
+        plane,
+    };
+    let ne = mesh.elements();
+    let mut s = Solid::<D, LinearElastic>::new(mesh, mat)?;
+    let down = D::v_with(D::V::zero(), D::D - 1, -1.0);
+    for v in s.v.iter_mut() {
+        *v = down;
+    }
+    let bottom = s.mesh.node_sets[fixed].clone();
+    for &a in &bottom {
+        s.v[a as usize] = D::V::zero();
+    }
+    let mut ex = Explicit::new(&s, dt);
+    for k in 0..D::D {
+        ex.constrain(&bottom, k, 0.0);
+    }
+    ex.start(&mut s);
+    let n = steps.unwrap_or(200);
+    let t0 = Instant::now();
+    for _ in 0..n {
+        ex.step(&mut s);
+    }
+    let secs = t0.elapsed().as_secs_f64();
+    Ok(json!({
+        "workload": name,
+        "elements": ne,
+        "nodes": s.u.len(),
+        "steps": n,
+        "threads": rayon::current_num_threads(),
+        "seconds": secs,
+        "ns_per_element_step": secs * 1e9 / (ne as f64 * n as f64),
+        "energy_bookkeeping": true,
+        "stable_time_step_s": s.stable_time_step(),
+        "time_step_s": dt,
+    }))
+}
+
 /// Runs one workload `repeat` times and reports the fastest.
 pub fn run_workload(
     data: &Path,
@@ -169,14 +252,18 @@ pub fn run_workload(
 ) -> Result<Value, String> {
     let mut best: Option<Value> = None;
     for _ in 0..repeat {
-        let r = if name == "B3" {
-            time_run::<D2>(data, name, steps)?
-        } else {
-            time_run::<D3>(data, name, steps)?
+        let r = match name {
+            "B3" => time_run::<D2>(data, name, steps)?,
+            "F1_H8" | "F1_T4" => time_fem::<D3>(name, steps)?,
+            "F1_Q4" | "F1_T3" => time_fem::<D2>(name, steps)?,
+            _ => time_run::<D3>(data, name, steps)?,
         };
-        let better = best.as_ref().is_none_or(|b| {
-            r["us_per_particle_step"].as_f64() < b["us_per_particle_step"].as_f64()
-        });
+        let key = |v: &Value| {
+            v["us_per_particle_step"]
+                .as_f64()
+                .or(v["ns_per_element_step"].as_f64())
+        };
+        let better = best.as_ref().is_none_or(|b| key(&r) < key(b));
         if better {
             best = Some(r);
         }

@@ -11,13 +11,15 @@ use super::element::{point_gradients, ElementKind};
 use super::material::{Material, Voigt};
 use super::mesh::Mesh;
 use crate::math::{Dim, Vector};
+use rayon::prelude::*;
 
-/// Precomputed shape-function data of one integration point.
+/// Precomputed shape-function data of one integration point, inline (no pointer to chase
+/// in the force loop; up to 8 nodes).
 #[derive(Clone, Debug)]
 struct IpData {
     /// dN_a/dx for the element's nodes.
-    grad: Vec<[f64; 3]>,
-    n: Vec<f64>,
+    grad: [[f64; 3]; 8],
+    n: [f64; 8],
     dvol: f64,
 }
 
@@ -37,7 +39,16 @@ pub struct Solid<D: Dim, M: Material> {
     pub state: Vec<M::State>,
     ips: Vec<IpData>,
     ips_per_element: usize,
+    /// Per-element nodal force slots (parallel path) and, per node, the slots that feed it
+    /// in increasing element order (CSR).
+    slots: Vec<[f64; 3]>,
+    node_offsets: Vec<u32>,
+    node_slots: Vec<u32>,
+    chunk_energy: Vec<f64>,
 }
+
+/// Elements per work chunk of the parallel loops (fixed: results do not depend on threads).
+const CHUNK: usize = 256;
 
 impl<D: Dim, M: Material> Solid<D, M> {
     /// Builds the subdomain; refuses a mesh of the wrong dimension or with an inverted or
@@ -63,16 +74,38 @@ impl<D: Dim, M: Material> Solid<D, M> {
                         mesh.element_nodes(e)
                     )
                 })?;
-                ips.push(IpData {
-                    grad: g.grad,
-                    n: g.n,
+                let mut ip = IpData {
+                    grad: [[0.0; 3]; 8],
+                    n: [0.0; 8],
                     dvol: g.dvol,
-                });
+                };
+                ip.grad[..g.grad.len()].copy_from_slice(&g.grad);
+                ip.n[..g.n.len()].copy_from_slice(&g.n);
+                ips.push(ip);
             }
         }
         let nn = mesh.nodes.len();
         let nip = ips.len();
+        let npe = mesh.kind.nodes();
+        let ne = mesh.elements();
+        let mut node_offsets = vec![0u32; nn + 1];
+        for &a in &mesh.connectivity {
+            node_offsets[a as usize + 1] += 1;
+        }
+        for a in 0..nn {
+            node_offsets[a + 1] += node_offsets[a];
+        }
+        let mut fill = node_offsets.clone();
+        let mut node_slots = vec![0u32; mesh.connectivity.len()];
+        for (slot, &a) in mesh.connectivity.iter().enumerate() {
+            node_slots[fill[a as usize] as usize] = slot as u32;
+            fill[a as usize] += 1;
+        }
         Ok(Self {
+            slots: vec![[0.0; 3]; ne * npe],
+            node_offsets,
+            node_slots,
+            chunk_energy: vec![0.0; ne.div_ceil(CHUNK)],
             mesh,
             material,
             u: vec![D::V::zero(); nn],
@@ -115,39 +148,102 @@ impl<D: Dim, M: Material> Solid<D, M> {
     /// same bits every time.
     pub fn internal_forces(&mut self) -> f64 {
         let d = D::D;
-        for f in self.f_int.iter_mut() {
-            *f = D::V::zero();
-        }
-        let mut energy = 0.0;
         let npe = self.mesh.kind.nodes();
-        let mut ue = [[0.0; 3]; 8];
-        let mut fe = [[0.0; 3]; 8];
-        for e in 0..self.mesh.elements() {
-            let nodes = &self.mesh.connectivity[e * npe..(e + 1) * npe];
+        let nip = self.ips_per_element;
+        let (material, ips, w, conn, u) = (
+            &self.material,
+            &self.ips,
+            &self.ip_weight,
+            &self.mesh.connectivity,
+            &self.u,
+        );
+        // One element: its nodal forces into `fe`, strains and stresses of its points;
+        // returns its strain energy.
+        let element = |e: usize,
+                       fe: &mut [[f64; 3]],
+                       strain: &mut [Voigt],
+                       stress: &mut [Voigt],
+                       state: &mut [M::State]|
+         -> f64 {
+            let nodes = &conn[e * npe..(e + 1) * npe];
+            let mut ue = [[0.0; 3]; 8];
             for (a, &node) in nodes.iter().enumerate() {
-                ue[a] = self.u[node as usize].to3();
+                ue[a] = u[node as usize].to3();
                 fe[a] = [0.0; 3];
             }
-            for q in 0..self.ips_per_element {
-                let k = e * self.ips_per_element + q;
-                let (eps, s, en) = point_forces(
-                    &self.material,
-                    &self.ips[k],
-                    d,
-                    &ue[..npe],
-                    &mut self.state[k],
-                    self.ip_weight[k],
-                    &mut fe[..npe],
-                );
+            let mut energy = 0.0;
+            for q in 0..nip {
+                let k = e * nip + q;
+                let (eps, s, en) =
+                    point_forces(material, &ips[k], d, &ue[..npe], &mut state[q], w[k], fe);
                 energy += en;
-                self.strain[k] = eps;
-                self.stress[k] = s;
+                strain[q] = eps;
+                stress[q] = s;
             }
-            for (a, &node) in nodes.iter().enumerate() {
-                self.f_int[node as usize] += D::v_from(&fe[a][..d]);
+            energy
+        };
+        if rayon::current_num_threads() == 1 {
+            // Serial: each element's forces added straight into its nodes, in element order,
+            // the order in which the parallel gather sums the slots: the same bits.
+            for f in self.f_int.iter_mut() {
+                *f = D::V::zero();
             }
+            let mut fe = [[0.0; 3]; 8];
+            for (c, ce) in self.chunk_energy.iter_mut().enumerate() {
+                let mut energy = 0.0;
+                for e in c * CHUNK..((c + 1) * CHUNK).min(self.mesh.elements()) {
+                    let r = e * nip..(e + 1) * nip;
+                    energy += element(
+                        e,
+                        &mut fe[..npe],
+                        &mut self.strain[r.clone()],
+                        &mut self.stress[r.clone()],
+                        &mut self.state[r],
+                    );
+                    for (a, &node) in conn[e * npe..(e + 1) * npe].iter().enumerate() {
+                        self.f_int[node as usize] += D::v_from(&fe[a][..d]);
+                    }
+                }
+                *ce = energy;
+            }
+        } else {
+            self.slots
+                .par_chunks_mut(CHUNK * npe)
+                .zip(self.strain.par_chunks_mut(CHUNK * nip))
+                .zip(self.stress.par_chunks_mut(CHUNK * nip))
+                .zip(self.state.par_chunks_mut(CHUNK * nip))
+                .zip(self.chunk_energy.par_iter_mut())
+                .enumerate()
+                .for_each(|(c, ((((slots, strain), stress), state), ce))| {
+                    let mut energy = 0.0;
+                    for (k, fe) in slots.chunks_mut(npe).enumerate() {
+                        let r = k * nip..(k + 1) * nip;
+                        energy += element(
+                            c * CHUNK + k,
+                            fe,
+                            &mut strain[r.clone()],
+                            &mut stress[r.clone()],
+                            &mut state[r],
+                        );
+                    }
+                    *ce = energy;
+                });
+            let (slots, offsets, refs) = (&self.slots, &self.node_offsets, &self.node_slots);
+            self.f_int
+                .par_chunks_mut(CHUNK)
+                .enumerate()
+                .for_each(|(c, fc)| {
+                    for (k, f) in fc.iter_mut().enumerate() {
+                        let a = c * CHUNK + k;
+                        let mut sum = D::V::zero();
+                        for &s in &refs[offsets[a] as usize..offsets[a + 1] as usize] {
+                            sum += D::v_from(&slots[s as usize][..d]);
+                        }
+                        *f = sum;
+                    }
+                });
         }
-        energy
+        self.chunk_energy.iter().sum()
     }
 
     /// The stable time step lithos uses, before the safety factor: the characteristic-length

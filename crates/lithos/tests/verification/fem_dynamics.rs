@@ -263,3 +263,46 @@ fn uniform_traction_gives_a_uniform_stress() {
     let rsum: f64 = ex.reactions[..left.len()].iter().sum();
     assert!((rsum + t * 0.4).abs() < 1e-8 * t * 0.4, "{rsum}");
 }
+
+/// Internal forces in parallel (per-element slots gathered per node in element order) and on
+/// one thread (straight into the nodes, in element order): the same bits.
+#[test]
+fn same_bits_on_one_and_two_threads() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut m =
+                cuboid([0.0; 3], [0.04, 0.04, 0.03], [12, 12, 9], ElementKind::Hex8).unwrap();
+            distort(&mut m, 0.0033, 0.2, 9);
+            let mut s = Solid::<D3, _>::new(m, steel(None)).unwrap();
+            let mut rng = rand_pcg::Pcg64::seed_from_u64(12);
+            for v in s.v.iter_mut() {
+                *v = D3::v_from(&[
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                ]);
+            }
+            let mut ex = Explicit::new(&s, 0.9 * s.stable_time_step());
+            let bottom = s.mesh.node_sets["zmin"].clone();
+            for k in 0..3 {
+                ex.constrain(&bottom, k, 0.0);
+            }
+            ex.start(&mut s);
+            let mut e = 0.0;
+            for _ in 0..200 {
+                e = ex.step(&mut s).stored();
+            }
+            let mut bits: Vec<u64> = s.u.iter().flat_map(|u| u.to3().map(f64::to_bits)).collect();
+            bits.push(e.to_bits());
+            bits
+        })
+    };
+    assert!(
+        run(1) == run(2),
+        "finite element results differ between 1 and 2 threads"
+    );
+}
