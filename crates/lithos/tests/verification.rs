@@ -6,6 +6,7 @@ mod verification {
     mod fem_dynamics;
     pub mod fem_elements;
     mod friction;
+    mod gmsh;
     mod lattice;
     mod neighbours;
     mod pair_dynamics;

@@ -89,14 +89,16 @@ pub struct FemSection {
 #[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct MeshSection {
-    /// "rectangle" (2D) or "box" (3D): a structured mesh.
+    /// "rectangle" (2D) or "box" (3D): a structured mesh; "gmsh": a Gmsh 4.1 file.
     pub kind: String,
-    /// "T3" or "Q4" (rectangle), "T4" or "H8" (box).
-    pub element: String,
-    pub min: Vec<f64>,
-    pub max: Vec<f64>,
+    /// Structured: "T3" or "Q4" (rectangle), "T4" or "H8" (box).
+    pub element: Option<String>,
+    pub min: Option<Vec<f64>>,
+    pub max: Option<Vec<f64>>,
     /// Cells along each direction.
-    pub cells: Vec<usize>,
+    pub cells: Option<Vec<usize>>,
+    /// kind = "gmsh": the .msh file (physical groups become node sets).
+    pub path: Option<String>,
 }
 
 #[derive(Debug, Deserialize, Clone)]

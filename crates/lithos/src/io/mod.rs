@@ -2,6 +2,7 @@
 
 pub mod case;
 pub mod expr;
+pub mod gmsh;
 pub mod vtu;
 
 use std::io::{self, Write};

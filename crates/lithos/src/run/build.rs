@@ -697,58 +697,77 @@ fn build_fem<D: Dim>(
     use crate::fem::solid::Solid;
     let d = D::D;
     let m = &fs.mesh;
-    let kind = match m.element.as_str() {
-        "T3" => ElementKind::Tri3,
-        "Q4" => ElementKind::Quad4,
-        "T4" => ElementKind::Tet4,
-        "H8" => ElementKind::Hex8,
-        other => {
+    let mesh = if m.kind == "gmsh" {
+        let p = m
+            .path
+            .as_ref()
+            .ok_or_else(|| cf.err("fem.mesh.path", "is required for kind = \"gmsh\""))?;
+        crate::io::gmsh::read_msh(&cf.resolve(p), d).map_err(|e| cf.err("fem.mesh.path", e))?
+    } else {
+        let need = |key: &str, v: &Option<Vec<f64>>| -> Result<Vec<f64>, CaseError> {
+            match v {
+                Some(v) => cf.vector(key, v, d),
+                None => Err(cf.err(key, format!("is required for kind = \"{}\"", m.kind))),
+            }
+        };
+        let element = m.element.as_deref().unwrap_or("");
+        let kind = match element {
+            "T3" => ElementKind::Tri3,
+            "Q4" => ElementKind::Quad4,
+            "T4" => ElementKind::Tet4,
+            "H8" => ElementKind::Hex8,
+            other => {
+                return Err(cf.err(
+                    "fem.mesh.element",
+                    format!("is \"{other}\"; allowed are \"T3\", \"Q4\" (2D), \"T4\", \"H8\" (3D)"),
+                ))
+            }
+        };
+        if kind.dimension() != d {
             return Err(cf.err(
                 "fem.mesh.element",
-                format!("is \"{other}\"; allowed are \"T3\", \"Q4\" (2D), \"T4\", \"H8\" (3D)"),
-            ))
+                format!(
+                    "{} elements are {}D; this case is {d}D",
+                    kind.name(),
+                    kind.dimension()
+                ),
+            ));
         }
-    };
-    if kind.dimension() != d {
-        return Err(cf.err(
-            "fem.mesh.element",
-            format!(
-                "{} elements are {}D; this case is {d}D",
-                kind.name(),
-                kind.dimension()
-            ),
-        ));
-    }
-    let lo = cf.vector("fem.mesh.min", &m.min, d)?;
-    let hi = cf.vector("fem.mesh.max", &m.max, d)?;
-    if m.cells.len() != d || m.cells.contains(&0) {
-        return Err(cf.err(
-            "fem.mesh.cells",
-            format!("is {:?}; give {d} cell counts, each at least 1", m.cells),
-        ));
-    }
-    if (0..d).any(|k| hi[k] <= lo[k]) {
-        return Err(cf.err(
-            "fem.mesh.max",
-            "must exceed fem.mesh.min in every component",
-        ));
-    }
-    let mesh = match (m.kind.as_str(), d) {
-        ("rectangle", 2) => rectangle([lo[0], lo[1]], [hi[0], hi[1]], m.cells[0], m.cells[1], kind),
-        ("box", 3) => cuboid(
-            [lo[0], lo[1], lo[2]],
-            [hi[0], hi[1], hi[2]],
-            [m.cells[0], m.cells[1], m.cells[2]],
-            kind,
-        ),
-        (other, _) => {
+        let lo = need("fem.mesh.min", &m.min)?;
+        let hi = need("fem.mesh.max", &m.max)?;
+        let cells = m.cells.clone().unwrap_or_default();
+        if cells.len() != d || cells.contains(&0) {
             return Err(cf.err(
-                "fem.mesh.kind",
-                format!("is \"{other}\"; allowed are \"rectangle\" (2D) and \"box\" (3D)"),
-            ))
+                "fem.mesh.cells",
+                format!("is {cells:?}; give {d} cell counts, each at least 1"),
+            ));
         }
-    }
-    .map_err(|e| cf.err("fem.mesh", e))?;
+        if (0..d).any(|k| hi[k] <= lo[k]) {
+            return Err(cf.err(
+                "fem.mesh.max",
+                "must exceed fem.mesh.min in every component",
+            ));
+        }
+        match (m.kind.as_str(), d) {
+            ("rectangle", 2) => rectangle([lo[0], lo[1]], [hi[0], hi[1]], cells[0], cells[1], kind),
+            ("box", 3) => cuboid(
+                [lo[0], lo[1], lo[2]],
+                [hi[0], hi[1], hi[2]],
+                [cells[0], cells[1], cells[2]],
+                kind,
+            ),
+            (other, _) => {
+                return Err(cf.err(
+                    "fem.mesh.kind",
+                    format!(
+                        "is \"{other}\"; allowed are \"rectangle\" (2D), \"box\" (3D), \"gmsh\""
+                    ),
+                ))
+            }
+        }
+        .map_err(|e| cf.err("fem.mesh", e))?
+    };
+    let kind = mesh.kind;
     let mat = &fs.material;
     let nu = mat.poisson_ratio;
     if !(nu > -1.0 && nu < 0.5) {
