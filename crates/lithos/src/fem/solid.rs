@@ -13,14 +13,35 @@ use super::mesh::Mesh;
 use crate::math::{Dim, Vector};
 use rayon::prelude::*;
 
-/// Precomputed shape-function data of one integration point, inline (no pointer to chase
-/// in the force loop; up to 8 nodes).
-#[derive(Clone, Debug)]
-struct IpData {
-    /// dN_a/dx for the element's nodes.
-    grad: [[f64; 3]; 8],
-    n: [f64; 8],
+/// Precomputed shape-function data of all integration points, flat and element-major
+/// (point k, node a at `k * nodes_per_element + a`): one contiguous stream for the force loop.
+#[derive(Clone, Debug, Default)]
+struct IpTable {
+    /// dN_a/dx.
+    grad: Vec<[f64; 3]>,
+    n: Vec<f64>,
+    /// det J times the quadrature weight.
+    dvol: Vec<f64>,
+    npe: usize,
+}
+
+/// One integration point's view of the table.
+struct IpData<'a> {
+    grad: &'a [[f64; 3]],
+    n: &'a [f64],
     dvol: f64,
+}
+
+impl IpTable {
+    #[inline(always)]
+    fn at(&self, k: usize) -> IpData<'_> {
+        let r = k * self.npe..(k + 1) * self.npe;
+        IpData {
+            grad: &self.grad[r.clone()],
+            n: &self.n[r],
+            dvol: self.dvol[k],
+        }
+    }
 }
 
 pub struct Solid<D: Dim, M: Material> {
@@ -37,7 +58,7 @@ pub struct Solid<D: Dim, M: Material> {
     pub strain: Vec<Voigt>,
     pub stress: Vec<Voigt>,
     pub state: Vec<M::State>,
-    ips: Vec<IpData>,
+    ips: IpTable,
     ips_per_element: usize,
     /// Per-element nodal force slots (parallel path) and, per node, the slots that feed it
     /// in increasing element order (CSR).
@@ -63,7 +84,10 @@ impl<D: Dim, M: Material> Solid<D, M> {
             ));
         }
         let quad = mesh.kind.quadrature();
-        let mut ips = Vec::with_capacity(mesh.elements() * quad.len());
+        let mut ips = IpTable {
+            npe: mesh.kind.nodes(),
+            ..Default::default()
+        };
         for e in 0..mesh.elements() {
             let x = mesh.element_coords(e);
             for q in &quad {
@@ -74,18 +98,13 @@ impl<D: Dim, M: Material> Solid<D, M> {
                         mesh.element_nodes(e)
                     )
                 })?;
-                let mut ip = IpData {
-                    grad: [[0.0; 3]; 8],
-                    n: [0.0; 8],
-                    dvol: g.dvol,
-                };
-                ip.grad[..g.grad.len()].copy_from_slice(&g.grad);
-                ip.n[..g.n.len()].copy_from_slice(&g.n);
-                ips.push(ip);
+                ips.grad.extend_from_slice(&g.grad);
+                ips.n.extend_from_slice(&g.n);
+                ips.dvol.push(g.dvol);
             }
         }
         let nn = mesh.nodes.len();
-        let nip = ips.len();
+        let nip = ips.dvol.len();
         let npe = mesh.kind.nodes();
         let ne = mesh.elements();
         let mut node_offsets = vec![0u32; nn + 1];
@@ -133,7 +152,7 @@ impl<D: Dim, M: Material> Solid<D, M> {
             let nodes = self.mesh.element_nodes(e);
             for q in 0..self.ips_per_element {
                 let k = e * self.ips_per_element + q;
-                let ip = &self.ips[k];
+                let ip = self.ips.at(k);
                 for (a, &node) in nodes.iter().enumerate() {
                     m[node as usize] += self.ip_weight[k] * rho * ip.n[a] * ip.dvol;
                 }
@@ -175,7 +194,7 @@ impl<D: Dim, M: Material> Solid<D, M> {
             for q in 0..nip {
                 let k = e * nip + q;
                 let (eps, s, en) =
-                    point_forces(material, &ips[k], d, &ue[..npe], &mut state[q], w[k], fe);
+                    point_forces(material, &ips.at(k), d, &ue[..npe], &mut state[q], w[k], fe);
                 energy += en;
                 strain[q] = eps;
                 stress[q] = s;
@@ -270,9 +289,11 @@ impl<D: Dim, M: Material> Solid<D, M> {
         let rho = self.material.density();
         let mut omega2_max: f64 = 0.0;
         for e in 0..self.mesh.elements() {
-            let ips = &self.ips[e * self.ips_per_element..(e + 1) * self.ips_per_element];
+            let ips: Vec<IpData> = (e * self.ips_per_element..(e + 1) * self.ips_per_element)
+                .map(|k| self.ips.at(k))
+                .collect();
             let mut me = [0.0; 8];
-            for ip in ips {
+            for ip in &ips {
                 for (a, m) in me.iter_mut().enumerate().take(npe) {
                     *m += rho * ip.n[a] * ip.dvol;
                 }
@@ -287,7 +308,7 @@ impl<D: Dim, M: Material> Solid<D, M> {
             let mut lam: f64 = 0.0;
             for _ in 0..200 {
                 let mut f = [[0.0; 3]; 8];
-                for ip in ips {
+                for ip in &ips {
                     let mut st = M::State::default();
                     point_forces(
                         &self.material,
@@ -431,7 +452,7 @@ fn point_forces<M: Material>(
     fe: &mut [[f64; 3]],
 ) -> (Voigt, Voigt, f64) {
     let mut h = [[0.0; 3]; 3];
-    for (ua, g) in ue.iter().zip(&ip.grad) {
+    for (ua, g) in ue.iter().zip(ip.grad) {
         for (hi, ui) in h.iter_mut().zip(ua).take(d) {
             for (hij, gj) in hi.iter_mut().zip(g).take(d) {
                 *hij += ui * gj;
@@ -450,7 +471,7 @@ fn point_forces<M: Material>(
     let wdv = weight * ip.dvol;
     let energy = 0.5 * wdv * (0..6).map(|c| s[c] * eps[c]).sum::<f64>();
     let sig = [[s[0], s[5], s[4]], [s[5], s[1], s[3]], [s[4], s[3], s[2]]];
-    for (fa, g) in fe.iter_mut().zip(&ip.grad) {
+    for (fa, g) in fe.iter_mut().zip(ip.grad) {
         for (i, fi) in fa.iter_mut().enumerate().take(d) {
             for j in 0..d {
                 *fi += wdv * sig[i][j] * g[j];
