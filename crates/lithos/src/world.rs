@@ -362,6 +362,13 @@ impl<D: Dim> World<D> {
         self.forces_at_rest();
         let dt = self.dt;
         if let Some(fe) = self.fem.as_mut() {
+            // body force, eq. (30): sum_ip N_a rho b dV = m_a b for the lumped mass
+            if self.gravity != D::V::zero() && !fe.body_force_applied {
+                for (f, m) in fe.driver.f_ext.iter_mut().zip(&fe.driver.mass) {
+                    *f += self.gravity * *m;
+                }
+                fe.body_force_applied = true;
+            }
             fe.driver.dt = dt;
             fe.driver.start(&mut fe.solid);
         }

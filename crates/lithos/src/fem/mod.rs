@@ -20,6 +20,8 @@ pub struct FeBody<D: Dim> {
     pub reaction_groups: Vec<(String, std::ops::Range<usize>)>,
     /// Safety factor on the stable step (at most 0.9).
     pub safety: f64,
+    /// Whether gravity has been added to the external forces (done once, at start-up).
+    pub body_force_applied: bool,
 }
 
 impl<D: Dim> FeBody<D> {

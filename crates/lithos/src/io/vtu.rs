@@ -119,12 +119,19 @@ pub fn write_vtu(path: &Path, grid: &Grid) -> io::Result<()> {
 
 /// Writes a .pvd collection listing `(time, file name relative to the .pvd)` (atomically).
 pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> io::Result<()> {
+    let parts: Vec<(f64, u32, String)> = entries.iter().map(|(t, f)| (*t, 0, f.clone())).collect();
+    write_pvd_parts(path, &parts)
+}
+
+/// Writes a .pvd collection of several parts per time, `(time, part, file)`: ParaView opens
+/// it as one multiblock series (particles, bonds and mesh together).
+pub fn write_pvd_parts(path: &Path, entries: &[(f64, u32, String)]) -> io::Result<()> {
     let mut s = String::from(
         "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
     );
-    for (t, f) in entries {
+    for (t, part, f) in entries {
         s.push_str(&format!(
-            "    <DataSet timestep=\"{t:.9e}\" group=\"\" part=\"0\" file=\"{f}\"/>\n"
+            "    <DataSet timestep=\"{t:.9e}\" group=\"\" part=\"{part}\" file=\"{f}\"/>\n"
         ));
     }
     s.push_str("  </Collection>\n</VTKFile>\n");

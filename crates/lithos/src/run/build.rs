@@ -944,5 +944,6 @@ fn build_fem<D: Dim>(
         probes,
         reaction_groups,
         safety,
+        body_force_applied: false,
     })
 }

@@ -3,7 +3,9 @@
 
 use crate::dem::contact::{bond_state, PairEvent, PairGeometry};
 use crate::dem::particles::Motion;
-use crate::io::vtu::{write_pvd, write_vtu, ArrayValues, DataArray, Grid, VTK_LINE, VTK_VERTEX};
+use crate::io::vtu::{
+    write_pvd, write_pvd_parts, write_vtu, ArrayValues, DataArray, Grid, VTK_LINE, VTK_VERTEX,
+};
 use crate::io::{atomic_write, write_csv};
 use crate::math::{Dim, Vector};
 use crate::world::World;
@@ -19,6 +21,8 @@ pub struct Output {
     pub history: Vec<Vec<f64>>,
     snapshot: usize,
     mesh_pvd: Vec<(f64, String)>,
+    /// Everything, as parts of one series: particles 0, bonds 1, mesh 2.
+    all_pvd: Vec<(f64, u32, String)>,
 }
 
 impl Output {
@@ -82,6 +86,7 @@ impl Output {
             history: vec![],
             snapshot: 0,
             mesh_pvd: vec![],
+            all_pvd: vec![],
         })
     }
 
@@ -176,10 +181,14 @@ impl Output {
         if let Some(fe) = &w.fem {
             self.mesh_snapshot(fe, w.time)?;
         }
-        if w.particles.is_empty() {
-            self.snapshot += 1;
-            return Ok(());
+        if !w.particles.is_empty() {
+            self.particle_snapshot(w)?;
         }
+        self.snapshot += 1;
+        write_pvd_parts(&self.dir.join("simulation.pvd"), &self.all_pvd)
+    }
+
+    fn particle_snapshot<D: Dim>(&mut self, w: &World<D>) -> io::Result<()> {
         let p = &w.particles;
         let n = p.len();
         let mut points = Vec::with_capacity(3 * n);
@@ -230,6 +239,7 @@ impl Output {
         }
         write_vtu(&self.dir.join(&name), &grid)?;
         let t = w.time;
+        self.all_pvd.push((t, 0, name.clone()));
         self.particles_pvd.push((t, name));
         write_pvd(&self.dir.join("particles.pvd"), &self.particles_pvd)?;
         if self.write_bonds {
@@ -271,10 +281,10 @@ impl Output {
                 ],
             };
             write_vtu(&self.dir.join(&name), &grid)?;
+            self.all_pvd.push((t, 1, name.clone()));
             self.bonds_pvd.push((t, name));
             write_pvd(&self.dir.join("bonds.pvd"), &self.bonds_pvd)?;
         }
-        self.snapshot += 1;
         Ok(())
     }
 }
@@ -329,6 +339,7 @@ impl Output {
             ],
         };
         write_vtu(&self.dir.join(&name), &grid)?;
+        self.all_pvd.push((t, 2, name.clone()));
         self.mesh_pvd.push((t, name));
         write_pvd(&self.dir.join("mesh.pvd"), &self.mesh_pvd)
     }

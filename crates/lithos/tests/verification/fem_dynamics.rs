@@ -9,6 +9,7 @@ use lithos::fem::mesh::{cuboid, rectangle, Mesh};
 use lithos::fem::solid::Solid;
 use lithos::{Dim, Vector, D2, D3};
 use rand::{RngExt, SeedableRng};
+use std::path::Path;
 
 fn linear_field(p: [f64; 3], d: usize) -> [f64; 3] {
     let mut u = [0.0; 3];
@@ -304,5 +305,49 @@ fn same_bits_on_one_and_two_threads() {
     assert!(
         run(1) == run(2),
         "finite element results differ between 1 and 2 threads"
+    );
+}
+
+/// Gravity on a finite element column (eq. 30 body force): after damped relaxation the fixed
+/// base carries the column's weight, and sigma_yy at the base approaches -rho g H.
+#[test]
+fn a_column_under_gravity_rests_on_its_base() {
+    let text = r#"
+dimension = 2
+gravity = [0.0, -9.81]
+[time]
+steps = 40000
+[output]
+snapshots = 0
+[fem]
+damping = 3000.0
+mesh = { kind = "rectangle", element = "Q4", min = [0.0, 0.0], max = [0.1, 1.0], cells = [2, 20] }
+material = { youngs_modulus = 2.0e11, poisson_ratio = 0.3, density = 7800.0, plane = "strain" }
+constraints = [
+    { set = "bottom", components = ["x", "y"] },
+    { set = "left", components = ["x"] },
+    { set = "right", components = ["x"] },
+]
+"#;
+    let cf = lithos::io::case::CaseFile::parse(text, "column.toml", Path::new(".")).unwrap();
+    let (mut w, choice) = lithos::run::build::build_world::<D2>(&cf).unwrap();
+    w.initialize(choice).unwrap();
+    for _ in 0..40_000 {
+        w.step().unwrap();
+    }
+    let fe = w.fem.as_ref().unwrap();
+    let weight = 7800.0 * 0.1 * 1.0 * 9.81;
+    let base: f64 = fe
+        .reactions()
+        .iter()
+        .filter(|r| r.0 == "bottom_y")
+        .map(|r| r.1)
+        .sum();
+    println!("column: base reaction / weight = {:.9}", base / weight);
+    assert!((base / weight - 1.0).abs() < 1e-6, "{base} vs {weight}");
+    assert!(
+        w.energy.balance_error() < 1e-9,
+        "{}",
+        w.energy.balance_error()
     );
 }
