@@ -617,69 +617,108 @@ fn read_bond_file<D: Dim>(
     Ok(())
 }
 
+/// Initial fields of `[initial]` or `[fem.initial]`, parsed once.
+struct InitialFields {
+    prefix: &'static str,
+    velocity: Option<Vec<Expr>>,
+    displacement: Option<Vec<Expr>>,
+    angular_velocity: Option<Vec<Expr>>,
+    lo: Option<Vec<f64>>,
+    hi: Option<Vec<f64>>,
+}
+
+impl InitialFields {
+    /// `d` components for velocity and displacement, `dr` for the angular velocity.
+    fn parse(
+        cf: &CaseFile,
+        prefix: &'static str,
+        init: &crate::io::case::InitialSection,
+        d: usize,
+        dr: usize,
+    ) -> Result<Self, CaseError> {
+        let parse = |name: &str,
+                     v: &Option<Vec<String>>,
+                     n: usize|
+         -> Result<Option<Vec<Expr>>, CaseError> {
+            let key = format!("{prefix}.{name}");
+            match v {
+                None => Ok(None),
+                Some(list) if list.len() != n => Err(cf.err(
+                    &key,
+                    format!("has {} expressions; this case needs {n}", list.len()),
+                )),
+                Some(list) => list
+                    .iter()
+                    .map(|s| Expr::parse(s, &cf.case.constants).map_err(|e| cf.err(&key, e)))
+                    .collect::<Result<Vec<_>, _>>()
+                    .map(Some),
+            }
+        };
+        let bound = |name: &str, v: &Option<Vec<f64>>| {
+            v.as_ref()
+                .map(|v| cf.vector(&format!("{prefix}.{name}"), v, d))
+                .transpose()
+        };
+        Ok(Self {
+            prefix,
+            velocity: parse("velocity", &init.velocity, d)?,
+            displacement: parse("displacement", &init.displacement, d)?,
+            angular_velocity: parse("angular_velocity", &init.angular_velocity, dr)?,
+            lo: bound("support_min", &init.support_min)?,
+            hi: bound("support_max", &init.support_max)?,
+        })
+    }
+
+    /// Whether the fields apply at `x` (inside the support box).
+    fn applies(&self, x: [f64; 3], d: usize) -> bool {
+        (0..d).all(|k| {
+            self.lo.as_ref().is_none_or(|l| x[k] >= l[k])
+                && self.hi.as_ref().is_none_or(|h| x[k] <= h[k])
+        })
+    }
+
+    /// Values of one field at `x`, or `None` if the case does not give it.
+    fn eval(
+        &self,
+        cf: &CaseFile,
+        field: &Option<Vec<Expr>>,
+        name: &str,
+        x: [f64; 3],
+    ) -> Result<Option<Vec<f64>>, CaseError> {
+        field
+            .as_ref()
+            .map(|es| {
+                es.iter()
+                    .map(|e| {
+                        e.eval(x, 0.0)
+                            .map_err(|m| cf.err(&format!("{}.{name}", self.prefix), m))
+                    })
+                    .collect()
+            })
+            .transpose()
+    }
+}
+
 fn apply_initial_fields<D: Dim>(
     cf: &CaseFile,
     w: &mut World<D>,
     init: &crate::io::case::InitialSection,
 ) -> Result<(), CaseError> {
-    let d = D::D;
-    let parse =
-        |key: &str, v: &Option<Vec<String>>, n: usize| -> Result<Option<Vec<Expr>>, CaseError> {
-            match v {
-                None => Ok(None),
-                Some(list) => {
-                    if list.len() != n {
-                        return Err(cf.err(
-                            key,
-                            format!("has {} expressions; this case needs {n}", list.len()),
-                        ));
-                    }
-                    list.iter()
-                        .map(|s| Expr::parse(s, &cf.case.constants).map_err(|e| cf.err(key, e)))
-                        .collect::<Result<Vec<_>, _>>()
-                        .map(Some)
-                }
-            }
-        };
-    let vel = parse("initial.velocity", &init.velocity, d)?;
-    let disp = parse("initial.displacement", &init.displacement, d)?;
-    let omega = parse("initial.angular_velocity", &init.angular_velocity, D::DR)?;
-    let lo = init
-        .support_min
-        .as_ref()
-        .map(|v| cf.vector("initial.support_min", v, d))
-        .transpose()?;
-    let hi = init
-        .support_max
-        .as_ref()
-        .map(|v| cf.vector("initial.support_max", v, d))
-        .transpose()?;
-    let eval = |key: &str, es: &[Expr], x: [f64; 3]| -> Result<Vec<f64>, CaseError> {
-        es.iter()
-            .map(|e| e.eval(x, 0.0).map_err(|m| cf.err(key, m)))
-            .collect()
-    };
+    let fields = InitialFields::parse(cf, "initial", init, D::D, D::DR)?;
     for p in 0..w.particles.len() {
-        if w.particles.motion[p] != Motion::Free {
-            continue;
-        }
         let x = w.particles.x_ref[p].to3();
-        let inside = (0..d).all(|k| {
-            lo.as_ref().is_none_or(|l| x[k] >= l[k]) && hi.as_ref().is_none_or(|h| x[k] <= h[k])
-        });
-        if !inside {
+        if w.particles.motion[p] != Motion::Free || !fields.applies(x, D::D) {
             continue;
         }
-        if let Some(es) = &vel {
-            w.particles.v[p] = D::v_from(&eval("initial.velocity", es, x)?);
+        if let Some(v) = fields.eval(cf, &fields.velocity, "velocity", x)? {
+            w.particles.v[p] = D::v_from(&v);
         }
-        if let Some(es) = &omega {
-            w.particles.w[p] = D::a_from(&eval("initial.angular_velocity", es, x)?);
+        if let Some(om) = fields.eval(cf, &fields.angular_velocity, "angular_velocity", x)? {
+            w.particles.w[p] = D::a_from(&om);
         }
-        if let Some(es) = &disp {
+        if let Some(u) = fields.eval(cf, &fields.displacement, "displacement", x)? {
             // bonds stay referenced to the undisplaced positions: the field carries strain
-            let u = D::v_from(&eval("initial.displacement", es, x)?);
-            w.particles.x[p] += u;
+            w.particles.x[p] += D::v_from(&u);
         }
     }
     Ok(())
@@ -869,50 +908,23 @@ fn build_fem<D: Dim>(
         driver.add_traction(&solid, &nodes, tv);
     }
     if let Some(init) = &fs.initial {
-        let parse = |key: &str, v: &Option<Vec<String>>| -> Result<Option<Vec<Expr>>, CaseError> {
-            match v {
-                None => Ok(None),
-                Some(list) if list.len() != d => Err(cf.err(
-                    key,
-                    format!("has {} expressions; this case needs {d}", list.len()),
-                )),
-                Some(list) => list
-                    .iter()
-                    .map(|s| Expr::parse(s, &cf.case.constants).map_err(|e| cf.err(key, e)))
-                    .collect::<Result<Vec<_>, _>>()
-                    .map(Some),
-            }
-        };
-        let disp = parse("fem.initial.displacement", &init.displacement)?;
-        let vel = parse("fem.initial.velocity", &init.velocity)?;
-        let lo = init
-            .support_min
-            .as_ref()
-            .map(|v| cf.vector("fem.initial.support_min", v, d))
-            .transpose()?;
-        let hi = init
-            .support_max
-            .as_ref()
-            .map(|v| cf.vector("fem.initial.support_max", v, d))
-            .transpose()?;
+        if init.angular_velocity.is_some() {
+            return Err(cf.err(
+                "fem.initial.angular_velocity",
+                "finite element nodes have no rotations; give displacement and velocity",
+            ));
+        }
+        let fields = InitialFields::parse(cf, "fem.initial", init, d, 0)?;
         for a in 0..solid.mesh.nodes.len() {
             let x = solid.mesh.nodes[a];
-            let inside = (0..d).all(|k| {
-                lo.as_ref().is_none_or(|l| x[k] >= l[k]) && hi.as_ref().is_none_or(|h| x[k] <= h[k])
-            });
-            if !inside {
+            if !fields.applies(x, d) {
                 continue;
             }
-            let eval = |key: &str, es: &[Expr]| -> Result<Vec<f64>, CaseError> {
-                es.iter()
-                    .map(|e| e.eval(x, 0.0).map_err(|m| cf.err(key, m)))
-                    .collect()
-            };
-            if let Some(es) = &disp {
-                solid.u[a] = D::v_from(&eval("fem.initial.displacement", es)?);
+            if let Some(u) = fields.eval(cf, &fields.displacement, "displacement", x)? {
+                solid.u[a] = D::v_from(&u);
             }
-            if let Some(es) = &vel {
-                solid.v[a] = D::v_from(&eval("fem.initial.velocity", es)?);
+            if let Some(v) = fields.eval(cf, &fields.velocity, "velocity", x)? {
+                solid.v[a] = D::v_from(&v);
             }
         }
     }
