@@ -2,6 +2,7 @@
 //! elements and their coupling (Rojek & Onate). Equation numbers in comments refer to that
 //! paper; docs/theory.md gives the equations as implemented.
 
+pub mod averaging;
 pub mod bench;
 pub mod dem;
 pub mod fem;

@@ -264,6 +264,38 @@ impl<D: Dim> Pairs<D> {
         }
     }
 
+    /// Calls `visit(i, j, force on j, contact point)` for every pair with a non-zero force at
+    /// the current positions, evaluated as at rest (no tangential increment, histories left
+    /// as they are). The contact point lies on the branch line, shared by both partners.
+    pub fn for_each_force(
+        &self,
+        kin: &Kinematics<D>,
+        bonds: &[Bond<D>],
+        law: &ContactLaw,
+        domain: &Domain,
+        mut visit: impl FnMut(usize, usize, D::V, D::V),
+    ) {
+        let mut e = PairEnergy::default();
+        for k in 0..self.len() {
+            let (i, j, b) = (self.i[k], self.j[k], self.bond[k]);
+            let mut sh = self.shear[k];
+            let mut ev = PairEvent::None;
+            let o = pair_force(
+                kin, bonds, law, domain, 0.0, i, j, b, &mut sh, &mut ev, &mut e,
+            );
+            if o.f == D::V::zero() {
+                continue;
+            }
+            let (i, j) = (i as usize, j as usize);
+            let g = PairGeometry::<D>::new(
+                domain.delta::<D>(kin.x[i], kin.x[j]),
+                kin.radius[i],
+                kin.radius[j],
+            );
+            visit(i, j, o.f, kin.x[i] + g.n * g.s_i);
+        }
+    }
+
     /// Sums the pair slots into the particles' contact force and torque, per particle in
     /// adjacency order.
     pub fn gather(&self, f: &mut [D::V], t: &mut [D::A]) {

@@ -72,6 +72,14 @@ impl<D: Dim> Wall<D> {
         self.shear = rows.iter().map(|r| r.1).collect();
     }
 
+    /// The tangential spring of the contact with particle `k` (zero if none).
+    pub fn shear_of(&self, k: usize) -> D::V {
+        match self.contacts.binary_search(&(k as u32)) {
+            Ok(c) => self.shear[c],
+            Err(_) => D::V::zero(),
+        }
+    }
+
     /// Lists the particles within `radius + skin` of the wall, keeping surviving histories.
     pub fn rebuild(&mut self, p: &Particles<D>, skin: f64) {
         let old_c = std::mem::take(&mut self.contacts);

@@ -1,0 +1,91 @@
+//! Micro-macro averaging (Sec. 4.2 of the paper): the stress of each particle, eq. (50).
+//!
+//! `sigma_p = (1/V_p) sum_c F^c (x) s^c`, `F^c` the force on p at contact c and `s^c` the
+//! vector from p's centre to the contact point, on the branch line for particle pairs (the
+//! point both partners share) and midway through the overlap for walls. This is the stress in
+//! the solid: on a lattice it is 1/(solid fraction) times the continuum stress.
+
+use crate::dem::pairs::Kinematics;
+use crate::math::{Dim, Vector};
+use crate::world::World;
+
+/// A 3x3 tensor, row-major: `t[i][j] = sum F_i s_j` (2D uses the upper-left 2x2 block).
+pub type Tensor = [[f64; 3]; 3];
+
+fn add_dyad(t: &mut Tensor, f: [f64; 3], s: [f64; 3], scale: f64) {
+    for i in 0..3 {
+        for j in 0..3 {
+            t[i][j] += scale * f[i] * s[j];
+        }
+    }
+}
+
+/// `V_p sigma_p` of every particle (the sums of eq. 50 before the division by the volume),
+/// at the current positions, contact forces evaluated as at rest.
+pub fn particle_moments<D: Dim>(w: &World<D>) -> Vec<Tensor> {
+    let p = &w.particles;
+    let mut out = vec![[[0.0; 3]; 3]; p.len()];
+    let kin = Kinematics {
+        x: &p.x,
+        v: &p.v,
+        w: &p.w,
+        rot: &p.rot,
+        radius: &p.radius,
+    };
+    w.pairs
+        .for_each_force(&kin, &w.bonds, &w.contact_law, &w.domain, |i, j, f, xc| {
+            // force on j is f, on i it is -f; both at the shared point xc
+            let (si, sj) = (
+                w.domain.delta::<D>(p.x[i], xc),
+                w.domain.delta::<D>(p.x[j], xc),
+            );
+            add_dyad(&mut out[i], (-f).to3(), si.to3(), 1.0);
+            add_dyad(&mut out[j], f.to3(), sj.to3(), 1.0);
+        });
+    for wall in &w.walls {
+        for &c in &wall.contacts {
+            let k = c as usize;
+            let dist = wall.distance(p.x[k]);
+            let overlap = p.radius[k] - dist;
+            if overlap <= 0.0 {
+                continue;
+            }
+            let f = wall.normal * (wall.law.kn * overlap) - wall.shear_of(k) * wall.law.kt;
+            let s = wall.normal * (-(p.radius[k] - 0.5 * overlap));
+            add_dyad(&mut out[k], f.to3(), s.to3(), 1.0);
+        }
+    }
+    out
+}
+
+/// Stress of every particle, eq. (50): `particle_moments / V_p`.
+pub fn particle_stresses<D: Dim>(w: &World<D>) -> Vec<Tensor> {
+    particle_moments(w)
+        .into_iter()
+        .zip(&w.particles.radius)
+        .map(|(mut t, &r)| {
+            let v = D::particle_volume(r);
+            for row in t.iter_mut() {
+                for x in row.iter_mut() {
+                    *x /= v;
+                }
+            }
+            t
+        })
+        .collect()
+}
+
+/// Plane elastic constants of a regular hexagonal lattice of bonded discs (spacing L, bond
+/// stiffnesses k_n, k_t in Pa): an affine strain with the particles not rotating is in
+/// equilibrium there (every particle is a centre of symmetry, the shear torques cancel), so
+/// `sigma = (1/A) sum_bonds F (x) s` with the cell area `A = sqrt(3)/2 L^2` gives
+/// `lambda = sqrt(3)(k_n - k_t)/4`, `mu = sqrt(3)(k_n + k_t)/4`, i.e.
+/// `E = 2 sqrt(3) k_n (k_n + k_t)/(3 k_n + k_t)`, `nu = (k_n - k_t)/(3 k_n + k_t)`
+/// (docs/theory.md). These are continuum (cell-averaged) values, not stresses in the solid.
+pub fn hexagonal_lattice_constants(kn: f64, kt: f64) -> (f64, f64) {
+    let s3 = 3f64.sqrt();
+    (
+        2.0 * s3 * kn * (kn + kt) / (3.0 * kn + kt),
+        (kn - kt) / (3.0 * kn + kt),
+    )
+}

@@ -1,0 +1,145 @@
+//! Micro-macro averaging: particle stress (eq. 50) on a lattice against its closed-form
+//! constants, and the virial identity.
+
+use super::common::*;
+use lithos::averaging::{hexagonal_lattice_constants, particle_moments};
+use lithos::dem::walls::Wall;
+use lithos::{Dim, Vector, World, D2};
+use rand::{RngExt, SeedableRng};
+
+fn hex(nx: usize, ny: usize, r: f64, kn: f64, kt: f64) -> World<D2> {
+    let mut w = World::<D2>::new(contact_law(kn, kt, 0.5));
+    let dy = r * 3f64.sqrt();
+    for b in 0..ny {
+        for a in 0..nx {
+            let x = 2.0 * r * a as f64 + if b % 2 == 1 { r } else { 0.0 };
+            w.particles
+                .push(D2::v_from(&[x, dy * b as f64]), r, 2500.0, false);
+        }
+    }
+    w.create_bonds(1e-6, false, bond_law(kn, kt, 1e30, 1e30));
+    w
+}
+
+/// An affine strain of 1e-6 on a bonded hexagonal lattice: the cell average of
+/// sum_c F (x) s at an interior disc equals C : eps of the closed-form constants.
+#[test]
+fn lattice_cell_stress_matches_the_closed_form_constants() {
+    let (r, kn, kt) = (1e-3, 1e10, 0.3e10);
+    let mut w = hex(12, 12, r, kn, kt);
+    let eps = [[1.0e-6, 0.3e-6], [0.3e-6, -0.4e-6]];
+    for x in w.particles.x.iter_mut() {
+        let p = *x;
+        *x = p + D2::v_from(&[
+            eps[0][0] * p.x + eps[0][1] * p.y,
+            eps[1][0] * p.x + eps[1][1] * p.y,
+        ]);
+    }
+    w.initialize(lithos::TimeStepChoice::Factor(0.5)).unwrap();
+    let m = particle_moments(&w);
+    // an interior disc: far from every edge
+    let c = D2::v_from(&[11.0 * r, 6.0 * 3f64.sqrt() * r]);
+    let k = (0..w.particles.len())
+        .min_by(|&a, &b| {
+            (w.particles.x[a] - c)
+                .norm()
+                .total_cmp(&(w.particles.x[b] - c).norm())
+        })
+        .unwrap();
+    let area = 3f64.sqrt() / 2.0 * (2.0 * r) * (2.0 * r);
+    let (e, nu) = hexagonal_lattice_constants(kn, kt);
+    // plane constants to Lame: mu = E/(2(1+nu)), lambda = E nu/(1 - nu^2)
+    let mu = e / (2.0 * (1.0 + nu));
+    let lambda = e * nu / (1.0 - nu * nu);
+    let tr = eps[0][0] + eps[1][1];
+    let scale = (2.0 * mu + lambda) * 1e-6;
+    for i in 0..2 {
+        for j in 0..2 {
+            let want = lambda * tr * if i == j { 1.0 } else { 0.0 } + 2.0 * mu * eps[i][j];
+            let got = m[k][i][j] / area;
+            assert!(
+                (got - want).abs() < 1e-5 * scale,
+                "sigma_{i}{j}: {got} vs {want}"
+            );
+        }
+    }
+    println!("hexagonal lattice: E = {e:.4e} Pa, nu = {nu:.4} (k_t/k_n = 0.3); cell stress matches C:eps to 1e-5");
+}
+
+/// sum_p V_p sigma_p + sum_p F_p (x) x_p = sum over wall contacts of F (x) x_c: the pair
+/// terms cancel because both partners use the same contact point.
+#[test]
+fn virial_identity_holds_to_round_off() {
+    let (r, kn, kt) = (1e-3, 1e10, 0.3e10);
+    let mut w = hex(10, 8, r, kn, kt);
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+    for (k, b) in w.bonds.iter_mut().enumerate() {
+        b.intact = k % 4 != 0; // some pairs are frictional contacts
+    }
+    for x in w.particles.x.iter_mut() {
+        *x += D2::v_from(&[
+            1e-6 * rng.random_range(-1.0..1.0),
+            1e-6 * rng.random_range(-1.0..1.0),
+        ]);
+    }
+    let top = 7.0 * 3f64.sqrt() * r + r;
+    w.walls.push(Wall::new(
+        "bottom",
+        D2::v_from(&[0.0, -r + 2e-6]),
+        D2::v_from(&[0.0, 1.0]),
+        contact_law(kn, kt, 0.5),
+    ));
+    w.walls.push(Wall::new(
+        "top",
+        D2::v_from(&[0.0, top - 2e-6]),
+        D2::v_from(&[0.0, -1.0]),
+        contact_law(kn, kt, 0.5),
+    ));
+    w.initialize(lithos::TimeStepChoice::Factor(0.5)).unwrap();
+    for _ in 0..50 {
+        w.step().unwrap();
+    }
+    w.forces_at_rest();
+    let m = particle_moments(&w);
+    let p = &w.particles;
+    let mut lhs = [[0.0; 3]; 3];
+    let mut scale = 0.0;
+    for k in 0..p.len() {
+        let (f, x) = (p.f[k].to3(), p.x[k].to3());
+        for i in 0..3 {
+            for j in 0..3 {
+                lhs[i][j] += m[k][i][j] + f[i] * x[j];
+            }
+        }
+        scale += p.f[k].norm() * p.x[k].norm();
+    }
+    let mut rhs = [[0.0; 3]; 3];
+    for wall in &w.walls {
+        for &c in &wall.contacts {
+            let k = c as usize;
+            let overlap = p.radius[k] - wall.distance(p.x[k]);
+            if overlap <= 0.0 {
+                continue;
+            }
+            let f = (wall.normal * (wall.law.kn * overlap) - wall.shear_of(k) * wall.law.kt).to3();
+            let xc = (p.x[k] + wall.normal * (-(p.radius[k] - 0.5 * overlap))).to3();
+            for i in 0..3 {
+                for j in 0..3 {
+                    rhs[i][j] += f[i] * xc[j];
+                }
+            }
+            scale += D2::v_from(&f[..2]).norm() * D2::v_from(&xc[..2]).norm();
+        }
+    }
+    assert!(scale > 0.0);
+    for i in 0..2 {
+        for j in 0..2 {
+            assert!(
+                (lhs[i][j] - rhs[i][j]).abs() < 1e-10 * scale,
+                "{i}{j}: {} vs {}",
+                lhs[i][j],
+                rhs[i][j]
+            );
+        }
+    }
+}
