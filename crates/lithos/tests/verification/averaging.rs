@@ -104,11 +104,11 @@ fn virial_identity_holds_to_round_off() {
     let p = &w.particles;
     let mut lhs = [[0.0; 3]; 3];
     let mut scale = 0.0;
-    for k in 0..p.len() {
+    for (k, mk) in m.iter().enumerate() {
         let (f, x) = (p.f[k].to3(), p.x[k].to3());
         for i in 0..3 {
             for j in 0..3 {
-                lhs[i][j] += m[k][i][j] + f[i] * x[j];
+                lhs[i][j] += mk[i][j] + f[i] * x[j];
             }
         }
         scale += p.f[k].norm() * p.x[k].norm();
