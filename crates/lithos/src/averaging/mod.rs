@@ -89,3 +89,59 @@ pub fn hexagonal_lattice_constants(kn: f64, kt: f64) -> (f64, f64) {
         (kn - kt) / (3.0 * kn + kt),
     )
 }
+
+/// Area (2D) or volume (3D) of the intersection of a particle of radius `r` with a circular
+/// (spherical) RVE of radius `big_r`, centres `d` apart, eq. (37).
+pub fn intersection_measure<D: Dim>(r: f64, big_r: f64, d: f64) -> f64 {
+    if d >= r + big_r {
+        return 0.0;
+    }
+    let small = r.min(big_r);
+    if d <= (big_r - r).abs() {
+        return D::particle_volume(small);
+    }
+    if D::D == 2 {
+        let a1 = ((d * d + r * r - big_r * big_r) / (2.0 * d * r))
+            .clamp(-1.0, 1.0)
+            .acos();
+        let a2 = ((d * d + big_r * big_r - r * r) / (2.0 * d * big_r))
+            .clamp(-1.0, 1.0)
+            .acos();
+        let k = (-d + r + big_r) * (d + r - big_r) * (d - r + big_r) * (d + r + big_r);
+        r * r * a1 + big_r * big_r * a2 - 0.5 * k.max(0.0).sqrt()
+    } else {
+        std::f64::consts::PI
+            * (big_r + r - d).powi(2)
+            * (d * d + 2.0 * d * r - 3.0 * r * r + 2.0 * d * big_r + 6.0 * r * big_r
+                - 3.0 * big_r * big_r)
+            / (12.0 * d)
+    }
+}
+
+/// RVE average of the stress, eqs. (36) and (51): `(1/V) sum_p (V_p cap V) sigma_p` over a
+/// circular (spherical) RVE of radius `radius` at `centre`, from the particles' moments
+/// `V_p sigma_p`. (An RVE crossing the body's boundary is not yet cut by it.)
+pub fn rve_stress<D: Dim>(w: &World<D>, moments: &[Tensor], centre: D::V, radius: f64) -> Tensor {
+    let p = &w.particles;
+    let mut t = [[0.0; 3]; 3];
+    for (k, mk) in moments.iter().enumerate() {
+        let d = w.domain.delta::<D>(centre, p.x[k]).norm();
+        let share = intersection_measure::<D>(p.radius[k], radius, d);
+        if share == 0.0 {
+            continue;
+        }
+        let f = share / D::particle_volume(p.radius[k]);
+        for (ti, mi) in t.iter_mut().zip(mk) {
+            for (tij, mij) in ti.iter_mut().zip(mi) {
+                *tij += f * mij;
+            }
+        }
+    }
+    let v = D::particle_volume(radius);
+    for row in t.iter_mut() {
+        for x in row.iter_mut() {
+            *x /= v;
+        }
+    }
+    t
+}

@@ -143,3 +143,98 @@ fn virial_identity_holds_to_round_off() {
         }
     }
 }
+
+#[test]
+fn intersection_measures_are_exact_at_their_limits_and_by_quadrature() {
+    use lithos::averaging::intersection_measure;
+    use lithos::D3;
+    let pi = std::f64::consts::PI;
+    assert_eq!(intersection_measure::<D2>(1.0, 3.0, 4.5), 0.0);
+    assert!((intersection_measure::<D2>(1.0, 3.0, 1.0) - pi).abs() < 1e-15);
+    assert!((intersection_measure::<D3>(1.0, 3.0, 1.0) - 4.0 / 3.0 * pi).abs() < 1e-15);
+    // partial overlaps against a fine quadrature of the particle
+    for (r, big, d) in [(1.0, 3.0, 3.2), (1.0, 2.5, 2.0), (0.5, 0.8, 0.9)] {
+        let n = 2000;
+        let (mut a2, mut a3) = (0.0, 0.0);
+        let h = 2.0 * r / n as f64;
+        for i in 0..n {
+            let x = -r + (i as f64 + 0.5) * h;
+            for j in 0..n {
+                let y = -r + (j as f64 + 0.5) * h;
+                if x * x + y * y <= r * r && (x + d) * (x + d) + y * y <= big * big {
+                    a2 += h * h;
+                }
+            }
+            // 3D by slices of constant x: disc of radius sqrt(r^2 - x^2) against the RVE's
+            // slice of radius sqrt(big^2 - (x + d)^2), centred on the same axis
+            let (rs, bs) = (
+                (r * r - x * x).max(0.0).sqrt(),
+                (big * big - (x + d) * (x + d)).max(0.0).sqrt(),
+            );
+            a3 += h * pi * rs.min(bs).powi(2);
+        }
+        assert!(
+            (intersection_measure::<D2>(r, big, d) / a2 - 1.0).abs() < 1e-3,
+            "2D {r} {big} {d}"
+        );
+        assert!(
+            (intersection_measure::<D3>(r, big, d) / a3 - 1.0).abs() < 1e-5,
+            "3D {r} {big} {d}"
+        );
+    }
+}
+
+/// RVE averages of eq. (51) on the strained lattice: within 0.5 % of C : eps for R >= 8 r at
+/// any centre, within 1.5 % at the paper's 2.5 r.
+#[test]
+fn rve_average_of_the_strained_lattice() {
+    use lithos::averaging::rve_stress;
+    let (r, kn, kt) = (1e-3, 1e10, 0.3e10);
+    let mut w = hex(40, 46, r, kn, kt);
+    let eps = [[1.0e-6, 0.3e-6], [0.3e-6, -0.4e-6]];
+    for x in w.particles.x.iter_mut() {
+        let p = *x;
+        *x = p + D2::v_from(&[
+            eps[0][0] * p.x + eps[0][1] * p.y,
+            eps[1][0] * p.x + eps[1][1] * p.y,
+        ]);
+    }
+    w.initialize(lithos::TimeStepChoice::Factor(0.5)).unwrap();
+    let m = particle_moments(&w);
+    let (e, nu) = hexagonal_lattice_constants(kn, kt);
+    let mu = e / (2.0 * (1.0 + nu));
+    let lambda = e * nu / (1.0 - nu * nu);
+    let want = [
+        [lambda * 0.6e-6 + 2.0 * mu * eps[0][0], 2.0 * mu * eps[0][1]],
+        [2.0 * mu * eps[1][0], lambda * 0.6e-6 + 2.0 * mu * eps[1][1]],
+    ];
+    let norm = (0..2)
+        .flat_map(|i| (0..2).map(move |j| (i, j)))
+        .map(|(i, j)| want[i][j].powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+    let centre = D2::v_from(&[40.0 * r, 23.0 * 3f64.sqrt() * r]);
+    for (radius, tol) in [(8.0 * r, 0.005), (2.5 * r, 0.015)] {
+        let mut worst: f64 = 0.0;
+        for _ in 0..50 {
+            let c = centre
+                + D2::v_from(&[
+                    rng.random_range(-4.0 * r..4.0 * r),
+                    rng.random_range(-4.0 * r..4.0 * r),
+                ]);
+            let s = rve_stress(&w, &m, c, radius);
+            let err = (0..2)
+                .flat_map(|i| (0..2).map(move |j| (i, j)))
+                .map(|(i, j)| (s[i][j] - want[i][j]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            worst = worst.max(err / norm);
+        }
+        println!(
+            "RVE radius {:.1} r: worst deviation from C:eps over 50 centres = {worst:.2e}",
+            radius / r
+        );
+        assert!(worst < tol, "R = {radius}: {worst}");
+    }
+}
