@@ -145,3 +145,50 @@ pub fn rve_stress<D: Dim>(w: &World<D>, moments: &[Tensor], centre: D::V, radius
     }
     t
 }
+
+/// Averaged strain of a circular RVE, eq. (54) (Bardet & Proubet), in 2D: the RVE boundary is
+/// the polygon through the centres of its boundary particles (those whose disc the RVE circle
+/// cuts), in angular order, in the reference configuration (small strain), and the
+/// displacements `x - x_ref` are interpolated linearly along its edges:
+/// `eps = sym((1/A) sum_edges (u_a + u_b)/2 (x) n_e L_e)`. By the divergence theorem this is
+/// exact for any affine displacement field and zero for an infinitesimal rotation. Returns
+/// `None` with fewer than three boundary particles.
+pub fn rve_strain_2d<D: Dim>(w: &World<D>, centre: D::V, radius: f64) -> Option<[[f64; 2]; 2]> {
+    let p = &w.particles;
+    let c = centre.to3();
+    let mut ring: Vec<(f64, [f64; 2], [f64; 2])> = vec![];
+    for k in 0..p.len() {
+        let x = p.x_ref[k].to3();
+        let (dx, dy) = (x[0] - c[0], x[1] - c[1]);
+        let d = (dx * dx + dy * dy).sqrt();
+        if (d - radius).abs() < p.radius[k] {
+            let u = (p.x[k] - p.x_ref[k]).to3();
+            ring.push((dy.atan2(dx), [x[0], x[1]], [u[0], u[1]]));
+        }
+    }
+    if ring.len() < 3 {
+        return None;
+    }
+    ring.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (mut area, mut m) = (0.0, [[0.0; 2]; 2]);
+    for q in 0..ring.len() {
+        let (a, b) = (&ring[q], &ring[(q + 1) % ring.len()]);
+        let (xa, xb) = (a.1, b.1);
+        area += 0.5 * (xa[0] * xb[1] - xb[0] * xa[1]);
+        // outward normal times length for counter-clockwise order: (dy, -dx)
+        let nl = [xb[1] - xa[1], -(xb[0] - xa[0])];
+        let um = [0.5 * (a.2[0] + b.2[0]), 0.5 * (a.2[1] + b.2[1])];
+        for i in 0..2 {
+            for j in 0..2 {
+                m[i][j] += um[i] * nl[j];
+            }
+        }
+    }
+    let mut eps = [[0.0; 2]; 2];
+    for i in 0..2 {
+        for j in 0..2 {
+            eps[i][j] = 0.5 * (m[i][j] + m[j][i]) / area;
+        }
+    }
+    Some(eps)
+}

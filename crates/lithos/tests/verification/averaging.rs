@@ -238,3 +238,48 @@ fn rve_average_of_the_strained_lattice() {
         assert!(worst < tol, "R = {radius}: {worst}");
     }
 }
+
+/// Eq. (54) on the polygon through the boundary particles' centres: exact for an affine
+/// displacement, zero for a rigid rotation.
+#[test]
+fn rve_strain_is_exact_for_affine_fields_and_blind_to_rotation() {
+    use lithos::averaging::rve_strain_2d;
+    let r = 1e-3;
+    let mut w = hex(30, 34, r, 1e10, 3e9);
+    let grad = [[1.3e-4, -0.4e-4], [0.9e-4, -0.7e-4]];
+    let centre = D2::v_from(&[30.0 * r, 17.0 * 3f64.sqrt() * r]);
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(8);
+    for (radius, shift) in [(8.0 * r, 0.0), (5.0 * r, 1.3 * r), (2.5 * r, 0.4 * r)] {
+        let c = centre + D2::v_from(&[shift, -0.5 * shift]);
+        for k in 0..w.particles.len() {
+            let x = w.particles.x_ref[k];
+            w.particles.x[k] = x + D2::v_from(&[
+                grad[0][0] * x.x + grad[0][1] * x.y + 1e-5,
+                grad[1][0] * x.x + grad[1][1] * x.y,
+            ]);
+        }
+        let e = rve_strain_2d(&w, c, radius).unwrap();
+        let want = [
+            [grad[0][0], 0.5 * (grad[0][1] + grad[1][0])],
+            [0.5 * (grad[0][1] + grad[1][0]), grad[1][1]],
+        ];
+        for i in 0..2 {
+            for j in 0..2 {
+                assert!((e[i][j] - want[i][j]).abs() < 1e-12, "{e:?} vs {want:?}");
+            }
+        }
+        // a rigid rotation by 1e-6 rad about a random point
+        let theta: f64 = 1e-6;
+        let o = c + D2::v_from(&[rng.random_range(-0.01..0.01), rng.random_range(-0.01..0.01)]);
+        for k in 0..w.particles.len() {
+            let x = w.particles.x_ref[k] - o;
+            w.particles.x[k] = o + glam::DVec2::from_angle(theta).rotate(x);
+        }
+        let e = rve_strain_2d(&w, c, radius).unwrap();
+        for row in e {
+            for v in row {
+                assert!(v.abs() < 1e-12, "rotation gives strain {e:?}");
+            }
+        }
+    }
+}
