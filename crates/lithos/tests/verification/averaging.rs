@@ -21,22 +21,45 @@ fn hex(nx: usize, ny: usize, r: f64, kn: f64, kt: f64) -> World<D2> {
     w
 }
 
-/// An affine strain of 1e-6 on a bonded hexagonal lattice: the cell average of
-/// sum_c F (x) s at an interior disc equals C : eps of the closed-form constants.
-#[test]
-fn lattice_cell_stress_matches_the_closed_form_constants() {
+const EPS: [[f64; 2]; 2] = [[1.0e-6, 0.3e-6], [0.3e-6, -0.4e-6]];
+
+/// A bonded hexagonal lattice (r = 1 mm, k_n = 1e10 Pa, k_t = 0.3 k_n) under the affine strain
+/// `EPS`, its particle moments, and the closed-form continuum stress `C : EPS`.
+fn strained_lattice(
+    nx: usize,
+    ny: usize,
+) -> (World<D2>, Vec<lithos::averaging::Tensor>, [[f64; 2]; 2]) {
     let (r, kn, kt) = (1e-3, 1e10, 0.3e10);
-    let mut w = hex(12, 12, r, kn, kt);
-    let eps = [[1.0e-6, 0.3e-6], [0.3e-6, -0.4e-6]];
+    let mut w = hex(nx, ny, r, kn, kt);
     for x in w.particles.x.iter_mut() {
         let p = *x;
         *x = p + D2::v_from(&[
-            eps[0][0] * p.x + eps[0][1] * p.y,
-            eps[1][0] * p.x + eps[1][1] * p.y,
+            EPS[0][0] * p.x + EPS[0][1] * p.y,
+            EPS[1][0] * p.x + EPS[1][1] * p.y,
         ]);
     }
     w.initialize(lithos::TimeStepChoice::Factor(0.5)).unwrap();
     let m = particle_moments(&w);
+    let (e, nu) = hexagonal_lattice_constants(kn, kt);
+    // plane constants to Lame: mu = E/(2(1+nu)), lambda = E nu/(1 - nu^2)
+    let mu = e / (2.0 * (1.0 + nu));
+    let lambda = e * nu / (1.0 - nu * nu);
+    let tr = EPS[0][0] + EPS[1][1];
+    let mut want = [[0.0; 2]; 2];
+    for i in 0..2 {
+        for j in 0..2 {
+            want[i][j] = lambda * tr * if i == j { 1.0 } else { 0.0 } + 2.0 * mu * EPS[i][j];
+        }
+    }
+    (w, m, want)
+}
+
+/// An affine strain of 1e-6 on a bonded hexagonal lattice: the cell average of
+/// sum_c F (x) s at an interior disc equals C : eps of the closed-form constants.
+#[test]
+fn lattice_cell_stress_matches_the_closed_form_constants() {
+    let r = 1e-3;
+    let (w, m, want) = strained_lattice(12, 12);
     // an interior disc: far from every edge
     let c = D2::v_from(&[11.0 * r, 6.0 * 3f64.sqrt() * r]);
     let k = (0..w.particles.len())
@@ -47,22 +70,18 @@ fn lattice_cell_stress_matches_the_closed_form_constants() {
         })
         .unwrap();
     let area = 3f64.sqrt() / 2.0 * (2.0 * r) * (2.0 * r);
-    let (e, nu) = hexagonal_lattice_constants(kn, kt);
-    // plane constants to Lame: mu = E/(2(1+nu)), lambda = E nu/(1 - nu^2)
-    let mu = e / (2.0 * (1.0 + nu));
-    let lambda = e * nu / (1.0 - nu * nu);
-    let tr = eps[0][0] + eps[1][1];
-    let scale = (2.0 * mu + lambda) * 1e-6;
+    let scale = want[0][0].abs().max(want[1][1].abs());
     for i in 0..2 {
         for j in 0..2 {
-            let want = lambda * tr * if i == j { 1.0 } else { 0.0 } + 2.0 * mu * eps[i][j];
             let got = m[k][i][j] / area;
             assert!(
-                (got - want).abs() < 1e-5 * scale,
-                "sigma_{i}{j}: {got} vs {want}"
+                (got - want[i][j]).abs() < 1e-5 * scale,
+                "sigma_{i}{j}: {got} vs {}",
+                want[i][j]
             );
         }
     }
+    let (e, nu) = hexagonal_lattice_constants(1e10, 0.3e10);
     println!("hexagonal lattice: E = {e:.4e} Pa, nu = {nu:.4} (k_t/k_n = 0.3); cell stress matches C:eps to 1e-5");
 }
 
@@ -189,25 +208,8 @@ fn intersection_measures_are_exact_at_their_limits_and_by_quadrature() {
 #[test]
 fn rve_average_of_the_strained_lattice() {
     use lithos::averaging::rve_stress;
-    let (r, kn, kt) = (1e-3, 1e10, 0.3e10);
-    let mut w = hex(40, 46, r, kn, kt);
-    let eps = [[1.0e-6, 0.3e-6], [0.3e-6, -0.4e-6]];
-    for x in w.particles.x.iter_mut() {
-        let p = *x;
-        *x = p + D2::v_from(&[
-            eps[0][0] * p.x + eps[0][1] * p.y,
-            eps[1][0] * p.x + eps[1][1] * p.y,
-        ]);
-    }
-    w.initialize(lithos::TimeStepChoice::Factor(0.5)).unwrap();
-    let m = particle_moments(&w);
-    let (e, nu) = hexagonal_lattice_constants(kn, kt);
-    let mu = e / (2.0 * (1.0 + nu));
-    let lambda = e * nu / (1.0 - nu * nu);
-    let want = [
-        [lambda * 0.6e-6 + 2.0 * mu * eps[0][0], 2.0 * mu * eps[0][1]],
-        [2.0 * mu * eps[1][0], lambda * 0.6e-6 + 2.0 * mu * eps[1][1]],
-    ];
+    let r = 1e-3;
+    let (w, m, want) = strained_lattice(40, 46);
     let norm = (0..2)
         .flat_map(|i| (0..2).map(move |j| (i, j)))
         .map(|(i, j)| want[i][j].powi(2))
