@@ -285,3 +285,54 @@ fn rve_strain_is_exact_for_affine_fields_and_blind_to_rotation() {
         }
     }
 }
+
+/// Uniaxial compression of a bonded lattice between two frictionless walls, sides free, relaxed
+/// by damping: the RVE stress (eq. 51) and strain (eq. 54) at the centre give the lattice's
+/// closed-form E and nu.
+#[test]
+fn uniaxial_lattice_test_gives_its_e_and_nu() {
+    use lithos::averaging::{rve_strain_2d, rve_stress};
+    let (r, kn, kt) = (1e-3, 1e10, 0.3e10);
+    let (nx, ny) = (30, 34);
+    let mut w = hex(nx, ny, r, kn, kt);
+    let top = (ny - 1) as f64 * 3f64.sqrt() * r;
+    let wall_law = contact_law(kn, kt, 0.0);
+    w.walls.push(Wall::new(
+        "bottom",
+        D2::v_from(&[0.0, -r]),
+        D2::v_from(&[0.0, 1.0]),
+        wall_law,
+    ));
+    // the top wall starts pressed in by 2e-6 of the height
+    let squeeze = 2e-6 * (top + 2.0 * r);
+    w.walls.push(Wall::new(
+        "top",
+        D2::v_from(&[0.0, top + r - squeeze]),
+        D2::v_from(&[0.0, -1.0]),
+        wall_law,
+    ));
+    w.damping = lithos::Damping {
+        alpha_t: 0.3,
+        alpha_r: 0.3,
+    };
+    w.initialize(lithos::TimeStepChoice::Factor(0.8)).unwrap();
+    for _ in 0..20_000 {
+        w.step().unwrap();
+    }
+    let m = particle_moments(&w);
+    let c = D2::v_from(&[nx as f64 * r, 0.5 * top]);
+    let s = rve_stress(&w, &m, c, 8.0 * r);
+    let e = rve_strain_2d(&w, c, 8.0 * r).unwrap();
+    let (e_exact, nu_exact) = hexagonal_lattice_constants(kn, kt);
+    let e_meas = s[1][1] / e[1][1];
+    let nu_meas = -e[0][0] / e[1][1];
+    println!("uniaxial lattice: E {e_meas:.4e} vs {e_exact:.4e} Pa, nu {nu_meas:.4} vs {nu_exact:.4}, sigma_xx/sigma_yy {:.1e}", s[0][0] / s[1][1]);
+    assert!(
+        (e_meas / e_exact - 1.0).abs() < 0.02,
+        "E {e_meas} vs {e_exact}"
+    );
+    assert!(
+        (nu_meas - nu_exact).abs() < 0.02 * nu_exact.max(0.1),
+        "nu {nu_meas} vs {nu_exact}"
+    );
+}
