@@ -65,6 +65,20 @@ pub struct Case {
     pub stop: StopSection,
     /// A finite element subdomain.
     pub fem: Option<FemSection>,
+    /// Averaged stress fields of the particles (eqs. 36-51).
+    pub averaging: Option<AveragingSection>,
+}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct AveragingSection {
+    /// RVE radius, m (default 2.5 r_max, as in the paper).
+    pub rve_radius: Option<f64>,
+    /// Spacing of the sampling grid over the particles' extent, m (default: the RVE radius).
+    pub spacing: Option<f64>,
+    /// Named sampling points.
+    #[serde(default)]
+    pub points: Vec<ProbeSection>,
 }
 
 #[derive(Debug, Deserialize, Clone)]

@@ -124,7 +124,15 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         .checked_div(o.snapshots)
         .map_or(u64::MAX, |k| k.max(1));
     let hist_every = (total_steps / o.history_rows.max(1)).max(1);
-    out.snapshot(&world)?;
+    let plan = averaging_plan(cf, &world)?;
+    let snapshot = |out: &mut Output, world: &World<D>| -> Result<(), RunError> {
+        out.snapshot(world)?;
+        if let Some(p) = &plan {
+            out.averaged_stress(world, p)?;
+        }
+        Ok(())
+    };
+    snapshot(&mut out, &world)?;
     let stop_after = cf.case.stop.bonds_broken;
     let mut stop_time: Option<f64> = None;
     let mut status = "completed";
@@ -143,7 +151,7 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
             out.record_history(&world);
         }
         if world.steps % snap_every == 0 && world.steps < total_steps {
-            out.snapshot(&world)?;
+            snapshot(&mut out, &world)?;
             out.write_history()?;
             out.write_breaks(&world)?;
         }
@@ -177,7 +185,7 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
     let loop_time = loop_start.elapsed().as_secs_f64();
     if failure.is_none() {
         out.record_history(&world);
-        out.snapshot(&world)?;
+        snapshot(&mut out, &world)?;
     }
     out.write_history()?;
     out.write_breaks(&world)?;
@@ -201,6 +209,31 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         Some(e) => Err(RunError::Sim(e)),
         None => Ok(summary),
     }
+}
+
+/// The `[averaging]` plan of a case (none without particles or without the section).
+fn averaging_plan<D: Dim>(
+    cf: &CaseFile,
+    w: &World<D>,
+) -> Result<Option<output::AveragingPlan<D>>, RunError> {
+    let Some(a) = &cf.case.averaging else {
+        return Ok(None);
+    };
+    if w.particles.is_empty() {
+        return Err(cf.err("averaging", "needs particles to average").into());
+    }
+    let radius = cf.positive(
+        "averaging.rve_radius",
+        a.rve_radius.unwrap_or(2.5 * w.particles.max_radius()),
+        false,
+    )?;
+    let spacing = cf.positive("averaging.spacing", a.spacing.unwrap_or(radius), false)?;
+    let mut named = vec![];
+    for (k, p) in a.points.iter().enumerate() {
+        let x = cf.vector(&format!("averaging.points[{k}].point"), &p.point, D::D)?;
+        named.push((p.name.clone(), D::v_from(&x)));
+    }
+    Ok(Some(output::AveragingPlan::new(w, radius, spacing, named)))
 }
 
 #[allow(clippy::too_many_arguments)]

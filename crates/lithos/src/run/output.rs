@@ -289,7 +289,126 @@ impl Output {
     }
 }
 
+/// Where and how the averaged stress is sampled.
+pub struct AveragingPlan<D: Dim> {
+    pub rve_radius: f64,
+    /// Sampling points: named ones first, then the grid (named "").
+    pub points: Vec<(String, D::V)>,
+}
+
+impl<D: Dim> AveragingPlan<D> {
+    /// Grid over the particles' extent at `spacing`, plus the named points.
+    pub fn new(w: &World<D>, rve_radius: f64, spacing: f64, named: Vec<(String, D::V)>) -> Self {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for x in &w.particles.x {
+            let c = x.to3();
+            for k in 0..D::D {
+                lo[k] = lo[k].min(c[k]);
+                hi[k] = hi[k].max(c[k]);
+            }
+        }
+        let mut points = named;
+        let n: Vec<usize> = (0..3)
+            .map(|k| {
+                if k < D::D {
+                    ((hi[k] - lo[k]) / spacing).floor() as usize + 1
+                } else {
+                    1
+                }
+            })
+            .collect();
+        for c in 0..n[2] {
+            for b in 0..n[1] {
+                for a in 0..n[0] {
+                    let q = [
+                        lo[0] + a as f64 * spacing,
+                        lo[1] + b as f64 * spacing,
+                        lo[2] + c as f64 * spacing,
+                    ];
+                    points.push((String::new(), D::v_from(&q[..D::D])));
+                }
+            }
+        }
+        Self { rve_radius, points }
+    }
+}
+
 impl Output {
+    /// Averaged stress (eq. 51) at the plan's points: `averaged_stress.csv` (rewritten at
+    /// every snapshot, last state) and `vtk/averaged_stress_*.vtu` (points with the stress
+    /// tensor), listed as part 3 of `simulation.pvd`.
+    pub fn averaged_stress<D: Dim>(
+        &mut self,
+        w: &World<D>,
+        plan: &AveragingPlan<D>,
+    ) -> io::Result<()> {
+        let m = crate::averaging::particle_moments(w);
+        let comps: &[(usize, usize, &str)] = if D::D == 2 {
+            &[(0, 0, "sxx"), (1, 1, "syy"), (0, 1, "sxy")]
+        } else {
+            &[
+                (0, 0, "sxx"),
+                (1, 1, "syy"),
+                (2, 2, "szz"),
+                (0, 1, "sxy"),
+                (0, 2, "sxz"),
+                (1, 2, "syz"),
+            ]
+        };
+        let mut csv = String::from("name");
+        for c in ["x", "y", "z"].iter().take(D::D) {
+            csv.push_str(&format!(",{c}"));
+        }
+        for (_, _, n) in comps {
+            csv.push_str(&format!(",{n}"));
+        }
+        csv.push('\n');
+        let (mut pts, mut tens) = (vec![], vec![]);
+        for (name, x) in &plan.points {
+            let s = crate::averaging::rve_stress(w, &m, *x, plan.rve_radius);
+            csv.push_str(if name.is_empty() { "grid" } else { name });
+            for c in &x.to3()[..D::D] {
+                csv.push_str(&format!(",{c:.10e}"));
+            }
+            for (i, j, _) in comps {
+                csv.push_str(&format!(",{:.10e}", s[*i][*j]));
+            }
+            csv.push('\n');
+            pts.extend_from_slice(&x.to3());
+            // ParaView's symmetric order xx, yy, zz, xy, yz, xz (symmetrised)
+            let sym = |i: usize, j: usize| 0.5 * (s[i][j] + s[j][i]);
+            tens.extend([
+                sym(0, 0),
+                sym(1, 1),
+                sym(2, 2),
+                sym(0, 1),
+                sym(1, 2),
+                sym(0, 2),
+            ]);
+        }
+        atomic_write(&self.dir.join("averaged_stress.csv"), csv.as_bytes())?;
+        let n = plan.points.len();
+        let conn: Vec<i64> = (0..n as i64).collect();
+        let offs: Vec<i64> = (1..=n as i64).collect();
+        let types = vec![VTK_VERTEX; n];
+        let name = format!(
+            "vtk/averaged_stress_{:06}.vtu",
+            self.snapshot.saturating_sub(1)
+        );
+        let grid = Grid {
+            points: &pts,
+            connectivity: &conn,
+            offsets: &offs,
+            types: &types,
+            point_data: vec![arr("averaged_stress", 6, ArrayValues::F64(&tens))],
+            cell_data: vec![],
+        };
+        write_vtu(&self.dir.join(&name), &grid)?;
+        self.all_pvd.push((w.time, 3, name));
+        write_pvd_parts(&self.dir.join("simulation.pvd"), &self.all_pvd)
+    }
+
     /// The mesh in its reference configuration with nodal displacement and velocity and, per
     /// element, the mean strain and stress of its integration points (6 components in
     /// ParaView's order xx, yy, zz, xy, yz, xz) and von Mises. Apply *Warp By Vector* with
