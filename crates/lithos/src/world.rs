@@ -1,6 +1,8 @@
 //! Everything one simulation holds, and its set-up (bonding, time step, start-up).
 
-use crate::dem::contact::{make_bond, Bond, BondLaw, ContactLaw, PairEvent, PairGeometry};
+use crate::dem::contact::{
+    make_bond, Bond, BondLaw, ContactLaw, PairEvent, PairGeometry, WeibullScatter,
+};
 use crate::dem::energy::EnergyLedger;
 use crate::dem::grid::{CellList, Domain};
 use crate::dem::pairs::{Pairs, CHUNK};
@@ -90,6 +92,8 @@ pub struct World<D: Dim> {
     pub critical_time_step_min: f64,
     /// Accept a time step above the bound.
     pub force_time_step: bool,
+    /// Scatter of bond strengths applied when bonds are made (none: every bond as its law).
+    pub bond_strength_scatter: Option<WeibullScatter>,
     /// Integrate the particles' orientations. Only bonds need them (their shear displacement
     /// is in total form), so `initialize` turns this on when there are bonds; set it to have
     /// orientations in the output of a run without bonds.
@@ -128,6 +132,7 @@ impl<D: Dim> World<D> {
             critical_time_step_min: f64::INFINITY,
             force_time_step: false,
             track_orientation: false,
+            bond_strength_scatter: None,
             energy: EnergyLedger::default(),
             breaks: vec![],
             timers: Timers::default(),
@@ -168,6 +173,9 @@ impl<D: Dim> World<D> {
             let allowed = if absolute { gap } else { gap * sum };
             if branch.norm() - sum <= allowed {
                 let g = PairGeometry::<D>::new(branch, p.radius[i], p.radius[j]);
+                let law = self
+                    .bond_strength_scatter
+                    .map_or(law, |s| s.apply(law, p.gid[i], p.gid[j]));
                 self.bonds.push(make_bond(
                     i, j, p.gid[i], p.gid[j], &g, p.rot[i], p.rot[j], law,
                 ));
@@ -187,6 +195,9 @@ impl<D: Dim> World<D> {
         g.dist = rest_length;
         g.s_i = 0.5 * (rest_length + p.radius[i] - p.radius[j]);
         g.s_j = rest_length - g.s_i;
+        let law = self
+            .bond_strength_scatter
+            .map_or(law, |s| s.apply(law, p.gid[i], p.gid[j]));
         self.bonds.push(make_bond(
             i, j, p.gid[i], p.gid[j], &g, p.rot[i], p.rot[j], law,
         ));

@@ -282,3 +282,42 @@ pub fn make_bond<D: Dim>(
         intact: true,
     }
 }
+
+/// Weibull scatter of bond strengths: each bond's `R_n`, `R_t` are the law's values (the
+/// Weibull scale, the 63rd percentile) times `(-ln(1 - U))^(1/m)`, with `U` drawn from a hash
+/// of the two particles' global ids and the seed, so that a bond's strength does not depend
+/// on the order in which bonds are made or on the threads.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WeibullScatter {
+    /// Weibull modulus m (shape).
+    pub modulus: f64,
+    pub seed: u64,
+}
+
+impl WeibullScatter {
+    /// The strength factor of the bond between particles `a` and `b` (global ids).
+    pub fn factor(&self, a: u64, b: u64) -> f64 {
+        let (lo, hi) = (a.min(b), a.max(b));
+        let h = splitmix(splitmix(self.seed ^ lo.wrapping_mul(0x9E37_79B9_7F4A_7C15)) ^ hi);
+        // uniform in (0, 1): 53 random bits, never 0
+        let u = ((h >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
+        (-(1.0 - u).ln()).powf(1.0 / self.modulus)
+    }
+
+    pub fn apply(&self, law: BondLaw, a: u64, b: u64) -> BondLaw {
+        let f = self.factor(a, b);
+        BondLaw {
+            strength_normal: law.strength_normal * f,
+            strength_tangential: law.strength_tangential * f,
+            ..law
+        }
+    }
+}
+
+/// SplitMix64 finaliser: a well-mixed 64-bit hash.
+fn splitmix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}

@@ -274,6 +274,9 @@ pub struct BondSection {
     pub strength_tangential: f64,
     #[serde(default)]
     pub unbreakable: bool,
+    /// Weibull modulus of the bond strengths (none: all bonds equally strong); the strengths
+    /// above are then the Weibull scale.
+    pub weibull_modulus: Option<f64>,
     /// Bond list `i j rest_length` a line (0-based particle indices), instead of the gap rule.
     pub file: Option<String>,
 }

@@ -111,6 +111,12 @@ pub fn build_world<D: Dim>(cf: &CaseFile) -> Result<(World<D>, TimeStepChoice), 
             )?,
             unbreakable: b.unbreakable,
         };
+        if let Some(m) = b.weibull_modulus {
+            w.bond_strength_scatter = Some(crate::dem::contact::WeibullScatter {
+                modulus: cf.positive("bonds.weibull_modulus", m, false)?,
+                seed: c.seed,
+            });
+        }
         if let Some(file) = &b.file {
             read_bond_file(cf, &mut w, file, law)?;
         } else {

@@ -378,3 +378,76 @@ fn rigid_rotation_of_a_sheared_bond_keeps_the_tangential_force() {
     let q = DQuat::from_axis_angle(axis, h);
     rigid_rotation::<D3>(|v| q * v, axis * h);
 }
+
+/// Weibull bond strengths: the empirical distribution follows 1 - exp(-(R/lambda)^m), and a
+/// bond's strength depends on its particles' ids only, not on the order bonds are made.
+#[test]
+fn weibull_bond_strengths_follow_their_distribution_and_ignore_order() {
+    use lithos::dem::contact::WeibullScatter;
+    let s = WeibullScatter {
+        modulus: 5.0,
+        seed: 42,
+    };
+    let mut f: Vec<f64> = (0..20_000u64)
+        .map(|k| s.factor(k, k + 1 + (k % 7)))
+        .collect();
+    f.sort_by(|a, b| a.total_cmp(b));
+    let n = f.len() as f64;
+    let ks = f
+        .iter()
+        .enumerate()
+        .map(|(k, &x)| ((k as f64 + 0.5) / n - (1.0 - (-x.powf(5.0)).exp())).abs())
+        .fold(0.0, f64::max);
+    assert!(ks < 0.015, "Kolmogorov-Smirnov distance {ks}");
+    assert_eq!(s.factor(3, 9), s.factor(9, 3));
+    assert_ne!(
+        s.factor(3, 9),
+        WeibullScatter {
+            modulus: 5.0,
+            seed: 43
+        }
+        .factor(3, 9)
+    );
+    // a lattice bonded in two orders gets the same strength for every id pair
+    let law = bond_law(1e7, 3e6, 10.0, 10.0);
+    let strengths = |reverse: bool| {
+        let mut w = World::<D2>::new(contact_law(1e7, 3e6, 0.5));
+        for k in 0..40 {
+            w.particles.push(
+                D2::v_from(&[2e-3 * (k % 8) as f64, 2e-3 * (k / 8) as f64]),
+                1e-3,
+                2500.0,
+                false,
+            );
+        }
+        w.bond_strength_scatter = Some(s);
+        let mut pairs = vec![];
+        for i in 0..40usize {
+            for j in i + 1..40 {
+                if (w.particles.x[i] - w.particles.x[j]).norm() < 2.0001e-3 {
+                    pairs.push((i, j));
+                }
+            }
+        }
+        if reverse {
+            pairs.reverse();
+        }
+        for (i, j) in pairs {
+            w.add_bond(j, i, 2e-3, law);
+        }
+        let mut out: Vec<(u64, u64, u64)> = w
+            .bonds
+            .iter()
+            .map(|b| {
+                (
+                    b.gid_i.min(b.gid_j),
+                    b.gid_i.max(b.gid_j),
+                    b.law.strength_normal.to_bits(),
+                )
+            })
+            .collect();
+        out.sort();
+        out
+    };
+    assert_eq!(strengths(false), strengths(true));
+}
