@@ -9,6 +9,7 @@ pub mod fem;
 pub mod io;
 pub mod math;
 pub mod run;
+pub mod specimen;
 pub mod step;
 pub mod world;
 

@@ -12,4 +12,5 @@ mod verification {
     mod lattice;
     mod neighbours;
     mod pair_dynamics;
+    mod specimen;
 }
