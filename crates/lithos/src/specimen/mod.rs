@@ -1,3 +1,4 @@
-//! Specimens (Sec. 6): the measures a packing is judged by. Generation comes next.
+//! Specimens (Sec. 6): dense random packings and the measures they are judged by.
 
+pub mod generate;
 pub mod metrics;

@@ -94,3 +94,58 @@ fn cubic_block_fabric_is_isotropic_and_overlap_is_measured() {
     // 3 * 4 * 25 = 300 contacts among 125 spheres
     assert!((z.geometric - 600.0 / 125.0).abs() < 1e-12, "{z:?}");
 }
+
+/// Radius expansion to a reachable porosity: reached within 0.005 with a mean overlap below
+/// 1e-3 d, isotropic, the same bits for the same seed; an unreachable porosity is reported
+/// with the one reached. (Connectivity is not yet asserted: above the jamming porosity the
+/// grown packing is loose, below it many particles are rattlers; a confining stage is next.)
+#[test]
+fn radius_expansion_reaches_a_reachable_porosity_and_reports_an_unreachable_one() {
+    use lithos::specimen::generate::{generate, SizeDistribution, SpecimenSpec};
+    let spec = SpecimenSpec {
+        lo: vec![0.0, 0.0],
+        hi: vec![0.02, 0.02],
+        sizes: SizeDistribution::Uniform {
+            min: 0.3e-3,
+            max: 0.5e-3,
+        },
+        target_porosity: 0.19,
+        density: 2600.0,
+        seed: 3,
+        max_mean_overlap: 1e-3,
+        sphere_2d: false,
+    };
+    let (w, rep) = generate::<D2>(&spec).unwrap();
+    println!("specimen: {rep:?}");
+    assert!(rep.target_reached, "{}", rep.message);
+    assert!((rep.porosity - 0.19).abs() < 0.005, "{}", rep.porosity);
+    assert!(rep.mean_overlap < 1e-3);
+    assert!(rep.fabric_anisotropy < 0.05, "{}", rep.fabric_anisotropy);
+    // the saved packing lists every particle, `x y z r`
+    let path = std::env::temp_dir().join(format!("lithos-specimen-{}.xyzr", std::process::id()));
+    lithos::specimen::generate::write_xyzr(&w, &path).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert_eq!(
+        text.lines().filter(|l| !l.starts_with('#')).count(),
+        rep.particles
+    );
+    let (w2, _) = generate::<D2>(&spec).unwrap();
+    let bits = |w: &World<D2>| {
+        w.particles
+            .x
+            .iter()
+            .flat_map(|x| [x.x.to_bits(), x.y.to_bits()])
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(bits(&w), bits(&w2));
+    let hard = SpecimenSpec {
+        target_porosity: 0.08,
+        ..spec
+    };
+    let (_, rep) = generate::<D2>(&hard).unwrap();
+    println!("unreachable: {}", rep.message);
+    assert!(
+        !rep.target_reached && rep.porosity > 0.1 && rep.mean_overlap < 1e-3,
+        "{rep:?}"
+    );
+}
