@@ -108,7 +108,10 @@ fn bad_values_name_the_key_the_value_and_what_is_allowed() {
     assert!(err.contains("unknown name `A`"), "{err}");
     let (code, err, _) = run_text("missing", "dimension = 2\n");
     assert_eq!(code, 2);
-    assert!(err.contains("time"), "{err}");
+    assert!(err.contains("contact"), "{err}");
+    let (code, err, _) = run_text("no-time", &PAIR.replace("[time]\nsteps = 200\n", ""));
+    assert_eq!(code, 2);
+    assert!(err.contains("`time`") && err.contains("duration"), "{err}");
 }
 
 #[test]
@@ -238,4 +241,50 @@ fn the_fem_wave_example_carries_its_pulse_at_the_wave_speed() {
     let (t50, t150) = (peak(c50, 0.1 / c), peak(c150, 0.2 / c));
     let speed = 0.1 / (t150 - t50);
     assert!((speed / c - 1.0).abs() < 0.02, "{speed} vs {c}");
+}
+
+/// job = "specimen" runs through `lithos run` and leaves a reusable packing file.
+#[test]
+fn the_specimen_job_writes_a_packing_that_a_simulation_can_read() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let out = tmp("specimen");
+    let o = lithos()
+        .current_dir(&root)
+        .args([
+            "run",
+            "examples/specimen_2d.toml",
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = summary(&out);
+    assert_eq!(s["job"], "specimen");
+    assert!((s["porosity"].as_f64().unwrap() - 0.19).abs() < 0.005);
+    let n = s["particles"].as_u64().unwrap();
+    // the packing as the particle source of a simulation
+    let case = out.join("use.toml");
+    std::fs::write(
+        &case,
+        format!(
+            "dimension = 2\n[time]\nsteps = 10\n[contact]\nkn = 1e8\nkt = 2e7\nfriction = 0.5\n[[particles]]\nkind = \"file\"\npath = \"{}\"\ndensity = 2600.0\n",
+            out.join("specimen.xyzr").display()
+        ),
+    )
+    .unwrap();
+    let out2 = out.join("sim");
+    let o = lithos()
+        .args([
+            "run",
+            case.to_str().unwrap(),
+            "--out",
+            out2.to_str().unwrap(),
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(summary(&out2)["particles"].as_u64().unwrap(), n);
 }

@@ -35,6 +35,8 @@ pub struct Case {
     pub job: String,
     pub dimension: u8,
     pub title: Option<String>,
+    /// job = "specimen": the packing to generate.
+    pub specimen: Option<SpecimenSection>,
     /// Seed of every random choice of the case.
     #[serde(default)]
     pub seed: u64,
@@ -46,6 +48,7 @@ pub struct Case {
     /// Named constants usable in expressions.
     #[serde(default)]
     pub constants: BTreeMap<String, f64>,
+    #[serde(default)]
     pub time: TimeSection,
     #[serde(default)]
     pub output: OutputSection,
@@ -67,6 +70,30 @@ pub struct Case {
     pub fem: Option<FemSection>,
     /// Averaged stress fields of the particles (eqs. 36-51).
     pub averaging: Option<AveragingSection>,
+}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct SpecimenSection {
+    /// The box the particles fill.
+    pub min: Vec<f64>,
+    pub max: Vec<f64>,
+    pub sizes: SizesSection,
+    pub target_porosity: f64,
+    pub density: f64,
+    /// Largest mean overlap, relative to the mean diameter (default 1e-3).
+    pub max_mean_overlap: Option<f64>,
+}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct SizesSection {
+    /// "uniform", "power_law" or "log_uniform".
+    pub distribution: String,
+    pub min: f64,
+    pub max: f64,
+    /// power_law: number density proportional to r^exponent.
+    pub exponent: Option<f64>,
 }
 
 #[derive(Debug, Deserialize, Clone)]

@@ -75,18 +75,24 @@ impl From<std::io::Error> for RunError {
 /// Reads and runs a case file; returns its summary (also written to summary.json).
 pub fn run_case_file(path: &Path, opts: &RunOptions) -> Result<Value, RunError> {
     let cf = CaseFile::read(path)?;
-    match cf.case.job.as_str() {
-        "simulation" => {}
+    let specimen = match cf.case.job.as_str() {
+        "simulation" => false,
+        "specimen" => true,
         other => {
             return Err(cf
-                .err("job", format!("is \"{other}\"; allowed is \"simulation\""))
+                .err(
+                    "job",
+                    format!("is \"{other}\"; allowed are \"simulation\", \"specimen\""),
+                )
                 .into())
         }
-    }
-    match cf.case.dimension {
-        2 => run_particles::<D2>(&cf, opts),
-        3 => run_particles::<D3>(&cf, opts),
-        d => Err(cf
+    };
+    match (cf.case.dimension, specimen) {
+        (2, false) => run_particles::<D2>(&cf, opts),
+        (3, false) => run_particles::<D3>(&cf, opts),
+        (2, true) => run_specimen::<D2>(&cf, opts),
+        (3, true) => run_specimen::<D3>(&cf, opts),
+        (d, _) => Err(cf
             .err("dimension", format!("is {d}; allowed are 2 and 3"))
             .into()),
     }
@@ -209,6 +215,122 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         Some(e) => Err(RunError::Sim(e)),
         None => Ok(summary),
     }
+}
+
+/// job = "specimen": generates the packing of `[specimen]`, writes `specimen.xyzr` (the
+/// `kind = "file"` particle source), a particle snapshot and summary.json.
+fn run_specimen<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunError> {
+    use crate::specimen::generate::{generate, write_xyzr, SizeDistribution, SpecimenSpec};
+    let t0 = Instant::now();
+    let s = cf.case.specimen.as_ref().ok_or_else(|| {
+        cf.err(
+            "specimen",
+            "is missing: job = \"specimen\" needs a [specimen] section",
+        )
+    })?;
+    let d = D::D;
+    let (rmin, rmax) = (
+        cf.positive("specimen.sizes.min", s.sizes.min, false)?,
+        cf.positive("specimen.sizes.max", s.sizes.max, false)?,
+    );
+    if rmax < rmin {
+        return Err(cf
+            .err("specimen.sizes.max", "is below specimen.sizes.min")
+            .into());
+    }
+    let sizes = match s.sizes.distribution.as_str() {
+        "uniform" => SizeDistribution::Uniform {
+            min: rmin,
+            max: rmax,
+        },
+        "log_uniform" => SizeDistribution::LogUniform {
+            min: rmin,
+            max: rmax,
+        },
+        "power_law" => SizeDistribution::PowerLaw {
+            min: rmin,
+            max: rmax,
+            exponent: s.sizes.exponent.ok_or_else(|| {
+                cf.err(
+                    "specimen.sizes.exponent",
+                    "is required for distribution = \"power_law\"",
+                )
+            })?,
+        },
+        other => {
+            return Err(cf
+                .err(
+                    "specimen.sizes.distribution",
+                    format!(
+                        "is \"{other}\"; allowed are \"uniform\", \"power_law\", \"log_uniform\""
+                    ),
+                )
+                .into())
+        }
+    };
+    let n = s.target_porosity;
+    if !(n > 0.0 && n < 1.0) {
+        return Err(cf
+            .err(
+                "specimen.target_porosity",
+                format!("is {n}; allowed is 0 < value < 1"),
+            )
+            .into());
+    }
+    let spec = SpecimenSpec {
+        lo: cf.vector("specimen.min", &s.min, d)?,
+        hi: cf.vector("specimen.max", &s.max, d)?,
+        sizes,
+        target_porosity: n,
+        density: cf.positive("specimen.density", s.density, false)?,
+        seed: cf.case.seed,
+        max_mean_overlap: cf.positive(
+            "specimen.max_mean_overlap",
+            s.max_mean_overlap.unwrap_or(1e-3),
+            false,
+        )?,
+        sphere_2d: cf.case.sphere_inertia_2d,
+    };
+    let (world, rep) = generate::<D>(&spec).map_err(|e| cf.err("specimen", e))?;
+    write_xyzr(&world, &opts.out_dir.join("specimen.xyzr"))?;
+    let mut out = Output::new(&opts.out_dir, &world, false)?;
+    out.snapshot(&world)?;
+    if !rep.message.is_empty() {
+        eprintln!("note: {}", rep.message);
+    }
+    let summary = json!({
+        "job": "specimen",
+        "status": "completed",
+        "title": cf.case.title.clone().unwrap_or_default(),
+        "dimension": D::D,
+        "particles": rep.particles,
+        "target_porosity": n,
+        "target_reached": rep.target_reached,
+        "porosity": rep.porosity,
+        "porosity_interior": rep.porosity_interior,
+        "mean_overlap_relative": rep.mean_overlap,
+        "fabric_anisotropy": rep.fabric_anisotropy,
+        "z_geometric": rep.z_geometric,
+        "z_mechanical": rep.z_mechanical,
+        "rattlers": rep.rattlers,
+        "message": rep.message,
+        // the generation run itself (its radii grow: its energy balance is not a check)
+        "steps": world.steps,
+        "time_step_s": world.dt,
+        "critical_time_step_s": world.critical_time_step_min,
+        "bonds_initial": 0,
+        "bonds_broken": 0,
+        "energy_balance_error": world.energy.balance_error(),
+        "particle_steps_per_s": rep.particles as f64 * world.steps as f64 / t0.elapsed().as_secs_f64().max(1e-9),
+        "wall_time_s": t0.elapsed().as_secs_f64(),
+    });
+    crate::io::atomic_write(
+        &opts.out_dir.join("summary.json"),
+        serde_json::to_string_pretty(&summary)
+            .unwrap_or_default()
+            .as_bytes(),
+    )?;
+    Ok(summary)
 }
 
 /// The `[averaging]` plan of a case (none without particles or without the section).
