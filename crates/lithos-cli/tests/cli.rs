@@ -188,6 +188,10 @@ fn the_bond_pull_example_breaks_its_bond_and_reports_it() {
     );
     let breaks = std::fs::read_to_string(out.join("bond_breaks.csv")).unwrap();
     assert!(breaks.lines().nth(1).unwrap().contains("tension"));
+    // the energy plot is a PNG of the size drawn
+    let png = std::fs::read(out.join("energy.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    assert_eq!(u32::from_be_bytes(png[16..20].try_into().unwrap()), 900);
 }
 
 /// The finite element strip example: the pulse passes the probes at the dilatational wave

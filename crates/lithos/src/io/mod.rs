@@ -3,6 +3,7 @@
 pub mod case;
 pub mod expr;
 pub mod gmsh;
+pub mod plot;
 pub mod vtu;
 
 use std::io::{self, Write};

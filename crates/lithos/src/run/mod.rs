@@ -195,6 +195,9 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
     }
     out.write_history()?;
     out.write_breaks(&world)?;
+    if let Err(e) = out.plot_energy() {
+        eprintln!("note: energy.png not written: {e}");
+    }
     let summary = summary(
         &world,
         bonds_initial,

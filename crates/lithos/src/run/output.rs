@@ -133,6 +133,56 @@ impl Output {
         self.history.push(row);
     }
 
+    /// `energy.png`: kinetic, elastic, external work and dissipated energy over time.
+    pub fn plot_energy(&self) -> Result<(), String> {
+        if self.history.len() < 2 {
+            return Ok(());
+        }
+        let col = |name: &str| self.history_header.iter().position(|h| h == name);
+        let sum = |names: &[&str]| -> Vec<(f64, f64)> {
+            let cols: Vec<usize> = names.iter().filter_map(|n| col(n)).collect();
+            self.history
+                .iter()
+                .map(|r| (r[0], cols.iter().map(|&c| r[c]).sum()))
+                .collect()
+        };
+        let curves = [
+            crate::io::plot::Curve {
+                label: "kinetic",
+                points: sum(&["kinetic_translational", "kinetic_rotational", "fe_kinetic"]),
+            },
+            crate::io::plot::Curve {
+                label: "elastic",
+                points: sum(&["bond_elastic", "contact_elastic", "fe_strain"]),
+            },
+            crate::io::plot::Curve {
+                label: "external work",
+                points: sum(&[
+                    "work_body_forces",
+                    "work_walls",
+                    "work_prescribed",
+                    "fe_work",
+                ]),
+            },
+            crate::io::plot::Curve {
+                label: "dissipated and released",
+                points: sum(&[
+                    "dissipated_damping",
+                    "dissipated_friction",
+                    "released_breakage",
+                    "fe_dissipated_damping",
+                ]),
+            },
+        ];
+        crate::io::plot::line_plot(
+            &self.dir.join("energy.png"),
+            "energy",
+            "time (s)",
+            "energy (J; 2D: J/m)",
+            &curves,
+        )
+    }
+
     pub fn write_history(&self) -> io::Result<()> {
         if self.history.is_empty() {
             return Ok(());
