@@ -141,25 +141,31 @@ fn a_time_step_above_the_bound_is_refused_unless_forced() {
     assert!(out.join("particles.pvd").exists() && out.join("history.csv").exists());
 }
 
+/// Runs `lithos run CASE --out <tmp>/<tag> --quiet` from the project's root (cases given
+/// relative to it), requires success and returns the output folder.
+fn run_ok(case: &str, tag: &str) -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let out = tmp(tag);
+    let o = lithos()
+        .current_dir(&root)
+        .args(["run", case, "--out", out.to_str().unwrap(), "--quiet"])
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{case}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    out
+}
+
 fn summary(out: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }
 
 #[test]
 fn the_bond_pull_example_breaks_its_bond_and_reports_it() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let out = tmp("pull");
-    let o = lithos()
-        .current_dir(&root)
-        .args([
-            "run",
-            "examples/bond_pull_2d.toml",
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = run_ok("examples/bond_pull_2d.toml", "pull");
     let s = summary(&out);
     for key in [
         "dimension",
@@ -198,20 +204,7 @@ fn the_bond_pull_example_breaks_its_bond_and_reports_it() {
 /// speed, the energy balance is exact, and the summary has the element keys.
 #[test]
 fn the_fem_wave_example_carries_its_pulse_at_the_wave_speed() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let out = tmp("fem-wave");
-    let o = lithos()
-        .current_dir(&root)
-        .args([
-            "run",
-            "examples/wave_strip_fem_2d.toml",
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = run_ok("examples/wave_strip_fem_2d.toml", "fem-wave");
     let s = summary(&out);
     for key in [
         "elements",
@@ -250,20 +243,7 @@ fn the_fem_wave_example_carries_its_pulse_at_the_wave_speed() {
 /// job = "specimen" runs through `lithos run` and leaves a reusable packing file.
 #[test]
 fn the_specimen_job_writes_a_packing_that_a_simulation_can_read() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let out = tmp("specimen");
-    let o = lithos()
-        .current_dir(&root)
-        .args([
-            "run",
-            "examples/specimen_2d.toml",
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = run_ok("examples/specimen_2d.toml", "specimen");
     let s = summary(&out);
     assert_eq!(s["job"], "specimen");
     assert!((s["porosity"].as_f64().unwrap() - 0.19).abs() < 0.005);
@@ -278,17 +258,6 @@ fn the_specimen_job_writes_a_packing_that_a_simulation_can_read() {
         ),
     )
     .unwrap();
-    let out2 = out.join("sim");
-    let o = lithos()
-        .args([
-            "run",
-            case.to_str().unwrap(),
-            "--out",
-            out2.to_str().unwrap(),
-            "--quiet",
-        ])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out2 = run_ok(case.to_str().unwrap(), "specimen-use");
     assert_eq!(summary(&out2)["particles"].as_u64().unwrap(), n);
 }
