@@ -197,6 +197,9 @@ impl<D: Dim> World<D> {
     /// Returns the elastic energy released.
     fn process_breaks(&mut self) -> f64 {
         let mut released = 0.0;
+        if self.bonds.is_empty() {
+            return released; // nothing can break: spare the scan of every pair
+        }
         for k in 0..self.pairs.len() {
             let ev = self.pairs.event[k];
             if ev == PairEvent::None {

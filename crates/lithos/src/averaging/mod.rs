@@ -43,17 +43,9 @@ pub fn particle_moments<D: Dim>(w: &World<D>) -> Vec<Tensor> {
             add_dyad(&mut out[j], f.to3(), sj.to3(), 1.0);
         });
     for wall in &w.walls {
-        for &c in &wall.contacts {
-            let k = c as usize;
-            let dist = wall.distance(p.x[k]);
-            let overlap = p.radius[k] - dist;
-            if overlap <= 0.0 {
-                continue;
-            }
-            let f = wall.normal * (wall.law.kn * overlap) - wall.shear_of(k) * wall.law.kt;
-            let s = wall.normal * (-(p.radius[k] - 0.5 * overlap));
-            add_dyad(&mut out[k], f.to3(), s.to3(), 1.0);
-        }
+        wall.for_each_force_at_rest(&p.x, &p.radius, |k, f, s| {
+            add_dyad(&mut out[k], f.to3(), s.to3(), 1.0)
+        });
     }
     out
 }

@@ -72,11 +72,22 @@ impl<D: Dim> Wall<D> {
         self.shear = rows.iter().map(|r| r.1).collect();
     }
 
-    /// The tangential spring of the contact with particle `k` (zero if none).
-    pub fn shear_of(&self, k: usize) -> D::V {
-        match self.contacts.binary_search(&(k as u32)) {
-            Ok(c) => self.shear[c],
-            Err(_) => D::V::zero(),
+    /// Calls `visit(particle, force on it, lever)` for every contact in overlap, its force
+    /// as at rest (normal spring and the stored tangential spring), `lever` from the
+    /// particle's centre to the contact point.
+    pub fn for_each_force_at_rest(
+        &self,
+        x: &[D::V],
+        radius: &[f64],
+        mut visit: impl FnMut(usize, D::V, D::V),
+    ) {
+        for (&c, &sh) in self.contacts.iter().zip(&self.shear) {
+            let k = c as usize;
+            let overlap = radius[k] - self.distance(x[k]);
+            if overlap > 0.0 {
+                let f = self.normal * (self.law.kn * overlap) - sh * self.law.kt;
+                visit(k, f, contact_lever(self.normal, radius[k], overlap));
+            }
         }
     }
 
@@ -129,8 +140,7 @@ impl<D: Dim> Wall<D> {
                 *sh = D::V::zero();
                 continue;
             }
-            // Contact point midway through the overlap, on the line through the centre.
-            let lever = n * (-(radius[k] - 0.5 * overlap));
+            let lever = contact_lever(n, radius[k], overlap);
             let v_rel = v[k] + D::ang_cross(w[k], lever) - v_wall;
             let twist = 0.5 * D::ang_along(w[k], n);
             let r = frictional_contact::<D>(&self.law, n, overlap, v_rel, twist, dt, sh);
@@ -143,4 +153,11 @@ impl<D: Dim> Wall<D> {
         self.force_on_particles = total;
         e
     }
+}
+
+/// From a particle's centre to its contact point with a wall of normal `n`: midway through
+/// the overlap, on the line through the centre.
+#[inline(always)]
+fn contact_lever<V: Vector>(n: V, radius: f64, overlap: f64) -> V {
+    n * (-(radius - 0.5 * overlap))
 }

@@ -208,12 +208,7 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         failure.as_ref(),
         cf,
     );
-    crate::io::atomic_write(
-        &opts.out_dir.join("summary.json"),
-        serde_json::to_string_pretty(&summary)
-            .unwrap_or_default()
-            .as_bytes(),
-    )?;
+    write_summary(&opts.out_dir, &summary)?;
     match failure {
         Some(e) => Err(RunError::Sim(e)),
         None => Ok(summary),
@@ -327,13 +322,13 @@ fn run_specimen<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunEr
         "particle_steps_per_s": rep.particles as f64 * world.steps as f64 / t0.elapsed().as_secs_f64().max(1e-9),
         "wall_time_s": t0.elapsed().as_secs_f64(),
     });
-    crate::io::atomic_write(
-        &opts.out_dir.join("summary.json"),
-        serde_json::to_string_pretty(&summary)
-            .unwrap_or_default()
-            .as_bytes(),
-    )?;
+    write_summary(&opts.out_dir, &summary)?;
     Ok(summary)
+}
+
+fn write_summary(dir: &Path, summary: &Value) -> std::io::Result<()> {
+    let text = serde_json::to_string_pretty(summary).unwrap_or_default();
+    crate::io::atomic_write(&dir.join("summary.json"), text.as_bytes())
 }
 
 /// The `[averaging]` plan of a case (none without particles or without the section).

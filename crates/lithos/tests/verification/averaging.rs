@@ -134,21 +134,16 @@ fn virial_identity_holds_to_round_off() {
     }
     let mut rhs = [[0.0; 3]; 3];
     for wall in &w.walls {
-        for &c in &wall.contacts {
-            let k = c as usize;
-            let overlap = p.radius[k] - wall.distance(p.x[k]);
-            if overlap <= 0.0 {
-                continue;
-            }
-            let f = (wall.normal * (wall.law.kn * overlap) - wall.shear_of(k) * wall.law.kt).to3();
-            let xc = (p.x[k] + wall.normal * (-(p.radius[k] - 0.5 * overlap))).to3();
+        wall.for_each_force_at_rest(&p.x, &p.radius, |k, f, lever| {
+            let xc = p.x[k] + lever;
+            let (f3, x3) = (f.to3(), xc.to3());
             for i in 0..3 {
                 for j in 0..3 {
-                    rhs[i][j] += f[i] * xc[j];
+                    rhs[i][j] += f3[i] * x3[j];
                 }
             }
-            scale += D2::v_from(&f[..2]).norm() * D2::v_from(&xc[..2]).norm();
-        }
+            scale += f.norm() * xc.norm();
+        });
     }
     assert!(scale > 0.0);
     for i in 0..2 {
