@@ -131,25 +131,20 @@ fn solve<D: Dim>(mesh: Mesh, nu: f64) -> f64 {
     tips.iter().sum::<f64>() / tips.len() as f64
 }
 
+/// Relative tip-deflection errors of plane-stress meshes with `ny` elements through the depth
+/// and 10 ny along the length (element aspect 1), nu = 0.3.
+fn plane_errors(kind: ElementKind, nys: &[usize]) -> Vec<f64> {
+    nys.iter()
+        .map(|&ny| {
+            let m = rectangle([0.0, -DEPTH / 2.0], [L, DEPTH / 2.0], 10 * ny, ny, kind).unwrap();
+            (solve::<D2>(m, 0.3) / tip_exact(0.3) - 1.0).abs()
+        })
+        .collect()
+}
+
 #[test]
 fn cantilever_tip_deflection_converges_at_second_order_with_q4() {
-    let nu = 0.3;
-    let exact = tip_exact(nu);
-    let errs: Vec<f64> = [4, 8, 16]
-        .iter()
-        .map(|&ny| {
-            let m = rectangle(
-                [0.0, -DEPTH / 2.0],
-                [L, DEPTH / 2.0],
-                10 * ny,
-                ny,
-                ElementKind::Quad4,
-            )
-            .unwrap();
-            let tip = solve::<D2>(m, nu);
-            (tip / exact - 1.0).abs()
-        })
-        .collect();
+    let errs = plane_errors(ElementKind::Quad4, &[4, 8, 16]);
     let slopes = [(errs[0] / errs[1]).log2(), (errs[1] / errs[2]).log2()];
     println!("Q4 cantilever, tip deflection error with 4/8/16 elements through the depth: {:.3e} {:.3e} {:.3e}; orders {:.2} {:.2}", errs[0], errs[1], errs[2], slopes[0], slopes[1]);
     assert!(errs[1] < 0.02, "8 x 80: {}", errs[1]);
@@ -160,28 +155,14 @@ fn cantilever_tip_deflection_converges_at_second_order_with_q4() {
 
 #[test]
 fn cantilever_with_t3_and_h8() {
-    // T3: convergence order reported
-    let e: Vec<f64> = [4, 8]
-        .iter()
-        .map(|&ny| {
-            let m = rectangle(
-                [0.0, -DEPTH / 2.0],
-                [L, DEPTH / 2.0],
-                10 * ny,
-                ny,
-                ElementKind::Tri3,
-            )
-            .unwrap();
-            (solve::<D2>(m, 0.3) / tip_exact(0.3) - 1.0).abs()
-        })
-        .collect();
+    // T3: convergence order reported (1.79 between 4 and 8 elements through the depth)
+    let e = plane_errors(ElementKind::Tri3, &[4, 8]);
+    let order = (e[0] / e[1]).log2();
     println!(
-        "T3 cantilever: errors {:.3e} {:.3e}, order {:.2}",
-        e[0],
-        e[1],
-        (e[0] / e[1]).log2()
+        "T3 cantilever: errors {:.3e} {:.3e}, order {order:.2}",
+        e[0], e[1]
     );
-    assert!(e[1] < e[0]);
+    assert!(order > 1.5 && order < 2.2, "T3 order {order}");
     // H8 with nu = 0 (then the 2D field is a 3D solution): 8 x 80 x 1
     let m = cuboid(
         [0.0, -DEPTH / 2.0, 0.0],

@@ -196,42 +196,32 @@ fn omega_max_squared<D: Dim>(s: &mut Solid<D, LinearElastic>) -> f64 {
     lam
 }
 
+/// The step lithos uses (0.9 x its stable step) over the exact critical step of the mesh;
+/// asserted to lie in (0.5, 1].
+fn used_over_exact<D: Dim>(mesh: Mesh, mat: LinearElastic, label: &str) -> f64 {
+    let kind = mesh.kind;
+    let mut s = Solid::<D, _>::new(mesh, mat).unwrap();
+    let used = 0.9 * s.stable_time_step();
+    let r = used / (2.0 / omega_max_squared(&mut s).sqrt());
+    println!(
+        "{} {label}: used step / exact critical step = {r:.3}",
+        kind.name()
+    );
+    assert!(r > 0.5 && r <= 1.0, "{} {label}: {r}", kind.name());
+    r
+}
+
 #[test]
 fn element_time_step_lies_between_half_and_one_exact_critical_step() {
-    let safety = 0.9;
-    let cases: Vec<(Mesh, bool)> = vec![
-        (
-            rectangle([0.0, 0.0], [0.5, 0.4], 5, 4, ElementKind::Quad4).unwrap(),
-            false,
-        ),
-        (
-            rectangle([0.0, 0.0], [0.5, 0.4], 5, 4, ElementKind::Tri3).unwrap(),
-            false,
-        ),
-        (
-            rectangle([0.0, 0.0], [0.5, 0.4], 5, 4, ElementKind::Quad4).unwrap(),
-            true,
-        ),
-        (
-            rectangle([0.0, 0.0], [0.5, 0.4], 5, 4, ElementKind::Tri3).unwrap(),
-            true,
-        ),
-    ];
-    for (mut m, distorted) in cases {
-        if distorted {
-            distort(&mut m, 0.1, 0.2, 5);
+    for kind in [ElementKind::Quad4, ElementKind::Tri3] {
+        for distorted in [false, true] {
+            let mut m = rectangle([0.0, 0.0], [0.5, 0.4], 5, 4, kind).unwrap();
+            if distorted {
+                distort(&mut m, 0.1, 0.2, 5);
+            }
+            let label = if distorted { "distorted" } else { "structured" };
+            used_over_exact::<D2>(m, steel(Some(Kinematics2D::PlaneStrain)), label);
         }
-        let kind = m.kind;
-        let mut s = Solid::<D2, _>::new(m, steel(Some(Kinematics2D::PlaneStrain))).unwrap();
-        let used = safety * s.stable_time_step();
-        let exact = 2.0 / omega_max_squared(&mut s).sqrt();
-        let r = used / exact;
-        println!(
-            "{} {}: used step / exact critical step = {r:.3}",
-            kind.name(),
-            if distorted { "distorted" } else { "structured" }
-        );
-        assert!(r > 0.5 && r <= 1.0, "{}: {r}", kind.name());
     }
     for kind in [ElementKind::Tet4, ElementKind::Hex8] {
         for distorted in [false, true] {
@@ -239,34 +229,19 @@ fn element_time_step_lies_between_half_and_one_exact_critical_step() {
             if distorted {
                 distort(&mut m, 0.1, 0.2, 6);
             }
+            let label = if distorted { "distorted" } else { "structured" };
             // the characteristic-length estimate L/c is not a bound for fully integrated H8
             let s0 = Solid::<D3, _>::new(m.clone(), steel(None)).unwrap();
             println!(
-                "{} {}: characteristic-length estimate / guaranteed bound = {:.3}",
+                "{} {label}: characteristic-length estimate / guaranteed bound = {:.3}",
                 kind.name(),
-                if distorted { "distorted" } else { "structured" },
                 s0.time_step_estimate() / s0.critical_time_step()
             );
-            let mut s = Solid::<D3, _>::new(m, steel(None)).unwrap();
-            let used = safety * s.stable_time_step();
-            let exact = 2.0 / omega_max_squared(&mut s).sqrt();
-            let r = used / exact;
-            println!(
-                "{} {}: used step / exact critical step = {r:.3}",
-                kind.name(),
-                if distorted { "distorted" } else { "structured" }
-            );
-            assert!(r > 0.5 && r <= 1.0, "{}: {r}", kind.name());
+            used_over_exact::<D3>(m, steel(None), label);
         }
         // a bar one element thick
         let m = cuboid([0.0; 3], [0.05, 1e-3, 1e-3], [50, 1, 1], kind).unwrap();
-        let mut s = Solid::<D3, _>::new(m, steel(None)).unwrap();
-        let r = safety * s.stable_time_step() / (2.0 / omega_max_squared(&mut s).sqrt());
-        println!(
-            "{} bar: used step / exact critical step = {r:.3}",
-            kind.name()
-        );
-        assert!(r > 0.5 && r <= 1.0, "{} bar: {r}", kind.name());
+        used_over_exact::<D3>(m, steel(None), "bar");
     }
 }
 
