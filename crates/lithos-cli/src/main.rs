@@ -36,6 +36,25 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Generate a specimen: `lithos run` of a case with job = "specimen".
+    Specimen {
+        case: PathBuf,
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// A virtual laboratory test: `lithos run` of a case with job = "ucs", "brazilian" or
+    /// "biaxial" (the test named must be the case's job).
+    Test {
+        /// ucs, brazilian or biaxial.
+        test: String,
+        case: PathBuf,
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Measure microseconds per particle-step on the shared benchmark workloads.
     Bench {
         /// Folder with the workload states (gen/*.xyzr, gen/*.bonds).
@@ -75,6 +94,22 @@ fn main() {
     // there instead of waking another thread several times a step.
     let code = pool.install(|| match cli.command {
         Command::Run { case, out, quiet } => run(&case, out, quiet),
+        Command::Specimen { case, out, quiet } => run_job(&case, "specimen", out, quiet),
+        Command::Test {
+            test,
+            case,
+            out,
+            quiet,
+        } => {
+            if ["ucs", "brazilian", "biaxial"].contains(&test.as_str()) {
+                run_job(&case, &test, out, quiet)
+            } else {
+                eprintln!(
+                    "error: test \"{test}\" is not known; allowed are ucs, brazilian, biaxial"
+                );
+                2
+            }
+        }
         Command::Bench {
             data,
             workloads,
@@ -83,6 +118,57 @@ fn main() {
         } => bench(&data, &workloads, steps, repeat),
     });
     std::process::exit(code);
+}
+
+/// Runs a case after checking that its job is `job`.
+fn run_job(case: &Path, job: &str, out: Option<PathBuf>, quiet: bool) -> i32 {
+    match lithos::io::case::CaseFile::read(case) {
+        Ok(cf) if cf.case.job == job => run(case, out, quiet),
+        Ok(cf) => {
+            eprintln!(
+                "error: {}: `job` is \"{}\", not \"{job}\"; run it with `lithos run`",
+                case.display(),
+                cf.case.job
+            );
+            2
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            2
+        }
+    }
+}
+
+/// The closing line of a run: its job's key figures.
+fn headline(s: &serde_json::Value) -> String {
+    let f = |k: &str| s[k].as_f64().unwrap_or(f64::NAN);
+    match s["job"].as_str().unwrap_or("") {
+        "specimen" => format!(
+            "{} particles, porosity {:.4} (interior {:.4}), mean overlap {:.2e} d, Z_mech {:.2}",
+            s["particles"],
+            f("porosity"),
+            f("porosity_interior"),
+            f("mean_overlap_relative"),
+            f("z_mechanical")
+        ),
+        "ucs" | "biaxial" => format!(
+            "peak stress {:.4e} Pa at strain {:.3e}, E {:.4e} Pa, nu {:.3}",
+            f("peak_stress_pa"),
+            f("strain_at_peak"),
+            f("youngs_modulus_pa"),
+            f("poisson_ratio")
+        ),
+        "brazilian" => format!("tensile strength {:.4e} Pa", f("tensile_strength_pa")),
+        _ => format!(
+            "{} particles, {} steps (dt = {:.3e} s), {} of {} bonds broken, energy balance error {:.2e}",
+            s["particles"],
+            s["steps"],
+            f("time_step_s"),
+            s["bonds_broken"],
+            s["bonds_initial"],
+            f("energy_balance_error")
+        ),
+    }
 }
 
 fn run(case: &Path, out: Option<PathBuf>, quiet: bool) -> i32 {
@@ -147,14 +233,9 @@ fn run(case: &Path, out: Option<PathBuf>, quiet: bool) -> i32 {
         Ok(s) => {
             if !quiet {
                 eprintln!(
-                    "{}: {} particles, {} steps (dt = {:.3e} s), {} of {} bonds broken, energy balance error {:.2e}, {:.2} s -> {}",
+                    "{}: {}, {:.2} s -> {}",
                     s["status"].as_str().unwrap_or(""),
-                    s["particles"],
-                    s["steps"],
-                    s["time_step_s"].as_f64().unwrap_or(0.0),
-                    s["bonds_broken"],
-                    s["bonds_initial"],
-                    s["energy_balance_error"].as_f64().unwrap_or(0.0),
+                    headline(&s),
                     s["wall_time_s"].as_f64().unwrap_or(0.0),
                     out_dir.display()
                 );

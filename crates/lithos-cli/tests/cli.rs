@@ -240,13 +240,19 @@ fn the_fem_wave_example_carries_its_pulse_at_the_wave_speed() {
     assert!((speed / c - 1.0).abs() < 0.02, "{speed} vs {c}");
 }
 
-/// job = "specimen" runs through `lithos run` and leaves a reusable packing file.
+/// job = "specimen" runs through `lithos run` and leaves a reusable packing file; the
+/// example's porosity 0.13 lies below jamming, which the summary reports.
 #[test]
 fn the_specimen_job_writes_a_packing_that_a_simulation_can_read() {
     let out = run_ok("examples/specimen_2d.toml", "specimen");
     let s = summary(&out);
     assert_eq!(s["job"], "specimen");
-    assert!((s["porosity"].as_f64().unwrap() - 0.19).abs() < 0.005);
+    let n_box = s["porosity"].as_f64().unwrap();
+    assert!(n_box > 0.14 && n_box < 0.18, "{n_box}");
+    assert_eq!(s["target_reached"], false);
+    assert_eq!(s["jammed"], true);
+    assert!(s["mean_overlap_for_target"].as_f64().unwrap() > 1e-3);
+    assert!(out.join("size_curve.csv").exists() && out.join("size_curve.png").exists());
     let n = s["particles"].as_u64().unwrap();
     // the packing as the particle source of a simulation
     let case = out.join("use.toml");
@@ -260,4 +266,17 @@ fn the_specimen_job_writes_a_packing_that_a_simulation_can_read() {
     .unwrap();
     let out2 = run_ok(case.to_str().unwrap(), "specimen-use");
     assert_eq!(summary(&out2)["particles"].as_u64().unwrap(), n);
+}
+
+/// `lithos test NAME CASE` runs only a case whose job is NAME.
+#[test]
+fn the_test_subcommand_refuses_a_case_of_another_job() {
+    let o = lithos()
+        .args(["test", "ucs", "examples/specimen_2d.toml", "--quiet"])
+        .current_dir(env!("CARGO_MANIFEST_DIR").to_string() + "/../..")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("`job` is \"specimen\", not \"ucs\""), "{err}");
 }

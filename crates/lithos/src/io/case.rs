@@ -78,6 +78,8 @@ pub struct SpecimenSection {
     /// The box the particles fill.
     pub min: Vec<f64>,
     pub max: Vec<f64>,
+    /// "box" (default), "circle" (2D) or "cylinder" (3D, axis z): cut from the box.
+    pub shape: Option<String>,
     pub sizes: SizesSection,
     pub target_porosity: f64,
     pub density: f64,
@@ -88,12 +90,15 @@ pub struct SpecimenSection {
 #[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct SizesSection {
-    /// "uniform", "power_law" or "log_uniform".
+    /// "uniform", "power_law", "log_uniform", "by_volume" or "list".
     pub distribution: String,
-    pub min: f64,
-    pub max: f64,
+    pub min: Option<f64>,
+    pub max: Option<f64>,
     /// power_law: number density proportional to r^exponent.
     pub exponent: Option<f64>,
+    /// list: the radii, m, and their number fractions (default: equal).
+    pub radii: Option<Vec<f64>>,
+    pub weights: Option<Vec<f64>>,
 }
 
 #[derive(Debug, Deserialize, Clone)]

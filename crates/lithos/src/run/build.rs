@@ -388,10 +388,30 @@ fn add_source<D: Dim>(
                 fixed_flags.push(nums.get(4).is_some_and(|f| *f != 0.0));
             }
         }
+        "specimen" => {
+            let s = cf.case.specimen.as_ref().ok_or_else(|| {
+                cf.err(
+                    &k("kind"),
+                    "is \"specimen\", but the case has no [specimen] section to generate",
+                )
+            })?;
+            let spec = specimen_spec::<D>(cf, s, rho)?;
+            let (g, rep) = crate::specimen::generate::generate::<D>(&spec)
+                .map_err(|e| cf.err("specimen", e))?;
+            if !rep.message.is_empty() {
+                eprintln!("note: {}", rep.message);
+            }
+            let mut order: Vec<usize> = (0..g.particles.len()).collect();
+            order.sort_by_key(|&q| g.particles.gid[q]);
+            for q in order {
+                w.particles
+                    .push(g.particles.x[q], g.particles.radius[q], rho, sphere);
+            }
+        }
         other => {
             return Err(cf.err(
                 &k("kind"),
-                format!("is \"{other}\"; allowed are \"list\", \"lattice\", \"random\", \"file\""),
+                format!("is \"{other}\"; allowed are \"list\", \"lattice\", \"random\", \"file\", \"specimen\""),
             ))
         }
     }
@@ -414,6 +434,132 @@ fn add_source<D: Dim>(
         }
     }
     Ok(())
+}
+
+/// The generator's input from a `[specimen]` section, with the particles' density.
+pub fn specimen_spec<D: Dim>(
+    cf: &CaseFile,
+    s: &crate::io::case::SpecimenSection,
+    density: f64,
+) -> Result<crate::specimen::generate::SpecimenSpec, CaseError> {
+    use crate::specimen::generate::{SizeDistribution, SpecimenShape, SpecimenSpec};
+    let d = D::D;
+    let z = &s.sizes;
+    let bound = |name: &str, v: Option<f64>| -> Result<f64, CaseError> {
+        let key = format!("specimen.sizes.{name}");
+        match v {
+            Some(x) => cf.positive(&key, x, false),
+            None => Err(cf.err(
+                &key,
+                format!("is required for distribution = \"{}\"", z.distribution),
+            )),
+        }
+    };
+    let range = || -> Result<(f64, f64), CaseError> {
+        let (a, b) = (bound("min", z.min)?, bound("max", z.max)?);
+        if b < a {
+            return Err(cf.err("specimen.sizes.max", "is below specimen.sizes.min"));
+        }
+        Ok((a, b))
+    };
+    let sizes = match z.distribution.as_str() {
+        "uniform" => {
+            let (min, max) = range()?;
+            SizeDistribution::Uniform { min, max }
+        }
+        "log_uniform" => {
+            let (min, max) = range()?;
+            SizeDistribution::LogUniform { min, max }
+        }
+        "by_volume" => {
+            let (min, max) = range()?;
+            SizeDistribution::ByVolume {
+                min,
+                max,
+                dimension: d,
+            }
+        }
+        "power_law" => {
+            let (min, max) = range()?;
+            let exponent = z.exponent.ok_or_else(|| {
+                cf.err(
+                    "specimen.sizes.exponent",
+                    "is required for distribution = \"power_law\"",
+                )
+            })?;
+            if !exponent.is_finite() {
+                return Err(cf.err("specimen.sizes.exponent", "is not finite"));
+            }
+            SizeDistribution::PowerLaw { min, max, exponent }
+        }
+        "list" => {
+            let radii = z.radii.clone().unwrap_or_default();
+            if radii.is_empty() {
+                return Err(cf.err(
+                    "specimen.sizes.radii",
+                    "is required (a non-empty list of radii, m) for distribution = \"list\"",
+                ));
+            }
+            for &r in &radii {
+                cf.positive("specimen.sizes.radii", r, false)?;
+            }
+            let weights = z.weights.clone().unwrap_or_default();
+            if !weights.is_empty() && weights.len() != radii.len() {
+                return Err(cf.err(
+                    "specimen.sizes.weights",
+                    format!("has {} entries for {} radii", weights.len(), radii.len()),
+                ));
+            }
+            for &q in &weights {
+                cf.positive("specimen.sizes.weights", q, false)?;
+            }
+            SizeDistribution::List { radii, weights }
+        }
+        other => {
+            return Err(cf.err(
+                "specimen.sizes.distribution",
+                format!(
+                    "is \"{other}\"; allowed are \"uniform\", \"power_law\", \"log_uniform\", \"by_volume\", \"list\""
+                ),
+            ))
+        }
+    };
+    let n = s.target_porosity;
+    if !(n > 0.0 && n < 1.0) {
+        return Err(cf.err(
+            "specimen.target_porosity",
+            format!("is {n}; allowed is 0 < value < 1"),
+        ));
+    }
+    let shape = match (s.shape.as_deref().unwrap_or("box"), d) {
+        ("box", _) => SpecimenShape::Box,
+        ("circle", 2) => SpecimenShape::Circle,
+        ("cylinder", 3) => SpecimenShape::Cylinder,
+        (other, _) => {
+            return Err(cf.err(
+                "specimen.shape",
+                format!(
+                    "is \"{other}\"; allowed in {d}D are \"box\", {}",
+                    if d == 2 { "\"circle\"" } else { "\"cylinder\"" }
+                ),
+            ))
+        }
+    };
+    Ok(SpecimenSpec {
+        lo: cf.vector("specimen.min", &s.min, d)?,
+        hi: cf.vector("specimen.max", &s.max, d)?,
+        shape,
+        sizes,
+        target_porosity: n,
+        density: cf.positive("specimen.density", density, false)?,
+        seed: cf.case.seed,
+        max_mean_overlap: cf.positive(
+            "specimen.max_mean_overlap",
+            s.max_mean_overlap.unwrap_or(1e-3),
+            false,
+        )?,
+        sphere_2d: cf.case.sphere_inertia_2d,
+    })
 }
 
 /// Centres of a regular lattice of particles of radius r inside the box [lo, hi].

@@ -218,7 +218,7 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
 /// job = "specimen": generates the packing of `[specimen]`, writes `specimen.xyzr` (the
 /// `kind = "file"` particle source), a particle snapshot and summary.json.
 fn run_specimen<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunError> {
-    use crate::specimen::generate::{generate, write_xyzr, SizeDistribution, SpecimenSpec};
+    use crate::specimen::generate::{generate, size_curve, write_xyzr};
     let t0 = Instant::now();
     let s = cf.case.specimen.as_ref().ok_or_else(|| {
         cf.err(
@@ -226,75 +226,40 @@ fn run_specimen<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunEr
             "is missing: job = \"specimen\" needs a [specimen] section",
         )
     })?;
-    let d = D::D;
-    let (rmin, rmax) = (
-        cf.positive("specimen.sizes.min", s.sizes.min, false)?,
-        cf.positive("specimen.sizes.max", s.sizes.max, false)?,
-    );
-    if rmax < rmin {
-        return Err(cf
-            .err("specimen.sizes.max", "is below specimen.sizes.min")
-            .into());
-    }
-    let sizes = match s.sizes.distribution.as_str() {
-        "uniform" => SizeDistribution::Uniform {
-            min: rmin,
-            max: rmax,
-        },
-        "log_uniform" => SizeDistribution::LogUniform {
-            min: rmin,
-            max: rmax,
-        },
-        "power_law" => SizeDistribution::PowerLaw {
-            min: rmin,
-            max: rmax,
-            exponent: s.sizes.exponent.ok_or_else(|| {
-                cf.err(
-                    "specimen.sizes.exponent",
-                    "is required for distribution = \"power_law\"",
-                )
-            })?,
-        },
-        other => {
-            return Err(cf
-                .err(
-                    "specimen.sizes.distribution",
-                    format!(
-                        "is \"{other}\"; allowed are \"uniform\", \"power_law\", \"log_uniform\""
-                    ),
-                )
-                .into())
-        }
-    };
-    let n = s.target_porosity;
-    if !(n > 0.0 && n < 1.0) {
-        return Err(cf
-            .err(
-                "specimen.target_porosity",
-                format!("is {n}; allowed is 0 < value < 1"),
-            )
-            .into());
-    }
-    let spec = SpecimenSpec {
-        lo: cf.vector("specimen.min", &s.min, d)?,
-        hi: cf.vector("specimen.max", &s.max, d)?,
-        sizes,
-        target_porosity: n,
-        density: cf.positive("specimen.density", s.density, false)?,
-        seed: cf.case.seed,
-        max_mean_overlap: cf.positive(
-            "specimen.max_mean_overlap",
-            s.max_mean_overlap.unwrap_or(1e-3),
-            false,
-        )?,
-        sphere_2d: cf.case.sphere_inertia_2d,
-    };
+    let spec = build::specimen_spec::<D>(cf, s, s.density)?;
+    let n = spec.target_porosity;
     let (world, rep) = generate::<D>(&spec).map_err(|e| cf.err("specimen", e))?;
     write_xyzr(&world, &opts.out_dir.join("specimen.xyzr"))?;
     let mut out = Output::new(&opts.out_dir, &world, false)?;
     out.snapshot(&world)?;
     if !rep.message.is_empty() {
         eprintln!("note: {}", rep.message);
+    }
+    // the size curve, as a table and a picture
+    let curve = size_curve(&world);
+    let mut csv = String::from("radius_m,number_fraction_finer,volume_fraction_finer\n");
+    for c in &curve {
+        csv.push_str(&format!("{:.9e},{:.6},{:.6}\n", c[0], c[1], c[2]));
+    }
+    crate::io::atomic_write(&opts.out_dir.join("size_curve.csv"), csv.as_bytes())?;
+    let pts = |k: usize| curve.iter().map(|c| (c[0] * 1e3, c[k])).collect::<Vec<_>>();
+    if let Err(e) = crate::io::plot::line_plot(
+        &opts.out_dir.join("size_curve.png"),
+        "size curve",
+        "radius (mm)",
+        "fraction finer",
+        &[
+            crate::io::plot::Curve {
+                label: "by number",
+                points: pts(1),
+            },
+            crate::io::plot::Curve {
+                label: "by volume",
+                points: pts(2),
+            },
+        ],
+    ) {
+        eprintln!("note: size_curve.png not written: {e}");
     }
     let summary = json!({
         "job": "specimen",
@@ -311,15 +276,16 @@ fn run_specimen<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunEr
         "z_geometric": rep.z_geometric,
         "z_mechanical": rep.z_mechanical,
         "rattlers": rep.rattlers,
+        "jammed": rep.jammed,
+        "mean_overlap_for_target": rep.overlap_for_target,
+        "radius_scale": rep.radius_scale,
+        "radius_min_m": rep.radius_min,
+        "radius_max_m": rep.radius_max,
+        "radius_rms_m": rep.radius_rms,
         "message": rep.message,
         // the generation run itself (its radii grow: its energy balance is not a check)
-        "steps": world.steps,
-        "time_step_s": world.dt,
-        "critical_time_step_s": world.critical_time_step_min,
-        "bonds_initial": 0,
-        "bonds_broken": 0,
-        "energy_balance_error": world.energy.balance_error(),
-        "particle_steps_per_s": rep.particles as f64 * world.steps as f64 / t0.elapsed().as_secs_f64().max(1e-9),
+        "steps": rep.steps,
+        "particle_steps_per_s": rep.particles as f64 * rep.steps as f64 / t0.elapsed().as_secs_f64().max(1e-9),
         "wall_time_s": t0.elapsed().as_secs_f64(),
     });
     write_summary(&opts.out_dir, &summary)?;

@@ -1,14 +1,22 @@
-//! Dense random packings by radius expansion (the constructive method of PFC-type codes).
+//! Dense random packings by servo-controlled radius expansion (the constructive method of
+//! PFC-type codes, with the confining stage driven by the overlap instead of a wall stress).
 //!
-//! Particles are drawn from a size distribution until their volume fills the box to the
-//! target solid fraction, placed at random with their radii shrunk, then grown back in stages
-//! while frictionless, damped dynamics push them apart inside frictionless walls. The masses
-//! are those of the final sizes throughout, so the time step stays valid. If the grown packing
-//! keeps a mean overlap above the limit, all radii are shrunk a little and the packing relaxed
-//! again, until the overlap is small: the porosity then ends above the target, and the report
-//! says so. Deterministic for a seed; every stage costs O(N) per step.
+//! Radii are drawn from a size distribution until they fill the box to the target solid
+//! fraction, placed at random with their radii scaled down, and grown back together in
+//! blocks of steps, with frictionless damped dynamics pushing them apart inside frictionless
+//! walls. The growth rate of each block is a servo on the mean contact overlap: while the
+//! packing is loose the radii grow at the largest rate, once it jams the overlap rises and the
+//! servo holds it at half the allowed mean overlap (a confining pressure of about
+//! k_n x overlap). Growth stops at the target porosity, or, when the packing jams first, at
+//! rest at the servo's overlap: the porosity then stays above the target and the report says
+//! so, with the overlap that the target would need (measured by growing a copy on to it).
+//!
+//! During generation every particle gets the same fictitious mass (that of the mean
+//! radius): the dynamics are only a way to a static packing, and equal masses let one
+//! time step move the small and the large particles alike. The returned world has the
+//! masses of the user's density. Deterministic for a seed; each block costs O(N).
 
-use super::metrics::{coordination, fabric_anisotropy, mean_relative_overlap, porosity};
+use super::metrics::{coordination, fabric_anisotropy, mean_relative_overlap, porosity_in, Region};
 use crate::dem::contact::ContactLaw;
 use crate::dem::walls::Wall;
 use crate::math::{Dim, Vector};
@@ -24,34 +32,79 @@ pub enum SizeDistribution {
     PowerLaw { min: f64, max: f64, exponent: f64 },
     /// log r uniform on [log min, log max].
     LogUniform { min: f64, max: f64 },
+    /// Equal volume (area in 2D) in every radius interval of equal width: number density
+    /// proportional to r^-d.
+    ByVolume {
+        min: f64,
+        max: f64,
+        dimension: usize,
+    },
+    /// The listed radii, drawn with the given number fractions (equal when empty).
+    List { radii: Vec<f64>, weights: Vec<f64> },
 }
 
 impl SizeDistribution {
     pub fn range(&self) -> (f64, f64) {
-        match *self {
+        match self {
             SizeDistribution::Uniform { min, max }
             | SizeDistribution::PowerLaw { min, max, .. }
-            | SizeDistribution::LogUniform { min, max } => (min, max),
+            | SizeDistribution::LogUniform { min, max }
+            | SizeDistribution::ByVolume { min, max, .. } => (*min, *max),
+            SizeDistribution::List { radii, .. } => (
+                radii.iter().cloned().fold(f64::INFINITY, f64::min),
+                radii.iter().cloned().fold(0.0, f64::max),
+            ),
         }
     }
 
     /// Inverse-CDF sample from a uniform `u` in [0, 1).
     pub fn sample(&self, u: f64) -> f64 {
-        match *self {
-            SizeDistribution::Uniform { min, max } => min + u * (max - min),
-            SizeDistribution::LogUniform { min, max } => {
+        let power = |min: f64, max: f64, exponent: f64| {
+            let a = exponent + 1.0;
+            if a.abs() < 1e-12 {
                 (min.ln() + u * (max.ln() - min.ln())).exp()
+            } else {
+                (min.powf(a) + u * (max.powf(a) - min.powf(a))).powf(1.0 / a)
             }
-            SizeDistribution::PowerLaw { min, max, exponent } => {
-                let a = exponent + 1.0;
-                if a.abs() < 1e-12 {
-                    (min.ln() + u * (max.ln() - min.ln())).exp()
+        };
+        match self {
+            SizeDistribution::Uniform { min, max } => min + u * (max - min),
+            SizeDistribution::LogUniform { min, max } => power(*min, *max, -1.0),
+            SizeDistribution::PowerLaw { min, max, exponent } => power(*min, *max, *exponent),
+            SizeDistribution::ByVolume {
+                min,
+                max,
+                dimension,
+            } => power(*min, *max, -(*dimension as f64)),
+            SizeDistribution::List { radii, weights } => {
+                let total: f64 = if weights.is_empty() {
+                    radii.len() as f64
                 } else {
-                    (min.powf(a) + u * (max.powf(a) - min.powf(a))).powf(1.0 / a)
+                    weights.iter().sum()
+                };
+                let mut acc = 0.0;
+                for (k, r) in radii.iter().enumerate() {
+                    acc += weights.get(k).copied().unwrap_or(1.0) / total;
+                    if u < acc {
+                        return *r;
+                    }
                 }
+                *radii.last().unwrap_or(&0.0)
             }
         }
     }
+}
+
+/// The shape of the specimen: the packing is made in the shape's bounding box and the shape
+/// cut out of it (particles with their centres inside kept), like a core drilled from a block.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SpecimenShape {
+    /// The whole box.
+    Box,
+    /// 2D: the disc inscribed in the box (the box must be square).
+    Circle,
+    /// 3D: the cylinder inscribed in the box, its axis along z (square in x and y).
+    Cylinder,
 }
 
 /// What to generate.
@@ -59,6 +112,7 @@ impl SizeDistribution {
 pub struct SpecimenSpec {
     pub lo: Vec<f64>,
     pub hi: Vec<f64>,
+    pub shape: SpecimenShape,
     pub sizes: SizeDistribution,
     pub target_porosity: f64,
     pub density: f64,
@@ -73,8 +127,9 @@ pub struct SpecimenSpec {
 #[derive(Clone, Debug)]
 pub struct SpecimenReport {
     pub particles: usize,
+    /// Over the specimen's shape.
     pub porosity: f64,
-    /// Over the interior window, 2 r_max from the walls.
+    /// Over the interior window, 2 r_max from the walls (the box case) or from the surface.
     pub porosity_interior: f64,
     pub mean_overlap: f64,
     pub fabric_anisotropy: f64,
@@ -82,15 +137,148 @@ pub struct SpecimenReport {
     pub z_mechanical: f64,
     pub rattlers: usize,
     pub target_reached: bool,
+    /// The packing jammed (mechanically connected at rest) before the target porosity.
+    pub jammed: bool,
+    /// Where the target was not reached: the mean overlap it would need (relative to d).
+    pub overlap_for_target: Option<f64>,
+    /// Final radius / drawn radius (1 when the target was reached).
+    pub radius_scale: f64,
+    pub radius_min: f64,
+    pub radius_max: f64,
+    pub radius_rms: f64,
     pub message: String,
     pub steps: u64,
+}
+
+/// Steps per growth block; the radii change and the neighbour list is rebuilt between blocks.
+const BLOCK: usize = 25;
+/// Largest relative radius growth per block.
+const GROWTH_MAX: f64 = 2e-3;
+/// Kinetic / elastic energy below which a packing counts as at rest.
+const AT_REST: f64 = 1e-4;
+
+/// The generation world: frictionless particles of equal fictitious mass inside walls.
+struct Growth<D: Dim> {
+    w: World<D>,
+    /// The drawn radii, by global id.
+    drawn: Vec<f64>,
+    scale: f64,
+    box_vol: f64,
+    solid_drawn: f64,
+    mean_r: f64,
+}
+
+impl<D: Dim> Growth<D> {
+    /// Porosity of the box at the current scale (no particle leaves the walls, up to the
+    /// overlaps with them).
+    fn porosity(&self) -> f64 {
+        1.0 - self.solid_drawn * self.scale.powi(D::D as i32) / self.box_vol
+    }
+
+    fn resize(&mut self, scale: f64) {
+        self.scale = scale;
+        let p = &mut self.w.particles;
+        for k in 0..p.len() {
+            p.radius[k] = scale * self.drawn[p.gid[k] as usize];
+        }
+        self.w.rebuild_neighbours();
+        // the radii changed: the energy ledger starts anew (growth is no work of any force)
+        self.w.energy = Default::default();
+        self.w.running = Default::default();
+    }
+
+    fn block(&mut self) -> Result<(), String> {
+        for _ in 0..BLOCK {
+            self.w.step().map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    }
+
+    /// The sum of the overlaps over N d mean diameters: the mean relative overlap of an
+    /// isostatic packing (Z = 2d), far smaller than it in a loose one, whose few contacts are
+    /// transient collisions. The servo acts on it so that those do not hold the growth back.
+    fn overlap_per_particle(&self) -> f64 {
+        let p = &self.w.particles;
+        let pr = &self.w.pairs;
+        let mut sum = 0.0;
+        for k in 0..pr.len() {
+            let (i, j) = (pr.i[k] as usize, pr.j[k] as usize);
+            let ov = p.radius[i] + p.radius[j] - (p.x[i] - p.x[j]).norm();
+            sum += ov.max(0.0);
+        }
+        sum / (p.len() as f64 * D::D as f64 * 2.0 * self.scale * self.mean_r)
+    }
+
+    /// Kinetic energy small against the elastic energy (a jammed packing), or every particle
+    /// moving less than 1e-9 of its diameter a step (a loose one).
+    fn at_rest(&self) -> bool {
+        let e = &self.w.energy.level;
+        let p = &self.w.particles;
+        let mean_d = 2.0 * self.scale * self.mean_r;
+        let v_max2 = p.v.iter().map(|v| v.norm2()).fold(0.0, f64::max);
+        e.kinetic_translational <= AT_REST * e.contact_elastic
+            || v_max2.sqrt() * self.w.dt < 1e-9 * mean_d
+    }
+
+    /// Grows (or shrinks) under the overlap servo until at rest at `target_overlap` or at
+    /// `porosity_floor`; returns whether it reached the floor.
+    fn grow(
+        &mut self,
+        target_overlap: f64,
+        porosity_floor: f64,
+        max_blocks: usize,
+    ) -> Result<bool, String> {
+        let d = D::D as i32;
+        let mut floor_blocks = 0;
+        for _ in 0..max_blocks {
+            self.block()?;
+            let overlap = self.overlap_per_particle();
+            let n = self.porosity();
+            // loose: the largest growth; contacts forming: proportional to the overlap error
+            let mut g = if overlap < 0.05 * target_overlap {
+                GROWTH_MAX
+            } else {
+                (0.2 * (target_overlap - overlap)).clamp(-GROWTH_MAX, GROWTH_MAX)
+            };
+            // never grow past the porosity floor
+            let scale_floor =
+                ((1.0 - porosity_floor) * self.box_vol / self.solid_drawn).powf(1.0 / d as f64);
+            let at_floor = n <= porosity_floor + 1e-9;
+            if self.scale * (1.0 + g) > scale_floor {
+                g = scale_floor / self.scale - 1.0;
+            }
+            let settled = self.at_rest();
+            if at_floor {
+                floor_blocks += 1;
+            }
+            // at the floor: done once at rest (a loose packing's rattlers may never stop:
+            // 100 blocks then do)
+            if at_floor
+                && mean_relative_overlap(&self.w) <= 2.0 * target_overlap
+                && (settled || floor_blocks > 100)
+            {
+                return Ok(true);
+            }
+            if !at_floor
+                && settled
+                && (mean_relative_overlap(&self.w) - target_overlap).abs() < 0.2 * target_overlap
+            {
+                return Ok(false);
+            }
+            if g.abs() > 1e-7 {
+                let s = self.scale * (1.0 + g);
+                self.resize(s);
+            }
+        }
+        Ok(self.porosity() <= porosity_floor + 1e-9)
+    }
 }
 
 /// Generates the packing; the returned world holds the particles (walls removed) at rest.
 pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport), String> {
     let d = D::D;
     let (rmin, rmax) = spec.sizes.range();
-    if !(rmin > 0.0 && rmax >= rmin) {
+    if !(rmin > 0.0 && rmax >= rmin && rmax.is_finite()) {
         return Err(format!("radius range [{rmin}, {rmax}] is not valid"));
     }
     if !(spec.target_porosity > 0.0 && spec.target_porosity < 1.0) {
@@ -99,12 +287,13 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
             spec.target_porosity
         ));
     }
+    let region = region_of(spec, d)?;
     let box_vol: f64 = (0..d).map(|k| spec.hi[k] - spec.lo[k]).product();
     if (0..d).any(|k| spec.hi[k] - spec.lo[k] < 4.0 * rmax) {
         return Err("the box must be at least 4 r_max wide in every direction".into());
     }
     let mut rng = rand_pcg::Pcg64::seed_from_u64(spec.seed);
-    // radii until the solid volume is reached
+    // radii until the solid volume of the box is reached
     let want = (1.0 - spec.target_porosity) * box_vol;
     let mut radii = vec![];
     let mut vol = 0.0;
@@ -116,23 +305,33 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
             return Err("more than 1e7 particles: enlarge the radii or shrink the box".into());
         }
     }
-    // contact law for compaction: stiff enough for small overlaps, frictionless
-    let kn = 1e8 * rmax.max(1e-12).powi(d as i32 - 2);
+    // large radii first: the random placement of the last (small) ones overlaps least
+    radii.sort_by(|a, b| b.total_cmp(a));
+    // contact law for compaction: frictionless, stiffness scaled to the particle size
+    let kn = 1e8 * rmax.powi(d as i32 - 2);
     let law = ContactLaw {
         kn,
         kt: 0.0,
         friction: 0.0,
     };
+    let mean_r = radii.iter().sum::<f64>() / radii.len() as f64;
+    let (m_ref, _) = D::mass_inertia(spec.density, mean_r, spec.sphere_2d);
     let mut w = World::<D>::new(law);
-    // large radii first, so that the last placed are the small ones
-    radii.sort_by(|a, b| b.total_cmp(a));
+    // start at a solid fraction of 0.45: overlapping, but quickly pushed apart
+    let scale0 = (0.45 / (1.0 - spec.target_porosity))
+        .min(1.0)
+        .powf(1.0 / d as f64);
     for &r in &radii {
         let mut p = [0.0; 3];
         for (k, pk) in p.iter_mut().enumerate().take(d) {
-            *pk = rng.random_range(spec.lo[k] + r..spec.hi[k] - r);
+            let rr = scale0 * r;
+            *pk = rng.random_range(spec.lo[k] + rr..spec.hi[k] - rr);
         }
-        w.particles
-            .push(D::v_from(&p[..d]), r, spec.density, spec.sphere_2d);
+        let k = w
+            .particles
+            .push(D::v_from(&p[..d]), scale0 * r, spec.density, spec.sphere_2d);
+        w.particles.mass[k] = m_ref;
+        w.particles.inv_mass[k] = 1.0 / m_ref;
     }
     for k in 0..d {
         let mut e = [0.0; 3];
@@ -151,92 +350,156 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
         alpha_r: 0.7,
     };
     w.skin = 0.2 * rmin;
-    let finals = radii.clone();
-    let set_scale = |w: &mut World<D>, s: f64| {
-        for (r, f) in w.particles.radius.iter_mut().zip(&finals) {
-            *r = s * f;
-        }
-    };
-    // the final radii are in the order of the particles as pushed; `initialize` renumbers,
-    // so scale through the global ids
-    let mut scale = 0.6;
-    set_scale(&mut w, scale);
-    // The network changes at every growth stage; a step of 0.3 sqrt(m_min/k_n) stays well
-    // below the critical step of any packing of discs or spheres with fewer than ~20
-    // contacts each (the divergence check stays on).
-    let m_min = w
-        .particles
-        .mass
-        .iter()
-        .cloned()
-        .fold(f64::INFINITY, f64::min);
+    // Equal masses and frictionless contacts: no rotation, and a step of 0.3 sqrt(m/k_n)
+    // stays below the critical step of any packing with fewer than ~20 contacts a particle
+    // (the divergence check stays on).
     w.force_time_step = true;
-    w.initialize(TimeStepChoice::Fixed(0.3 * (m_min / kn).sqrt()))
+    w.initialize(TimeStepChoice::Fixed(0.3 * (m_ref / kn).sqrt()))
         .map_err(|e| e.to_string())?;
-    let resize = |w: &mut World<D>, s: f64| {
-        for k in 0..w.particles.len() {
-            w.particles.radius[k] = s * finals[w.particles.gid[k] as usize];
-        }
-        w.rebuild_neighbours();
+    let mut g = Growth {
+        w,
+        drawn: radii.clone(),
+        scale: scale0,
+        box_vol,
+        solid_drawn: vol,
+        mean_r,
     };
-    let stages = 20;
-    let steps_per_stage = 300;
-    for stage in 1..=stages {
-        scale = 0.6 + 0.4 * stage as f64 / stages as f64;
-        resize(&mut w, scale);
-        for _ in 0..steps_per_stage {
-            w.step().map_err(|e| e.to_string())?;
-        }
-    }
-    let relax = |w: &mut World<D>| -> Result<(), String> {
-        for _ in 0..3000 {
-            w.step().map_err(|e| e.to_string())?;
-        }
-        Ok(())
+    // the drawn radii by global id (`initialize` renumbered the slots, not the ids)
+    let target_overlap = 0.5 * spec.max_mean_overlap;
+    let max_blocks = 4000 + (2.0 * (1.0 / scale0).ln() / GROWTH_MAX) as usize;
+    let reached = g.grow(target_overlap, spec.target_porosity, max_blocks)?;
+    let jammed = !reached && g.at_rest();
+    // where jamming came first: the overlap the target would need, measured by growing on
+    // to it, then back to the jammed state
+    let overlap_for_target = if reached {
+        None
+    } else {
+        let (x, scale) = (g.w.particles.x.clone(), g.scale);
+        g.grow(1.0, spec.target_porosity, max_blocks)?;
+        let needed = mean_relative_overlap(&g.w);
+        g.w.particles.x = x;
+        g.resize(scale);
+        Some(needed)
     };
-    relax(&mut w)?;
-    let mut target_reached = true;
-    let mut shrink_rounds = 0;
-    while mean_relative_overlap(&w) > spec.max_mean_overlap && shrink_rounds < 40 {
-        target_reached = false;
-        scale *= 1.0 - 0.5 * mean_relative_overlap(&w);
-        resize(&mut w, scale);
-        relax(&mut w)?;
-        shrink_rounds += 1;
+    finish(spec, g, reached, jammed, overlap_for_target, region, rmax)
+}
+
+fn region_of(spec: &SpecimenSpec, d: usize) -> Result<Region, String> {
+    let (lo, hi) = (&spec.lo, &spec.hi);
+    if lo.len() != d || hi.len() != d || (0..d).any(|k| hi[k] <= lo[k]) {
+        return Err("the box's max must exceed its min in every direction".into());
     }
-    // stop the particles and take the walls away
-    for v in w.particles.v.iter_mut() {
-        *v = D::V::zero();
+    let square = || (hi[0] - lo[0] - (hi[1] - lo[1])).abs() <= 1e-9 * (hi[0] - lo[0]);
+    let centre = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
+    let radius = 0.5 * (hi[0] - lo[0]);
+    Ok(match (&spec.shape, d) {
+        (SpecimenShape::Box, _) => Region::Box {
+            lo: lo.clone(),
+            hi: hi.clone(),
+        },
+        (SpecimenShape::Circle, 2) if square() => Region::Circle { centre, radius },
+        (SpecimenShape::Cylinder, 3) if square() => Region::Cylinder {
+            centre,
+            radius,
+            z: [lo[2], hi[2]],
+        },
+        (SpecimenShape::Circle, 2) | (SpecimenShape::Cylinder, 3) => {
+            return Err("a circle or cylinder needs a box square in x and y".into())
+        }
+        (s, _) => return Err(format!("shape {s:?} is not available in {d}D")),
+    })
+}
+
+/// Cuts the shape out, gives the particles the user's density, and measures the packing.
+fn finish<D: Dim>(
+    spec: &SpecimenSpec,
+    g: Growth<D>,
+    reached: bool,
+    jammed: bool,
+    overlap_for_target: Option<f64>,
+    region: Region,
+    rmax: f64,
+) -> Result<(World<D>, SpecimenReport), String> {
+    let src = &g.w.particles;
+    let mut order: Vec<usize> = (0..src.len()).collect();
+    order.sort_by_key(|&k| src.gid[k]);
+    let mut w = World::<D>::new(g.w.contact_law);
+    for k in order {
+        if region.contains(&src.x[k].to3()) {
+            w.particles
+                .push(src.x[k], src.radius[k], spec.density, spec.sphere_2d);
+        }
     }
-    for om in w.particles.w.iter_mut() {
-        *om = D::A::zero();
+    if w.particles.is_empty() {
+        return Err("no particle left in the specimen's shape".into());
     }
-    let interior_lo: Vec<f64> = (0..d).map(|k| spec.lo[k] + 2.0 * rmax).collect();
-    let interior_hi: Vec<f64> = (0..d).map(|k| spec.hi[k] - 2.0 * rmax).collect();
-    let z = coordination(&w);
-    let n_box = porosity(&w, &spec.lo, &spec.hi);
+    w.skin = g.w.skin;
+    w.rebuild_neighbours();
+    let p = &w.particles;
+    let n = p.len() as f64;
+    let radius_min = p.radius.iter().cloned().fold(f64::INFINITY, f64::min);
+    let radius_max = p.radius.iter().cloned().fold(0.0, f64::max);
+    let radius_rms = (p.radius.iter().map(|r| r * r).sum::<f64>() / n).sqrt();
+    // coordination of the packing as generated, in its box (its walls hold the outer layer;
+    // a cut shape would leave its surface particles with too few contacts)
+    let z = coordination(&g.w);
+    let n_all = porosity_in(&w, &region);
+    let n_interior = porosity_in(&w, &region.shrunk(2.0 * rmax));
+    let mean_overlap = mean_relative_overlap(&w);
+    let message = if reached {
+        String::new()
+    } else if jammed {
+        format!(
+            "porosity {:.4} is below the jammed porosity of these sizes: the packing jammed at {n_all:.4} (mean overlap {mean_overlap:.2e} d, radii scaled by {:.4}); reaching {:.4} would take a mean overlap of {:.2e} d, above the allowed {:.1e} d",
+            spec.target_porosity,
+            g.scale,
+            spec.target_porosity,
+            overlap_for_target.unwrap_or(f64::NAN),
+            spec.max_mean_overlap
+        )
+    } else {
+        format!(
+            "the packing did not come to rest at porosity {n_all:.4} (target {:.4}) within the step limit",
+            spec.target_porosity
+        )
+    };
     let report = SpecimenReport {
-        particles: w.particles.len(),
-        porosity: n_box,
-        porosity_interior: porosity(&w, &interior_lo, &interior_hi),
-        mean_overlap: mean_relative_overlap(&w),
+        particles: p.len(),
+        porosity: n_all,
+        porosity_interior: n_interior,
+        mean_overlap,
         fabric_anisotropy: fabric_anisotropy(&w),
         z_geometric: z.geometric,
         z_mechanical: z.mechanical,
         rattlers: z.rattlers,
-        target_reached,
-        message: if target_reached {
-            String::new()
-        } else {
-            format!(
-                "porosity {:.4} could not be reached with a mean overlap below {:.1e} of the mean diameter: the packing jammed; reached {n_box:.4}",
-                spec.target_porosity, spec.max_mean_overlap
-            )
-        },
-        steps: w.steps,
+        target_reached: reached,
+        jammed,
+        overlap_for_target,
+        radius_scale: g.scale,
+        radius_min,
+        radius_max,
+        radius_rms,
+        message,
+        steps: g.w.steps,
     };
-    w.walls.clear();
     Ok((w, report))
+}
+
+/// The size curve of a packing: (radius, number fraction finer, volume fraction finer), by
+/// increasing radius.
+pub fn size_curve<D: Dim>(w: &World<D>) -> Vec<[f64; 3]> {
+    let mut r = w.particles.radius.clone();
+    r.sort_by(|a, b| a.total_cmp(b));
+    let total: f64 = r.iter().map(|&x| D::particle_volume(x)).sum();
+    let mut acc = 0.0;
+    let n = r.len() as f64;
+    r.iter()
+        .enumerate()
+        .map(|(k, &x)| {
+            acc += D::particle_volume(x);
+            [x, (k + 1) as f64 / n, acc / total]
+        })
+        .collect()
 }
 
 /// Writes the packing as `x y z r` lines (the `kind = "file"` particle source).

@@ -4,27 +4,110 @@ use crate::dem::pairs::NO_BOND;
 use crate::math::{Dim, Vector};
 use crate::world::World;
 
+/// A region of space a porosity is measured over.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Region {
+    Box {
+        lo: Vec<f64>,
+        hi: Vec<f64>,
+    },
+    /// 2D.
+    Circle {
+        centre: [f64; 2],
+        radius: f64,
+    },
+    /// 3D, axis along z.
+    Cylinder {
+        centre: [f64; 2],
+        radius: f64,
+        z: [f64; 2],
+    },
+}
+
+impl Region {
+    /// A signed distance: negative inside, exact inside, a lower bound of the distance
+    /// outside (the largest of the distances to the bounding faces).
+    pub fn signed_distance(&self, p: &[f64; 3]) -> f64 {
+        match self {
+            Region::Box { lo, hi } => (0..lo.len())
+                .map(|k| (lo[k] - p[k]).max(p[k] - hi[k]))
+                .fold(f64::NEG_INFINITY, f64::max),
+            Region::Circle { centre, radius } => {
+                ((p[0] - centre[0]).powi(2) + (p[1] - centre[1]).powi(2)).sqrt() - radius
+            }
+            Region::Cylinder { centre, radius, z } => {
+                let radial =
+                    ((p[0] - centre[0]).powi(2) + (p[1] - centre[1]).powi(2)).sqrt() - radius;
+                radial.max(z[0] - p[2]).max(p[2] - z[1])
+            }
+        }
+    }
+
+    pub fn contains(&self, p: &[f64; 3]) -> bool {
+        self.signed_distance(p) <= 0.0
+    }
+
+    /// Area (2D) or volume (3D).
+    pub fn measure(&self) -> f64 {
+        match self {
+            Region::Box { lo, hi } => (0..lo.len()).map(|k| hi[k] - lo[k]).product(),
+            Region::Circle { radius, .. } => std::f64::consts::PI * radius * radius,
+            Region::Cylinder { radius, z, .. } => {
+                std::f64::consts::PI * radius * radius * (z[1] - z[0])
+            }
+        }
+    }
+
+    /// The region `by` inside this one's boundary.
+    pub fn shrunk(&self, by: f64) -> Region {
+        match self {
+            Region::Box { lo, hi } => Region::Box {
+                lo: lo.iter().map(|x| x + by).collect(),
+                hi: hi.iter().map(|x| x - by).collect(),
+            },
+            Region::Circle { centre, radius } => Region::Circle {
+                centre: *centre,
+                radius: radius - by,
+            },
+            Region::Cylinder { centre, radius, z } => Region::Cylinder {
+                centre: *centre,
+                radius: radius - by,
+                z: [z[0] + by, z[1] - by],
+            },
+        }
+    }
+}
+
 /// Porosity `n = 1 - (particle volume in the box) / (box volume)` over the box `[lo, hi]`.
-/// Particles wholly inside count whole, particles cut by the box's faces by the part inside
+pub fn porosity<D: Dim>(w: &World<D>, lo: &[f64], hi: &[f64]) -> f64 {
+    porosity_in(
+        w,
+        &Region::Box {
+            lo: lo.to_vec(),
+            hi: hi.to_vec(),
+        },
+    )
+}
+
+/// Porosity `n = 1 - (particle volume in the region) / (region's volume)`.
+/// Particles wholly inside count whole, particles cut by the boundary by the part inside
 /// (a midpoint quadrature on a 64^D grid over the particle's bounding square or cube).
 /// Overlapping volume between particles counts twice: at the mean overlaps of a specimen
 /// (below 1e-3 of the diameter) this adds about Z x 1e-3 x (contact-lens area), far below the
 /// porosity's tolerance; the mean overlap is reported beside it.
-pub fn porosity<D: Dim>(w: &World<D>, lo: &[f64], hi: &[f64]) -> f64 {
+pub fn porosity_in<D: Dim>(w: &World<D>, region: &Region) -> f64 {
     let d = D::D;
-    let box_vol: f64 = (0..d).map(|k| hi[k] - lo[k]).product();
     let mut solid = 0.0;
     let n = 64usize;
+    let cells = if d == 2 { n * n } else { n * n * n };
     for (x, &r) in w.particles.x.iter().zip(&w.particles.radius) {
         let c = x.to3();
-        let inside = (0..d).all(|k| c[k] - r >= lo[k] && c[k] + r <= hi[k]);
-        let outside = (0..d).any(|k| c[k] + r <= lo[k] || c[k] - r >= hi[k]);
-        if inside {
+        let sd = region.signed_distance(&c);
+        if sd <= -r {
             solid += D::particle_volume(r);
-        } else if !outside {
+        } else if sd < r {
             let h = 2.0 * r / n as f64;
-            let cells = if d == 2 { n * n } else { n * n * n };
-            let mut count = 0usize;
+            let (mut count, mut full) = (0usize, 0usize);
             for q in 0..cells {
                 let idx = [q % n, (q / n) % n, q / (n * n)];
                 let mut p = [0.0; 3];
@@ -33,24 +116,18 @@ pub fn porosity<D: Dim>(w: &World<D>, lo: &[f64], hi: &[f64]) -> f64 {
                     p[k] = c[k] - r + (idx[k] as f64 + 0.5) * h;
                     rr += (p[k] - c[k]).powi(2);
                 }
-                if rr <= r * r && (0..d).all(|k| p[k] >= lo[k] && p[k] <= hi[k]) {
-                    count += 1;
+                if rr <= r * r {
+                    // scale the count so that a whole particle gets exactly its volume
+                    full += 1;
+                    if region.contains(&p) {
+                        count += 1;
+                    }
                 }
             }
-            // scale the count so that a whole particle gets exactly its volume
-            let full = (0..cells)
-                .filter(|&q| {
-                    let idx = [q % n, (q / n) % n, q / (n * n)];
-                    (0..d)
-                        .map(|k| (-r + (idx[k] as f64 + 0.5) * h).powi(2))
-                        .sum::<f64>()
-                        <= r * r
-                })
-                .count();
             solid += D::particle_volume(r) * count as f64 / full as f64;
         }
     }
-    1.0 - solid / box_vol
+    1.0 - solid / region.measure()
 }
 
 /// Coordination numbers of a packing.
@@ -62,7 +139,7 @@ pub struct Coordination {
     /// 2 x intact bonds / particles.
     pub bond: f64,
     /// The same over force-carrying contacts, rattlers (particles with fewer than d + 1 such
-    /// contacts, found iteratively) excluded.
+    /// contacts, wall contacts included, found iteratively) excluded.
     pub mechanical: f64,
     pub rattlers: usize,
 }
@@ -83,9 +160,19 @@ pub fn coordination<D: Dim>(w: &World<D>) -> Coordination {
     }
     let bonds = w.bonds.iter().filter(|b| b.intact).count();
     // rattlers: remove particles with fewer than d + 1 contacts until none is left
+    // wall contacts hold particles too (they count for the stability test, not for Z)
+    let mut on_walls = vec![0usize; n];
+    for wall in &w.walls {
+        for &c in &wall.contacts {
+            let k = c as usize;
+            if p.radius[k] - wall.distance(p.x[k]) > 0.0 {
+                on_walls[k] += 1;
+            }
+        }
+    }
     let mut alive = vec![true; n];
     loop {
-        let mut count = vec![0usize; n];
+        let mut count = on_walls.clone();
         for &(i, j) in &touching {
             if alive[i] && alive[j] {
                 count[i] += 1;

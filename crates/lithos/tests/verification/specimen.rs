@@ -95,19 +95,22 @@ fn cubic_block_fabric_is_isotropic_and_overlap_is_measured() {
     assert!((z.geometric - 600.0 / 125.0).abs() < 1e-12, "{z:?}");
 }
 
-/// Radius expansion to a reachable porosity: reached within 0.005 with a mean overlap below
-/// 1e-3 d, isotropic, the same bits for the same seed; an unreachable porosity is reported
-/// with the one reached. (Connectivity is not yet asserted: above the jamming porosity the
-/// grown packing is loose, below it many particles are rattlers; a confining stage is next.)
+/// Servo-controlled radius expansion. A porosity above jamming is reached within 0.005 with
+/// a mean overlap below 1e-3 d, the same bits for the same seed; one below jamming is
+/// reported with the jammed packing: at rest, mechanically connected (Z_mech near the
+/// isostatic 4, under 10 % rattlers), isotropic, with its mean overlap at the servo's
+/// 5e-4 d, and the larger overlap the target would need.
 #[test]
-fn radius_expansion_reaches_a_reachable_porosity_and_reports_an_unreachable_one() {
-    use lithos::specimen::generate::{generate, SizeDistribution, SpecimenSpec};
+fn radius_expansion_reaches_a_loose_porosity_and_jams_below_it() {
+    use lithos::specimen::generate::{generate, SizeDistribution, SpecimenShape, SpecimenSpec};
     let spec = SpecimenSpec {
         lo: vec![0.0, 0.0],
-        hi: vec![0.02, 0.02],
-        sizes: SizeDistribution::Uniform {
-            min: 0.3e-3,
-            max: 0.5e-3,
+        hi: vec![0.015, 0.015],
+        shape: SpecimenShape::Box,
+        sizes: SizeDistribution::PowerLaw {
+            min: 0.262e-3,
+            max: 0.653e-3,
+            exponent: -3.5,
         },
         target_porosity: 0.19,
         density: 2600.0,
@@ -116,11 +119,10 @@ fn radius_expansion_reaches_a_reachable_porosity_and_reports_an_unreachable_one(
         sphere_2d: false,
     };
     let (w, rep) = generate::<D2>(&spec).unwrap();
-    println!("specimen: {rep:?}");
+    println!("loose: {rep:?}");
     assert!(rep.target_reached, "{}", rep.message);
     assert!((rep.porosity - 0.19).abs() < 0.005, "{}", rep.porosity);
     assert!(rep.mean_overlap < 1e-3);
-    assert!(rep.fabric_anisotropy < 0.05, "{}", rep.fabric_anisotropy);
     // the saved packing lists every particle, `x y z r`
     let path = std::env::temp_dir().join(format!("lithos-specimen-{}.xyzr", std::process::id()));
     lithos::specimen::generate::write_xyzr(&w, &path).unwrap();
@@ -138,14 +140,76 @@ fn radius_expansion_reaches_a_reachable_porosity_and_reports_an_unreachable_one(
             .collect::<Vec<_>>()
     };
     assert_eq!(bits(&w), bits(&w2));
-    let hard = SpecimenSpec {
-        target_porosity: 0.08,
+    let dense = SpecimenSpec {
+        target_porosity: 0.13,
         ..spec
     };
-    let (_, rep) = generate::<D2>(&hard).unwrap();
-    println!("unreachable: {}", rep.message);
+    let (_, rep) = generate::<D2>(&dense).unwrap();
+    println!("jammed: {rep:?}");
+    assert!(!rep.target_reached && rep.jammed, "{rep:?}");
     assert!(
-        !rep.target_reached && rep.porosity > 0.1 && rep.mean_overlap < 1e-3,
-        "{rep:?}"
+        rep.porosity > 0.14 && rep.porosity < 0.18,
+        "{}",
+        rep.porosity
+    );
+    assert!(
+        (rep.mean_overlap - 5e-4).abs() < 2e-4,
+        "{}",
+        rep.mean_overlap
+    );
+    assert!(rep.overlap_for_target.unwrap() > 3e-3, "{rep:?}");
+    assert!(rep.z_mechanical > 3.7, "{}", rep.z_mechanical);
+    assert!(
+        (rep.rattlers as f64) < 0.1 * rep.particles as f64,
+        "{}",
+        rep.rattlers
+    );
+    // isotropic to sampling noise: n_c random directions give a mean anisotropy of
+    // sqrt(pi / n_c) (0.063 here; 0.013 for the paper's 4979 discs)
+    let contacts = 0.5 * rep.z_geometric * rep.particles as f64;
+    let noise = (std::f64::consts::PI / contacts).sqrt();
+    assert!(
+        rep.fabric_anisotropy < 2.0 * noise,
+        "{} vs {noise}",
+        rep.fabric_anisotropy
+    );
+    assert!(rep.message.contains("jammed"), "{}", rep.message);
+}
+
+/// A disc cut from a jammed box packing: every centre inside the circle, its interior
+/// porosity (2 r_max inside the surface) that of the box packing's interior within 0.01.
+#[test]
+fn circle_specimen_is_cut_from_the_box_packing() {
+    use lithos::specimen::generate::{generate, SizeDistribution, SpecimenShape, SpecimenSpec};
+    let spec = SpecimenSpec {
+        lo: vec![0.0, 0.0],
+        hi: vec![0.012, 0.012],
+        shape: SpecimenShape::Circle,
+        sizes: SizeDistribution::Uniform {
+            min: 0.3e-3,
+            max: 0.4e-3,
+        },
+        target_porosity: 0.1,
+        density: 2600.0,
+        seed: 5,
+        max_mean_overlap: 1e-3,
+        sphere_2d: false,
+    };
+    let (w, rep) = generate::<D2>(&spec).unwrap();
+    let (_, boxed) = generate::<D2>(&SpecimenSpec {
+        shape: SpecimenShape::Box,
+        ..spec
+    })
+    .unwrap();
+    println!("circle: {rep:?}\nbox: {boxed:?}");
+    for x in &w.particles.x {
+        assert!(((x.x - 0.006).powi(2) + (x.y - 0.006).powi(2)).sqrt() <= 0.006);
+    }
+    assert!(rep.jammed && boxed.jammed);
+    assert!(
+        (rep.porosity_interior - boxed.porosity_interior).abs() < 0.01,
+        "{} vs {}",
+        rep.porosity_interior,
+        boxed.porosity_interior
     );
 }
