@@ -280,3 +280,92 @@ fn the_test_subcommand_refuses_a_case_of_another_job() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("`job` is \"specimen\", not \"ucs\""), "{err}");
 }
+
+/// An example case with its specimen path made absolute and `extra` lines appended to
+/// its `[test]` section.
+fn lab_case(example: &str, extra: &str) -> String {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let text = std::fs::read_to_string(root.join(example)).unwrap();
+    let text = text.replace(
+        "path = \"specimens/",
+        &format!("path = \"{}/specimens/", root.display()),
+    );
+    text.replace("[test]\n", &format!("[test]\n{extra}\n"))
+}
+
+fn lab_run(name: &str, text: &str) -> serde_json::Value {
+    let (code, err, out) = run_text(name, text);
+    assert_eq!(code, 0, "{err}");
+    summary(&out)
+}
+
+/// UCS: quasi-static at the default speed (the loading's kinetic/elastic energy ratio below
+/// 1e-3 over 20-90 % of the peak, its bursts at pre-peak breaks below 5e-3; half the speed
+/// gives E within 1 % and the peak within 3 %); the virial identity
+/// sum V_p sigma_p,yy = -F h within 1 % at half the peak; stress-strain outputs written.
+#[test]
+fn ucs_is_quasi_static_at_its_default_speed() {
+    let fast = lab_run("ucs-v0", &lab_case("ucs_2d.toml", ""));
+    let v0 = fast["platen_velocity_m_per_s"].as_f64().unwrap();
+    let slow = lab_run(
+        "ucs-v0-half",
+        &lab_case("ucs_2d.toml", &format!("platen_velocity = {}", 0.5 * v0)),
+    );
+    let f = |s: &serde_json::Value, k: &str| s[k].as_f64().unwrap();
+    println!("v0 {v0}: {fast}\nv0/2: {slow}");
+    assert!(f(&fast, "kinetic_to_elastic_loading") < 1e-3);
+    assert!(f(&fast, "kinetic_to_elastic_max") < 5e-3);
+    let e_rel = f(&fast, "youngs_modulus_pa") / f(&slow, "youngs_modulus_pa") - 1.0;
+    let p_rel = f(&fast, "peak_stress_pa") / f(&slow, "peak_stress_pa") - 1.0;
+    assert!(e_rel.abs() < 0.01, "E differs by {e_rel}");
+    assert!(p_rel.abs() < 0.03, "peak differs by {p_rel}");
+    assert!(f(&fast, "virial_deviation_at_half_peak") < 0.01);
+    let nu = f(&fast, "poisson_ratio");
+    assert!(nu > 0.0 && nu < 0.5, "{nu}");
+    assert!(f(&fast, "bonds_broken") > 10.0);
+}
+
+/// Brazilian: tensile strength 2P/(pi D) from the peak force, well below the UCS strength
+/// of the same parameters, with the breaks along the loaded diameter (a splitting crack).
+#[test]
+fn brazilian_disc_splits_along_its_loaded_diameter() {
+    let (code, err, out) = run_text("brazilian", &lab_case("brazilian_2d.toml", ""));
+    assert_eq!(code, 0, "{err}");
+    let s = summary(&out);
+    let p = s["peak_force_n_per_m"].as_f64().unwrap();
+    let d = s["specimen_width_m"].as_f64().unwrap();
+    let st = s["tensile_strength_pa"].as_f64().unwrap();
+    assert!((st - 2.0 * p / (std::f64::consts::PI * d)).abs() < 1e-9 * st);
+    assert!(st > 1e6 && st < 0.5 * 67e6, "{st}");
+    let breaks = std::fs::read_to_string(out.join("bond_breaks.csv")).unwrap();
+    let header: Vec<&str> = breaks.lines().next().unwrap().split(',').collect();
+    let ix = header.iter().position(|h| *h == "x").unwrap();
+    let xs: Vec<f64> = breaks
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(ix).unwrap().parse().unwrap())
+        .collect();
+    let near = xs.iter().filter(|x| (*x - 0.01).abs() < 0.25 * d).count();
+    assert!(
+        near as f64 > 0.6 * xs.len() as f64,
+        "{near} of {}",
+        xs.len()
+    );
+    for f in [
+        "lab_curve.csv",
+        "force_displacement.png",
+        "specimen_final.png",
+    ] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+}
+
+/// Biaxial: the servo holds the side walls at the confining stress within 2 %, and the
+/// confined specimen is stronger than the unconfined one.
+#[test]
+fn biaxial_servo_holds_the_confining_stress() {
+    let s = lab_run("biaxial", &lab_case("biaxial_2d.toml", ""));
+    let held = s["confining_stress_held_pa"].as_f64().unwrap();
+    assert!((held / 1e7 - 1.0).abs() < 0.02, "{held}");
+    assert!(s["peak_stress_pa"].as_f64().unwrap() > 67e6 * 1.2);
+}

@@ -70,6 +70,30 @@ pub struct Case {
     pub fem: Option<FemSection>,
     /// Averaged stress fields of the particles (eqs. 36-51).
     pub averaging: Option<AveragingSection>,
+    /// job = "ucs", "brazilian" or "biaxial": the virtual laboratory test.
+    pub test: Option<TestSection>,
+}
+
+#[derive(Debug, Deserialize, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct TestSection {
+    /// Closing speed of the two platens, m/s (each moves at half of it). Default: the
+    /// quasi-static rule of docs/theory.md.
+    pub platen_velocity: Option<f64>,
+    /// Smooth start of the platens, s (default: 10 wave transits of the specimen).
+    pub ramp_time: Option<f64>,
+    /// Stop once the stress has fallen below this fraction of the peak (default 0.7).
+    pub stop_fraction: Option<f64>,
+    /// Stop at this platen strain in any case (default 0.05).
+    pub max_strain: Option<f64>,
+    /// Friction of the platens (default: the contact law's).
+    pub platen_friction: Option<f64>,
+    /// job = "biaxial": confining stress of the servo-controlled side walls, Pa.
+    pub confining_stress: Option<f64>,
+    /// Radius of the centre RVE whose stress is recorded, m (default 2.5 r_max).
+    pub rve_radius: Option<f64>,
+    /// Density scaling factor applied to every particle's mass (default 1), reported.
+    pub mass_scaling: Option<f64>,
 }
 
 #[derive(Debug, Deserialize, Clone)]

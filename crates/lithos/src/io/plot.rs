@@ -110,3 +110,85 @@ pub fn line_plot(
     }
     std::fs::rename(&tmp, path).map_err(|e| e.to_string())
 }
+
+/// A picture of a specimen: discs (or sphere sections) filled by `values` on a blue-white-red
+/// scale symmetric about the values' mean range, and black crosses at `marks` (broken bonds).
+/// Coordinates in metres; the picture keeps the aspect ratio.
+pub fn specimen_image(
+    path: &Path,
+    title: &str,
+    centres: &[[f64; 2]],
+    radii: &[f64],
+    values: &[f64],
+    marks: &[[f64; 2]],
+) -> Result<(), String> {
+    use plotters::prelude::*;
+    register_font();
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for (c, r) in centres.iter().zip(radii) {
+        x0 = x0.min(c[0] - r);
+        x1 = x1.max(c[0] + r);
+        y0 = y0.min(c[1] - r);
+        y1 = y1.max(c[1] + r);
+    }
+    if !(x1 > x0 && y1 > y0) {
+        return Err("nothing to draw".into());
+    }
+    let (vmin, vmax) = values
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    let span = (vmax - vmin).max(f64::MIN_POSITIVE);
+    let colour = |v: f64| {
+        // blue (low) - white - red (high)
+        let t = ((v - vmin) / span).clamp(0.0, 1.0);
+        let (r, g, b) = if t < 0.5 {
+            let s = 2.0 * t;
+            (s, s, 1.0)
+        } else {
+            let s = 2.0 * (1.0 - t);
+            (1.0, s, s)
+        };
+        RGBColor((255.0 * r) as u8, (255.0 * g) as u8, (255.0 * b) as u8)
+    };
+    let px_w = 800u32;
+    let px_h = ((px_w as f64) * (y1 - y0) / (x1 - x0)).clamp(200.0, 1600.0) as u32 + 60;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".tmp.{name}"));
+    {
+        let root = BitMapBackend::new(&tmp, (px_w, px_h)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let caption = format!("{title}; range {vmin:.3e} .. {vmax:.3e}");
+        let mut chart = ChartBuilder::on(&root)
+            .caption(caption, ("sans-serif", 16))
+            .margin(10)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|e| e.to_string())?;
+        let scale = (px_w as f64 - 20.0) / (x1 - x0);
+        chart
+            .draw_series(centres.iter().zip(radii).zip(values).map(|((c, r), v)| {
+                let px = ((r * scale) as i32).max(1);
+                Circle::new((c[0], c[1]), px, colour(*v).filled())
+            }))
+            .map_err(|e| e.to_string())?;
+        chart
+            .draw_series(
+                marks
+                    .iter()
+                    .map(|m| Cross::new((m[0], m[1]), 3, BLACK.stroke_width(1))),
+            )
+            .map_err(|e| e.to_string())?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    std::fs::rename(&tmp, path).map_err(|e| e.to_string())
+}

@@ -1,6 +1,7 @@
 //! Running a case file: `lithos run CASE --out DIR` lands here, whatever the job.
 
 pub mod build;
+pub mod lab;
 pub mod output;
 
 use crate::io::case::{CaseError, CaseFile};
@@ -75,24 +76,30 @@ impl From<std::io::Error> for RunError {
 /// Reads and runs a case file; returns its summary (also written to summary.json).
 pub fn run_case_file(path: &Path, opts: &RunOptions) -> Result<Value, RunError> {
     let cf = CaseFile::read(path)?;
-    let specimen = match cf.case.job.as_str() {
-        "simulation" => false,
-        "specimen" => true,
+    use lab::LabTest;
+    let lab = match cf.case.job.as_str() {
+        "simulation" | "specimen" => None,
+        "ucs" => Some(LabTest::Ucs),
+        "brazilian" => Some(LabTest::Brazilian),
+        "biaxial" => Some(LabTest::Biaxial),
         other => {
             return Err(cf
                 .err(
                     "job",
-                    format!("is \"{other}\"; allowed are \"simulation\", \"specimen\""),
+                    format!("is \"{other}\"; allowed are \"simulation\", \"specimen\", \"ucs\", \"brazilian\", \"biaxial\""),
                 )
                 .into())
         }
     };
-    match (cf.case.dimension, specimen) {
-        (2, false) => run_particles::<D2>(&cf, opts),
-        (3, false) => run_particles::<D3>(&cf, opts),
-        (2, true) => run_specimen::<D2>(&cf, opts),
-        (3, true) => run_specimen::<D3>(&cf, opts),
-        (d, _) => Err(cf
+    let specimen = cf.case.job == "specimen";
+    match (cf.case.dimension, specimen, lab) {
+        (2, _, Some(t)) => lab::run_lab_test::<D2>(&cf, opts, t),
+        (3, _, Some(t)) => lab::run_lab_test::<D3>(&cf, opts, t),
+        (2, false, None) => run_particles::<D2>(&cf, opts),
+        (3, false, None) => run_particles::<D3>(&cf, opts),
+        (2, true, None) => run_specimen::<D2>(&cf, opts),
+        (3, true, None) => run_specimen::<D3>(&cf, opts),
+        (d, _, _) => Err(cf
             .err("dimension", format!("is {d}; allowed are 2 and 3"))
             .into()),
     }

@@ -1,0 +1,686 @@
+//! Virtual laboratory tests (Sec. 6 of the paper): a bonded specimen between two rigid
+//! platens that close at a set speed after a smooth start.
+//!
+//! - `ucs`: sides free; stress = platen force / current width of the specimen (2D, per unit
+//!   thickness) or / the area of the current diameter (3D).
+//! - `brazilian`: a disc between flat platens; tensile strength 2P / (pi D L), eq. (90),
+//!   L = 1 in 2D.
+//! - `biaxial` (2D): as ucs, with two side walls held at the confining stress by a servo.
+//!
+//! The axial direction is the last coordinate (y in 2D, z in 3D). Every `RECORDS`-th of the
+//! expected run a row of `lab_curve.csv` is recorded: platen strain and stress, the centre
+//! RVE's axial stress (eq. 51), the internal strain of a central window (eq. 54, 2D), and the
+//! energies. The run stops by itself once the stress has fallen below `stop_fraction` of its
+//! peak.
+
+use super::output::Output;
+use super::{build, write_summary, Progress, RunError, RunOptions};
+use crate::averaging::{particle_moments, rve_strain_2d, rve_stress};
+use crate::dem::contact::ContactLaw;
+use crate::dem::walls::Wall;
+use crate::io::case::CaseFile;
+use crate::io::plot::{line_plot, specimen_image, Curve};
+use crate::math::{Dim, Vector};
+use crate::world::{TimeStepChoice, World};
+use serde_json::{json, Value};
+use std::sync::atomic::Ordering;
+use std::time::Instant;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LabTest {
+    Ucs,
+    Brazilian,
+    Biaxial,
+}
+
+impl LabTest {
+    pub fn name(self) -> &'static str {
+        match self {
+            LabTest::Ucs => "ucs",
+            LabTest::Brazilian => "brazilian",
+            LabTest::Biaxial => "biaxial",
+        }
+    }
+}
+
+/// Rows of the curve over the expected run (more if it runs longer).
+const RECORDS: u64 = 1500;
+
+/// One recorded state.
+#[derive(Clone, Copy, Debug, Default)]
+struct Row {
+    time: f64,
+    strain: f64,
+    stress: f64,
+    force: f64,
+    stress_rve: f64,
+    strain_internal_axial: f64,
+    strain_internal_lateral: f64,
+    lateral_stress: f64,
+    kinetic: f64,
+    elastic: f64,
+    /// |sum_p V_p sigma_p,aa + F gap| / (F gap): the static virial identity along the axis
+    /// (the platens' contacts are the only external ones; sides free).
+    virial_deviation: f64,
+}
+
+/// The quasi-static default closing speed: 5 % of the long-wave speed times the bonds'
+/// breaking strain, `v0 = 0.05 c eps_b`, `c = sqrt(k_n / (rho (2 r)^(d-2)))`,
+/// `eps_b = R_n / (k_n 2 r)` (r the mean radius). For a bar compressed at v the ratio of
+/// kinetic to elastic energy is about (v / (c eps))^2 / 3, 2e-2 at eps = 0.2 eps_b by this
+/// estimate; measured on the paper's parameters it is far lower (1e-5 .. 1e-6 over 20-90 %
+/// of the peak, `kinetic_to_elastic_loading`), and half the speed changes E by 1e-5 and the
+/// peak by 0.6 %. The largest ratio (`kinetic_to_elastic_max`, about 2e-3) comes from the
+/// bursts of bonds breaking before the peak and does not fall with the speed.
+pub fn default_platen_velocity<D: Dim>(w: &World<D>) -> f64 {
+    let p = &w.particles;
+    let n = p.len().max(1) as f64;
+    let r = p.radius.iter().sum::<f64>() / n;
+    let rho = p.mass[0] / D::particle_volume(p.radius[0]);
+    let (kn, strength) = match w.bonds.first() {
+        Some(b) => (b.law.kn, b.law.strength_normal),
+        None => (w.contact_law.kn, 1e-3 * w.contact_law.kn * 2.0 * r),
+    };
+    let c = (kn / (rho * (2.0 * r).powi(D::D as i32 - 2))).sqrt();
+    let eps_b = (strength / (kn * 2.0 * r)).max(1e-6);
+    0.05 * c * eps_b
+}
+
+pub fn run_lab_test<D: Dim>(
+    cf: &CaseFile,
+    opts: &RunOptions,
+    test: LabTest,
+) -> Result<Value, RunError> {
+    let wall_clock = Instant::now();
+    let d = D::D;
+    let ax = d - 1;
+    if test == LabTest::Biaxial && d != 2 {
+        return Err(cf
+            .err(
+                "job",
+                "\"biaxial\" is a 2D test (the 3D triaxial test is not available yet)",
+            )
+            .into());
+    }
+    if !cf.case.walls.is_empty() {
+        return Err(cf
+            .err(
+                "walls",
+                "a laboratory test makes its own platens: remove [[walls]]",
+            )
+            .into());
+    }
+    let ts = cf.case.test.clone().unwrap_or_default();
+    let (mut world, choice) = build::build_world::<D>(cf)?;
+    if world.particles.len() < 10 {
+        return Err(cf
+            .err(
+                "particles",
+                "a laboratory test needs a specimen of at least 10 particles",
+            )
+            .into());
+    }
+    let mass_scaling = cf.positive("test.mass_scaling", ts.mass_scaling.unwrap_or(1.0), false)?;
+    for k in 0..world.particles.len() {
+        let p = &mut world.particles;
+        p.mass[k] *= mass_scaling;
+        p.inertia[k] *= mass_scaling;
+        p.inv_mass[k] = 1.0 / p.mass[k];
+        p.inv_inertia[k] = 1.0 / p.inertia[k];
+    }
+    // the specimen's extent
+    let (lo, hi) = extent(&world);
+    let h0 = hi[ax] - lo[ax];
+    let w0 = hi[0] - lo[0];
+    let mut centre = [0.0; 3];
+    for k in 0..d {
+        centre[k] = 0.5 * (lo[k] + hi[k]);
+    }
+    let v = match ts.platen_velocity {
+        Some(v) => cf.positive("test.platen_velocity", v, false)?,
+        None => default_platen_velocity(&world),
+    };
+    let rmax = world.particles.max_radius();
+    let rho = world.particles.mass[0] / D::particle_volume(world.particles.radius[0]);
+    let wave_speed = {
+        let kn = world
+            .bonds
+            .first()
+            .map_or(world.contact_law.kn, |b| b.law.kn);
+        (kn / (rho * (2.0 * rmax).powi(d as i32 - 2))).sqrt()
+    };
+    let ramp = cf.positive(
+        "test.ramp_time",
+        ts.ramp_time.unwrap_or(10.0 * h0 / wave_speed),
+        true,
+    )?;
+    let stop_fraction = ts.stop_fraction.unwrap_or(0.7);
+    if !(stop_fraction > 0.0 && stop_fraction < 1.0) {
+        return Err(cf
+            .err(
+                "test.stop_fraction",
+                format!("is {stop_fraction}; allowed is 0 < value < 1"),
+            )
+            .into());
+    }
+    let max_strain = cf.positive("test.max_strain", ts.max_strain.unwrap_or(0.05), false)?;
+    let law = ContactLaw {
+        friction: cf.positive(
+            "test.platen_friction",
+            ts.platen_friction.unwrap_or(world.contact_law.friction),
+            true,
+        )?,
+        ..world.contact_law
+    };
+    let axis = |s: f64| {
+        let mut e = [0.0; 3];
+        e[ax] = s;
+        D::v_from(&e[..d])
+    };
+    let at = |k: usize, x: f64| {
+        let mut e = centre;
+        e[k] = x;
+        D::v_from(&e[..d])
+    };
+    let mut bottom = Wall::new("bottom", at(ax, lo[ax]), axis(1.0), law);
+    bottom.velocity = axis(0.5 * v);
+    bottom.ramp = ramp;
+    let mut top = Wall::new("top", at(ax, hi[ax]), axis(-1.0), law);
+    top.velocity = axis(-0.5 * v);
+    top.ramp = ramp;
+    world.walls.push(bottom);
+    world.walls.push(top);
+    let confining = if test == LabTest::Biaxial {
+        let s = ts.confining_stress.ok_or_else(|| {
+            cf.err(
+                "test.confining_stress",
+                "is required for job = \"biaxial\" (Pa)",
+            )
+        })?;
+        let s = cf.positive("test.confining_stress", s, false)?;
+        let ex = D::v_from(&[1.0, 0.0][..d]);
+        world.walls.push(Wall::new("left", at(0, lo[0]), ex, law));
+        world
+            .walls
+            .push(Wall::new("right", at(0, hi[0]), ex * -1.0, law));
+        Some(s)
+    } else {
+        None
+    };
+    world.initialize(choice).map_err(|e| {
+        cf.err(
+            match choice {
+                TimeStepChoice::Fixed(_) => "time.time_step",
+                TimeStepChoice::Factor(_) => "time.time_step_factor",
+            },
+            e.to_string(),
+        )
+    })?;
+    let rve_radius = cf.positive(
+        "test.rve_radius",
+        ts.rve_radius.unwrap_or(2.5 * rmax),
+        false,
+    )?;
+    let window = 0.25 * w0.min(h0);
+    // the expected length of the run, for records, snapshots and progress
+    let expected_steps = ((ramp + max_strain.min(0.02) * h0 / v) / world.dt).ceil() as u64;
+    let every = (expected_steps / RECORDS).max(1);
+    let snap_every = (expected_steps / cf.case.output.snapshots.max(1)).max(1);
+    let mut out = Output::new(&opts.out_dir, &world, cf.case.output.bonds)?;
+    out.snapshot(&world)?;
+    let bonds_initial = world.bonds.len();
+    let mut rows: Vec<Row> = vec![];
+    let (mut peak, mut peak_row) = (0.0f64, 0usize);
+    let mut peak_image_done = false;
+    let mut contact_width_at_peak = 0.0;
+    let status;
+    let mut failure = None;
+    let loop_start = Instant::now();
+    let mut last_report = Instant::now();
+    let c3 = D::v_from(&centre[..d]);
+    loop {
+        if let Some(s) = confining {
+            // the confining stress comes on with the platens' smooth start
+            let f = crate::dem::particles::ramp_factor(world.time, ramp);
+            servo_side_walls(&mut world, s * f);
+        }
+        if let Err(e) = world.step() {
+            status = "unstable";
+            failure = Some(e);
+            break;
+        }
+        if world.steps % snap_every == 0 {
+            out.snapshot(&world)?;
+        }
+        if world.steps % every != 0 {
+            continue;
+        }
+        let row = record(&world, test, h0, c3, rve_radius, window);
+        out.record_history(&world);
+        rows.push(row);
+        if row.stress > peak {
+            peak = row.stress;
+            peak_row = rows.len() - 1;
+            contact_width_at_peak = platen_contact_width(&world, 1);
+            peak_image_done = false;
+        }
+        // just past a peak: the picture of the specimen at its strength
+        if !peak_image_done && peak > 0.0 && row.stress < 0.97 * peak {
+            peak_image_done = true;
+            image(
+                &world,
+                &opts.out_dir.join("specimen_peak.png"),
+                rve_radius,
+                "after the peak",
+            )?;
+        }
+        // (not during the start: a confined specimen's first platen force is the confinement's)
+        let past_peak =
+            row.time > 2.0 * ramp && rows.len() > peak_row + 5 && row.stress < stop_fraction * peak;
+        if past_peak || row.strain >= max_strain {
+            status = if past_peak { "completed" } else { "stopped" };
+            break;
+        }
+        if opts.interrupt.load(Ordering::Relaxed) {
+            status = "interrupted";
+            break;
+        }
+        if let Some(cb) = opts.progress {
+            if last_report.elapsed().as_secs_f64() > 0.2 {
+                last_report = Instant::now();
+                let sps = world.steps as f64 / loop_start.elapsed().as_secs_f64().max(1e-9);
+                let total = expected_steps.max(world.steps + 1);
+                cb(&Progress {
+                    step: world.steps,
+                    total_steps: total,
+                    time: world.time,
+                    steps_per_s: sps,
+                    eta_s: (total - world.steps) as f64 / sps.max(1e-9),
+                });
+            }
+        }
+    }
+    let loop_time = loop_start.elapsed().as_secs_f64();
+    if failure.is_none() {
+        out.snapshot(&world)?;
+    }
+    out.write_history()?;
+    out.write_breaks(&world)?;
+    image(
+        &world,
+        &opts.out_dir.join("specimen_final.png"),
+        rve_radius,
+        "at the end",
+    )?;
+    write_curve(&opts.out_dir, &rows)?;
+    plot_curves(&opts.out_dir, test, &rows);
+    let fit = analyse(&rows, peak_row);
+    let mut s = json!({
+        "title": cf.case.title.clone().unwrap_or_default(),
+        "job": test.name(),
+        "status": status,
+        "message": failure.as_ref().map(|f| f.to_string()).unwrap_or_default(),
+        "dimension": d,
+        "particles": world.particles.len(),
+        "steps": world.steps,
+        "simulated_time_s": world.time,
+        "time_step_s": world.dt,
+        "critical_time_step_s": world.critical_time_step_min,
+        "bonds_initial": bonds_initial,
+        "bonds_broken": world.breaks.len(),
+        "specimen_height_m": h0,
+        "specimen_width_m": w0,
+        "platen_velocity_m_per_s": v,
+        "platen_velocity_default": ts.platen_velocity.is_none(),
+        "ramp_time_s": ramp,
+        "strain_rate_per_s": v / h0,
+        "mass_scaling": mass_scaling,
+        "rve_radius_m": rve_radius,
+        "peak_stress_pa": rows.get(peak_row).map_or(0.0, |r| r.stress),
+        "strain_at_peak": rows.get(peak_row).map_or(0.0, |r| r.strain),
+        "peak_force": rows.get(peak_row).map_or(0.0, |r| r.force),
+        "youngs_modulus_pa": fit.e_tangent,
+        "youngs_modulus_secant_pa": fit.e_secant,
+        "youngs_modulus_internal_pa": fit.e_internal,
+        "poisson_ratio": fit.nu,
+        "rve_to_platen_stress_deviation": fit.rve_deviation,
+        "kinetic_to_elastic_max": fit.kinetic_ratio,
+        "kinetic_to_elastic_loading": fit.kinetic_loading,
+        // the identity holds with the platens as the only external contacts
+        "virial_deviation_at_half_peak": if confining.is_none() { json!(fit.virial_deviation) } else { Value::Null },
+        "energy_balance_error": world.energy.balance_error(),
+        "wall_time_s": wall_clock.elapsed().as_secs_f64(),
+        "loop_time_s": loop_time,
+        "particle_steps_per_s": world.particles.len() as f64 * world.steps as f64 / loop_time.max(1e-9),
+        "threads": rayon::current_num_threads(),
+    });
+    if let Some(c) = confining {
+        s["confining_stress_pa"] = json!(c);
+        // the side walls' mean stress over 20-90 % of the peak, against the target
+        let held: Vec<f64> = rows[..=peak_row.min(rows.len().saturating_sub(1))]
+            .iter()
+            .filter(|r| r.time > ramp)
+            .map(|r| r.lateral_stress)
+            .collect();
+        s["confining_stress_held_pa"] = json!(held.iter().sum::<f64>() / held.len().max(1) as f64);
+        s["peak_deviatoric_stress_pa"] = json!(rows
+            .get(peak_row)
+            .map_or(0.0, |r| r.stress - r.lateral_stress));
+    }
+    if test == LabTest::Brazilian {
+        let p = rows.get(peak_row).map_or(0.0, |r| r.force);
+        let (diameter, length) = if d == 2 {
+            (w0, 1.0)
+        } else {
+            (w0, hi[1] - lo[1])
+        };
+        s[if d == 2 {
+            "peak_force_n_per_m"
+        } else {
+            "peak_force_n"
+        }] = json!(p);
+        s["tensile_strength_pa"] = json!(2.0 * p / (std::f64::consts::PI * diameter * length));
+        s["contact_width_at_peak_m"] = json!(contact_width_at_peak);
+    }
+    write_summary(&opts.out_dir, &s)?;
+    match failure {
+        Some(e) => Err(RunError::Sim(e)),
+        None => Ok(s),
+    }
+}
+
+/// Lower and upper corners of the particles' bounding box (radii included).
+fn extent<D: Dim>(w: &World<D>) -> ([f64; 3], [f64; 3]) {
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for (x, r) in w.particles.x.iter().zip(&w.particles.radius) {
+        let x = x.to3();
+        for k in 0..D::D {
+            lo[k] = lo[k].min(x[k] - r);
+            hi[k] = hi[k].max(x[k] + r);
+        }
+    }
+    (lo, hi)
+}
+
+/// Holds the two side walls (walls 2 and 3) at the confining stress: each moves with
+/// `v = 0.5 (F - F_target) / (k_n n_c dt)` toward the specimen where it pushes too little,
+/// the classical servo of PFC (n_c its contacts in overlap; one contact when none), its
+/// speed capped at 1e-4 of the particles' smallest radius a step.
+fn servo_side_walls<D: Dim>(w: &mut World<D>, stress: f64) {
+    let gap = (w.walls[1].point - w.walls[0].point).norm();
+    let target = stress * gap;
+    let dt = w.dt;
+    let rmin = w
+        .particles
+        .radius
+        .iter()
+        .cloned()
+        .fold(f64::INFINITY, f64::min);
+    let vmax = 1e-4 * rmin / dt;
+    for k in [2, 3] {
+        let wall = &w.walls[k];
+        let pushed = wall.force_on_particles.dot(wall.normal);
+        let n_c = wall
+            .contacts
+            .iter()
+            .filter(|&&c| {
+                let c = c as usize;
+                w.particles.radius[c] > wall.distance(w.particles.x[c])
+            })
+            .count()
+            .max(1);
+        let speed = (0.5 * (target - pushed) / (wall.law.kn * n_c as f64 * dt)).clamp(-vmax, vmax);
+        let n = wall.normal;
+        w.walls[k].velocity = n * speed;
+    }
+}
+
+fn record<D: Dim>(
+    w: &World<D>,
+    test: LabTest,
+    h0: f64,
+    centre: D::V,
+    rve_radius: f64,
+    window: f64,
+) -> Row {
+    let d = D::D;
+    let ax = d - 1;
+    let gap = (w.walls[1].point - w.walls[0].point).dot(w.walls[0].normal);
+    let f_axial = 0.5
+        * (w.walls[0].force_on_particles.dot(w.walls[0].normal)
+            + w.walls[1].force_on_particles.dot(w.walls[1].normal));
+    let (lo, hi) = extent(w);
+    let width = hi[0] - lo[0];
+    let area = if d == 2 {
+        width
+    } else {
+        std::f64::consts::PI * 0.25 * width * width
+    };
+    let moments = particle_moments(w);
+    let rve = rve_stress(w, &moments, centre, rve_radius);
+    let virial: f64 = moments.iter().map(|m| m[ax][ax]).sum();
+    let virial_deviation = ((virial + f_axial * gap) / (f_axial * gap)).abs();
+    let (mut ea, mut el) = (0.0, 0.0);
+    if d == 2 {
+        if let Some(e) = rve_strain_2d(w, centre, window) {
+            ea = -e[1][1];
+            el = e[0][0];
+        }
+    }
+    let lateral_stress = if test == LabTest::Biaxial {
+        0.5 * (w.walls[2].force_on_particles.dot(w.walls[2].normal)
+            + w.walls[3].force_on_particles.dot(w.walls[3].normal))
+            / gap
+    } else {
+        0.0
+    };
+    let e = &w.energy.level;
+    Row {
+        time: w.time,
+        strain: (h0 - gap) / h0,
+        stress: f_axial / area,
+        force: f_axial,
+        // compression positive; the RVE stress is the continuum stress (eq. 51)
+        stress_rve: -rve[ax][ax],
+        strain_internal_axial: ea,
+        strain_internal_lateral: el,
+        lateral_stress,
+        kinetic: e.kinetic(),
+        elastic: e.elastic(),
+        virial_deviation,
+    }
+}
+
+/// The lateral extent of the particles touching wall `k` (the contact width of a disc).
+fn platen_contact_width<D: Dim>(w: &World<D>, k: usize) -> f64 {
+    let wall = &w.walls[k];
+    let (mut a, mut b) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &c in &wall.contacts {
+        let c = c as usize;
+        if w.particles.radius[c] > wall.distance(w.particles.x[c]) {
+            let x = w.particles.x[c].to3()[0];
+            a = a.min(x);
+            b = b.max(x);
+        }
+    }
+    if b >= a {
+        b - a
+    } else {
+        0.0
+    }
+}
+
+/// Particles coloured by the averaged axial stress (eq. 51 at each particle), broken bonds
+/// as marks where they broke (2D; a 3D specimen is drawn in its x-z projection).
+fn image<D: Dim>(
+    w: &World<D>,
+    path: &std::path::Path,
+    rve_radius: f64,
+    when: &str,
+) -> Result<(), RunError> {
+    let d = D::D;
+    let ax = d - 1;
+    let moments = particle_moments(w);
+    let p = &w.particles;
+    let values: Vec<f64> = (0..p.len())
+        .map(|k| -rve_stress(w, &moments, p.x[k], rve_radius)[ax][ax])
+        .collect();
+    let centres: Vec<[f64; 2]> =
+        p.x.iter()
+            .map(|x| {
+                let x = x.to3();
+                [x[0], x[ax]]
+            })
+            .collect();
+    let breaks: Vec<[f64; 2]> = w
+        .breaks
+        .iter()
+        .map(|b| {
+            let x = b.position.to3();
+            [x[0], x[ax]]
+        })
+        .collect();
+    let title = format!(
+        "axial stress (Pa, compression +) {when}, t = {:.3e} s",
+        w.time
+    );
+    if let Err(e) = specimen_image(path, &title, &centres, &p.radius, &values, &breaks) {
+        eprintln!("note: {} not written: {e}", path.display());
+    }
+    Ok(())
+}
+
+fn write_curve(dir: &std::path::Path, rows: &[Row]) -> std::io::Result<()> {
+    let mut s = String::from(
+        "time_s,strain,stress_pa,force,stress_rve_centre_pa,strain_internal_axial,strain_internal_lateral,lateral_stress_pa,kinetic_j,elastic_j\n",
+    );
+    for r in rows {
+        s.push_str(&format!(
+            "{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}\n",
+            r.time,
+            r.strain,
+            r.stress,
+            r.force,
+            r.stress_rve,
+            r.strain_internal_axial,
+            r.strain_internal_lateral,
+            r.lateral_stress,
+            r.kinetic,
+            r.elastic
+        ));
+    }
+    crate::io::atomic_write(&dir.join("lab_curve.csv"), s.as_bytes())
+}
+
+fn plot_curves(dir: &std::path::Path, test: LabTest, rows: &[Row]) {
+    let pts = |f: &dyn Fn(&Row) -> (f64, f64)| rows.iter().map(f).collect::<Vec<_>>();
+    let result = if test == LabTest::Brazilian {
+        line_plot(
+            &dir.join("force_displacement.png"),
+            "Brazilian test",
+            "platen displacement (m)",
+            "force (N/m in 2D, N in 3D)",
+            &[Curve {
+                label: "platen force",
+                points: pts(&|r| (r.strain, r.force)),
+            }],
+        )
+    } else {
+        line_plot(
+            &dir.join("stress_strain.png"),
+            "stress-strain",
+            "axial strain",
+            "axial stress (Pa)",
+            &[
+                Curve {
+                    label: "platens (force / current width)",
+                    points: pts(&|r| (r.strain, r.stress)),
+                },
+                Curve {
+                    label: "centre RVE, eq. (51)",
+                    points: pts(&|r| (r.strain, r.stress_rve)),
+                },
+            ],
+        )
+    };
+    if let Err(e) = result {
+        eprintln!("note: curve plot not written: {e}");
+    }
+}
+
+/// What the curve gives.
+#[derive(Debug, Default)]
+struct Fit {
+    e_tangent: f64,
+    e_secant: f64,
+    e_internal: f64,
+    nu: f64,
+    rve_deviation: f64,
+    kinetic_ratio: f64,
+    kinetic_loading: f64,
+    virial_deviation: f64,
+}
+
+/// E tangent at 50 % of the peak (least squares over 40-60 % before the peak), secant 0-50 %,
+/// E and nu from the internal strain at 50 %; mean |RVE - platen| / platen stress over
+/// 20-80 % of the peak; the largest and the median kinetic/elastic energy ratio over 20-90 %.
+fn analyse(rows: &[Row], peak_row: usize) -> Fit {
+    let Some(peak) = rows.get(peak_row).map(|r| r.stress) else {
+        return Fit::default();
+    };
+    let pre = &rows[..=peak_row];
+    let band = |a: f64, b: f64| {
+        pre.iter()
+            .filter(move |r| r.stress >= a * peak && r.stress <= b * peak)
+    };
+    let slope = |xs: &[(f64, f64)]| {
+        let n = xs.len() as f64;
+        if n < 2.0 {
+            return f64::NAN;
+        }
+        let (mx, my) = (
+            xs.iter().map(|p| p.0).sum::<f64>() / n,
+            xs.iter().map(|p| p.1).sum::<f64>() / n,
+        );
+        let sxy: f64 = xs.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+        let sxx: f64 = xs.iter().map(|p| (p.0 - mx).powi(2)).sum();
+        sxy / sxx
+    };
+    let platen: Vec<(f64, f64)> = band(0.4, 0.6).map(|r| (r.strain, r.stress)).collect();
+    let internal: Vec<(f64, f64)> = band(0.4, 0.6)
+        .map(|r| (r.strain_internal_axial, r.stress))
+        .collect();
+    let half = pre
+        .iter()
+        .find(|r| r.stress >= 0.5 * peak)
+        .copied()
+        .unwrap_or_default();
+    let nu = if half.strain_internal_axial != 0.0 {
+        half.strain_internal_lateral / half.strain_internal_axial
+    } else {
+        f64::NAN
+    };
+    let dev: Vec<f64> = band(0.2, 0.8)
+        .map(|r| (r.stress_rve - r.stress).abs() / r.stress)
+        .collect();
+    let mut ratios: Vec<f64> = band(0.2, 0.9)
+        .map(|r| r.kinetic / r.elastic.max(f64::MIN_POSITIVE))
+        .collect();
+    ratios.sort_by(|a, b| a.total_cmp(b));
+    let kinetic_ratio = ratios.last().copied().unwrap_or(f64::NAN);
+    let kinetic_loading = ratios.get(ratios.len() / 2).copied().unwrap_or(f64::NAN);
+    Fit {
+        e_tangent: slope(&platen),
+        e_secant: if half.strain > 0.0 {
+            half.stress / half.strain
+        } else {
+            f64::NAN
+        },
+        e_internal: slope(&internal),
+        nu,
+        rve_deviation: dev.iter().sum::<f64>() / dev.len().max(1) as f64,
+        kinetic_ratio,
+        kinetic_loading,
+        virial_deviation: half.virial_deviation,
+    }
+}
