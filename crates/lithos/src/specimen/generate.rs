@@ -148,6 +148,8 @@ pub struct SpecimenReport {
     pub radius_rms: f64,
     pub message: String,
     pub steps: u64,
+    /// The generation's (fixed) time step, s.
+    pub time_step: f64,
 }
 
 /// Steps per growth block; the radii change and the neighbour list is rebuilt between blocks.
@@ -481,6 +483,7 @@ fn finish<D: Dim>(
         radius_rms,
         message,
         steps: g.w.steps,
+        time_step: g.w.dt,
     };
     Ok((w, report))
 }
