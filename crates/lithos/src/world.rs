@@ -209,12 +209,7 @@ impl<D: Dim> World<D> {
 
     /// Skin used when none is given: a tenth of the smallest particle radius.
     pub fn default_skin(&self) -> f64 {
-        let rmin = self
-            .particles
-            .radius
-            .iter()
-            .cloned()
-            .fold(f64::INFINITY, f64::min);
+        let rmin = self.particles.min_radius();
         if rmin.is_finite() {
             0.1 * rmin
         } else {

@@ -134,6 +134,19 @@ impl<D: Dim> Particles<D> {
     pub fn max_radius(&self) -> f64 {
         self.radius.iter().cloned().fold(0.0, f64::max)
     }
+
+    /// The smallest radius (infinite without particles).
+    pub fn min_radius(&self) -> f64 {
+        self.radius.iter().cloned().fold(f64::INFINITY, f64::min)
+    }
+
+    /// Local indices in increasing global id: the order particles were made in, whatever
+    /// reordering happened since (files are written, and copies made, in this order).
+    pub fn in_id_order(&self) -> Vec<usize> {
+        let mut order: Vec<usize> = (0..self.len()).collect();
+        order.sort_by_key(|&k| self.gid[k]);
+        order
+    }
 }
 
 /// Smooth ramp from 0 to 1 over `ramp` seconds: (1 - cos(pi t / ramp)) / 2.

@@ -401,9 +401,7 @@ fn add_source<D: Dim>(
             if !rep.message.is_empty() {
                 eprintln!("note: {}", rep.message);
             }
-            let mut order: Vec<usize> = (0..g.particles.len()).collect();
-            order.sort_by_key(|&q| g.particles.gid[q]);
-            for q in order {
+            for q in g.particles.in_id_order() {
                 w.particles
                     .push(g.particles.x[q], g.particles.radius[q], rho, sphere);
             }

@@ -293,11 +293,10 @@ fn run_specimen<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunEr
         // the generation run itself (its radii grow: its energy balance is not a check)
         "steps": rep.steps,
         "time_step_s": rep.time_step,
-        "critical_time_step_s": rep.time_step,
+        "critical_time_step_s": rep.critical_time_step,
         "bonds_initial": 0,
         "bonds_broken": 0,
-        // the generation's radii grow: no energy balance to judge
-        "energy_balance_error": 0.0,
+        "energy_balance_error": Value::Null,
         "particle_steps_per_s": rep.particles as f64 * rep.steps as f64 / t0.elapsed().as_secs_f64().max(1e-9),
         "wall_time_s": t0.elapsed().as_secs_f64(),
     });

@@ -16,7 +16,9 @@
 //! time step move the small and the large particles alike. The returned world has the
 //! masses of the user's density. Deterministic for a seed; each block costs O(N).
 
-use super::metrics::{coordination, fabric_anisotropy, mean_relative_overlap, porosity_in, Region};
+use super::metrics::{
+    coordination, fabric_anisotropy, mean_relative_overlap, overlaps, porosity_in, Region,
+};
 use crate::dem::contact::ContactLaw;
 use crate::dem::walls::Wall;
 use crate::math::{Dim, Vector};
@@ -141,7 +143,7 @@ pub struct SpecimenReport {
     pub jammed: bool,
     /// Where the target was not reached: the mean overlap it would need (relative to d).
     pub overlap_for_target: Option<f64>,
-    /// Final radius / drawn radius (1 when the target was reached).
+    /// Final radius / drawn radius (about 1 when the target was reached).
     pub radius_scale: f64,
     pub radius_min: f64,
     pub radius_max: f64,
@@ -150,6 +152,8 @@ pub struct SpecimenReport {
     pub steps: u64,
     /// The generation's (fixed) time step, s.
     pub time_step: f64,
+    /// The smallest guaranteed critical step of the generation's networks, s.
+    pub critical_time_step: f64,
 }
 
 /// Steps per growth block; the radii change and the neighbour list is rebuilt between blocks.
@@ -196,21 +200,6 @@ impl<D: Dim> Growth<D> {
         Ok(())
     }
 
-    /// The sum of the overlaps over N d mean diameters: the mean relative overlap of an
-    /// isostatic packing (Z = 2d), far smaller than it in a loose one, whose few contacts are
-    /// transient collisions. The servo acts on it so that those do not hold the growth back.
-    fn overlap_per_particle(&self) -> f64 {
-        let p = &self.w.particles;
-        let pr = &self.w.pairs;
-        let mut sum = 0.0;
-        for k in 0..pr.len() {
-            let (i, j) = (pr.i[k] as usize, pr.j[k] as usize);
-            let ov = p.radius[i] + p.radius[j] - (p.x[i] - p.x[j]).norm();
-            sum += ov.max(0.0);
-        }
-        sum / (p.len() as f64 * D::D as f64 * 2.0 * self.scale * self.mean_r)
-    }
-
     /// Kinetic energy small against the elastic energy (a jammed packing), or every particle
     /// moving less than 1e-9 of its diameter a step (a loose one).
     fn at_rest(&self) -> bool {
@@ -234,7 +223,12 @@ impl<D: Dim> Growth<D> {
         let mut floor_blocks = 0;
         for _ in 0..max_blocks {
             self.block()?;
-            let overlap = self.overlap_per_particle();
+            let o = overlaps(&self.w);
+            let mean_overlap = o.mean_relative();
+            // The servo acts on the sum of the overlaps over N d mean diameters: the mean
+            // overlap of an isostatic packing (Z = 2d), far smaller in a loose one, whose few
+            // contacts are transient collisions that must not hold the growth back.
+            let overlap = o.sum / (self.w.particles.len() * D::D) as f64 / o.mean_diameter;
             let n = self.porosity();
             // loose: the largest growth; contacts forming: proportional to the overlap error
             let mut g = if overlap < 0.05 * target_overlap {
@@ -255,15 +249,10 @@ impl<D: Dim> Growth<D> {
             }
             // at the floor: done once at rest (a loose packing's rattlers may never stop:
             // 100 blocks then do)
-            if at_floor
-                && mean_relative_overlap(&self.w) <= 2.0 * target_overlap
-                && (settled || floor_blocks > 100)
-            {
+            if at_floor && mean_overlap <= 2.0 * target_overlap && (settled || floor_blocks > 100) {
                 return Ok(true);
             }
-            if !at_floor
-                && settled
-                && (mean_relative_overlap(&self.w) - target_overlap).abs() < 0.2 * target_overlap
+            if !at_floor && settled && (mean_overlap - target_overlap).abs() < 0.2 * target_overlap
             {
                 return Ok(false);
             }
@@ -358,15 +347,15 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
     w.force_time_step = true;
     w.initialize(TimeStepChoice::Fixed(0.3 * (m_ref / kn).sqrt()))
         .map_err(|e| e.to_string())?;
+    // the drawn radii by global id (`initialize` renumbered the slots, not the ids)
     let mut g = Growth {
         w,
-        drawn: radii.clone(),
+        drawn: radii,
         scale: scale0,
         box_vol,
         solid_drawn: vol,
         mean_r,
     };
-    // the drawn radii by global id (`initialize` renumbered the slots, not the ids)
     let target_overlap = 0.5 * spec.max_mean_overlap;
     let max_blocks = 4000 + (2.0 * (1.0 / scale0).ln() / GROWTH_MAX) as usize;
     let reached = g.grow(target_overlap, spec.target_porosity, max_blocks)?;
@@ -423,10 +412,8 @@ fn finish<D: Dim>(
     rmax: f64,
 ) -> Result<(World<D>, SpecimenReport), String> {
     let src = &g.w.particles;
-    let mut order: Vec<usize> = (0..src.len()).collect();
-    order.sort_by_key(|&k| src.gid[k]);
     let mut w = World::<D>::new(g.w.contact_law);
-    for k in order {
+    for k in src.in_id_order() {
         if region.contains(&src.x[k].to3()) {
             w.particles
                 .push(src.x[k], src.radius[k], spec.density, spec.sphere_2d);
@@ -439,8 +426,7 @@ fn finish<D: Dim>(
     w.rebuild_neighbours();
     let p = &w.particles;
     let n = p.len() as f64;
-    let radius_min = p.radius.iter().cloned().fold(f64::INFINITY, f64::min);
-    let radius_max = p.radius.iter().cloned().fold(0.0, f64::max);
+    let (radius_min, radius_max) = (p.min_radius(), p.max_radius());
     let radius_rms = (p.radius.iter().map(|r| r * r).sum::<f64>() / n).sqrt();
     // coordination of the packing as generated, in its box (its walls hold the outer layer;
     // a cut shape would leave its surface particles with too few contacts)
@@ -484,6 +470,7 @@ fn finish<D: Dim>(
         message,
         steps: g.w.steps,
         time_step: g.w.dt,
+        critical_time_step: g.w.critical_time_step_min,
     };
     Ok((w, report))
 }
@@ -508,9 +495,7 @@ pub fn size_curve<D: Dim>(w: &World<D>) -> Vec<[f64; 3]> {
 /// Writes the packing as `x y z r` lines (the `kind = "file"` particle source).
 pub fn write_xyzr<D: Dim>(w: &World<D>, path: &std::path::Path) -> std::io::Result<()> {
     let mut s = String::from("# lithos specimen: x y z r (m)\n");
-    let mut order: Vec<usize> = (0..w.particles.len()).collect();
-    order.sort_by_key(|&k| w.particles.gid[k]);
-    for k in order {
+    for k in w.particles.in_id_order() {
         let x = w.particles.x[k].to3();
         s.push_str(&format!(
             "{:.12e} {:.12e} {:.12e} {:.12e}\n",

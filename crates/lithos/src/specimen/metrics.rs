@@ -272,6 +272,30 @@ fn symmetric_eigenvalues(m: &[[f64; 3]; 3], d: usize) -> [f64; 3] {
 /// Mean overlap of the touching unbonded-or-bonded pairs with positive overlap, relative to
 /// the mean particle diameter (0 without overlaps).
 pub fn mean_relative_overlap<D: Dim>(w: &World<D>) -> f64 {
+    overlaps(w).mean_relative()
+}
+
+/// The overlaps of the listed pairs: their sum (m), how many pairs overlap, and the mean
+/// particle diameter they are measured against.
+#[derive(Clone, Copy, Debug)]
+pub struct Overlaps {
+    pub sum: f64,
+    pub count: usize,
+    pub mean_diameter: f64,
+}
+
+impl Overlaps {
+    /// Mean overlap of the overlapping pairs over the mean diameter (0 without overlaps).
+    pub fn mean_relative(&self) -> f64 {
+        if self.count == 0 {
+            0.0
+        } else {
+            self.sum / self.count as f64 / self.mean_diameter
+        }
+    }
+}
+
+pub fn overlaps<D: Dim>(w: &World<D>) -> Overlaps {
     let p = &w.particles;
     let (mut sum, mut count) = (0.0, 0usize);
     for k in 0..w.pairs.len() {
@@ -282,10 +306,9 @@ pub fn mean_relative_overlap<D: Dim>(w: &World<D>) -> f64 {
             count += 1;
         }
     }
-    let mean_d = 2.0 * p.radius.iter().sum::<f64>() / p.len().max(1) as f64;
-    if count == 0 {
-        0.0
-    } else {
-        sum / count as f64 / mean_d
+    Overlaps {
+        sum,
+        count,
+        mean_diameter: 2.0 * p.radius.iter().sum::<f64>() / p.len().max(1) as f64,
     }
 }
