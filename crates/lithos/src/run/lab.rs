@@ -14,7 +14,7 @@
 //! peak.
 
 use super::output::Output;
-use super::{build, write_summary, Progress, RunError, RunOptions};
+use super::{build, write_summary, Reporter, RunError, RunOptions};
 use crate::averaging::{particle_moments, rve_strain_2d, rve_stress};
 use crate::dem::contact::ContactLaw;
 use crate::dem::walls::Wall;
@@ -74,16 +74,28 @@ struct Row {
 /// bursts of bonds breaking before the peak and does not fall with the speed.
 pub fn default_platen_velocity<D: Dim>(w: &World<D>) -> f64 {
     let p = &w.particles;
-    let n = p.len().max(1) as f64;
-    let r = p.radius.iter().sum::<f64>() / n;
-    let rho = p.mass[0] / D::particle_volume(p.radius[0]);
+    let r = p.radius.iter().sum::<f64>() / p.len().max(1) as f64;
     let (kn, strength) = match w.bonds.first() {
         Some(b) => (b.law.kn, b.law.strength_normal),
         None => (w.contact_law.kn, 1e-3 * w.contact_law.kn * 2.0 * r),
     };
-    let c = (kn / (rho * (2.0 * r).powi(D::D as i32 - 2))).sqrt();
     let eps_b = (strength / (kn * 2.0 * r)).max(1e-6);
-    0.05 * c * eps_b
+    0.05 * long_wave_speed(w, r) * eps_b
+}
+
+/// The estimate `c = sqrt(k_n / (rho (2 r)^(d-2)))` of the specimen's long-wave speed for
+/// particles of radius r (k_n of the bonds, else of the contacts; rho of the first particle,
+/// mass scaling included).
+fn long_wave_speed<D: Dim>(w: &World<D>, r: f64) -> f64 {
+    let p = &w.particles;
+    let rho = p.mass[0] / D::particle_volume(p.radius[0]);
+    let kn = w.bonds.first().map_or(w.contact_law.kn, |b| b.law.kn);
+    (kn / (rho * (2.0 * r).powi(D::D as i32 - 2))).sqrt()
+}
+
+/// Distance between the platens (walls 0 and 1).
+fn platen_gap<D: Dim>(w: &World<D>) -> f64 {
+    (w.walls[1].point - w.walls[0].point).dot(w.walls[0].normal)
 }
 
 pub fn run_lab_test<D: Dim>(
@@ -141,17 +153,10 @@ pub fn run_lab_test<D: Dim>(
         None => default_platen_velocity(&world),
     };
     let rmax = world.particles.max_radius();
-    let rho = world.particles.mass[0] / D::particle_volume(world.particles.radius[0]);
-    let wave_speed = {
-        let kn = world
-            .bonds
-            .first()
-            .map_or(world.contact_law.kn, |b| b.law.kn);
-        (kn / (rho * (2.0 * rmax).powi(d as i32 - 2))).sqrt()
-    };
     let ramp = cf.positive(
         "test.ramp_time",
-        ts.ramp_time.unwrap_or(10.0 * h0 / wave_speed),
+        ts.ramp_time
+            .unwrap_or(10.0 * h0 / long_wave_speed(&world, rmax)),
         true,
     )?;
     let stop_fraction = ts.stop_fraction.unwrap_or(0.7);
@@ -236,13 +241,14 @@ pub fn run_lab_test<D: Dim>(
     let status;
     let mut failure = None;
     let loop_start = Instant::now();
-    let mut last_report = Instant::now();
+    let mut reporter = Reporter::new(opts);
     let c3 = D::v_from(&centre[..d]);
+    let r_min = world.particles.min_radius();
     loop {
         if let Some(s) = confining {
             // the confining stress comes on with the platens' smooth start
             let f = crate::dem::particles::ramp_factor(world.time, ramp);
-            servo_side_walls(&mut world, s * f);
+            servo_side_walls(&mut world, s * f, r_min);
         }
         if let Err(e) = world.step() {
             status = "unstable";
@@ -285,20 +291,7 @@ pub fn run_lab_test<D: Dim>(
             status = "interrupted";
             break;
         }
-        if let Some(cb) = opts.progress {
-            if last_report.elapsed().as_secs_f64() > 0.2 {
-                last_report = Instant::now();
-                let sps = world.steps as f64 / loop_start.elapsed().as_secs_f64().max(1e-9);
-                let total = expected_steps.max(world.steps + 1);
-                cb(&Progress {
-                    step: world.steps,
-                    total_steps: total,
-                    time: world.time,
-                    steps_per_s: sps,
-                    eta_s: (total - world.steps) as f64 / sps.max(1e-9),
-                });
-            }
-        }
+        reporter.tick(world.steps, expected_steps, world.time);
     }
     let loop_time = loop_start.elapsed().as_secs_f64();
     if failure.is_none() {
@@ -406,17 +399,10 @@ fn extent<D: Dim>(w: &World<D>) -> ([f64; 3], [f64; 3]) {
 /// `v = 0.5 (F - F_target) / (k_n n_c dt)` toward the specimen where it pushes too little,
 /// the classical servo of PFC (n_c its contacts in overlap; one contact when none), its
 /// speed capped at 1e-4 of the particles' smallest radius a step.
-fn servo_side_walls<D: Dim>(w: &mut World<D>, stress: f64) {
-    let gap = (w.walls[1].point - w.walls[0].point).norm();
-    let target = stress * gap;
+fn servo_side_walls<D: Dim>(w: &mut World<D>, stress: f64, r_min: f64) {
+    let target = stress * platen_gap(w);
     let dt = w.dt;
-    let rmin = w
-        .particles
-        .radius
-        .iter()
-        .cloned()
-        .fold(f64::INFINITY, f64::min);
-    let vmax = 1e-4 * rmin / dt;
+    let vmax = 1e-4 * r_min / dt;
     for k in [2, 3] {
         let wall = &w.walls[k];
         let pushed = wall.force_on_particles.dot(wall.normal);
@@ -445,7 +431,7 @@ fn record<D: Dim>(
 ) -> Row {
     let d = D::D;
     let ax = d - 1;
-    let gap = (w.walls[1].point - w.walls[0].point).dot(w.walls[0].normal);
+    let gap = platen_gap(w);
     let f_axial = 0.5
         * (w.walls[0].force_on_particles.dot(w.walls[0].normal)
             + w.walls[1].force_on_particles.dot(w.walls[1].normal));

@@ -24,6 +24,41 @@ pub struct Progress {
     pub eta_s: f64,
 }
 
+/// Calls a run's progress callback, at most five times a second.
+struct Reporter<'a> {
+    callback: Option<&'a (dyn Fn(&Progress) + Sync)>,
+    start: Instant,
+    last: Instant,
+}
+
+impl<'a> Reporter<'a> {
+    fn new(opts: &RunOptions<'a>) -> Self {
+        Self {
+            callback: opts.progress,
+            start: Instant::now(),
+            last: Instant::now(),
+        }
+    }
+
+    /// `total_steps` is the expected length (at least one more than done).
+    fn tick(&mut self, step: u64, total_steps: u64, time: f64) {
+        let Some(cb) = self.callback else { return };
+        if self.last.elapsed().as_secs_f64() <= 0.2 {
+            return;
+        }
+        self.last = Instant::now();
+        let sps = step as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
+        let total = total_steps.max(step + 1);
+        cb(&Progress {
+            step,
+            total_steps: total,
+            time,
+            steps_per_s: sps,
+            eta_s: (total - step) as f64 / sps.max(1e-9),
+        });
+    }
+}
+
 pub struct RunOptions<'a> {
     pub out_dir: PathBuf,
     /// Called a few times a second.
@@ -152,7 +187,7 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
     let mut failure: Option<SimError> = None;
     let mut max_balance_error: f64 = 0.0;
     let loop_start = Instant::now();
-    let mut last_report = Instant::now();
+    let mut reporter = Reporter::new(opts);
     while world.steps < total_steps {
         if let Err(e) = world.step() {
             status = "unstable";
@@ -181,19 +216,7 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
             status = "interrupted";
             break;
         }
-        if let Some(cb) = opts.progress {
-            if last_report.elapsed().as_secs_f64() > 0.2 {
-                last_report = Instant::now();
-                let sps = world.steps as f64 / loop_start.elapsed().as_secs_f64().max(1e-9);
-                cb(&Progress {
-                    step: world.steps,
-                    total_steps,
-                    time: world.time,
-                    steps_per_s: sps,
-                    eta_s: (total_steps - world.steps) as f64 / sps.max(1e-9),
-                });
-            }
-        }
+        reporter.tick(world.steps, total_steps, world.time);
     }
     let loop_time = loop_start.elapsed().as_secs_f64();
     if failure.is_none() {
