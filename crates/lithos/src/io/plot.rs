@@ -20,6 +20,46 @@ pub struct Curve<'a> {
     pub points: Vec<(f64, f64)>,
 }
 
+/// The extent of finite points: `[x0, x1, y0, y1]` (infinite while empty).
+fn bounds(points: impl Iterator<Item = (f64, f64)>) -> [f64; 4] {
+    let mut b = [
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    for (x, y) in points.filter(|(x, y)| x.is_finite() && y.is_finite()) {
+        b = [b[0].min(x), b[1].max(x), b[2].min(y), b[3].max(y)];
+    }
+    b
+}
+
+type Area<'a> =
+    plotters::drawing::DrawingArea<plotters::prelude::BitMapBackend<'a>, plotters::coord::Shift>;
+
+/// A white `size` PNG drawn by `draw`, written to a temporary name that keeps the .png
+/// extension (the encoder goes by it), then renamed to `path`.
+fn write_png(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&Area) -> Result<(), String>,
+) -> Result<(), String> {
+    use plotters::prelude::*;
+    register_font();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".tmp.{name}"));
+    {
+        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        draw(&root)?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    std::fs::rename(&tmp, path).map_err(|e| e.to_string())
+}
+
 /// Draws the curves into a PNG at `path` (written to a temporary name, then renamed).
 pub fn line_plot(
     path: &Path,
@@ -29,23 +69,8 @@ pub fn line_plot(
     curves: &[Curve],
 ) -> Result<(), String> {
     use plotters::prelude::*;
-    register_font();
-    let (mut x0, mut x1, mut y0, mut y1) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for c in curves {
-        for &(x, y) in &c.points {
-            if x.is_finite() && y.is_finite() {
-                x0 = x0.min(x);
-                x1 = x1.max(x);
-                y0 = y0.min(y);
-                y1 = y1.max(y);
-            }
-        }
-    }
+    let [mut x0, mut x1, mut y0, mut y1] =
+        bounds(curves.iter().flat_map(|c| c.points.iter().copied()));
     // no finite point, or a single value: give the axes some extent
     if !x0.is_finite() || !x1.is_finite() {
         (x0, x1) = (0.0, 1.0);
@@ -61,16 +86,8 @@ pub fn line_plot(
         y1 += 1.0;
     }
     let pad = 0.05 * (y1 - y0);
-    // a temporary name that keeps the .png extension (the encoder goes by it)
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".tmp.{name}"));
-    {
-        let root = BitMapBackend::new(&tmp, (900, 560)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
-        let mut chart = ChartBuilder::on(&root)
+    write_png(path, (900, 560), |root| {
+        let mut chart = ChartBuilder::on(root)
             .caption(title, ("sans-serif", 22))
             .margin(12)
             .x_label_area_size(45)
@@ -106,13 +123,13 @@ pub fn line_plot(
             .label_font(("sans-serif", 14))
             .draw()
             .map_err(|e| e.to_string())?;
-        root.present().map_err(|e| e.to_string())?;
-    }
-    std::fs::rename(&tmp, path).map_err(|e| e.to_string())
+        Ok(())
+    })
 }
 
-/// A picture of a specimen: discs (or sphere sections) filled by `values` on a blue-white-red
-/// scale symmetric about the values' mean range, and black crosses at `marks` (broken bonds).
+/// A picture of a specimen: discs (or sphere sections) filled by `values` on a linear scale
+/// from blue (smallest) through white to red (largest), and black crosses at `marks` (broken
+/// bonds).
 /// Coordinates in metres; the picture keeps the aspect ratio.
 pub fn specimen_image(
     path: &Path,
@@ -123,19 +140,11 @@ pub fn specimen_image(
     marks: &[[f64; 2]],
 ) -> Result<(), String> {
     use plotters::prelude::*;
-    register_font();
-    let (mut x0, mut x1, mut y0, mut y1) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for (c, r) in centres.iter().zip(radii) {
-        x0 = x0.min(c[0] - r);
-        x1 = x1.max(c[0] + r);
-        y0 = y0.min(c[1] - r);
-        y1 = y1.max(c[1] + r);
-    }
+    let corners = centres
+        .iter()
+        .zip(radii)
+        .flat_map(|(c, r)| [(c[0] - r, c[1] - r), (c[0] + r, c[1] + r)]);
+    let [x0, x1, y0, y1] = bounds(corners);
     if !(x1 > x0 && y1 > y0) {
         return Err("nothing to draw".into());
     }
@@ -160,16 +169,9 @@ pub fn specimen_image(
     };
     let px_w = 800u32;
     let px_h = ((px_w as f64) * (y1 - y0) / (x1 - x0)).clamp(200.0, 1600.0) as u32 + 60;
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".tmp.{name}"));
-    {
-        let root = BitMapBackend::new(&tmp, (px_w, px_h)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
+    write_png(path, (px_w, px_h), |root| {
         let caption = format!("{title}; range {vmin:.3e} .. {vmax:.3e}");
-        let mut chart = ChartBuilder::on(&root)
+        let mut chart = ChartBuilder::on(root)
             .caption(caption, ("sans-serif", 16))
             .margin(10)
             .build_cartesian_2d(x0..x1, y0..y1)
@@ -188,7 +190,6 @@ pub fn specimen_image(
                     .map(|m| Cross::new((m[0], m[1]), 3, BLACK.stroke_width(1))),
             )
             .map_err(|e| e.to_string())?;
-        root.present().map_err(|e| e.to_string())?;
-    }
-    std::fs::rename(&tmp, path).map_err(|e| e.to_string())
+        Ok(())
+    })
 }
