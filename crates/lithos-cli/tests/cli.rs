@@ -299,6 +299,13 @@ fn lab_run(name: &str, text: &str) -> serde_json::Value {
     summary(&out)
 }
 
+/// The UCS example's peak stress, Pa (the reference strength of the paper's parameters).
+fn ucs_peak(name: &str) -> f64 {
+    lab_run(name, &lab_case("ucs_2d.toml", ""))["peak_stress_pa"]
+        .as_f64()
+        .unwrap()
+}
+
 /// UCS: quasi-static at the default speed (the loading's kinetic/elastic energy ratio below
 /// 1e-3 over 20-90 % of the peak, its bursts at pre-peak breaks below 5e-3; half the speed
 /// gives E within 1 % and the peak within 3 %); the virial identity
@@ -336,7 +343,8 @@ fn brazilian_disc_splits_along_its_loaded_diameter() {
     let d = s["specimen_width_m"].as_f64().unwrap();
     let st = s["tensile_strength_pa"].as_f64().unwrap();
     assert!((st - 2.0 * p / (std::f64::consts::PI * d)).abs() < 1e-9 * st);
-    assert!(st > 1e6 && st < 0.5 * 67e6, "{st}");
+    let ucs = ucs_peak("brazilian-ucs");
+    assert!(st > 1e6 && st < 0.5 * ucs, "{st} vs UCS {ucs}");
     let breaks = std::fs::read_to_string(out.join("bond_breaks.csv")).unwrap();
     let header: Vec<&str> = breaks.lines().next().unwrap().split(',').collect();
     let ix = header.iter().position(|h| *h == "x").unwrap();
@@ -367,5 +375,7 @@ fn biaxial_servo_holds_the_confining_stress() {
     let s = lab_run("biaxial", &lab_case("biaxial_2d.toml", ""));
     let held = s["confining_stress_held_pa"].as_f64().unwrap();
     assert!((held / 1e7 - 1.0).abs() < 0.02, "{held}");
-    assert!(s["peak_stress_pa"].as_f64().unwrap() > 67e6 * 1.2);
+    let ucs = ucs_peak("biaxial-ucs");
+    let peak = s["peak_stress_pa"].as_f64().unwrap();
+    assert!(peak > 1.2 * ucs, "{peak} vs UCS {ucs}");
 }

@@ -21,7 +21,7 @@ use crate::dem::walls::Wall;
 use crate::io::case::CaseFile;
 use crate::io::plot::{line_plot, specimen_image, Curve};
 use crate::math::{Dim, Vector};
-use crate::world::{TimeStepChoice, World};
+use crate::world::World;
 use serde_json::{json, Value};
 use std::sync::atomic::Ordering;
 use std::time::Instant;
@@ -133,8 +133,8 @@ pub fn run_lab_test<D: Dim>(
             .into());
     }
     let mass_scaling = cf.positive("test.mass_scaling", ts.mass_scaling.unwrap_or(1.0), false)?;
-    for k in 0..world.particles.len() {
-        let p = &mut world.particles;
+    let p = &mut world.particles;
+    for k in 0..p.len() {
         p.mass[k] *= mass_scaling;
         p.inertia[k] *= mass_scaling;
         p.inv_mass[k] = 1.0 / p.mass[k];
@@ -212,15 +212,7 @@ pub fn run_lab_test<D: Dim>(
     } else {
         None
     };
-    world.initialize(choice).map_err(|e| {
-        cf.err(
-            match choice {
-                TimeStepChoice::Fixed(_) => "time.time_step",
-                TimeStepChoice::Factor(_) => "time.time_step_factor",
-            },
-            e.to_string(),
-        )
-    })?;
+    super::initialize(cf, &mut world, choice)?;
     let rve_radius = cf.positive(
         "test.rve_radius",
         ts.rve_radius.unwrap_or(2.5 * rmax),

@@ -144,13 +144,7 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
     let wall_clock = Instant::now();
     let (mut world, choice) = build::build_world::<D>(cf)?;
     let bonds_initial = world.bonds.len();
-    if let Err(e) = world.initialize(choice) {
-        let key = match choice {
-            TimeStepChoice::Fixed(_) => "time.time_step",
-            TimeStepChoice::Factor(_) => "time.time_step_factor",
-        };
-        return Err(cf.err(key, e.to_string()).into());
-    }
+    initialize(cf, &mut world, choice)?;
     let t = &cf.case.time;
     let total_steps = match (t.steps, t.duration) {
         (Some(_), Some(_)) => {
@@ -243,6 +237,22 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         Some(e) => Err(RunError::Sim(e)),
         None => Ok(summary),
     }
+}
+
+/// `World::initialize`, its refusal (a time step above the bound, none usable) reported
+/// against the case's time-step key.
+fn initialize<D: Dim>(
+    cf: &CaseFile,
+    world: &mut World<D>,
+    choice: TimeStepChoice,
+) -> Result<(), RunError> {
+    world.initialize(choice).map_err(|e| {
+        let key = match choice {
+            TimeStepChoice::Fixed(_) => "time.time_step",
+            TimeStepChoice::Factor(_) => "time.time_step_factor",
+        };
+        cf.err(key, e.to_string()).into()
+    })
 }
 
 /// job = "specimen": generates the packing of `[specimen]`, writes `specimen.xyzr` (the
