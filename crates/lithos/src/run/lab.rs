@@ -7,8 +7,9 @@
 //!   L = 1 in 2D.
 //! - `biaxial` (2D): as ucs, with two side walls held at the confining stress by a servo.
 //!
-//! The axial direction is the last coordinate (y in 2D, z in 3D). Every `RECORDS`-th of the
-//! expected run a row of `lab_curve.csv` is recorded: platen strain and stress, the centre
+//! The axial direction is the last coordinate (y in 2D, z in 3D). The peak is looked for at
+//! every step (platen force over the last recorded width); `RECORDS` rows of
+//! `lab_curve.csv` are recorded over the expected run: platen strain and stress, the centre
 //! RVE's axial stress (eq. 51), the internal strain of a central window (eq. 54, 2D), and the
 //! energies. The run stops by itself once the stress has fallen below `stop_fraction` of its
 //! peak.
@@ -43,8 +44,11 @@ impl LabTest {
     }
 }
 
-/// Rows of the curve over the expected run (more if it runs longer).
-const RECORDS: u64 = 1500;
+/// Rows of the curve over the expected run (more if it runs longer). A row costs about a
+/// force pass (the particle moments for the RVE stress and the virial): 500 rows keep that
+/// below a quarter of the run on the shortest examples and leave some 60 rows in the
+/// 40-60 % band that E is fitted over.
+const RECORDS: u64 = 500;
 
 /// One recorded state.
 #[derive(Clone, Copy, Debug, Default)]
@@ -57,6 +61,8 @@ struct Row {
     strain_internal_axial: f64,
     strain_internal_lateral: f64,
     lateral_stress: f64,
+    /// The stressed width (2D) or area (3D) the stress is over.
+    area: f64,
     kinetic: f64,
     elastic: f64,
     /// |sum_p V_p sigma_p,aa + F gap| / (F gap): the static virial identity along the axis
@@ -91,6 +97,22 @@ fn long_wave_speed<D: Dim>(w: &World<D>, r: f64) -> f64 {
     let rho = p.mass[0] / D::particle_volume(p.radius[0]);
     let kn = w.bonds.first().map_or(w.contact_law.kn, |b| b.law.kn);
     (kn / (rho * (2.0 * r).powi(D::D as i32 - 2))).sqrt()
+}
+
+/// Mean force of the two platens on the specimen, compression positive.
+fn axial_force<D: Dim>(w: &World<D>) -> f64 {
+    0.5 * (w.walls[0].force_on_particles.dot(w.walls[0].normal)
+        + w.walls[1].force_on_particles.dot(w.walls[1].normal))
+}
+
+/// The strongest state of the run, looked for at every step (the rows are sparser).
+#[derive(Clone, Copy, Debug, Default)]
+struct Peak {
+    stress: f64,
+    strain: f64,
+    force: f64,
+    /// Lateral extent of the particles on the top platen (the Brazilian contact width).
+    contact_width: f64,
 }
 
 /// Distance between the platens (walls 0 and 1).
@@ -227,9 +249,14 @@ pub fn run_lab_test<D: Dim>(
     out.snapshot(&world)?;
     let bonds_initial = world.bonds.len();
     let mut rows: Vec<Row> = vec![];
-    let (mut peak, mut peak_row) = (0.0f64, 0usize);
+    let mut peak = Peak::default();
+    let mut peak_row = 0usize;
     let mut peak_image_done = false;
-    let mut contact_width_at_peak = 0.0;
+    let mut area = if d == 2 {
+        w0
+    } else {
+        std::f64::consts::PI * 0.25 * w0 * w0
+    };
     let status;
     let mut failure = None;
     let loop_start = Instant::now();
@@ -250,20 +277,28 @@ pub fn run_lab_test<D: Dim>(
         if world.steps % snap_every == 0 {
             out.snapshot(&world)?;
         }
+        let force = axial_force(&world);
+        if force / area > peak.stress {
+            peak = Peak {
+                stress: force / area,
+                strain: (h0 - platen_gap(&world)) / h0,
+                force,
+                contact_width: platen_contact_width(&world, 1),
+            };
+        }
         if world.steps % every != 0 {
             continue;
         }
         let row = record(&world, test, h0, c3, rve_radius, window);
         out.record_history(&world);
         rows.push(row);
-        if row.stress > peak {
-            peak = row.stress;
+        area = row.area;
+        if row.stress > rows[peak_row].stress {
             peak_row = rows.len() - 1;
-            contact_width_at_peak = platen_contact_width(&world, 1);
             peak_image_done = false;
         }
         // just past a peak: the picture of the specimen at its strength
-        if !peak_image_done && peak > 0.0 && row.stress < 0.97 * peak {
+        if !peak_image_done && peak.stress > 0.0 && row.stress < 0.97 * peak.stress {
             peak_image_done = true;
             image(
                 &world,
@@ -273,8 +308,9 @@ pub fn run_lab_test<D: Dim>(
             )?;
         }
         // (not during the start: a confined specimen's first platen force is the confinement's)
-        let past_peak =
-            row.time > 2.0 * ramp && rows.len() > peak_row + 5 && row.stress < stop_fraction * peak;
+        let past_peak = row.time > 2.0 * ramp
+            && rows.len() > peak_row + 5
+            && row.stress < stop_fraction * peak.stress;
         if past_peak || row.strain >= max_strain {
             status = if past_peak { "completed" } else { "stopped" };
             break;
@@ -321,9 +357,9 @@ pub fn run_lab_test<D: Dim>(
         "strain_rate_per_s": v / h0,
         "mass_scaling": mass_scaling,
         "rve_radius_m": rve_radius,
-        "peak_stress_pa": rows.get(peak_row).map_or(0.0, |r| r.stress),
-        "strain_at_peak": rows.get(peak_row).map_or(0.0, |r| r.strain),
-        "peak_force": rows.get(peak_row).map_or(0.0, |r| r.force),
+        "peak_stress_pa": peak.stress,
+        "strain_at_peak": peak.strain,
+        "peak_force": peak.force,
         "youngs_modulus_pa": fit.e_tangent,
         "youngs_modulus_secant_pa": fit.e_secant,
         "youngs_modulus_internal_pa": fit.e_internal,
@@ -338,6 +374,12 @@ pub fn run_lab_test<D: Dim>(
         "loop_time_s": loop_time,
         "particle_steps_per_s": world.particles.len() as f64 * world.steps as f64 / loop_time.max(1e-9),
         "threads": rayon::current_num_threads(),
+        "neighbour_rebuilds": world.timers.rebuilds,
+        "stage_time_s": {
+            "neighbours": world.timers.neighbours.as_secs_f64(),
+            "forces": world.timers.forces.as_secs_f64(),
+            "integrate": world.timers.integrate.as_secs_f64(),
+        },
     });
     if let Some(c) = confining {
         s["confining_stress_pa"] = json!(c);
@@ -348,12 +390,11 @@ pub fn run_lab_test<D: Dim>(
             .map(|r| r.lateral_stress)
             .collect();
         s["confining_stress_held_pa"] = json!(held.iter().sum::<f64>() / held.len().max(1) as f64);
-        s["peak_deviatoric_stress_pa"] = json!(rows
-            .get(peak_row)
-            .map_or(0.0, |r| r.stress - r.lateral_stress));
+        let lateral = rows.get(peak_row).map_or(0.0, |r| r.lateral_stress);
+        s["peak_deviatoric_stress_pa"] = json!(peak.stress - lateral);
     }
     if test == LabTest::Brazilian {
-        let p = rows.get(peak_row).map_or(0.0, |r| r.force);
+        let p = peak.force;
         let (diameter, length) = if d == 2 {
             (w0, 1.0)
         } else {
@@ -365,7 +406,7 @@ pub fn run_lab_test<D: Dim>(
             "peak_force_n"
         }] = json!(p);
         s["tensile_strength_pa"] = json!(2.0 * p / (std::f64::consts::PI * diameter * length));
-        s["contact_width_at_peak_m"] = json!(contact_width_at_peak);
+        s["contact_width_at_peak_m"] = json!(peak.contact_width);
     }
     write_summary(&opts.out_dir, &s)?;
     match failure {
@@ -424,9 +465,7 @@ fn record<D: Dim>(
     let d = D::D;
     let ax = d - 1;
     let gap = platen_gap(w);
-    let f_axial = 0.5
-        * (w.walls[0].force_on_particles.dot(w.walls[0].normal)
-            + w.walls[1].force_on_particles.dot(w.walls[1].normal));
+    let f_axial = axial_force(w);
     let (lo, hi) = extent(w);
     let width = hi[0] - lo[0];
     let area = if d == 2 {
@@ -463,6 +502,7 @@ fn record<D: Dim>(
         strain_internal_axial: ea,
         strain_internal_lateral: el,
         lateral_stress,
+        area,
         kinetic: e.kinetic(),
         elastic: e.elastic(),
         virial_deviation,
