@@ -75,9 +75,9 @@ struct Row {
 /// `eps_b = R_n / (k_n 2 r)` (r the mean radius). For a bar compressed at v the ratio of
 /// kinetic to elastic energy is about (v / (c eps))^2 / 3, 2e-2 at eps = 0.2 eps_b by this
 /// estimate; measured on the paper's parameters it is lower (median 1.5e-4 over 20-90 % of
-/// the peak, `kinetic_to_elastic_loading`), and half the speed changes E by 1e-5 and the
-/// peak by 0.6 %. The largest ratio (`kinetic_to_elastic_max`, about 3e-3) comes from the
-/// bursts of bonds breaking before the peak and does not fall with the speed.
+/// the peak, `kinetic_to_elastic_loading`), and half the speed changes E by 2e-4 and the
+/// peak by 0.8 %. The largest ratio (`kinetic_to_elastic_max`, about 3e-3) comes from the
+/// bursts of bonds breaking before the peak and falls far more slowly than v^2.
 pub fn default_platen_velocity<D: Dim>(w: &World<D>) -> f64 {
     let p = &w.particles;
     let r = p.radius.iter().sum::<f64>() / p.len().max(1) as f64;
