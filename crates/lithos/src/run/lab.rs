@@ -275,7 +275,11 @@ pub fn run_lab_test<D: Dim>(
             break;
         }
         if world.steps % snap_every == 0 {
+            // the tables too, so that a run stopped from outside keeps what it had
             out.snapshot(&world)?;
+            out.write_history()?;
+            out.write_breaks(&world)?;
+            write_curve(&opts.out_dir, &rows)?;
         }
         let force = axial_force(&world);
         if force / area > peak.stress {
