@@ -44,10 +44,11 @@ impl LabTest {
     }
 }
 
-/// Rows of the curve over the expected run (more if it runs longer). A row costs about a
-/// force pass (the particle moments for the RVE stress and the virial): 500 rows keep that
-/// below a quarter of the run on the shortest examples and leave some 60 rows in the
-/// 40-60 % band that E is fitted over.
+/// Rows of the curve over the expected run (to 2 % strain; more rows if it runs longer).
+/// A row costs about a force pass (the particle moments for the RVE stress and the virial);
+/// 500 keep that below a quarter of the shortest examples' time. The UCS example peaks at
+/// a third of the expected strain: 172 rows before the peak, 30 of them in the 40-60 % band
+/// that E is fitted over.
 const RECORDS: u64 = 500;
 
 /// One recorded state.
