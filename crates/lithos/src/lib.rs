@@ -4,6 +4,7 @@
 
 pub mod averaging;
 pub mod bench;
+pub mod coupling;
 pub mod dem;
 pub mod fem;
 pub mod io;

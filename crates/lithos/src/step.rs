@@ -64,10 +64,27 @@ impl<D: Dim> World<D> {
         r.dissipated_friction += pair_e.friction_dissipated + wall_e.1;
         r.released_breakage += released;
         // finite elements: forces at u^n, v^(n+1/2), u^(n+1) (eqs. 29-33)
+        // (coupled: the constrained particles' forces load the nodes, eq. 86, and the
+        // particles then follow the nodes, eqs. 72-74)
+        let mut max_disp2 = max_disp2;
         let fe = match self.fem.as_mut() {
             Some(fe) => {
                 let t_fe = Instant::now();
+                if let Some(c) = &self.coupling {
+                    c.load_nodes(&self.particles, &mut fe.driver.f_coupling);
+                }
                 let e = fe.driver.step(&mut fe.solid);
+                if let Some(c) = self.coupling.as_mut() {
+                    let d2 = c.follow_nodes(
+                        &mut self.particles,
+                        &fe.solid.u,
+                        &fe.solid.v,
+                        self.gravity,
+                        self.dt,
+                        &self.x_at_build,
+                    );
+                    max_disp2 = max_disp2.max(d2);
+                }
                 self.timers.fem += t_fe.elapsed();
                 e
             }
@@ -349,7 +366,18 @@ impl<D: Dim> World<D> {
                             *v = v1;
                             *w = w1;
                         }
-                        Motion::Fixed => continue,
+                        Motion::Coupled => {
+                            // translation follows the nodes (`Coupling::follow_nodes`); the
+                            // rotation is free, eq. (86) 3
+                            let w1 = w0 + t[k] * (dt * ij[k]);
+                            s[1] += 0.5 * jj[k] * w0.dot(w1);
+                            *w = w1;
+                            if track_orientation {
+                                *q = D::rot_integrate(*q, *w * dt);
+                            }
+                            continue;
+                        }
+                        Motion::Fixed | Motion::CoupledSlaved => continue,
                     }
                     *x += *v * dt;
                     if track_orientation {

@@ -73,6 +73,8 @@ pub struct World<D: Dim> {
     pub particles: Particles<D>,
     /// Finite element subdomain advancing with the same step (none for a particle run).
     pub fem: Option<crate::fem::FeBody<D>>,
+    /// Coupling of the particles with the finite element subdomain (Sec. 5; `couple`).
+    pub coupling: Option<crate::coupling::Coupling<D>>,
     pub pairs: Pairs<D>,
     pub bonds: Vec<Bond<D>>,
     pub walls: Vec<Wall<D>>,
@@ -117,6 +119,7 @@ impl<D: Dim> World<D> {
         Self {
             particles: Particles::default(),
             fem: None,
+            coupling: None,
             pairs: Pairs::default(),
             bonds: vec![],
             walls: vec![],
@@ -203,6 +206,27 @@ impl<D: Dim> World<D> {
         ));
     }
 
+    /// Couples the particles with the finite element body in their overlap (Sec. 5): the
+    /// particles model `region`, the mesh its own domain. Call after the bonds are made and
+    /// before `initialize`, with the particles at their reference positions.
+    pub fn couple(
+        &mut self,
+        region: crate::coupling::geometry::ParticleRegion,
+        options: crate::coupling::CouplingOptions,
+    ) -> Result<crate::coupling::CouplingReport, String> {
+        let fe = self
+            .fem
+            .as_mut()
+            .ok_or("coupling needs a finite element subdomain ([fem])")?;
+        if self.initialized {
+            return Err("couple() must come before initialize()".into());
+        }
+        let (c, report) =
+            crate::coupling::build(&mut self.particles, &mut self.bonds, fe, region, options)?;
+        self.coupling = Some(c);
+        Ok(report)
+    }
+
     pub fn bonds_intact(&self) -> usize {
         self.bonds.iter().filter(|b| b.intact).count()
     }
@@ -270,6 +294,9 @@ impl<D: Dim> World<D> {
         for w in self.walls.iter_mut() {
             w.renumber(&new_of);
         }
+        if let Some(c) = self.coupling.as_mut() {
+            c.renumber(&new_of);
+        }
         if self.x_at_build.len() == n {
             let old = std::mem::take(&mut self.x_at_build);
             self.x_at_build.extend(order.iter().map(|&k| old[k]));
@@ -298,6 +325,10 @@ impl<D: Dim> World<D> {
         );
         self.pairs
             .rebuild(&self.new_i, &self.new_j, &self.bonds, p.len());
+        if let (Some(c), Some(fe)) = (&self.coupling, &self.fem) {
+            c.fill_pair_weights(fe, &mut self.pairs, &self.particles, &self.domain);
+        }
+        let p = &mut self.particles;
         for w in self.walls.iter_mut() {
             w.rebuild(p, self.skin);
         }
@@ -376,7 +407,13 @@ impl<D: Dim> World<D> {
                 fe.body_force_applied = true;
             }
             fe.driver.dt = dt;
+            if let Some(c) = &self.coupling {
+                c.load_nodes(&self.particles, &mut fe.driver.f_coupling);
+            }
             fe.driver.start(&mut fe.solid);
+            if let Some(c) = self.coupling.as_mut() {
+                c.start(&mut self.particles, &fe.solid.v);
+            }
         }
         let g = self.gravity;
         let p = &mut self.particles;
@@ -397,6 +434,12 @@ impl<D: Dim> World<D> {
                     p.v[k] = D::V::zero();
                     p.w[k] = D::A::zero();
                 }
+                // translation set from the nodes (`Coupling::start`), rotation free
+                Motion::Coupled => {
+                    let alpha = p.t[k] * p.inv_inertia[k];
+                    p.w[k] -= alpha * (0.5 * dt);
+                }
+                Motion::CoupledSlaved => p.w[k] = D::A::zero(),
             }
         }
         self.initialized = true;

@@ -5,6 +5,7 @@ mod verification {
     mod averaging;
     mod cantilever;
     pub mod common;
+    mod coupling;
     mod fem_dynamics;
     pub mod fem_elements;
     mod friction;

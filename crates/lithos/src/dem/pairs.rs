@@ -37,6 +37,9 @@ pub struct Pairs<D: Dim> {
     /// Force slots of the current step.
     pub out: Vec<PairForce<D>>,
     pub event: Vec<PairEvent>,
+    /// Weight of each pair's force, torques and energies (the coupling's 1 - alpha at the
+    /// contact point); empty: every pair counts fully.
+    pub weight: Vec<f64>,
     pub chunk_energy: Vec<PairEnergy>,
     /// Adjacency (CSR): for particle p, `refs[offsets[p]..offsets[p+1]]` are `2*pair + side`
     /// (side 0: p is i, side 1: p is j), in increasing pair order.
@@ -53,6 +56,7 @@ impl<D: Dim> Default for Pairs<D> {
             shear: vec![],
             out: vec![],
             event: vec![],
+            weight: vec![],
             chunk_energy: vec![],
             offsets: vec![0],
             refs: vec![],
@@ -133,6 +137,7 @@ impl<D: Dim> Pairs<D> {
         self.j = nj;
         self.bond = nb;
         self.shear = ns;
+        self.weight.clear(); // the owner of the weights fills them for the new list
         let n = self.i.len();
         self.out.clear();
         self.out.resize(n, PairForce::default());
@@ -180,6 +185,7 @@ impl<D: Dim> Pairs<D> {
             })
             .collect();
         rows.sort_unstable_by_key(|r| (r.0, r.1));
+        self.weight.clear();
         self.i = rows.iter().map(|r| r.0).collect();
         self.j = rows.iter().map(|r| r.1).collect();
         self.bond = rows.iter().map(|r| r.2).collect();
@@ -197,7 +203,7 @@ impl<D: Dim> Pairs<D> {
         domain: &Domain,
         dt: f64,
     ) {
-        let (pi_all, pj_all, pb_all) = (&self.i, &self.j, &self.bond);
+        let (pi_all, pj_all, pb_all, weights) = (&self.i, &self.j, &self.bond, &self.weight);
         self.out
             .par_chunks_mut(CHUNK)
             .zip(self.shear.par_chunks_mut(CHUNK))
@@ -207,18 +213,16 @@ impl<D: Dim> Pairs<D> {
             .for_each(|(c, (((out, shear), event), energy))| {
                 let range = c * CHUNK..c * CHUNK + out.len();
                 let mut e = PairEnergy::default();
-                for (((o, sh), ev), ((&i, &j), &b)) in out
+                for (k, ((o, sh), ev)) in out
                     .iter_mut()
                     .zip(shear.iter_mut())
                     .zip(event.iter_mut())
-                    .zip(
-                        pi_all[range.clone()]
-                            .iter()
-                            .zip(&pj_all[range.clone()])
-                            .zip(&pb_all[range]),
-                    )
+                    .enumerate()
                 {
-                    *o = pair_force(kin, bonds, law, domain, dt, i, j, b, sh, ev, &mut e);
+                    let g = range.start + k;
+                    let (i, j, b) = (pi_all[g], pj_all[g], pb_all[g]);
+                    let wgt = weights.get(g).copied().unwrap_or(1.0);
+                    *o = pair_force(kin, bonds, law, domain, dt, i, j, b, sh, ev, wgt, &mut e);
                 }
                 *energy = e;
             });
@@ -247,13 +251,16 @@ impl<D: Dim> Pairs<D> {
         for (c, energy) in self.chunk_energy.iter_mut().enumerate() {
             let range = c * CHUNK..(c * CHUNK + CHUNK).min(self.i.len());
             let mut e = PairEnergy::default();
-            for (((sh, ev), &i), (&j, &b)) in self.shear[range.clone()]
+            let start = range.start;
+            for (k, (((sh, ev), &i), (&j, &b))) in self.shear[range.clone()]
                 .iter_mut()
                 .zip(self.event[range.clone()].iter_mut())
                 .zip(&self.i[range.clone()])
                 .zip(self.j[range.clone()].iter().zip(&self.bond[range]))
+                .enumerate()
             {
-                let o = pair_force(kin, bonds, law, domain, dt, i, j, b, sh, ev, &mut e);
+                let wgt = self.weight.get(start + k).copied().unwrap_or(1.0);
+                let o = pair_force(kin, bonds, law, domain, dt, i, j, b, sh, ev, wgt, &mut e);
                 let (i, j) = (i as usize, j as usize);
                 f[i] -= o.f;
                 t[i] += o.ti;
@@ -280,8 +287,9 @@ impl<D: Dim> Pairs<D> {
             let (i, j, b) = (self.i[k], self.j[k], self.bond[k]);
             let mut sh = self.shear[k];
             let mut ev = PairEvent::None;
+            let wgt = self.weight.get(k).copied().unwrap_or(1.0);
             let o = pair_force(
-                kin, bonds, law, domain, 0.0, i, j, b, &mut sh, &mut ev, &mut e,
+                kin, bonds, law, domain, 0.0, i, j, b, &mut sh, &mut ev, wgt, &mut e,
             );
             if o.f == D::V::zero() {
                 continue;
@@ -347,8 +355,10 @@ pub struct Kinematics<'a, D: Dim> {
 }
 
 /// Force and torques of one pair at x^n: an intact bond (total form, eqs. 20-23) or an
-/// unbonded contact (eqs. 20, 21, 24). Updates the pair's tangential spring and flags a
-/// breakage in `ev`; adds the pair's energies to `e`.
+/// unbonded contact (eqs. 20, 21, 24), times the pair's weight `wgt` (1 but in a coupling's
+/// overlap zone). Updates the pair's tangential spring and flags a breakage in `ev` (judged
+/// on the unweighted force: the bond's strength is that of the material); adds the pair's
+/// weighted energies to `e`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn pair_force<D: Dim>(
@@ -362,6 +372,7 @@ fn pair_force<D: Dim>(
     b: u32,
     sh: &mut D::V,
     ev: &mut PairEvent,
+    wgt: f64,
     e: &mut PairEnergy,
 ) -> PairForce<D> {
     let (i, j) = (i as usize, j as usize);
@@ -384,11 +395,11 @@ fn pair_force<D: Dim>(
             if bond.law.unbreakable
                 || (s.fn_tension <= bond.law.strength_normal && ft <= bond.law.strength_tangential)
             {
-                e.bond += s.energy;
+                e.bond += wgt * s.energy;
                 return PairForce {
-                    f: s.f,
-                    ti: s.ti,
-                    tj: s.tj,
+                    f: s.f * wgt,
+                    ti: s.ti * wgt,
+                    tj: s.tj * wgt,
                 };
             }
             *ev = if s.fn_tension > bond.law.strength_normal {
@@ -418,7 +429,11 @@ fn pair_force<D: Dim>(
     };
     let r = frictional_contact::<D>(law, g.n, overlap, v_rel, twist, dt, sh);
     let (ti, tj) = g.torques(r.f);
-    e.contact += r.energy;
-    e.friction_dissipated += r.dissipated;
-    PairForce { f: r.f, ti, tj }
+    e.contact += wgt * r.energy;
+    e.friction_dissipated += wgt * r.dissipated;
+    PairForce {
+        f: r.f * wgt,
+        ti: ti * wgt,
+        tj: tj * wgt,
+    }
 }

@@ -14,6 +14,17 @@ pub enum Motion {
     Fixed,
     /// Translational and angular velocity prescribed (`presc_v`, `presc_w`, ramped).
     Prescribed,
+    /// Constrained to the finite element interpolation (coupling, eqs. 70-74): position and
+    /// velocity assigned from the nodes; rotation integrated (eq. 86 3).
+    Coupled,
+    /// As `Coupled`, with the rotation slaved to the finite element rotation too.
+    CoupledSlaved,
+}
+
+impl Motion {
+    pub fn is_coupled(self) -> bool {
+        matches!(self, Motion::Coupled | Motion::CoupledSlaved)
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -129,6 +140,12 @@ impl<D: Dim> Particles<D> {
         apply(&mut self.presc_v, order);
         apply(&mut self.presc_w, order);
         apply(&mut self.presc_ramp, order);
+    }
+
+    /// Keeps the particles with `keep[k]`, in order (global ids unchanged).
+    pub fn retain(&mut self, keep: &[bool]) {
+        let order: Vec<usize> = (0..self.len()).filter(|&k| keep[k]).collect();
+        self.permute(&order);
     }
 
     pub fn max_radius(&self) -> f64 {

@@ -102,6 +102,9 @@ fn bound<D: Dim>(
             }
             _ => (law.kn, law.kt),
         };
+        // a coupling's weighted pair is that much softer
+        let wgt = pairs.weight.get(k).copied().unwrap_or(1.0);
+        let (kn, kt) = (kn * wgt, kt * wgt);
         let branch = domain.delta::<D>(p.x[i], p.x[j]);
         let d = branch.norm();
         if d == 0.0 {

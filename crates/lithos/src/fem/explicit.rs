@@ -47,6 +47,9 @@ pub struct Explicit<D: Dim> {
     pub mass: Vec<f64>,
     /// External nodal forces (constant in time here).
     pub f_ext: Vec<D::V>,
+    /// Forces from the coupled particles, N^T F_DC (eq. 86; empty without coupling). Their
+    /// work is not external: it is the work of the bonds whose energy the particles count.
+    pub f_coupling: Vec<D::V>,
     pub constraints: Vec<Constraint>,
     /// Mass-proportional damping coefficient c (1/s).
     pub damping: f64,
@@ -65,6 +68,7 @@ impl<D: Dim> Explicit<D> {
         Self {
             mass: solid.lumped_mass(),
             f_ext: vec![D::V::zero(); n],
+            f_coupling: vec![],
             constraints: vec![],
             damping: 0.0,
             dt,
@@ -113,13 +117,19 @@ impl<D: Dim> Explicit<D> {
     pub fn start<M: Material>(&mut self, solid: &mut Solid<D, M>) {
         solid.internal_forces();
         for a in 0..solid.u.len() {
-            let acc = (self.f_ext[a] - solid.f_int[a]) * (1.0 / self.mass[a]);
+            let acc =
+                (self.f_ext[a] - solid.f_int[a] + self.coupling_force(a)) * (1.0 / self.mass[a]);
             solid.v[a] -= acc * (0.5 * self.dt);
         }
         for c in &self.constraints {
             let a = c.node as usize;
             solid.v[a] = D::v_with(solid.v[a], c.component as usize, c.velocity);
         }
+    }
+
+    #[inline]
+    fn coupling_force(&self, a: usize) -> D::V {
+        self.f_coupling.get(a).copied().unwrap_or(D::V::zero())
     }
 
     /// One central-difference step; returns the energies at level n.
@@ -138,7 +148,8 @@ impl<D: Dim> Explicit<D> {
                     f_damp = D::v_with(f_damp, k, 0.0);
                 }
             }
-            let mut v1 = v0 + (self.f_ext[a] - solid.f_int[a] + f_damp) * (dt / m);
+            let mut v1 =
+                v0 + (self.f_ext[a] - solid.f_int[a] + self.coupling_force(a) + f_damp) * (dt / m);
             for (k, fixed) in self.constrained[a].iter().enumerate().take(D::D) {
                 if *fixed {
                     v1 = D::v_with(v1, k, D::v_comp(v0, k));
@@ -158,7 +169,8 @@ impl<D: Dim> Explicit<D> {
         for (r, c) in self.reactions.iter_mut().zip(&self.constraints) {
             let a = c.node as usize;
             let k = c.component as usize;
-            *r = D::v_comp(solid.f_int[a], k) - D::v_comp(self.f_ext[a], k);
+            let fc = self.f_coupling.get(a).copied().unwrap_or(D::V::zero());
+            *r = D::v_comp(solid.f_int[a], k) - D::v_comp(self.f_ext[a], k) - D::v_comp(fc, k);
             w_c_m += half * *r * c.velocity;
             w_c_p += half * *r * c.velocity;
         }

@@ -143,6 +143,25 @@ impl<D: Dim, M: Material> Solid<D, M> {
         self.mesh.kind
     }
 
+    /// Position of every integration point (element-major, like `ip_weight`).
+    pub fn ip_positions(&self) -> Vec<[f64; 3]> {
+        let mut out = Vec::with_capacity(self.ip_weight.len());
+        for e in 0..self.mesh.elements() {
+            let nodes = self.mesh.element_nodes(e);
+            for q in 0..self.ips_per_element {
+                let ip = self.ips.at(e * self.ips_per_element + q);
+                let mut x = [0.0; 3];
+                for (a, &node) in nodes.iter().enumerate() {
+                    for (xk, nk) in x.iter_mut().zip(self.mesh.nodes[node as usize]) {
+                        *xk += ip.n[a] * nk;
+                    }
+                }
+                out.push(x);
+            }
+        }
+        out
+    }
+
     /// Lumped (diagonal) mass: the row sums of the consistent mass of eq. (28),
     /// `m_a = sum_ip w rho N_a dV`.
     pub fn lumped_mass(&self) -> Vec<f64> {

@@ -1,0 +1,447 @@
+//! DEM/FEM coupling in an overlap zone, Sec. 5 of the paper (after Xiao and Belytschko).
+//!
+//! The virtual work is blended, eq. (62): finite element integrals carry alpha at their
+//! integration points (eqs. 77-79, `Solid::ip_weight`), particle pairs carry 1 - alpha at
+//! their contact point (per contact: action and reaction stay equal; the paper's eq. 80
+//! weights per particle, available as an option). Particles whose centres lie in the overlap
+//! (eq. 70) follow the finite element interpolation at their reference position (eqs.
+//! 71-74), imposed by Lagrange multipliers in the condensed form of eq. (86): they are
+//! eliminated, their weighted masses lumped into the nodes (the row sum of N^T M_DC N) and
+//! their forces passed to the nodes as N^T F_DC. Their positions and velocities are then
+//! assigned from the nodes, never integrated, so the constraint cannot drift. Their rotations
+//! stay free (eq. 86 3) with weighted inertia, except where the weight is so small that they
+//! are slaved to the finite element rotation.
+//!
+//! docs/theory.md ("Coupling") gives the equations as implemented and the choices made where
+//! the paper is silent.
+
+pub mod geometry;
+
+use crate::dem::particles::{Motion, Particles};
+use crate::fem::FeBody;
+use crate::math::{Dim, Vector};
+use geometry::{Blend, Locator, ParticleRegion, P3};
+
+/// How particle forces are weighted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ForceWeighting {
+    /// Every bond or contact by 1 - alpha at its contact point (action = reaction).
+    PerContact,
+    /// The resultant on each constrained particle by 1 - alpha at its centre, eq. (80).
+    PerParticle,
+}
+
+/// How particle masses and inertias are weighted.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MassWeighting {
+    /// 1 - abar, abar the finite element share of the mass at the particle (the nodal
+    /// alpha-weighted mass over the particle mass the node carries, interpolated): the
+    /// particle and finite element masses add up to the full mass (exactly on a matched mesh).
+    Complement,
+    /// 1 - alpha at the centre, eqs. (81)-(82).
+    Local,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CouplingOptions {
+    pub force_weighting: ForceWeighting,
+    pub mass_weighting: MassWeighting,
+    /// Constrained particles whose mass weight is below this have their rotation slaved to
+    /// the finite element rotation (their inertia would be too small to integrate).
+    pub slave_threshold: f64,
+    /// Nodal masses are kept at least this fraction of their unweighted value.
+    pub mass_floor: f64,
+}
+
+impl Default for CouplingOptions {
+    fn default() -> Self {
+        Self {
+            force_weighting: ForceWeighting::PerContact,
+            mass_weighting: MassWeighting::Complement,
+            slave_threshold: 1e-3,
+            mass_floor: 1e-3,
+        }
+    }
+}
+
+/// The coupling of a world's particles with its finite element body.
+pub struct Coupling<D: Dim> {
+    pub options: CouplingOptions,
+    pub blend: Blend,
+    pub locator: Locator,
+    /// Constrained particles D_D-F (eq. 70), local indices.
+    pub particle: Vec<u32>,
+    /// Their element's nodes and shape values at the reference position, `npe` each.
+    pub nodes: Vec<u32>,
+    pub shape: Vec<f64>,
+    /// Shape-function gradients there (for the slaved rotation).
+    pub grad: Vec<[f64; 3]>,
+    pub npe: usize,
+    pub x_ref: Vec<D::V>,
+    /// alpha at the reference position.
+    pub alpha: Vec<f64>,
+    /// Weight of the particle's mass and inertia.
+    pub mass_weight: Vec<f64>,
+    /// Full (unweighted) mass of each constrained particle.
+    pub mass_full: Vec<f64>,
+    /// Weight of the resultant force (1 with per-contact weighting).
+    pub force_weight: Vec<f64>,
+    /// 1 - alpha at each bond's reference contact point (indexed like `World::bonds`).
+    pub bond_weight: Vec<f64>,
+    /// Coupling forces, the Lagrange multipliers lambda = F_DC - M_DC a_DC, per constrained
+    /// particle (at the last step).
+    pub lambda: Vec<D::V>,
+    /// Nodes whose weighted mass was raised to the floor.
+    pub guarded_nodes: usize,
+    /// Constrained particles whose rotation is slaved.
+    pub slaved: usize,
+    /// Bonds made unbreakable because their contact point lies in the overlap.
+    pub unbreakable_bonds: usize,
+    v_prev: Vec<D::V>,
+}
+
+/// Everything `World::couple` reports.
+#[derive(Clone, Debug, Default)]
+pub struct CouplingReport {
+    pub constrained_particles: usize,
+    pub slaved_rotations: usize,
+    pub guarded_nodes: usize,
+    pub unbreakable_bonds: usize,
+    /// Total mass: particles (weighted) + nodes (augmented), and the unweighted reference
+    /// (particles + mesh).
+    pub mass_coupled: f64,
+    pub mass_particles_full: f64,
+    pub mass_mesh_full: f64,
+}
+
+fn p3<V: Vector>(v: V) -> P3 {
+    v.to3()
+}
+
+impl<D: Dim> Coupling<D> {
+    /// alpha at a point (0 outside the mesh).
+    pub fn alpha(&self, fe: &FeBody<D>, x: D::V) -> f64 {
+        self.blend.alpha(&fe.solid.mesh, &self.locator, p3(x))
+    }
+
+    /// Pair weights 1 - alpha at the contact point, into `pairs.weight`: a bond's from its
+    /// reference contact point, a contact's from its current one (kept until the next
+    /// rebuild).
+    pub fn fill_pair_weights(
+        &self,
+        fe: &FeBody<D>,
+        pairs: &mut crate::dem::pairs::Pairs<D>,
+        p: &Particles<D>,
+        domain: &crate::dem::grid::Domain,
+    ) {
+        pairs.weight.clear();
+        if self.options.force_weighting != ForceWeighting::PerContact {
+            return;
+        }
+        pairs.weight.reserve(pairs.len());
+        for k in 0..pairs.len() {
+            let b = pairs.bond[k];
+            let w = if b != crate::dem::pairs::NO_BOND {
+                self.bond_weight[b as usize]
+            } else {
+                let (i, j) = (pairs.i[k] as usize, pairs.j[k] as usize);
+                let g = crate::dem::contact::PairGeometry::<D>::new(
+                    domain.delta::<D>(p.x[i], p.x[j]),
+                    p.radius[i],
+                    p.radius[j],
+                );
+                1.0 - self.alpha(fe, p.x[i] + g.n * g.s_i)
+            };
+            pairs.weight.push(w);
+        }
+    }
+
+    /// Loads the nodes with the constrained particles' forces, N^T F_DC (eq. 86 1), into
+    /// `f_coupling`: the (weighted) contact resultants. Gravity on their weighted mass is
+    /// already in the nodes' external force (body force on the augmented mass).
+    pub fn load_nodes(&self, p: &Particles<D>, f_coupling: &mut [D::V]) {
+        for f in f_coupling.iter_mut() {
+            *f = D::V::zero();
+        }
+        for (c, &k) in self.particle.iter().enumerate() {
+            let k = k as usize;
+            let f = p.f[k] * self.force_weight[c];
+            for a in 0..self.npe {
+                f_coupling[self.nodes[c * self.npe + a] as usize] +=
+                    f * self.shape[c * self.npe + a];
+            }
+        }
+    }
+
+    /// Assigns the constrained particles' positions x^(n+1) = X + N u^(n+1) and velocities
+    /// v^(n+1/2) = N v^(n+1/2) from the nodes (eqs. 72-74), the slaved rotations from the
+    /// finite element rotation, and the multipliers lambda = F_DC - M_DC a_DC. Returns the
+    /// largest squared displacement since `x_at_build`.
+    pub fn follow_nodes(
+        &mut self,
+        p: &mut Particles<D>,
+        u: &[D::V],
+        v: &[D::V],
+        gravity: D::V,
+        dt: f64,
+        x_at_build: &[D::V],
+    ) -> f64 {
+        let mut d2max: f64 = 0.0;
+        let npe = self.npe;
+        for (c, &k) in self.particle.iter().enumerate() {
+            let k = k as usize;
+            let mut uc = D::V::zero();
+            let mut vc = D::V::zero();
+            let mut curl = [0.0; 3];
+            for a in 0..npe {
+                let node = self.nodes[c * npe + a] as usize;
+                let n = self.shape[c * npe + a];
+                uc += u[node] * n;
+                vc += v[node] * n;
+                if p.motion[k] == Motion::CoupledSlaved {
+                    // curl v = grad N_a x v_a
+                    let g = self.grad[c * npe + a];
+                    let va = v[node].to3();
+                    curl[0] += g[1] * va[2] - g[2] * va[1];
+                    curl[1] += g[2] * va[0] - g[0] * va[2];
+                    curl[2] += g[0] * va[1] - g[1] * va[0];
+                }
+            }
+            // multiplier from the half-step velocities on either side of level n
+            let a_c = (vc - self.v_prev[c]) * (1.0 / dt);
+            let f_dc = p.f[k] * self.force_weight[c] + gravity * p.mass[k];
+            self.lambda[c] = f_dc - a_c * p.mass[k];
+            self.v_prev[c] = vc;
+            p.x[k] = self.x_ref[c] + uc;
+            p.v[k] = vc;
+            if p.motion[k] == Motion::CoupledSlaved {
+                let w = if D::DR == 1 {
+                    D::a_from(&[0.5 * curl[2]])
+                } else {
+                    D::a_from(&[0.5 * curl[0], 0.5 * curl[1], 0.5 * curl[2]])
+                };
+                p.w[k] = w;
+                p.rot[k] = D::rot_integrate(p.rot[k], w * dt);
+            }
+            if let Some(xb) = x_at_build.get(k) {
+                d2max = d2max.max((p.x[k] - *xb).norm2());
+            }
+        }
+        d2max
+    }
+
+    /// Sets the constrained particles' half-step velocities from the nodes at start-up.
+    pub fn start(&mut self, p: &mut Particles<D>, v: &[D::V]) {
+        for (c, &k) in self.particle.iter().enumerate() {
+            let mut vc = D::V::zero();
+            for a in 0..self.npe {
+                vc += v[self.nodes[c * self.npe + a] as usize] * self.shape[c * self.npe + a];
+            }
+            p.v[k as usize] = vc;
+            self.v_prev[c] = vc;
+        }
+    }
+
+    /// Follows a renumbering of the particles (`new_of[old]`).
+    pub fn renumber(&mut self, new_of: &[usize]) {
+        for k in self.particle.iter_mut() {
+            *k = new_of[*k as usize] as u32;
+        }
+    }
+
+    /// Sum of the coupling forces (Lagrange multipliers).
+    pub fn total_coupling_force(&self) -> D::V {
+        self.lambda.iter().fold(D::V::zero(), |s, l| s + *l)
+    }
+}
+
+/// Builds the coupling and applies it to the world's particles, bonds and finite element
+/// body (`World::couple`). Particles must be at their reference positions.
+pub(crate) fn build<D: Dim>(
+    p: &mut Particles<D>,
+    bonds: &mut [crate::dem::contact::Bond<D>],
+    fe: &mut FeBody<D>,
+    region: ParticleRegion,
+    options: CouplingOptions,
+) -> Result<(Coupling<D>, CouplingReport), String> {
+    let mesh = &fe.solid.mesh;
+    let locator = Locator::new(mesh);
+    let blend = Blend::new(region, mesh, &locator)?;
+    let tol = blend.tol;
+    // every particle must lie in the particle region (the code checks the case agrees with
+    // eqs. 60-61)
+    for k in 0..p.len() {
+        if !blend
+            .region
+            .contains(p3(p.x_ref[k]), tol + 1e-9 * p.radius[k])
+        {
+            return Err(format!(
+                "particle {} at {:?} lies outside the particle region of the coupling",
+                p.gid[k],
+                p.x_ref[k].to3()
+            ));
+        }
+    }
+    // 1. finite element weights at the integration points, eqs. (77)-(79)
+    let ip_x = fe.solid.ip_positions();
+    let full_mass = fe.solid.lumped_mass();
+    for (w, x) in fe.solid.ip_weight.iter_mut().zip(&ip_x) {
+        *w = blend.alpha_in_mesh(*x);
+    }
+    let alpha_mass = fe.solid.lumped_mass();
+    // 2. constrained particles, eq. (70): centres in the overlap (inside the mesh, with
+    // alpha > 0 or on the alpha = 0 surface)
+    let npe = mesh.kind.nodes();
+    let mut c = Coupling::<D> {
+        options,
+        blend,
+        locator,
+        particle: vec![],
+        nodes: vec![],
+        shape: vec![],
+        grad: vec![],
+        npe,
+        x_ref: vec![],
+        alpha: vec![],
+        mass_weight: vec![],
+        mass_full: vec![],
+        force_weight: vec![],
+        bond_weight: vec![],
+        lambda: vec![],
+        guarded_nodes: 0,
+        slaved: 0,
+        unbreakable_bonds: 0,
+        v_prev: vec![],
+    };
+    for k in 0..p.len() {
+        if p.motion[k] != Motion::Free {
+            continue;
+        }
+        let x = p3(p.x_ref[k]);
+        let Some(loc) = c.locator.locate(mesh, x) else {
+            continue;
+        };
+        let en = mesh.element_nodes(loc.element);
+        let xe = mesh.element_coords(loc.element);
+        let g = crate::fem::element::point_gradients(
+            mesh.kind,
+            &xe,
+            &crate::fem::element::QuadPoint {
+                xi: loc.xi,
+                weight: 1.0,
+            },
+        )
+        .ok_or_else(|| format!("element {} is degenerate", loc.element))?;
+        c.particle.push(k as u32);
+        c.nodes.extend_from_slice(en);
+        c.shape.extend_from_slice(&loc.n);
+        c.grad.extend_from_slice(&g.grad);
+        c.x_ref.push(p.x_ref[k]);
+        c.alpha.push(c.blend.alpha_in_mesh(x));
+    }
+    let nc = c.particle.len();
+    if nc == 0 {
+        return Err(
+            "no particle centre lies in the overlap zone: nothing couples the particles \
+                    to the mesh (eq. 70)"
+                .into(),
+        );
+    }
+    // 3. mass weights
+    let mass_particles_full: f64 = p.mass.iter().sum();
+    let nn = mesh.nodes.len();
+    let mut carried = vec![0.0; nn]; // particle mass each node carries, sum_c N_a m_c
+    for ci in 0..nc {
+        let k = c.particle[ci] as usize;
+        for a in 0..npe {
+            carried[c.nodes[ci * npe + a] as usize] += c.shape[ci * npe + a] * p.mass[k];
+        }
+    }
+    for ci in 0..nc {
+        let k = c.particle[ci] as usize;
+        let w = match options.mass_weighting {
+            MassWeighting::Local => 1.0 - c.alpha[ci],
+            MassWeighting::Complement => {
+                let mut abar = 0.0;
+                for a in 0..npe {
+                    let node = c.nodes[ci * npe + a] as usize;
+                    if carried[node] > 0.0 {
+                        abar += c.shape[ci * npe + a] * alpha_mass[node] / carried[node];
+                    }
+                }
+                1.0 - abar.clamp(0.0, 1.0)
+            }
+        };
+        c.mass_full.push(p.mass[k]);
+        c.mass_weight.push(w);
+        c.force_weight.push(match options.force_weighting {
+            ForceWeighting::PerContact => 1.0,
+            ForceWeighting::PerParticle => 1.0 - c.alpha[ci],
+        });
+        p.mass[k] *= w;
+        p.inertia[k] *= w;
+        if w < options.slave_threshold {
+            p.motion[k] = Motion::CoupledSlaved;
+            p.inv_mass[k] = 0.0;
+            p.inv_inertia[k] = 0.0;
+            c.slaved += 1;
+        } else {
+            p.motion[k] = Motion::Coupled;
+            p.inv_mass[k] = 1.0 / p.mass[k];
+            p.inv_inertia[k] = 1.0 / p.inertia[k];
+        }
+    }
+    // 4. augmented nodal mass M_F + N^T M_DC N, lumped by row sum (sum_b N_b = 1 leaves
+    // sum_c N_a m_c): diagonal, so the step stays explicit; it costs one pass over the
+    // constrained particles per step (forces in, motion out).
+    let mut mass = alpha_mass.clone();
+    for ci in 0..nc {
+        let k = c.particle[ci] as usize;
+        for a in 0..npe {
+            mass[c.nodes[ci * npe + a] as usize] += c.shape[ci * npe + a] * p.mass[k];
+        }
+    }
+    for (m, full) in mass.iter_mut().zip(&full_mass) {
+        let floor = options.mass_floor * full;
+        if *m < floor {
+            *m = floor;
+            c.guarded_nodes += 1;
+        }
+    }
+    fe.driver.mass = mass;
+    fe.driver.f_coupling = vec![D::V::zero(); nn];
+    // 5. bonds: weights at their reference contact point; those in the overlap unbreakable
+    for b in bonds.iter_mut() {
+        let (i, j) = (b.i as usize, b.j as usize);
+        let branch = p.x_ref[j] - p.x_ref[i];
+        let g = crate::dem::contact::PairGeometry::<D>::with_norm2(
+            branch,
+            branch.norm2(),
+            p.radius[i],
+            p.radius[j],
+        );
+        let xc = p.x_ref[i] + g.n * (0.5 * (b.d0 + p.radius[i] - p.radius[j]));
+        let alpha = c.blend.alpha(mesh, &c.locator, p3(xc));
+        c.bond_weight.push(1.0 - alpha);
+        if alpha > 0.0 && !b.law.unbreakable {
+            b.law.unbreakable = true;
+            c.unbreakable_bonds += 1;
+        }
+    }
+    c.lambda = vec![D::V::zero(); nc];
+    c.v_prev = vec![D::V::zero(); nc];
+    let free_mass: f64 = (0..p.len())
+        .filter(|&k| !p.motion[k].is_coupled())
+        .map(|k| p.mass[k])
+        .sum();
+    let report = CouplingReport {
+        constrained_particles: nc,
+        slaved_rotations: c.slaved,
+        guarded_nodes: c.guarded_nodes,
+        unbreakable_bonds: c.unbreakable_bonds,
+        mass_coupled: free_mass + fe.driver.mass.iter().sum::<f64>(),
+        mass_particles_full,
+        mass_mesh_full: full_mass.iter().sum(),
+    };
+    Ok((c, report))
+}
