@@ -379,3 +379,42 @@ fn biaxial_servo_holds_the_confining_stress() {
     let peak = s["peak_stress_pa"].as_f64().unwrap();
     assert!(peak > 1.2 * ucs, "{peak} vs UCS {ucs}");
 }
+
+/// The coupled wave example (paper Sec. 7, recommended settings): nothing reflects at the
+/// matched Lagrange overlap, the pulse runs at the long-wave speed in both subdomains, the
+/// coupled energy balance holds, and the profiles and coupling keys are written.
+#[test]
+fn the_coupled_wave_example_crosses_the_overlap_without_reflection() {
+    let out = run_ok("examples/wave_coupled_2d.toml", "coupled-wave");
+    let s = summary(&out);
+    assert_eq!(s["coupling_method"], "lagrange");
+    let c = (2e11 * 0.7 / (7800.0 * 1.3 * 0.4f64)).sqrt();
+    for key in ["wave_speed_dem_m_per_s", "wave_speed_fem_m_per_s"] {
+        let v = s[key].as_f64().unwrap();
+        assert!((v / c - 1.0).abs() < 0.02, "{key} = {v} vs {c}");
+    }
+    let refl = s["reflected_energy_fraction"].as_f64().unwrap();
+    assert!(refl < 1e-6, "reflected {refl}");
+    assert!(s["energy_balance_error"].as_f64().unwrap() < 1e-3);
+    assert_eq!(s["coupling"]["constrained_particles"], 30);
+    // particles and nodes carry the strip's mass once (the case gives 4 rho / pi to 8 digits)
+    let m = s["coupling"]["mass_kg"].as_f64().unwrap();
+    assert!((m / (7800.0 * 0.299 * 0.01) - 1.0).abs() < 1e-8, "{m}");
+    let profiles = std::fs::read_to_string(out.join("displacement_profiles.csv")).unwrap();
+    assert!(profiles.starts_with("time,subdomain,x,y,ux,uy"));
+    // five times, each with 390 particles and 468 nodes
+    assert_eq!(profiles.lines().count(), 1 + 5 * (390 + 468));
+    assert!(out.join("displacement_profiles.png").exists());
+}
+
+#[test]
+fn a_coupling_whose_region_misses_the_mesh_is_refused() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let text = std::fs::read_to_string(root.join("examples/wave_coupled_2d.toml"))
+        .unwrap()
+        .replace("max = [0.155, 0.01] }", "max = [0.145, 0.01] }");
+    let (code, err, _) = run_text("coupling-misses", &text);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("coupling.particle_region"), "{err}");
+    assert!(err.contains("no overlap zone"), "{err}");
+}

@@ -40,6 +40,13 @@ impl<D: Dim> World<D> {
         let (pair_e, wall_e) = self.compute_contact_forces();
         // 2. bond breakage of this step
         let released = self.process_breaks();
+        // coupling: the forces between particles and nodes at level n (eqs. 86, 89)
+        let spring = match (self.coupling.as_mut(), self.fem.as_mut()) {
+            (Some(c), Some(fe)) => {
+                c.exchange(&mut self.particles, &fe.solid.u, &mut fe.driver.f_coupling)
+            }
+            _ => 0.0,
+        };
         let t1 = Instant::now();
         self.timers.forces += t1 - t0;
         // 3.-4. velocities v^(n+1/2) and positions x^(n+1) in one pass; ledger at level n
@@ -64,15 +71,11 @@ impl<D: Dim> World<D> {
         r.dissipated_friction += pair_e.friction_dissipated + wall_e.1;
         r.released_breakage += released;
         // finite elements: forces at u^n, v^(n+1/2), u^(n+1) (eqs. 29-33)
-        // (coupled: the constrained particles' forces load the nodes, eq. 86, and the
-        // particles then follow the nodes, eqs. 72-74)
+        // (coupled: the eliminated particles then follow the nodes, eqs. 72-74)
         let mut max_disp2 = max_disp2;
         let fe = match self.fem.as_mut() {
             Some(fe) => {
                 let t_fe = Instant::now();
-                if let Some(c) = &self.coupling {
-                    c.load_nodes(&self.particles, &mut fe.driver.f_coupling);
-                }
                 let e = fe.driver.step(&mut fe.solid);
                 if let Some(c) = self.coupling.as_mut() {
                     let d2 = c.follow_nodes(
@@ -99,6 +102,7 @@ impl<D: Dim> World<D> {
             fe_strain: fe.strain,
             fe_work: fe.work_external + fe.work_constraints,
             fe_dissipated_damping: fe.dissipated_damping,
+            coupling_elastic: spring,
             ..*r
         };
         self.energy.record(level);

@@ -92,6 +92,8 @@ pub struct World<D: Dim> {
     pub critical_time_step: f64,
     /// Smallest critical step seen in the run.
     pub critical_time_step_min: f64,
+    /// The smaller of the subdomains' own critical steps, before the coupling's springs.
+    pub uncoupled_critical_time_step: f64,
     /// Accept a time step above the bound.
     pub force_time_step: bool,
     /// Scatter of bond strengths applied when bonds are made (none: every bond as its law).
@@ -133,6 +135,7 @@ impl<D: Dim> World<D> {
             steps: 0,
             critical_time_step: f64::INFINITY,
             critical_time_step_min: f64::INFINITY,
+            uncoupled_critical_time_step: f64::INFINITY,
             force_time_step: false,
             track_orientation: false,
             bond_strength_scatter: None,
@@ -370,10 +373,22 @@ impl<D: Dim> World<D> {
         self.track_orientation |= !self.bonds.is_empty();
         self.reorder_spatially();
         // the run's step: the smallest of the subdomains' limits
-        let crit = match &self.fem {
+        let mut crit = match &self.fem {
             Some(fe) => self.critical_time_step.min(fe.time_step_limit()),
             None => self.critical_time_step,
         };
+        self.uncoupled_critical_time_step = crit;
+        if let (Some(c), Some(fe)) = (self.coupling.as_mut(), self.fem.as_ref()) {
+            if matches!(c.options.method, crate::coupling::Method::Penalty { .. }) {
+                // penalty springs: k_p from the particles' highest frequency, and the coupled
+                // bound max(omega_D^2, omega_F^2) + lambda_springs (Weyl)
+                let omega_d2 = (2.0 / self.critical_time_step).powi(2);
+                c.set_penalty_stiffness(&self.particles, &fe.driver.mass, omega_d2);
+                let omega_f2 = (2.0 / fe.time_step_limit()).powi(2);
+                let lam = c.spring_bound(&self.particles, &fe.driver.mass);
+                crit = crit.min(2.0 / (omega_d2.max(omega_f2) + lam).sqrt());
+            }
+        }
         self.critical_time_step = crit;
         self.critical_time_step_min = self.critical_time_step_min.min(crit);
         self.dt = match choice {
@@ -407,8 +422,8 @@ impl<D: Dim> World<D> {
                 fe.body_force_applied = true;
             }
             fe.driver.dt = dt;
-            if let Some(c) = &self.coupling {
-                c.load_nodes(&self.particles, &mut fe.driver.f_coupling);
+            if let Some(c) = self.coupling.as_mut() {
+                c.exchange(&mut self.particles, &fe.solid.u, &mut fe.driver.f_coupling);
             }
             fe.driver.start(&mut fe.solid);
             if let Some(c) = self.coupling.as_mut() {

@@ -16,6 +16,7 @@
 //! the paper is silent.
 
 pub mod geometry;
+pub mod reflection;
 
 use crate::dem::particles::{Motion, Particles};
 use crate::fem::FeBody;
@@ -42,8 +43,28 @@ pub enum MassWeighting {
     Local,
 }
 
+/// How the kinematic constraints (eq. 74) are imposed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Method {
+    /// Lagrange multipliers, condensed (eq. 86): constrained particles eliminated.
+    Lagrange,
+    /// Penalty springs between each constrained particle and its finite element point
+    /// (eq. 89), of stiffness `stiffness` or `factor omega_Dmax^2 m_red`.
+    Penalty { factor: f64, stiffness: Option<f64> },
+}
+
+impl Method {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Lagrange => "lagrange",
+            Method::Penalty { .. } => "penalty",
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CouplingOptions {
+    pub method: Method,
     pub force_weighting: ForceWeighting,
     pub mass_weighting: MassWeighting,
     /// Constrained particles whose mass weight is below this have their rotation slaved to
@@ -56,6 +77,7 @@ pub struct CouplingOptions {
 impl Default for CouplingOptions {
     fn default() -> Self {
         Self {
+            method: Method::Lagrange,
             force_weighting: ForceWeighting::PerContact,
             mass_weighting: MassWeighting::Complement,
             slave_threshold: 1e-3,
@@ -91,12 +113,20 @@ pub struct Coupling<D: Dim> {
     /// Coupling forces, the Lagrange multipliers lambda = F_DC - M_DC a_DC, per constrained
     /// particle (at the last step).
     pub lambda: Vec<D::V>,
+    /// Penalty stiffness of each constrained particle's spring (0: eliminated, as with
+    /// Lagrange multipliers; with the penalty method those whose mass weight is below the
+    /// slave threshold).
+    pub penalty: Vec<f64>,
+    /// Energy of the penalty springs at the last exchange.
+    pub spring_energy: f64,
     /// Nodes whose weighted mass was raised to the floor.
     pub guarded_nodes: usize,
     /// Constrained particles whose rotation is slaved.
     pub slaved: usize,
     /// Bonds made unbreakable because their contact point lies in the overlap.
     pub unbreakable_bonds: usize,
+    /// What the set-up found.
+    pub report: CouplingReport,
     v_prev: Vec<D::V>,
 }
 
@@ -156,21 +186,110 @@ impl<D: Dim> Coupling<D> {
         }
     }
 
-    /// Loads the nodes with the constrained particles' forces, N^T F_DC (eq. 86 1), into
-    /// `f_coupling`: the (weighted) contact resultants. Gravity on their weighted mass is
-    /// already in the nodes' external force (body force on the augmented mass).
-    pub fn load_nodes(&self, p: &Particles<D>, f_coupling: &mut [D::V]) {
+    /// The forces between the subdomains at level n, into the particles' `f` and the nodes'
+    /// `f_coupling`: for an eliminated particle its (weighted) contact resultant passed to the
+    /// nodes, N^T F_DC (eq. 86 1; gravity on its weighted mass is already in the nodes'
+    /// external force, the body force on the augmented mass); for a penalty particle the
+    /// spring k (x_F - x_p), x_F = X + N u (eq. 89), and its reaction N^T on the nodes.
+    /// Returns the springs' energy.
+    pub fn exchange(&mut self, p: &mut Particles<D>, u: &[D::V], f_coupling: &mut [D::V]) -> f64 {
         for f in f_coupling.iter_mut() {
             *f = D::V::zero();
         }
+        let npe = self.npe;
+        let mut energy = 0.0;
         for (c, &k) in self.particle.iter().enumerate() {
             let k = k as usize;
-            let f = p.f[k] * self.force_weight[c];
-            for a in 0..self.npe {
-                f_coupling[self.nodes[c * self.npe + a] as usize] +=
-                    f * self.shape[c * self.npe + a];
+            let (nodes, shape) = (
+                &self.nodes[c * npe..(c + 1) * npe],
+                &self.shape[c * npe..(c + 1) * npe],
+            );
+            let kp = self.penalty[c];
+            if kp == 0.0 {
+                let f = p.f[k] * self.force_weight[c];
+                for (&a, &n) in nodes.iter().zip(shape) {
+                    f_coupling[a as usize] += f * n;
+                }
+                continue;
+            }
+            let mut x_f = self.x_ref[c];
+            for (&a, &n) in nodes.iter().zip(shape) {
+                x_f += u[a as usize] * n;
+            }
+            let gap = x_f - p.x[k];
+            let f = gap * kp;
+            energy += 0.5 * kp * gap.norm2();
+            // the contact resultant keeps its weight, the spring acts in full
+            p.f[k] = p.f[k] * self.force_weight[c] + f;
+            self.lambda[c] = f;
+            for (&a, &n) in nodes.iter().zip(shape) {
+                f_coupling[a as usize] -= f * n;
             }
         }
+        self.spring_energy = energy;
+        energy
+    }
+
+    /// Sets the penalty stiffnesses k_p = factor omega_D^2 m_red (m_red of the particle's
+    /// weighted mass and its finite element point's mass sum_a N_a m_a), or the given one.
+    pub fn set_penalty_stiffness(&mut self, p: &Particles<D>, node_mass: &[f64], omega_d2: f64) {
+        let Method::Penalty { factor, stiffness } = self.options.method else {
+            return;
+        };
+        let npe = self.npe;
+        for (c, &k) in self.particle.iter().enumerate() {
+            let k = k as usize;
+            if p.motion[k] != Motion::Free {
+                self.penalty[c] = 0.0;
+                continue;
+            }
+            self.penalty[c] = match stiffness {
+                Some(kp) => kp,
+                None => {
+                    let m_f: f64 = (0..npe)
+                        .map(|a| {
+                            self.shape[c * npe + a] * node_mass[self.nodes[c * npe + a] as usize]
+                        })
+                        .sum();
+                    let m_p = p.mass[k];
+                    factor * omega_d2 * m_p * m_f / (m_p + m_f)
+                }
+            };
+        }
+    }
+
+    /// Upper bound on the largest eigenvalue of M^-1 K of the penalty springs alone (the
+    /// Gershgorin row sums of M^-1/2 K M^-1/2 over particles and nodes). By Weyl's inequality
+    /// the coupled system's omega_max^2 is at most max(omega_D^2, omega_F^2) plus this (the
+    /// particle and finite element stiffnesses act on disjoint unknowns).
+    pub fn spring_bound(&self, p: &Particles<D>, node_mass: &[f64]) -> f64 {
+        let npe = self.npe;
+        let mut node_row = vec![0.0; node_mass.len()];
+        let mut lam: f64 = 0.0;
+        for (c, &k) in self.particle.iter().enumerate() {
+            let kp = self.penalty[c];
+            if kp == 0.0 {
+                continue;
+            }
+            let mp = p.mass[k as usize];
+            let mut row = kp / mp;
+            for a in 0..npe {
+                let (na, ma) = (
+                    self.shape[c * npe + a],
+                    node_mass[self.nodes[c * npe + a] as usize],
+                );
+                row += kp * na.abs() / (mp * ma).sqrt();
+                let r = &mut node_row[self.nodes[c * npe + a] as usize];
+                *r += kp * na.abs() / (mp * ma).sqrt();
+                for b in 0..npe {
+                    let nb = self.shape[c * npe + b];
+                    let mb = node_mass[self.nodes[c * npe + b] as usize];
+                    *r += kp * (na * nb).abs() / (ma * mb).sqrt();
+                }
+            }
+            lam = lam.max(row);
+        }
+        node_row.into_iter().fold(lam, f64::max)
     }
 
     /// Assigns the constrained particles' positions x^(n+1) = X + N u^(n+1) and velocities
@@ -190,6 +309,9 @@ impl<D: Dim> Coupling<D> {
         let npe = self.npe;
         for (c, &k) in self.particle.iter().enumerate() {
             let k = k as usize;
+            if !p.motion[k].is_coupled() {
+                continue; // a penalty particle moves on its own
+            }
             let mut uc = D::V::zero();
             let mut vc = D::V::zero();
             let mut curl = [0.0; 3];
@@ -233,6 +355,9 @@ impl<D: Dim> Coupling<D> {
     /// Sets the constrained particles' half-step velocities from the nodes at start-up.
     pub fn start(&mut self, p: &mut Particles<D>, v: &[D::V]) {
         for (c, &k) in self.particle.iter().enumerate() {
+            if !p.motion[k as usize].is_coupled() {
+                continue;
+            }
             let mut vc = D::V::zero();
             for a in 0..self.npe {
                 vc += v[self.nodes[c * self.npe + a] as usize] * self.shape[c * self.npe + a];
@@ -308,9 +433,12 @@ pub(crate) fn build<D: Dim>(
         force_weight: vec![],
         bond_weight: vec![],
         lambda: vec![],
+        penalty: vec![],
+        spring_energy: 0.0,
         guarded_nodes: 0,
         slaved: 0,
         unbreakable_bonds: 0,
+        report: CouplingReport::default(),
         v_prev: vec![],
     };
     for k in 0..p.len() {
@@ -380,13 +508,19 @@ pub(crate) fn build<D: Dim>(
         });
         p.mass[k] *= w;
         p.inertia[k] *= w;
+        let penalty = matches!(options.method, Method::Penalty { .. });
         if w < options.slave_threshold {
+            // too light to integrate (or to hold by a spring): eliminated, rotation slaved
             p.motion[k] = Motion::CoupledSlaved;
             p.inv_mass[k] = 0.0;
             p.inv_inertia[k] = 0.0;
             c.slaved += 1;
         } else {
-            p.motion[k] = Motion::Coupled;
+            p.motion[k] = if penalty {
+                Motion::Free
+            } else {
+                Motion::Coupled
+            };
             p.inv_mass[k] = 1.0 / p.mass[k];
             p.inv_inertia[k] = 1.0 / p.inertia[k];
         }
@@ -397,6 +531,9 @@ pub(crate) fn build<D: Dim>(
     let mut mass = alpha_mass.clone();
     for ci in 0..nc {
         let k = c.particle[ci] as usize;
+        if !p.motion[k].is_coupled() {
+            continue; // a penalty particle keeps its own mass
+        }
         for a in 0..npe {
             mass[c.nodes[ci * npe + a] as usize] += c.shape[ci * npe + a] * p.mass[k];
         }
@@ -429,6 +566,7 @@ pub(crate) fn build<D: Dim>(
         }
     }
     c.lambda = vec![D::V::zero(); nc];
+    c.penalty = vec![0.0; nc];
     c.v_prev = vec![D::V::zero(); nc];
     let free_mass: f64 = (0..p.len())
         .filter(|&k| !p.motion[k].is_coupled())
@@ -443,5 +581,6 @@ pub(crate) fn build<D: Dim>(
         mass_particles_full,
         mass_mesh_full: full_mass.iter().sum(),
     };
+    c.report = report.clone();
     Ok((c, report))
 }

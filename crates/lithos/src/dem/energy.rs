@@ -28,6 +28,8 @@ pub struct Energy {
     pub fe_strain: f64,
     pub fe_work: f64,
     pub fe_dissipated_damping: f64,
+    /// Elastic energy of the coupling's penalty springs.
+    pub coupling_elastic: f64,
 }
 
 impl Energy {
@@ -35,7 +37,7 @@ impl Energy {
         self.kinetic_translational + self.kinetic_rotational + self.fe_kinetic
     }
     pub fn elastic(&self) -> f64 {
-        self.bond_elastic + self.contact_elastic + self.fe_strain
+        self.bond_elastic + self.contact_elastic + self.fe_strain + self.coupling_elastic
     }
     pub fn stored(&self) -> f64 {
         self.kinetic() + self.elastic()

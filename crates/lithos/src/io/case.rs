@@ -72,6 +72,82 @@ pub struct Case {
     pub averaging: Option<AveragingSection>,
     /// job = "ucs", "brazilian" or "biaxial": the virtual laboratory test.
     pub test: Option<TestSection>,
+    /// Coupling of the particles with the finite elements in an overlap zone (Sec. 5).
+    pub coupling: Option<CouplingSection>,
+    /// Wave speeds measured between probe points (cross-correlation of their velocities).
+    pub wave_speed: Option<WaveSpeedSection>,
+}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct CouplingSection {
+    /// "lagrange" (default) or "penalty".
+    #[serde(default = "default_coupling_method")]
+    pub method: String,
+    /// Omega_D, the region the particles model: particles outside it are removed.
+    pub particle_region: RegionSection,
+    /// "per_contact" (default) or "per_particle" (the paper's eq. 80).
+    #[serde(default = "default_force_weighting")]
+    pub force_weighting: String,
+    /// "complement" (default: 1 - the finite element share) or "local" (1 - alpha, eq. 81).
+    #[serde(default = "default_mass_weighting")]
+    pub mass_weighting: String,
+    /// Constrained particles with a mass weight below this follow the FE rotation too.
+    pub slave_threshold: Option<f64>,
+    /// Penalty: k_p = factor omega_Dmax^2 m_red (default 0.5) ...
+    pub penalty_factor: Option<f64>,
+    /// ... or this stiffness, N/m (2D: N/m per unit thickness).
+    pub penalty_stiffness: Option<f64>,
+    /// Run the same case with particles everywhere (no mesh) beside it and measure the
+    /// energy of the difference.
+    pub reference: Option<ReferenceSection>,
+}
+
+fn default_coupling_method() -> String {
+    "lagrange".into()
+}
+fn default_force_weighting() -> String {
+    "per_contact".into()
+}
+fn default_mass_weighting() -> String {
+    "complement".into()
+}
+
+/// A box (`min`, `max`) or, in 2D, a polygon.
+#[derive(Debug, Deserialize, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RegionSection {
+    pub min: Option<Vec<f64>>,
+    pub max: Option<Vec<f64>>,
+    pub polygon: Option<Vec<[f64; 2]>>,
+}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceSection {
+    /// When to compare, s.
+    pub time: f64,
+    /// The particles compared: reference positions in this box.
+    pub min: Vec<f64>,
+    pub max: Vec<f64>,
+}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct WaveSpeedSection {
+    /// Two points in the particles (nearest particle centres).
+    pub particles: Option<[Vec<f64>; 2]>,
+    /// Two points in the mesh (nearest nodes).
+    pub mesh: Option<[Vec<f64>; 2]>,
+    /// Velocity component compared: "x" (default), "y" or "z".
+    #[serde(default = "default_component")]
+    pub component: String,
+    /// Record until this time, s (before echoes come back past the probes).
+    pub until: Option<f64>,
+}
+
+fn default_component() -> String {
+    "x".into()
 }
 
 #[derive(Debug, Deserialize, Clone, Default)]
@@ -242,6 +318,10 @@ pub struct OutputSection {
     /// Track and write the particles' orientations even without bonds.
     #[serde(default)]
     pub orientation: bool,
+    /// Times (s) at which displacement profiles along x are written
+    /// (`displacement_profiles.csv`, `displacement_profiles.png`).
+    #[serde(default)]
+    pub profile_times: Vec<f64>,
 }
 
 fn default_snapshots() -> u64 {
@@ -261,6 +341,7 @@ impl Default for OutputSection {
             history_rows: default_history(),
             bonds: true,
             orientation: false,
+            profile_times: vec![],
         }
     }
 }

@@ -15,7 +15,17 @@ pub const DEFAULT_TIME_STEP_FACTOR: f64 = 0.8;
 
 /// Builds the world of a case and tells how to choose its time step.
 pub fn build_world<D: Dim>(cf: &CaseFile) -> Result<(World<D>, TimeStepChoice), CaseError> {
+    build_world_as::<D>(cf, false)
+}
+
+/// The case's world; with `reference`, a coupled case's all-particle reference instead: no
+/// mesh, no coupling, the particles everywhere (`[coupling.reference]`).
+pub fn build_world_as<D: Dim>(
+    cf: &CaseFile,
+    reference: bool,
+) -> Result<(World<D>, TimeStepChoice), CaseError> {
     let c = &cf.case;
+    let coupling = if reference { None } else { c.coupling.as_ref() };
     let d = D::D;
     let contact = match &c.contact {
         Some(s) => ContactLaw {
@@ -71,11 +81,17 @@ pub fn build_world<D: Dim>(cf: &CaseFile) -> Result<(World<D>, TimeStepChoice), 
         ));
     }
     if let Some(fs) = &c.fem {
-        w.fem = Some(build_fem::<D>(cf, fs)?);
+        if !reference {
+            w.fem = Some(build_fem::<D>(cf, fs)?);
+        }
     }
     for (k, src) in c.particles.iter().enumerate() {
         add_source(cf, &mut w, src, k)?;
     }
+    let region = match coupling {
+        Some(cs) => Some(particle_region::<D>(cf, &cs.particle_region)?),
+        None => None,
+    };
     for (k, reg) in c.prescribed.iter().enumerate() {
         let key = format!("prescribed[{k}]");
         let lo = cf.vector(&format!("{key}.min"), &reg.min, d)?;
@@ -97,6 +113,20 @@ pub fn build_world<D: Dim>(cf: &CaseFile) -> Result<(World<D>, TimeStepChoice), 
         }
         if hit == 0 {
             return Err(cf.err(&format!("{key}.min"), "the box holds no particle centre"));
+        }
+    }
+    if let Some(region) = &region {
+        // Omega_D: the particles outside the particle region are the mesh's part
+        let tol = 1e-9 * region.size();
+        let keep: Vec<bool> = (0..w.particles.len())
+            .map(|k| region.contains(w.particles.x_ref[k].to3(), tol))
+            .collect();
+        w.particles.retain(&keep);
+        if w.particles.is_empty() {
+            return Err(cf.err(
+                "coupling.particle_region",
+                "holds no particle centre of the [[particles]] sources",
+            ));
         }
     }
     if let Some(b) = &c.bonds {
@@ -165,6 +195,14 @@ pub fn build_world<D: Dim>(cf: &CaseFile) -> Result<(World<D>, TimeStepChoice), 
         )?;
         w.walls.push(wall);
     }
+    if let (Some(cs), Some(region)) = (coupling, region) {
+        let options = coupling_options(cf, cs)?;
+        if w.fem.is_none() {
+            return Err(cf.err("coupling", "needs a finite element subdomain: add [fem]"));
+        }
+        w.couple(region, options)
+            .map_err(|e| cf.err("coupling.particle_region", e))?;
+    }
     if let Some(init) = &c.initial {
         apply_initial_fields(cf, &mut w, init)?;
     }
@@ -188,6 +226,109 @@ pub fn build_world<D: Dim>(cf: &CaseFile) -> Result<(World<D>, TimeStepChoice), 
         )?),
     };
     Ok((w, choice))
+}
+
+/// The `[coupling] particle_region`: a box, or a polygon in 2D.
+fn particle_region<D: Dim>(
+    cf: &CaseFile,
+    r: &crate::io::case::RegionSection,
+) -> Result<crate::coupling::geometry::ParticleRegion, CaseError> {
+    use crate::coupling::geometry::ParticleRegion;
+    let key = "coupling.particle_region";
+    match (&r.min, &r.max, &r.polygon) {
+        (Some(lo), Some(hi), None) => {
+            let lo = cf.vector(&format!("{key}.min"), lo, D::D)?;
+            let hi = cf.vector(&format!("{key}.max"), hi, D::D)?;
+            if (0..D::D).any(|k| hi[k] <= lo[k]) {
+                return Err(cf.err(&format!("{key}.max"), "must exceed min in every component"));
+            }
+            let mut a = [0.0; 3];
+            let mut b = [0.0; 3];
+            a[..D::D].copy_from_slice(&lo);
+            b[..D::D].copy_from_slice(&hi);
+            Ok(ParticleRegion::Box {
+                lo: a,
+                hi: b,
+                dimension: D::D,
+            })
+        }
+        (None, None, Some(poly)) => {
+            if D::D != 2 {
+                return Err(cf.err(&format!("{key}.polygon"), "is 2D only; give min and max"));
+            }
+            if poly.len() < 3 {
+                return Err(cf.err(
+                    &format!("{key}.polygon"),
+                    format!("has {} vertices; a polygon needs at least 3", poly.len()),
+                ));
+            }
+            Ok(ParticleRegion::Polygon {
+                vertices: poly.clone(),
+            })
+        }
+        _ => Err(cf.err(
+            key,
+            "give either min and max (a box) or polygon (2D: [[x, y], ...]), not both",
+        )),
+    }
+}
+
+/// The `[coupling]` options.
+fn coupling_options(
+    cf: &CaseFile,
+    cs: &crate::io::case::CouplingSection,
+) -> Result<crate::coupling::CouplingOptions, CaseError> {
+    use crate::coupling::{CouplingOptions, ForceWeighting, MassWeighting, Method};
+    let method = match cs.method.as_str() {
+        "lagrange" => Method::Lagrange,
+        "penalty" => Method::Penalty {
+            factor: cf.positive(
+                "coupling.penalty_factor",
+                cs.penalty_factor.unwrap_or(0.5),
+                false,
+            )?,
+            stiffness: match cs.penalty_stiffness {
+                Some(k) => Some(cf.positive("coupling.penalty_stiffness", k, false)?),
+                None => None,
+            },
+        },
+        other => {
+            return Err(cf.err(
+                "coupling.method",
+                format!("is \"{other}\"; allowed are \"lagrange\" and \"penalty\""),
+            ))
+        }
+    };
+    let force_weighting = match cs.force_weighting.as_str() {
+        "per_contact" => ForceWeighting::PerContact,
+        "per_particle" => ForceWeighting::PerParticle,
+        other => {
+            return Err(cf.err(
+                "coupling.force_weighting",
+                format!("is \"{other}\"; allowed are \"per_contact\" and \"per_particle\""),
+            ))
+        }
+    };
+    let mass_weighting = match cs.mass_weighting.as_str() {
+        "complement" => MassWeighting::Complement,
+        "local" => MassWeighting::Local,
+        other => {
+            return Err(cf.err(
+                "coupling.mass_weighting",
+                format!("is \"{other}\"; allowed are \"complement\" and \"local\""),
+            ))
+        }
+    };
+    let mut o = CouplingOptions {
+        method,
+        force_weighting,
+        mass_weighting,
+        ..Default::default()
+    };
+    if let Some(t) = cs.slave_threshold {
+        o.slave_threshold = unit_interval(cf, "coupling.slave_threshold", t)?;
+    }
+    Ok(o)
 }
 
 fn unit_interval(cf: &CaseFile, key: &str, v: f64) -> Result<f64, CaseError> {

@@ -3,6 +3,7 @@
 pub mod build;
 pub mod lab;
 pub mod output;
+pub mod wave;
 
 use crate::io::case::{CaseError, CaseFile};
 use crate::math::{Dim, Vector, D2, D3};
@@ -175,6 +176,8 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         Ok(())
     };
     snapshot(&mut out, &world)?;
+    let mut waves = wave::WaveMeasurements::new(cf, &world)?;
+    waves.after_step(&world).map_err(RunError::Sim)?;
     let stop_after = cf.case.stop.bonds_broken;
     let mut stop_time: Option<f64> = None;
     let mut status = "completed";
@@ -183,7 +186,7 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
     let loop_start = Instant::now();
     let mut reporter = Reporter::new(opts);
     while world.steps < total_steps {
-        if let Err(e) = world.step() {
+        if let Err(e) = world.step().and_then(|_| waves.after_step(&world)) {
             status = "unstable";
             failure = Some(e);
             break;
@@ -222,7 +225,10 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
     if let Err(e) = out.plot_energy() {
         eprintln!("note: energy.png not written: {e}");
     }
-    let summary = summary(
+    if let Err(e) = waves.write(&opts.out_dir) {
+        eprintln!("note: displacement profiles not written: {e}");
+    }
+    let mut summary = summary(
         &world,
         bonds_initial,
         loop_time,
@@ -232,6 +238,7 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         failure.as_ref(),
         cf,
     );
+    waves.summary(&world, &mut summary);
     write_summary(&opts.out_dir, &summary)?;
     match failure {
         Some(e) => Err(RunError::Sim(e)),
@@ -449,6 +456,41 @@ fn summary<D: Dim>(
             .map(|(k, v)| (k, json!(v)))
             .collect();
         s["fe_reactions_n"] = Value::Object(reactions);
+    }
+    if let Some(c) = &w.coupling {
+        use crate::coupling::{ForceWeighting, MassWeighting, Method};
+        let r = &c.report;
+        let penalties: Vec<f64> = c.penalty.iter().copied().filter(|k| *k > 0.0).collect();
+        s["coupling_method"] = json!(c.options.method.name());
+        s["coupling"] = json!({
+            "force_weighting": match c.options.force_weighting {
+                ForceWeighting::PerContact => "per_contact",
+                ForceWeighting::PerParticle => "per_particle",
+            },
+            "mass_weighting": match c.options.mass_weighting {
+                MassWeighting::Complement => "complement",
+                MassWeighting::Local => "local",
+            },
+            "constrained_particles": r.constrained_particles,
+            "slaved_rotations": r.slaved_rotations,
+            "guarded_nodes": r.guarded_nodes,
+            "unbreakable_bonds": r.unbreakable_bonds,
+            "penalty_springs": penalties.len(),
+            "penalty_stiffness_mean": if penalties.is_empty() { Value::Null } else {
+                json!(penalties.iter().sum::<f64>() / penalties.len() as f64)
+            },
+            "penalty_factor": match c.options.method {
+                Method::Penalty { factor, stiffness: None } => json!(factor),
+                _ => Value::Null,
+            },
+            "critical_time_step_uncoupled_s": finite(w.uncoupled_critical_time_step),
+            "time_step_to_uncoupled_critical": w.dt / w.uncoupled_critical_time_step,
+            "mass_kg": r.mass_coupled,
+            "mass_particles_unweighted_kg": r.mass_particles_full,
+            "mass_mesh_unweighted_kg": r.mass_mesh_full,
+            "coupling_force_total_n": c.total_coupling_force().to3()[..D::D].to_vec(),
+            "spring_energy_j": c.spring_energy,
+        });
     }
     s
 }

@@ -60,6 +60,12 @@ impl Output {
             for (name, _) in &fe.reaction_groups {
                 h.push(format!("reaction_{name}"));
             }
+            if world.coupling.is_some() {
+                h.push("coupling_elastic".into());
+                for c in comps.iter().take(D::D) {
+                    h.push(format!("coupling_force_{c}"));
+                }
+            }
             for (name, _) in &fe.probes {
                 for q in ["u", "v"] {
                     for c in comps.iter().take(D::D) {
@@ -118,6 +124,10 @@ impl Output {
                 e.fe_dissipated_damping,
             ]);
             row.extend(fe.reactions().iter().map(|r| r.1));
+            if let Some(c) = &w.coupling {
+                row.push(e.coupling_elastic);
+                row.extend_from_slice(&c.total_coupling_force().to3()[..D::D]);
+            }
             for (_, a) in &fe.probes {
                 row.extend_from_slice(&fe.solid.u[*a as usize].to3()[..D::D]);
                 row.extend_from_slice(&fe.solid.v[*a as usize].to3()[..D::D]);
@@ -288,6 +298,23 @@ impl Output {
         if w.track_orientation {
             grid.point_data
                 .push(arr("rotation", 3, ArrayValues::F64(&rot)));
+        }
+        // coupling: blending factor and coupling force (multiplier or spring) per particle
+        let (mut alpha, mut lambda) = (vec![], vec![]);
+        if let Some(c) = &w.coupling {
+            alpha = vec![0.0; n];
+            lambda = vec![0.0; 3 * n];
+            for (q, &k) in c.particle.iter().enumerate() {
+                let k = k as usize;
+                alpha[k] = c.alpha[q];
+                lambda[3 * k..3 * k + 3].copy_from_slice(&c.lambda[q].to3());
+            }
+        }
+        if w.coupling.is_some() {
+            grid.point_data
+                .push(arr("blend_alpha", 1, ArrayValues::F64(&alpha)));
+            grid.point_data
+                .push(arr("coupling_force", 3, ArrayValues::F64(&lambda)));
         }
         write_vtu(&self.dir.join(&name), &grid)?;
         let t = w.time;

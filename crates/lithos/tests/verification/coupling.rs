@@ -309,9 +309,9 @@ fn patch_residual(options: CouplingOptions, eps: f64) -> f64 {
         *u = D2::v_from(&[eps * x[0], 0.0]);
     }
     fe.solid.internal_forces();
-    let c = w.coupling.as_ref().unwrap();
+    let c = w.coupling.as_mut().unwrap();
     let mut fc = vec![D2::v_from(&[0.0, 0.0]); fe.solid.u.len()];
-    c.load_nodes(&w.particles, &mut fc);
+    c.exchange(&mut w.particles, &fe.solid.u, &mut fc);
     for (a, x) in fe.solid.mesh.nodes.iter().enumerate() {
         if (0.1..0.2).contains(&x[0]) {
             worst = worst.max((fc[a].x - fe.solid.f_int[a].x).abs());
@@ -335,4 +335,44 @@ fn patch_test_leaves_no_spurious_force_in_the_overlap() {
     // eq. (80) is not a patch-test-passing weighting: the spurious force is of the order
     // of a bond force times the change of alpha over a spacing
     assert!(per_particle > 1e-2, "per particle {per_particle}");
+}
+
+fn penalty(width: f64, factor: f64) -> Strip {
+    Strip {
+        width,
+        options: CouplingOptions {
+            method: lithos::coupling::Method::Penalty {
+                factor,
+                stiffness: None,
+            },
+            ..Default::default()
+        },
+        fixed_end: true,
+    }
+}
+
+#[test]
+fn penalty_coupling_passes_the_wave() {
+    // the default stiffness, k_p = 0.5 omega_Dmax^2 m_red, over w = 10 r with h = 2r
+    let s = penalty(10.0 * R, 0.5);
+    let mut w = strip(Some(&s));
+    w.initialize(TimeStepChoice::Factor(1.0)).unwrap();
+    let ratio = w.dt / w.uncoupled_critical_time_step;
+    let r = run_pair(&s, 5e-5);
+    eprintln!(
+        "penalty w = 10 r: reflected {:.3e}, energy error {:.3e}, step {:.3} of the uncoupled",
+        r.reflected, r.energy_error, ratio
+    );
+    assert!(r.reflected < 1e-2, "reflected {}", r.reflected);
+    assert!(r.energy_error < 1e-3);
+    assert!((0.6..0.9).contains(&ratio), "step ratio {ratio}");
+    // stiffer springs hold the constraint better and cost step
+    let stiff = penalty(10.0 * R, 2.0);
+    let r2 = run_pair(&stiff, 5e-5);
+    assert!(
+        r2.reflected < 0.5 * r.reflected,
+        "{} vs {}",
+        r2.reflected,
+        r.reflected
+    );
 }
