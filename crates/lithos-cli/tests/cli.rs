@@ -412,9 +412,10 @@ fn a_coupling_whose_region_misses_the_mesh_is_refused() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let text = std::fs::read_to_string(root.join("examples/wave_coupled_2d.toml"))
         .unwrap()
-        .replace("max = [0.155, 0.01] }", "max = [0.145, 0.01] }");
+        .replace("max = [0.155, 0.01] }", "max = [0.14, 0.01] }");
     let (code, err, _) = run_text("coupling-misses", &text);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("coupling.particle_region"), "{err}");
     assert!(err.contains("no overlap zone"), "{err}");
+    assert!(err.contains("a tie"), "{err}");
 }

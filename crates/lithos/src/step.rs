@@ -289,6 +289,7 @@ impl<D: Dim> World<D> {
         let damped = damp.alpha_t != 0.0 || damp.alpha_r != 0.0;
         let track_orientation = self.track_orientation;
         let p = &mut self.particles;
+        let held_all = &p.held;
         let (f, t, m, im, jj, ij, motion, pv, pw, pr, xb) = (
             &p.f,
             &p.t,
@@ -321,6 +322,7 @@ impl<D: Dim> World<D> {
                     &jj[r.clone()],
                     &ij[r.clone()],
                 );
+                let held = &held_all[r.clone()];
                 let (motion, pv, pw, pr, xb) = (
                     &motion[r.clone()],
                     &pv[r.clone()],
@@ -349,7 +351,12 @@ impl<D: Dim> World<D> {
                             } else {
                                 (D::V::zero(), D::A::zero())
                             };
-                            let v1 = v0 + (f[k] + f_ext + f_damp) * (dt * im[k]);
+                            let v1 = crate::dem::particles::release_held(
+                                v0 + (f[k] + f_ext + f_damp) * (dt * im[k]),
+                                held[k],
+                                D::v_from,
+                                D::D,
+                            );
                             let w1 = w0 + (t[k] + t_damp) * (dt * ij[k]);
                             s[0] += 0.5 * m[k] * v0.dot(v1);
                             s[1] += 0.5 * jj[k] * w0.dot(w1);

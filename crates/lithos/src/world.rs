@@ -436,7 +436,12 @@ impl<D: Dim> World<D> {
             match p.motion[k] {
                 Motion::Free => {
                     let a = (p.f[k] + g * p.mass[k]) * p.inv_mass[k];
-                    p.v[k] -= a * (0.5 * dt);
+                    p.v[k] = crate::dem::particles::release_held(
+                        p.v[k] - a * (0.5 * dt),
+                        p.held[k],
+                        D::v_from,
+                        D::D,
+                    );
                     let alpha = p.t[k] * p.inv_inertia[k];
                     p.w[k] -= alpha * (0.5 * dt);
                 }

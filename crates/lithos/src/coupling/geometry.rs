@@ -497,6 +497,10 @@ pub struct Blend {
     pub alpha1: Vec<Facet>,
     /// Tolerance of the geometric tests (a 1e-9 of the model's size).
     pub tol: f64,
+    /// A tie: the mesh and the region touch along a surface without overlapping (w = 0).
+    /// alpha is then 0 in the region's closure (the particles on the common surface are
+    /// constrained) and 1 elsewhere in the mesh.
+    pub tie: bool,
 }
 
 impl Blend {
@@ -539,10 +543,29 @@ impl Blend {
             .copied()
             .collect();
         if alpha0.is_empty() || alpha1.is_empty() {
+            // a tie: mesh facets on the region's boundary, inside its closure
+            let common: Vec<Facet> = gamma_f
+                .iter()
+                .filter(|f| {
+                    let c = f.centroid();
+                    region.contains(c, tol) && distance_to(&gamma_d, c) <= tol
+                })
+                .copied()
+                .collect();
+            if alpha0.is_empty() && !common.is_empty() {
+                return Ok(Self {
+                    region,
+                    alpha0: common.clone(),
+                    alpha1: common,
+                    tol,
+                    tie: true,
+                });
+            }
             return Err(format!(
-                "the mesh and the particle region have no overlap zone of non-zero width: \
-                 {} of the mesh's boundary facets lie inside the particle region, {} of the \
-                 region's boundary facets inside the mesh (both must be some; eqs. 64-65)",
+                "the mesh and the particle region have no overlap zone: {} of the mesh's \
+                 boundary facets lie inside the particle region, {} of the region's boundary \
+                 facets inside the mesh (both must be some, eqs. 64-65), and no mesh facet lies \
+                 on the region's boundary (a tie)",
                 alpha0.len(),
                 alpha1.len()
             ));
@@ -552,6 +575,7 @@ impl Blend {
             alpha0,
             alpha1,
             tol,
+            tie: false,
         })
     }
 
@@ -560,6 +584,9 @@ impl Blend {
     pub fn alpha_in_mesh(&self, p: P3) -> f64 {
         if !self.region.contains(p, self.tol) {
             return 1.0;
+        }
+        if self.tie {
+            return 0.0;
         }
         let d0 = distance_to(&self.alpha0, p);
         let d1 = distance_to(&self.alpha1, p);
@@ -633,13 +660,23 @@ mod tests {
                 "alpha({x}, {y}) = {got}, expected {a}"
             );
         }
-        // a region that ends where the mesh starts has no overlap
+        // a region that ends where the mesh starts is a tie: alpha jumps there
         let touching = ParticleRegion::Box {
             lo: [0.0, 0.0, 0.0],
             hi: [4.0, 2.0, 0.0],
             dimension: 2,
         };
-        assert!(Blend::new(touching, &mesh, &loc).is_err());
+        let tie = Blend::new(touching, &mesh, &loc).unwrap();
+        assert!(tie.tie);
+        assert_eq!(tie.alpha(&mesh, &loc, [4.0, 1.0, 0.0]), 0.0);
+        assert_eq!(tie.alpha(&mesh, &loc, [4.0 + 1e-6, 1.0, 0.0]), 1.0);
+        // a region that does not reach the mesh is refused
+        let apart = ParticleRegion::Box {
+            lo: [0.0, 0.0, 0.0],
+            hi: [3.0, 2.0, 0.0],
+            dimension: 2,
+        };
+        assert!(Blend::new(apart, &mesh, &loc).is_err());
     }
 
     #[test]

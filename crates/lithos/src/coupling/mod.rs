@@ -493,8 +493,10 @@ pub(crate) fn build<D: Dim>(
                 let mut abar = 0.0;
                 for a in 0..npe {
                     let node = c.nodes[ci * npe + a] as usize;
+                    // each node's share clamped to 1 first: a node that carries a round-off
+                    // sliver of this particle must not weigh in with its whole FE mass
                     if carried[node] > 0.0 {
-                        abar += c.shape[ci * npe + a] * alpha_mass[node] / carried[node];
+                        abar += c.shape[ci * npe + a] * (alpha_mass[node] / carried[node]).min(1.0);
                     }
                 }
                 1.0 - abar.clamp(0.0, 1.0)

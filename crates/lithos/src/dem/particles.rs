@@ -55,6 +55,9 @@ pub struct Particles<D: Dim> {
     pub presc_w: Vec<D::A>,
     /// Smooth start-up time of the prescribed motion (0: immediate).
     pub presc_ramp: Vec<f64>,
+    /// Velocity components a free particle is held at zero in (bit k: component k), a
+    /// roller: the component's reaction does no work.
+    pub held: Vec<u8>,
 }
 
 impl<D: Dim> Default for Particles<D> {
@@ -77,6 +80,7 @@ impl<D: Dim> Default for Particles<D> {
             presc_v: vec![],
             presc_w: vec![],
             presc_ramp: vec![],
+            held: vec![],
         }
     }
 }
@@ -110,6 +114,7 @@ impl<D: Dim> Particles<D> {
         self.presc_v.push(D::V::zero());
         self.presc_w.push(D::A::zero());
         self.presc_ramp.push(0.0);
+        self.held.push(0);
         k
     }
 
@@ -140,6 +145,7 @@ impl<D: Dim> Particles<D> {
         apply(&mut self.presc_v, order);
         apply(&mut self.presc_w, order);
         apply(&mut self.presc_ramp, order);
+        apply(&mut self.held, order);
     }
 
     /// Keeps the particles with `keep[k]`, in order (global ids unchanged).
@@ -164,6 +170,21 @@ impl<D: Dim> Particles<D> {
         order.sort_by_key(|&k| self.gid[k]);
         order
     }
+}
+
+/// `v` with the components of the `held` mask set to zero.
+#[inline(always)]
+pub fn release_held<V: crate::math::Vector>(v: V, held: u8, from: fn(&[f64]) -> V, d: usize) -> V {
+    if held == 0 {
+        return v;
+    }
+    let mut a = v.to3();
+    for (k, c) in a.iter_mut().enumerate() {
+        if held & (1 << k) != 0 {
+            *c = 0.0;
+        }
+    }
+    from(&a[..d])
 }
 
 /// Smooth ramp from 0 to 1 over `ramp` seconds: (1 - cos(pi t / ramp)) / 2.

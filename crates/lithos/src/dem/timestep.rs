@@ -93,7 +93,10 @@ fn bound<D: Dim>(
 ) -> f64 {
     let n = p.len();
     let mut rows = vec![Rows::default(); n];
-    let free = |k: usize| all_free || p.motion[k] == Motion::Free;
+    // degrees of freedom: translation of free particles, rotation of free and coupled ones
+    // (a coupled particle's translation follows the finite elements, its rotation is its own)
+    let trans = |k: usize| all_free || p.motion[k] == Motion::Free;
+    let rot = |k: usize| trans(k) || p.motion[k] == Motion::Coupled;
     for k in 0..pairs.len() {
         let (i, j) = (pairs.i[k] as usize, pairs.j[k] as usize);
         let (kn, kt) = match pairs.bond[k] {
@@ -115,7 +118,7 @@ fn bound<D: Dim>(
         let s_j = (d - 0.5 * (d + p.radius[i] - p.radius[j])).max(p.radius[j]);
         let kmax = kn.max(kt);
         for (a, b, sa, sb, sign) in [(i, j, s_i, s_j, 1.0), (j, i, s_j, s_i, -1.0)] {
-            if !free(a) {
+            if !rot(a) {
                 continue;
             }
             let r = &mut rows[a];
@@ -128,11 +131,13 @@ fn bound<D: Dim>(
             for (c, nq) in r.coupling.iter_mut().zip(nv) {
                 *c += sign * kt * sa * nq;
             }
-            if free(b) {
-                r.off_t += kmax / (p.mass[a] * p.mass[b]).sqrt()
-                    + kt * sb / (p.mass[a] * p.inertia[b]).sqrt();
-                r.off_r += kt * sa / (p.inertia[a] * p.mass[b]).sqrt()
-                    + kt * sa * sb / (p.inertia[a] * p.inertia[b]).sqrt();
+            if trans(b) {
+                r.off_t += kmax / (p.mass[a] * p.mass[b]).sqrt();
+                r.off_r += kt * sa / (p.inertia[a] * p.mass[b]).sqrt();
+            }
+            if rot(b) {
+                r.off_t += kt * sb / (p.mass[a] * p.inertia[b]).sqrt();
+                r.off_r += kt * sa * sb / (p.inertia[a] * p.inertia[b]).sqrt();
             }
         }
     }
@@ -140,7 +145,7 @@ fn bound<D: Dim>(
         let nv = w.normal.to3();
         for &c in &w.contacts {
             let a = c as usize;
-            if !free(a) {
+            if !rot(a) {
                 continue;
             }
             let s = p.radius[a];
@@ -159,19 +164,23 @@ fn bound<D: Dim>(
     }
     let mut lam: f64 = 0.0;
     for (a, r) in rows.iter().enumerate() {
-        if !free(a) {
+        if !rot(a) {
             continue;
         }
         let (m, jj) = (p.mass[a], p.inertia[a]);
-        let c = (r.coupling[0].powi(2) + r.coupling[1].powi(2) + r.coupling[2].powi(2)).sqrt();
         let diag_r = if D::DR == 1 {
             r.dr[0].abs()
         } else {
             sym_norm_bound(&r.dr, 3)
         };
-        let row_t = sym_norm_bound(&r.dt, D::D) / m + c / (m * jj).sqrt() + r.off_t;
-        let row_r = diag_r / jj + c / (m * jj).sqrt() + r.off_r;
-        lam = lam.max(row_t).max(row_r);
+        if trans(a) {
+            let c = (r.coupling[0].powi(2) + r.coupling[1].powi(2) + r.coupling[2].powi(2)).sqrt();
+            let row_t = sym_norm_bound(&r.dt, D::D) / m + c / (m * jj).sqrt() + r.off_t;
+            let row_r = diag_r / jj + c / (m * jj).sqrt() + r.off_r;
+            lam = lam.max(row_t).max(row_r);
+        } else {
+            lam = lam.max(diag_r / jj + r.off_r);
+        }
     }
     lam
 }

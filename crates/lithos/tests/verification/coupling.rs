@@ -1,22 +1,28 @@
 //! DEM/FEM coupling (Sec. 5) and the paper's wave test (Sec. 7): a plane-strain steel strip
-//! 10 mm x 298 mm, a square lattice of discs r = 1 mm on the left, Q4 elements of h = 2r on
-//! the right, the overlap centred at x = 150 mm. The particle parameters make the lattice the
-//! same medium for a laterally restrained strip: kn = E(1-nu)/((1+nu)(1-2nu)) (the square
-//! lattice's column of five bonds over 2r spacing against M H / h of the elements) and the
-//! disc density 4 rho / pi (a disc carries the mass of its 2r x 2r cell).
+//! 10 mm wide, x from 0 to 299 mm, a lattice of discs r = 1 mm on the left, elements on the
+//! right, the overlap centred at x = 150 mm; and its 3D version, a bar of 4 x 4 spheres.
+//!
+//! The particle parameters make the lattice the same medium for a laterally restrained strip,
+//! where only the dilatational modulus M = E(1-nu)/((1+nu)(1-2nu)) and the density matter:
+//! - square lattice (2D): a column of five bonds over the spacing 2r against M H / h of the
+//!   elements gives kn = M; a disc carries its 2r x 2r cell: density 4 rho / pi;
+//! - hexagonal lattice (2D): a disc carries its cell 2 sqrt(3) r^2: density 2 sqrt(3) rho /
+//!   pi; five rows fill W = 5 sqrt(3) r = 8.66 mm, the width the mesh is given; kn from the
+//!   strip's axial stiffness, which its two surface rows (with one diagonal layer fewer than
+//!   the bulk's M = sqrt(3)(3 kn + kt)/4 counts) make 3.5 % lower than M W;
+//! - simple cubic (3D): kn = 2r M (N/m), density 6 rho / pi.
 
 use super::common::{bond_law, contact_law};
 use lithos::coupling::geometry::ParticleRegion;
-use lithos::coupling::{CouplingOptions, ForceWeighting, MassWeighting};
+use lithos::coupling::{CouplingOptions, ForceWeighting, MassWeighting, Method};
 use lithos::dem::particles::Motion;
 use lithos::fem::element::ElementKind;
 use lithos::fem::explicit::Explicit;
 use lithos::fem::material::{Kinematics2D, LinearElastic};
-use lithos::fem::mesh::rectangle;
+use lithos::fem::mesh::{cuboid, rectangle};
 use lithos::fem::solid::Solid;
 use lithos::fem::FeBody;
-use lithos::{Dim, TimeStepChoice, Vector, World, D2};
-use std::collections::HashMap;
+use lithos::{Dim, TimeStepChoice, Vector, World, D2, D3};
 
 const R: f64 = 1e-3;
 const E: f64 = 2e11;
@@ -24,42 +30,114 @@ const NU: f64 = 0.3;
 const RHO: f64 = 7800.0;
 const A: f64 = 1e-5;
 const L: f64 = 0.02;
-const COLUMNS: usize = 150; // x = 1, 3, ..., 299 mm
-const ROWS: usize = 5;
+/// kt / kn of the bonds.
+const KT_RATIO: f64 = 0.25;
 
 fn modulus() -> f64 {
     E * (1.0 - NU) / ((1.0 + NU) * (1.0 - 2.0 * NU))
 }
 
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Lattice {
+    Square,
+    Hexagonal,
+    Cubic,
+}
+
+impl Lattice {
+    /// (lattice name, transverse extent of the particles' box, kn, particle density,
+    /// the mesh's transverse range)
+    fn params(self) -> (&'static str, f64, f64, f64, [f64; 2]) {
+        let m = modulus();
+        let pi = std::f64::consts::PI;
+        match self {
+            Lattice::Square => ("square", 0.01, m, 4.0 * RHO / pi, [0.0, 0.01]),
+            Lattice::Hexagonal => {
+                // the strip of five rows as a whole: per row a horizontal bond (kn L eps
+                // across a cut), per layer between rows one diagonal bond ((kn + 3 kt) L
+                // eps / 8), against M W of the elements, W = 5 sqrt(3) r
+                let (n, l, w) = (5.0, 2.0 * R, 5.0 * 3f64.sqrt() * R);
+                let kn = m * w / (l * (n + (n - 1.0) * (1.0 + 3.0 * KT_RATIO) / 8.0));
+                let half = 0.5 * 3f64.sqrt() * R;
+                // rows at y = r + j sqrt(3) r, j = 0..4: the cells span [r - half, 9.66 r + half]
+                let top = R + 4.0 * 3f64.sqrt() * R + half;
+                (
+                    "hexagonal",
+                    0.01,
+                    kn,
+                    2.0 * 3f64.sqrt() * RHO / pi,
+                    [R - half, top],
+                )
+            }
+            Lattice::Cubic => ("cubic", 0.008, 2.0 * R * m, 6.0 * RHO / pi, [0.0, 0.008]),
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
 struct Strip {
-    /// Overlap width in metres (mesh from 150 mm - w/2, particles up to 150 mm + w/2).
+    lattice: Lattice,
+    /// Overlap width in metres (mesh from 150 mm - w/2, particles up to 150 mm + w/2; 0: a
+    /// tie at the particle column x = 149 mm).
     width: f64,
+    /// Element size in particle spacings (2r).
+    h: f64,
     options: CouplingOptions,
     /// Right end fixed (else free: nothing but the rollers acts on the strip).
     fixed_end: bool,
 }
 
-/// The strip: all particles (reference) or coupled.
-fn strip(coupled: Option<&Strip>) -> World<D2> {
-    let k = modulus();
-    let law = bond_law(k, 0.25 * k, 1e30, 1e30);
-    let mut w = World::<D2>::new(contact_law(k, 0.25 * k, 0.5));
-    let x_max = coupled.map_or(f64::INFINITY, |s| 0.150 + 0.5 * s.width + 1e-9);
-    for i in 0..COLUMNS {
-        let x = (2 * i + 1) as f64 * R;
-        if x > x_max {
-            break;
+impl Strip {
+    fn square(width: f64) -> Self {
+        Strip {
+            lattice: Lattice::Square,
+            width,
+            h: 1.0,
+            options: CouplingOptions::default(),
+            fixed_end: true,
         }
-        for j in 0..ROWS {
-            let y = (2 * j + 1) as f64 * R;
-            let p = w.particles.push(
-                D2::v_from(&[x, y]),
-                R,
-                4.0 * RHO / std::f64::consts::PI,
-                false,
-            );
-            if i == COLUMNS - 1 {
-                w.particles.motion[p] = Motion::Fixed;
+    }
+    fn x_interface(&self) -> (f64, f64) {
+        if self.width == 0.0 {
+            (0.149, 0.149)
+        } else {
+            (0.150 - 0.5 * self.width, 0.150 + 0.5 * self.width)
+        }
+    }
+}
+
+/// Centre of the last row of a lattice in [0, width].
+fn lattice_top(name: &str, width: f64) -> f64 {
+    // the cubic lattice's rows are the square lattice's
+    let name = if name == "cubic" { "square" } else { name };
+    let p = lithos::run::build::lattice_points(&[0.0; 3], &[4.0 * R, width, width], R, name, 2)
+        .unwrap();
+    p.iter().map(|q| q[1]).fold(0.0, f64::max)
+}
+
+/// The strip (or bar): all particles (reference) or coupled.
+fn strip<D: Dim>(coupled: Option<&Strip>, lattice: Lattice) -> World<D> {
+    let (name, width, k, density, mesh_y) = lattice.params();
+    let law = bond_law(k, KT_RATIO * k, 1e30, 1e30);
+    let mut w = World::<D>::new(contact_law(k, KT_RATIO * k, 0.5));
+    let x_max = coupled.map_or(f64::INFINITY, |s| s.x_interface().1 + 1e-9);
+    let hi = [0.3, width, width];
+    let pts = lithos::run::build::lattice_points(&[0.0; 3], &hi, R, name, D::D).unwrap();
+    for (id, p) in pts.iter().enumerate() {
+        if p[0] > x_max {
+            continue;
+        }
+        let k = w.particles.push(D::v_from(&p[..D::D]), R, density, false);
+        // the same ids as in the reference (runs are compared particle by particle)
+        w.particles.gid[k] = id as u64;
+        if p[0] > 0.2975 {
+            w.particles.motion[k] = Motion::Fixed;
+        }
+        // rollers on the long sides: the outer rows held transversally
+        let (lo, hi) = (R + 1e-9, lattice_top(name, width) - 1e-9);
+        for (c, &pc) in p.iter().enumerate().take(D::D).skip(1) {
+            if pc < lo || pc > hi {
+                w.particles.held[k] |= 1 << c;
             }
         }
     }
@@ -67,24 +145,52 @@ fn strip(coupled: Option<&Strip>) -> World<D2> {
     bond.unbreakable = true;
     w.create_bonds(1e-3, false, bond);
     if let Some(s) = coupled {
-        let x0 = 0.150 - 0.5 * s.width;
-        let x1 = 0.299;
-        let cells = ((x1 - x0) / (2.0 * R)).round() as usize;
-        let mesh = rectangle([x0, 0.0], [x1, 0.01], cells, ROWS, ElementKind::Quad4).unwrap();
+        let (x0, x1) = (s.x_interface().0, 0.299);
+        let h = 2.0 * R * s.h;
+        let cells = ((x1 - x0) / h).round() as usize;
         let mat = LinearElastic {
             youngs_modulus: E,
             poisson_ratio: NU,
             density: RHO,
-            plane: Some(Kinematics2D::PlaneStrain),
+            plane: (D::D == 2).then_some(Kinematics2D::PlaneStrain),
         };
-        let solid = Solid::<D2, _>::new(mesh, mat).unwrap();
+        let ny = ((mesh_y[1] - mesh_y[0]) / h).round().max(1.0) as usize;
+        let mesh = if D::D == 2 {
+            rectangle(
+                [x0, mesh_y[0]],
+                [x1, mesh_y[1]],
+                cells,
+                ny,
+                ElementKind::Quad4,
+            )
+            .unwrap()
+        } else {
+            cuboid(
+                [x0, mesh_y[0], mesh_y[0]],
+                [x1, mesh_y[1], mesh_y[1]],
+                [cells, ny, ny],
+                ElementKind::Hex8,
+            )
+            .unwrap()
+        };
+        let solid = Solid::<D, _>::new(mesh, mat).unwrap();
         let mut driver = Explicit::new(&solid, 0.0);
         let sets = solid.mesh.node_sets.clone();
-        driver.constrain(&sets["top"], 1, 0.0);
-        driver.constrain(&sets["bottom"], 1, 0.0);
+        let (lateral, end): (&[(&str, usize)], &str) = if D::D == 2 {
+            (&[("top", 1), ("bottom", 1)], "right")
+        } else {
+            (
+                &[("ymin", 1), ("ymax", 1), ("zmin", 2), ("zmax", 2)],
+                "xmax",
+            )
+        };
+        for (set, c) in lateral {
+            driver.constrain(&sets[*set], *c, 0.0);
+        }
         if s.fixed_end {
-            driver.constrain(&sets["right"], 0, 0.0);
-            driver.constrain(&sets["right"], 1, 0.0);
+            for c in 0..D::D {
+                driver.constrain(&sets[end], c, 0.0);
+            }
         }
         w.fem = Some(FeBody {
             solid,
@@ -96,100 +202,72 @@ fn strip(coupled: Option<&Strip>) -> World<D2> {
         });
         let region = ParticleRegion::Box {
             lo: [0.0, 0.0, 0.0],
-            hi: [0.150 + 0.5 * s.width, 0.01, 0.0],
-            dimension: 2,
+            hi: [s.x_interface().1, width, width],
+            dimension: D::D,
         };
         w.couple(region, s.options).unwrap();
     }
     // the pulse, eq. (91), on the particles after bonding: it carries strain
     for k in 0..w.particles.len() {
-        let x = w.particles.x_ref[k].x;
-        if x <= 0.5 * L {
-            w.particles.x[k].x += A * ((2.0 * std::f64::consts::PI * x / L).cos() + 1.0);
+        let x = w.particles.x_ref[k].to3()[0];
+        if x <= 0.5 * L && w.particles.motion[k] == Motion::Free {
+            let u = A * ((2.0 * std::f64::consts::PI * x / L).cos() + 1.0);
+            w.particles.x[k] += D::v_with(D::V::zero(), 0, u);
         }
     }
     w
 }
 
-/// Energy of the difference between two runs over the particles left of `x_max` (kinetic
-/// with the particles' masses, bond energy of the relative displacements).
-fn difference_energy(a: &World<D2>, b: &World<D2>, x_max: f64) -> f64 {
-    let k = modulus();
-    let of = |w: &World<D2>| -> HashMap<u64, usize> {
-        (0..w.particles.len())
-            .map(|i| (w.particles.gid[i], i))
-            .collect()
-    };
-    let (ia, ib) = (of(a), of(b));
-    let pa = &a.particles;
-    let pb = &b.particles;
-    let du = |g: u64| {
-        let (i, j) = (ia[&g], ib[&g]);
-        (pa.x[i] - pa.x_ref[i]) - (pb.x[j] - pb.x_ref[j])
-    };
-    let mut e = 0.0;
-    for (&g, &i) in &ia {
-        if pa.x_ref[i].x < x_max {
-            let j = ib[&g];
-            e += 0.5 * pb.mass[j] * (pa.v[i] - pb.v[j]).norm2();
-        }
-    }
-    for bd in &b.bonds {
-        let (gi, gj) = (bd.gid_i, bd.gid_j);
-        let (i, j) = (ib[&gi], ib[&gj]);
-        if pb.x_ref[i].x < x_max && pb.x_ref[j].x < x_max && ia.contains_key(&gi) {
-            let n = (pb.x_ref[j] - pb.x_ref[i]) * (1.0 / bd.d0);
-            let d = du(gj) - du(gi);
-            let dn = d.dot(n);
-            let dt = d - n * dn;
-            e += 0.5 * k * dn * dn + 0.5 * 0.25 * k * dt.norm2();
-        }
-    }
-    e
-}
-
 struct WaveResult {
     reflected: f64,
     energy_error: f64,
-    max_momentum_drift: f64,
+    /// Time step over the uncoupled critical step.
+    step_ratio: f64,
 }
 
-fn run_pair(s: &Strip, t_end: f64) -> WaveResult {
-    let mut reference = strip(None);
-    let mut coupled = strip(Some(s));
-    // one step for both (the smaller of the two bounds)
-    let mut probe = strip(Some(s));
-    probe.initialize(TimeStepChoice::Factor(0.9)).unwrap();
-    let dt = probe.dt;
+fn run_pair_in<D: Dim>(s: &Strip, t_end: f64) -> WaveResult {
+    let mut reference = strip::<D>(None, s.lattice);
+    let mut coupled = strip::<D>(Some(s), s.lattice);
+    // one step for both: the coupled run's
+    coupled.initialize(TimeStepChoice::Factor(0.9)).unwrap();
+    let dt = coupled.dt;
     reference.initialize(TimeStepChoice::Fixed(dt)).unwrap();
-    coupled.initialize(TimeStepChoice::Fixed(dt)).unwrap();
     let steps = (t_end / dt).round() as u64;
     for _ in 0..steps {
         reference.step().unwrap();
         coupled.step().unwrap();
     }
     let e0 = reference.energy.stored_initial.unwrap();
-    let x_max = 0.150 - 0.5 * s.width - 0.5 * L;
+    let x_max = s.x_interface().0 - 0.5 * L;
+    let e = lithos::coupling::reflection::difference_energy(
+        &coupled,
+        &reference,
+        &[-1.0, -1.0, -1.0],
+        &[x_max, 1.0, 1.0],
+    );
     WaveResult {
-        reflected: difference_energy(&coupled, &reference, x_max) / e0,
+        reflected: e / e0,
         energy_error: coupled.energy.balance_error(),
-        max_momentum_drift: 0.0,
+        step_ratio: coupled.dt / coupled.uncoupled_critical_time_step,
+    }
+}
+
+fn run_pair(s: &Strip, t_end: f64) -> WaveResult {
+    match s.lattice {
+        Lattice::Cubic => run_pair_in::<D3>(s, t_end),
+        _ => run_pair_in::<D2>(s, t_end),
     }
 }
 
 fn lagrange(width: f64) -> Strip {
-    Strip {
-        width,
-        options: CouplingOptions::default(),
-        fixed_end: true,
-    }
+    Strip::square(width)
 }
 
 #[test]
 fn blending_masses_add_up_on_the_matched_mesh() {
     // particles and nodes carry the strip's full mass, whatever the overlap width
     for width in [2.0 * R, 6.0 * R, 10.0 * R] {
-        let w = strip(Some(&lagrange(width)));
+        let w = strip::<D2>(Some(&lagrange(width)), Lattice::Square);
         let fe = w.fem.as_ref().unwrap();
         let free: f64 = (0..w.particles.len())
             .filter(|&k| !w.particles.motion[k].is_coupled())
@@ -225,18 +303,16 @@ fn wave_crosses_the_matched_lagrange_overlap_without_reflection() {
 #[test]
 fn per_particle_weighting_reflects_more() {
     let s = Strip {
-        width: 2.0 * R,
         options: CouplingOptions {
             force_weighting: ForceWeighting::PerParticle,
             mass_weighting: MassWeighting::Local,
             ..Default::default()
         },
-        fixed_end: true,
+        ..Strip::square(2.0 * R)
     };
     let r = run_pair(&s, 5e-5);
     eprintln!("per particle, w = 2r: reflected {:.3e}", r.reflected);
     assert!(r.reflected > 1e-4);
-    let _ = r.max_momentum_drift;
 }
 
 /// x-momentum of the coupled strip: free particles and nodes (whose augmented masses carry
@@ -264,7 +340,7 @@ fn coupled_momentum_is_conserved_to_round_off() {
     // free right end: only the rollers (y) act, so x-momentum stays zero
     let mut s = lagrange(10.0 * R);
     s.fixed_end = false;
-    let mut w = strip(Some(&s));
+    let mut w = strip::<D2>(Some(&s), Lattice::Square);
     w.initialize(TimeStepChoice::Factor(0.9)).unwrap();
     let mut worst: f64 = 0.0;
     let mut scale_max: f64 = 0.0;
@@ -284,11 +360,10 @@ fn coupled_momentum_is_conserved_to_round_off() {
 /// band 100-200 mm (the ends carry the strip's end loads).
 fn patch_residual(options: CouplingOptions, eps: f64) -> f64 {
     let s = Strip {
-        width: 10.0 * R,
         options,
-        fixed_end: true,
+        ..Strip::square(10.0 * R)
     };
-    let mut w = strip(Some(&s));
+    let mut w = strip::<D2>(Some(&s), Lattice::Square);
     w.initialize(TimeStepChoice::Factor(0.9)).unwrap();
     for k in 0..w.particles.len() {
         let x0 = w.particles.x_ref[k];
@@ -339,15 +414,14 @@ fn patch_test_leaves_no_spurious_force_in_the_overlap() {
 
 fn penalty(width: f64, factor: f64) -> Strip {
     Strip {
-        width,
         options: CouplingOptions {
-            method: lithos::coupling::Method::Penalty {
+            method: Method::Penalty {
                 factor,
                 stiffness: None,
             },
             ..Default::default()
         },
-        fixed_end: true,
+        ..Strip::square(width)
     }
 }
 
@@ -355,7 +429,7 @@ fn penalty(width: f64, factor: f64) -> Strip {
 fn penalty_coupling_passes_the_wave() {
     // the default stiffness, k_p = 0.5 omega_Dmax^2 m_red, over w = 10 r with h = 2r
     let s = penalty(10.0 * R, 0.5);
-    let mut w = strip(Some(&s));
+    let mut w = strip::<D2>(Some(&s), Lattice::Square);
     w.initialize(TimeStepChoice::Factor(1.0)).unwrap();
     let ratio = w.dt / w.uncoupled_critical_time_step;
     let r = run_pair(&s, 5e-5);
@@ -375,4 +449,158 @@ fn penalty_coupling_passes_the_wave() {
         r2.reflected,
         r.reflected
     );
+}
+
+/// The wave's reflection over the study of docs/verification.md ("Coupling: the wave
+/// test"), printed as a table (`--nocapture`), with the goals asserted: the matched square
+/// lattice reflects nothing but round-off, a non-matching 5r overlap below 1 %, the
+/// hexagonal lattice below 1 %, w = 10r at most 1.1 times the tie's reflection for h up to
+/// two spacings, coarser elements reflect more, the energy balance holds.
+#[test]
+fn wave_reflection_study() {
+    let per = |fw, mw| CouplingOptions {
+        force_weighting: fw,
+        mass_weighting: mw,
+        ..Default::default()
+    };
+    let pen = CouplingOptions {
+        method: Method::Penalty {
+            factor: 0.5,
+            stiffness: None,
+        },
+        ..Default::default()
+    };
+    let row_spacing = 0.5 * 3f64.sqrt(); // in units of 2r
+    let mut cases: Vec<(&str, Strip)> = vec![];
+    for (label, lattice, h) in [
+        ("square", Lattice::Square, 1.0),
+        ("square", Lattice::Square, 2.0),
+        ("square", Lattice::Square, 4.0),
+        ("hexagonal", Lattice::Hexagonal, row_spacing),
+    ] {
+        for w in [0.0, 2.0, 5.0, 6.0, 10.0] {
+            if h > 1.0 && (w == 2.0 || w == 6.0) {
+                continue;
+            }
+            cases.push((
+                label,
+                Strip {
+                    lattice,
+                    width: w * R,
+                    h,
+                    options: CouplingOptions::default(),
+                    fixed_end: true,
+                },
+            ));
+        }
+    }
+    for w in [2.0, 10.0] {
+        for options in [
+            per(ForceWeighting::PerContact, MassWeighting::Local),
+            per(ForceWeighting::PerParticle, MassWeighting::Local),
+            pen,
+        ] {
+            cases.push((
+                "square",
+                Strip {
+                    options,
+                    ..Strip::square(w * R)
+                },
+            ));
+        }
+    }
+    let mut results = vec![];
+    eprintln!("| lattice | h / spacing | w / r | method | forces | masses | reflected | / tie | energy error | dt / dt_uncoupled |");
+    eprintln!("|---|---|---|---|---|---|---|---|---|---|");
+    for (label, s) in &cases {
+        let r = run_pair(s, 5e-5);
+        let tie = results
+            .iter()
+            .find(|(l, t, _): &&(&str, Strip, WaveResult)| {
+                *l == *label && t.h == s.h && t.width == 0.0 && t.options == s.options
+            })
+            .map(|(_, _, t)| t.reflected);
+        let ratio = tie.filter(|t| *t > 1e-12).map(|t| r.reflected / t);
+        eprintln!(
+            "| {label} | {:.2} | {:.0} | {} | {:?} | {:?} | {:.2e} | {} | {:.1e} | {:.2} |",
+            s.h,
+            s.width / R,
+            s.options.method.name(),
+            s.options.force_weighting,
+            s.options.mass_weighting,
+            r.reflected,
+            ratio.map_or("-".to_string(), |x| format!("{x:.3}")),
+            r.energy_error,
+            r.step_ratio
+        );
+        // eq. (80) breaks action = reaction: its energy is not conserved (reported)
+        if s.options.force_weighting == ForceWeighting::PerContact {
+            assert!(
+                r.energy_error < 1e-3,
+                "{label} {s:?}: energy error {}",
+                r.energy_error
+            );
+        }
+        results.push((*label, *s, r));
+    }
+    let find = |label: &str, h: f64, w: f64, options: CouplingOptions| {
+        results
+            .iter()
+            .find(|(l, s, _)| *l == label && s.h == h && s.width == w * R && s.options == options)
+            .map(|(_, _, r)| r.reflected)
+            .unwrap()
+    };
+    let lag = CouplingOptions::default();
+    for w in [0.0, 2.0, 6.0, 10.0] {
+        assert!(
+            find("square", 1.0, w, lag) < 1e-6,
+            "square matched w = {w} r"
+        );
+    }
+    assert!(find("square", 1.0, 5.0, lag) < 1e-2, "non-matching 5r");
+    // measured 0.6 % (0.3 % with h = 2r): above the 0.1 % hoped for, see docs/verification.md
+    assert!(
+        find("hexagonal", row_spacing, 10.0, lag) < 1e-2,
+        "hexagonal"
+    );
+    {
+        let h = 2.0;
+        let ratio = find("square", h, 10.0, lag) / find("square", h, 0.0, lag);
+        assert!(
+            ratio <= 1.1,
+            "h = {h}: w = 10r reflects {ratio} times the tie"
+        );
+    }
+    assert!(find("square", 4.0, 10.0, lag) > find("square", 2.0, 10.0, lag));
+    assert!(find("square", 2.0, 10.0, lag) > find("square", 1.0, 5.0, lag));
+    assert!(find("square", 1.0, 10.0, pen) < 1e-2, "penalty");
+}
+
+/// The 3D version: a bar of 4 x 4 spheres (simple cubic, r = 1 mm) coupled to hexahedra of
+/// h = 2 mm with lateral rollers; matched like the square strip, so the chain again passes
+/// the pulse without reflection, under Lagrange multipliers and under the penalty method.
+#[test]
+fn bar_of_spheres_couples_to_hexahedra() {
+    let lag = Strip {
+        lattice: Lattice::Cubic,
+        width: 10.0 * R,
+        h: 1.0,
+        options: CouplingOptions::default(),
+        fixed_end: true,
+    };
+    let r = run_pair(&lag, 5e-5);
+    let p = run_pair(
+        &Strip {
+            options: penalty(0.0, 0.5).options,
+            ..lag
+        },
+        5e-5,
+    );
+    eprintln!(
+        "3D bar, w = 10 r: Lagrange reflected {:.3e} (energy {:.1e}), penalty {:.3e} (energy {:.1e}, step {:.2})",
+        r.reflected, r.energy_error, p.reflected, p.energy_error, p.step_ratio
+    );
+    assert!(r.reflected < 1e-6, "{}", r.reflected);
+    assert!(p.reflected < 1e-2, "{}", p.reflected);
+    assert!(r.energy_error < 1e-3 && p.energy_error < 1e-3);
 }
