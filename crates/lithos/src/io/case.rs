@@ -382,8 +382,10 @@ pub struct PrescribedRegion {
     /// Particles whose centres lie in this box.
     pub min: Vec<f64>,
     pub max: Vec<f64>,
-    /// "fixed" or "prescribed".
+    /// "fixed", "prescribed" or "roller".
     pub motion: String,
+    /// motion = "roller": the velocity components held at zero, e.g. ["y"].
+    pub components: Option<Vec<String>>,
     pub velocity: Option<Vec<f64>>,
     pub angular_velocity: Option<Vec<f64>>,
     pub ramp_time: Option<f64>,

@@ -96,7 +96,51 @@ pub fn build_world_as<D: Dim>(
         let key = format!("prescribed[{k}]");
         let lo = cf.vector(&format!("{key}.min"), &reg.min, d)?;
         let hi = cf.vector(&format!("{key}.max"), &reg.max, d)?;
-        let motion = parse_motion(cf, &format!("{key}.motion"), &reg.motion)?;
+        // a roller: free, with the listed velocity components held at zero
+        let (motion, held) = if reg.motion == "roller" {
+            let Some(comps) = &reg.components else {
+                return Err(cf.err(
+                    &format!("{key}.components"),
+                    "is missing: motion = \"roller\" holds the components listed here, e.g. [\"y\"]",
+                ));
+            };
+            let mut mask = 0u8;
+            for c in comps {
+                let k = match c.as_str() {
+                    "x" => 0,
+                    "y" => 1,
+                    "z" if d == 3 => 2,
+                    other => {
+                        return Err(cf.err(
+                            &format!("{key}.components"),
+                            format!(
+                                "has \"{other}\"; allowed are \"x\", \"y\"{}",
+                                if d == 3 { ", \"z\"" } else { "" }
+                            ),
+                        ))
+                    }
+                };
+                mask |= 1 << k;
+            }
+            (Motion::Free, mask)
+        } else {
+            if reg.components.is_some() {
+                return Err(cf.err(
+                    &format!("{key}.components"),
+                    "applies to motion = \"roller\" only",
+                ));
+            }
+            if !["free", "fixed", "prescribed"].contains(&reg.motion.as_str()) {
+                return Err(cf.err(
+                    &format!("{key}.motion"),
+                    format!(
+                        "is \"{}\"; allowed are \"free\", \"fixed\", \"prescribed\", \"roller\"",
+                        reg.motion
+                    ),
+                ));
+            }
+            (parse_motion(cf, &format!("{key}.motion"), &reg.motion)?, 0)
+        };
         let v = opt_vec::<D>(cf, &format!("{key}.velocity"), &reg.velocity, d)?;
         let om = opt_ang::<D>(
             cf,
@@ -108,6 +152,7 @@ pub fn build_world_as<D: Dim>(
             let x = w.particles.x[p].to3();
             if (0..d).all(|q| x[q] >= lo[q] && x[q] <= hi[q]) {
                 set_motion(&mut w, p, motion, v, om, reg.ramp_time.unwrap_or(0.0));
+                w.particles.held[p] |= held;
                 hit += 1;
             }
         }

@@ -30,8 +30,17 @@ const NU: f64 = 0.3;
 const RHO: f64 = 7800.0;
 const A: f64 = 1e-5;
 const L: f64 = 0.02;
-/// kt / kn of the bonds.
+/// kt / kn of the hexagonal lattice's bonds.
 const KT_RATIO: f64 = 0.25;
+
+/// kt / kn of the square and cubic lattices: the bulk's shear modulus is kt / 2 (a row with
+/// two vertical neighbours relaxes its rotations to half the shear), so kt = 2G. The strip's
+/// two surface rows, with one vertical neighbour, relax to a third (kt / 3): the five rows'
+/// shear wave runs 7 % slower than the elements' and is not plane (measured; kt does not enter
+/// the compression wave).
+fn kt_ratio_square() -> f64 {
+    2.0 * E / (2.0 * (1.0 + NU)) / modulus()
+}
 
 fn modulus() -> f64 {
     E * (1.0 - NU) / ((1.0 + NU) * (1.0 - 2.0 * NU))
@@ -45,6 +54,13 @@ enum Lattice {
 }
 
 impl Lattice {
+    fn kt_ratio(self) -> f64 {
+        match self {
+            Lattice::Hexagonal => KT_RATIO,
+            _ => kt_ratio_square(),
+        }
+    }
+
     /// (lattice name, transverse extent of the particles' box, kn, particle density,
     /// the mesh's transverse range)
     fn params(self) -> (&'static str, f64, f64, f64, [f64; 2]) {
@@ -85,6 +101,16 @@ struct Strip {
     options: CouplingOptions,
     /// Right end fixed (else free: nothing but the rollers acts on the strip).
     fixed_end: bool,
+    /// Centre of the overlap and the right end (the last particle column), m.
+    centre: f64,
+    end: f64,
+    /// A shear pulse (u_y) with free-slip sides instead of the compression pulse.
+    shear: bool,
+}
+
+thread_local! {
+    /// Builds the reference strips for a shear pulse (set by `run_pair` for shear cases).
+    static SHEAR: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
 impl Strip {
@@ -95,13 +121,19 @@ impl Strip {
             h: 1.0,
             options: CouplingOptions::default(),
             fixed_end: true,
+            centre: 0.150,
+            end: 0.299,
+            shear: false,
         }
     }
     fn x_interface(&self) -> (f64, f64) {
         if self.width == 0.0 {
-            (0.149, 0.149)
+            (self.centre - R, self.centre - R)
         } else {
-            (0.150 - 0.5 * self.width, 0.150 + 0.5 * self.width)
+            (
+                self.centre - 0.5 * self.width,
+                self.centre + 0.5 * self.width,
+            )
         }
     }
 }
@@ -117,11 +149,21 @@ fn lattice_top(name: &str, width: f64) -> f64 {
 
 /// The strip (or bar): all particles (reference) or coupled.
 fn strip<D: Dim>(coupled: Option<&Strip>, lattice: Lattice) -> World<D> {
+    strip_to::<D>(coupled, lattice, 0.299)
+}
+
+/// The strip with its last particle column (fixed in the reference) at `end`.
+fn strip_to<D: Dim>(coupled: Option<&Strip>, lattice: Lattice, end: f64) -> World<D> {
     let (name, width, k, density, mesh_y) = lattice.params();
-    let law = bond_law(k, KT_RATIO * k, 1e30, 1e30);
-    let mut w = World::<D>::new(contact_law(k, KT_RATIO * k, 0.5));
+    let kt = lattice.kt_ratio() * k;
+    let law = bond_law(k, kt, 1e30, 1e30);
+    let mut w = World::<D>::new(contact_law(k, kt, 0.5));
+    let shear = coupled.is_some_and(|s| s.shear) || SHEAR.with(|c| c.get());
+    // the pulse's component, and the side constraint: rollers (held transversally) for the
+    // compression wave, free slip (held axially, free transversally) for the shear wave
+    let (pulse_c, side_c) = if shear { (1, 0) } else { (0, 1) };
     let x_max = coupled.map_or(f64::INFINITY, |s| s.x_interface().1 + 1e-9);
-    let hi = [0.3, width, width];
+    let hi = [end + R, width, width];
     let pts = lithos::run::build::lattice_points(&[0.0; 3], &hi, R, name, D::D).unwrap();
     for (id, p) in pts.iter().enumerate() {
         if p[0] > x_max {
@@ -130,14 +172,14 @@ fn strip<D: Dim>(coupled: Option<&Strip>, lattice: Lattice) -> World<D> {
         let k = w.particles.push(D::v_from(&p[..D::D]), R, density, false);
         // the same ids as in the reference (runs are compared particle by particle)
         w.particles.gid[k] = id as u64;
-        if p[0] > 0.2975 {
+        if p[0] > end - 1.5 * R {
             w.particles.motion[k] = Motion::Fixed;
         }
         // rollers on the long sides: the outer rows held transversally
         let (lo, hi) = (R + 1e-9, lattice_top(name, width) - 1e-9);
         for (c, &pc) in p.iter().enumerate().take(D::D).skip(1) {
             if pc < lo || pc > hi {
-                w.particles.held[k] |= 1 << c;
+                w.particles.held[k] |= 1 << if shear { 0 } else { c };
             }
         }
     }
@@ -145,7 +187,7 @@ fn strip<D: Dim>(coupled: Option<&Strip>, lattice: Lattice) -> World<D> {
     bond.unbreakable = true;
     w.create_bonds(1e-3, false, bond);
     if let Some(s) = coupled {
-        let (x0, x1) = (s.x_interface().0, 0.299);
+        let (x0, x1) = (s.x_interface().0, end);
         let h = 2.0 * R * s.h;
         let cells = ((x1 - x0) / h).round() as usize;
         let mat = LinearElastic {
@@ -177,7 +219,11 @@ fn strip<D: Dim>(coupled: Option<&Strip>, lattice: Lattice) -> World<D> {
         let mut driver = Explicit::new(&solid, 0.0);
         let sets = solid.mesh.node_sets.clone();
         let (lateral, end): (&[(&str, usize)], &str) = if D::D == 2 {
-            (&[("top", 1), ("bottom", 1)], "right")
+            if side_c == 0 {
+                (&[("top", 0), ("bottom", 0)], "right")
+            } else {
+                (&[("top", 1), ("bottom", 1)], "right")
+            }
         } else {
             (
                 &[("ymin", 1), ("ymax", 1), ("zmin", 2), ("zmax", 2)],
@@ -212,7 +258,7 @@ fn strip<D: Dim>(coupled: Option<&Strip>, lattice: Lattice) -> World<D> {
         let x = w.particles.x_ref[k].to3()[0];
         if x <= 0.5 * L && w.particles.motion[k] == Motion::Free {
             let u = A * ((2.0 * std::f64::consts::PI * x / L).cos() + 1.0);
-            w.particles.x[k] += D::v_with(D::V::zero(), 0, u);
+            w.particles.x[k] += D::v_with(D::V::zero(), pulse_c, u);
         }
     }
     w
@@ -226,7 +272,9 @@ struct WaveResult {
 }
 
 fn run_pair_in<D: Dim>(s: &Strip, t_end: f64) -> WaveResult {
+    SHEAR.with(|c| c.set(s.shear));
     let mut reference = strip::<D>(None, s.lattice);
+    SHEAR.with(|c| c.set(false));
     let mut coupled = strip::<D>(Some(s), s.lattice);
     // one step for both: the coupled run's
     coupled.initialize(TimeStepChoice::Factor(0.9)).unwrap();
@@ -489,7 +537,7 @@ fn wave_reflection_study() {
                     width: w * R,
                     h,
                     options: CouplingOptions::default(),
-                    fixed_end: true,
+                    ..Strip::square(0.0)
                 },
             ));
         }
@@ -584,9 +632,7 @@ fn bar_of_spheres_couples_to_hexahedra() {
     let lag = Strip {
         lattice: Lattice::Cubic,
         width: 10.0 * R,
-        h: 1.0,
-        options: CouplingOptions::default(),
-        fixed_end: true,
+        ..Strip::square(0.0)
     };
     let r = run_pair(&lag, 5e-5);
     let p = run_pair(
@@ -603,4 +649,94 @@ fn bar_of_spheres_couples_to_hexahedra() {
     assert!(r.reflected < 1e-6, "{}", r.reflected);
     assert!(p.reflected < 1e-2, "{}", p.reflected);
     assert!(r.energy_error < 1e-3 && p.energy_error < 1e-3);
+}
+
+/// Static transfer: a short strip (particles from its fixed left end, elements to its right
+/// end) pulled by a traction on the elements' end, relaxed by damping: the bonds carry the
+/// traction uniformly, sigma H / rows each, within 1 %, and so does the overlap's blend.
+#[test]
+fn a_traction_on_the_elements_reaches_the_particles_uniformly() {
+    let s = Strip {
+        width: 10.0 * R,
+        fixed_end: false,
+        centre: 0.030,
+        end: 0.059,
+        ..Strip::square(0.0)
+    };
+    let mut w = strip_to::<D2>(Some(&s), Lattice::Square, s.end);
+    // undo the pulse; hold the left column
+    for k in 0..w.particles.len() {
+        w.particles.x[k] = w.particles.x_ref[k];
+        if w.particles.x_ref[k].x < 1.5 * R {
+            w.particles.motion[k] = Motion::Fixed;
+        }
+    }
+    let sigma = 1e6;
+    let fe = w.fem.as_mut().unwrap();
+    let right = fe.solid.mesh.node_sets["right"].clone();
+    let solid = &fe.solid;
+    fe.driver
+        .add_traction(solid, &right, D2::v_from(&[sigma, 0.0]));
+    // damping near critical for the strip's first mode (quarter wave over its length)
+    let c = (modulus() / RHO).sqrt();
+    let omega1 = std::f64::consts::PI * c / (2.0 * s.end);
+    fe.driver.damping = omega1;
+    w.damping.alpha_t = 0.3;
+    w.initialize(TimeStepChoice::Factor(0.9)).unwrap();
+    let steps = (40.0 * 2.0 * std::f64::consts::PI / omega1 / w.dt) as u64;
+    for _ in 0..steps {
+        w.step().unwrap();
+    }
+    // x-bonds outside the overlap: force kn (d - d0)
+    let expected = sigma * 0.01 / 5.0;
+    let p = &w.particles;
+    let mut worst: f64 = 0.0;
+    let mut n = 0;
+    for b in &w.bonds {
+        let (i, j) = (b.i as usize, b.j as usize);
+        let dx = p.x_ref[j] - p.x_ref[i];
+        if dx.y.abs() > 1e-9 || p.x_ref[i].x.max(p.x_ref[j].x) > s.x_interface().0 {
+            continue;
+        }
+        let force = b.law.kn * ((p.x[j] - p.x[i]).norm() - b.d0);
+        worst = worst.max((force / expected - 1.0).abs());
+        n += 1;
+    }
+    eprintln!("static transfer: {n} bonds, worst deviation {worst:.3e}");
+    assert!(n >= 5 * 11);
+    assert!(worst < 1e-2, "worst {worst}");
+}
+
+/// A shear pulse (u_y, free-slip sides: held axially, free transversally) across the
+/// Lagrange overlap: the square lattice with kt = 2G has the elements' bulk shear modulus but
+/// softer surface rows; the hexagonal lattice cannot match (its shear modulus
+/// sqrt(3)(kn + kt)/4 exceeds G once M is matched). Both mismatches reflect: the figures
+/// docs/verification.md reports.
+#[test]
+fn shear_wave_crosses_the_overlap() {
+    let square = run_pair(
+        &Strip {
+            shear: true,
+            ..Strip::square(10.0 * R)
+        },
+        8e-5,
+    );
+    let hex = run_pair(
+        &Strip {
+            shear: true,
+            lattice: Lattice::Hexagonal,
+            h: 0.5 * 3f64.sqrt(),
+            ..Strip::square(10.0 * R)
+        },
+        8e-5,
+    );
+    eprintln!(
+        "shear wave, w = 10r: square reflected {:.3e} (energy {:.1e}), hexagonal {:.3e} (energy {:.1e})",
+        square.reflected, square.energy_error, hex.reflected, hex.energy_error
+    );
+    assert!(square.energy_error < 1e-3 && hex.energy_error < 1e-3);
+    // measured 3.5 % and 4.5 %: the lattices' shear media differ from the elements' (see
+    // `kt_ratio_square`, docs/verification.md)
+    assert!(square.reflected < 0.05, "square {}", square.reflected);
+    assert!(hex.reflected > square.reflected && hex.reflected < 0.1);
 }
