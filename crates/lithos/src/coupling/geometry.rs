@@ -680,6 +680,32 @@ mod tests {
     }
 
     #[test]
+    fn alpha_with_a_slanted_polygon_boundary() {
+        // mesh on [4, 10] x [0, 2]; particles in the polygon whose right edge runs from
+        // (6, 0) to (7, 2): the overlap is the trapezoid between x = 4 and that edge
+        let mesh = rectangle([4.0, 0.0], [10.0, 2.0], 12, 4, ElementKind::Quad4).unwrap();
+        let loc = Locator::new(&mesh);
+        let region = ParticleRegion::Polygon {
+            vertices: vec![[0.0, 0.0], [6.0, 0.0], [7.0, 2.0], [0.0, 2.0]],
+        };
+        let b = Blend::new(region, &mesh, &loc).unwrap();
+        // alpha = 0 surface: the mesh's left edge; alpha = 1 surface: the slanted edge
+        let (ex, ey) = (1.0 / 5f64.sqrt(), 2.0 / 5f64.sqrt()); // unit vector along the edge
+        for p in [[4.5, 1.0], [5.0, 0.5], [6.0, 1.5], [5.5, 1.9]] {
+            let d0 = p[0] - 4.0;
+            // distance to the segment (6,0)-(7,2): projection clamped to it
+            let t = ((p[0] - 6.0) * ex + p[1] * ey).clamp(0.0, 5f64.sqrt());
+            let d1 = ((p[0] - 6.0 - t * ex).powi(2) + (p[1] - t * ey).powi(2)).sqrt();
+            let got = b.alpha(&mesh, &loc, [p[0], p[1], 0.0]);
+            assert!((got - d0 / (d0 + d1)).abs() < 1e-12, "{p:?}: {got}");
+        }
+        // beyond the slanted edge, inside the mesh: elements only
+        assert_eq!(b.alpha(&mesh, &loc, [6.9, 0.5, 0.0]), 1.0);
+        // left of the mesh: particles only
+        assert_eq!(b.alpha(&mesh, &loc, [3.0, 1.0, 0.0]), 0.0);
+    }
+
+    #[test]
     fn locator_finds_natural_coordinates() {
         let mut mesh = rectangle([0.0, 0.0], [3.0, 2.0], 3, 2, ElementKind::Quad4).unwrap();
         // distort an interior node so that the map is not affine

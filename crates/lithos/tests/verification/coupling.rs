@@ -491,6 +491,11 @@ fn penalty_coupling_passes_the_wave() {
     // stiffer springs hold the constraint better and cost step
     let stiff = penalty(10.0 * R, 2.0);
     let r2 = run_pair(&stiff, 5e-5);
+    eprintln!(
+        "penalty factor 2: reflected {:.3e}, step {:.3} of the uncoupled",
+        r2.reflected,
+        r2.step_ratio / 0.9
+    );
     assert!(
         r2.reflected < 0.5 * r.reflected,
         "{} vs {}",
