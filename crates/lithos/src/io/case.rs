@@ -593,6 +593,23 @@ impl CaseFile {
         }
     }
 
+    /// One of a fixed set of names: its value, or an error listing what is allowed.
+    pub fn choice<T: Copy>(
+        &self,
+        key: &str,
+        v: &str,
+        allowed: &[(&str, T)],
+    ) -> Result<T, CaseError> {
+        allowed
+            .iter()
+            .find(|(name, _)| *name == v)
+            .map(|(_, t)| *t)
+            .ok_or_else(|| {
+                let names: Vec<String> = allowed.iter().map(|(n, _)| format!("\"{n}\"")).collect();
+                self.err(key, format!("is \"{v}\"; allowed are {}", names.join(", ")))
+            })
+    }
+
     /// A path relative to the case file's folder.
     pub fn resolve(&self, p: &str) -> std::path::PathBuf {
         let pb = Path::new(p);

@@ -106,20 +106,11 @@ pub fn build_world_as<D: Dim>(
             };
             let mut mask = 0u8;
             for c in comps {
-                let k = match c.as_str() {
-                    "x" => 0,
-                    "y" => 1,
-                    "z" if d == 3 => 2,
-                    other => {
-                        return Err(cf.err(
-                            &format!("{key}.components"),
-                            format!(
-                                "has \"{other}\"; allowed are \"x\", \"y\"{}",
-                                if d == 3 { ", \"z\"" } else { "" }
-                            ),
-                        ))
-                    }
-                };
+                let k = cf.choice(
+                    &format!("{key}.components"),
+                    c,
+                    &[("x", 0), ("y", 1), ("z", 2)][..d],
+                )?;
                 mask |= 1 << k;
             }
             (Motion::Free, mask)
@@ -344,26 +335,22 @@ fn coupling_options(
             ))
         }
     };
-    let force_weighting = match cs.force_weighting.as_str() {
-        "per_contact" => ForceWeighting::PerContact,
-        "per_particle" => ForceWeighting::PerParticle,
-        other => {
-            return Err(cf.err(
-                "coupling.force_weighting",
-                format!("is \"{other}\"; allowed are \"per_contact\" and \"per_particle\""),
-            ))
-        }
-    };
-    let mass_weighting = match cs.mass_weighting.as_str() {
-        "complement" => MassWeighting::Complement,
-        "local" => MassWeighting::Local,
-        other => {
-            return Err(cf.err(
-                "coupling.mass_weighting",
-                format!("is \"{other}\"; allowed are \"complement\" and \"local\""),
-            ))
-        }
-    };
+    let force_weighting = cf.choice(
+        "coupling.force_weighting",
+        &cs.force_weighting,
+        &[
+            ("per_contact", ForceWeighting::PerContact),
+            ("per_particle", ForceWeighting::PerParticle),
+        ],
+    )?;
+    let mass_weighting = cf.choice(
+        "coupling.mass_weighting",
+        &cs.mass_weighting,
+        &[
+            ("complement", MassWeighting::Complement),
+            ("local", MassWeighting::Local),
+        ],
+    )?;
     let mut o = CouplingOptions {
         method,
         force_weighting,
@@ -385,15 +372,15 @@ fn unit_interval(cf: &CaseFile, key: &str, v: f64) -> Result<f64, CaseError> {
 }
 
 fn parse_motion(cf: &CaseFile, key: &str, s: &str) -> Result<Motion, CaseError> {
-    match s {
-        "free" => Ok(Motion::Free),
-        "fixed" => Ok(Motion::Fixed),
-        "prescribed" => Ok(Motion::Prescribed),
-        other => Err(cf.err(
-            key,
-            format!("is \"{other}\"; allowed are \"free\", \"fixed\", \"prescribed\""),
-        )),
-    }
+    cf.choice(
+        key,
+        s,
+        &[
+            ("free", Motion::Free),
+            ("fixed", Motion::Fixed),
+            ("prescribed", Motion::Prescribed),
+        ],
+    )
 }
 
 fn opt_vec<D: Dim>(
