@@ -378,15 +378,51 @@ impl<D: Dim> World<D> {
             None => self.critical_time_step,
         };
         self.uncoupled_critical_time_step = crit;
+        let mut coupled_lambda = 0.0;
+        if let (Some(c), Some(fe)) = (self.coupling.as_ref(), self.fem.as_ref()) {
+            // the constrained particles eliminated (eq. 86): a guaranteed bound on the coupled
+            // system of free particles, coupled rotations and nodes
+            let slots = c.particle_slots(self.particles.len());
+            let npe = c.npe;
+            let translation = |k: usize| match slots[k] {
+                Some(q) if self.particles.motion[k].is_coupled() => {
+                    crate::dem::timestep::Translation::Nodes(
+                        &c.nodes[q * npe..(q + 1) * npe],
+                        &c.shape[q * npe..(q + 1) * npe],
+                    )
+                }
+                _ => crate::dem::timestep::Translation::None,
+            };
+            let elements = |visit: &mut crate::fem::solid::BlockVisitor| {
+                fe.solid.for_each_stiffness_block(visit)
+            };
+            let dofs = crate::dem::timestep::CoupledDofs {
+                node_mass: &fe.driver.mass,
+                translation: &translation,
+                elements: &elements,
+            };
+            let lam = crate::dem::timestep::coupled_omega_max_squared(
+                &self.particles,
+                &self.pairs,
+                &self.bonds,
+                &self.contact_law,
+                &self.walls,
+                &self.domain,
+                &dofs,
+            );
+            if lam > 0.0 {
+                crit = crit.min(2.0 / lam.sqrt());
+            }
+            coupled_lambda = lam;
+        }
         if let (Some(c), Some(fe)) = (self.coupling.as_mut(), self.fem.as_ref()) {
             if matches!(c.options.method, crate::coupling::Method::Penalty { .. }) {
-                // penalty springs: k_p from the particles' highest frequency, and the coupled
-                // bound max(omega_D^2, omega_F^2) + lambda_springs (Weyl)
+                // penalty springs: k_p from the particles' highest frequency; the coupled
+                // bound of the system without them plus theirs (Weyl's inequality)
                 let omega_d2 = (2.0 / self.critical_time_step).powi(2);
                 c.set_penalty_stiffness(&self.particles, &fe.driver.mass, omega_d2);
-                let omega_f2 = (2.0 / fe.time_step_limit()).powi(2);
                 let lam = c.spring_bound(&self.particles, &fe.driver.mass);
-                crit = crit.min(2.0 / (omega_d2.max(omega_f2) + lam).sqrt());
+                crit = crit.min(2.0 / (coupled_lambda + lam).sqrt());
             }
         }
         self.critical_time_step = crit;

@@ -367,6 +367,15 @@ impl<D: Dim> Coupling<D> {
         }
     }
 
+    /// For every particle its slot among the constrained ones (none if free).
+    pub fn particle_slots(&self, n: usize) -> Vec<Option<usize>> {
+        let mut slots = vec![None; n];
+        for (q, &k) in self.particle.iter().enumerate() {
+            slots[k as usize] = Some(q);
+        }
+        slots
+    }
+
     /// Follows a renumbering of the particles (`new_of[old]`).
     pub fn renumber(&mut self, new_of: &[usize]) {
         for k in self.particle.iter_mut() {

@@ -26,17 +26,15 @@ use super::particles::{Motion, Particles};
 use super::walls::Wall;
 use crate::math::{Dim, Vector};
 
-/// Row sums of one particle's blocks.
+/// Row sums of one block (a particle's translation or rotation, or a node's translation).
 #[derive(Clone, Copy, Default)]
 struct Rows {
-    /// Symmetric 3x3 translation diagonal block (xx, yy, zz, xy, xz, yz).
-    dt: [f64; 6],
-    /// Symmetric rotation diagonal block (3D), or its only entry in slot 0 (2D).
-    dr: [f64; 6],
-    /// Sum of k_t s n (translation-rotation coupling of the particle with itself).
+    /// Symmetric 3x3 diagonal block (xx, yy, zz, xy, xz, yz); a 2D rotation in slot 0.
+    diag: [f64; 6],
+    /// Sum of k_t s n (translation-rotation coupling of a free particle with itself).
     coupling: [f64; 3],
-    off_t: f64,
-    off_r: f64,
+    /// Sum of the off-diagonal block norms, each over sqrt(m_X m_Y).
+    off: f64,
 }
 
 fn add_sym(m: &mut [f64; 6], a: f64, b: f64, n: [f64; 3]) {
@@ -50,7 +48,7 @@ fn add_sym(m: &mut [f64; 6], a: f64, b: f64, n: [f64; 3]) {
 }
 
 /// Upper bound on the spectral radius of a symmetric 3x3 block: its largest absolute row sum.
-fn sym_norm_bound(m: &[f64; 6], d: usize) -> f64 {
+pub(crate) fn sym_norm_bound(m: &[f64; 6], d: usize) -> f64 {
     if d == 2 {
         let r0 = m[0].abs() + m[3].abs();
         let r1 = m[3].abs() + m[1].abs();
@@ -60,6 +58,28 @@ fn sym_norm_bound(m: &[f64; 6], d: usize) -> f64 {
     let r1 = m[3].abs() + m[1].abs() + m[5].abs();
     let r2 = m[4].abs() + m[5].abs() + m[2].abs();
     r0.max(r1).max(r2)
+}
+
+/// Where a particle's translation is a degree of freedom of the bound.
+#[derive(Clone, Copy)]
+pub enum Translation<'a> {
+    /// Its own block (a free particle).
+    Own,
+    /// Finite element nodes with weights (a particle constrained to the mesh, eq. 72).
+    Nodes(&'a [u32], &'a [f64]),
+    /// None (fixed, prescribed).
+    None,
+}
+
+/// The degrees of freedom of a coupled run beyond the particles' own: nodes with their
+/// (augmented) masses, where each constrained particle's translation goes, and the nodal
+/// stiffness blocks of the elements.
+pub struct CoupledDofs<'a> {
+    pub node_mass: &'a [f64],
+    pub translation: &'a dyn Fn(usize) -> Translation<'a>,
+    /// Calls `visit(a, b, block)` for every nodal stiffness block K_ab (d x d, row-major
+    /// in a 3x3) of every element; `a == b` for the diagonal ones.
+    pub elements: &'a dyn Fn(&mut crate::fem::solid::BlockVisitor),
 }
 
 /// Guaranteed upper bound on omega_max^2 of the particle network.
@@ -74,14 +94,32 @@ pub fn omega_max_squared<D: Dim>(
     walls: &[Wall<D>],
     domain: &super::grid::Domain,
 ) -> f64 {
-    let lam = bound(p, pairs, bonds, law, walls, domain, false);
+    let lam = bound(p, pairs, bonds, law, walls, domain, false, None);
     if lam > 0.0 {
         lam
     } else {
-        bound(p, pairs, bonds, law, walls, domain, true)
+        bound(p, pairs, bonds, law, walls, domain, true, None)
     }
 }
 
+/// The same bound for the coupled system of particles and finite element nodes (the
+/// constrained particles eliminated, eq. 86): block Gershgorin over free particles'
+/// translations and rotations, constrained particles' rotations and the nodes, with the
+/// pairs' blocks mapped through the shape functions and the elements' blocks added.
+#[allow(clippy::too_many_arguments)]
+pub fn coupled_omega_max_squared<D: Dim>(
+    p: &Particles<D>,
+    pairs: &Pairs<D>,
+    bonds: &[Bond<D>],
+    law: &ContactLaw,
+    walls: &[Wall<D>],
+    domain: &super::grid::Domain,
+    dofs: &CoupledDofs,
+) -> f64 {
+    bound(p, pairs, bonds, law, walls, domain, false, Some(dofs))
+}
+
+#[allow(clippy::too_many_arguments)]
 fn bound<D: Dim>(
     p: &Particles<D>,
     pairs: &Pairs<D>,
@@ -90,13 +128,36 @@ fn bound<D: Dim>(
     walls: &[Wall<D>],
     domain: &super::grid::Domain,
     all_free: bool,
+    coupled: Option<&CoupledDofs>,
 ) -> f64 {
     let n = p.len();
-    let mut rows = vec![Rows::default(); n];
-    // degrees of freedom: translation of free particles, rotation of free and coupled ones
-    // (a coupled particle's translation follows the finite elements, its rotation is its own)
-    let trans = |k: usize| all_free || p.motion[k] == Motion::Free;
-    let rot = |k: usize| trans(k) || p.motion[k] == Motion::Coupled;
+    let nn = coupled.map_or(0, |c| c.node_mass.len());
+    // blocks: translations 0..n, rotations n..2n, nodes 2n..2n+nn
+    let mut rows = vec![Rows::default(); 2 * n + nn];
+    let mass = |x: usize| -> f64 {
+        if x < n {
+            p.mass[x]
+        } else if x < 2 * n {
+            p.inertia[x - n]
+        } else {
+            coupled.map_or(1.0, |c| c.node_mass[x - 2 * n])
+        }
+    };
+    let own = |k: usize| all_free || p.motion[k] == Motion::Free;
+    // the blocks a particle's translation lives in, with weights
+    let translation = |k: usize, out: &mut Vec<(usize, f64)>| {
+        out.clear();
+        if own(k) {
+            out.push((k, 1.0));
+        } else if let Some(c) = coupled {
+            if let Translation::Nodes(nodes, w) = (c.translation)(k) {
+                out.extend(nodes.iter().zip(w).map(|(&a, &w)| (2 * n + a as usize, w)));
+            }
+        }
+    };
+    // a particle's rotation: free and coupled (not slaved) particles
+    let rotation = |k: usize| (own(k) || p.motion[k] == Motion::Coupled).then_some(n + k);
+    let (mut ta, mut tb) = (vec![], vec![]);
     for k in 0..pairs.len() {
         let (i, j) = (pairs.i[k] as usize, pairs.j[k] as usize);
         let (kn, kt) = match pairs.bond[k] {
@@ -118,26 +179,64 @@ fn bound<D: Dim>(
         let s_j = (d - 0.5 * (d + p.radius[i] - p.radius[j])).max(p.radius[j]);
         let kmax = kn.max(kt);
         for (a, b, sa, sb, sign) in [(i, j, s_i, s_j, 1.0), (j, i, s_j, s_i, -1.0)] {
-            if !rot(a) {
-                continue;
+            translation(a, &mut ta);
+            translation(b, &mut tb);
+            let (ra, rb) = (rotation(a), rotation(b));
+            // rows of a's translation blocks
+            for &(x, wx) in &ta {
+                // its own diagonal block D = kt I + (kn - kt) n n^T, mapped
+                for &(y, wy) in &ta {
+                    if x == y {
+                        add_sym(&mut rows[x].diag, wx * wy * kt, wx * wy * (kn - kt), nv);
+                    } else {
+                        rows[x].off += wx * wy * kmax / (mass(x) * mass(y)).sqrt();
+                    }
+                }
+                // -D towards b
+                for &(y, wy) in &tb {
+                    if x == y {
+                        add_sym(&mut rows[x].diag, -wx * wy * kt, -wx * wy * (kn - kt), nv);
+                    } else {
+                        rows[x].off += wx * wy * kmax / (mass(x) * mass(y)).sqrt();
+                    }
+                }
+                if let Some(r) = ra {
+                    if x == a {
+                        // a free particle's own translation-rotation coupling, summed as a
+                        // vector (on a symmetric lattice the pairs cancel)
+                        for (c, nq) in rows[x].coupling.iter_mut().zip(nv) {
+                            *c += sign * kt * sa * nq;
+                        }
+                    } else {
+                        rows[x].off += wx * kt * sa / (mass(x) * mass(r)).sqrt();
+                    }
+                }
+                if let Some(r) = rb {
+                    rows[x].off += wx * kt * sb / (mass(x) * mass(r)).sqrt();
+                }
             }
-            let r = &mut rows[a];
-            add_sym(&mut r.dt, kt, kn - kt, nv);
-            if D::DR == 1 {
-                r.dr[0] += kt * sa * sa;
-            } else {
-                add_sym(&mut r.dr, kt * sa * sa, -kt * sa * sa, nv);
-            }
-            for (c, nq) in r.coupling.iter_mut().zip(nv) {
-                *c += sign * kt * sa * nq;
-            }
-            if trans(b) {
-                r.off_t += kmax / (p.mass[a] * p.mass[b]).sqrt();
-                r.off_r += kt * sa / (p.inertia[a] * p.mass[b]).sqrt();
-            }
-            if rot(b) {
-                r.off_t += kt * sb / (p.mass[a] * p.inertia[b]).sqrt();
-                r.off_r += kt * sa * sb / (p.inertia[a] * p.inertia[b]).sqrt();
+            // the row of a's rotation
+            if let Some(r) = ra {
+                if D::DR == 1 {
+                    rows[r].diag[0] += kt * sa * sa;
+                } else {
+                    add_sym(&mut rows[r].diag, kt * sa * sa, -kt * sa * sa, nv);
+                }
+                for &(y, wy) in &ta {
+                    if y == a {
+                        for (c, nq) in rows[r].coupling.iter_mut().zip(nv) {
+                            *c += sign * kt * sa * nq;
+                        }
+                    } else {
+                        rows[r].off += wy * kt * sa / (mass(r) * mass(y)).sqrt();
+                    }
+                }
+                for &(y, wy) in &tb {
+                    rows[r].off += wy * kt * sa / (mass(r) * mass(y)).sqrt();
+                }
+                if let Some(q) = rb {
+                    rows[r].off += kt * sa * sb / (mass(r) * mass(q)).sqrt();
+                }
             }
         }
     }
@@ -145,42 +244,89 @@ fn bound<D: Dim>(
         let nv = w.normal.to3();
         for &c in &w.contacts {
             let a = c as usize;
-            if !rot(a) {
-                continue;
-            }
             let s = p.radius[a];
-            let r = &mut rows[a];
-            add_sym(&mut r.dt, w.law.kt, w.law.kn - w.law.kt, nv);
-            if D::DR == 1 {
-                r.dr[0] += w.law.kt * s * s;
-            } else {
-                add_sym(&mut r.dr, w.law.kt * s * s, -w.law.kt * s * s, nv);
+            translation(a, &mut ta);
+            let ra = rotation(a);
+            for &(x, wx) in &ta {
+                for &(y, wy) in &ta {
+                    if x == y {
+                        add_sym(
+                            &mut rows[x].diag,
+                            wx * wy * w.law.kt,
+                            wx * wy * (w.law.kn - w.law.kt),
+                            nv,
+                        );
+                    } else {
+                        rows[x].off +=
+                            wx * wy * w.law.kn.max(w.law.kt) / (mass(x) * mass(y)).sqrt();
+                    }
+                }
             }
-            // lever from the centre to the contact point is -s n (pairs: +s_i n for i)
-            for (c, nq) in r.coupling.iter_mut().zip(nv) {
-                *c -= w.law.kt * s * nq;
+            if let Some(r) = ra {
+                if D::DR == 1 {
+                    rows[r].diag[0] += w.law.kt * s * s;
+                } else {
+                    add_sym(&mut rows[r].diag, w.law.kt * s * s, -w.law.kt * s * s, nv);
+                }
+                for &(x, wx) in &ta {
+                    // lever from the centre to the contact point is -s n (pairs: +s_i n for i)
+                    if x == a {
+                        for (cv, nq) in rows[a].coupling.iter_mut().zip(nv) {
+                            *cv -= w.law.kt * s * nq;
+                        }
+                        for (cv, nq) in rows[r].coupling.iter_mut().zip(nv) {
+                            *cv -= w.law.kt * s * nq;
+                        }
+                    } else {
+                        let t = wx * w.law.kt * s / (mass(x) * mass(r)).sqrt();
+                        rows[x].off += t;
+                        rows[r].off += t;
+                    }
+                }
             }
         }
     }
+    if let Some(c) = coupled {
+        (c.elements)(&mut |a: usize, b: usize, k: &[[f64; 3]; 3]| {
+            let (x, y) = (2 * n + a, 2 * n + b);
+            if a == b {
+                let m = &mut rows[x].diag;
+                m[0] += k[0][0];
+                m[1] += k[1][1];
+                m[2] += k[2][2];
+                m[3] += 0.5 * (k[0][1] + k[1][0]);
+                m[4] += 0.5 * (k[0][2] + k[2][0]);
+                m[5] += 0.5 * (k[1][2] + k[2][1]);
+            } else {
+                let norm = k
+                    .iter()
+                    .map(|r| r.iter().map(|v| v.abs()).sum::<f64>())
+                    .fold(0.0, f64::max);
+                rows[x].off += norm / (mass(x) * mass(y)).sqrt();
+            }
+        });
+    }
     let mut lam: f64 = 0.0;
-    for (a, r) in rows.iter().enumerate() {
-        if !rot(a) {
-            continue;
-        }
-        let (m, jj) = (p.mass[a], p.inertia[a]);
+    for k in 0..n {
+        let (t, r) = (&rows[k], &rows[n + k]);
+        let (m, jj) = (p.mass[k], p.inertia[k]);
         let diag_r = if D::DR == 1 {
-            r.dr[0].abs()
+            r.diag[0].abs()
         } else {
-            sym_norm_bound(&r.dr, 3)
+            sym_norm_bound(&r.diag, 3)
         };
-        if trans(a) {
-            let c = (r.coupling[0].powi(2) + r.coupling[1].powi(2) + r.coupling[2].powi(2)).sqrt();
-            let row_t = sym_norm_bound(&r.dt, D::D) / m + c / (m * jj).sqrt() + r.off_t;
-            let row_r = diag_r / jj + c / (m * jj).sqrt() + r.off_r;
+        if own(k) {
+            let c = (t.coupling[0].powi(2) + t.coupling[1].powi(2) + t.coupling[2].powi(2)).sqrt();
+            let row_t = sym_norm_bound(&t.diag, D::D) / m + c / (m * jj).sqrt() + t.off;
+            let row_r = diag_r / jj + c / (m * jj).sqrt() + r.off;
             lam = lam.max(row_t).max(row_r);
-        } else {
-            lam = lam.max(diag_r / jj + r.off_r);
+        } else if rotation(k).is_some() {
+            lam = lam.max(diag_r / jj + r.off);
         }
+    }
+    for a in 0..nn {
+        let x = 2 * n + a;
+        lam = lam.max(sym_norm_bound(&rows[x].diag, D::D) / mass(x) + rows[x].off);
     }
     lam
 }

@@ -68,6 +68,9 @@ pub struct Solid<D: Dim, M: Material> {
     chunk_energy: Vec<f64>,
 }
 
+/// A visitor of nodal stiffness blocks: `(node_a, node_b, K_ab)`, K_ab d x d in a 3x3.
+pub type BlockVisitor<'a> = dyn FnMut(usize, usize, &[[f64; 3]; 3]) + 'a;
+
 /// Elements per work chunk of the parallel loops (fixed: results do not depend on threads).
 const CHUNK: usize = 256;
 
@@ -366,6 +369,50 @@ impl<D: Dim, M: Material> Solid<D, M> {
             2.0 / omega2_max.sqrt()
         } else {
             f64::INFINITY
+        }
+    }
+
+    /// Visits every element's nodal stiffness blocks `K_ab` (d x d in a 3x3, elastic
+    /// response, integration-point weights included) as `visit(node_a, node_b, block)`; the
+    /// columns come from the element's forces for unit nodal displacements.
+    pub fn for_each_stiffness_block(&self, visit: &mut BlockVisitor) {
+        let d = D::D;
+        let npe = self.mesh.kind.nodes();
+        let nip = self.ips_per_element;
+        for e in 0..self.mesh.elements() {
+            let nodes = self.mesh.element_nodes(e);
+            // k[a][b][i][j] = force on (a, i) per unit displacement of (b, j)
+            let mut k = vec![[[0.0; 3]; 3]; npe * npe];
+            for b in 0..npe {
+                for j in 0..d {
+                    let mut ue = [[0.0; 3]; 8];
+                    ue[b][j] = 1.0;
+                    let mut f = [[0.0; 3]; 8];
+                    for q in 0..nip {
+                        let kq = e * nip + q;
+                        let mut st = M::State::default();
+                        point_forces(
+                            &self.material,
+                            &self.ips.at(kq),
+                            d,
+                            &ue[..npe],
+                            &mut st,
+                            self.ip_weight[kq],
+                            &mut f[..npe],
+                        );
+                    }
+                    for a in 0..npe {
+                        for i in 0..d {
+                            k[a * npe + b][i][j] = f[a][i];
+                        }
+                    }
+                }
+            }
+            for a in 0..npe {
+                for b in 0..npe {
+                    visit(nodes[a] as usize, nodes[b] as usize, &k[a * npe + b]);
+                }
+            }
         }
     }
 

@@ -740,7 +740,7 @@ fn shear_wave_crosses_the_overlap() {
         square.reflected, square.energy_error, hex.reflected, hex.energy_error
     );
     assert!(square.energy_error < 1e-3 && hex.energy_error < 1e-3);
-    // measured 3.5 % and 4.5 %: the lattices' shear media differ from the elements' (see
+    // measured 3.0 % and 4.5 %: the lattices' shear media differ from the elements' (see
     // `kt_ratio_square`, docs/verification.md)
     assert!(square.reflected < 0.05, "square {}", square.reflected);
     assert!(hex.reflected > square.reflected && hex.reflected < 0.1);
