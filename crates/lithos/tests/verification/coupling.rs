@@ -745,3 +745,232 @@ fn shear_wave_crosses_the_overlap() {
     assert!(square.reflected < 0.05, "square {}", square.reflected);
     assert!(hex.reflected > square.reflected && hex.reflected < 0.1);
 }
+
+/// The coupled step bound is a bound: the highest frequency of the coupled system (free
+/// particles' translations and rotations, coupled particles' rotations, nodes), found by
+/// power iteration on M^-1 K with K applied through the program's own force evaluation at a
+/// tiny amplitude, stays below the frequency the bound allows, on the hexagonal strip with its
+/// non-matching mesh (Lagrange) and under the penalty springs.
+#[test]
+fn coupled_step_bound_holds() {
+    for s in [
+        Strip {
+            lattice: Lattice::Hexagonal,
+            h: 0.5 * 3f64.sqrt(),
+            fixed_end: false,
+            centre: 0.012,
+            end: 0.029,
+            ..Strip::square(6.0 * R)
+        },
+        Strip {
+            fixed_end: false,
+            centre: 0.012,
+            end: 0.029,
+            options: penalty(0.0, 0.5).options,
+            ..Strip::square(6.0 * R)
+        },
+    ] {
+        let mut w = strip_to::<D2>(Some(&s), s.lattice, s.end);
+        for k in 0..w.particles.len() {
+            w.particles.x[k] = w.particles.x_ref[k];
+        }
+        w.initialize(TimeStepChoice::Factor(0.9)).unwrap();
+        let lam_bound = (2.0 / w.critical_time_step).powi(2);
+        let n = w.particles.len();
+        let nn = w.fem.as_ref().unwrap().solid.u.len();
+        // unknowns: per particle (ux, uy, theta), per node (ux, uy); masks of the free ones
+        let p = &w.particles;
+        let free_t: Vec<[bool; 2]> = (0..n)
+            .map(|k| {
+                let f = p.motion[k] == Motion::Free;
+                [f && p.held[k] & 1 == 0, f && p.held[k] & 2 == 0]
+            })
+            .collect();
+        let free_r: Vec<bool> = (0..n)
+            .map(|k| p.motion[k] == Motion::Free || p.motion[k] == Motion::Coupled)
+            .collect();
+        let fe = w.fem.as_ref().unwrap();
+        let mut node_free = vec![[true; 2]; nn];
+        for c in &fe.driver.constraints {
+            node_free[c.node as usize][c.component as usize] = false;
+        }
+        let (m, jr, mn) = (p.mass.clone(), p.inertia.clone(), fe.driver.mass.clone());
+        // x: M^1/2-scaled vector; K x through the forces at amplitude eps
+        let eps = 1e-12;
+        let mut xt = vec![[0.0; 2]; n];
+        let mut xr = vec![0.0; n];
+        let mut xn = vec![[0.0; 2]; nn];
+        for k in 0..n {
+            for c in 0..2 {
+                xt[k][c] = if free_t[k][c] {
+                    ((k * 7 + c) as f64).sin()
+                } else {
+                    0.0
+                };
+            }
+            xr[k] = if free_r[k] {
+                ((k * 3) as f64).cos()
+            } else {
+                0.0
+            };
+        }
+        for a in 0..nn {
+            for c in 0..2 {
+                xn[a][c] = if node_free[a][c] {
+                    ((a * 5 + c) as f64).sin()
+                } else {
+                    0.0
+                };
+            }
+        }
+        let mut lam = 0.0;
+        for _ in 0..3000 {
+            // displacements u = M^-1/2 x
+            let c = w.coupling.as_ref().unwrap();
+            let (nodes, shape, npe) = (c.nodes.clone(), c.shape.clone(), c.npe);
+            let slots = c.particle_slots(n);
+            let fe = w.fem.as_mut().unwrap();
+            for a in 0..nn {
+                fe.solid.u[a] =
+                    D2::v_from(&[eps * xn[a][0] / mn[a].sqrt(), eps * xn[a][1] / mn[a].sqrt()]);
+            }
+            let p = &mut w.particles;
+            for k in 0..n {
+                let mut u =
+                    D2::v_from(&[eps * xt[k][0] / m[k].sqrt(), eps * xt[k][1] / m[k].sqrt()]);
+                if p.motion[k].is_coupled() {
+                    let q = slots[k].unwrap();
+                    u = D2::v_from(&[0.0, 0.0]);
+                    for a in 0..npe {
+                        u += fe.solid.u[nodes[q * npe + a] as usize] * shape[q * npe + a];
+                    }
+                }
+                p.x[k] = p.x_ref[k] + u;
+                p.rot[k] = if free_r[k] {
+                    eps * xr[k] / jr[k].sqrt()
+                } else {
+                    0.0
+                };
+            }
+            w.forces_at_rest();
+            let fe = w.fem.as_mut().unwrap();
+            fe.solid.internal_forces();
+            let mut fc = vec![D2::v_from(&[0.0, 0.0]); nn];
+            w.coupling
+                .as_mut()
+                .unwrap()
+                .exchange(&mut w.particles, &fe.solid.u, &mut fc);
+            // y = M^-1/2 K M^-1/2 x (K u = -force)
+            let p = &w.particles;
+            let mut yt = vec![[0.0; 2]; n];
+            let mut yr = vec![0.0; n];
+            let mut yn = vec![[0.0; 2]; nn];
+            let mut dot = 0.0;
+            let mut norm2 = 0.0;
+            for k in 0..n {
+                for c in 0..2 {
+                    if free_t[k][c] {
+                        yt[k][c] = -p.f[k].to_array()[c] / eps / m[k].sqrt();
+                    }
+                }
+                if free_r[k] {
+                    yr[k] = -p.t[k] / eps / jr[k].sqrt();
+                }
+            }
+            for a in 0..nn {
+                for c in 0..2 {
+                    if node_free[a][c] {
+                        yn[a][c] = (fe.solid.f_int[a].to_array()[c] - fc[a].to_array()[c])
+                            / eps
+                            / mn[a].sqrt();
+                    }
+                }
+            }
+            for k in 0..n {
+                for c in 0..2 {
+                    dot += xt[k][c] * yt[k][c];
+                    norm2 += xt[k][c] * xt[k][c];
+                }
+                dot += xr[k] * yr[k];
+                norm2 += xr[k] * xr[k];
+            }
+            for a in 0..nn {
+                for c in 0..2 {
+                    dot += xn[a][c] * yn[a][c];
+                    norm2 += xn[a][c] * xn[a][c];
+                }
+            }
+            lam = dot / norm2;
+            let ny: f64 = yt.iter().map(|v| v[0] * v[0] + v[1] * v[1]).sum::<f64>()
+                + yr.iter().map(|v| v * v).sum::<f64>()
+                + yn.iter().map(|v| v[0] * v[0] + v[1] * v[1]).sum::<f64>();
+            let s = 1.0 / ny.sqrt();
+            for k in 0..n {
+                for c in 0..2 {
+                    xt[k][c] = yt[k][c] * s;
+                }
+                xr[k] = yr[k] * s;
+            }
+            for a in 0..nn {
+                for c in 0..2 {
+                    xn[a][c] = yn[a][c] * s;
+                }
+            }
+        }
+        eprintln!(
+            "{:?} {}: omega_max^2 {:.4e} by power iteration, bound {:.4e} (ratio {:.3})",
+            s.lattice,
+            s.options.method.name(),
+            lam,
+            lam_bound,
+            lam / lam_bound
+        );
+        assert!(lam > 0.0 && lam <= lam_bound, "{lam} > {lam_bound}");
+        assert!(
+            lam > 0.3 * lam_bound,
+            "bound far too loose: {lam} vs {lam_bound}"
+        );
+    }
+}
+
+/// Pulse speed in the all-particle strip or bar: cross-correlation of the axial velocities of
+/// two particles near x = 50 and 100 mm on the middle row.
+fn particle_wave_speed<D: Dim>(lattice: Lattice) -> f64 {
+    let mut w = strip::<D>(None, lattice);
+    w.initialize(TimeStepChoice::Factor(0.9)).unwrap();
+    let mid = 0.5 * lattice.params().1;
+    let near = |x: f64| {
+        lithos::run::wave::nearest_particle(&w, D::v_from(&[x, mid, mid][..D::D])).unwrap()
+    };
+    let (i, j) = (near(0.05), near(0.1));
+    let dist = (w.particles.x_ref[j] - w.particles.x_ref[i]).norm();
+    let (mut a, mut b) = (vec![], vec![]);
+    while w.time < 4e-5 {
+        w.step().unwrap();
+        a.push(w.particles.v[i].to3()[0]);
+        b.push(w.particles.v[j].to3()[0]);
+    }
+    dist / (lithos::run::wave::arrival_lag(&a, &b).unwrap() * w.dt)
+}
+
+#[test]
+fn the_lattices_carry_the_pulse_at_the_long_wave_speed() {
+    let c = (modulus() / RHO).sqrt();
+    for (lattice, speed) in [
+        (Lattice::Square, particle_wave_speed::<D2>(Lattice::Square)),
+        (
+            Lattice::Hexagonal,
+            particle_wave_speed::<D2>(Lattice::Hexagonal),
+        ),
+        (Lattice::Cubic, particle_wave_speed::<D3>(Lattice::Cubic)),
+    ] {
+        eprintln!(
+            "{lattice:?}: {speed:.1} m/s, {:+.2} % of sqrt(M / rho)",
+            100.0 * (speed / c - 1.0)
+        );
+        assert!(
+            (speed / c - 1.0).abs() < 0.02,
+            "{lattice:?}: {speed} vs {c}"
+        );
+    }
+}
