@@ -419,3 +419,64 @@ fn a_coupling_whose_region_misses_the_mesh_is_refused() {
     assert!(err.contains("no overlap zone"), "{err}");
     assert!(err.contains("a tie"), "{err}");
 }
+
+/// A 3D coupling whose particle region ends at a slanted plane (a convex polyhedron of
+/// half-spaces): it runs, constrains the spheres in the overlap and keeps its energy.
+#[test]
+fn a_3d_coupling_with_a_slanted_interface_runs() {
+    let text = r#"
+dimension = 3
+[constants]
+A = 1.0e-6
+[time]
+duration = 1.0e-5
+[output]
+snapshots = 2
+[contact]
+kn = 5.4e8
+kt = 1.2e8
+friction = 0.5
+[bonds]
+gap = 1e-3
+kn = 5.4e8
+kt = 1.2e8
+strength_normal = 1e30
+strength_tangential = 1e30
+unbreakable = true
+[[particles]]
+kind = "lattice"
+lattice = "cubic"
+density = 14896.9
+radius = 1.0e-3
+min = [0.0, 0.0, 0.0]
+max = [0.04, 0.004, 0.004]
+[initial]
+displacement = ["A*(cos(2*PI*x/0.01) + 1)", "0", "0"]
+support_max = [0.005, 1.0, 1.0]
+[fem]
+mesh = { kind = "box", element = "H8", min = [0.015, 0.0, 0.0], max = [0.039, 0.004, 0.004], cells = [12, 2, 2] }
+material = { youngs_modulus = 2.0e11, poisson_ratio = 0.3, density = 7800.0 }
+constraints = [{ set = "xmax", components = ["x", "y", "z"] }]
+[coupling]
+particle_region = { planes = [
+    { point = [0.0, 0.0, 0.0], normal = [-1.0, 0.0, 0.0] },
+    { point = [0.025, 0.0, 0.0], normal = [1.0, 0.25, 0.0] },
+    { point = [0.0, 0.0, 0.0], normal = [0.0, -1.0, 0.0] },
+    { point = [0.0, 0.004, 0.0], normal = [0.0, 1.0, 0.0] },
+    { point = [0.0, 0.0, 0.0], normal = [0.0, 0.0, -1.0] },
+    { point = [0.0, 0.0, 0.004], normal = [0.0, 0.0, 1.0] },
+] }
+"#;
+    let (code, err, out) = run_text("coupling-3d-planes", text);
+    assert_eq!(code, 0, "{err}");
+    let s = summary(&out);
+    assert_eq!(s["coupling_method"], "lagrange");
+    let constrained = s["coupling"]["constrained_particles"].as_u64().unwrap();
+    // spheres with centres 15 mm <= x <= 25 mm - y/4 (columns 15..23 mm, 4 per column)
+    assert!((20..=24).contains(&constrained), "{constrained}");
+    assert!(
+        s["energy_balance_error"].as_f64().unwrap() < 1e-3,
+        "{}",
+        s["energy_balance_error"]
+    );
+}

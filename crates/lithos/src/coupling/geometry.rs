@@ -118,6 +118,68 @@ pub enum ParticleRegion {
     Box { lo: P3, hi: P3, dimension: usize },
     /// A simple polygon in the plane (2D), vertices in order (either orientation).
     Polygon { vertices: Vec<[f64; 2]> },
+    /// A convex polyhedron (3D): the intersection of the half-spaces `n . (x - p) <= 0`, each
+    /// given as (point p, outward normal n).
+    Polyhedron { planes: Vec<(P3, P3)> },
+}
+
+/// The faces of the convex polyhedron of `planes`, each a convex polygon in order: a large
+/// square in each plane clipped by every other half-space (Sutherland-Hodgman).
+fn polyhedron_faces(planes: &[(P3, P3)]) -> Vec<Vec<P3>> {
+    let unit = |n: P3| {
+        let l = dot(n, n).sqrt();
+        [n[0] / l, n[1] / l, n[2] / l]
+    };
+    let cross = |a: P3, b: P3| {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    };
+    let size = planes
+        .iter()
+        .map(|(p, _)| p.iter().map(|x| x.abs()).fold(0.0, f64::max))
+        .fold(1.0, f64::max)
+        * 1e3;
+    let mut faces = vec![];
+    for (k, &(p, n)) in planes.iter().enumerate() {
+        let n = unit(n);
+        let helper = if n[0].abs() < 0.9 {
+            [1.0, 0.0, 0.0]
+        } else {
+            [0.0, 1.0, 0.0]
+        };
+        let e1 = unit(cross(n, helper));
+        let e2 = cross(n, e1);
+        let mut poly: Vec<P3> = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+            .iter()
+            .map(|&(a, b)| axpy(axpy(p, a * size, e1), b * size, e2))
+            .collect();
+        for (q, &(pq, nq)) in planes.iter().enumerate() {
+            if q == k || poly.is_empty() {
+                continue;
+            }
+            let nq = unit(nq);
+            let side = |x: P3| dot(nq, sub(x, pq));
+            let mut out = vec![];
+            for i in 0..poly.len() {
+                let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+                let (sa, sb) = (side(a), side(b));
+                if sa <= 0.0 {
+                    out.push(a);
+                }
+                if (sa < 0.0) != (sb < 0.0) && sa != sb {
+                    out.push(axpy(a, sa / (sa - sb), sub(b, a)));
+                }
+            }
+            poly = out;
+        }
+        if poly.len() >= 3 {
+            faces.push(poly);
+        }
+    }
+    faces
 }
 
 impl ParticleRegion {
@@ -125,6 +187,7 @@ impl ParticleRegion {
         match self {
             ParticleRegion::Box { dimension, .. } => *dimension,
             ParticleRegion::Polygon { .. } => 2,
+            ParticleRegion::Polyhedron { .. } => 3,
         }
     }
 
@@ -152,6 +215,10 @@ impl ParticleRegion {
                 }
                 inside
             }
+            ParticleRegion::Polyhedron { planes } => planes.iter().all(|(q, n)| {
+                let l = dot(*n, *n).sqrt();
+                dot(*n, sub(p, *q)) / l <= tol
+            }),
         }
     }
 
@@ -205,6 +272,11 @@ impl ParticleRegion {
                     })
                     .collect()
             }
+            // each convex face as a fan of triangles
+            ParticleRegion::Polyhedron { planes } => polyhedron_faces(planes)
+                .iter()
+                .flat_map(|f| (1..f.len() - 1).map(move |i| Facet::triangle(f[0], f[i], f[i + 1])))
+                .collect(),
         }
     }
 
@@ -219,6 +291,16 @@ impl ParticleRegion {
                 for a in vertices {
                     for b in vertices {
                         s = s.max(((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt());
+                    }
+                }
+                s
+            }
+            ParticleRegion::Polyhedron { planes } => {
+                let pts: Vec<P3> = polyhedron_faces(planes).into_iter().flatten().collect();
+                let mut s: f64 = 0.0;
+                for a in &pts {
+                    for b in &pts {
+                        s = s.max(dist(*a, *b));
                     }
                 }
                 s
@@ -703,6 +785,40 @@ mod tests {
         assert_eq!(b.alpha(&mesh, &loc, [6.9, 0.5, 0.0]), 1.0);
         // left of the mesh: particles only
         assert_eq!(b.alpha(&mesh, &loc, [3.0, 1.0, 0.0]), 0.0);
+    }
+
+    #[test]
+    fn alpha_with_a_slanted_plane_in_3d() {
+        use crate::fem::mesh::cuboid;
+        // mesh on [4, 10] x [0, 2] x [0, 2]; particles in the box [0, 7] x [0, 2]^2 cut by the
+        // slanted plane x + 0.5 y <= 7 (outward normal (1, 0.5, 0))
+        let mesh = cuboid(
+            [4.0, 0.0, 0.0],
+            [10.0, 2.0, 2.0],
+            [6, 2, 2],
+            ElementKind::Hex8,
+        )
+        .unwrap();
+        let loc = Locator::new(&mesh);
+        let planes = vec![
+            ([0.0, 0.0, 0.0], [-1.0, 0.0, 0.0]),
+            ([7.0, 0.0, 0.0], [1.0, 0.5, 0.0]),
+            ([0.0, 0.0, 0.0], [0.0, -1.0, 0.0]),
+            ([0.0, 2.0, 0.0], [0.0, 1.0, 0.0]),
+            ([0.0, 0.0, 0.0], [0.0, 0.0, -1.0]),
+            ([0.0, 0.0, 2.0], [0.0, 0.0, 1.0]),
+        ];
+        let region = ParticleRegion::Polyhedron { planes };
+        assert!(region.contains([6.9, 0.1, 1.0], 0.0) && !region.contains([6.9, 1.0, 1.0], 0.0));
+        let b = Blend::new(region, &mesh, &loc).unwrap();
+        let nl = (1.25f64).sqrt();
+        for p in [[4.5, 1.0, 1.0], [5.5, 0.5, 0.3], [6.0, 1.5, 1.7]] {
+            let d0 = p[0] - 4.0;
+            let d1 = (7.0 - p[0] - 0.5 * p[1]) / nl; // to the plane (its face spans the mesh)
+            let got = b.alpha(&mesh, &loc, p);
+            assert!((got - d0 / (d0 + d1)).abs() < 1e-12, "{p:?}: {got}");
+        }
+        assert_eq!(b.alpha(&mesh, &loc, [7.5, 1.0, 1.0]), 1.0);
     }
 
     #[test]

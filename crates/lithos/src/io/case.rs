@@ -113,13 +113,22 @@ fn default_mass_weighting() -> String {
     "complement".into()
 }
 
-/// A box (`min`, `max`) or, in 2D, a polygon.
+/// A box (`min`, `max`), a polygon (2D) or a convex polyhedron of half-spaces (3D).
 #[derive(Debug, Deserialize, Clone, Default)]
 #[serde(deny_unknown_fields)]
 pub struct RegionSection {
     pub min: Option<Vec<f64>>,
     pub max: Option<Vec<f64>>,
     pub polygon: Option<Vec<[f64; 2]>>,
+    /// The half-spaces `normal . (x - point) <= 0` (normal outward).
+    pub planes: Option<Vec<PlaneSection>>,
+}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct PlaneSection {
+    pub point: [f64; 3],
+    pub normal: [f64; 3],
 }
 
 #[derive(Debug, Deserialize, Clone)]

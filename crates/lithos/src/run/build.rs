@@ -271,6 +271,31 @@ fn particle_region<D: Dim>(
 ) -> Result<crate::coupling::geometry::ParticleRegion, CaseError> {
     use crate::coupling::geometry::ParticleRegion;
     let key = "coupling.particle_region";
+    if let Some(planes) = &r.planes {
+        if r.min.is_some() || r.max.is_some() || r.polygon.is_some() {
+            return Err(cf.err(key, "give one of min and max, polygon or planes"));
+        }
+        if D::D != 3 {
+            return Err(cf.err(&format!("{key}.planes"), "is 3D only; in 2D give a polygon"));
+        }
+        if planes.len() < 4 {
+            return Err(cf.err(
+                &format!("{key}.planes"),
+                format!(
+                    "has {} planes; a closed convex polyhedron needs at least 4",
+                    planes.len()
+                ),
+            ));
+        }
+        for (k, pl) in planes.iter().enumerate() {
+            if pl.normal.iter().all(|c| *c == 0.0) {
+                return Err(cf.err(&format!("{key}.planes[{k}].normal"), "is the zero vector"));
+            }
+        }
+        return Ok(ParticleRegion::Polyhedron {
+            planes: planes.iter().map(|p| (p.point, p.normal)).collect(),
+        });
+    }
     match (&r.min, &r.max, &r.polygon) {
         (Some(lo), Some(hi), None) => {
             let lo = cf.vector(&format!("{key}.min"), lo, D::D)?;
@@ -304,7 +329,7 @@ fn particle_region<D: Dim>(
         }
         _ => Err(cf.err(
             key,
-            "give either min and max (a box) or polygon (2D: [[x, y], ...]), not both",
+            "give one of: min and max (a box), polygon (2D: [[x, y], ...]) or planes (3D: [{ point, normal }, ...])",
         )),
     }
 }
