@@ -480,3 +480,19 @@ particle_region = { planes = [
         s["energy_balance_error"]
     );
 }
+
+/// The 3D coupled wave example: the bar of spheres on hexahedra passes the pulse without
+/// reflection, at the long-wave speed (within the lattice's 2 % dispersion) in both parts.
+#[test]
+fn the_3d_coupled_wave_example_crosses_the_overlap_without_reflection() {
+    let out = run_ok("examples/wave_coupled_3d.toml", "coupled-wave-3d");
+    let s = summary(&out);
+    let c = (2e11 * 0.7 / (7800.0 * 1.3 * 0.4f64)).sqrt();
+    for key in ["wave_speed_dem_m_per_s", "wave_speed_fem_m_per_s"] {
+        let v = s[key].as_f64().unwrap();
+        assert!((v / c - 1.0).abs() < 0.02, "{key} = {v} vs {c}");
+    }
+    assert!(s["reflected_energy_fraction"].as_f64().unwrap() < 1e-6);
+    assert!(s["energy_balance_error"].as_f64().unwrap() < 1e-3);
+    assert_eq!(s["coupling"]["constrained_particles"], 96);
+}
