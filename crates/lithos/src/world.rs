@@ -401,14 +401,14 @@ impl<D: Dim> World<D> {
                 translation: &translation,
                 elements: &elements,
             };
-            let lam = crate::dem::timestep::coupled_omega_max_squared(
+            let lam = crate::dem::timestep::omega_max_squared(
                 &self.particles,
                 &self.pairs,
                 &self.bonds,
                 &self.contact_law,
                 &self.walls,
                 &self.domain,
-                &dofs,
+                Some(&dofs),
             );
             if lam > 0.0 {
                 crit = crit.min(2.0 / lam.sqrt());

@@ -82,10 +82,15 @@ pub struct CoupledDofs<'a> {
     pub elements: &'a dyn Fn(&mut crate::fem::solid::BlockVisitor),
 }
 
-/// Guaranteed upper bound on omega_max^2 of the particle network.
+/// Guaranteed upper bound on omega_max^2 of the particle network, or, with `coupled`, of the
+/// coupled system of particles and finite element nodes (the constrained particles
+/// eliminated, eq. 86): block Gershgorin over free particles' translations and rotations,
+/// constrained particles' rotations and the nodes, with the pairs' blocks mapped through the
+/// shape functions and the elements' blocks added.
 ///
-/// With no free particle the bound is taken as if all particles were free, so that a run of
-/// driven particles only still gets a step that would resolve their contacts.
+/// With no free particle (and no coupling) the bound is taken as if all particles were free,
+/// so that a run of driven particles only still gets a step that would resolve their contacts.
+#[allow(clippy::too_many_arguments)]
 pub fn omega_max_squared<D: Dim>(
     p: &Particles<D>,
     pairs: &Pairs<D>,
@@ -93,30 +98,14 @@ pub fn omega_max_squared<D: Dim>(
     law: &ContactLaw,
     walls: &[Wall<D>],
     domain: &super::grid::Domain,
+    coupled: Option<&CoupledDofs>,
 ) -> f64 {
-    let lam = bound(p, pairs, bonds, law, walls, domain, false, None);
-    if lam > 0.0 {
+    let lam = bound(p, pairs, bonds, law, walls, domain, false, coupled);
+    if lam > 0.0 || coupled.is_some() {
         lam
     } else {
         bound(p, pairs, bonds, law, walls, domain, true, None)
     }
-}
-
-/// The same bound for the coupled system of particles and finite element nodes (the
-/// constrained particles eliminated, eq. 86): block Gershgorin over free particles'
-/// translations and rotations, constrained particles' rotations and the nodes, with the
-/// pairs' blocks mapped through the shape functions and the elements' blocks added.
-#[allow(clippy::too_many_arguments)]
-pub fn coupled_omega_max_squared<D: Dim>(
-    p: &Particles<D>,
-    pairs: &Pairs<D>,
-    bonds: &[Bond<D>],
-    law: &ContactLaw,
-    walls: &[Wall<D>],
-    domain: &super::grid::Domain,
-    dofs: &CoupledDofs,
-) -> f64 {
-    bound(p, pairs, bonds, law, walls, domain, false, Some(dofs))
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -340,7 +329,7 @@ pub fn critical_time_step<D: Dim>(
     walls: &[Wall<D>],
     domain: &super::grid::Domain,
 ) -> f64 {
-    let lam = omega_max_squared(p, pairs, bonds, law, walls, domain);
+    let lam = omega_max_squared(p, pairs, bonds, law, walls, domain, None);
     if lam > 0.0 {
         2.0 / lam.sqrt()
     } else {
