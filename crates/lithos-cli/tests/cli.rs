@@ -330,6 +330,27 @@ fn ucs_is_quasi_static_at_its_default_speed() {
     let nu = f(&fast, "poisson_ratio");
     assert!(nu > 0.0 && nu < 0.5, "{nu}");
     assert!(f(&fast, "bonds_broken") > 10.0);
+    // below the affine (Voigt) bound of its own network
+    let (e, ev) = (
+        f(&fast, "youngs_modulus_pa"),
+        f(&fast, "youngs_modulus_voigt_pa"),
+    );
+    assert!(e < ev && e > 0.3 * ev, "E {e} vs Voigt {ev}");
+}
+
+/// UCS of a cylinder of spheres (3D capability): the curve has a peak, the test stops by
+/// itself after it, bonds break, and E lies below the Voigt bound of the specimen's network.
+#[test]
+fn ucs_of_a_cylinder_of_spheres() {
+    let s = lab_run("ucs-3d", &lab_case("ucs_3d.toml", ""));
+    let f = |k: &str| s[k].as_f64().unwrap();
+    assert_eq!(s["status"], "completed");
+    assert_eq!(s["dimension"], 3);
+    let (e, ev) = (f("youngs_modulus_pa"), f("youngs_modulus_voigt_pa"));
+    assert!(e < ev && e > 0.3 * ev, "E {e} vs Voigt {ev}");
+    assert!(f("peak_stress_pa") > 0.0 && f("strain_at_peak") > 0.0);
+    assert!(f("bonds_broken") > 0.05 * f("bonds_initial"));
+    assert!(f("z_bond") > 4.0);
 }
 
 /// Brazilian: tensile strength 2P/(pi D) from the peak force, well below the UCS strength

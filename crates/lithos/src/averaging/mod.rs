@@ -184,3 +184,100 @@ pub fn rve_strain_2d<D: Dim>(w: &World<D>, centre: D::V, radius: f64) -> Option<
     }
     Some(eps)
 }
+
+/// The affine (Voigt) upper bound on the Young's modulus along `axis` of the intact bond
+/// network over `volume` (2D: area per unit thickness): every bond stretched and sheared by
+/// the uniform strain with the particles not rotating, `W = 1/(2V) sum_c [k_n (L n.eps.n)^2 +
+/// k_t L^2 |eps n - (n.eps.n) n|^2]`, a kinematically admissible field, so the network's true
+/// stiffness lies below this one's: `E_V = 1 / (C_V^-1)_aa`, C_V the quadratic form of W on
+/// the Voigt strains. Also returns Z_bond, the intact bonds per particle times 2.
+pub fn voigt_modulus<D: Dim>(w: &World<D>, volume: f64, axis: usize) -> (f64, f64) {
+    let d = D::D;
+    // the symmetric basis strains of Voigt notation (engineering shears)
+    let basis: Vec<[[f64; 3]; 3]> = if d == 2 {
+        vec![
+            [[1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0; 3]],
+            [[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0; 3]],
+            [[0.0, 0.5, 0.0], [0.5, 0.0, 0.0], [0.0; 3]],
+        ]
+    } else {
+        let mut b = vec![];
+        for k in 0..3 {
+            let mut e = [[0.0; 3]; 3];
+            e[k][k] = 1.0;
+            b.push(e);
+        }
+        for (i, j) in [(1, 2), (0, 2), (0, 1)] {
+            let mut e = [[0.0; 3]; 3];
+            e[i][j] = 0.5;
+            e[j][i] = 0.5;
+            b.push(e);
+        }
+        b
+    };
+    let m = basis.len();
+    let mut c = vec![vec![0.0; m]; m];
+    let p = &w.particles;
+    let mut intact = 0usize;
+    for b in w.bonds.iter().filter(|b| b.intact) {
+        intact += 1;
+        let branch = w.domain.delta::<D>(p.x[b.i as usize], p.x[b.j as usize]);
+        let l2 = branch.norm2();
+        let n = (branch * (1.0 / l2.sqrt())).to3();
+        // e n and n.e.n for every basis strain
+        let en: Vec<([f64; 3], f64)> = basis
+            .iter()
+            .map(|e| {
+                let v = [
+                    e[0][0] * n[0] + e[0][1] * n[1] + e[0][2] * n[2],
+                    e[1][0] * n[0] + e[1][1] * n[1] + e[1][2] * n[2],
+                    e[2][0] * n[0] + e[2][1] * n[1] + e[2][2] * n[2],
+                ];
+                let nen = v[0] * n[0] + v[1] * n[1] + v[2] * n[2];
+                (v, nen)
+            })
+            .collect();
+        for a in 0..m {
+            for q in 0..m {
+                let (va, na) = en[a];
+                let (vb, nb) = en[q];
+                let dotv = va[0] * vb[0] + va[1] * vb[1] + va[2] * vb[2];
+                c[a][q] += l2 * (b.law.kn * na * nb + b.law.kt * (dotv - na * nb)) / volume;
+            }
+        }
+    }
+    // (C^-1)_aa by Gauss-Jordan elimination (C is symmetric positive definite when the network
+    // holds every strain)
+    let mut aug: Vec<Vec<f64>> = (0..m)
+        .map(|i| {
+            let mut row = c[i].clone();
+            row.extend((0..m).map(|j| if i == j { 1.0 } else { 0.0 }));
+            row
+        })
+        .collect();
+    for col in 0..m {
+        let piv = (col..m)
+            .max_by(|&x, &y| aug[x][col].abs().total_cmp(&aug[y][col].abs()))
+            .unwrap_or(col);
+        aug.swap(col, piv);
+        let pv = aug[col][col];
+        if pv.abs() <= 1e-300 {
+            return (0.0, 2.0 * intact as f64 / p.len().max(1) as f64);
+        }
+        for v in aug[col].iter_mut() {
+            *v /= pv;
+        }
+        let pivot_row = aug[col].clone();
+        for (r, row) in aug.iter_mut().enumerate() {
+            let f = row[col];
+            if r != col && f != 0.0 {
+                for (v, pv) in row.iter_mut().zip(&pivot_row) {
+                    *v -= f * pv;
+                }
+            }
+        }
+    }
+    let s_aa = aug[axis][m + axis];
+    let z_bond = 2.0 * intact as f64 / p.len().max(1) as f64;
+    (if s_aa > 0.0 { 1.0 / s_aa } else { 0.0 }, z_bond)
+}

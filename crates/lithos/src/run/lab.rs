@@ -249,6 +249,13 @@ pub fn run_lab_test<D: Dim>(
     let mut out = Output::new(&opts.out_dir, &world, cf.case.output.bonds)?;
     out.snapshot(&world)?;
     let bonds_initial = world.bonds.len();
+    // the affine (Voigt) upper bound of the specimen's own bond network, along the load
+    let volume = match (d, test) {
+        (2, _) => w0 * h0,
+        (_, LabTest::Brazilian) => std::f64::consts::PI * 0.25 * w0 * w0 * (hi[1] - lo[1]),
+        _ => std::f64::consts::PI * 0.25 * w0 * w0 * h0,
+    };
+    let (e_voigt, z_bond) = crate::averaging::voigt_modulus(&world, volume, ax);
     let mut rows: Vec<Row> = vec![];
     let mut peak = Peak::default();
     let mut peak_row = 0usize;
@@ -386,6 +393,8 @@ pub fn run_lab_test<D: Dim>(
             "integrate": world.timers.integrate.as_secs_f64(),
         },
     });
+    s["youngs_modulus_voigt_pa"] = json!(e_voigt);
+    s["z_bond"] = json!(z_bond);
     if let Some(c) = confining {
         s["confining_stress_pa"] = json!(c);
         // the side walls' mean stress over 20-90 % of the peak, against the target

@@ -331,3 +331,33 @@ fn uniaxial_lattice_test_gives_its_e_and_nu() {
         "nu {nu_meas} vs {nu_exact}"
     );
 }
+
+/// The affine (Voigt) bound of a periodic hexagonal lattice is its exact modulus (the affine
+/// field is its equilibrium): 2 sqrt(3) kn (kn + kt)/(3 kn + kt) along both axes, Z_bond = 6.
+#[test]
+fn voigt_bound_of_the_periodic_hexagonal_lattice_is_its_modulus() {
+    let (r, kn, kt) = (1e-3, 1e10, 0.3e10);
+    let (nx, ny) = (12, 12);
+    let dy = r * 3f64.sqrt();
+    let mut w = World::<D2>::new(contact_law(kn, kt, 0.5));
+    w.domain = lithos::dem::grid::Domain {
+        periodic: [true, true, false],
+        lo: [-r, -0.5 * dy, 0.0],
+        hi: [2.0 * r * nx as f64 - r, dy * ny as f64 - 0.5 * dy, 0.0],
+    };
+    for b in 0..ny {
+        for a in 0..nx {
+            let x = 2.0 * r * a as f64 + if b % 2 == 1 { r } else { 0.0 };
+            w.particles
+                .push(D2::v_from(&[x, dy * b as f64]), r, 2500.0, false);
+        }
+    }
+    w.create_bonds(1e-6, false, bond_law(kn, kt, 1e30, 1e30));
+    let area = (2.0 * r * nx as f64) * (dy * ny as f64);
+    let (e, _) = hexagonal_lattice_constants(kn, kt);
+    for axis in 0..2 {
+        let (ev, z) = lithos::averaging::voigt_modulus(&w, area, axis);
+        assert!((ev / e - 1.0).abs() < 1e-12, "axis {axis}: {ev} vs {e}");
+        assert!((z - 6.0).abs() < 1e-12, "Z_bond {z}");
+    }
+}
