@@ -351,6 +351,9 @@ fn ucs_of_a_cylinder_of_spheres() {
     assert!(f("peak_stress_pa") > 0.0 && f("strain_at_peak") > 0.0);
     assert!(f("bonds_broken") > 0.05 * f("bonds_initial"));
     assert!(f("z_bond") > 4.0);
+    // nu from the central window's fitted strain
+    let nu = f("poisson_ratio");
+    assert!(nu > 0.0 && nu < 0.5, "{nu}");
 }
 
 /// Brazilian: tensile strength 2P/(pi D) from the peak force, well below the UCS strength

@@ -185,6 +185,84 @@ pub fn rve_strain_2d<D: Dim>(w: &World<D>, centre: D::V, radius: f64) -> Option<
     Some(eps)
 }
 
+/// Averaged strain of a spherical (2D: circular) window by the least-squares affine fit of the
+/// particles' displacements `x - x_ref` over the reference centres inside it: `H = (sum u' (x)
+/// x') (sum x' (x) x')^-1` (primes: deviations from the means), `eps = sym(H)`. Exact for any
+/// affine displacement field and zero for an infinitesimal rotation, in 2D and 3D (the 3D
+/// counterpart of eq. 54, whose boundary polygon has no simple 3D form). Returns `None` with
+/// fewer than `D + 2` particles in the window.
+pub fn window_strain<D: Dim>(w: &World<D>, centre: D::V, radius: f64) -> Option<[[f64; 3]; 3]> {
+    let d = D::D;
+    let p = &w.particles;
+    let inside: Vec<usize> = (0..p.len())
+        .filter(|&k| (p.x_ref[k] - centre).norm() <= radius)
+        .collect();
+    if inside.len() < d + 2 {
+        return None;
+    }
+    let n = inside.len() as f64;
+    let (mut xm, mut um) = ([0.0; 3], [0.0; 3]);
+    for &k in &inside {
+        let (x, u) = (p.x_ref[k].to3(), (p.x[k] - p.x_ref[k]).to3());
+        for i in 0..3 {
+            xm[i] += x[i] / n;
+            um[i] += u[i] / n;
+        }
+    }
+    let (mut a, mut b) = ([[0.0; 3]; 3], [[0.0; 3]; 3]);
+    for &k in &inside {
+        let (x, u) = (p.x_ref[k].to3(), (p.x[k] - p.x_ref[k]).to3());
+        for i in 0..d {
+            for j in 0..d {
+                a[i][j] += (x[i] - xm[i]) * (x[j] - xm[j]);
+                b[i][j] += (u[i] - um[i]) * (x[j] - xm[j]);
+            }
+        }
+    }
+    // H = B A^-1 (A symmetric, d x d)
+    let inv = if d == 2 {
+        let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+        if det.abs() <= 1e-300 {
+            return None;
+        }
+        [
+            [a[1][1] / det, -a[0][1] / det, 0.0],
+            [-a[1][0] / det, a[0][0] / det, 0.0],
+            [0.0; 3],
+        ]
+    } else {
+        let c = |r: usize, s: usize| {
+            let (r1, r2) = ((r + 1) % 3, (r + 2) % 3);
+            let (s1, s2) = ((s + 1) % 3, (s + 2) % 3);
+            a[r1][s1] * a[r2][s2] - a[r1][s2] * a[r2][s1]
+        };
+        let det = a[0][0] * c(0, 0) + a[0][1] * c(0, 1) + a[0][2] * c(0, 2);
+        if det.abs() <= 1e-300 {
+            return None;
+        }
+        let mut m = [[0.0; 3]; 3];
+        for (r, row) in m.iter_mut().enumerate() {
+            for (s, v) in row.iter_mut().enumerate() {
+                *v = c(s, r) / det;
+            }
+        }
+        m
+    };
+    let mut h = [[0.0; 3]; 3];
+    for i in 0..d {
+        for j in 0..d {
+            h[i][j] = (0..d).map(|k| b[i][k] * inv[k][j]).sum();
+        }
+    }
+    let mut eps = [[0.0; 3]; 3];
+    for i in 0..d {
+        for j in 0..d {
+            eps[i][j] = 0.5 * (h[i][j] + h[j][i]);
+        }
+    }
+    Some(eps)
+}
+
 /// The affine (Voigt) upper bound on the Young's modulus along `axis` of the intact bond
 /// network over `volume` (2D: area per unit thickness): every bond stretched and sheared by
 /// the uniform strain with the particles not rotating, `W = 1/(2V) sum_c [k_n (L n.eps.n)^2 +

@@ -497,6 +497,10 @@ fn record<D: Dim>(
             ea = -e[1][1];
             el = e[0][0];
         }
+    } else if let Some(e) = crate::averaging::window_strain(w, centre, window) {
+        // 3D: the least-squares affine fit over the central sphere; lateral = mean of x, y
+        ea = -e[2][2];
+        el = 0.5 * (e[0][0] + e[1][1]);
     }
     let lateral_stress = if test == LabTest::Biaxial {
         0.5 * (w.walls[2].force_on_particles.dot(w.walls[2].normal)

@@ -361,3 +361,50 @@ fn voigt_bound_of_the_periodic_hexagonal_lattice_is_its_modulus() {
         assert!((z - 6.0).abs() < 1e-12, "Z_bond {z}");
     }
 }
+
+/// The window strain (least-squares affine fit, the 2D and 3D internal strain of the lab
+/// tests) is exact for an affine displacement field and zero for a small rigid rotation.
+#[test]
+fn window_strain_is_exact_for_affine_fields() {
+    use lithos::D3;
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(9);
+    let mut w = World::<D3>::new(contact_law(1e7, 1e6, 0.5));
+    for _ in 0..200 {
+        let x = [
+            rng.random_range(0.0..0.01),
+            rng.random_range(0.0..0.01),
+            rng.random_range(0.0..0.02),
+        ];
+        w.particles.push(D3::v_from(&x), 4e-4, 2600.0, false);
+    }
+    // strains of 1e-3: x - x_ref keeps 13 digits of them at these positions
+    let g = [[1e-3, 2e-4, -3e-4], [4e-4, -5e-4, 1e-4], [0.0, 6e-4, -2e-3]];
+    let centre = D3::v_from(&[0.005, 0.005, 0.01]);
+    let apply = |w: &mut World<D3>, h: [[f64; 3]; 3]| {
+        for k in 0..w.particles.len() {
+            let x = w.particles.x_ref[k].to3();
+            let u: Vec<f64> = (0..3)
+                .map(|i| 3e-9 + (0..3).map(|j| h[i][j] * (x[j] - 0.004)).sum::<f64>())
+                .collect();
+            w.particles.x[k] = w.particles.x_ref[k] + D3::v_from(&u);
+        }
+    };
+    apply(&mut w, g);
+    let e = lithos::averaging::window_strain(&w, centre, 0.004).unwrap();
+    for i in 0..3 {
+        for j in 0..3 {
+            let want = 0.5 * (g[i][j] + g[j][i]);
+            assert!(
+                (e[i][j] - want).abs() < 1e-12 * 2e-3,
+                "eps_{i}{j} {} vs {want}",
+                e[i][j]
+            );
+        }
+    }
+    // a rigid rotation (skew gradient): no strain
+    let r = [[0.0, 1e-3, -2e-3], [-1e-3, 0.0, 3e-3], [2e-3, -3e-3, 0.0]];
+    apply(&mut w, r);
+    let e = lithos::averaging::window_strain(&w, centre, 0.004).unwrap();
+    let worst = e.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(worst < 1e-12 * 3e-3, "rotation gives {worst}");
+}
