@@ -520,3 +520,35 @@ fn the_3d_coupled_wave_example_crosses_the_overlap_without_reflection() {
     assert!(s["energy_balance_error"].as_f64().unwrap() < 1e-3);
     assert_eq!(s["coupling"]["constrained_particles"], 96);
 }
+
+/// Brazilian test of a disc of spheres (3D capability): a tensile strength well below the
+/// 3D UCS strength of the same parameters, and a splitting crack: most breaks within D/4 of
+/// the loaded diametral plane.
+#[test]
+fn brazilian_disc_of_spheres_splits() {
+    let (code, err, out) = run_text("brazilian-3d", &lab_case("brazilian_3d.toml", ""));
+    assert_eq!(code, 0, "{err}");
+    let s = summary(&out);
+    let ucs = lab_run("ucs-3d-for-brazilian", &lab_case("ucs_3d.toml", ""));
+    let st = s["tensile_strength_pa"].as_f64().unwrap();
+    let uc = ucs["peak_stress_pa"].as_f64().unwrap();
+    assert!(st > 0.05 * uc && st < 0.6 * uc, "sigma_t {st} vs UCS {uc}");
+    assert!(s["peak_force_n"].as_f64().unwrap() > 0.0);
+    let text = std::fs::read_to_string(out.join("bond_breaks.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let cx = header.iter().position(|h| *h == "x").unwrap();
+    let xs: Vec<f64> = lines
+        .map(|l| l.split(',').nth(cx).unwrap().parse().unwrap())
+        .collect();
+    let d = s["specimen_width_m"].as_f64().unwrap();
+    // the loaded diameter: the disc is cut from the box 0 <= x <= 10 mm
+    let mid = 0.005;
+    let near = xs.iter().filter(|x| (*x - mid).abs() < 0.25 * d).count();
+    assert!(xs.len() > 20, "{} breaks", xs.len());
+    assert!(
+        near as f64 > 0.6 * xs.len() as f64,
+        "{near} of {} near the diameter",
+        xs.len()
+    );
+}

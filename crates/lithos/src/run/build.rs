@@ -731,12 +731,17 @@ pub fn specimen_spec<D: Dim>(
         ("box", _) => SpecimenShape::Box,
         ("circle", 2) => SpecimenShape::Circle,
         ("cylinder", 3) => SpecimenShape::Cylinder,
+        ("disc", 3) => SpecimenShape::Disc,
         (other, _) => {
             return Err(cf.err(
                 "specimen.shape",
                 format!(
                     "is \"{other}\"; allowed in {d}D are \"box\", {}",
-                    if d == 2 { "\"circle\"" } else { "\"cylinder\"" }
+                    if d == 2 {
+                        "\"circle\""
+                    } else {
+                        "\"cylinder\", \"disc\""
+                    }
                 ),
             ))
         }

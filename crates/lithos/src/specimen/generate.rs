@@ -107,6 +107,9 @@ pub enum SpecimenShape {
     Circle,
     /// 3D: the cylinder inscribed in the box, its axis along z (square in x and y).
     Cylinder,
+    /// 3D: a disc for the Brazilian test, the cylinder inscribed in the box with its axis
+    /// along y (square in x and z; loaded along z).
+    Disc,
 }
 
 /// What to generate.
@@ -393,7 +396,21 @@ fn region_of(spec: &SpecimenSpec, d: usize) -> Result<Region, String> {
             centre,
             radius,
             z: [lo[2], hi[2]],
+            axis: 2,
         },
+        (SpecimenShape::Disc, 3)
+            if (hi[0] - lo[0] - (hi[2] - lo[2])).abs() <= 1e-9 * (hi[0] - lo[0]) =>
+        {
+            Region::Cylinder {
+                centre: [0.5 * (lo[0] + hi[0]), 0.5 * (lo[2] + hi[2])],
+                radius,
+                z: [lo[1], hi[1]],
+                axis: 1,
+            }
+        }
+        (SpecimenShape::Disc, 3) => {
+            return Err("a disc (axis along y) needs a box square in x and z".into())
+        }
         (SpecimenShape::Circle, 2) | (SpecimenShape::Cylinder, 3) => {
             return Err("a circle or cylinder needs a box square in x and y".into())
         }

@@ -16,12 +16,23 @@ pub enum Region {
         centre: [f64; 2],
         radius: f64,
     },
-    /// 3D, axis along z.
+    /// 3D, its axis along coordinate `axis` (2: z, a UCS core; 1: y, a Brazilian disc);
+    /// `centre` in the two other coordinates (in order), `z` the range along the axis.
     Cylinder {
         centre: [f64; 2],
         radius: f64,
         z: [f64; 2],
+        axis: usize,
     },
+}
+
+/// The two coordinates across a cylinder's axis, in order.
+fn across(axis: usize) -> (usize, usize) {
+    match axis {
+        0 => (1, 2),
+        1 => (0, 2),
+        _ => (0, 1),
+    }
 }
 
 impl Region {
@@ -35,10 +46,16 @@ impl Region {
             Region::Circle { centre, radius } => {
                 ((p[0] - centre[0]).powi(2) + (p[1] - centre[1]).powi(2)).sqrt() - radius
             }
-            Region::Cylinder { centre, radius, z } => {
+            Region::Cylinder {
+                centre,
+                radius,
+                z,
+                axis,
+            } => {
+                let (a, b) = across(*axis);
                 let radial =
-                    ((p[0] - centre[0]).powi(2) + (p[1] - centre[1]).powi(2)).sqrt() - radius;
-                radial.max(z[0] - p[2]).max(p[2] - z[1])
+                    ((p[a] - centre[0]).powi(2) + (p[b] - centre[1]).powi(2)).sqrt() - radius;
+                radial.max(z[0] - p[*axis]).max(p[*axis] - z[1])
             }
         }
     }
@@ -69,10 +86,16 @@ impl Region {
                 centre: *centre,
                 radius: radius - by,
             },
-            Region::Cylinder { centre, radius, z } => Region::Cylinder {
+            Region::Cylinder {
+                centre,
+                radius,
+                z,
+                axis,
+            } => Region::Cylinder {
                 centre: *centre,
                 radius: radius - by,
                 z: [z[0] + by, z[1] - by],
+                axis: *axis,
             },
         }
     }
