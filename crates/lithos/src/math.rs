@@ -276,3 +276,31 @@ impl Dim for D3 {
         4.0 / 3.0 * std::f64::consts::PI * r * r * r
     }
 }
+
+/// Determinant and inverse of the leading `d` x `d` block (d = 2 or 3) of a 3x3 matrix, by
+/// the adjugate (the rest of the inverse zero). The inverse is not finite for det = 0: callers
+/// check the determinant.
+pub fn det_inverse(a: &[[f64; 3]; 3], d: usize) -> (f64, [[f64; 3]; 3]) {
+    if d == 2 {
+        let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+        let inv = [
+            [a[1][1] / det, -a[0][1] / det, 0.0],
+            [-a[1][0] / det, a[0][0] / det, 0.0],
+            [0.0; 3],
+        ];
+        return (det, inv);
+    }
+    let c = |r: usize, s: usize| {
+        let (r1, r2) = ((r + 1) % 3, (r + 2) % 3);
+        let (s1, s2) = ((s + 1) % 3, (s + 2) % 3);
+        a[r1][s1] * a[r2][s2] - a[r1][s2] * a[r2][s1]
+    };
+    let det = a[0][0] * c(0, 0) + a[0][1] * c(0, 1) + a[0][2] * c(0, 2);
+    let mut inv = [[0.0; 3]; 3];
+    for (r, row) in inv.iter_mut().enumerate() {
+        for (s, v) in row.iter_mut().enumerate() {
+            *v = c(s, r) / det; // inverse = adjugate / det
+        }
+    }
+    (det, inv)
+}

@@ -220,34 +220,10 @@ pub fn window_strain<D: Dim>(w: &World<D>, centre: D::V, radius: f64) -> Option<
         }
     }
     // H = B A^-1 (A symmetric, d x d)
-    let inv = if d == 2 {
-        let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
-        if det.abs() <= 1e-300 {
-            return None;
-        }
-        [
-            [a[1][1] / det, -a[0][1] / det, 0.0],
-            [-a[1][0] / det, a[0][0] / det, 0.0],
-            [0.0; 3],
-        ]
-    } else {
-        let c = |r: usize, s: usize| {
-            let (r1, r2) = ((r + 1) % 3, (r + 2) % 3);
-            let (s1, s2) = ((s + 1) % 3, (s + 2) % 3);
-            a[r1][s1] * a[r2][s2] - a[r1][s2] * a[r2][s1]
-        };
-        let det = a[0][0] * c(0, 0) + a[0][1] * c(0, 1) + a[0][2] * c(0, 2);
-        if det.abs() <= 1e-300 {
-            return None;
-        }
-        let mut m = [[0.0; 3]; 3];
-        for (r, row) in m.iter_mut().enumerate() {
-            for (s, v) in row.iter_mut().enumerate() {
-                *v = c(s, r) / det;
-            }
-        }
-        m
-    };
+    let (det, inv) = crate::math::det_inverse(&a, d);
+    if det.abs() <= 1e-300 || !det.is_finite() {
+        return None;
+    }
     let mut h = [[0.0; 3]; 3];
     for i in 0..d {
         for j in 0..d {

@@ -519,31 +519,13 @@ pub fn natural_coordinates(mesh: &Mesh, e: usize, p: P3) -> Option<P3> {
 }
 
 fn solve(j: &[[f64; 3]; 3], r: P3, d: usize) -> Option<P3> {
-    if d == 2 {
-        let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-        if det == 0.0 || !det.is_finite() {
-            return None;
-        }
-        return Some([
-            (j[1][1] * r[0] - j[0][1] * r[1]) / det,
-            (-j[1][0] * r[0] + j[0][0] * r[1]) / det,
-            0.0,
-        ]);
-    }
-    let c = |a: usize, b: usize| {
-        let (a1, a2) = ((a + 1) % 3, (a + 2) % 3);
-        let (b1, b2) = ((b + 1) % 3, (b + 2) % 3);
-        j[a1][b1] * j[a2][b2] - j[a1][b2] * j[a2][b1]
-    };
-    let det = j[0][0] * c(0, 0) + j[0][1] * c(0, 1) + j[0][2] * c(0, 2);
+    let (det, inv) = crate::math::det_inverse(j, d);
     if det == 0.0 || !det.is_finite() {
         return None;
     }
     let mut out = [0.0; 3];
-    for (s, o) in out.iter_mut().enumerate() {
-        for (q, rq) in r.iter().enumerate() {
-            *o += c(q, s) / det * rq;
-        }
+    for (o, row) in out.iter_mut().zip(&inv).take(d) {
+        *o = row.iter().zip(&r).map(|(a, b)| a * b).sum();
     }
     Some(out)
 }

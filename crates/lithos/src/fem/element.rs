@@ -192,29 +192,7 @@ pub fn point_gradients(kind: ElementKind, x: &[[f64; 3]], q: &QuadPoint) -> Opti
             }
         }
     }
-    let (det, inv) = if d == 2 {
-        let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-        let inv = [
-            [j[1][1] / det, -j[0][1] / det, 0.0],
-            [-j[1][0] / det, j[0][0] / det, 0.0],
-            [0.0; 3],
-        ];
-        (det, inv)
-    } else {
-        let c = |r: usize, s: usize| {
-            let (r1, r2) = ((r + 1) % 3, (r + 2) % 3);
-            let (s1, s2) = ((s + 1) % 3, (s + 2) % 3);
-            j[r1][s1] * j[r2][s2] - j[r1][s2] * j[r2][s1]
-        };
-        let det = j[0][0] * c(0, 0) + j[0][1] * c(0, 1) + j[0][2] * c(0, 2);
-        let mut inv = [[0.0; 3]; 3];
-        for (r, row) in inv.iter_mut().enumerate() {
-            for (s, v) in row.iter_mut().enumerate() {
-                *v = c(s, r) / det; // inverse = adjugate / det
-            }
-        }
-        (det, inv)
-    };
+    let (det, inv) = crate::math::det_inverse(&j, d);
     if det.is_nan() || det <= 0.0 || !det.is_finite() {
         return None;
     }

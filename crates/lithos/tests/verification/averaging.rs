@@ -8,7 +8,20 @@ use lithos::{Dim, Vector, World, D2};
 use rand::{RngExt, SeedableRng};
 
 fn hex(nx: usize, ny: usize, r: f64, kn: f64, kt: f64) -> World<D2> {
+    hex_in(nx, ny, r, kn, kt, lithos::dem::grid::Domain::default())
+}
+
+/// The lattice in a domain (periodic domains bond across their boundaries).
+fn hex_in(
+    nx: usize,
+    ny: usize,
+    r: f64,
+    kn: f64,
+    kt: f64,
+    domain: lithos::dem::grid::Domain,
+) -> World<D2> {
     let mut w = World::<D2>::new(contact_law(kn, kt, 0.5));
+    w.domain = domain;
     let dy = r * 3f64.sqrt();
     for b in 0..ny {
         for a in 0..nx {
@@ -339,20 +352,12 @@ fn voigt_bound_of_the_periodic_hexagonal_lattice_is_its_modulus() {
     let (r, kn, kt) = (1e-3, 1e10, 0.3e10);
     let (nx, ny) = (12, 12);
     let dy = r * 3f64.sqrt();
-    let mut w = World::<D2>::new(contact_law(kn, kt, 0.5));
-    w.domain = lithos::dem::grid::Domain {
+    let domain = lithos::dem::grid::Domain {
         periodic: [true, true, false],
         lo: [-r, -0.5 * dy, 0.0],
         hi: [2.0 * r * nx as f64 - r, dy * ny as f64 - 0.5 * dy, 0.0],
     };
-    for b in 0..ny {
-        for a in 0..nx {
-            let x = 2.0 * r * a as f64 + if b % 2 == 1 { r } else { 0.0 };
-            w.particles
-                .push(D2::v_from(&[x, dy * b as f64]), r, 2500.0, false);
-        }
-    }
-    w.create_bonds(1e-6, false, bond_law(kn, kt, 1e30, 1e30));
+    let w = hex_in(nx, ny, r, kn, kt, domain);
     let area = (2.0 * r * nx as f64) * (dy * ny as f64);
     let (e, _) = hexagonal_lattice_constants(kn, kt);
     for axis in 0..2 {
