@@ -351,11 +351,9 @@ impl<D: Dim> World<D> {
                             } else {
                                 (D::V::zero(), D::A::zero())
                             };
-                            let v1 = crate::dem::particles::release_held(
+                            let v1 = crate::dem::particles::release_held::<D>(
                                 v0 + (f[k] + f_ext + f_damp) * (dt * im[k]),
                                 held[k],
-                                D::v_from,
-                                D::D,
                             );
                             let w1 = w0 + (t[k] + t_damp) * (dt * ij[k]);
                             s[0] += 0.5 * m[k] * v0.dot(v1);

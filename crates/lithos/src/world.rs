@@ -224,8 +224,8 @@ impl<D: Dim> World<D> {
         if self.initialized {
             return Err("couple() must come before initialize()".into());
         }
-        let (c, report) =
-            crate::coupling::build(&mut self.particles, &mut self.bonds, fe, region, options)?;
+        let c = crate::coupling::build(&mut self.particles, &mut self.bonds, fe, region, options)?;
+        let report = c.report.clone();
         self.coupling = Some(c);
         Ok(report)
     }
@@ -472,11 +472,9 @@ impl<D: Dim> World<D> {
             match p.motion[k] {
                 Motion::Free => {
                     let a = (p.f[k] + g * p.mass[k]) * p.inv_mass[k];
-                    p.v[k] = crate::dem::particles::release_held(
+                    p.v[k] = crate::dem::particles::release_held::<D>(
                         p.v[k] - a * (0.5 * dt),
                         p.held[k],
-                        D::v_from,
-                        D::D,
                     );
                     let alpha = p.t[k] * p.inv_inertia[k];
                     p.w[k] -= alpha * (0.5 * dt);

@@ -104,8 +104,6 @@ pub struct Coupling<D: Dim> {
     pub alpha: Vec<f64>,
     /// Weight of the particle's mass and inertia.
     pub mass_weight: Vec<f64>,
-    /// Full (unweighted) mass of each constrained particle.
-    pub mass_full: Vec<f64>,
     /// Weight of the resultant force (1 with per-contact weighting).
     pub force_weight: Vec<f64>,
     /// 1 - alpha at each bond's reference contact point (indexed like `World::bonds`).
@@ -119,12 +117,6 @@ pub struct Coupling<D: Dim> {
     pub penalty: Vec<f64>,
     /// Energy of the penalty springs at the last exchange.
     pub spring_energy: f64,
-    /// Nodes whose weighted mass was raised to the floor.
-    pub guarded_nodes: usize,
-    /// Constrained particles whose rotation is slaved.
-    pub slaved: usize,
-    /// Bonds made unbreakable because their contact point lies in the overlap.
-    pub unbreakable_bonds: usize,
     /// What the set-up found.
     pub report: CouplingReport,
     v_prev: Vec<D::V>,
@@ -397,7 +389,7 @@ pub(crate) fn build<D: Dim>(
     fe: &mut FeBody<D>,
     region: ParticleRegion,
     options: CouplingOptions,
-) -> Result<(Coupling<D>, CouplingReport), String> {
+) -> Result<Coupling<D>, String> {
     let mesh = &fe.solid.mesh;
     let locator = Locator::new(mesh);
     let blend = Blend::new(region, mesh, &locator)?;
@@ -438,15 +430,11 @@ pub(crate) fn build<D: Dim>(
         x_ref: vec![],
         alpha: vec![],
         mass_weight: vec![],
-        mass_full: vec![],
         force_weight: vec![],
         bond_weight: vec![],
         lambda: vec![],
         penalty: vec![],
         spring_energy: 0.0,
-        guarded_nodes: 0,
-        slaved: 0,
-        unbreakable_bonds: 0,
         report: CouplingReport::default(),
         v_prev: vec![],
     };
@@ -477,6 +465,7 @@ pub(crate) fn build<D: Dim>(
         c.alpha.push(c.blend.alpha_in_mesh(x));
     }
     let nc = c.particle.len();
+    let (mut slaved, mut guarded_nodes, mut unbreakable_bonds) = (0, 0, 0);
     if nc == 0 {
         return Err(
             "no particle centre lies in the overlap zone: nothing couples the particles \
@@ -511,7 +500,6 @@ pub(crate) fn build<D: Dim>(
                 1.0 - abar.clamp(0.0, 1.0)
             }
         };
-        c.mass_full.push(p.mass[k]);
         c.mass_weight.push(w);
         c.force_weight.push(match options.force_weighting {
             ForceWeighting::PerContact => 1.0,
@@ -525,7 +513,7 @@ pub(crate) fn build<D: Dim>(
             p.motion[k] = Motion::CoupledSlaved;
             p.inv_mass[k] = 0.0;
             p.inv_inertia[k] = 0.0;
-            c.slaved += 1;
+            slaved += 1;
         } else {
             p.motion[k] = if penalty {
                 Motion::Free
@@ -553,7 +541,7 @@ pub(crate) fn build<D: Dim>(
         let floor = options.mass_floor * full;
         if *m < floor {
             *m = floor;
-            c.guarded_nodes += 1;
+            guarded_nodes += 1;
         }
     }
     fe.driver.mass = mass;
@@ -573,7 +561,7 @@ pub(crate) fn build<D: Dim>(
         c.bond_weight.push(1.0 - alpha);
         if alpha > 0.0 && !b.law.unbreakable {
             b.law.unbreakable = true;
-            c.unbreakable_bonds += 1;
+            unbreakable_bonds += 1;
         }
     }
     c.lambda = vec![D::V::zero(); nc];
@@ -585,13 +573,13 @@ pub(crate) fn build<D: Dim>(
         .sum();
     let report = CouplingReport {
         constrained_particles: nc,
-        slaved_rotations: c.slaved,
-        guarded_nodes: c.guarded_nodes,
-        unbreakable_bonds: c.unbreakable_bonds,
+        slaved_rotations: slaved,
+        guarded_nodes,
+        unbreakable_bonds,
         mass_coupled: free_mass + fe.driver.mass.iter().sum::<f64>(),
         mass_particles_full,
         mass_mesh_full: full_mass.iter().sum(),
     };
-    c.report = report.clone();
-    Ok((c, report))
+    c.report = report;
+    Ok(c)
 }

@@ -174,7 +174,7 @@ impl<D: Dim> Particles<D> {
 
 /// `v` with the components of the `held` mask set to zero.
 #[inline(always)]
-pub fn release_held<V: crate::math::Vector>(v: V, held: u8, from: fn(&[f64]) -> V, d: usize) -> V {
+pub fn release_held<D: Dim>(v: D::V, held: u8) -> D::V {
     if held == 0 {
         return v;
     }
@@ -184,7 +184,7 @@ pub fn release_held<V: crate::math::Vector>(v: V, held: u8, from: fn(&[f64]) -> 
             *c = 0.0;
         }
     }
-    from(&a[..d])
+    D::v_from(&a[..D::D])
 }
 
 /// Smooth ramp from 0 to 1 over `ramp` seconds: (1 - cos(pi t / ramp)) / 2.

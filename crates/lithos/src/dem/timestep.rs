@@ -31,7 +31,8 @@ use crate::math::{Dim, Vector};
 struct Rows {
     /// Symmetric 3x3 diagonal block (xx, yy, zz, xy, xz, yz); a 2D rotation in slot 0.
     diag: [f64; 6],
-    /// Sum of k_t s n (translation-rotation coupling of a free particle with itself).
+    /// Sum of k_t s n (translation-rotation coupling of a free particle with itself; kept in
+    /// its translation row, used for both of its rows).
     coupling: [f64; 3],
     /// Sum of the off-diagonal block norms, each over sqrt(m_X m_Y).
     off: f64,
@@ -211,14 +212,9 @@ fn bound<D: Dim>(
                 } else {
                     add_sym(&mut rows[r].diag, kt * sa * sa, -kt * sa * sa, nv);
                 }
-                for &(y, wy) in &ta {
-                    if y == a {
-                        for (c, nq) in rows[r].coupling.iter_mut().zip(nv) {
-                            *c += sign * kt * sa * nq;
-                        }
-                    } else {
-                        rows[r].off += wy * kt * sa / (mass(r) * mass(y)).sqrt();
-                    }
+                // (a free particle's own coupling is in its translation row's vector)
+                for &(y, wy) in ta.iter().filter(|(y, _)| *y != a) {
+                    rows[r].off += wy * kt * sa / (mass(r) * mass(y)).sqrt();
                 }
                 for &(y, wy) in &tb {
                     rows[r].off += wy * kt * sa / (mass(r) * mass(y)).sqrt();
@@ -261,9 +257,6 @@ fn bound<D: Dim>(
                     // lever from the centre to the contact point is -s n (pairs: +s_i n for i)
                     if x == a {
                         for (cv, nq) in rows[a].coupling.iter_mut().zip(nv) {
-                            *cv -= w.law.kt * s * nq;
-                        }
-                        for (cv, nq) in rows[r].coupling.iter_mut().zip(nv) {
                             *cv -= w.law.kt * s * nq;
                         }
                     } else {

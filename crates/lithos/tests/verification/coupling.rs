@@ -108,11 +108,6 @@ struct Strip {
     shear: bool,
 }
 
-thread_local! {
-    /// Builds the reference strips for a shear pulse (set by `run_pair` for shear cases).
-    static SHEAR: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
 impl Strip {
     fn square(width: f64) -> Self {
         Strip {
@@ -147,24 +142,23 @@ fn lattice_top(name: &str, width: f64) -> f64 {
     p.iter().map(|q| q[1]).fold(0.0, f64::max)
 }
 
-/// The strip (or bar): all particles (reference) or coupled.
-fn strip<D: Dim>(coupled: Option<&Strip>, lattice: Lattice) -> World<D> {
-    strip_to::<D>(coupled, lattice, 0.299)
-}
-
-/// The strip with its last particle column (fixed in the reference) at `end`.
-fn strip_to<D: Dim>(coupled: Option<&Strip>, lattice: Lattice, end: f64) -> World<D> {
+/// The strip (or bar) of `spec`: coupled, or all particles (the reference) with its last
+/// particle column (at `spec.end`) fixed.
+fn strip<D: Dim>(spec: &Strip, coupled: bool) -> World<D> {
+    let (lattice, end, shear) = (spec.lattice, spec.end, spec.shear);
+    let coupled = coupled.then_some(spec);
     let (name, width, k, density, mesh_y) = lattice.params();
     let kt = lattice.kt_ratio() * k;
     let law = bond_law(k, kt, 1e30, 1e30);
     let mut w = World::<D>::new(contact_law(k, kt, 0.5));
-    let shear = coupled.is_some_and(|s| s.shear) || SHEAR.with(|c| c.get());
     // the pulse's component, and the side constraint: rollers (held transversally) for the
     // compression wave, free slip (held axially, free transversally) for the shear wave
     let (pulse_c, side_c) = if shear { (1, 0) } else { (0, 1) };
     let x_max = coupled.map_or(f64::INFINITY, |s| s.x_interface().1 + 1e-9);
     let hi = [end + R, width, width];
     let pts = lithos::run::build::lattice_points(&[0.0; 3], &hi, R, name, D::D).unwrap();
+    // the outer rows, held on the long sides
+    let (lo, top) = (R + 1e-9, lattice_top(name, width) - 1e-9);
     for (id, p) in pts.iter().enumerate() {
         if p[0] > x_max {
             continue;
@@ -175,10 +169,9 @@ fn strip_to<D: Dim>(coupled: Option<&Strip>, lattice: Lattice, end: f64) -> Worl
         if p[0] > end - 1.5 * R {
             w.particles.motion[k] = Motion::Fixed;
         }
-        // rollers on the long sides: the outer rows held transversally
-        let (lo, hi) = (R + 1e-9, lattice_top(name, width) - 1e-9);
+        // rollers (held transversally) or free slip (held axially) on the long sides
         for (c, &pc) in p.iter().enumerate().take(D::D).skip(1) {
-            if pc < lo || pc > hi {
+            if pc < lo || pc > top {
                 w.particles.held[k] |= 1 << if shear { 0 } else { c };
             }
         }
@@ -272,10 +265,8 @@ struct WaveResult {
 }
 
 fn run_pair_in<D: Dim>(s: &Strip, t_end: f64) -> WaveResult {
-    SHEAR.with(|c| c.set(s.shear));
-    let mut reference = strip::<D>(None, s.lattice);
-    SHEAR.with(|c| c.set(false));
-    let mut coupled = strip::<D>(Some(s), s.lattice);
+    let mut reference = strip::<D>(s, false);
+    let mut coupled = strip::<D>(s, true);
     // one step for both: the coupled run's
     coupled.initialize(TimeStepChoice::Factor(0.9)).unwrap();
     let dt = coupled.dt;
@@ -315,7 +306,7 @@ fn lagrange(width: f64) -> Strip {
 fn blending_masses_add_up_on_the_matched_mesh() {
     // particles and nodes carry the strip's full mass, whatever the overlap width
     for width in [2.0 * R, 6.0 * R, 10.0 * R] {
-        let w = strip::<D2>(Some(&lagrange(width)), Lattice::Square);
+        let w = strip::<D2>(&lagrange(width), true);
         let fe = w.fem.as_ref().unwrap();
         let free: f64 = (0..w.particles.len())
             .filter(|&k| !w.particles.motion[k].is_coupled())
@@ -360,7 +351,8 @@ fn per_particle_weighting_reflects_more() {
     };
     let r = run_pair(&s, 5e-5);
     eprintln!("per particle, w = 2r: reflected {:.3e}", r.reflected);
-    assert!(r.reflected > 1e-4);
+    // measured 0.21, against round-off with per-contact weighting and complement masses
+    assert!(r.reflected > 0.1, "{}", r.reflected);
 }
 
 /// x-momentum of the coupled strip: free particles and nodes (whose augmented masses carry
@@ -388,7 +380,7 @@ fn coupled_momentum_is_conserved_to_round_off() {
     // free right end: only the rollers (y) act, so x-momentum stays zero
     let mut s = lagrange(10.0 * R);
     s.fixed_end = false;
-    let mut w = strip::<D2>(Some(&s), Lattice::Square);
+    let mut w = strip::<D2>(&s, true);
     w.initialize(TimeStepChoice::Factor(0.9)).unwrap();
     let mut worst: f64 = 0.0;
     let mut scale_max: f64 = 0.0;
@@ -411,7 +403,7 @@ fn patch_residual(options: CouplingOptions, eps: f64) -> f64 {
         options,
         ..Strip::square(10.0 * R)
     };
-    let mut w = strip::<D2>(Some(&s), Lattice::Square);
+    let mut w = strip::<D2>(&s, true);
     w.initialize(TimeStepChoice::Factor(0.9)).unwrap();
     for k in 0..w.particles.len() {
         let x0 = w.particles.x_ref[k];
@@ -477,7 +469,7 @@ fn penalty(width: f64, factor: f64) -> Strip {
 fn penalty_coupling_passes_the_wave() {
     // the default stiffness, k_p = 0.5 omega_Dmax^2 m_red, over w = 10 r with h = 2r
     let s = penalty(10.0 * R, 0.5);
-    let mut w = strip::<D2>(Some(&s), Lattice::Square);
+    let mut w = strip::<D2>(&s, true);
     w.initialize(TimeStepChoice::Factor(1.0)).unwrap();
     let ratio = w.dt / w.uncoupled_critical_time_step;
     let r = run_pair(&s, 5e-5);
@@ -668,7 +660,7 @@ fn a_traction_on_the_elements_reaches_the_particles_uniformly() {
         end: 0.059,
         ..Strip::square(0.0)
     };
-    let mut w = strip_to::<D2>(Some(&s), Lattice::Square, s.end);
+    let mut w = strip::<D2>(&s, true);
     // undo the pulse; hold the left column
     for k in 0..w.particles.len() {
         w.particles.x[k] = w.particles.x_ref[k];
@@ -770,7 +762,7 @@ fn coupled_step_bound_holds() {
             ..Strip::square(6.0 * R)
         },
     ] {
-        let mut w = strip_to::<D2>(Some(&s), s.lattice, s.end);
+        let mut w = strip::<D2>(&s, true);
         for k in 0..w.particles.len() {
             w.particles.x[k] = w.particles.x_ref[k];
         }
@@ -936,7 +928,13 @@ fn coupled_step_bound_holds() {
 /// Pulse speed in the all-particle strip or bar: cross-correlation of the axial velocities of
 /// two particles near x = 50 and 100 mm on the middle row.
 fn particle_wave_speed<D: Dim>(lattice: Lattice) -> f64 {
-    let mut w = strip::<D>(None, lattice);
+    let mut w = strip::<D>(
+        &Strip {
+            lattice,
+            ..Strip::square(0.0)
+        },
+        false,
+    );
     w.initialize(TimeStepChoice::Factor(0.9)).unwrap();
     let mid = 0.5 * lattice.params().1;
     let near = |x: f64| {
