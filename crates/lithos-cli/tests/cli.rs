@@ -312,7 +312,9 @@ fn ucs_peak(name: &str) -> f64 {
 /// sum V_p sigma_p,yy = -F h within 1 % at half the peak; stress-strain outputs written.
 #[test]
 fn ucs_is_quasi_static_at_its_default_speed() {
-    let fast = lab_run("ucs-v0", &lab_case("ucs_2d.toml", ""));
+    let (code, err, fast_out) = run_text("ucs-v0", &lab_case("ucs_2d.toml", ""));
+    assert_eq!(code, 0, "{err}");
+    let fast = summary(&fast_out);
     let v0 = fast["platen_velocity_m_per_s"].as_f64().unwrap();
     let slow = lab_run(
         "ucs-v0-half",
@@ -336,6 +338,16 @@ fn ucs_is_quasi_static_at_its_default_speed() {
         f(&fast, "youngs_modulus_voigt_pa"),
     );
     assert!(e < ev && e > 0.3 * ev, "E {e} vs Voigt {ev}");
+    // axial splitting: the dominant micro-crack within 35 degrees of the loading axis, and
+    // the tension/shear split counts every break
+    assert!(f(&fast, "crack_angle_to_axis_deg") < 35.0);
+    assert_eq!(
+        f(&fast, "breaks_tension") + f(&fast, "breaks_shear"),
+        f(&fast, "bonds_broken")
+    );
+    assert!(f(&fast, "tension_to_shear_break_ratio") > 0.0);
+    let rose = std::fs::read_to_string(fast_out.join("crack_rose.csv")).unwrap();
+    assert_eq!(rose.lines().count(), 19, "18 bins of 10 degrees");
 }
 
 /// UCS of a cylinder of spheres (3D capability): the curve has a peak, the test stops by
@@ -354,6 +366,7 @@ fn ucs_of_a_cylinder_of_spheres() {
     // nu from the central window's fitted strain
     let nu = f("poisson_ratio");
     assert!(nu > 0.0 && nu < 0.5, "{nu}");
+    assert!(f("crack_angle_to_axis_deg") < 35.0);
 }
 
 /// Brazilian: tensile strength 2P/(pi D) from the peak force, well below the UCS strength
@@ -383,10 +396,19 @@ fn brazilian_disc_splits_along_its_loaded_diameter() {
         "{near} of {}",
         xs.len()
     );
+    // the splitting pattern of rock: cracking starts in the middle of the loaded diameter
+    // (most of the first 5 % of the breaks in its central third: 3 of 4 on this 620-disc
+    // specimen, one near a platen), and at 0.8 of the peak after it more than half of the
+    // breaks lie within D/10 of the diameter
+    let f = |k: &str| s[k].as_f64().unwrap();
+    assert!(f("first_breaks_in_central_third_fraction") >= 0.5);
+    assert!(f("breaks_near_loaded_diameter_fraction") > 0.5);
+    assert!(f("post_peak_time_s") > 0.0);
     for f in [
         "lab_curve.csv",
         "force_displacement.png",
         "specimen_final.png",
+        "crack_rose.png",
     ] {
         assert!(out.join(f).exists(), "{f}");
     }

@@ -304,3 +304,122 @@ pub fn det_inverse(a: &[[f64; 3]; 3], d: usize) -> (f64, [[f64; 3]; 3]) {
     }
     (det, inv)
 }
+
+/// Eigenvalues of the upper-left `d x d` block of a symmetric 3x3 matrix (closed form),
+/// largest first.
+pub fn symmetric_eigenvalues(m: &[[f64; 3]; 3], d: usize) -> [f64; 3] {
+    if d == 2 {
+        let (a, b, c) = (m[0][0], m[0][1], m[1][1]);
+        let mean = 0.5 * (a + c);
+        let r = (0.25 * (a - c).powi(2) + b * b).sqrt();
+        return [mean + r, mean - r, 0.0];
+    }
+    // trigonometric solution for a symmetric 3x3 matrix
+    let p1 = m[0][1].powi(2) + m[0][2].powi(2) + m[1][2].powi(2);
+    let q = (m[0][0] + m[1][1] + m[2][2]) / 3.0;
+    if p1 == 0.0 {
+        let mut e = [m[0][0], m[1][1], m[2][2]];
+        e.sort_by(|a, b| b.total_cmp(a));
+        return e;
+    }
+    let p2 = (m[0][0] - q).powi(2) + (m[1][1] - q).powi(2) + (m[2][2] - q).powi(2) + 2.0 * p1;
+    let p = (p2 / 6.0).sqrt();
+    let bm = |i: usize, j: usize| (m[i][j] - if i == j { q } else { 0.0 }) / p;
+    let det = bm(0, 0) * (bm(1, 1) * bm(2, 2) - bm(1, 2) * bm(2, 1))
+        - bm(0, 1) * (bm(1, 0) * bm(2, 2) - bm(1, 2) * bm(2, 0))
+        + bm(0, 2) * (bm(1, 0) * bm(2, 1) - bm(1, 1) * bm(2, 0));
+    let phi = (0.5 * det).clamp(-1.0, 1.0).acos() / 3.0;
+    let e1 = q + 2.0 * p * phi.cos();
+    let e3 = q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos();
+    [e1, 3.0 * q - e1 - e3, e3]
+}
+
+/// Unit eigenvector of the largest eigenvalue of the leading `d` x `d` block of a symmetric
+/// matrix: the longest column of the adjugate of (M - lambda_max I), whose columns all lie
+/// along that eigenvector when lambda_max is simple (any unit vector when M is isotropic).
+pub fn principal_axis(m: &[[f64; 3]; 3], d: usize) -> [f64; 3] {
+    let l = symmetric_eigenvalues(m, d)[0];
+    let mut a = *m;
+    for (k, row) in a.iter_mut().enumerate().take(d) {
+        row[k] -= l;
+    }
+    let cols: Vec<[f64; 3]> = if d == 2 {
+        vec![[a[1][1], -a[1][0], 0.0], [-a[0][1], a[0][0], 0.0]]
+    } else {
+        let c = |r: usize, s: usize| {
+            let (r1, r2) = ((r + 1) % 3, (r + 2) % 3);
+            let (s1, s2) = ((s + 1) % 3, (s + 2) % 3);
+            a[r1][s1] * a[r2][s2] - a[r1][s2] * a[r2][s1]
+        };
+        (0..3).map(|s| [c(0, s), c(1, s), c(2, s)]).collect()
+    };
+    let norm = |v: &[f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let best = cols
+        .iter()
+        .copied()
+        .max_by(|u, v| norm(u).total_cmp(&norm(v)))
+        .unwrap_or([1.0, 0.0, 0.0]);
+    let n = norm(&best);
+    if n > 0.0 {
+        [best[0] / n, best[1] / n, best[2] / n]
+    } else {
+        let mut e = [0.0; 3];
+        e[0] = 1.0;
+        e
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The principal axis of R diag(3, 2, 1) R^T is R e_1, for a general rotation R, and
+    /// of a 2D matrix with its eigenvector at 30 degrees.
+    #[test]
+    fn principal_axis_of_a_rotated_diagonal_matrix() {
+        let (a, b) = (0.7f64, -1.1f64);
+        let rz = [
+            [a.cos(), -a.sin(), 0.0],
+            [a.sin(), a.cos(), 0.0],
+            [0.0, 0.0, 1.0],
+        ];
+        let rx = [
+            [1.0, 0.0, 0.0],
+            [0.0, b.cos(), -b.sin()],
+            [0.0, b.sin(), b.cos()],
+        ];
+        let mut r = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                r[i][j] = (0..3).map(|k| rz[i][k] * rx[k][j]).sum();
+            }
+        }
+        let l = [1.0, 3.0, 2.0]; // the largest along R e_2
+        let mut m = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                m[i][j] = (0..3).map(|k| r[i][k] * l[k] * r[j][k]).sum();
+            }
+        }
+        let v = principal_axis(&m, 3);
+        let dot: f64 = (0..3).map(|k| v[k] * r[k][1]).sum();
+        assert!((dot.abs() - 1.0).abs() < 1e-12, "{v:?}");
+        let e = symmetric_eigenvalues(&m, 3);
+        assert!(
+            (e[0] - 3.0).abs() < 1e-12 && (e[1] - 2.0).abs() < 1e-12 && (e[2] - 1.0).abs() < 1e-12
+        );
+        let t = std::f64::consts::PI / 6.0;
+        let (c, s) = (t.cos(), t.sin());
+        // 2 n n^T + 0.5 (I - n n^T), n at 30 degrees
+        let m2 = [
+            [0.5 + 1.5 * c * c, 1.5 * c * s, 0.0],
+            [1.5 * c * s, 0.5 + 1.5 * s * s, 0.0],
+            [0.0; 3],
+        ];
+        let v = principal_axis(&m2, 2);
+        assert!(((v[0] * c + v[1] * s).abs() - 1.0).abs() < 1e-12, "{v:?}");
+        // diagonal, largest last
+        let v = principal_axis(&[[1.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 5.0]], 3);
+        assert!((v[2].abs() - 1.0).abs() < 1e-12, "{v:?}");
+    }
+}

@@ -149,7 +149,9 @@ impl<D: Dim> World<D> {
             .zip(&self.wall_disp_at_build)
             .map(|(w, d0)| (w.displacement - *d0).norm())
             .fold(0.0, f64::max);
-        if max_disp2.sqrt() + wall_move > 0.5 * self.skin {
+        // a pair's gap closes by at most twice the largest displacement plus twice the largest
+        // radius growth: half the skin each keeps every pair within reach listed
+        if max_disp2.sqrt() + wall_move + self.radius_growth_since_build > 0.5 * self.skin {
             self.rebuild_neighbours();
             // The bound moves with the geometry; a step chosen at the bound itself (factor
             // 1) must not trip on round-off-sized changes of it.
@@ -263,6 +265,7 @@ impl<D: Dim> World<D> {
                 gid_i: p.gid[i],
                 gid_j: p.gid[j],
                 position: p.x[i] + g.n * g.s_i,
+                normal: g.n,
                 mode: ev,
                 fn_tension: s.fn_tension,
                 ft: bond.law.kt * s.ut.norm(),

@@ -48,6 +48,8 @@ pub struct BreakEvent<D: Dim> {
     pub gid_i: u64,
     pub gid_j: u64,
     pub position: D::V,
+    /// Unit branch-line normal from i to j at the break: the normal of the crack's face.
+    pub normal: D::V,
     pub mode: PairEvent,
     pub fn_tension: f64,
     pub ft: f64,
@@ -108,6 +110,9 @@ pub struct World<D: Dim> {
     pub(crate) cells: CellList,
     pub(crate) x_at_build: Vec<D::V>,
     pub(crate) wall_disp_at_build: Vec<D::V>,
+    /// Largest growth of any radius since the neighbour list was built (radius expansion in
+    /// specimen generation): it closes gaps like a displacement and counts against the skin.
+    pub(crate) radius_growth_since_build: f64,
     pub(crate) new_i: Vec<u32>,
     pub(crate) new_j: Vec<u32>,
     pub(crate) chunk_sums: Vec<[f64; 10]>,
@@ -145,6 +150,7 @@ impl<D: Dim> World<D> {
             cells: CellList::default(),
             x_at_build: vec![],
             wall_disp_at_build: vec![],
+            radius_growth_since_build: 0.0,
             new_i: vec![],
             new_j: vec![],
             chunk_sums: vec![],
@@ -338,6 +344,7 @@ impl<D: Dim> World<D> {
         self.x_at_build.clear();
         self.x_at_build.extend_from_slice(&p.x);
         self.wall_disp_at_build = self.walls.iter().map(|w| w.displacement).collect();
+        self.radius_growth_since_build = 0.0;
         self.critical_time_step = critical_time_step(
             &self.particles,
             &self.pairs,

@@ -193,3 +193,74 @@ pub fn specimen_image(
         Ok(())
     })
 }
+
+/// A rose diagram of crack orientations: `counts[k]` in the bin [k w, (k + 1) w) degrees of
+/// an angle measured from the vertical (the loading axis), counter-clockwise, drawn as wedges
+/// of radius proportional to the count. Orientations are axial data: each wedge is drawn
+/// again half a turn on; `quadrants` also mirrors it about the axis (3D inclinations, 0-90).
+pub fn rose_plot(
+    path: &Path,
+    title: &str,
+    counts: &[f64],
+    bin_deg: f64,
+    quadrants: bool,
+) -> Result<(), String> {
+    use plotters::prelude::*;
+    let top = counts.iter().cloned().fold(0.0, f64::max);
+    if top <= 0.0 {
+        return Err("nothing to draw".into());
+    }
+    let point = |deg: f64, r: f64| {
+        let a = deg.to_radians();
+        (-a.sin() * r, a.cos() * r)
+    };
+    write_png(path, (640, 680), |root| {
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, ("sans-serif", 18))
+            .margin(12)
+            .build_cartesian_2d(-1.1..1.1, -1.1..1.1)
+            .map_err(|e| e.to_string())?;
+        // rings at a quarter, half, three quarters and all of the largest count
+        for f in [0.25, 0.5, 0.75, 1.0] {
+            let ring: Vec<(f64, f64)> = (0..=72).map(|k| point(5.0 * k as f64, f)).collect();
+            chart
+                .draw_series(std::iter::once(PathElement::new(ring, BLACK.mix(0.3))))
+                .map_err(|e| e.to_string())?;
+        }
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(0.0, -1.05), (0.0, 1.05)],
+                BLACK.mix(0.5),
+            )))
+            .map_err(|e| e.to_string())?;
+        let mut wedges = vec![];
+        for (k, &c) in counts.iter().enumerate() {
+            let r = c / top;
+            let (a, b) = (k as f64 * bin_deg, (k + 1) as f64 * bin_deg);
+            let mut copies = vec![(a, b), (a + 180.0, b + 180.0)];
+            if quadrants {
+                copies.extend([(-b, -a), (180.0 - b, 180.0 - a)]);
+            }
+            for (a, b) in copies {
+                let mut w = vec![(0.0, 0.0)];
+                w.extend((0..=8).map(|s| point(a + (b - a) * s as f64 / 8.0, r)));
+                wedges.push(w);
+            }
+        }
+        chart
+            .draw_series(
+                wedges
+                    .into_iter()
+                    .map(|w| Polygon::new(w, RGBColor(200, 60, 40).mix(0.8).filled())),
+            )
+            .map_err(|e| e.to_string())?;
+        chart
+            .draw_series(std::iter::once(Text::new(
+                format!("outer ring: {top} breaks; vertical = loading axis"),
+                (-1.05, -1.05),
+                ("sans-serif", 14),
+            )))
+            .map_err(|e| e.to_string())?;
+        Ok(())
+    })
+}

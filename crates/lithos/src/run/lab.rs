@@ -14,13 +14,14 @@
 //! energies. The run stops by itself once the stress has fallen below `stop_fraction` of its
 //! peak.
 
+use super::cracks::{crack_fabric, rose_csv, splitting_pattern, ROSE_BIN_DEG};
 use super::output::Output;
 use super::{build, write_summary, Reporter, RunError, RunOptions};
 use crate::averaging::{particle_moments, rve_strain_2d, rve_stress};
 use crate::dem::contact::ContactLaw;
 use crate::dem::walls::Wall;
 use crate::io::case::CaseFile;
-use crate::io::plot::{line_plot, specimen_image, Curve};
+use crate::io::plot::{line_plot, rose_plot, specimen_image, Curve};
 use crate::math::{Dim, Vector};
 use crate::world::World;
 use serde_json::{json, Value};
@@ -421,6 +422,56 @@ pub fn run_lab_test<D: Dim>(
         }] = json!(p);
         s["tensile_strength_pa"] = json!(2.0 * p / (std::f64::consts::PI * diameter * length));
         s["contact_width_at_peak_m"] = json!(peak.contact_width);
+    }
+    // the failure, from the broken bonds (run/cracks.rs)
+    let cracks = crack_fabric(&world.breaks, ax);
+    s["breaks_tension"] = json!(cracks.tension);
+    s["breaks_shear"] = json!(cracks.shear);
+    s["tension_to_shear_break_ratio"] = if cracks.shear > 0 {
+        json!(cracks.tension as f64 / cracks.shear as f64)
+    } else {
+        Value::Null
+    };
+    s["crack_angle_to_axis_deg"] = json!(cracks.dominant_angle_deg);
+    s["crack_fabric_anisotropy"] = json!(cracks.anisotropy);
+    if !world.breaks.is_empty() {
+        crate::io::atomic_write(
+            &opts.out_dir.join("crack_rose.csv"),
+            rose_csv(&cracks).as_bytes(),
+        )?;
+        let counts: Vec<f64> = cracks.rose.iter().map(|c| (c[0] + c[1]) as f64).collect();
+        let what = if d == 2 {
+            "crack directions"
+        } else {
+            "crack-plane inclinations"
+        };
+        let title = format!(
+            "{what} ({} tension, {} shear); dominant {:.0} deg from the axis",
+            cracks.tension, cracks.shear, cracks.dominant_angle_deg
+        );
+        if let Err(e) = rose_plot(
+            &opts.out_dir.join("crack_rose.png"),
+            &title,
+            &counts,
+            ROSE_BIN_DEG,
+            d == 3,
+        ) {
+            eprintln!("note: crack_rose.png not written: {e}");
+        }
+    }
+    if test == LabTest::Brazilian {
+        // the breaks up to the point after the peak where the force is down to 0.8 of it
+        let post = rows
+            .iter()
+            .skip(peak_row)
+            .find(|r| r.force < 0.8 * peak.force)
+            .map(|r| r.time);
+        let pattern =
+            splitting_pattern(&world.breaks, centre, ax, w0, post.unwrap_or(f64::INFINITY));
+        s["post_peak_time_s"] = json!(post);
+        s["first_breaks_in_central_third_fraction"] = json!(pattern.first_in_central_third);
+        s["breaks_near_loaded_diameter_fraction"] = json!(pattern.near_diameter);
+        s["breaks_to_post_peak"] = json!(pattern.breaks);
     }
     write_summary(&opts.out_dir, &s)?;
     match failure {

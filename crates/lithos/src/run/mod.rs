@@ -1,6 +1,7 @@
 //! Running a case file: `lithos run CASE --out DIR` lands here, whatever the job.
 
 pub mod build;
+pub mod cracks;
 pub mod lab;
 pub mod output;
 pub mod wave;

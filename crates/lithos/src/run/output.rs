@@ -213,6 +213,9 @@ impl Output {
         for c in comps.iter().take(D::D) {
             s.push_str(&format!(",{c}"));
         }
+        for c in comps.iter().take(D::D) {
+            s.push_str(&format!(",n{c}"));
+        }
         s.push_str(",mode,normal_force,tangential_force,released_energy\n");
         for b in &w.breaks {
             s.push_str(&format!(
@@ -221,6 +224,9 @@ impl Output {
             ));
             for c in &b.position.to3()[..D::D] {
                 s.push_str(&format!(",{c:.10e}"));
+            }
+            for c in &b.normal.to3()[..D::D] {
+                s.push_str(&format!(",{c:.6e}"));
             }
             let mode = if b.mode == PairEvent::BrokeTension {
                 "tension"

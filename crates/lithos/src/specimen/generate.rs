@@ -184,13 +184,19 @@ impl<D: Dim> Growth<D> {
         1.0 - self.solid_drawn * self.scale.powi(D::D as i32) / self.box_vol
     }
 
+    /// Scales the radii; the neighbour list is rebuilt by the step once the growth and the
+    /// displacements together have used up half the skin.
     fn resize(&mut self, scale: f64) {
+        let growth = (scale - self.scale).max(0.0);
         self.scale = scale;
         let p = &mut self.w.particles;
+        let mut grown = 0.0f64;
         for k in 0..p.len() {
-            p.radius[k] = scale * self.drawn[p.gid[k] as usize];
+            let drawn = self.drawn[p.gid[k] as usize];
+            p.radius[k] = scale * drawn;
+            grown = grown.max(growth * drawn);
         }
-        self.w.rebuild_neighbours();
+        self.w.radius_growth_since_build += grown;
         // the radii changed: the energy ledger starts anew (growth is no work of any force)
         self.w.energy = Default::default();
         self.w.running = Default::default();
@@ -373,6 +379,7 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
         let needed = mean_relative_overlap(&g.w);
         g.w.particles.x = x;
         g.resize(scale);
+        g.w.rebuild_neighbours();
         Some(needed)
     };
     finish(spec, g, reached, jammed, overlap_for_target, region, rmax)

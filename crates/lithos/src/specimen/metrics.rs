@@ -256,7 +256,7 @@ pub fn fabric_anisotropy<D: Dim>(w: &World<D>) -> f64 {
         return 0.0;
     }
     let dd = D::D;
-    let eig = symmetric_eigenvalues(&f, dd);
+    let eig = crate::math::symmetric_eigenvalues(&f, dd);
     let (mx, mn) = eig
         .iter()
         .take(dd)
@@ -264,32 +264,6 @@ pub fn fabric_anisotropy<D: Dim>(w: &World<D>) -> f64 {
             (a.max(e), b.min(e))
         });
     (mx - mn) / (count as f64) / (1.0 / dd as f64)
-}
-
-/// Eigenvalues of the upper-left `d x d` block of a symmetric 3x3 matrix (closed form).
-fn symmetric_eigenvalues(m: &[[f64; 3]; 3], d: usize) -> [f64; 3] {
-    if d == 2 {
-        let (a, b, c) = (m[0][0], m[0][1], m[1][1]);
-        let mean = 0.5 * (a + c);
-        let r = (0.25 * (a - c).powi(2) + b * b).sqrt();
-        return [mean + r, mean - r, 0.0];
-    }
-    // trigonometric solution for a symmetric 3x3 matrix
-    let p1 = m[0][1].powi(2) + m[0][2].powi(2) + m[1][2].powi(2);
-    let q = (m[0][0] + m[1][1] + m[2][2]) / 3.0;
-    if p1 == 0.0 {
-        return [m[0][0], m[1][1], m[2][2]];
-    }
-    let p2 = (m[0][0] - q).powi(2) + (m[1][1] - q).powi(2) + (m[2][2] - q).powi(2) + 2.0 * p1;
-    let p = (p2 / 6.0).sqrt();
-    let bm = |i: usize, j: usize| (m[i][j] - if i == j { q } else { 0.0 }) / p;
-    let det = bm(0, 0) * (bm(1, 1) * bm(2, 2) - bm(1, 2) * bm(2, 1))
-        - bm(0, 1) * (bm(1, 0) * bm(2, 2) - bm(1, 2) * bm(2, 0))
-        + bm(0, 2) * (bm(1, 0) * bm(2, 1) - bm(1, 1) * bm(2, 0));
-    let phi = (0.5 * det).clamp(-1.0, 1.0).acos() / 3.0;
-    let e1 = q + 2.0 * p * phi.cos();
-    let e3 = q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos();
-    [e1, 3.0 * q - e1 - e3, e3]
 }
 
 /// Mean overlap of the touching unbonded-or-bonded pairs with positive overlap, relative to
