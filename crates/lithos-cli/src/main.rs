@@ -45,9 +45,9 @@ enum Command {
         quiet: bool,
     },
     /// A virtual laboratory test: `lithos run` of a case with job = "ucs", "brazilian" or
-    /// "biaxial" (the test named must be the case's job).
+    /// "biaxial", "triaxial" (the test named must be the case's job).
     Test {
-        /// ucs, brazilian or biaxial.
+        /// ucs, brazilian, biaxial (2D) or triaxial (3D).
         test: String,
         case: PathBuf,
         #[arg(long)]
@@ -101,11 +101,11 @@ fn main() {
             out,
             quiet,
         } => {
-            if ["ucs", "brazilian", "biaxial"].contains(&test.as_str()) {
+            if ["ucs", "brazilian", "biaxial", "triaxial"].contains(&test.as_str()) {
                 run_job(&case, &test, out, quiet)
             } else {
                 eprintln!(
-                    "error: test \"{test}\" is not known; allowed are ucs, brazilian, biaxial"
+                    "error: test \"{test}\" is not known; allowed are ucs, brazilian, biaxial, triaxial"
                 );
                 2
             }
@@ -151,7 +151,7 @@ fn headline(s: &serde_json::Value) -> String {
             f("mean_overlap_relative"),
             f("z_mechanical")
         ),
-        "ucs" | "biaxial" => format!(
+        "ucs" | "biaxial" | "triaxial" => format!(
             "peak stress {:.4e} Pa at strain {:.3e}, E {:.4e} Pa, nu {:.3}",
             f("peak_stress_pa"),
             f("strain_at_peak"),

@@ -426,6 +426,30 @@ fn biaxial_servo_holds_the_confining_stress() {
     assert!(peak > 1.2 * ucs, "{peak} vs UCS {ucs}");
 }
 
+/// Triaxial (3D): the servo holds the four side walls at the confining stress within 2 %,
+/// and the specimen's strength rises with the confinement (a failure envelope's slope:
+/// the peak axial stress grows by more than the confinement's rise).
+#[test]
+fn triaxial_servo_holds_the_confining_stress_and_strength_rises_with_it() {
+    let s = lab_run("triaxial", &lab_case("triaxial_3d.toml", ""));
+    assert_eq!(s["status"], "completed");
+    assert_eq!(s["dimension"], 3);
+    let f = |s: &serde_json::Value, k: &str| s[k].as_f64().unwrap();
+    let held = f(&s, "confining_stress_held_pa");
+    assert!((held / 2e6 - 1.0).abs() < 0.02, "{held}");
+    let low = lab_run(
+        "triaxial-low",
+        &lab_case("triaxial_3d.toml", "")
+            .replace("confining_stress = 2.0e6", "confining_stress = 0.5e6"),
+    );
+    assert!((f(&low, "confining_stress_held_pa") / 0.5e6 - 1.0).abs() < 0.02);
+    let (hi, lo) = (f(&s, "peak_stress_pa"), f(&low, "peak_stress_pa"));
+    println!("peaks {lo} at 0.5 MPa, {hi} at 2 MPa");
+    assert!(hi - lo > 1.5e6, "{lo} -> {hi}");
+    let (e, ev) = (f(&s, "youngs_modulus_pa"), f(&s, "youngs_modulus_voigt_pa"));
+    assert!(e < ev, "E {e} vs Voigt {ev}");
+}
+
 /// The coupled wave example (paper Sec. 7, recommended settings): nothing reflects at the
 /// matched Lagrange overlap, the pulse runs at the long-wave speed in both subdomains, the
 /// coupled energy balance holds, and the profiles and coupling keys are written.

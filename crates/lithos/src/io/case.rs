@@ -70,7 +70,7 @@ pub struct Case {
     pub fem: Option<FemSection>,
     /// Averaged stress fields of the particles (eqs. 36-51).
     pub averaging: Option<AveragingSection>,
-    /// job = "ucs", "brazilian" or "biaxial": the virtual laboratory test.
+    /// job = "ucs", "brazilian", "biaxial" or "triaxial": the virtual laboratory test.
     pub test: Option<TestSection>,
     /// Coupling of the particles with the finite elements in an overlap zone (Sec. 5).
     pub coupling: Option<CouplingSection>,

@@ -6,6 +6,9 @@
 //! - `brazilian`: a disc between flat platens; tensile strength 2P / (pi D L), eq. (90),
 //!   L = 1 in 2D.
 //! - `biaxial` (2D): as ucs, with two side walls held at the confining stress by a servo.
+//! - `triaxial` (3D): a box specimen between the platens and four side walls held at the
+//!   confining stress by the same servo; stress = platen force / the current cross-section
+//!   (the side walls' spacings).
 //!
 //! The axial direction is the last coordinate (y in 2D, z in 3D). The peak is looked for at
 //! every step (platen force over the last recorded width); `RECORDS` rows of
@@ -33,6 +36,7 @@ pub enum LabTest {
     Ucs,
     Brazilian,
     Biaxial,
+    Triaxial,
 }
 
 impl LabTest {
@@ -41,7 +45,13 @@ impl LabTest {
             LabTest::Ucs => "ucs",
             LabTest::Brazilian => "brazilian",
             LabTest::Biaxial => "biaxial",
+            LabTest::Triaxial => "triaxial",
         }
+    }
+
+    /// Side walls held at a confining stress.
+    pub fn confined(self) -> bool {
+        matches!(self, LabTest::Biaxial | LabTest::Triaxial)
     }
 }
 
@@ -134,7 +144,15 @@ pub fn run_lab_test<D: Dim>(
         return Err(cf
             .err(
                 "job",
-                "\"biaxial\" is a 2D test (the 3D triaxial test is not available yet)",
+                "\"biaxial\" is a 2D test; in 3D use job = \"triaxial\"",
+            )
+            .into());
+    }
+    if test == LabTest::Triaxial && d != 3 {
+        return Err(cf
+            .err(
+                "job",
+                "\"triaxial\" is a 3D test; in 2D use job = \"biaxial\"",
             )
             .into());
     }
@@ -219,19 +237,25 @@ pub fn run_lab_test<D: Dim>(
     top.ramp = ramp;
     world.walls.push(bottom);
     world.walls.push(top);
-    let confining = if test == LabTest::Biaxial {
+    let confining = if test.confined() {
         let s = ts.confining_stress.ok_or_else(|| {
             cf.err(
                 "test.confining_stress",
-                "is required for job = \"biaxial\" (Pa)",
+                format!("is required for job = \"{}\" (Pa)", test.name()),
             )
         })?;
         let s = cf.positive("test.confining_stress", s, false)?;
-        let ex = D::v_from(&[1.0, 0.0][..d]);
-        world.walls.push(Wall::new("left", at(0, lo[0]), ex, law));
-        world
-            .walls
-            .push(Wall::new("right", at(0, hi[0]), ex * -1.0, law));
+        // side walls 2, 3 (x) and, in 3D, 4, 5 (y), touching the specimen's extremes
+        for k in 0..ax {
+            let mut e = [0.0; 3];
+            e[k] = 1.0;
+            let n = D::v_from(&e[..d]);
+            let names = [["left", "right"], ["front", "back"]][k];
+            world.walls.push(Wall::new(names[0], at(k, lo[k]), n, law));
+            world
+                .walls
+                .push(Wall::new(names[1], at(k, hi[k]), n * -1.0, law));
+        }
         Some(s)
     } else {
         None
@@ -253,6 +277,7 @@ pub fn run_lab_test<D: Dim>(
     // the affine (Voigt) upper bound of the specimen's own bond network, along the load
     let volume = match (d, test) {
         (2, _) => w0 * h0,
+        (_, LabTest::Triaxial) => w0 * (hi[1] - lo[1]) * h0,
         (_, LabTest::Brazilian) => std::f64::consts::PI * 0.25 * w0 * w0 * (hi[1] - lo[1]),
         _ => std::f64::consts::PI * 0.25 * w0 * w0 * h0,
     };
@@ -263,6 +288,8 @@ pub fn run_lab_test<D: Dim>(
     let mut peak_image_done = false;
     let mut area = if d == 2 {
         w0
+    } else if test == LabTest::Triaxial {
+        w0 * (hi[1] - lo[1])
     } else {
         std::f64::consts::PI * 0.25 * w0 * w0
     };
@@ -493,15 +520,31 @@ fn extent<D: Dim>(w: &World<D>) -> ([f64; 3], [f64; 3]) {
     (lo, hi)
 }
 
-/// Holds the two side walls (walls 2 and 3) at the confining stress: each moves with
-/// `v = 0.5 (F - F_target) / (k_n n_c dt)` toward the specimen where it pushes too little,
-/// the classical servo of PFC (n_c its contacts in overlap; one contact when none), its
-/// speed capped at 1e-4 of the particles' smallest radius a step.
+/// Spacing of the side walls `k`, `k + 1` (their normals face each other).
+fn wall_spacing<D: Dim>(w: &World<D>, k: usize) -> f64 {
+    (w.walls[k + 1].point - w.walls[k].point).dot(w.walls[k].normal)
+}
+
+/// The face a side wall `k` (2, 3, and in 3D 4, 5) confines: the platen gap (2D, per unit
+/// thickness), times the spacing of the other pair of side walls (3D).
+fn side_face<D: Dim>(w: &World<D>, k: usize) -> f64 {
+    let gap = platen_gap(w);
+    match (D::D, k) {
+        (2, _) => gap,
+        (_, 2 | 3) => gap * wall_spacing(w, 4),
+        _ => gap * wall_spacing(w, 2),
+    }
+}
+
+/// Holds the side walls (walls 2.. : two in 2D, four in 3D) at the confining stress: each
+/// moves with `v = 0.5 (F - F_target) / (k_n n_c dt)` toward the specimen where it pushes too
+/// little, the classical servo of PFC (n_c its contacts in overlap; one contact when none),
+/// its speed capped at 1e-4 of the particles' smallest radius a step.
 fn servo_side_walls<D: Dim>(w: &mut World<D>, stress: f64, r_min: f64) {
-    let target = stress * platen_gap(w);
     let dt = w.dt;
     let vmax = 1e-4 * r_min / dt;
-    for k in [2, 3] {
+    for k in 2..w.walls.len() {
+        let target = stress * side_face(w, k);
         let wall = &w.walls[k];
         let pushed = wall.force_on_particles.dot(wall.normal);
         let n_c = wall
@@ -519,6 +562,19 @@ fn servo_side_walls<D: Dim>(w: &mut World<D>, stress: f64, r_min: f64) {
     }
 }
 
+/// Mean stress of the side walls on the specimen (0 without side walls).
+fn side_stress<D: Dim>(w: &World<D>) -> f64 {
+    let sides = 2..w.walls.len();
+    let n = sides.len();
+    if n == 0 {
+        return 0.0;
+    }
+    sides
+        .map(|k| w.walls[k].force_on_particles.dot(w.walls[k].normal) / side_face(w, k))
+        .sum::<f64>()
+        / n as f64
+}
+
 fn record<D: Dim>(
     w: &World<D>,
     test: LabTest,
@@ -533,10 +589,11 @@ fn record<D: Dim>(
     let f_axial = axial_force(w);
     let (lo, hi) = extent(w);
     let width = hi[0] - lo[0];
-    let area = if d == 2 {
-        width
-    } else {
-        std::f64::consts::PI * 0.25 * width * width
+    let area = match (d, test) {
+        (2, _) => width,
+        // the box between the side walls
+        (_, LabTest::Triaxial) => wall_spacing(w, 2) * wall_spacing(w, 4),
+        _ => std::f64::consts::PI * 0.25 * width * width,
     };
     let moments = particle_moments(w);
     let rve = rve_stress(w, &moments, centre, rve_radius);
@@ -553,13 +610,7 @@ fn record<D: Dim>(
         ea = -e[2][2];
         el = 0.5 * (e[0][0] + e[1][1]);
     }
-    let lateral_stress = if test == LabTest::Biaxial {
-        0.5 * (w.walls[2].force_on_particles.dot(w.walls[2].normal)
-            + w.walls[3].force_on_particles.dot(w.walls[3].normal))
-            / gap
-    } else {
-        0.0
-    };
+    let lateral_stress = side_stress(w);
     let e = &w.energy.level;
     Row {
         time: w.time,

@@ -119,11 +119,12 @@ pub fn run_case_file(path: &Path, opts: &RunOptions) -> Result<Value, RunError> 
         "ucs" => Some(LabTest::Ucs),
         "brazilian" => Some(LabTest::Brazilian),
         "biaxial" => Some(LabTest::Biaxial),
+        "triaxial" => Some(LabTest::Triaxial),
         other => {
             return Err(cf
                 .err(
                     "job",
-                    format!("is \"{other}\"; allowed are \"simulation\", \"specimen\", \"ucs\", \"brazilian\", \"biaxial\""),
+                    format!("is \"{other}\"; allowed are \"simulation\", \"specimen\", \"ucs\", \"brazilian\", \"biaxial\", \"triaxial\""),
                 )
                 .into())
         }
