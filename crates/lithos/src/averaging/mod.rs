@@ -7,6 +7,7 @@
 
 use crate::dem::pairs::Kinematics;
 use crate::math::{Dim, Vector};
+use crate::specimen::metrics::Region;
 use crate::world::World;
 
 /// A 3x3 tensor, row-major: `t[i][j] = sum F_i s_j` (2D uses the upper-left 2x2 block).
@@ -110,10 +111,22 @@ pub fn intersection_measure<D: Dim>(r: f64, big_r: f64, d: f64) -> f64 {
     }
 }
 
+/// Cells per side of the grid that measures the part of an RVE inside the body
+/// (`Region::ball_fraction`: 1e-4 of the ball in 2D, 1e-3 in 3D against closed forms).
+const BODY_GRID: [usize; 2] = [64, 32];
+
 /// RVE average of the stress, eqs. (36) and (51): `(1/V) sum_p (V_p cap V) sigma_p` over a
 /// circular (spherical) RVE of radius `radius` at `centre`, from the particles' moments
-/// `V_p sigma_p`. (An RVE crossing the body's boundary is not yet cut by it.)
-pub fn rve_stress<D: Dim>(w: &World<D>, moments: &[Tensor], centre: D::V, radius: f64) -> Tensor {
+/// `V_p sigma_p`. With a `body`, an RVE that crosses the body's boundary is cut by it: `V`
+/// is the part of the ball inside the body (eq. 36 averages over the material only), so
+/// that the RVE at a free surface reads the stress there instead of a fraction of it.
+pub fn rve_stress<D: Dim>(
+    w: &World<D>,
+    moments: &[Tensor],
+    centre: D::V,
+    radius: f64,
+    body: Option<&Region>,
+) -> Tensor {
     let p = &w.particles;
     let mut t = [[0.0; 3]; 3];
     for (k, mk) in moments.iter().enumerate() {
@@ -129,7 +142,13 @@ pub fn rve_stress<D: Dim>(w: &World<D>, moments: &[Tensor], centre: D::V, radius
             }
         }
     }
-    let v = D::particle_volume(radius);
+    let inside = body.map_or(1.0, |b| {
+        b.ball_fraction(&centre.to3(), radius, D::D, BODY_GRID[D::D - 2])
+    });
+    let v = D::particle_volume(radius) * inside;
+    if v <= 0.0 {
+        return [[0.0; 3]; 3];
+    }
     for row in t.iter_mut() {
         for x in row.iter_mut() {
             *x /= v;

@@ -220,6 +220,9 @@ pub struct AveragingSection {
     /// Named sampling points.
     #[serde(default)]
     pub points: Vec<ProbeSection>,
+    /// The body that cuts the RVEs at its boundary: "extent" (default: the particles'
+    /// bounding box at the start, radii included) or "none" (RVEs never cut).
+    pub body: Option<String>,
 }
 
 #[derive(Debug, Deserialize, Clone)]

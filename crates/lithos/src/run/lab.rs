@@ -26,6 +26,7 @@ use crate::dem::walls::Wall;
 use crate::io::case::CaseFile;
 use crate::io::plot::{line_plot, rose_plot, specimen_image, Curve};
 use crate::math::{Dim, Vector};
+use crate::specimen::metrics::Region;
 use crate::world::World;
 use serde_json::{json, Value};
 use std::sync::atomic::Ordering;
@@ -282,6 +283,8 @@ pub fn run_lab_test<D: Dim>(
         _ => std::f64::consts::PI * 0.25 * w0 * w0 * h0,
     };
     let (e_voigt, z_bond) = crate::averaging::voigt_modulus(&world, volume, ax);
+    // the specimen's initial shape cuts the RVEs at its surface (eq. 36 over the material)
+    let body = specimen_body(test, d, &lo, &hi);
     let mut rows: Vec<Row> = vec![];
     let mut peak = Peak::default();
     let mut peak_row = 0usize;
@@ -329,7 +332,7 @@ pub fn run_lab_test<D: Dim>(
         if world.steps % every != 0 {
             continue;
         }
-        let row = record(&world, test, h0, c3, rve_radius, window);
+        let row = record(&world, test, h0, c3, rve_radius, window, &body);
         out.record_history(&world);
         rows.push(row);
         area = row.area;
@@ -344,6 +347,7 @@ pub fn run_lab_test<D: Dim>(
                 &world,
                 &opts.out_dir.join("specimen_peak.png"),
                 rve_radius,
+                &body,
                 "after the peak",
             )?;
         }
@@ -371,6 +375,7 @@ pub fn run_lab_test<D: Dim>(
         &world,
         &opts.out_dir.join("specimen_final.png"),
         rve_radius,
+        &body,
         "at the end",
     )?;
     write_curve(&opts.out_dir, &rows)?;
@@ -575,6 +580,36 @@ fn side_stress<D: Dim>(w: &World<D>) -> f64 {
         / n as f64
 }
 
+/// The specimen's shape from its initial extent: a rectangle or box (UCS in 2D, biaxial,
+/// triaxial), a circle (2D Brazilian), a cylinder along z (3D UCS) or along y (3D Brazilian).
+fn specimen_body(test: LabTest, d: usize, lo: &[f64; 3], hi: &[f64; 3]) -> Region {
+    let radius = 0.5 * (hi[0] - lo[0]);
+    let mid = |k: usize| 0.5 * (lo[k] + hi[k]);
+    match (d, test) {
+        (2, LabTest::Brazilian) => Region::Circle {
+            centre: [mid(0), mid(1)],
+            radius,
+        },
+        (3, LabTest::Brazilian) => Region::Cylinder {
+            centre: [mid(0), mid(2)],
+            radius,
+            z: [lo[1], hi[1]],
+            axis: 1,
+        },
+        (3, LabTest::Ucs) => Region::Cylinder {
+            centre: [mid(0), mid(1)],
+            radius,
+            z: [lo[2], hi[2]],
+            axis: 2,
+        },
+        _ => Region::Box {
+            lo: lo[..d].to_vec(),
+            hi: hi[..d].to_vec(),
+        },
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
 fn record<D: Dim>(
     w: &World<D>,
     test: LabTest,
@@ -582,6 +617,7 @@ fn record<D: Dim>(
     centre: D::V,
     rve_radius: f64,
     window: f64,
+    body: &Region,
 ) -> Row {
     let d = D::D;
     let ax = d - 1;
@@ -596,7 +632,7 @@ fn record<D: Dim>(
         _ => std::f64::consts::PI * 0.25 * width * width,
     };
     let moments = particle_moments(w);
-    let rve = rve_stress(w, &moments, centre, rve_radius);
+    let rve = rve_stress(w, &moments, centre, rve_radius, Some(body));
     let virial: f64 = moments.iter().map(|m| m[ax][ax]).sum();
     let virial_deviation = ((virial + f_axial * gap) / (f_axial * gap)).abs();
     let (mut ea, mut el) = (0.0, 0.0);
@@ -654,6 +690,7 @@ fn image<D: Dim>(
     w: &World<D>,
     path: &std::path::Path,
     rve_radius: f64,
+    body: &Region,
     when: &str,
 ) -> Result<(), RunError> {
     let d = D::D;
@@ -661,7 +698,7 @@ fn image<D: Dim>(
     let moments = particle_moments(w);
     let p = &w.particles;
     let values: Vec<f64> = (0..p.len())
-        .map(|k| -rve_stress(w, &moments, p.x[k], rve_radius)[ax][ax])
+        .map(|k| -rve_stress(w, &moments, p.x[k], rve_radius, Some(body))[ax][ax])
         .collect();
     let centres: Vec<[f64; 2]> =
         p.x.iter()

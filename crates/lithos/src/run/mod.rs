@@ -373,7 +373,14 @@ fn averaging_plan<D: Dim>(
         let x = cf.vector(&format!("averaging.points[{k}].point"), &p.point, D::D)?;
         named.push((p.name.clone(), D::v_from(&x)));
     }
-    Ok(Some(output::AveragingPlan::new(w, radius, spacing, named)))
+    let cut = cf.choice(
+        "averaging.body",
+        a.body.as_deref().unwrap_or("extent"),
+        &[("extent", true), ("none", false)],
+    )?;
+    Ok(Some(output::AveragingPlan::new(
+        w, radius, spacing, named, cut,
+    )))
 }
 
 #[allow(clippy::too_many_arguments)]

@@ -8,6 +8,7 @@ use crate::io::vtu::{
 };
 use crate::io::{atomic_write, write_csv};
 use crate::math::{Dim, Vector};
+use crate::specimen::metrics::Region;
 use crate::world::World;
 use std::io;
 use std::path::{Path, PathBuf};
@@ -377,22 +378,37 @@ impl Output {
 /// Where and how the averaged stress is sampled.
 pub struct AveragingPlan<D: Dim> {
     pub rve_radius: f64,
+    /// The body whose boundary cuts the RVEs (the particles' bounding box at the start).
+    pub body: Option<Region>,
     /// Sampling points: named ones first, then the grid (named "").
     pub points: Vec<(String, D::V)>,
 }
 
 impl<D: Dim> AveragingPlan<D> {
     /// Grid over the particles' extent at `spacing`, plus the named points.
-    pub fn new(w: &World<D>, rve_radius: f64, spacing: f64, named: Vec<(String, D::V)>) -> Self {
+    pub fn new(
+        w: &World<D>,
+        rve_radius: f64,
+        spacing: f64,
+        named: Vec<(String, D::V)>,
+        cut: bool,
+    ) -> Self {
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
-        for x in &w.particles.x {
+        let (mut body_lo, mut body_hi) = (vec![f64::INFINITY; D::D], vec![f64::NEG_INFINITY; D::D]);
+        for (x, r) in w.particles.x.iter().zip(&w.particles.radius) {
             let c = x.to3();
             for k in 0..D::D {
                 lo[k] = lo[k].min(c[k]);
                 hi[k] = hi[k].max(c[k]);
+                body_lo[k] = body_lo[k].min(c[k] - r);
+                body_hi[k] = body_hi[k].max(c[k] + r);
             }
         }
+        let body = cut.then_some(Region::Box {
+            lo: body_lo,
+            hi: body_hi,
+        });
         let mut points = named;
         let n: Vec<usize> = (0..3)
             .map(|k| {
@@ -415,7 +431,11 @@ impl<D: Dim> AveragingPlan<D> {
                 }
             }
         }
-        Self { rve_radius, points }
+        Self {
+            rve_radius,
+            body,
+            points,
+        }
     }
 }
 
@@ -451,7 +471,7 @@ impl Output {
         csv.push('\n');
         let (mut pts, mut tens) = (vec![], vec![]);
         for (name, x) in &plan.points {
-            let s = crate::averaging::rve_stress(w, &m, *x, plan.rve_radius);
+            let s = crate::averaging::rve_stress(w, &m, *x, plan.rve_radius, plan.body.as_ref());
             csv.push_str(if name.is_empty() { "grid" } else { name });
             for c in &x.to3()[..D::D] {
                 csv.push_str(&format!(",{c:.10e}"));

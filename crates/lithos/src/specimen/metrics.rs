@@ -75,6 +75,40 @@ impl Region {
         }
     }
 
+    /// The fraction of the ball (disc) of radius `r` at `c` inside the region: a midpoint
+    /// quadrature on an `n`^d grid of cells over its bounding cube, each cell weighted by the
+    /// share of it on the inner side of the ball's surface and of the region's boundary,
+    /// taken linearly in the signed distance of its centre, `clamp(1/2 - s / h)` (h the cell
+    /// width). That is exact for a flat boundary through a row of cells, so the error falls as
+    /// n^-2 rather than the n^-1 of counting whole cells. Exactly 1 where the ball is wholly
+    /// inside.
+    pub fn ball_fraction(&self, c: &[f64; 3], r: f64, d: usize, n: usize) -> f64 {
+        let sd = self.signed_distance(c);
+        if sd <= -r {
+            return 1.0;
+        }
+        let cells = n.pow(d as u32);
+        let h = 2.0 * r / n as f64;
+        let share = |s: f64| (0.5 - s / h).clamp(0.0, 1.0);
+        let (mut inside, mut ball) = (0.0, 0.0);
+        for q in 0..cells {
+            let idx = [q % n, (q / n) % n, q / (n * n)];
+            let mut p = [0.0; 3];
+            let mut rr = 0.0;
+            for k in 0..d {
+                p[k] = c[k] - r + (idx[k] as f64 + 0.5) * h;
+                rr += (p[k] - c[k]).powi(2);
+            }
+            let in_ball = share(rr.sqrt() - r);
+            if in_ball > 0.0 {
+                // normalised by the ball's own quadrature, so that a whole ball gets exactly 1
+                ball += in_ball;
+                inside += in_ball * share(self.signed_distance(&p));
+            }
+        }
+        inside / ball.max(f64::MIN_POSITIVE)
+    }
+
     /// The region `by` inside this one's boundary.
     pub fn shrunk(&self, by: f64) -> Region {
         match self {
@@ -114,40 +148,20 @@ pub fn porosity<D: Dim>(w: &World<D>, lo: &[f64], hi: &[f64]) -> f64 {
 
 /// Porosity `n = 1 - (particle volume in the region) / (region's volume)`.
 /// Particles wholly inside count whole, particles cut by the boundary by the part inside
-/// (a midpoint quadrature on a 64^D grid over the particle's bounding square or cube).
+/// (`Region::ball_fraction` on a 64^D grid over the particle's bounding square or cube).
 /// Overlapping volume between particles counts twice: at the mean overlaps of a specimen
 /// (below 1e-3 of the diameter) this adds about Z x 1e-3 x (contact-lens area), far below the
 /// porosity's tolerance; the mean overlap is reported beside it.
 pub fn porosity_in<D: Dim>(w: &World<D>, region: &Region) -> f64 {
     let d = D::D;
     let mut solid = 0.0;
-    let n = 64usize;
-    let cells = if d == 2 { n * n } else { n * n * n };
     for (x, &r) in w.particles.x.iter().zip(&w.particles.radius) {
         let c = x.to3();
         let sd = region.signed_distance(&c);
         if sd <= -r {
             solid += D::particle_volume(r);
         } else if sd < r {
-            let h = 2.0 * r / n as f64;
-            let (mut count, mut full) = (0usize, 0usize);
-            for q in 0..cells {
-                let idx = [q % n, (q / n) % n, q / (n * n)];
-                let mut p = [0.0; 3];
-                let mut rr = 0.0;
-                for k in 0..d {
-                    p[k] = c[k] - r + (idx[k] as f64 + 0.5) * h;
-                    rr += (p[k] - c[k]).powi(2);
-                }
-                if rr <= r * r {
-                    // scale the count so that a whole particle gets exactly its volume
-                    full += 1;
-                    if region.contains(&p) {
-                        count += 1;
-                    }
-                }
-            }
-            solid += D::particle_volume(r) * count as f64 / full as f64;
+            solid += D::particle_volume(r) * region.ball_fraction(&c, r, d, 64);
         }
     }
     1.0 - solid / region.measure()
@@ -307,5 +321,48 @@ pub fn overlaps<D: Dim>(w: &World<D>) -> Overlaps {
         sum,
         count,
         mean_diameter: 2.0 * p.radius.iter().sum::<f64>() / p.len().max(1) as f64,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Region;
+
+    /// The part of a ball on one side of a plane a third of the radius from its centre:
+    /// the circular segment (2D) and the spherical cap (3D) in closed form.
+    #[test]
+    fn ball_fraction_of_a_cut_ball() {
+        let (r, h) = (1.0f64, 1.0 / 3.0);
+        let c = [0.1234, -0.31, 0.27];
+        let pi = std::f64::consts::PI;
+        // the region x <= c_x + h: all of the ball but the part beyond the plane
+        let b2 = Region::Box {
+            lo: vec![-10.0, -10.0],
+            hi: vec![c[0] + h, 10.0],
+        };
+        let segment = r * r * (h / r).acos() - h * (r * r - h * h).sqrt();
+        let exact2 = 1.0 - segment / (pi * r * r);
+        let b3 = Region::Box {
+            lo: vec![-10.0, -10.0, -10.0],
+            hi: vec![c[0] + h, 10.0, 10.0],
+        };
+        let cap = pi * (r - h).powi(2) * (2.0 * r + h) / 3.0;
+        let exact3 = 1.0 - cap / (4.0 / 3.0 * pi * r * r * r);
+        let f2 = b2.ball_fraction(&c, r, 2, 64);
+        let f3 = b3.ball_fraction(&c, r, 3, 32);
+        println!("2D {f2} vs {exact2}, 3D {f3} vs {exact3}");
+        assert!((f2 - exact2).abs() < 1e-4, "{f2} vs {exact2}");
+        assert!((f3 - exact3).abs() < 1e-3, "{f3} vs {exact3}");
+        // a curved boundary: the lens of the disc with a circle, in closed form
+        let circle = Region::Circle {
+            centre: [c[0] + 1.6, c[1]],
+            radius: 1.5,
+        };
+        let lens = crate::averaging::intersection_measure::<crate::math::D2>(r, 1.5, 1.6);
+        let f = circle.ball_fraction(&c, r, 2, 64);
+        println!("lens {f} vs {}", lens / (pi * r * r));
+        assert!((f - lens / (pi * r * r)).abs() < 1e-4);
+        // wholly inside: exactly one
+        assert_eq!(b2.ball_fraction(&[0.0, 0.0, 0.0], 0.1, 2, 64), 1.0);
     }
 }

@@ -171,6 +171,115 @@ fn virial_identity_holds_to_round_off() {
     }
 }
 
+/// The dynamic virial identity, at a fast loading rate with gravity and damping:
+/// `sum_p V_p sigma_p + sum_p m_p a_p (x) x_p - sum_p (F_p^damp + F_p^ext) (x) x_p` equals the
+/// sum over the wall contacts of `F (x) x_c`, to 1e-10 of `sum |F| |x|`. The accelerations
+/// come from the integrator's velocities, `a^n = (v^(n+1/2) - v^(n-1/2)) / dt`; the damping
+/// force is computed here from eq. (25) (`-alpha_t |F_ext + F_cont| v / |v|`, v^(n-1/2)); the
+/// particle moments (eq. 50) at x^n. The pair terms cancel only if both partners use the same
+/// contact point, and the wall terms close only if the moments take the walls' forces.
+#[test]
+fn virial_identity_holds_in_dynamics() {
+    let (r, kn, kt) = (1e-3, 1e10, 0.3e10);
+    let mut w = hex(10, 8, r, kn, kt);
+    for (k, b) in w.bonds.iter_mut().enumerate() {
+        b.intact = k % 4 != 0; // some pairs are frictional contacts
+    }
+    let top = 7.0 * 3f64.sqrt() * r + r;
+    let law = contact_law(kn, kt, 0.5);
+    let mut bottom = Wall::new(
+        "bottom",
+        D2::v_from(&[0.0, -r]),
+        D2::v_from(&[0.0, 1.0]),
+        law,
+    );
+    bottom.velocity = D2::v_from(&[0.3, 2.0]); // sliding under the block as well
+    let mut upper = Wall::new(
+        "top",
+        D2::v_from(&[0.0, top]),
+        D2::v_from(&[0.0, -1.0]),
+        law,
+    );
+    upper.velocity = D2::v_from(&[0.0, -2.0]);
+    w.walls.push(bottom);
+    w.walls.push(upper);
+    w.gravity = D2::v_from(&[0.0, -9.81e3]);
+    w.damping = lithos::Damping {
+        alpha_t: 0.3,
+        alpha_r: 0.3,
+    };
+    w.initialize(lithos::TimeStepChoice::Factor(0.5)).unwrap();
+    let alpha = w.damping.alpha_t;
+    let mut checked = 0;
+    // 4 m/s closing over 14 mm: a strain rate near 3e2 /s, 18 times the 2D UCS example's
+    for step in 0..400 {
+        let (x_n, v_old) = (w.particles.x.clone(), w.particles.v.clone());
+        let rot_n = w.particles.rot.clone();
+        let walls_n: Vec<_> = w.walls.iter().map(|wl| wl.point).collect();
+        w.step().unwrap();
+        if step % 25 != 24 {
+            continue;
+        }
+        let dt = w.dt;
+        // back to level n (positions, orientations for the bonds, walls) for the moments
+        let x_next = std::mem::replace(&mut w.particles.x, x_n);
+        let rot_next = std::mem::replace(&mut w.particles.rot, rot_n);
+        let walls_next: Vec<_> = w.walls.iter().map(|wl| wl.point).collect();
+        for (wl, pt) in w.walls.iter_mut().zip(&walls_n) {
+            wl.point = *pt;
+        }
+        let m = particle_moments(&w);
+        let p = &w.particles;
+        let (mut lhs, mut rhs) = ([[0.0; 2]; 2], [[0.0; 2]; 2]);
+        let mut scale = 0.0;
+        for k in 0..p.len() {
+            let a = (p.v[k] - v_old[k]) * (1.0 / dt);
+            let f_ext = w.gravity * p.mass[k];
+            let vn = v_old[k].norm();
+            let f_damp = if vn > 0.0 {
+                v_old[k] * (-alpha * (f_ext + p.f[k]).norm() / vn)
+            } else {
+                D2::v_from(&[0.0, 0.0])
+            };
+            let (ma, fo, x) = ((a * p.mass[k]).to3(), (f_damp + f_ext).to3(), p.x[k].to3());
+            for i in 0..2 {
+                for j in 0..2 {
+                    lhs[i][j] += m[k][i][j] + (ma[i] - fo[i]) * x[j];
+                }
+            }
+            scale += (a * p.mass[k]).norm() * p.x[k].norm() + m[k][0][0].abs() + m[k][1][1].abs();
+        }
+        for wall in &w.walls {
+            wall.for_each_force_at_rest(&p.x, &p.radius, |k, f, lever| {
+                let (f3, x3) = (f.to3(), (p.x[k] + lever).to3());
+                for i in 0..2 {
+                    for j in 0..2 {
+                        rhs[i][j] += f3[i] * x3[j];
+                    }
+                }
+                scale += f.norm() * (p.x[k] + lever).norm();
+            });
+        }
+        let worst = (0..4)
+            .map(|q| (lhs[q / 2][q % 2] - rhs[q / 2][q % 2]).abs())
+            .fold(0.0, f64::max);
+        println!(
+            "step {step}: |lhs - rhs| / sum|F||x| = {:.2e} (wall yy {:.3e})",
+            worst / scale,
+            rhs[1][1]
+        );
+        assert!(rhs[1][1].abs() > 0.0, "the walls must load the block");
+        assert!(worst < 1e-10 * scale, "step {step}: {lhs:?} vs {rhs:?}");
+        checked += 1;
+        w.particles.x = x_next;
+        w.particles.rot = rot_next;
+        for (wl, pt) in w.walls.iter_mut().zip(&walls_next) {
+            wl.point = *pt;
+        }
+    }
+    assert_eq!(checked, 16);
+}
+
 #[test]
 fn intersection_measures_are_exact_at_their_limits_and_by_quadrature() {
     use lithos::averaging::intersection_measure;
@@ -233,7 +342,7 @@ fn rve_average_of_the_strained_lattice() {
                     rng.random_range(-4.0 * r..4.0 * r),
                     rng.random_range(-4.0 * r..4.0 * r),
                 ]);
-            let s = rve_stress(&w, &m, c, radius);
+            let s = rve_stress(&w, &m, c, radius, None);
             let err = (0..2)
                 .flat_map(|i| (0..2).map(move |j| (i, j)))
                 .map(|(i, j)| (s[i][j] - want[i][j]).powi(2))
@@ -329,8 +438,34 @@ fn uniaxial_lattice_test_gives_its_e_and_nu() {
     }
     let m = particle_moments(&w);
     let c = D2::v_from(&[nx as f64 * r, 0.5 * top]);
-    let s = rve_stress(&w, &m, c, 8.0 * r);
+    let s = rve_stress(&w, &m, c, 8.0 * r, None);
     let e = rve_strain_2d(&w, c, 8.0 * r).unwrap();
+    // an RVE centred on a free side, cut by the body (the particles' bounding box) reads the
+    // side's axial stress; uncut, it averages over empty space as well and reads about half
+    let (mut lo, mut hi) = (vec![f64::INFINITY; 2], vec![f64::NEG_INFINITY; 2]);
+    for (x, rp) in w.particles.x.iter().zip(&w.particles.radius) {
+        for k in 0..2 {
+            lo[k] = lo[k].min(x[k] - rp);
+            hi[k] = hi[k].max(x[k] + rp);
+        }
+    }
+    let body = lithos::specimen::metrics::Region::Box { lo, hi: hi.clone() };
+    let edge = D2::v_from(&[hi[0], 0.5 * top]);
+    let cut = rve_stress(&w, &m, edge, 8.0 * r, Some(&body))[1][1];
+    let uncut = rve_stress(&w, &m, edge, 8.0 * r, None)[1][1];
+    println!(
+        "free side: cut RVE syy {cut:.4e}, uncut {uncut:.4e}, interior {:.4e}",
+        s[1][1]
+    );
+    // Measured 0.83 and 0.42. The rest of the deficit is the surface layer: the box through
+    // the outermost discs' edges holds half-empty rows (alternate rows stand out by r), an
+    // uncertainty of the body's boundary of about r, O(r / R) of the cut RVE.
+    assert!(
+        (cut / s[1][1] - 1.0).abs() < 0.2,
+        "cut {cut} vs {}",
+        s[1][1]
+    );
+    assert!(uncut / s[1][1] < 0.6, "uncut {uncut} vs {}", s[1][1]);
     let (e_exact, nu_exact) = hexagonal_lattice_constants(kn, kt);
     let e_meas = s[1][1] / e[1][1];
     let nu_meas = -e[0][0] / e[1][1];
