@@ -71,6 +71,8 @@ struct Row {
     stress: f64,
     force: f64,
     stress_rve: f64,
+    /// The same at the paper's RVE radius, 2.5 r_max.
+    stress_rve_paper: f64,
     strain_internal_axial: f64,
     strain_internal_lateral: f64,
     lateral_stress: f64,
@@ -426,6 +428,7 @@ pub fn run_lab_test<D: Dim>(
             "integrate": world.timers.integrate.as_secs_f64(),
         },
     });
+    s["rve_paper_to_platen_stress_deviation"] = json!(fit.rve_paper_deviation);
     s["youngs_modulus_voigt_pa"] = json!(e_voigt);
     s["z_bond"] = json!(z_bond);
     if let Some(c) = confining {
@@ -633,6 +636,13 @@ fn record<D: Dim>(
     };
     let moments = particle_moments(w);
     let rve = rve_stress(w, &moments, centre, rve_radius, Some(body));
+    let rve_paper = rve_stress(
+        w,
+        &moments,
+        centre,
+        2.5 * w.particles.max_radius(),
+        Some(body),
+    );
     let virial: f64 = moments.iter().map(|m| m[ax][ax]).sum();
     let virial_deviation = ((virial + f_axial * gap) / (f_axial * gap)).abs();
     let (mut ea, mut el) = (0.0, 0.0);
@@ -655,6 +665,7 @@ fn record<D: Dim>(
         force: f_axial,
         // compression positive; the RVE stress is the continuum stress (eq. 51)
         stress_rve: -rve[ax][ax],
+        stress_rve_paper: -rve_paper[ax][ax],
         strain_internal_axial: ea,
         strain_internal_lateral: el,
         lateral_stress,
@@ -791,6 +802,7 @@ struct Fit {
     e_internal: f64,
     nu: f64,
     rve_deviation: f64,
+    rve_paper_deviation: f64,
     kinetic_ratio: f64,
     kinetic_loading: f64,
     virial_deviation: f64,
@@ -835,9 +847,12 @@ fn analyse(rows: &[Row], peak_row: usize) -> Fit {
     } else {
         f64::NAN
     };
-    let dev: Vec<f64> = band(0.2, 0.8)
-        .map(|r| (r.stress_rve - r.stress).abs() / r.stress)
-        .collect();
+    let deviation = |f: &dyn Fn(&Row) -> f64| {
+        let dev: Vec<f64> = band(0.2, 0.8)
+            .map(|r| (f(r) - r.stress).abs() / r.stress)
+            .collect();
+        dev.iter().sum::<f64>() / dev.len().max(1) as f64
+    };
     let mut ratios: Vec<f64> = band(0.2, 0.9)
         .map(|r| r.kinetic / r.elastic.max(f64::MIN_POSITIVE))
         .collect();
@@ -853,7 +868,8 @@ fn analyse(rows: &[Row], peak_row: usize) -> Fit {
         },
         e_internal: slope(&internal),
         nu,
-        rve_deviation: dev.iter().sum::<f64>() / dev.len().max(1) as f64,
+        rve_deviation: deviation(&|r| r.stress_rve),
+        rve_paper_deviation: deviation(&|r| r.stress_rve_paper),
         kinetic_ratio,
         kinetic_loading,
         virial_deviation: half.virial_deviation,
