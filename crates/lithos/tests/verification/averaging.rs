@@ -98,6 +98,58 @@ fn lattice_cell_stress_matches_the_closed_form_constants() {
     println!("hexagonal lattice: E = {e:.4e} Pa, nu = {nu:.4} (k_t/k_n = 0.3); cell stress matches C:eps to 1e-5");
 }
 
+/// The closed-form constants of the hexagonal lattice are its linearised contact law's: the
+/// cell average of the six bonds' linearised forces `F = k_n (n.eps.n) L n + k_t (eps n -
+/// (n.eps.n) n) L` (particles not rotating, L = 2 r) times their levers `r n` equals C : eps
+/// to 1e-10; the simulated (geometrically nonlinear) bonds of the strained lattice differ from
+/// it by the nonlinearity, O(eps) = 1e-6 of the stress.
+#[test]
+fn lattice_constants_are_those_of_the_linearised_law() {
+    let (r, kn, kt) = (1e-3, 1e10, 0.3e10);
+    let area = 2.0 * 3f64.sqrt() * r * r;
+    let mut lin = [[0.0; 2]; 2];
+    for k in 0..6 {
+        let a = k as f64 * std::f64::consts::PI / 3.0;
+        let n = [a.cos(), a.sin()];
+        let en = [
+            EPS[0][0] * n[0] + EPS[0][1] * n[1],
+            EPS[1][0] * n[0] + EPS[1][1] * n[1],
+        ];
+        let nen = n[0] * en[0] + n[1] * en[1];
+        let l = 2.0 * r;
+        for i in 0..2 {
+            let f = kn * nen * l * n[i] + kt * (en[i] - nen * n[i]) * l;
+            for j in 0..2 {
+                lin[i][j] += f * r * n[j] / area;
+            }
+        }
+    }
+    let (w, m, want) = strained_lattice(12, 12);
+    let scale = want[0][0].abs().max(want[1][1].abs());
+    let c = D2::v_from(&[11.0 * r, 6.0 * 3f64.sqrt() * r]);
+    let k = (0..w.particles.len())
+        .min_by(|&a, &b| {
+            (w.particles.x[a] - c)
+                .norm()
+                .total_cmp(&(w.particles.x[b] - c).norm())
+        })
+        .unwrap();
+    let mut nonlinear: f64 = 0.0;
+    for i in 0..2 {
+        for j in 0..2 {
+            assert!(
+                (lin[i][j] - want[i][j]).abs() < 1e-10 * scale,
+                "sigma_{i}{j}: linearised {} vs C:eps {}",
+                lin[i][j],
+                want[i][j]
+            );
+            nonlinear = nonlinear.max((m[k][i][j] / area - lin[i][j]).abs() / scale);
+        }
+    }
+    println!("simulated bonds against the linearised law: {nonlinear:.2e} of the stress");
+    assert!(nonlinear > 1e-8 && nonlinear < 1e-5, "{nonlinear}");
+}
+
 /// sum_p V_p sigma_p + sum_p F_p (x) x_p = sum over wall contacts of F (x) x_c: the pair
 /// terms cancel because both partners use the same contact point.
 #[test]
