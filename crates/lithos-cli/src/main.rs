@@ -44,8 +44,8 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
-    /// A virtual laboratory test: `lithos run` of a case with job = "ucs", "brazilian" or
-    /// "biaxial", "triaxial" (the test named must be the case's job).
+    /// A virtual laboratory test: `lithos run` of a case with job = "ucs", "brazilian",
+    /// "biaxial" or "triaxial" (the test named must be the case's job).
     Test {
         /// ucs, brazilian, biaxial (2D) or triaxial (3D).
         test: String,
