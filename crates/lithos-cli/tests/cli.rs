@@ -414,6 +414,43 @@ fn brazilian_disc_splits_along_its_loaded_diameter() {
     }
 }
 
+/// Brazilian through curved (ISRM) jaws of 1.5 times the disc's radius: the jaws are set back
+/// to touch the rough disc without overlap (no start-up force spike: the peak comes after the
+/// ramp), the strength is of the flat platens' order, and a jaw below the disc's radius is
+/// refused with the key named.
+#[test]
+fn brazilian_through_curved_jaws() {
+    let flat = lab_run("brazilian-flat", &lab_case("brazilian_2d.toml", ""));
+    let jaws = lab_run(
+        "brazilian-jaws",
+        &lab_case("brazilian_2d.toml", "jaw_radius = 0.015"),
+    );
+    let f = |s: &serde_json::Value, k: &str| s[k].as_f64().unwrap();
+    assert_eq!(jaws["status"], "completed");
+    let (st_f, st_j) = (
+        f(&flat, "tensile_strength_pa"),
+        f(&jaws, "tensile_strength_pa"),
+    );
+    assert!(
+        st_j > 0.5 * st_f && st_j < 2.0 * st_f,
+        "{st_j} vs flat {st_f}"
+    );
+    assert!(
+        f(&jaws, "strain_at_peak") > 1e-4,
+        "the peak must not be a start-up spike"
+    );
+    assert!(f(&jaws, "breaks_near_loaded_diameter_fraction") > 0.5);
+    let (code, err, _) = run_text(
+        "brazilian-jaw-small",
+        &lab_case("brazilian_2d.toml", "jaw_radius = 0.005"),
+    );
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("test.jaw_radius") && err.contains("above the disc's radius"),
+        "{err}"
+    );
+}
+
 /// Biaxial: the servo holds the side walls at the confining stress within 2 %, and the
 /// confined specimen is stronger than the unconfined one.
 #[test]

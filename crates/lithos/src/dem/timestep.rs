@@ -226,9 +226,10 @@ fn bound<D: Dim>(
         }
     }
     for w in walls {
-        let nv = w.normal.to3();
         for &c in &w.contacts {
             let a = c as usize;
+            // a jaw's normal depends on where the particle is
+            let nv = w.gap_normal(p.x[a]).1.to3();
             let s = p.radius[a];
             translation(a, &mut ta);
             let ra = rotation(a);

@@ -1,5 +1,6 @@
 //! Rigid walls: lines in 2D, planes in 3D, with prescribed velocity, their own contact law,
-//! and a reaction-force history.
+//! and a reaction-force history; or curved jaws (circular arcs in 2D, cylinders in 3D), the
+//! loading jaws of the Brazilian test.
 
 use super::contact::{frictional_contact, ContactLaw};
 use super::particles::{ramp_factor, Particles};
@@ -23,6 +24,19 @@ pub struct Wall<D: Dim> {
     pub force_on_particles: D::V,
     /// Displacement since the start.
     pub displacement: D::V,
+    /// A curved jaw instead of a flat wall.
+    pub jaw: Option<Jaw>,
+}
+
+/// A curved jaw (the ISRM Brazilian jaw): the circular arc (2D) or cylinder (3D, its axis
+/// along coordinate `axis`) of radius `radius`, concave toward the particles, touching the
+/// flat wall's plane at `point`, its centre of curvature at `point + normal radius`; it holds
+/// the particles within `half_angle` of the normal seen from that centre.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Jaw {
+    pub radius: f64,
+    pub half_angle: f64,
+    pub axis: Option<usize>,
 }
 
 /// What one wall's contacts contributed in a step.
@@ -45,6 +59,7 @@ impl<D: Dim> Wall<D> {
             shear: vec![],
             force_on_particles: D::V::zero(),
             displacement: D::V::zero(),
+            jaw: None,
         }
     }
 
@@ -56,7 +71,15 @@ impl<D: Dim> Wall<D> {
     /// Signed distance of a point from the wall.
     #[inline(always)]
     pub fn distance(&self, x: D::V) -> f64 {
-        (x - self.point).dot(self.normal)
+        self.gap_normal(x).0
+    }
+
+    /// Signed distance of a point from the wall's surface and the surface's unit normal there,
+    /// pointing into the particles' side. A jaw's normal points from the point toward the
+    /// centre of curvature; beyond the jaw's arc the distance is infinite (no contact).
+    #[inline(always)]
+    pub fn gap_normal(&self, x: D::V) -> (f64, D::V) {
+        surface::<D>(self.point, self.normal, self.jaw.as_ref(), x)
     }
 
     /// Renumbers the particles (`new_of[old]`), keeping the contacts in increasing order.
@@ -83,10 +106,11 @@ impl<D: Dim> Wall<D> {
     ) {
         for (&c, &sh) in self.contacts.iter().zip(&self.shear) {
             let k = c as usize;
-            let overlap = radius[k] - self.distance(x[k]);
+            let (dist, n) = self.gap_normal(x[k]);
+            let overlap = radius[k] - dist;
             if overlap > 0.0 {
-                let f = self.normal * (self.law.kn * overlap) - sh * self.law.kt;
-                visit(k, f, contact_lever(self.normal, radius[k], overlap));
+                let f = n * (self.law.kn * overlap) - sh * self.law.kt;
+                visit(k, f, contact_lever(n, radius[k], overlap));
             }
         }
     }
@@ -131,10 +155,10 @@ impl<D: Dim> Wall<D> {
     ) -> WallEnergy {
         let mut e = WallEnergy::default();
         let mut total = D::V::zero();
-        let (n, point) = (self.normal, self.point);
+        let (point, normal, jaw) = (self.point, self.normal, self.jaw);
         for (c, sh) in self.contacts.iter().zip(self.shear.iter_mut()) {
             let k = *c as usize;
-            let dist = (x[k] - point).dot(n);
+            let (dist, n) = surface::<D>(point, normal, jaw.as_ref(), x[k]);
             let overlap = radius[k] - dist;
             if overlap <= 0.0 {
                 *sh = D::V::zero();
@@ -155,9 +179,80 @@ impl<D: Dim> Wall<D> {
     }
 }
 
+/// Distance and normal of `Wall::gap_normal`.
+#[inline(always)]
+fn surface<D: Dim>(point: D::V, normal: D::V, jaw: Option<&Jaw>, x: D::V) -> (f64, D::V) {
+    let Some(jaw) = jaw else {
+        return ((x - point).dot(normal), normal);
+    };
+    let mut d = (point + normal * jaw.radius - x).to3();
+    if let Some(a) = jaw.axis {
+        d[a] = 0.0;
+    }
+    let d = D::v_from(&d[..D::D]);
+    let len = d.norm();
+    if len == 0.0 || d.dot(normal) < len * jaw.half_angle.cos() {
+        return (f64::INFINITY, normal);
+    }
+    (jaw.radius - len, d * (1.0 / len))
+}
+
 /// From a particle's centre to its contact point with a wall of normal `n`: midway through
 /// the overlap, on the line through the centre.
 #[inline(always)]
 fn contact_lever<V: Vector>(n: V, radius: f64, overlap: f64) -> V {
     n * (-(radius - 0.5 * overlap))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::{D2, D3};
+
+    /// A jaw of radius 3 touching y = 1 from above (normal -y): a point on its arc is at
+    /// distance 0 with the normal toward the centre (0, -2); beyond the half angle, no contact.
+    #[test]
+    fn jaw_distance_and_normal() {
+        let law = ContactLaw {
+            kn: 1.0,
+            kt: 0.0,
+            friction: 0.0,
+        };
+        let mut w = Wall::<D2>::new(
+            "jaw",
+            D2::v_from(&[0.0, 1.0]),
+            D2::v_from(&[0.0, -1.0]),
+            law,
+        );
+        w.jaw = Some(Jaw {
+            radius: 3.0,
+            half_angle: 0.5,
+            axis: None,
+        });
+        let a: f64 = 0.3;
+        let on_arc = D2::v_from(&[3.0 * a.sin(), -2.0 + 3.0 * a.cos()]);
+        let (g, n) = w.gap_normal(on_arc);
+        assert!(g.abs() < 1e-12, "{g}");
+        assert!((n - D2::v_from(&[-a.sin(), -a.cos()])).norm() < 1e-12);
+        // 0.5 inside the arc along the normal
+        let (g, _) = w.gap_normal(D2::v_from(&[0.0, 0.5]));
+        assert!((g - 0.5).abs() < 1e-12);
+        let beyond = D2::v_from(&[3.0 * 0.6f64.sin(), -2.0 + 3.0 * 0.6f64.cos()]);
+        assert_eq!(w.gap_normal(beyond).0, f64::INFINITY);
+        // 3D: a cylinder along y; the y coordinate does not matter
+        let mut w3 = Wall::<D3>::new(
+            "jaw",
+            D3::v_from(&[0.0, 0.0, 1.0]),
+            D3::v_from(&[0.0, 0.0, -1.0]),
+            law,
+        );
+        w3.jaw = Some(Jaw {
+            radius: 3.0,
+            half_angle: 0.5,
+            axis: Some(1),
+        });
+        let p = D3::v_from(&[3.0 * a.sin(), 7.0, -2.0 + 3.0 * a.cos()]);
+        let (g, n) = w3.gap_normal(p);
+        assert!(g.abs() < 1e-12 && (n - D3::v_from(&[-a.sin(), 0.0, -a.cos()])).norm() < 1e-12);
+    }
 }

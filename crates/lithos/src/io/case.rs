@@ -173,6 +173,9 @@ pub struct TestSection {
     pub max_strain: Option<f64>,
     /// Friction of the platens (default: the contact law's).
     pub platen_friction: Option<f64>,
+    /// job = "brazilian": load through curved jaws of this radius (m, above the disc's
+    /// radius; the ISRM jaw is 1.5 times it) instead of flat platens.
+    pub jaw_radius: Option<f64>,
     /// job = "biaxial": confining stress of the servo-controlled side walls, Pa.
     pub confining_stress: Option<f64>,
     /// Radius of the centre RVE whose stress is recorded, m (default 2.5 r_max).

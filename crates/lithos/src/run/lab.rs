@@ -22,7 +22,7 @@ use super::output::Output;
 use super::{build, write_summary, Reporter, RunError, RunOptions};
 use crate::averaging::{particle_moments, rve_strain_2d, rve_stress};
 use crate::dem::contact::ContactLaw;
-use crate::dem::walls::Wall;
+use crate::dem::walls::{Jaw, Wall};
 use crate::io::case::CaseFile;
 use crate::io::plot::{line_plot, rose_plot, specimen_image, Curve};
 use crate::math::{Dim, Vector};
@@ -238,6 +238,40 @@ pub fn run_lab_test<D: Dim>(
     let mut top = Wall::new("top", at(ax, hi[ax]), axis(-1.0), law);
     top.velocity = axis(-0.5 * v);
     top.ramp = ramp;
+    if let Some(jr) = ts.jaw_radius {
+        let jr = cf.positive("test.jaw_radius", jr, false)?;
+        if test != LabTest::Brazilian || jr <= 0.5 * w0 {
+            return Err(cf
+                .err(
+                    "test.jaw_radius",
+                    format!(
+                        "is {jr}; allowed in a Brazilian test only, above the disc's radius {:.4e} m",
+                        0.5 * w0
+                    ),
+                )
+                .into());
+        }
+        // the jaws hold the disc over 30 degrees either side of the loaded diameter, seen
+        // from their centres (wider than any contact arc before the peak)
+        let jaw = Jaw {
+            radius: jr,
+            half_angle: 30f64.to_radians(),
+            axis: (d == 3).then_some(1),
+        };
+        bottom.jaw = Some(jaw);
+        top.jaw = Some(jaw);
+        // a curved jaw touches the (rough) disc where it stands out most, not necessarily at
+        // the apex: move each back along its normal until no particle overlaps it
+        for wall in [&mut bottom, &mut top] {
+            let p = &world.particles;
+            let clearance = (0..p.len())
+                .map(|k| wall.distance(p.x[k]) - p.radius[k])
+                .fold(f64::INFINITY, f64::min);
+            if clearance < 0.0 {
+                wall.point = wall.point + wall.normal * clearance;
+            }
+        }
+    }
     world.walls.push(bottom);
     world.walls.push(top);
     let confining = if test.confined() {
@@ -264,6 +298,8 @@ pub fn run_lab_test<D: Dim>(
         None
     };
     super::initialize(cf, &mut world, choice)?;
+    // strains from the platens' first gap (the height, unless curved jaws were set back)
+    let gap0 = platen_gap(&world);
     let rve_radius = cf.positive(
         "test.rve_radius",
         ts.rve_radius.unwrap_or(2.5 * rmax),
@@ -326,7 +362,7 @@ pub fn run_lab_test<D: Dim>(
         if force / area > peak.stress {
             peak = Peak {
                 stress: force / area,
-                strain: (h0 - platen_gap(&world)) / h0,
+                strain: (gap0 - platen_gap(&world)) / h0,
                 force,
                 contact_width: platen_contact_width(&world, 1),
             };
@@ -334,7 +370,7 @@ pub fn run_lab_test<D: Dim>(
         if world.steps % every != 0 {
             continue;
         }
-        let row = record(&world, test, h0, c3, rve_radius, window, &body);
+        let row = record(&world, test, h0, gap0, c3, rve_radius, window, &body);
         out.record_history(&world);
         rows.push(row);
         area = row.area;
@@ -617,6 +653,7 @@ fn record<D: Dim>(
     w: &World<D>,
     test: LabTest,
     h0: f64,
+    gap0: f64,
     centre: D::V,
     rve_radius: f64,
     window: f64,
@@ -660,7 +697,7 @@ fn record<D: Dim>(
     let e = &w.energy.level;
     Row {
         time: w.time,
-        strain: (h0 - gap) / h0,
+        strain: (gap0 - gap) / h0,
         stress: f_axial / area,
         force: f_axial,
         // compression positive; the RVE stress is the continuum stress (eq. 51)
