@@ -268,7 +268,7 @@ pub fn run_lab_test<D: Dim>(
                 .map(|k| wall.distance(p.x[k]) - p.radius[k])
                 .fold(f64::INFINITY, f64::min);
             if clearance < 0.0 {
-                wall.point = wall.point + wall.normal * clearance;
+                wall.point += wall.normal * clearance;
             }
         }
     }
