@@ -83,7 +83,7 @@ pub trait Dim: Copy + Clone + Debug + Default + Send + Sync + 'static {
     type V: Vector;
     /// Angular vector (angular velocity, torque, rotation increment).
     type A: Vector;
-    /// Orientation: total angle in 2D, unit quaternion in 3D.
+    /// Orientation: total angle in 2D (with its cosine and sine), unit quaternion in 3D.
     type R: Copy + Debug + Send + Sync + 'static;
 
     /// `a x b` (in 2D the z component).
@@ -128,6 +128,24 @@ pub trait Dim: Copy + Clone + Debug + Default + Send + Sync + 'static {
 
 #[derive(Clone, Copy, Debug, Default)]
 pub struct D2;
+
+/// A 2D orientation: the total angle and its (cos, sin), computed once when the angle
+/// changes. Bonds rotate their body-frame vectors by it twice per bond and step; the cached
+/// pair spares those sin/cos (the same bits as rotating by `from_angle(angle)`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rot2 {
+    pub angle: f64,
+    pub cos_sin: DVec2,
+}
+
+impl Rot2 {
+    pub fn new(angle: f64) -> Self {
+        Self {
+            angle,
+            cos_sin: DVec2::from_angle(angle),
+        }
+    }
+}
 #[derive(Clone, Copy, Debug, Default)]
 pub struct D3;
 
@@ -141,7 +159,7 @@ impl Dim for D2 {
     const DR: usize = 1;
     type V = DVec2;
     type A = f64;
-    type R = f64;
+    type R = Rot2;
     #[inline(always)]
     fn cross(a: DVec2, b: DVec2) -> f64 {
         a.x * b.y - a.y * b.x
@@ -158,23 +176,23 @@ impl Dim for D2 {
     fn twist_tangent(_n: DVec2, _angle: f64, v: DVec2) -> DVec2 {
         v
     }
-    fn rot_identity() -> f64 {
-        0.0
+    fn rot_identity() -> Rot2 {
+        Rot2::new(0.0)
     }
     #[inline(always)]
-    fn rot_integrate(q: f64, dtheta: f64) -> f64 {
-        q + dtheta
+    fn rot_integrate(q: Rot2, dtheta: f64) -> Rot2 {
+        Rot2::new(q.angle + dtheta)
     }
     #[inline(always)]
-    fn rot_apply(q: f64, v: DVec2) -> DVec2 {
-        DVec2::from_angle(q).rotate(v)
+    fn rot_apply(q: Rot2, v: DVec2) -> DVec2 {
+        q.cos_sin.rotate(v)
     }
     #[inline(always)]
-    fn rot_inv_apply(q: f64, v: DVec2) -> DVec2 {
-        DVec2::from_angle(-q).rotate(v)
+    fn rot_inv_apply(q: Rot2, v: DVec2) -> DVec2 {
+        DVec2::new(q.cos_sin.x, -q.cos_sin.y).rotate(v)
     }
-    fn rot_to3(q: f64) -> [f64; 3] {
-        [0.0, 0.0, q]
+    fn rot_to3(q: Rot2) -> [f64; 3] {
+        [0.0, 0.0, q.angle]
     }
     fn v_from(s: &[f64]) -> DVec2 {
         DVec2::new(s[0], s[1])

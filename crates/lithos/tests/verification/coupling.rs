@@ -838,11 +838,11 @@ fn coupled_step_bound_holds() {
                     }
                 }
                 p.x[k] = p.x_ref[k] + u;
-                p.rot[k] = if free_r[k] {
+                p.rot[k] = lithos::math::Rot2::new(if free_r[k] {
                     eps * xr[k] / jr[k].sqrt()
                 } else {
                     0.0
-                };
+                });
             }
             w.forces_at_rest();
             let fe = w.fem.as_mut().unwrap();

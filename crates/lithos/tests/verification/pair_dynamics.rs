@@ -264,7 +264,7 @@ fn rotational_damping_keeps_one_minus_alpha_over_one_plus_alpha_per_cycle() {
         let j = w.particles.inertia[1];
         let period = 2.0 * std::f64::consts::PI * (j / (2.0 * kt * r * r)).sqrt();
         init(&mut w, period / 2000.0, false);
-        let peaks = peaks_of(&mut w, 2000 * 3, |w| w.particles.rot[1]);
+        let peaks = peaks_of(&mut w, 2000 * 3, |w| w.particles.rot[1].angle);
         let expected = (1.0 - alpha) / (1.0 + alpha);
         assert!(peaks.len() >= 2);
         for k in 1..peaks.len().min(3) {
