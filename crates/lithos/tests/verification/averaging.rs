@@ -67,21 +67,25 @@ fn strained_lattice(
     (w, m, want)
 }
 
+/// The disc nearest the middle of the 12 x 12 strained lattice: far from every edge.
+fn interior_disc(w: &World<D2>, r: f64) -> usize {
+    let c = D2::v_from(&[11.0 * r, 6.0 * 3f64.sqrt() * r]);
+    (0..w.particles.len())
+        .min_by(|&a, &b| {
+            (w.particles.x[a] - c)
+                .norm()
+                .total_cmp(&(w.particles.x[b] - c).norm())
+        })
+        .unwrap()
+}
+
 /// An affine strain of 1e-6 on a bonded hexagonal lattice: the cell average of
 /// sum_c F (x) s at an interior disc equals C : eps of the closed-form constants.
 #[test]
 fn lattice_cell_stress_matches_the_closed_form_constants() {
     let r = 1e-3;
     let (w, m, want) = strained_lattice(12, 12);
-    // an interior disc: far from every edge
-    let c = D2::v_from(&[11.0 * r, 6.0 * 3f64.sqrt() * r]);
-    let k = (0..w.particles.len())
-        .min_by(|&a, &b| {
-            (w.particles.x[a] - c)
-                .norm()
-                .total_cmp(&(w.particles.x[b] - c).norm())
-        })
-        .unwrap();
+    let k = interior_disc(&w, r);
     let area = 3f64.sqrt() / 2.0 * (2.0 * r) * (2.0 * r);
     let scale = want[0][0].abs().max(want[1][1].abs());
     for i in 0..2 {
@@ -126,14 +130,7 @@ fn lattice_constants_are_those_of_the_linearised_law() {
     }
     let (w, m, want) = strained_lattice(12, 12);
     let scale = want[0][0].abs().max(want[1][1].abs());
-    let c = D2::v_from(&[11.0 * r, 6.0 * 3f64.sqrt() * r]);
-    let k = (0..w.particles.len())
-        .min_by(|&a, &b| {
-            (w.particles.x[a] - c)
-                .norm()
-                .total_cmp(&(w.particles.x[b] - c).norm())
-        })
-        .unwrap();
+    let k = interior_disc(&w, r);
     let mut nonlinear: f64 = 0.0;
     for i in 0..2 {
         for j in 0..2 {
