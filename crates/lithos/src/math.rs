@@ -295,6 +295,14 @@ impl Dim for D3 {
     }
 }
 
+/// The (r, s) cofactor of a 3x3 matrix (cyclic form: the sign is in the index order).
+#[inline]
+fn cofactor(a: &[[f64; 3]; 3], r: usize, s: usize) -> f64 {
+    let (r1, r2) = ((r + 1) % 3, (r + 2) % 3);
+    let (s1, s2) = ((s + 1) % 3, (s + 2) % 3);
+    a[r1][s1] * a[r2][s2] - a[r1][s2] * a[r2][s1]
+}
+
 /// Determinant and inverse of the leading `d` x `d` block (d = 2 or 3) of a 3x3 matrix, by
 /// the adjugate (the rest of the inverse zero). The inverse is not finite for det = 0: callers
 /// check the determinant.
@@ -308,11 +316,7 @@ pub fn det_inverse(a: &[[f64; 3]; 3], d: usize) -> (f64, [[f64; 3]; 3]) {
         ];
         return (det, inv);
     }
-    let c = |r: usize, s: usize| {
-        let (r1, r2) = ((r + 1) % 3, (r + 2) % 3);
-        let (s1, s2) = ((s + 1) % 3, (s + 2) % 3);
-        a[r1][s1] * a[r2][s2] - a[r1][s2] * a[r2][s1]
-    };
+    let c = |r: usize, s: usize| cofactor(a, r, s);
     let det = a[0][0] * c(0, 0) + a[0][1] * c(0, 1) + a[0][2] * c(0, 2);
     let mut inv = [[0.0; 3]; 3];
     for (r, row) in inv.iter_mut().enumerate() {
@@ -364,12 +368,9 @@ pub fn principal_axis(m: &[[f64; 3]; 3], d: usize) -> [f64; 3] {
     let cols: Vec<[f64; 3]> = if d == 2 {
         vec![[a[1][1], -a[1][0], 0.0], [-a[0][1], a[0][0], 0.0]]
     } else {
-        let c = |r: usize, s: usize| {
-            let (r1, r2) = ((r + 1) % 3, (r + 2) % 3);
-            let (s1, s2) = ((s + 1) % 3, (s + 2) % 3);
-            a[r1][s1] * a[r2][s2] - a[r1][s2] * a[r2][s1]
-        };
-        (0..3).map(|s| [c(0, s), c(1, s), c(2, s)]).collect()
+        (0..3)
+            .map(|s| [cofactor(&a, 0, s), cofactor(&a, 1, s), cofactor(&a, 2, s)])
+            .collect()
     };
     let norm = |v: &[f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
     let best = cols
@@ -381,9 +382,7 @@ pub fn principal_axis(m: &[[f64; 3]; 3], d: usize) -> [f64; 3] {
     if n > 0.0 {
         [best[0] / n, best[1] / n, best[2] / n]
     } else {
-        let mut e = [0.0; 3];
-        e[0] = 1.0;
-        e
+        [1.0, 0.0, 0.0]
     }
 }
 

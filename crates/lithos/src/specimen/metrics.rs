@@ -80,12 +80,16 @@ impl Region {
     /// share of it on the inner side of the ball's surface and of the region's boundary,
     /// taken linearly in the signed distance of its centre, `clamp(1/2 - s / h)` (h the cell
     /// width). That is exact for a flat boundary through a row of cells, so the error falls as
-    /// n^-2 rather than the n^-1 of counting whole cells. Exactly 1 where the ball is wholly
-    /// inside.
+    /// n^-2 rather than the n^-1 of counting whole cells. Exactly 1 (0) where the ball is wholly
+    /// inside (outside).
     pub fn ball_fraction(&self, c: &[f64; 3], r: f64, d: usize, n: usize) -> f64 {
+        // the signed distance is exact inside and a lower bound outside: both tests are safe
         let sd = self.signed_distance(c);
         if sd <= -r {
             return 1.0;
+        }
+        if sd >= r {
+            return 0.0;
         }
         let cells = n.pow(d as u32);
         let h = 2.0 * r / n as f64;
@@ -156,13 +160,7 @@ pub fn porosity_in<D: Dim>(w: &World<D>, region: &Region) -> f64 {
     let d = D::D;
     let mut solid = 0.0;
     for (x, &r) in w.particles.x.iter().zip(&w.particles.radius) {
-        let c = x.to3();
-        let sd = region.signed_distance(&c);
-        if sd <= -r {
-            solid += D::particle_volume(r);
-        } else if sd < r {
-            solid += D::particle_volume(r) * region.ball_fraction(&c, r, d, 64);
-        }
+        solid += D::particle_volume(r) * region.ball_fraction(&x.to3(), r, d, 64);
     }
     1.0 - solid / region.measure()
 }
