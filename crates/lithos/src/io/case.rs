@@ -197,6 +197,9 @@ pub struct SpecimenSection {
     pub density: f64,
     /// Largest mean overlap, relative to the mean diameter (default 1e-3).
     pub max_mean_overlap: Option<f64>,
+    /// "front" (default: an advancing front of touching particles) or "random" (random
+    /// centres): the start of the compaction.
+    pub placement: Option<String>,
 }
 
 #[derive(Debug, Deserialize, Clone)]

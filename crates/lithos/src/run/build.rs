@@ -638,7 +638,7 @@ pub fn specimen_spec<D: Dim>(
     s: &crate::io::case::SpecimenSection,
     density: f64,
 ) -> Result<crate::specimen::generate::SpecimenSpec, CaseError> {
-    use crate::specimen::generate::{SizeDistribution, SpecimenShape, SpecimenSpec};
+    use crate::specimen::generate::{Placement, SizeDistribution, SpecimenShape, SpecimenSpec};
     let d = D::D;
     let z = &s.sizes;
     let bound = |name: &str, v: Option<f64>| -> Result<f64, CaseError> {
@@ -746,7 +746,18 @@ pub fn specimen_spec<D: Dim>(
             ))
         }
     };
+    let placement = match s.placement.as_deref().unwrap_or("front") {
+        "front" => Placement::Front,
+        "random" => Placement::Random,
+        other => {
+            return Err(cf.err(
+                "specimen.placement",
+                format!("is \"{other}\"; allowed are \"front\", \"random\""),
+            ))
+        }
+    };
     Ok(SpecimenSpec {
+        placement,
         lo: cf.vector("specimen.min", &s.min, d)?,
         hi: cf.vector("specimen.max", &s.max, d)?,
         shape,

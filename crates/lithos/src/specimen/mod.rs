@@ -1,4 +1,5 @@
 //! Specimens (Sec. 6): dense random packings and the measures they are judged by.
 
+pub mod front;
 pub mod generate;
 pub mod metrics;

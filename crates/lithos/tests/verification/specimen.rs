@@ -117,6 +117,7 @@ fn radius_expansion_reaches_a_loose_porosity_and_jams_below_it() {
         seed: 3,
         max_mean_overlap: 1e-3,
         sphere_2d: false,
+        placement: Default::default(),
     };
     let (w, rep) = generate::<D2>(&spec).unwrap();
     println!("loose: {rep:?}");
@@ -194,6 +195,7 @@ fn circle_specimen_is_cut_from_the_box_packing() {
         seed: 5,
         max_mean_overlap: 1e-3,
         sphere_2d: false,
+        placement: Default::default(),
     };
     let (w, rep) = generate::<D2>(&spec).unwrap();
     let (_, boxed) = generate::<D2>(&SpecimenSpec {
@@ -211,5 +213,55 @@ fn circle_specimen_is_cut_from_the_box_packing() {
         "{} vs {}",
         rep.porosity_interior,
         boxed.porosity_interior
+    );
+}
+
+/// The two starts of the generator, an advancing front of touching discs and random centres,
+/// lead to the same jammed packing in the statistical sense: interior porosity within 0.005,
+/// Z_mech within 0.15, both isotropic, both at the servo's overlap.
+#[test]
+fn front_and_random_starts_jam_alike() {
+    use lithos::specimen::generate::{
+        generate, Placement, SizeDistribution, SpecimenShape, SpecimenSpec,
+    };
+    let spec = SpecimenSpec {
+        lo: vec![0.0, 0.0],
+        hi: vec![0.02, 0.02],
+        shape: SpecimenShape::Box,
+        sizes: SizeDistribution::PowerLaw {
+            min: 0.262e-3,
+            max: 0.653e-3,
+            exponent: -3.5,
+        },
+        target_porosity: 0.13,
+        density: 2600.0,
+        seed: 8,
+        max_mean_overlap: 1e-3,
+        sphere_2d: false,
+        placement: Placement::Front,
+    };
+    let (_, front) = generate::<D2>(&spec).unwrap();
+    let (_, random) = generate::<D2>(&SpecimenSpec {
+        placement: Placement::Random,
+        ..spec
+    })
+    .unwrap();
+    println!("front: {front:?}\nrandom: {random:?}");
+    for r in [&front, &random] {
+        assert!(r.jammed, "{r:?}");
+        assert!(r.mean_overlap < 1e-3, "{}", r.mean_overlap);
+        assert!(r.fabric_anisotropy < 0.05, "{}", r.fabric_anisotropy);
+    }
+    assert!(
+        (front.porosity_interior - random.porosity_interior).abs() < 0.005,
+        "{} vs {}",
+        front.porosity_interior,
+        random.porosity_interior
+    );
+    assert!(
+        (front.z_mechanical - random.z_mechanical).abs() < 0.15,
+        "{} vs {}",
+        front.z_mechanical,
+        random.z_mechanical
     );
 }
