@@ -266,6 +266,35 @@ fn the_specimen_job_writes_a_packing_that_a_simulation_can_read() {
     .unwrap();
     let out2 = run_ok(case.to_str().unwrap(), "specimen-use");
     assert_eq!(summary(&out2)["particles"].as_u64().unwrap(), n);
+    // cut to a box (`clip_min`, `clip_max`): exactly the particles whose centres lie in it,
+    // counted here from the file itself
+    let text = std::fs::read_to_string(out.join("specimen.xyzr")).unwrap();
+    let inside = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .filter(|l| {
+            let v: Vec<f64> = l.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            v[0] >= 0.002 && v[0] <= 0.006 && v[1] >= 0.001 && v[1] <= 0.004
+        })
+        .count() as u64;
+    assert!(inside > 10 && inside < n);
+    let base = std::fs::read_to_string(&case).unwrap();
+    std::fs::write(
+        &case,
+        format!("{base}clip_min = [0.002, 0.001]\nclip_max = [0.006, 0.004]\n"),
+    )
+    .unwrap();
+    let out3 = run_ok(case.to_str().unwrap(), "specimen-clip");
+    assert_eq!(summary(&out3)["particles"].as_u64().unwrap(), inside);
+    let (code, err, _) = run_text(
+        "specimen-clip-bad",
+        &format!("{base}clip_min = [0.002, 0.001]\nclip_max = [0.001, 0.004]\n"),
+    );
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("clip_max") && err.contains("must exceed clip_min"),
+        "{err}"
+    );
 }
 
 /// `lithos test NAME CASE` runs only a case whose job is NAME.

@@ -62,6 +62,7 @@ fn read_bonds<D: Dim>(w: &mut World<D>, path: &Path) -> Result<(), String> {
         kt: 2.5e5,
         strength_normal: 10.0,
         strength_tangential: 10.0,
+        shear_friction: 0.0,
         unbreakable: false,
     };
     for line in text.lines() {

@@ -29,6 +29,10 @@ pub struct BondLaw {
     pub strength_normal: f64,
     /// Interface strength in shear R_t.
     pub strength_tangential: f64,
+    /// Growth of the shear strength with compression: the bond holds while
+    /// |F_t| <= R_t + mu_b max(0, -F_n). Zero is the paper's eq. (23); a positive value is a
+    /// Mohr-Coulomb interface (as in PFC's parallel bonds), an extension of the paper.
+    pub shear_friction: f64,
     /// Never breaks (e.g. inside a coupling overlap).
     pub unbreakable: bool,
 }

@@ -392,8 +392,10 @@ fn pair_force<D: Dim>(
         if bond.intact {
             let s = bond_state(bond, &g, p.rot[i], p.rot[j]);
             let ft = bond.law.kt * s.ut.norm();
+            let shear_strength =
+                bond.law.strength_tangential + bond.law.shear_friction * (-s.fn_tension).max(0.0);
             if bond.law.unbreakable
-                || (s.fn_tension <= bond.law.strength_normal && ft <= bond.law.strength_tangential)
+                || (s.fn_tension <= bond.law.strength_normal && ft <= shear_strength)
             {
                 e.bond += wgt * s.energy;
                 return PairForce {

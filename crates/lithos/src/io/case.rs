@@ -392,6 +392,10 @@ pub struct ParticleSource {
     pub velocity: Option<Vec<f64>>,
     pub angular_velocity: Option<Vec<f64>>,
     pub ramp_time: Option<f64>,
+    /// Keep only the particles whose centres lie in the box [clip_min, clip_max] (any kind;
+    /// e.g. the flat ends of a flattened Brazilian disc).
+    pub clip_min: Option<Vec<f64>>,
+    pub clip_max: Option<Vec<f64>>,
 }
 
 #[derive(Debug, Deserialize, Clone, Default)]
@@ -429,6 +433,8 @@ pub struct BondSection {
     pub kt: f64,
     pub strength_normal: f64,
     pub strength_tangential: f64,
+    /// mu_b: shear strength R_t + mu_b x compression (default 0, the paper's eq. 23).
+    pub shear_friction: Option<f64>,
     #[serde(default)]
     pub unbreakable: bool,
     /// Weibull modulus of the bond strengths (none: all bonds equally strong); the strengths

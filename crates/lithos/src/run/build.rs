@@ -175,6 +175,11 @@ pub fn build_world_as<D: Dim>(
                 b.strength_tangential,
                 true,
             )?,
+            shear_friction: cf.positive(
+                "bonds.shear_friction",
+                b.shear_friction.unwrap_or(0.0),
+                true,
+            )?,
             unbreakable: b.unbreakable,
         };
         if let Some(m) = b.weibull_modulus {
@@ -470,6 +475,25 @@ fn add_source<D: Dim>(
             None => Err(cf.err(&k(name), format!("is required for kind = \"{}\"", src.kind))),
         }
     };
+    // the box the source is cut to (centres inside kept), e.g. the flat ends of a disc
+    let clip = match (&src.clip_min, &src.clip_max) {
+        (None, None) => None,
+        (Some(a), Some(b)) => {
+            let (a, b) = (
+                cf.vector(&k("clip_min"), a, d)?,
+                cf.vector(&k("clip_max"), b, d)?,
+            );
+            if (0..d).any(|q| b[q] <= a[q]) {
+                return Err(cf.err(&k("clip_max"), "must exceed clip_min in every direction"));
+            }
+            Some((a, b))
+        }
+        _ => return Err(cf.err(&k("clip_min"), "give both clip_min and clip_max")),
+    };
+    let keep = |x: &[f64]| {
+        clip.as_ref()
+            .is_none_or(|(a, b)| (0..d).all(|q| x[q] >= a[q] && x[q] <= b[q]))
+    };
     let mut fixed_flags: Vec<bool> = vec![];
     match src.kind.as_str() {
         "list" => {
@@ -491,7 +515,9 @@ fn add_source<D: Dim>(
                     }
                     (None, r) => need(r, "radius")?,
                 };
-                w.particles.push(D::v_from(&x), r, rho, sphere);
+                if keep(&x) {
+                    w.particles.push(D::v_from(&x), r, rho, sphere);
+                }
             }
         }
         "lattice" => {
@@ -518,7 +544,7 @@ fn add_source<D: Dim>(
             if pts.is_empty() {
                 return Err(cf.err(&k("max"), "the box is too small to hold one particle"));
             }
-            for x in pts {
+            for x in pts.into_iter().filter(|x| keep(x)) {
                 w.particles.push(D::v_from(&x[..d]), r, rho, sphere);
             }
         }
@@ -542,7 +568,7 @@ fn add_source<D: Dim>(
                         ),
                     )
                 })?;
-            for (x, r) in pts {
+            for (x, r) in pts.into_iter().filter(|(x, _)| keep(x)) {
                 w.particles.push(D::v_from(&x[..d]), r, rho, sphere);
             }
         }
@@ -581,9 +607,11 @@ fn add_source<D: Dim>(
                         ),
                     ));
                 }
-                w.particles
-                    .push(D::v_from(&nums[..d]), nums[3], rho, sphere);
-                fixed_flags.push(nums.get(4).is_some_and(|f| *f != 0.0));
+                if keep(&nums[..d]) {
+                    w.particles
+                        .push(D::v_from(&nums[..d]), nums[3], rho, sphere);
+                    fixed_flags.push(nums.get(4).is_some_and(|f| *f != 0.0));
+                }
             }
         }
         "specimen" => {
@@ -600,8 +628,10 @@ fn add_source<D: Dim>(
                 eprintln!("note: {}", rep.message);
             }
             for q in g.particles.in_id_order() {
-                w.particles
-                    .push(g.particles.x[q], g.particles.radius[q], rho, sphere);
+                if keep(&g.particles.x[q].to3()[..d]) {
+                    w.particles
+                        .push(g.particles.x[q], g.particles.radius[q], rho, sphere);
+                }
             }
         }
         other => {
@@ -610,6 +640,12 @@ fn add_source<D: Dim>(
                 format!("is \"{other}\"; allowed are \"list\", \"lattice\", \"random\", \"file\", \"specimen\""),
             ))
         }
+    }
+    if clip.is_some() && w.particles.len() == start {
+        return Err(cf.err(
+            &k("clip_min"),
+            "the clip box holds no particle of this source",
+        ));
     }
     let motion = parse_motion(cf, &k("motion"), src.motion.as_deref().unwrap_or("free"))?;
     let v = opt_vec::<D>(cf, &k("velocity"), &src.velocity, d)?;

@@ -18,6 +18,7 @@ pub fn bond_law(kn: f64, kt: f64, rn: f64, rt: f64) -> BondLaw {
         kt,
         strength_normal: rn,
         strength_tangential: rt,
+        shear_friction: 0.0,
         unbreakable: false,
     }
 }

@@ -122,6 +122,32 @@ fn bond_breaks_in_shear_at_the_first_step_over_strength() {
     shear_break::<D3>();
 }
 
+/// Mohr-Coulomb bond (`shear_friction` mu_b, an extension of eq. 23): a pair pressed
+/// together by a compression C holds a shear force up to R_t + mu_b C, and breaks in shear at
+/// the first step over it (C and |F_t| both recomputed from the positions each step).
+fn shear_break_under_compression<D: Dim>() {
+    let (r, kn, kt, rt, mu_b, c) = (1e-3, 1e7, 2e6, 1.0, 0.5, 1e-6);
+    let mut law = bond_law(kn, kt, 1e30, rt);
+    law.shear_friction = mu_b;
+    let w = bonded_pair::<D>(r, 2500.0, law, -c);
+    let (expected, b, _) = run_until_break(w, [0.0, 3e-3, 0.0], |w| {
+        let y = D::v_comp(w.particles.x[1], 1);
+        let d = (w.particles.x[1] - w.particles.x[0]).norm();
+        let compression = kn * (2.0 * r - d);
+        kt * y * (2.0 * r) / d > rt + mu_b * compression
+    });
+    assert_eq!(Some(b.step), expected);
+    assert_eq!(b.mode, PairEvent::BrokeShear);
+    // the compression (about kn c = 10 N) raised the shear strength from 1 N to about 6 N
+    assert!(b.ft > 5.9 && b.ft < 6.1, "{}", b.ft);
+}
+
+#[test]
+fn compressed_mohr_coulomb_bond_holds_more_shear() {
+    shear_break_under_compression::<D2>();
+    shear_break_under_compression::<D3>();
+}
+
 /// Largest |d - d0| of a free pair released from a normal stretch at `frac` of sqrt(2m/kn).
 fn free_pair_growth<D: Dim>(frac: f64, sphere_2d: bool, kt_ratio: f64) -> f64 {
     let (r, kn) = (1e-3, 1e7);
