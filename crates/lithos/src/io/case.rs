@@ -200,6 +200,9 @@ pub struct SpecimenSection {
     /// "front" (default: an advancing front of touching particles) or "random" (random
     /// centres): the start of the compaction.
     pub placement: Option<String>,
+    /// false: keep the advancing front's packing (touching, no overlap, no compaction; the
+    /// fastest start for large DEM regions). Default true.
+    pub compaction: Option<bool>,
 }
 
 #[derive(Debug, Deserialize, Clone)]

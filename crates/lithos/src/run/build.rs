@@ -792,8 +792,16 @@ pub fn specimen_spec<D: Dim>(
             ))
         }
     };
+    let compaction = s.compaction.unwrap_or(true);
+    if !compaction && placement == Placement::Random {
+        return Err(cf.err(
+            "specimen.compaction",
+            "is false, which keeps the advancing front's packing: it needs placement = \"front\"",
+        ));
+    }
     Ok(SpecimenSpec {
         placement,
+        compaction,
         lo: cf.vector("specimen.min", &s.min, d)?,
         hi: cf.vector("specimen.max", &s.max, d)?,
         shape,

@@ -72,7 +72,13 @@ fn touching_points(d: usize, touches: &[Touch], out: &mut Vec<[f64; 3]>) {
             fixed[k] = true;
         }
     }
-    let free: Vec<usize> = (0..d).filter(|&k| !fixed[k]).collect();
+    let mut free_axes = [0usize; 3];
+    let mut n_free = 0;
+    for k in (0..d).filter(|&k| !fixed[k]) {
+        free_axes[n_free] = k;
+        n_free += 1;
+    }
+    let free = &free_axes[..n_free];
     // the spheres in the free coordinates: centre and squared radius after the cut
     let mut spheres: [([f64; 3], f64); 3] = [([0.0; 3], 0.0); 3];
     let mut m = 0;

@@ -133,6 +133,8 @@ pub struct SpecimenSpec {
     pub sphere_2d: bool,
     /// How the particles are first put in the box.
     pub placement: Placement,
+    /// Compact the start dynamically (false: the advancing front's packing as it is).
+    pub compaction: bool,
 }
 
 /// The start of the generation.
@@ -341,9 +343,10 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
     let (m_ref, _) = D::mass_inertia(spec.density, mean_r, spec.sphere_2d);
     let mut w = World::<D>::new(law);
     // the start: (centre, drawn radius) and the scale the radii start at
-    let (start, scale0) = match spec.placement {
-        Placement::Front => front_start(spec, d, &radii, vol / box_vol),
-        Placement::Random => random_start(spec, d, radii, &mut rng),
+    let (start, scale0) = match (spec.compaction, spec.placement) {
+        (false, _) => front_fill(spec, d, &radii),
+        (true, Placement::Front) => front_start(spec, d, &radii, vol / box_vol),
+        (true, Placement::Random) => random_start(spec, d, radii, &mut rng),
     };
     let vol: f64 = start.iter().map(|(_, r)| D::particle_volume(*r)).sum();
     let mut drawn = Vec::with_capacity(start.len());
@@ -387,6 +390,11 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
         solid_drawn: vol,
         mean_r,
     };
+    if !spec.compaction {
+        // the front's packing as it is: touching, no overlap, no force
+        let reached = g.porosity() <= spec.target_porosity + 0.005;
+        return finish(spec, g, reached, false, None, region, rmax);
+    }
     let target_overlap = 0.5 * spec.max_mean_overlap;
     let max_blocks = 4000 + (2.0 * (1.0 / scale0).ln() / GROWTH_MAX) as usize;
     // compaction at ten times the allowed overlap, then unloading to half of it
@@ -453,6 +461,18 @@ fn front_start(
         scale *= (placed as f64 / radii.len() as f64).powf(1.0 / d as f64) * 0.98;
     }
     best
+}
+
+/// The advancing front's packing of the radii at their drawn size, without compaction: the
+/// box fills at the front's porosity (those that find no room are left out), or, with room
+/// to spare (a loose target), the packing is stretched to the walls.
+fn front_fill(spec: &SpecimenSpec, d: usize, radii: &[f64]) -> (Vec<([f64; 3], f64)>, f64) {
+    let (rmin, rmax) = spec.sizes.range();
+    let mut f = Front::new(d, &spec.lo, &spec.hi, rmin, rmax);
+    if f.place(radii) == radii.len() {
+        f.stretch_to_walls();
+    }
+    (f.x.iter().zip(&f.r).map(|(x, r)| (*x, *r)).collect(), 1.0)
 }
 
 /// Random centres at a solid fraction of 0.45: overlapping, but quickly pushed apart.
@@ -556,6 +576,11 @@ fn finish<D: Dim>(
     let mean_overlap = mean_relative_overlap(&w);
     let message = if reached {
         String::new()
+    } else if !spec.compaction {
+        format!(
+            "the advancing front filled the box at porosity {n_all:.4} (interior {n_interior:.4}, target {:.4}); compaction = true compacts it on towards the jammed porosity",
+            spec.target_porosity
+        )
     } else if jammed {
         format!(
             "porosity {:.4} is below the jammed porosity of these sizes: the packing jammed at {n_all:.4} (mean overlap {mean_overlap:.2e} d, radii scaled by {:.4}); reaching {:.4} would take a mean overlap of {:.2e} d, above the allowed {:.1e} d",

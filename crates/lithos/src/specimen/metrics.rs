@@ -160,7 +160,10 @@ pub fn porosity_in<D: Dim>(w: &World<D>, region: &Region) -> f64 {
     let d = D::D;
     let mut solid = 0.0;
     for (x, &r) in w.particles.x.iter().zip(&w.particles.radius) {
-        solid += D::particle_volume(r) * region.ball_fraction(&x.to3(), r, d, 64);
+        // 64^2 cells in 2D, 16^3 in 3D (a 3D cap within about 1e-3 of the particle, and only
+        // the particles that cross the boundary pay for it)
+        let n = if d == 2 { 64 } else { 16 };
+        solid += D::particle_volume(r) * region.ball_fraction(&x.to3(), r, d, n);
     }
     1.0 - solid / region.measure()
 }

@@ -118,6 +118,7 @@ fn radius_expansion_reaches_a_loose_porosity_and_jams_below_it() {
         max_mean_overlap: 1e-3,
         sphere_2d: false,
         placement: Default::default(),
+        compaction: true,
     };
     let (w, rep) = generate::<D2>(&spec).unwrap();
     println!("loose: {rep:?}");
@@ -196,6 +197,7 @@ fn circle_specimen_is_cut_from_the_box_packing() {
         max_mean_overlap: 1e-3,
         sphere_2d: false,
         placement: Default::default(),
+        compaction: true,
     };
     let (w, rep) = generate::<D2>(&spec).unwrap();
     let (_, boxed) = generate::<D2>(&SpecimenSpec {
@@ -239,6 +241,7 @@ fn front_and_random_starts_jam_alike() {
         max_mean_overlap: 1e-3,
         sphere_2d: false,
         placement: Placement::Front,
+        compaction: true,
     };
     let (_, front) = generate::<D2>(&spec).unwrap();
     let (_, random) = generate::<D2>(&SpecimenSpec {
@@ -264,4 +267,53 @@ fn front_and_random_starts_jam_alike() {
         front.z_mechanical,
         random.z_mechanical
     );
+}
+
+/// Without compaction the advancing front's packing is kept as it is: no overlap at all,
+/// every disc touching two others or a wall (Z_geometric 4 up to the wall contacts), no
+/// force anywhere, isotropic, at the front's porosity (about 0.18, above the jammed 0.16),
+/// which the report gives with the reason the target was not reached.
+#[test]
+fn the_front_alone_touches_without_overlap() {
+    use lithos::specimen::generate::{
+        generate, Placement, SizeDistribution, SpecimenShape, SpecimenSpec,
+    };
+    let spec = SpecimenSpec {
+        lo: vec![0.0, 0.0],
+        hi: vec![0.03, 0.03],
+        shape: SpecimenShape::Box,
+        sizes: SizeDistribution::PowerLaw {
+            min: 0.262e-3,
+            max: 0.653e-3,
+            exponent: -3.5,
+        },
+        target_porosity: 0.13,
+        density: 2600.0,
+        seed: 2,
+        max_mean_overlap: 1e-3,
+        sphere_2d: false,
+        placement: Placement::Front,
+        compaction: false,
+    };
+    let (w, rep) = generate::<D2>(&spec).unwrap();
+    println!("front only: {rep:?}");
+    assert_eq!(rep.steps, 0);
+    assert!(rep.mean_overlap < 1e-12, "{}", rep.mean_overlap);
+    assert!(rep.z_geometric > 3.9, "{}", rep.z_geometric);
+    assert_eq!(rep.z_mechanical, 0.0);
+    assert!(rep.fabric_anisotropy < 0.05, "{}", rep.fabric_anisotropy);
+    assert!(
+        rep.porosity_interior > 0.16 && rep.porosity_interior < 0.2,
+        "{}",
+        rep.porosity_interior
+    );
+    assert!(!rep.target_reached && rep.message.contains("advancing front filled the box"));
+    // the same bits again
+    let (w2, _) = generate::<D2>(&spec).unwrap();
+    assert!(w
+        .particles
+        .x
+        .iter()
+        .zip(&w2.particles.x)
+        .all(|(a, b)| a.x.to_bits() == b.x.to_bits() && a.y.to_bits() == b.y.to_bits()));
 }
