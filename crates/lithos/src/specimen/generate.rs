@@ -345,8 +345,13 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
     // the start: (centre, drawn radius) and the scale the radii start at
     let (start, scale0) = match (spec.compaction, spec.placement) {
         (false, _) => front_fill(spec, d, &radii),
-        (true, Placement::Front) => front_start(spec, d, &radii, vol / box_vol),
-        (true, Placement::Random) => random_start(spec, d, radii, &mut rng),
+        // the front where the target is denser than the front's packing; a looser target
+        // would leave the front's cluster stretched apart, denser inside than at its edge
+        // (measured at a target of 0.30: interior 0.23 against 0.28 from a random start)
+        (true, Placement::Front) if vol / box_vol > front_solid_fraction(d) => {
+            front_start(spec, d, &radii, vol / box_vol)
+        }
+        (true, _) => random_start(spec, d, radii, &mut rng),
     };
     let vol: f64 = start.iter().map(|(_, r)| D::particle_volume(*r)).sum();
     let mut drawn = Vec::with_capacity(start.len());
