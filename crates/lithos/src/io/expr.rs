@@ -7,6 +7,53 @@
 use exmex::prelude::*;
 use std::collections::BTreeMap;
 
+/// Replaces the number literals with an exponent (`1e-6`, `2.5E+3`), which exmex's number
+/// pattern does not read, by names bound to their values.
+fn name_exponent_literals(src: &str) -> (String, BTreeMap<String, f64>) {
+    let b = src.as_bytes();
+    let mut out = String::with_capacity(src.len());
+    let mut literals = BTreeMap::new();
+    let mut k = 0;
+    while k < b.len() {
+        let starts_number = (b[k].is_ascii_digit()
+            || (b[k] == b'.' && b.get(k + 1).is_some_and(u8::is_ascii_digit)))
+            && (k == 0 || !(b[k - 1].is_ascii_alphanumeric() || b[k - 1] == b'_'));
+        if !starts_number {
+            out.push(b[k] as char);
+            k += 1;
+            continue;
+        }
+        let start = k;
+        while k < b.len() && (b[k].is_ascii_digit() || b[k] == b'.') {
+            k += 1;
+        }
+        let mut end = k;
+        if k < b.len() && (b[k] == b'e' || b[k] == b'E') {
+            let mut e = k + 1;
+            if e < b.len() && (b[e] == b'+' || b[e] == b'-') {
+                e += 1;
+            }
+            if e < b.len() && b[e].is_ascii_digit() {
+                while e < b.len() && b[e].is_ascii_digit() {
+                    e += 1;
+                }
+                end = e;
+            }
+        }
+        let lit = &src[start..end];
+        match (end > k, lit.parse::<f64>()) {
+            (true, Ok(v)) => {
+                let name = format!("lithos_literal_{}", literals.len());
+                out.push_str(&name);
+                literals.insert(name, v);
+            }
+            _ => out.push_str(lit),
+        }
+        k = end;
+    }
+    (out, literals)
+}
+
 /// A parsed expression bound to the variables it uses.
 #[derive(Clone, Debug)]
 pub struct Expr {
@@ -26,7 +73,9 @@ enum Slot {
 impl Expr {
     /// Parses `src`; unknown names are an error listing what is allowed.
     pub fn parse(src: &str, constants: &BTreeMap<String, f64>) -> Result<Self, String> {
-        let flat = exmex::parse::<f64>(src).map_err(|e| format!("cannot parse \"{src}\": {e}"))?;
+        let (text, literals) = name_exponent_literals(src);
+        let flat =
+            exmex::parse::<f64>(&text).map_err(|e| format!("cannot parse \"{src}\": {e}"))?;
         let mut slots = vec![];
         for v in flat.var_names() {
             let s = match v.as_str() {
@@ -34,7 +83,7 @@ impl Expr {
                 "y" => Slot::Coord(1),
                 "z" => Slot::Coord(2),
                 "t" => Slot::Time,
-                other => match constants.get(other) {
+                other => match literals.get(other).or_else(|| constants.get(other)) {
                     Some(c) => Slot::Const(*c),
                     None => {
                         let known: Vec<&str> = constants.keys().map(|k| k.as_str()).collect();
@@ -86,5 +135,36 @@ impl Expr {
                 self.source, p[0], p[1], p[2]
             ))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Literals with exponents read as numbers, names with digits stay names.
+    #[test]
+    fn exponent_literals_are_numbers() {
+        let mut c = BTreeMap::new();
+        c.insert("a2e3".to_string(), 7.0);
+        for (src, want) in [
+            ("1e-6*x", 2e-6),
+            ("2.5E3+x", 2502.0),
+            ("x*1.0e+2", 200.0),
+            ("3e2", 300.0),
+            (".5e1-x", 3.0),
+            ("a2e3*x", 14.0),
+            ("2*x", 4.0),
+        ] {
+            let e = Expr::parse(src, &c).unwrap();
+            let v = e.eval([2.0, 0.0, 0.0], 0.0).unwrap();
+            assert!(
+                (v - want).abs() <= 1e-12 * want.abs(),
+                "{src}: {v} vs {want}"
+            );
+        }
+        assert!(Expr::parse("1e-6*q", &c)
+            .unwrap_err()
+            .contains("unknown name `q`"));
     }
 }
