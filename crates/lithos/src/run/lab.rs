@@ -401,7 +401,16 @@ pub fn run_lab_test<D: Dim>(
             status = "interrupted";
             break;
         }
-        reporter.tick(world.steps, expected_steps, world.time);
+        // the progress bar's end: 2 % strain until the peak; past it, the fall of the stress
+        // since the peak extrapolated to the stop fraction
+        let peak_step = (rows[peak_row].time / world.dt) as u64;
+        let fall = (peak.stress - row.stress) / world.steps.saturating_sub(peak_step).max(1) as f64;
+        let total = if rows.len() > peak_row + 5 && fall > 0.0 {
+            world.steps + ((row.stress - stop_fraction * peak.stress) / fall).max(0.0) as u64
+        } else {
+            expected_steps
+        };
+        reporter.tick(world.steps, total, world.time);
     }
     let loop_time = loop_start.elapsed().as_secs_f64();
     if failure.is_none() {
