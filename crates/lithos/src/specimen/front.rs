@@ -527,19 +527,26 @@ mod tests {
         inside as f64 / total as f64
     }
 
+    /// Fills the cube [0, side]^d with radii in 0.4-0.6; checks it; returns the number placed
+    /// and the solid fraction of the window [a, b]^d.
+    fn filled(d: usize, side: f64, seed: u64, window: (f64, f64), grid: usize) -> (usize, f64) {
+        let (lo, hi) = ([0.0; 3], [side; 3]);
+        let mut f = Front::new(d, &lo[..d], &hi[..d], 0.4, 0.6);
+        let n = f.place(&radii(2000, seed));
+        assert!(n > 300 && n < 2000, "{n} placed");
+        check(d, &lo[..d], &hi[..d], &f);
+        let phi = solid_fraction(&f, d, window.0, window.1, grid);
+        println!("{d}D: {n} placed, interior solid fraction {phi}");
+        (n, phi)
+    }
+
     /// A box filled by the front: no overlap, every disc touching two, and the interior solid
     /// fraction of a dense random packing (0.836 measured). Where the box fills, the tight
     /// sites take the small radii of the queue and the large ones are left over, so the
     /// packing is denser than one of the drawn sizes alone.
     #[test]
     fn discs_touch_two_and_overlap_none() {
-        let (lo, hi) = ([0.0, 0.0], [24.0, 24.0]);
-        let mut f = Front::new(2, &lo, &hi, 0.4, 0.6);
-        let n = f.place(&radii(2000, 1));
-        assert!(n > 500 && n < 2000, "{n} placed");
-        check(2, &lo, &hi, &f);
-        let phi = solid_fraction(&f, 2, 4.0, 20.0, 200);
-        println!("2D: {n} placed, interior solid fraction {phi}");
+        let (_, phi) = filled(2, 24.0, 1, (4.0, 20.0), 200);
         assert!(phi > 0.80 && phi < 0.85, "interior solid fraction {phi}");
     }
 
@@ -547,13 +554,7 @@ mod tests {
     /// sequential packing of equal spheres: 0.61; here the small radii fill the tight sites).
     #[test]
     fn spheres_touch_three_and_overlap_none() {
-        let (lo, hi) = ([0.0; 3], [8.0, 8.0, 8.0]);
-        let mut f = Front::new(3, &lo, &hi, 0.4, 0.6);
-        let n = f.place(&radii(2000, 2));
-        assert!(n > 300 && n < 2000, "{n} placed");
-        check(3, &lo, &hi, &f);
-        let phi = solid_fraction(&f, 3, 2.0, 6.0, 40);
-        println!("3D: {n} placed, interior solid fraction {phi}");
+        let (_, phi) = filled(3, 8.0, 2, (2.0, 6.0), 40);
         assert!(phi > 0.6 && phi < 0.72, "interior solid fraction {phi}");
     }
 

@@ -218,17 +218,12 @@ fn circle_specimen_is_cut_from_the_box_packing() {
     );
 }
 
-/// The two starts of the generator, an advancing front of touching discs and random centres,
-/// lead to the same jammed packing in the statistical sense: interior porosity within 0.005,
-/// Z_mech within 0.15, both isotropic, both at the servo's overlap.
-#[test]
-fn front_and_random_starts_jam_alike() {
-    use lithos::specimen::generate::{
-        generate, Placement, SizeDistribution, SpecimenShape, SpecimenSpec,
-    };
-    let spec = SpecimenSpec {
+/// The paper's size distribution in a square box of `side` m, aiming at its porosity 0.13.
+fn paper_sizes(side: f64, seed: u64) -> lithos::specimen::generate::SpecimenSpec {
+    use lithos::specimen::generate::{Placement, SizeDistribution, SpecimenShape, SpecimenSpec};
+    SpecimenSpec {
         lo: vec![0.0, 0.0],
-        hi: vec![0.02, 0.02],
+        hi: vec![side, side],
         shape: SpecimenShape::Box,
         sizes: SizeDistribution::PowerLaw {
             min: 0.262e-3,
@@ -237,12 +232,21 @@ fn front_and_random_starts_jam_alike() {
         },
         target_porosity: 0.13,
         density: 2600.0,
-        seed: 8,
+        seed,
         max_mean_overlap: 1e-3,
         sphere_2d: false,
         placement: Placement::Front,
         compaction: true,
-    };
+    }
+}
+
+/// The two starts of the generator, an advancing front of touching discs and random centres,
+/// lead to the same jammed packing in the statistical sense: interior porosity within 0.005,
+/// Z_mech within 0.15, both isotropic, both at the servo's overlap.
+#[test]
+fn front_and_random_starts_jam_alike() {
+    use lithos::specimen::generate::{generate, Placement, SpecimenSpec};
+    let spec = paper_sizes(0.02, 8);
     let (_, front) = generate::<D2>(&spec).unwrap();
     let (_, random) = generate::<D2>(&SpecimenSpec {
         placement: Placement::Random,
@@ -275,25 +279,10 @@ fn front_and_random_starts_jam_alike() {
 /// which the report gives with the reason the target was not reached.
 #[test]
 fn the_front_alone_touches_without_overlap() {
-    use lithos::specimen::generate::{
-        generate, Placement, SizeDistribution, SpecimenShape, SpecimenSpec,
-    };
+    use lithos::specimen::generate::{generate, SpecimenSpec};
     let spec = SpecimenSpec {
-        lo: vec![0.0, 0.0],
-        hi: vec![0.03, 0.03],
-        shape: SpecimenShape::Box,
-        sizes: SizeDistribution::PowerLaw {
-            min: 0.262e-3,
-            max: 0.653e-3,
-            exponent: -3.5,
-        },
-        target_porosity: 0.13,
-        density: 2600.0,
-        seed: 2,
-        max_mean_overlap: 1e-3,
-        sphere_2d: false,
-        placement: Placement::Front,
         compaction: false,
+        ..paper_sizes(0.03, 2)
     };
     let (w, rep) = generate::<D2>(&spec).unwrap();
     println!("front only: {rep:?}");
