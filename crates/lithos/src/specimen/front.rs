@@ -38,6 +38,16 @@ pub struct Front {
     retired: Vec<bool>,
     r_min: f64,
     r_max: f64,
+    /// Seed of the order in which front particles are grown from.
+    seed: u64,
+}
+
+/// SplitMix64 finaliser: a well-mixed 64-bit hash.
+fn splitmix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
 }
 
 /// One touching constraint of a candidate position.
@@ -176,7 +186,7 @@ fn touching_points(d: usize, touches: &[Touch], out: &mut Vec<[f64; 3]>) {
 
 impl Front {
     /// An empty box [lo, hi] for particles with radii in [r_min, r_max].
-    pub fn new(d: usize, lo: &[f64], hi: &[f64], r_min: f64, r_max: f64) -> Self {
+    pub fn new(d: usize, lo: &[f64], hi: &[f64], r_min: f64, r_max: f64, seed: u64) -> Self {
         let cell = 2.0 * r_max;
         let mut l = [0.0; 3];
         let mut h = [0.0; 3];
@@ -201,6 +211,7 @@ impl Front {
             retired: Vec::new(),
             r_min,
             r_max,
+            seed,
         }
     }
 
@@ -361,7 +372,8 @@ impl Front {
     pub fn place(&mut self, radii: &[f64]) -> usize {
         /// How far down the queue a radius for a tight site is looked for.
         const LOOK_AHEAD: usize = 256;
-        let key = |f: &Front, q: usize| Reverse((f.priority(f.x[q]).to_bits(), q));
+        // the front grows from a particle drawn at random (a hash of its index and the seed)
+        let key = |f: &Front, q: usize| Reverse((splitmix(f.seed ^ q as u64), q));
         let mut heap = BinaryHeap::new();
         let mut scratch = (Vec::new(), Vec::new(), Vec::new());
         let mut best = |f: &Front, a: usize, r: f64| {
@@ -531,7 +543,7 @@ mod tests {
     /// and the solid fraction of the window [a, b]^d.
     fn filled(d: usize, side: f64, seed: u64, window: (f64, f64), grid: usize) -> (usize, f64) {
         let (lo, hi) = ([0.0; 3], [side; 3]);
-        let mut f = Front::new(d, &lo[..d], &hi[..d], 0.4, 0.6);
+        let mut f = Front::new(d, &lo[..d], &hi[..d], 0.4, 0.6, seed);
         let n = f.place(&radii(2000, seed));
         assert!(n > 300 && n < 2000, "{n} placed");
         check(d, &lo[..d], &hi[..d], &f);
@@ -541,21 +553,20 @@ mod tests {
     }
 
     /// A box filled by the front: no overlap, every disc touching two, and the interior solid
-    /// fraction of a dense random packing (0.836 measured). Where the box fills, the tight
-    /// sites take the small radii of the queue and the large ones are left over, so the
-    /// packing is denser than one of the drawn sizes alone.
+    /// fraction of a random touching packing (0.798 measured; jammed frictionless discs reach
+    /// about 0.84).
     #[test]
     fn discs_touch_two_and_overlap_none() {
         let (_, phi) = filled(2, 24.0, 1, (4.0, 20.0), 200);
-        assert!(phi > 0.80 && phi < 0.85, "interior solid fraction {phi}");
+        assert!(phi > 0.78 && phi < 0.82, "interior solid fraction {phi}");
     }
 
-    /// The same in 3D: touching three, an interior solid fraction of 0.67 measured (Bennett's
+    /// The same in 3D: touching three, an interior solid fraction of 0.63 measured (Bennett's
     /// sequential packing of equal spheres: 0.61; here the small radii fill the tight sites).
     #[test]
     fn spheres_touch_three_and_overlap_none() {
         let (_, phi) = filled(3, 8.0, 2, (2.0, 6.0), 40);
-        assert!(phi > 0.6 && phi < 0.72, "interior solid fraction {phi}");
+        assert!(phi > 0.6 && phi < 0.66, "interior solid fraction {phi}");
     }
 
     /// Radii not in the queue's order where a tight site takes a smaller one: the set of
@@ -563,7 +574,7 @@ mod tests {
     #[test]
     fn a_roomy_box_takes_every_radius() {
         let (lo, hi) = ([0.0, 0.0], [30.0, 30.0]);
-        let mut f = Front::new(2, &lo, &hi, 0.4, 0.6);
+        let mut f = Front::new(2, &lo, &hi, 0.4, 0.6, 4);
         let want = radii(800, 4);
         assert_eq!(f.place(&want), 800);
         let mut a = want.clone();

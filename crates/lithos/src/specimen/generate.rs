@@ -427,12 +427,12 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
 }
 
 /// Solid fraction below which the advancing front places every particle (it reaches about
-/// 0.81 in 2D and 0.55 in 3D, walls included).
+/// 0.80 in 2D and 0.54 in 3D, walls included).
 fn front_solid_fraction(d: usize) -> f64 {
     if d == 2 {
-        0.78
+        0.76
     } else {
-        0.52
+        0.50
     }
 }
 
@@ -451,7 +451,7 @@ fn front_start(
         .powf(1.0 / d as f64);
     let mut best = (Vec::new(), scale);
     for _ in 0..3 {
-        let mut f = Front::new(d, &spec.lo, &spec.hi, scale * rmin, scale * rmax);
+        let mut f = Front::new(d, &spec.lo, &spec.hi, scale * rmin, scale * rmax, spec.seed);
         let scaled: Vec<f64> = radii.iter().map(|r| scale * r).collect();
         let placed = f.place(&scaled);
         f.stretch_to_walls();
@@ -473,7 +473,7 @@ fn front_start(
 /// to spare (a loose target), the packing is stretched to the walls.
 fn front_fill(spec: &SpecimenSpec, d: usize, radii: &[f64]) -> (Vec<([f64; 3], f64)>, f64) {
     let (rmin, rmax) = spec.sizes.range();
-    let mut f = Front::new(d, &spec.lo, &spec.hi, rmin, rmax);
+    let mut f = Front::new(d, &spec.lo, &spec.hi, rmin, rmax, spec.seed);
     if f.place(radii) == radii.len() {
         f.stretch_to_walls();
     }
