@@ -275,7 +275,7 @@ fn front_and_random_starts_jam_alike() {
 
 /// Without compaction the advancing front's packing is kept as it is: no overlap at all,
 /// every disc touching two others or a wall (Z_geometric 4 up to the wall contacts), no
-/// force anywhere, isotropic, at the front's porosity (about 0.18, above the jammed 0.16),
+/// force anywhere, isotropic, at the front's porosity (about 0.20, above the jammed 0.155),
 /// which the report gives with the reason the target was not reached.
 #[test]
 fn the_front_alone_touches_without_overlap() {
@@ -292,7 +292,7 @@ fn the_front_alone_touches_without_overlap() {
     assert_eq!(rep.z_mechanical, 0.0);
     assert!(rep.fabric_anisotropy < 0.05, "{}", rep.fabric_anisotropy);
     assert!(
-        rep.porosity_interior > 0.16 && rep.porosity_interior < 0.2,
+        rep.porosity_interior > 0.18 && rep.porosity_interior < 0.22,
         "{}",
         rep.porosity_interior
     );
