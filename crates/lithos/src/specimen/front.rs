@@ -3,18 +3,20 @@
 //! spheres, in one code path for 2D and 3D).
 //!
 //! The particles are placed one at a time, radii in draw order. Each new particle goes next
-//! to the front particle nearest to the centre, at the position nearest to the centre among
-//! those where it touches `d` placed particles or walls (two in 2D, three in 3D) and
-//! overlaps none. Every placed particle therefore touches at least `d` others, with no
-//! overlap at all: the dynamic stage that follows starts from a dense, connected packing
-//! instead of a random gas, and only has to close the front's last gaps and carry the load.
-//! A front particle around which not even the smallest radius fits leaves the front.
+//! to a front particle drawn at random (Eden growth: a hash of its index and the seed), at
+//! the position nearest to the centre among those where it touches `d` placed particles or
+//! walls (two in 2D, three in 3D) and overlaps none. Every placed particle therefore touches
+//! at least `d` others, with no overlap at all: the dynamic stage that follows starts from a
+//! dense, connected packing instead of a random gas, and only has to close the front's last
+//! gaps and carry the load. A front particle around which not even the smallest radius fits
+//! leaves the front. (Growing always from the front particle nearest to the centre packs
+//! denser but orderly around the start; docs/theory.md gives the measurement.)
 //!
 //! "Nearest to the centre" is measured in the box's own proportions (the largest of
-//! |x_k - c_k| / half-width_k), so the front grows as a box of the box's shape and reaches
-//! every wall together. Neighbour queries use a uniform cell grid with cells 2 r_max wide:
-//! each placement costs O(1), the packing O(N). The placement is sequential and uses no
-//! random numbers: the same radii give the same bits.
+//! |x_k - c_k| / half-width_k), which keeps the cluster compact and of the box's shape.
+//! Neighbour queries use a uniform cell grid with cells 2 r_max wide: each placement costs
+//! O(1), the packing O(N). The placement is sequential and its only randomness is the seeded
+//! hash: the same radii and seed give the same bits.
 
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, VecDeque};
