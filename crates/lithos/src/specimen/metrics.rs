@@ -91,6 +91,27 @@ impl Region {
         if sd >= r {
             return 0.0;
         }
+        // a box face alone cuts the ball: the segment (cap) in closed form
+        if let Region::Box { lo, hi } = self {
+            let mut cut = None;
+            let mut faces = 0;
+            for k in 0..d {
+                for h in [c[k] - lo[k], hi[k] - c[k]] {
+                    if h < r {
+                        faces += 1;
+                        cut = Some(h);
+                    }
+                }
+            }
+            if let (1, Some(h)) = (faces, cut) {
+                return ball_fraction_beyond_plane(r, h, d);
+            }
+        }
+        self.ball_fraction_quadrature(c, r, d, n)
+    }
+
+    /// The quadrature of [`Region::ball_fraction`], for a ball that crosses the boundary.
+    pub fn ball_fraction_quadrature(&self, c: &[f64; 3], r: f64, d: usize, n: usize) -> f64 {
         let cells = n.pow(d as u32);
         let h = 2.0 * r / n as f64;
         let share = |s: f64| (0.5 - s / h).clamp(0.0, 1.0);
@@ -136,6 +157,20 @@ impl Region {
                 axis: *axis,
             },
         }
+    }
+}
+
+/// The fraction of a ball (disc) of radius r on the side of a plane at signed distance h
+/// from its centre (h > 0: the centre inside): one minus the segment (2D) or cap (3D) beyond.
+fn ball_fraction_beyond_plane(r: f64, h: f64, d: usize) -> f64 {
+    let h = h.clamp(-r, r);
+    let pi = std::f64::consts::PI;
+    if d == 2 {
+        let segment = r * r * (h / r).acos() - h * (r * r - h * h).sqrt();
+        1.0 - segment / (pi * r * r)
+    } else {
+        let cap = pi * (r - h).powi(2) * (2.0 * r + h) / 3.0;
+        1.0 - cap / (4.0 / 3.0 * pi * r * r * r)
     }
 }
 
@@ -349,11 +384,21 @@ mod tests {
         };
         let cap = pi * (r - h).powi(2) * (2.0 * r + h) / 3.0;
         let exact3 = 1.0 - cap / (4.0 / 3.0 * pi * r * r * r);
-        let f2 = b2.ball_fraction(&c, r, 2, 64);
-        let f3 = b3.ball_fraction(&c, r, 3, 32);
+        let f2 = b2.ball_fraction_quadrature(&c, r, 2, 64);
+        let f3 = b3.ball_fraction_quadrature(&c, r, 3, 32);
         println!("2D {f2} vs {exact2}, 3D {f3} vs {exact3}");
         assert!((f2 - exact2).abs() < 1e-4, "{f2} vs {exact2}");
         assert!((f3 - exact3).abs() < 1e-3, "{f3} vs {exact3}");
+        // a ball cut by one box face alone gets the closed form (the quadrature above is
+        // its independent check); by two (a corner) the quadrature
+        assert!((b2.ball_fraction(&c, r, 2, 64) - exact2).abs() < 1e-14);
+        assert!((b3.ball_fraction(&c, r, 3, 32) - exact3).abs() < 1e-14);
+        let corner = Region::Box {
+            lo: vec![-10.0, -10.0],
+            hi: vec![c[0], c[1]],
+        };
+        let q = corner.ball_fraction(&c, r, 2, 64);
+        assert!((q - 0.25).abs() < 1e-4, "{q}");
         // a curved boundary: the lens of the disc with a circle, in closed form
         let circle = Region::Circle {
             centre: [c[0] + 1.6, c[1]],
