@@ -344,8 +344,9 @@ impl Front {
                 }
             }
         }
-        // nearest to the centre first; the first free one wins. A particle that overlaps a
-        // candidate touching a lies within r_a + 2 r + r_q of a: it is in `near`.
+        // the free candidate nearest to the centre (the first of equals): only a candidate
+        // nearer than the best so far is tested. A particle that overlaps a candidate
+        // touching a lies within r_a + 2 r + r_q of a: it is in `near`.
         let overlaps = |p: [f64; 3]| {
             near.iter().any(|&q| {
                 let s = r + self.r[q];
@@ -353,17 +354,20 @@ impl Front {
                 dot(e, e) < (s * (1.0 - TOUCH_TOL)).powi(2)
             })
         };
-        let mut keyed: Vec<(f64, usize)> = candidates
-            .iter()
-            .enumerate()
-            .filter(|(_, p)| self.inside(**p, r))
-            .map(|(k, p)| (self.priority(*p), k))
-            .collect();
-        keyed.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        keyed
-            .into_iter()
-            .map(|(_, k)| candidates[k])
-            .find(|p| !overlaps(*p))
+        let mut best: Option<(f64, [f64; 3])> = None;
+        for &p in candidates.iter() {
+            if !self.inside(p, r) {
+                continue;
+            }
+            let key = self.priority(p);
+            if best.is_some_and(|(b, _)| key >= b) {
+                continue;
+            }
+            if !overlaps(p) {
+                best = Some((key, p));
+            }
+        }
+        best.map(|(_, p)| p)
     }
 
     /// Places the radii in order; returns how many were placed (all, unless the box filled

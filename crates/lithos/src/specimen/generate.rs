@@ -426,13 +426,14 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
     finish(spec, g, reached, jammed, overlap_for_target, region, rmax)
 }
 
-/// Solid fraction below which the advancing front places every particle (it reaches about
-/// 0.80 in 2D and 0.54 in 3D, walls included).
+/// Solid fraction at which the advancing front starts, below what it reaches (about 0.80 in
+/// 2D and 0.54 in 3D, walls included; where it falls short of placing every particle, it is
+/// retried at a smaller scale).
 fn front_solid_fraction(d: usize) -> f64 {
     if d == 2 {
-        0.76
+        0.78
     } else {
-        0.50
+        0.52
     }
 }
 
