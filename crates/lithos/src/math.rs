@@ -295,6 +295,15 @@ impl Dim for D3 {
     }
 }
 
+/// SplitMix64 finaliser: a well-mixed, portable 64-bit hash (seeded choices that depend on
+/// ids, not on order or threads).
+pub fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
 /// The (r, s) cofactor of a 3x3 matrix (cyclic form: the sign is in the index order).
 #[inline]
 fn cofactor(a: &[[f64; 3]; 3], r: usize, s: usize) -> f64 {

@@ -6,7 +6,7 @@
 //! that angular momentum is conserved exactly. The tangential displacement `u_t` is that of
 //! j's contact point relative to i's; the tangential force on j is `-k_t u_t`.
 
-use crate::math::{Dim, Vector};
+use crate::math::{splitmix64, Dim, Vector};
 
 /// Unbonded contact: linear normal spring (compression only, eq. 20) and a tangential spring
 /// capped by Coulomb friction (eqs. 21, 24).
@@ -302,7 +302,7 @@ impl WeibullScatter {
     /// The strength factor of the bond between particles `a` and `b` (global ids).
     pub fn factor(&self, a: u64, b: u64) -> f64 {
         let (lo, hi) = (a.min(b), a.max(b));
-        let h = splitmix(splitmix(self.seed ^ lo.wrapping_mul(0x9E37_79B9_7F4A_7C15)) ^ hi);
+        let h = splitmix64(splitmix64(self.seed ^ lo.wrapping_mul(0x9E37_79B9_7F4A_7C15)) ^ hi);
         // uniform in (0, 1): 53 random bits, never 0
         let u = ((h >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
         (-(1.0 - u).ln()).powf(1.0 / self.modulus)
@@ -316,12 +316,4 @@ impl WeibullScatter {
             ..law
         }
     }
-}
-
-/// SplitMix64 finaliser: a well-mixed 64-bit hash.
-fn splitmix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
 }

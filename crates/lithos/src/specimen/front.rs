@@ -18,6 +18,7 @@
 //! O(1), the packing O(N). The placement is sequential and its only randomness is the seeded
 //! hash: the same radii and seed give the same bits.
 
+use crate::math::splitmix64;
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, VecDeque};
 
@@ -44,12 +45,15 @@ pub struct Front {
     seed: u64,
 }
 
-/// SplitMix64 finaliser: a well-mixed 64-bit hash.
-fn splitmix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+/// Buffers of one candidate search, reused from placement to placement.
+#[derive(Default)]
+struct Scratch {
+    candidates: Vec<[f64; 3]>,
+    /// Placed particles a candidate beside `a` could overlap, nearest to `a` first (so that
+    /// the overlap test stops early).
+    near: Vec<usize>,
+    /// Those of them still on the front: the ones a new particle can touch.
+    partners: Vec<usize>,
 }
 
 /// One touching constraint of a candidate position.
@@ -223,7 +227,7 @@ impl Front {
 
     /// Calls `f` for every placed particle whose cell meets the cube of half-width `reach`
     /// around `p`.
-    fn for_near(&self, p: [f64; 3], reach: f64, mut f: impl FnMut(usize) -> bool) -> bool {
+    fn for_near(&self, p: [f64; 3], reach: f64, mut f: impl FnMut(usize)) {
         let mut a = [0; 3];
         let mut b = [0; 3];
         for k in 0..self.d {
@@ -235,14 +239,11 @@ impl Front {
                 for l in a[2]..=b[2] {
                     let c = (l * self.dims[1] + j) * self.dims[0] + i;
                     for &q in &self.cells[c] {
-                        if f(q as usize) {
-                            return true;
-                        }
+                        f(q as usize);
                     }
                 }
             }
         }
-        false
     }
 
     fn inside(&self, p: [f64; 3], r: f64) -> bool {
@@ -273,15 +274,13 @@ impl Front {
     }
 
     /// The best free position for radius r touching front particle `a`, if any.
-    fn best_next_to(
-        &self,
-        a: usize,
-        r: f64,
-        candidates: &mut Vec<[f64; 3]>,
-        near: &mut Vec<usize>,
-        partners: &mut Vec<usize>,
-    ) -> Option<[f64; 3]> {
+    fn best_next_to(&self, a: usize, r: f64, s: &mut Scratch) -> Option<[f64; 3]> {
         let d = self.d;
+        let Scratch {
+            candidates,
+            near,
+            partners,
+        } = s;
         let (xa, ra) = (self.x[a], self.r[a]);
         let sphere = |q: usize| Touch::Sphere(self.x[q], self.r[q] + r);
         near.clear();
@@ -290,7 +289,6 @@ impl Front {
             if q != a && dot(e, e) <= (ra + self.r[q] + 2.0 * r).powi(2) {
                 near.push(q);
             }
-            false
         });
         near.sort_by(|&p, &q| {
             let (ep, eq) = (sub(self.x[p], xa), sub(self.x[q], xa));
@@ -298,14 +296,18 @@ impl Front {
         });
         partners.clear();
         partners.extend(near.iter().filter(|&&q| !self.retired[q]));
-        let mut planes: Vec<Touch> = Vec::new();
+        // the walls within reach (at most two per axis)
+        let mut wall = [Touch::Plane(0, 0.0); 6];
+        let mut n_walls = 0;
         for (k, &xk) in xa.iter().enumerate().take(d) {
             for v in [self.lo[k] + r, self.hi[k] - r] {
                 if (xk - v).abs() <= ra + r {
-                    planes.push(Touch::Plane(k, v));
+                    wall[n_walls] = Touch::Plane(k, v);
+                    n_walls += 1;
                 }
             }
         }
+        let planes = &wall[..n_walls];
         candidates.clear();
         let ta = sphere(a);
         if self.x.len() < d {
@@ -319,7 +321,7 @@ impl Front {
             for &b in partners.iter() {
                 touching_points(2, &[ta, sphere(b)], candidates);
             }
-            for &pl in &planes {
+            for &pl in planes {
                 touching_points(2, &[ta, pl], candidates);
             }
         } else {
@@ -330,7 +332,7 @@ impl Front {
                         touching_points(3, &[ta, sphere(b), sphere(c)], candidates);
                     }
                 }
-                for &pl in &planes {
+                for &pl in planes {
                     touching_points(3, &[ta, sphere(b), pl], candidates);
                 }
             }
@@ -370,22 +372,47 @@ impl Front {
         best.map(|(_, p)| p)
     }
 
-    /// Places the radii in order; returns how many were placed (all, unless the box filled
-    /// up first). Where the next radius does not fit beside the front's head but a smaller
-    /// one does, the largest radius that fits is found by bisection and the next queued
-    /// radius not above it goes there: the gaps of the front fill with the small particles
-    /// of the same draw, and the large ones wait for the front's next open site.
-    pub fn place(&mut self, radii: &[f64]) -> usize {
+    /// Where the next particle goes beside front particle `a`: the site and radius, and the
+    /// radius's index in the queue. The next radius if it fits; else, if a smaller one does,
+    /// the largest radius that fits is found by bisection and the next queued radius not above
+    /// it (within `LOOK_AHEAD`) is taken; else none (a leaves the front).
+    fn site_beside(
+        &self,
+        a: usize,
+        queue: &VecDeque<f64>,
+        s: &mut Scratch,
+    ) -> Option<([f64; 3], f64, usize)> {
         /// How far down the queue a radius for a tight site is looked for.
         const LOOK_AHEAD: usize = 256;
+        let r = queue[0];
+        if let Some(p) = self.best_next_to(a, r, s) {
+            return Some((p, r, 0));
+        }
+        if r <= self.r_min || self.best_next_to(a, self.r_min, s).is_none() {
+            return None;
+        }
+        let (mut fits, mut fails) = (self.r_min, r);
+        while fails - fits > 0.02 * (self.r_max - self.r_min) {
+            let mid = 0.5 * (fits + fails);
+            if self.best_next_to(a, mid, s).is_some() {
+                fits = mid;
+            } else {
+                fails = mid;
+            }
+        }
+        let j = queue.iter().take(LOOK_AHEAD).position(|&q| q <= fits)?;
+        self.best_next_to(a, queue[j], s).map(|p| (p, queue[j], j))
+    }
+
+    /// Places the radii in order; returns how many were placed (all, unless the box filled
+    /// up first). Where the next radius does not fit beside the front particle drawn, a
+    /// smaller one of the queue may ([`Front::site_beside`]): the gaps of the front fill with
+    /// the small particles of the same draw, and the large ones wait for an open site.
+    pub fn place(&mut self, radii: &[f64]) -> usize {
         // the front grows from a particle drawn at random (a hash of its index and the seed)
-        let key = |f: &Front, q: usize| Reverse((splitmix(f.seed ^ q as u64), q));
+        let key = |f: &Front, q: usize| Reverse((splitmix64(f.seed ^ q as u64), q));
         let mut heap = BinaryHeap::new();
-        let mut scratch = (Vec::new(), Vec::new(), Vec::new());
-        let mut best = |f: &Front, a: usize, r: f64| {
-            let (c, n, p) = &mut scratch;
-            f.best_next_to(a, r, c, n, p)
-        };
+        let mut scratch = Scratch::default();
         let mut queue: VecDeque<f64> = radii.iter().copied().collect();
         if let Some(r) = queue.pop_front() {
             let mut p = self.centre;
@@ -395,43 +422,13 @@ impl Front {
             let id = self.insert(p, r);
             heap.push(key(self, id));
         }
-        while let Some(&r) = queue.front() {
+        while !queue.is_empty() {
             let Some(Reverse((_, a))) = heap.pop() else {
                 break; // the box is full
             };
-            let (site, radius) = match best(self, a, r) {
-                Some(p) => {
-                    queue.pop_front();
-                    (Some(p), r)
-                }
-                None if r > self.r_min && best(self, a, self.r_min).is_some() => {
-                    let (mut fits, mut fails) = (self.r_min, r);
-                    while fails - fits > 0.02 * (self.r_max - self.r_min) {
-                        let mid = 0.5 * (fits + fails);
-                        if best(self, a, mid).is_some() {
-                            fits = mid;
-                        } else {
-                            fails = mid;
-                        }
-                    }
-                    match queue.iter().take(LOOK_AHEAD).position(|&q| q <= fits) {
-                        Some(j) => {
-                            let q = queue[j];
-                            match best(self, a, q) {
-                                Some(p) => {
-                                    queue.remove(j);
-                                    (Some(p), q)
-                                }
-                                None => (None, q),
-                            }
-                        }
-                        None => (None, r),
-                    }
-                }
-                None => (None, r),
-            };
-            match site {
-                Some(p) => {
+            match self.site_beside(a, &queue, &mut scratch) {
+                Some((p, radius, j)) => {
+                    queue.remove(j);
                     let id = self.insert(p, radius);
                     heap.push(key(self, a));
                     heap.push(key(self, id));
