@@ -8,49 +8,47 @@ use exmex::prelude::*;
 use std::collections::BTreeMap;
 
 /// Replaces the number literals with an exponent (`1e-6`, `2.5E+3`), which exmex's number
-/// pattern does not read, by names bound to their values.
+/// pattern does not read, by names bound to their values. Everything else is copied as it is.
 fn name_exponent_literals(src: &str) -> (String, BTreeMap<String, f64>) {
     let b = src.as_bytes();
+    let digits_from = |mut k: usize| {
+        while k < b.len() && b[k].is_ascii_digit() {
+            k += 1;
+        }
+        k
+    };
     let mut out = String::with_capacity(src.len());
     let mut literals = BTreeMap::new();
-    let mut k = 0;
+    let (mut copied, mut k) = (0, 0);
     while k < b.len() {
-        let starts_number = (b[k].is_ascii_digit()
-            || (b[k] == b'.' && b.get(k + 1).is_some_and(u8::is_ascii_digit)))
-            && (k == 0 || !(b[k - 1].is_ascii_alphanumeric() || b[k - 1] == b'_'));
-        if !starts_number {
-            out.push(b[k] as char);
+        let in_name = k > 0 && (b[k - 1].is_ascii_alphanumeric() || b[k - 1] == b'_');
+        let starts_number =
+            b[k].is_ascii_digit() || (b[k] == b'.' && b.get(k + 1).is_some_and(u8::is_ascii_digit));
+        if in_name || !starts_number {
             k += 1;
             continue;
         }
+        // mantissa, then an exponent only if digits follow the e and its sign
         let start = k;
         while k < b.len() && (b[k].is_ascii_digit() || b[k] == b'.') {
             k += 1;
         }
-        let mut end = k;
-        if k < b.len() && (b[k] == b'e' || b[k] == b'E') {
-            let mut e = k + 1;
-            if e < b.len() && (b[e] == b'+' || b[e] == b'-') {
-                e += 1;
-            }
-            if e < b.len() && b[e].is_ascii_digit() {
-                while e < b.len() && b[e].is_ascii_digit() {
-                    e += 1;
+        if matches!(b.get(k), Some(b'e' | b'E')) {
+            let sign = usize::from(matches!(b.get(k + 1), Some(b'+' | b'-')));
+            let end = digits_from(k + 1 + sign);
+            if end > k + 1 + sign {
+                if let Ok(v) = src[start..end].parse::<f64>() {
+                    out.push_str(&src[copied..start]);
+                    let name = format!("lithos_literal_{}", literals.len());
+                    out.push_str(&name);
+                    literals.insert(name, v);
+                    copied = end;
                 }
-                end = e;
+                k = end;
             }
         }
-        let lit = &src[start..end];
-        match (end > k, lit.parse::<f64>()) {
-            (true, Ok(v)) => {
-                let name = format!("lithos_literal_{}", literals.len());
-                out.push_str(&name);
-                literals.insert(name, v);
-            }
-            _ => out.push_str(lit),
-        }
-        k = end;
     }
+    out.push_str(&src[copied..]);
     (out, literals)
 }
 

@@ -403,8 +403,8 @@ pub fn run_lab_test<D: Dim>(
         }
         // the progress bar's end: 2 % strain until the peak; past it, the fall of the stress
         // since the peak extrapolated to the stop fraction
-        let peak_step = (rows[peak_row].time / world.dt) as u64;
-        let fall = (peak.stress - row.stress) / world.steps.saturating_sub(peak_step).max(1) as f64;
+        let since_peak = (rows.len() - 1 - peak_row) as u64 * every;
+        let fall = (peak.stress - row.stress) / since_peak.max(1) as f64;
         let total = if rows.len() > peak_row + 5 && fall > 0.0 {
             world.steps + ((row.stress - stop_fraction * peak.stress) / fall).max(0.0) as u64
         } else {

@@ -193,11 +193,11 @@ pub fn porosity<D: Dim>(w: &World<D>, lo: &[f64], hi: &[f64]) -> f64 {
 /// porosity's tolerance; the mean overlap is reported beside it.
 pub fn porosity_in<D: Dim>(w: &World<D>, region: &Region) -> f64 {
     let d = D::D;
+    // quadrature cells where a particle crosses a corner or a curved boundary: 64^2 in 2D,
+    // 16^3 in 3D (a 3D cap within about 1e-3 of the particle)
+    let n = if d == 2 { 64 } else { 16 };
     let mut solid = 0.0;
     for (x, &r) in w.particles.x.iter().zip(&w.particles.radius) {
-        // 64^2 cells in 2D, 16^3 in 3D (a 3D cap within about 1e-3 of the particle, and only
-        // the particles that cross the boundary pay for it)
-        let n = if d == 2 { 64 } else { 16 };
         solid += D::particle_volume(r) * region.ball_fraction(&x.to3(), r, d, n);
     }
     1.0 - solid / region.measure()

@@ -102,23 +102,10 @@ fn cubic_block_fabric_is_isotropic_and_overlap_is_measured() {
 /// 5e-4 d, and the larger overlap the target would need.
 #[test]
 fn radius_expansion_reaches_a_loose_porosity_and_jams_below_it() {
-    use lithos::specimen::generate::{generate, SizeDistribution, SpecimenShape, SpecimenSpec};
+    use lithos::specimen::generate::{generate, SpecimenSpec};
     let spec = SpecimenSpec {
-        lo: vec![0.0, 0.0],
-        hi: vec![0.015, 0.015],
-        shape: SpecimenShape::Box,
-        sizes: SizeDistribution::PowerLaw {
-            min: 0.262e-3,
-            max: 0.653e-3,
-            exponent: -3.5,
-        },
         target_porosity: 0.19,
-        density: 2600.0,
-        seed: 3,
-        max_mean_overlap: 1e-3,
-        sphere_2d: false,
-        placement: Default::default(),
-        compaction: true,
+        ..paper_sizes(0.015, 3)
     };
     let (w, rep) = generate::<D2>(&spec).unwrap();
     println!("loose: {rep:?}");
@@ -187,20 +174,13 @@ fn radius_expansion_reaches_a_loose_porosity_and_jams_below_it() {
 fn circle_specimen_is_cut_from_the_box_packing() {
     use lithos::specimen::generate::{generate, SizeDistribution, SpecimenShape, SpecimenSpec};
     let spec = SpecimenSpec {
-        lo: vec![0.0, 0.0],
-        hi: vec![0.012, 0.012],
         shape: SpecimenShape::Circle,
         sizes: SizeDistribution::Uniform {
             min: 0.3e-3,
             max: 0.4e-3,
         },
         target_porosity: 0.1,
-        density: 2600.0,
-        seed: 5,
-        max_mean_overlap: 1e-3,
-        sphere_2d: false,
-        placement: Default::default(),
-        compaction: true,
+        ..paper_sizes(0.012, 5)
     };
     let (w, rep) = generate::<D2>(&spec).unwrap();
     let (_, boxed) = generate::<D2>(&SpecimenSpec {
