@@ -98,6 +98,11 @@ pub struct World<D: Dim> {
     pub uncoupled_critical_time_step: f64,
     /// Accept a time step above the bound.
     pub force_time_step: bool,
+    /// Re-evaluate the critical step at every neighbour rebuild (on by default). A run with a
+    /// step of its own that it knows to be stable (the specimen generator's fictitious
+    /// dynamics) turns it off and spares a pass over the pairs per rebuild; the step is then
+    /// the one `initialize` found, and the divergence check stays on.
+    pub bound_on_rebuild: bool,
     /// Scatter of bond strengths applied when bonds are made (none: every bond as its law).
     pub bond_strength_scatter: Option<WeibullScatter>,
     /// Integrate the particles' orientations. Only bonds need them (their shear displacement
@@ -142,6 +147,7 @@ impl<D: Dim> World<D> {
             critical_time_step_min: f64::INFINITY,
             uncoupled_critical_time_step: f64::INFINITY,
             force_time_step: false,
+            bound_on_rebuild: true,
             track_orientation: false,
             bond_strength_scatter: None,
             energy: EnergyLedger::default(),
@@ -345,15 +351,17 @@ impl<D: Dim> World<D> {
         self.x_at_build.extend_from_slice(&p.x);
         self.wall_disp_at_build = self.walls.iter().map(|w| w.displacement).collect();
         self.radius_growth_since_build = 0.0;
-        self.critical_time_step = critical_time_step(
-            &self.particles,
-            &self.pairs,
-            &self.bonds,
-            &self.contact_law,
-            &self.walls,
-            &self.domain,
-        );
-        self.critical_time_step_min = self.critical_time_step_min.min(self.critical_time_step);
+        if self.bound_on_rebuild || self.steps == 0 {
+            self.critical_time_step = critical_time_step(
+                &self.particles,
+                &self.pairs,
+                &self.bonds,
+                &self.contact_law,
+                &self.walls,
+                &self.domain,
+            );
+            self.critical_time_step_min = self.critical_time_step_min.min(self.critical_time_step);
+        }
         self.chunk_sums
             .resize(self.particles.len().div_ceil(CHUNK), [0.0; 10]);
         self.timers.rebuilds += 1;

@@ -384,6 +384,8 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
     // stays below the critical step of any packing with fewer than ~20 contacts a particle
     // (the divergence check stays on).
     w.force_time_step = true;
+    // the bound (reported) on the start's and the final network, not at every rebuild
+    w.bound_on_rebuild = false;
     w.initialize(TimeStepChoice::Fixed(0.3 * (m_ref / kn).sqrt()))
         .map_err(|e| e.to_string())?;
     // the drawn radii by global id (`initialize` renumbered the slots, not the ids)
@@ -550,13 +552,15 @@ fn region_of(spec: &SpecimenSpec, d: usize) -> Result<Region, String> {
 /// Cuts the shape out, gives the particles the user's density, and measures the packing.
 fn finish<D: Dim>(
     spec: &SpecimenSpec,
-    g: Growth<D>,
+    mut g: Growth<D>,
     reached: bool,
     jammed: bool,
     overlap_for_target: Option<f64>,
     region: Region,
     rmax: f64,
 ) -> Result<(World<D>, SpecimenReport), String> {
+    g.w.bound_on_rebuild = true;
+    g.w.rebuild_neighbours();
     let src = &g.w.particles;
     let mut w = World::<D>::new(g.w.contact_law);
     for k in src.in_id_order() {

@@ -241,6 +241,14 @@ fn front_and_random_starts_jam_alike() {
         assert!(r.jammed, "{r:?}");
         assert!(r.mean_overlap < 1e-3, "{}", r.mean_overlap);
         assert!(r.fabric_anisotropy < 0.05, "{}", r.fabric_anisotropy);
+        // the fixed step of the fictitious dynamics lies below the guaranteed bound of the
+        // start's and the final networks
+        assert!(
+            r.time_step < r.critical_time_step,
+            "{} vs {}",
+            r.time_step,
+            r.critical_time_step
+        );
     }
     assert!(
         (front.porosity_interior - random.porosity_interior).abs() < 0.005,
