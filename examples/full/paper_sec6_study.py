@@ -11,8 +11,10 @@ changed, the tests examples/ucs_paper_2d.toml and examples/brazilian_paper_2d.to
 those specimens, the sensitivity runs the same UCS case with one key changed. The tables are
 printed as Markdown and written to DIR/sec6_tables.md; each run's summary.json stays in
 its folder, and a run already made there from the same case text is read back (so the study
-can be resumed). Measured wall time, 2 cores: about 25 minutes for all of it (specimens 10 x 80 s,
-tests 10 x 35 s, sensitivity 8 x 35 s).
+can be resumed). Its last part fits the bonding gap to the paper's E on seed 1 and reruns
+every seed's tests at that gap (`--no-calibration` skips it). Measured wall time, 2 cores:
+about 10 minutes for all of it (specimens 10 x 8 s, tests 10 x 10-20 s, sensitivity 8 x 15 s,
+calibration 3 x 20 s and 5 x 30 s).
 """
 import argparse, json, math, os, re, subprocess, sys, time
 
@@ -84,11 +86,81 @@ def plane_strain(e2, nu2):
     return e2 * (1 - nu * nu), nu
 
 
+def with_gap(gap):
+    return [('gap = 0.017', f'gap = {gap:.4f}')]
+
+
+def calibrated_gap(rows, out):
+    """The bonding gap as the one free parameter calibrated to the paper's E on seed 1 (secant
+    iteration on E(gap), to 1 %), then every seed's UCS and Brazilian tests at that gap: E is
+    then matched by construction, nu, UCS and sigma_t are predictions. Not the comparison's
+    choice (that gap is fixed beforehand from the paper's porosity); a measure of what the
+    model does once its network is as stiff as the paper's."""
+    box1 = os.path.join(out, 'sample_1', 'out', 'specimen.xyzr')
+    e_of = {}
+
+    def e_at(gap):
+        if gap not in e_of:
+            s = run(test_case('examples/ucs_paper_2d.toml', box1, with_gap(gap)),
+                    f'calibration_gap_{gap:.4f}', out)
+            e_of[gap] = s['youngs_modulus_pa']
+        return e_of[gap]
+
+    g0, g1 = 0.2, 0.3
+    for _ in range(6):
+        e0, e1 = e_at(g0), e_at(g1)
+        if abs(e1 - PAPER['E']) < 0.01 * PAPER['E']:
+            break
+        g0, g1 = g1, round(g1 + (PAPER['E'] - e1) * (g1 - g0) / (e1 - e0), 4)
+    gap = g1
+    lines = ['', f'Bonding gap calibrated to E = 18 GPa on seed 1: {gap:.4f} of r_i + r_j '
+             f'(E(gap) at ' + ', '.join(f'{g:.4f}: {e / 1e9:.2f} GPa' for g, e in sorted(e_of.items())) + ')',
+             '',
+             '| seed | Z_bond | E (GPa) | E_V (GPa) | nu in-plane | nu plane-strain | UCS (MPa) | '
+             'sigma_t (MPa) | first 5 % central | at 0.8 post-peak within D/10 | RVE 5 mm dev. |',
+             '|' + '---|' * 11]
+    res = []
+    for seed, _, _, _, _ in rows:
+        box = os.path.join(out, f'sample_{seed}', 'out', 'specimen.xyzr')
+        disc = os.path.join(out, f'disc_{seed}', 'out', 'specimen.xyzr')
+        u = run(test_case('examples/ucs_paper_2d.toml', box, with_gap(gap)), f'ucs_gap_{seed}', out)
+        b = run(test_case('examples/brazilian_paper_2d.toml', disc, with_gap(gap)),
+                f'brazilian_gap_{seed}', out)
+        res.append((u, b))
+        lines.append(f'| {seed} | {u["z_bond"]:.2f} | {u["youngs_modulus_pa"] / 1e9:.2f} | '
+                     f'{u["youngs_modulus_voigt_pa"] / 1e9:.2f} | {u["poisson_ratio"]:.3f} | '
+                     f'{plane_strain(u["youngs_modulus_pa"], u["poisson_ratio"])[1]:.3f} | '
+                     f'{u["peak_stress_pa"] / 1e6:.1f} | {b["tensile_strength_pa"] / 1e6:.2f} | '
+                     f'{b["first_breaks_in_central_third_fraction"]:.2f} | '
+                     f'{b["breaks_near_loaded_diameter_fraction"]:.2f} | '
+                     f'{u["rve_to_platen_stress_deviation"]:.3f} |')
+    col = lambda f: mean_sd([f(r) for r in res])
+    lines.append('')
+    lines.append('| quantity, calibrated gap | lithos, mean +- sd | paper | ours / paper |')
+    lines.append('|---|---|---|---|')
+    for name, f, p, unit in [
+            ('E, in-plane (calibrated on seed 1)', lambda r: r[0]['youngs_modulus_pa'], PAPER['E'], 1e9),
+            ('nu, in-plane', lambda r: r[0]['poisson_ratio'], PAPER['nu'], 1),
+            ('nu, plane-strain reading',
+             lambda r: plane_strain(r[0]['youngs_modulus_pa'], r[0]['poisson_ratio'])[1], PAPER['nu'], 1),
+            ('UCS', lambda r: r[0]['peak_stress_pa'], PAPER['ucs'], 1e6),
+            ('sigma_t', lambda r: r[1]['tensile_strength_pa'], PAPER['sigma_t'], 1e6)]:
+        m, sd = col(f)
+        u = {1e9: 'GPa', 1e6: 'MPa', 1: ''}[unit]
+        lines.append(f'| {name} | {m / unit:.3g} +- {sd / unit:.2g} {u} | {p / unit:.3g} {u} | {m / p:.2f} |')
+    m, sd = col(lambda r: r[0]['rve_to_platen_stress_deviation'])
+    lines.append(f'| centre RVE (5 mm) vs platen stress | {m:.3f} +- {sd:.3f} | < 0.05 | |')
+    m, sd = col(lambda r: r[1]['first_breaks_in_central_third_fraction'])
+    lines.append(f'| first 5 % of the breaks in the central third | {m:.2f} +- {sd:.2f} | all | |')
+    return lines
+
+
 def main():
     a = argparse.ArgumentParser()
     a.add_argument('--out', default='sec6_study')
     a.add_argument('--seeds', type=int, default=5)
     a.add_argument('--no-sensitivity', action='store_true')
+    a.add_argument('--no-calibration', action='store_true')
     o = a.parse_args()
     out = os.path.abspath(o.out)
     rows, lines = [], []
@@ -166,6 +238,8 @@ def main():
         for k, (name, rep) in enumerate(variants):
             s = run(test_case('examples/ucs_paper_2d.toml', box, rep), f'sensitivity_{k}', out)
             lines.append(fmt(name, s))
+    if not o.no_calibration:
+        lines += calibrated_gap(rows, out)
     text = '\n'.join(lines) + '\n'
     print(text)
     with open(os.path.join(out, 'sec6_tables.md'), 'w') as f:
