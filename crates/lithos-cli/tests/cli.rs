@@ -379,6 +379,47 @@ fn ucs_is_quasi_static_at_its_default_speed() {
     assert_eq!(rose.lines().count(), 19, "18 bins of 10 degrees");
 }
 
+/// The bonding gap sets the bonded network (docs/verification.md, "Sec. 6"): on the small UCS
+/// specimen gaps of 0, 0.05 and 0.3 of r_i + r_j give more bonds a particle, a higher Voigt
+/// bound, and a stiffer and stronger specimen, its E below its own network's bound each time.
+#[test]
+fn the_bonding_gap_sets_stiffness_and_strength() {
+    let runs: Vec<serde_json::Value> = ["0.0", "0.05", "0.3"]
+        .iter()
+        .map(|g| {
+            let text = lab_case("ucs_2d.toml", "").replace("gap = 0.05 ", &format!("gap = {g} "));
+            assert!(text.contains(&format!("gap = {g} ")));
+            lab_run(&format!("ucs-gap-{g}"), &text)
+        })
+        .collect();
+    let f = |s: &serde_json::Value, k: &str| s[k].as_f64().unwrap();
+    for s in &runs {
+        println!(
+            "Z_bond {} E {} E_V {} peak {}",
+            f(s, "z_bond"),
+            f(s, "youngs_modulus_pa"),
+            f(s, "youngs_modulus_voigt_pa"),
+            f(s, "peak_stress_pa")
+        );
+        assert!(f(s, "youngs_modulus_pa") < f(s, "youngs_modulus_voigt_pa"));
+    }
+    for w in runs.windows(2) {
+        for k in [
+            "z_bond",
+            "youngs_modulus_voigt_pa",
+            "youngs_modulus_pa",
+            "peak_stress_pa",
+        ] {
+            assert!(
+                f(&w[1], k) > f(&w[0], k),
+                "{k}: {} then {}",
+                f(&w[0], k),
+                f(&w[1], k)
+            );
+        }
+    }
+}
+
 /// UCS of a cylinder of spheres (3D capability): the curve has a peak, the test stops by
 /// itself after it, bonds break, and E lies below the Voigt bound of the specimen's network.
 #[test]
