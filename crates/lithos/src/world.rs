@@ -100,8 +100,9 @@ pub struct World<D: Dim> {
     pub force_time_step: bool,
     /// Re-evaluate the critical step at every neighbour rebuild (on by default). A run with a
     /// step of its own that it knows to be stable (the specimen generator's fictitious
-    /// dynamics) turns it off and spares a pass over the pairs per rebuild; the step is then
-    /// the one `initialize` found, and the divergence check stays on.
+    /// dynamics) turns it off and spares a pass over the pairs per rebuild: it calls
+    /// [`World::update_critical_time_step`] where it wants the bound, and the divergence check
+    /// stays on.
     pub bound_on_rebuild: bool,
     /// Scatter of bond strengths applied when bonds are made (none: every bond as its law).
     pub bond_strength_scatter: Option<WeibullScatter>,
@@ -351,21 +352,27 @@ impl<D: Dim> World<D> {
         self.x_at_build.extend_from_slice(&p.x);
         self.wall_disp_at_build = self.walls.iter().map(|w| w.displacement).collect();
         self.radius_growth_since_build = 0.0;
-        if self.bound_on_rebuild || self.steps == 0 {
-            self.critical_time_step = critical_time_step(
-                &self.particles,
-                &self.pairs,
-                &self.bonds,
-                &self.contact_law,
-                &self.walls,
-                &self.domain,
-            );
-            self.critical_time_step_min = self.critical_time_step_min.min(self.critical_time_step);
+        if self.bound_on_rebuild {
+            self.update_critical_time_step();
         }
         self.chunk_sums
             .resize(self.particles.len().div_ceil(CHUNK), [0.0; 10]);
         self.timers.rebuilds += 1;
         self.timers.neighbours += t0.elapsed();
+    }
+
+    /// The critical step of the listed network (eqs. 16-18, a guaranteed bound), kept with
+    /// the smallest one of the run.
+    pub fn update_critical_time_step(&mut self) {
+        self.critical_time_step = critical_time_step(
+            &self.particles,
+            &self.pairs,
+            &self.bonds,
+            &self.contact_law,
+            &self.walls,
+            &self.domain,
+        );
+        self.critical_time_step_min = self.critical_time_step_min.min(self.critical_time_step);
     }
 
     /// Contact, bond and wall forces at the current positions into `particles.f` and

@@ -390,8 +390,9 @@ pub fn run_lab_test<D: Dim>(
             )?;
         }
         // (not during the start: a confined specimen's first platen force is the confinement's)
+        let rows_after_peak = rows.len() - 1 - peak_row;
         let past_peak = row.time > 2.0 * ramp
-            && rows.len() > peak_row + 5
+            && rows_after_peak >= 5
             && row.stress < stop_fraction * peak.stress;
         if past_peak || row.strain >= max_strain {
             status = if past_peak { "completed" } else { "stopped" };
@@ -403,9 +404,9 @@ pub fn run_lab_test<D: Dim>(
         }
         // the progress bar's end: 2 % strain until the peak; past it, the fall of the stress
         // since the peak extrapolated to the stop fraction
-        let since_peak = (rows.len() - 1 - peak_row) as u64 * every;
+        let since_peak = rows_after_peak as u64 * every;
         let fall = (peak.stress - row.stress) / since_peak.max(1) as f64;
-        let total = if rows.len() > peak_row + 5 && fall > 0.0 {
+        let total = if rows_after_peak >= 5 && fall > 0.0 {
             world.steps + ((row.stress - stop_fraction * peak.stress) / fall).max(0.0) as u64
         } else {
             expected_steps

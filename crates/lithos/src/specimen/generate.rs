@@ -388,6 +388,7 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
     w.bound_on_rebuild = false;
     w.initialize(TimeStepChoice::Fixed(0.3 * (m_ref / kn).sqrt()))
         .map_err(|e| e.to_string())?;
+    w.update_critical_time_step();
     // the drawn radii by global id (`initialize` renumbered the slots, not the ids)
     let mut g = Growth {
         w,
@@ -448,22 +449,16 @@ fn front_start(
     radii: &[f64],
     solid_fraction: f64,
 ) -> (Vec<([f64; 3], f64)>, f64) {
-    let (rmin, rmax) = spec.sizes.range();
     let mut scale = (front_solid_fraction(d) / solid_fraction)
         .min(1.0)
         .powf(1.0 / d as f64);
     let mut best = (Vec::new(), scale);
     for _ in 0..3 {
-        let mut f = Front::new(d, &spec.lo, &spec.hi, scale * rmin, scale * rmax, spec.seed);
-        let scaled: Vec<f64> = radii.iter().map(|r| scale * r).collect();
-        let placed = f.place(&scaled);
-        f.stretch_to_walls();
-        let start: Vec<_> = f.x.iter().zip(&f.r).map(|(x, r)| (*x, r / scale)).collect();
-        let all = placed == radii.len();
+        let (start, placed) = front_packing(spec, d, radii, scale, true);
         if placed > best.0.len() {
             best = (start, scale);
         }
-        if all {
+        if placed == radii.len() {
             break;
         }
         scale *= (placed as f64 / radii.len() as f64).powf(1.0 / d as f64) * 0.98;
@@ -471,16 +466,32 @@ fn front_start(
     best
 }
 
+/// The advancing front's packing of the radii scaled by `scale`, stretched to the walls if
+/// `stretch` or if every radius found room: (centre, drawn radius) of each placed particle,
+/// and how many were placed.
+fn front_packing(
+    spec: &SpecimenSpec,
+    d: usize,
+    radii: &[f64],
+    scale: f64,
+    stretch: bool,
+) -> (Vec<([f64; 3], f64)>, usize) {
+    let (rmin, rmax) = spec.sizes.range();
+    let mut f = Front::new(d, &spec.lo, &spec.hi, scale * rmin, scale * rmax, spec.seed);
+    let scaled: Vec<f64> = radii.iter().map(|r| scale * r).collect();
+    let placed = f.place(&scaled);
+    if stretch || placed == radii.len() {
+        f.stretch_to_walls();
+    }
+    let start = f.x.iter().zip(&f.r).map(|(x, r)| (*x, r / scale)).collect();
+    (start, placed)
+}
+
 /// The advancing front's packing of the radii at their drawn size, without compaction: the
 /// box fills at the front's porosity (those that find no room are left out), or, with room
 /// to spare (a loose target), the packing is stretched to the walls.
 fn front_fill(spec: &SpecimenSpec, d: usize, radii: &[f64]) -> (Vec<([f64; 3], f64)>, f64) {
-    let (rmin, rmax) = spec.sizes.range();
-    let mut f = Front::new(d, &spec.lo, &spec.hi, rmin, rmax, spec.seed);
-    if f.place(radii) == radii.len() {
-        f.stretch_to_walls();
-    }
-    (f.x.iter().zip(&f.r).map(|(x, r)| (*x, *r)).collect(), 1.0)
+    (front_packing(spec, d, radii, 1.0, false).0, 1.0)
 }
 
 /// Random centres at a solid fraction of 0.45: overlapping, but quickly pushed apart.
@@ -559,8 +570,7 @@ fn finish<D: Dim>(
     region: Region,
     rmax: f64,
 ) -> Result<(World<D>, SpecimenReport), String> {
-    g.w.bound_on_rebuild = true;
-    g.w.rebuild_neighbours();
+    g.w.update_critical_time_step();
     let src = &g.w.particles;
     let mut w = World::<D>::new(g.w.contact_law);
     for k in src.in_id_order() {

@@ -290,6 +290,7 @@ fn the_front_alone_touches_without_overlap() {
     assert!(!rep.target_reached && rep.message.contains("advancing front filled the box"));
     // the same bits again
     let (w2, _) = generate::<D2>(&spec).unwrap();
+    assert_eq!(w.particles.len(), w2.particles.len());
     assert!(w
         .particles
         .x
