@@ -1,18 +1,8 @@
 //! The program as a user meets it: exit codes, error messages, outputs.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn lithos() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_lithos"))
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lithos-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+mod common;
+use common::*;
+use std::path::Path;
 
 const PAIR: &str = r#"
 dimension = 2
@@ -34,29 +24,6 @@ density = 2500.0
 radius = 1e-3
 positions = [[0.0, 0.0], [2e-3, 0.0]]
 "#;
-
-/// Runs a case text; returns (exit code, stderr, output folder).
-fn run_text(name: &str, text: &str) -> (i32, String, PathBuf) {
-    let d = tmp(name);
-    let case = d.join("case.toml");
-    std::fs::write(&case, text).unwrap();
-    let out = d.join("out");
-    let o = lithos()
-        .args([
-            "run",
-            case.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ])
-        .output()
-        .unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-        out,
-    )
-}
 
 #[test]
 fn unknown_key_is_refused_with_its_line() {
@@ -139,28 +106,6 @@ fn a_time_step_above_the_bound_is_refused_unless_forced() {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["status"], "unstable");
     assert!(out.join("particles.pvd").exists() && out.join("history.csv").exists());
-}
-
-/// Runs `lithos run CASE --out <tmp>/<tag> --quiet` from the project's root (cases given
-/// relative to it), requires success and returns the output folder.
-fn run_ok(case: &str, tag: &str) -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let out = tmp(tag);
-    let o = lithos()
-        .current_dir(&root)
-        .args(["run", case, "--out", out.to_str().unwrap(), "--quiet"])
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "{case}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    out
-}
-
-fn summary(out: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }
 
 #[test]
@@ -308,24 +253,6 @@ fn the_test_subcommand_refuses_a_case_of_another_job() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("`job` is \"specimen\", not \"ucs\""), "{err}");
-}
-
-/// An example case with its specimen path made absolute and `extra` lines appended to
-/// its `[test]` section.
-fn lab_case(example: &str, extra: &str) -> String {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
-    let text = std::fs::read_to_string(root.join(example)).unwrap();
-    let text = text.replace(
-        "path = \"specimens/",
-        &format!("path = \"{}/specimens/", root.display()),
-    );
-    text.replace("[test]\n", &format!("[test]\n{extra}\n"))
-}
-
-fn lab_run(name: &str, text: &str) -> serde_json::Value {
-    let (code, err, out) = run_text(name, text);
-    assert_eq!(code, 0, "{err}");
-    summary(&out)
 }
 
 /// The UCS example's peak stress, Pa (the reference strength of the paper's parameters).

@@ -217,7 +217,17 @@ impl<D: Dim> World<D> {
     }
 
     /// Stage 2: marks the bonds flagged by the force stage as broken and logs them.
-    /// Returns the elastic energy released.
+    /// Returns the energy released, as booked by the ledger (the sum of the log's
+    /// `released_energy` column).
+    ///
+    /// The pair's force jumps at level n from the bond's, `F_b`, to the contact's, `F_c`,
+    /// while the ledger's trapezoidal rule over `[n-1, n]` assumes one force law. With
+    /// `dx = x^n - x^(n-1) = dt v^(n-1/2)` the balance over that interval closes exactly when
+    /// the break books `w (E_b - E_c) - 1/2 (F_c - F_b) . dx` (docs/theory.md, "Energy"):
+    /// the elastic energy the bond held beyond the contact's, less half the work of the jump
+    /// over the last step, which vanishes as dt -> 0. Both forces are rebuilt here from the
+    /// pair's state (the one-thread path fills no per-pair slots), weighted as the force stage
+    /// weighted them.
     fn process_breaks(&mut self) -> f64 {
         let mut released = 0.0;
         if self.bonds.is_empty() {
@@ -237,28 +247,31 @@ impl<D: Dim> World<D> {
                 p.radius[i],
                 p.radius[j],
             );
+            let wgt = self.pairs.weight.get(k).copied().unwrap_or(1.0);
             let bond = &mut self.bonds[b as usize];
             let s = bond_state(bond, &g, p.rot[i], p.rot[j]);
-            let overlap = p.radius[i] + p.radius[j] - g.dist;
             let law = &self.contact_law;
-            let e_after = if overlap > 0.0 {
-                0.5 * law.kn * overlap * overlap + 0.5 * law.kt * self.pairs.shear[k].norm2()
+            // the contact the force stage put in the bond's place (`frictional_contact` with
+            // the spring it left in `shear`): the same force to the bit
+            let overlap = p.radius[i] + p.radius[j] - g.dist;
+            let (f_c, e_c) = if overlap > 0.0 {
+                let sh = self.pairs.shear[k];
+                (
+                    g.n * (law.kn * overlap) - sh * law.kt,
+                    0.5 * law.kn * overlap * overlap + 0.5 * law.kt * sh.norm2(),
+                )
             } else {
-                0.0
+                (D::V::zero(), 0.0)
             };
+            let (ti_c, tj_c) = g.torques(f_c);
             bond.intact = false;
-            let e = s.energy - e_after;
-            // The pair's force jumps from the bond's to the contact's at this level, while
-            // the ledger's trapezoidal rule over [n-1, n] assumes one force law. The half of
-            // the jump's work over the last step is what the integrator did not see:
-            // released as far as the ledger is concerned (docs/theory.md, "Energy").
-            let post = self.pairs.out[k];
-            let (ti_b, tj_b) = (s.ti, s.tj);
             let dt = self.dt;
-            let jump_work = (post.f - s.f).dot((p.v[j] - p.v[i]) * dt)
-                + (post.ti - ti_b).dot(p.w[i] * dt)
-                + (post.tj - tj_b).dot(p.w[j] * dt);
-            released += e - 0.5 * jump_work;
+            let jump_work = wgt
+                * ((f_c - s.f).dot((p.v[j] - p.v[i]) * dt)
+                    + (ti_c - s.ti).dot(p.w[i] * dt)
+                    + (tj_c - s.tj).dot(p.w[j] * dt));
+            let e = wgt * (s.energy - e_c) - 0.5 * jump_work;
+            released += e;
             self.breaks.push(BreakEvent {
                 time: self.time,
                 step: self.steps,

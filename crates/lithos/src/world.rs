@@ -385,6 +385,24 @@ impl<D: Dim> World<D> {
         self.dt = dt;
     }
 
+    /// The round-off floor of the energy balance error: every particle's stiffest spring
+    /// compressed by a millionth of the smallest radius. Energies below it are the noise of
+    /// positions rounded to the last bit (a bonded lattice at rest holds about 1e-27 J there),
+    /// so an error measured against them would mean nothing.
+    fn energy_floor(&self) -> f64 {
+        let k = self
+            .bonds
+            .iter()
+            .map(|b| b.law.kn)
+            .fold(self.contact_law.kn, f64::max);
+        let r = self.particles.min_radius();
+        if !r.is_finite() {
+            return 0.0;
+        }
+        let d = 1e-6 * r;
+        self.particles.len() as f64 * 0.5 * k * d * d
+    }
+
     /// Prepares the run: neighbour list, critical step, the time step, and the start-up
     /// half-step velocity v^(-1/2) = v^0 - dt/2 a^0, so that the first step gives
     /// v^(1/2) = v^0 + dt/2 a^0.
@@ -469,6 +487,7 @@ impl<D: Dim> World<D> {
                 critical: crit,
             });
         }
+        self.energy.floor = self.energy_floor();
         self.forces_at_rest();
         let dt = self.dt;
         if let Some(fe) = self.fem.as_mut() {

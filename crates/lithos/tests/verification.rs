@@ -6,6 +6,7 @@ mod verification {
     mod cantilever;
     pub mod common;
     mod coupling;
+    mod energy;
     mod fem_dynamics;
     pub mod fem_elements;
     mod friction;

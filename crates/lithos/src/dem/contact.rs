@@ -197,6 +197,26 @@ pub fn frictional_contact<D: Dim>(
     }
 }
 
+/// Friction dissipated by a contact that opened in this step, whose tangential spring `shear`
+/// (level n-1) is gone at level n. As the surfaces part, the normal force and with it the
+/// friction limit `mu F_n` fall to zero, so the spring slides back to zero before they
+/// separate: what its force did not return as work over the step (the ledger's trapezoidal
+/// rule) is dissipated. This is the slide formula of `frictional_contact` with `c = 0`:
+/// `1/2 k_t u_old . (u_old + du)`, `du` the tangential relative displacement of the step.
+/// A cold path: most listed pairs are apart with no spring left.
+#[cold]
+#[inline(never)]
+pub fn opening_dissipation<D: Dim>(
+    law: &ContactLaw,
+    n: D::V,
+    shear: D::V,
+    v_rel: D::V,
+    dt: f64,
+) -> f64 {
+    let du = (v_rel - n * v_rel.dot(n)) * dt;
+    0.5 * law.kt * shear.dot(shear + du)
+}
+
 /// The tangential spring left by a bond that broke: its shear displacement, capped by friction.
 #[inline(always)]
 pub fn capped_shear<D: Dim>(law: &ContactLaw, overlap: f64, ut: D::V) -> D::V {

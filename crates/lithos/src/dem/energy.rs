@@ -60,9 +60,13 @@ pub struct EnergyLedger {
     pub level: Energy,
     /// Stored energy at the first level.
     pub stored_initial: Option<f64>,
-    /// Largest |external work| and largest stored energy seen.
+    /// Largest |external work|, largest stored and largest kinetic energy seen.
     pub max_input: f64,
     pub max_stored: f64,
+    pub max_kinetic: f64,
+    /// The smallest scale the error is measured against (J, 2D J/m): energies below it are
+    /// round-off, not physics (`World::initialize` sets it, see `balance_scale`).
+    pub floor: f64,
 }
 
 impl EnergyLedger {
@@ -74,6 +78,7 @@ impl EnergyLedger {
         }
         self.max_input = self.max_input.max(e.external_work().abs());
         self.max_stored = self.max_stored.max(e.stored().abs());
+        self.max_kinetic = self.max_kinetic.max(e.kinetic().abs());
     }
     /// Central difference past its stability limit keeps its time-centred energy invariant
     /// (the kinetic term turns negative) while the elastic energy grows without bound; no
@@ -87,14 +92,22 @@ impl EnergyLedger {
         (elastic > 100.0 * budget && elastic > 1e-9) || !e.stored().is_finite()
     }
 
-    /// change of stored energy - external work + dissipated.
+    /// change of stored energy - external work + dissipated (J; 2D: J/m).
     pub fn residual(&self) -> f64 {
         let e = &self.level;
         e.stored() - self.stored_initial.unwrap_or(0.0) - e.external_work() + e.dissipated()
     }
-    /// `energy_balance_error` = |residual| / max(input work, largest stored energy).
+    /// What the residual is measured against: the largest of the work put in, the stored
+    /// energy and the kinetic energy so far, and the round-off floor.
+    pub fn balance_scale(&self) -> f64 {
+        self.max_input
+            .max(self.max_stored)
+            .max(self.max_kinetic)
+            .max(self.floor)
+    }
+    /// `energy_balance_error` = |residual| / `balance_scale` (0 while every scale is 0).
     pub fn balance_error(&self) -> f64 {
-        let scale = self.max_input.max(self.max_stored);
+        let scale = self.balance_scale();
         if scale > 0.0 {
             self.residual().abs() / scale
         } else {

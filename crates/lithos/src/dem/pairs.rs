@@ -6,8 +6,8 @@
 //! adjacency list. No float reduction depends on how threads were scheduled.
 
 use super::contact::{
-    bond_state, capped_shear, frictional_contact, Bond, ContactLaw, PairEvent, PairForce,
-    PairGeometry,
+    bond_state, capped_shear, frictional_contact, opening_dissipation, Bond, ContactLaw, PairEvent,
+    PairForce, PairGeometry,
 };
 use super::grid::Domain;
 use crate::math::{Dim, Vector};
@@ -354,6 +354,13 @@ pub struct Kinematics<'a, D: Dim> {
     pub radius: &'a [f64],
 }
 
+/// Velocity of j's contact point relative to i's, at v^(n-1/2):
+/// `w_j x (-s_j n) - w_i x (s_i n) = -(s_j w_j + s_i w_i) x n` added to `v_j - v_i`.
+#[inline(always)]
+fn contact_velocity<D: Dim>(p: &Kinematics<D>, g: &PairGeometry<D>, i: usize, j: usize) -> D::V {
+    p.v[j] - p.v[i] - D::ang_cross(p.w[j] * g.s_j + p.w[i] * g.s_i, g.n)
+}
+
 /// Force and torques of one pair at x^n: an intact bond (total form, eqs. 20-23) or an
 /// unbonded contact (eqs. 20, 21, 24), times the pair's weight `wgt` (1 but in a coupling's
 /// overlap zone). Updates the pair's tangential spring and flags a breakage in `ev` (judged
@@ -382,6 +389,11 @@ fn pair_force<D: Dim>(
     let d2 = branch.norm2();
     if b == NO_BOND && d2 >= touch * touch {
         // listed neighbours not in contact (the common case): no force
+        if *sh != D::V::zero() {
+            let g = PairGeometry::<D>::with_norm2(branch, d2, p.radius[i], p.radius[j]);
+            let v_rel = contact_velocity(p, &g, i, j);
+            e.friction_dissipated += wgt * opening_dissipation::<D>(law, g.n, *sh, v_rel, dt);
+        }
         *sh = D::V::zero();
         return PairForce::default();
     }
@@ -417,6 +429,11 @@ fn pair_force<D: Dim>(
     }
     let overlap = touch - g.dist;
     if overlap <= 0.0 {
+        if !breaking && *sh != D::V::zero() {
+            // a broken bond's contact that opened
+            let v_rel = contact_velocity(p, &g, i, j);
+            e.friction_dissipated += wgt * opening_dissipation::<D>(law, g.n, *sh, v_rel, dt);
+        }
         *sh = D::V::zero();
         return PairForce::default();
     }
@@ -424,8 +441,7 @@ fn pair_force<D: Dim>(
         (D::V::zero(), 0.0)
     } else {
         (
-            // w_j x (-s_j n) - w_i x (s_i n) = -(s_j w_j + s_i w_i) x n
-            p.v[j] - p.v[i] - D::ang_cross(p.w[j] * g.s_j + p.w[i] * g.s_i, g.n),
+            contact_velocity(p, &g, i, j),
             0.5 * (D::ang_along(p.w[i], g.n) + D::ang_along(p.w[j], g.n)),
         )
     };

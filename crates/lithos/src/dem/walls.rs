@@ -2,7 +2,7 @@
 //! and a reaction-force history; or curved jaws (circular arcs in 2D, cylinders in 3D), the
 //! loading jaws of the Brazilian test.
 
-use super::contact::{frictional_contact, ContactLaw};
+use super::contact::{frictional_contact, opening_dissipation, ContactLaw};
 use super::particles::{ramp_factor, Particles};
 use crate::math::{Dim, Vector};
 
@@ -160,12 +160,17 @@ impl<D: Dim> Wall<D> {
             let k = *c as usize;
             let (dist, n) = surface::<D>(point, normal, jaw.as_ref(), x[k]);
             let overlap = radius[k] - dist;
+            let lever = contact_lever(n, radius[k], overlap);
+            let v_rel = || v[k] + D::ang_cross(w[k], lever) - v_wall;
             if overlap <= 0.0 {
+                if *sh != D::V::zero() {
+                    e.friction_dissipated +=
+                        opening_dissipation::<D>(&self.law, n, *sh, v_rel(), dt);
+                }
                 *sh = D::V::zero();
                 continue;
             }
-            let lever = contact_lever(n, radius[k], overlap);
-            let v_rel = v[k] + D::ang_cross(w[k], lever) - v_wall;
+            let v_rel = v_rel();
             let twist = 0.5 * D::ang_along(w[k], n);
             let r = frictional_contact::<D>(&self.law, n, overlap, v_rel, twist, dt, sh);
             f[k] += r.f;

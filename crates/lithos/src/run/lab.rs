@@ -475,6 +475,8 @@ pub fn run_lab_test<D: Dim>(
         },
     });
     s["rve_paper_to_platen_stress_deviation"] = json!(fit.rve_paper_deviation);
+    s["energy_balance_residual_j"] = json!(world.energy.residual());
+    s["energy_j"] = super::energy_json(&world.energy.level);
     s["youngs_modulus_voigt_pa"] = json!(e_voigt);
     s["z_bond"] = json!(z_bond);
     if let Some(c) = confining {

@@ -143,6 +143,22 @@ pub fn run_case_file(path: &Path, opts: &RunOptions) -> Result<Value, RunError> 
     }
 }
 
+/// The ledger's terms at the last level, as `summary.json` `energy_j` reports them.
+pub(crate) fn energy_json(e: &crate::dem::energy::Energy) -> Value {
+    json!({
+        "kinetic_translational": e.kinetic_translational,
+        "kinetic_rotational": e.kinetic_rotational,
+        "bond_elastic": e.bond_elastic,
+        "contact_elastic": e.contact_elastic,
+        "work_body_forces": e.work_body_forces,
+        "work_walls": e.work_walls,
+        "work_prescribed": e.work_prescribed,
+        "dissipated_damping": e.dissipated_damping,
+        "dissipated_friction": e.dissipated_friction,
+        "released_breakage": e.released_breakage,
+    })
+}
+
 fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunError> {
     let wall_clock = Instant::now();
     let (mut world, choice) = build::build_world::<D>(cf)?;
@@ -429,18 +445,8 @@ fn summary<D: Dim>(
         "neighbour_rebuilds": w.timers.rebuilds,
         "energy_balance_error": w.energy.balance_error(),
         "energy_balance_error_max": max_balance_error,
-        "energy_j": {
-            "kinetic_translational": e.kinetic_translational,
-            "kinetic_rotational": e.kinetic_rotational,
-            "bond_elastic": e.bond_elastic,
-            "contact_elastic": e.contact_elastic,
-            "work_body_forces": e.work_body_forces,
-            "work_walls": e.work_walls,
-            "work_prescribed": e.work_prescribed,
-            "dissipated_damping": e.dissipated_damping,
-            "dissipated_friction": e.dissipated_friction,
-            "released_breakage": e.released_breakage,
-        },
+        "energy_balance_residual_j": w.energy.residual(),
+        "energy_j": energy_json(e),
         "walls": walls,
         "stage_time_s": {
             "neighbours": w.timers.neighbours.as_secs_f64(),

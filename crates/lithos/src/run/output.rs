@@ -43,6 +43,7 @@ impl Output {
             "dissipated_friction",
             "released_breakage",
             "energy_balance_error",
+            "energy_balance_residual",
             "bonds_broken",
         ]
         .iter()
@@ -115,6 +116,7 @@ impl Output {
             e.dissipated_friction,
             e.released_breakage,
             w.energy.balance_error(),
+            w.energy.residual(),
             w.breaks.len() as f64,
         ];
         if let Some(fe) = &w.fem {

@@ -1,0 +1,139 @@
+//! Helpers shared by the command-line tests: run the program as a user would.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+pub fn lithos() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_lithos"))
+}
+
+pub fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("lithos-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Runs a case text; returns (exit code, stderr, output folder).
+pub fn run_text(name: &str, text: &str) -> (i32, String, PathBuf) {
+    let d = tmp(name);
+    let case = d.join("case.toml");
+    std::fs::write(&case, text).unwrap();
+    let out = d.join("out");
+    let o = lithos()
+        .args([
+            "run",
+            case.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+        out,
+    )
+}
+
+/// Runs `lithos run CASE --out <tmp>/<tag> --quiet` from the project's root (cases given
+/// relative to it), requires success and returns the output folder.
+pub fn run_ok(case: &str, tag: &str) -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let out = tmp(tag);
+    let o = lithos()
+        .current_dir(&root)
+        .args(["run", case, "--out", out.to_str().unwrap(), "--quiet"])
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{case}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    out
+}
+
+pub fn summary(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+/// An example case with its specimen path made absolute and `extra` lines appended to
+/// its `[test]` section.
+pub fn lab_case(example: &str, extra: &str) -> String {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let text = std::fs::read_to_string(root.join(example)).unwrap();
+    let text = text.replace(
+        "path = \"specimens/",
+        &format!("path = \"{}/specimens/", root.display()),
+    );
+    text.replace("[test]\n", &format!("[test]\n{extra}\n"))
+}
+
+pub fn lab_run(name: &str, text: &str) -> serde_json::Value {
+    let (code, err, out) = run_text(name, text);
+    assert_eq!(code, 0, "{err}");
+    summary(&out)
+}
+
+/// Runs a case text with options before the subcommand (`--threads 2`); requires success and
+/// returns the output folder.
+pub fn run_text_with(name: &str, text: &str, global: &[&str]) -> PathBuf {
+    let d = tmp(name);
+    let case = d.join("case.toml");
+    std::fs::write(&case, text).unwrap();
+    let out = d.join("out");
+    let o = lithos()
+        .args(global)
+        .args([
+            "run",
+            case.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{name}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    out
+}
+
+/// The rows of a CSV file as maps from column name to value.
+pub fn csv_rows(path: &Path) -> Vec<std::collections::HashMap<String, f64>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<String> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(|s| s.to_string())
+        .collect();
+    lines
+        .map(|l| {
+            head.iter()
+                .zip(l.split(','))
+                .filter_map(|(h, v)| v.parse::<f64>().ok().map(|x| (h.clone(), x)))
+                .collect()
+        })
+        .collect()
+}
+
+/// summary.json without the keys that time the run or name its threads.
+pub fn summary_without_timing(out: &Path) -> serde_json::Value {
+    let mut s = summary(out);
+    let m = s.as_object_mut().unwrap();
+    m.retain(|k, _| {
+        !(k == "wall_time_s"
+            || k == "loop_time_s"
+            || k == "stage_time_s"
+            || k == "threads"
+            || k.ends_with("_per_s"))
+    });
+    s
+}
