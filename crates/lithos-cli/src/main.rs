@@ -2,11 +2,11 @@
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use lithos::run::{run_case_file, Progress, RunOptions};
+use lithos::run::{run_case_file, Progress, RunOptions, StopRequest};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::atomic::Ordering;
+use std::sync::Mutex;
 use std::time::Instant;
 
 #[derive(Parser)]
@@ -179,17 +179,16 @@ fn run(case: &Path, out: Option<PathBuf>, quiet: bool) -> i32 {
             .unwrap_or_else(|| "case".into());
         PathBuf::from("out").join(stem)
     });
-    if let Err(e) = std::fs::create_dir_all(&out_dir) {
-        eprintln!(
-            "error: cannot create the output folder {}: {e}",
-            out_dir.display()
-        );
-        return 1;
-    }
-    let interrupt = Arc::new(AtomicBool::new(false));
-    {
-        let flag = interrupt.clone();
-        ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)).ok();
+    // Ctrl-C and SIGTERM (what batch schedulers send) stop the run after its current step,
+    // outputs written; each has its own status and exit code.
+    let stop = StopRequest::default();
+    for (signal, why) in [
+        (signal_hook::consts::SIGINT, StopRequest::INTERRUPT),
+        (signal_hook::consts::SIGTERM, StopRequest::TERMINATE),
+    ] {
+        if let Err(e) = signal_hook::flag::register_usize(signal, stop.0.clone(), why) {
+            eprintln!("warning: cannot handle signal {signal}: {e}");
+        }
     }
     let terminal = std::io::stderr().is_terminal() && !quiet;
     let bar = terminal.then(|| {
@@ -223,7 +222,7 @@ fn run(case: &Path, out: Option<PathBuf>, quiet: bool) -> i32 {
     let opts = RunOptions {
         out_dir: out_dir.clone(),
         progress: Some(&report),
-        interrupt: interrupt.clone(),
+        stop: stop.clone(),
     };
     let result = run_case_file(case, &opts);
     if let Some(b) = &bar {
@@ -240,10 +239,10 @@ fn run(case: &Path, out: Option<PathBuf>, quiet: bool) -> i32 {
                     out_dir.display()
                 );
             }
-            if interrupt.load(Ordering::Relaxed) {
-                130
-            } else {
-                0
+            match stop.0.load(Ordering::Relaxed) {
+                StopRequest::INTERRUPT => 130,
+                StopRequest::TERMINATE => 143,
+                _ => 0,
             }
         }
         Err(e) => {

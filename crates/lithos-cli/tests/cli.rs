@@ -632,3 +632,173 @@ fn brazilian_disc_of_spheres_splits() {
         xs.len()
     );
 }
+
+/// SIGTERM, what batch schedulers send, stops a run like Ctrl-C: outputs and summary.json
+/// written, status "terminated", exit code 143.
+#[test]
+fn sigterm_stops_a_run_with_its_outputs_written() {
+    let d = tmp("sigterm");
+    let case = d.join("case.toml");
+    // a bonded pair oscillating for far longer than the test waits
+    let text = PAIR
+        .replace("steps = 200", "steps = 2000000000")
+        .replace("strength_normal = 1.0", "strength_normal = 1e30")
+        .replace("strength_tangential = 1.0", "strength_tangential = 1e30");
+    std::fs::write(
+        &case,
+        format!("{text}[initial]\nvelocity = [\"5*x\", \"0\"]\n"),
+    )
+    .unwrap();
+    let out = d.join("out");
+    let mut child = lithos()
+        .args([
+            "run",
+            case.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+        .spawn()
+        .unwrap();
+    // wait until the run has started (its first snapshot written)
+    let start = std::time::Instant::now();
+    while !out.join("particles.pvd").exists() && start.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    let killed = std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(143));
+    let s = summary(&out);
+    assert_eq!(s["status"], "terminated");
+    assert!(s["steps"].as_u64().unwrap() > 0);
+    assert!(out.join("history.csv").exists());
+}
+
+/// The output folder: a rerun into it removes the earlier run's files (a break log the new
+/// run does not write is gone), keeps the user's own, refuses a folder holding another run's
+/// summary.json, and a case refused before its first step leaves no folder.
+#[test]
+fn a_rerun_never_mixes_two_runs_files() {
+    let d = tmp("rerun");
+    let out = d.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    let run = |text: &str| {
+        let case = d.join("case.toml");
+        std::fs::write(&case, text).unwrap();
+        lithos()
+            .args([
+                "run",
+                case.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--quiet",
+            ])
+            .output()
+            .unwrap()
+    };
+    // the pair's bond breaks: a break log is written
+    let breaking = format!("{PAIR}[initial]\nvelocity = [\"5*x\", \"0\"]\n");
+    assert!(run(&breaking).status.success());
+    assert!(out.join("bond_breaks.csv").exists());
+    let intact = breaking
+        .replace("strength_normal = 1.0", "strength_normal = 1e30")
+        .replace("strength_tangential = 1.0", "strength_tangential = 1e30");
+    assert!(run(&intact).status.success());
+    assert!(
+        !out.join("bond_breaks.csv").exists(),
+        "the earlier run's break log is left"
+    );
+    assert!(out.join("summary.json").exists() && out.join("notes.txt").exists());
+    assert_eq!(summary(&out)["bonds_broken"], 0);
+    // a folder with outputs no manifest accounts for
+    let other = d.join("other");
+    std::fs::create_dir_all(&other).unwrap();
+    std::fs::write(other.join("summary.json"), "{}").unwrap();
+    let o = lithos()
+        .args([
+            "run",
+            d.join("case.toml").to_str().unwrap(),
+            "--out",
+            other.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("summary.json"));
+    // refused before the first step: no folder
+    let never = d.join("never");
+    let bad = PAIR.replace(
+        "kn = 1e7\nkt = 2e6\nfriction",
+        "kn = -1e7\nkt = 2e6\nfriction",
+    );
+    std::fs::write(d.join("bad.toml"), bad).unwrap();
+    let o = lithos()
+        .args([
+            "run",
+            d.join("bad.toml").to_str().unwrap(),
+            "--out",
+            never.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!never.exists(), "a refused run left a folder");
+}
+
+/// Inputs that cannot be built are refused up front, naming the key: a lattice or count that
+/// would not fit in memory (estimated before anything is made), lists of different lengths,
+/// two particles at one place.
+#[test]
+fn impossible_inputs_are_refused_before_anything_is_built() {
+    let lattice = PAIR.replace(
+        "kind = \"list\"\ndensity = 2500.0\nradius = 1e-3\npositions = [[0.0, 0.0], [2e-3, 0.0]]",
+        "kind = \"lattice\"\ndensity = 2500.0\nradius = 1e-9\nmin = [0.0, 0.0]\nmax = [10.0, 10.0]",
+    );
+    let random = PAIR.replace(
+        "kind = \"list\"\ndensity = 2500.0\nradius = 1e-3\npositions = [[0.0, 0.0], [2e-3, 0.0]]",
+        "kind = \"random\"\ndensity = 2500.0\nradius = 1e-3\nmin = [0.0, 0.0]\nmax = [1.0, 1.0]\ncount = 100000000000000",
+    );
+    let radii = PAIR.replace("radius = 1e-3\n", "radii = [1e-3, 1e-3, 1e-3]\n");
+    let same = PAIR.replace(
+        "[[0.0, 0.0], [2e-3, 0.0]]",
+        "[[0.0, 0.0], [2e-3, 0.0], [0.0, 0.0]]",
+    );
+    for (name, text, want) in [
+        (
+            "lattice",
+            lattice,
+            vec!["particles[0].radius", "2.887e19"],
+        ),
+        ("random", random, vec!["particles[0].count", "1.000e14"]),
+        (
+            "radii",
+            radii,
+            vec!["particles[0].radii", "3 entries for 2 positions"],
+        ),
+        (
+            "same",
+            same,
+            vec!["particles 0 and 2", "same place", "[0.0, 0.0]"],
+        ),
+    ] {
+        assert_ne!(text, PAIR, "{name}: the case was not changed");
+        let t0 = std::time::Instant::now();
+        let (code, err, out) = run_text(name, &text);
+        assert_eq!(code, 2, "{name}: {err}");
+        for w in want {
+            assert!(err.contains(w), "{name}: no \"{w}\" in {err}");
+        }
+        assert!(
+            t0.elapsed().as_secs() < 10,
+            "{name}: refused only after {:?}",
+            t0.elapsed()
+        );
+        assert!(!out.exists(), "{name}: a refused run left its folder");
+    }
+}

@@ -111,11 +111,12 @@ impl<D: Dim> World<D> {
                 step: self.steps,
                 time: self.time,
                 what: format!(
-                    "the elastic energy ({:.3e} J) exceeds a hundred times the energy put in \
-                     ({:.3e} J): the integration diverges (time step {:.3e} s, critical step \
-                     {:.3e} s)",
+                    "the elastic energy ({:.3e} J) grows without bound: {:.1e} times the energy \
+                     put in ({:.3e} J), and still growing; the integration diverges (time step \
+                     {:.3e} s, critical step {:.3e} s)",
                     level.elastic(),
-                    self.energy.stored_initial.unwrap_or(0.0).abs() + self.energy.max_input,
+                    level.elastic() / self.energy.budget().max(f64::MIN_POSITIVE),
+                    self.energy.budget(),
                     self.dt,
                     self.critical_time_step
                 ),

@@ -38,6 +38,11 @@ pub enum SimError {
     TimeStepTooLarge { dt: f64, critical: f64 },
     #[error("run unstable at step {step} (t = {time:.6e} s): {what}")]
     Unstable { step: u64, time: f64, what: String },
+    #[error(
+        "particles {a} and {b} (ids in the order the case makes them, from 0) lie at the same \
+         place, {position}: no contact normal exists between them; move or remove one"
+    )]
+    CoincidentParticles { a: u64, b: u64, position: String },
 }
 
 /// One bond breakage, as logged in `bond_breaks.csv`.
@@ -385,6 +390,25 @@ impl<D: Dim> World<D> {
         self.dt = dt;
     }
 
+    /// Two particles whose centres coincide (to a billionth of their radii) have no contact
+    /// normal: the case is wrong, whatever the time step.
+    fn check_coincident(&self) -> Result<(), SimError> {
+        let p = &self.particles;
+        for (&i, &j) in self.pairs.i.iter().zip(&self.pairs.j) {
+            let (i, j) = (i as usize, j as usize);
+            let d = self.domain.delta::<D>(p.x[i], p.x[j]).norm();
+            if d <= 1e-9 * (p.radius[i] + p.radius[j]) {
+                let (a, b) = (p.gid[i].min(p.gid[j]), p.gid[i].max(p.gid[j]));
+                return Err(SimError::CoincidentParticles {
+                    a,
+                    b,
+                    position: format!("{:?}", &p.x[i].to3()[..D::D]),
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// The round-off floor of the energy balance error: every particle's stiffest spring
     /// compressed by a millionth of the smallest radius. Energies below it are the noise of
     /// positions rounded to the last bit (a bonded lattice at rest holds about 1e-27 J there),
@@ -412,6 +436,7 @@ impl<D: Dim> World<D> {
         }
         self.track_orientation |= !self.bonds.is_empty();
         self.reorder_spatially();
+        self.check_coincident()?;
         // the run's step: the smallest of the subdomains' limits
         let mut crit = match &self.fem {
             Some(fe) => self.critical_time_step.min(fe.time_step_limit()),

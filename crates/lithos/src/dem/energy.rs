@@ -67,7 +67,15 @@ pub struct EnergyLedger {
     /// The smallest scale the error is measured against (J, 2D J/m): energies below it are
     /// round-off, not physics (`World::initialize` sets it, see `balance_scale`).
     pub floor: f64,
+    block_max: f64,
+    previous_block_max: f64,
+    block_steps: u32,
+    growing_blocks: u32,
 }
+
+/// Steps per block, and blocks of growth in a row, that make a run diverging.
+const GROWTH_BLOCK: u32 = 32;
+const GROWTH_BLOCKS: u32 = 3;
 
 impl EnergyLedger {
     /// Records the energies of a new level.
@@ -79,17 +87,48 @@ impl EnergyLedger {
         self.max_input = self.max_input.max(e.external_work().abs());
         self.max_stored = self.max_stored.max(e.stored().abs());
         self.max_kinetic = self.max_kinetic.max(e.kinetic().abs());
+        self.track_growth(e.elastic());
     }
     /// Central difference past its stability limit keeps its time-centred energy invariant
-    /// (the kinetic term turns negative) while the elastic energy grows without bound; no
-    /// stable run can store more than the energy it started with plus the work put in.
-    /// Below 1e-9 J nothing is judged: the energies of a lattice at rest are round-off there,
-    /// and a diverging run passes that level within a few dozen steps.
+    /// (the kinetic term turns negative) while the elastic energy grows geometrically. Below
+    /// the limit the elastic energy stays bounded, though not by the energy put in: at a
+    /// step `f` times the limit of a mode it swings up to `1 / (1 - f^2)` times the invariant
+    /// (100 at f = 0.995). So divergence is judged by growth: the largest elastic energy of
+    /// each block of `GROWTH_BLOCK` steps, once above ten times the energy budget (the energy
+    /// the run started with plus the largest work put in), growing by half at least for
+    /// `GROWTH_BLOCKS` blocks in a row; or an elastic energy past 1e12 times the budget; or a
+    /// stored energy that is no longer finite. Below 1e-9 J nothing is judged: the energies
+    /// of a lattice at rest are round-off there.
     pub fn diverging(&self) -> bool {
         let e = &self.level;
-        let budget = self.stored_initial.unwrap_or(0.0).abs() + self.max_input;
+        let budget = self.budget();
         let elastic = e.elastic();
-        (elastic > 100.0 * budget && elastic > 1e-9) || !e.stored().is_finite()
+        self.growing_blocks >= GROWTH_BLOCKS
+            || (elastic > 1e12 * budget && elastic > 1e-9)
+            || !e.stored().is_finite()
+    }
+
+    /// The energy a stable run can draw on: what it started with plus the largest work put in.
+    pub fn budget(&self) -> f64 {
+        self.stored_initial.unwrap_or(0.0).abs() + self.max_input
+    }
+
+    /// Counts the blocks of steps over which the elastic energy grew (see `diverging`).
+    fn track_growth(&mut self, elastic: f64) {
+        self.block_max = self.block_max.max(elastic);
+        self.block_steps += 1;
+        if self.block_steps < GROWTH_BLOCK {
+            return;
+        }
+        let high = self.block_max > 10.0 * self.budget() && self.block_max > 1e-9;
+        if high && self.block_max > 1.5 * self.previous_block_max {
+            self.growing_blocks += 1;
+        } else {
+            self.growing_blocks = 0;
+        }
+        self.previous_block_max = self.block_max;
+        self.block_max = 0.0;
+        self.block_steps = 0;
     }
 
     /// change of stored energy - external work + dissipated (J; 2D: J/m).

@@ -3,6 +3,7 @@
 pub mod case;
 pub mod expr;
 pub mod gmsh;
+pub mod outdir;
 pub mod plot;
 pub mod vtu;
 

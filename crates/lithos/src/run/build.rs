@@ -85,6 +85,7 @@ pub fn build_world_as<D: Dim>(
             w.fem = Some(build_fem::<D>(cf, fs)?);
         }
     }
+    check_memory(cf, d)?;
     for (k, src) in c.particles.iter().enumerate() {
         add_source(cf, &mut w, src, k)?;
     }
@@ -451,6 +452,124 @@ fn set_motion<D: Dim>(
     }
 }
 
+/// Bytes a particle costs with its share of the pair list, bonds and outputs (measured about
+/// 1 kB in 3D, docs/PERFORMANCE.md), with a margin.
+const BYTES_PER_PARTICLE: f64 = 2048.0;
+
+/// How many particles a source would make, estimated from its keys before anything is built
+/// (none for a file: its size bounds it). The lattice count is the box's volume over the
+/// lattice's volume per particle; a random source's is its count.
+fn estimated_count(src: &ParticleSource, d: usize) -> Option<f64> {
+    match src.kind.as_str() {
+        "list" => src.positions.as_ref().map(|p| p.len() as f64),
+        "random" => src.count.map(|c| c as f64),
+        "lattice" => {
+            let (lo, hi, r) = (src.min.as_ref()?, src.max.as_ref()?, src.radius?);
+            if lo.len() < d || hi.len() < d || r <= 0.0 || !r.is_finite() {
+                return None; // the source's own checks name the key
+            }
+            let volume: f64 = (0..d).map(|k| (hi[k] - lo[k]).abs() + 2.0 * r).product();
+            // hexagonal: 2 sqrt(3) r^2 per disc; fcc: 4 sqrt(2) r^3 per sphere (the square
+            // and cubic lattices hold fewer)
+            let per = if d == 2 {
+                2.0 * 3f64.sqrt() * r * r
+            } else {
+                4.0 * 2f64.sqrt() * r.powi(3)
+            };
+            Some(volume / per)
+        }
+        _ => None,
+    }
+}
+
+/// Refuses a case whose particles would not fit in this machine's memory, or in the 32-bit
+/// indices of the pair list, before any is made: an allocation failure would abort the
+/// program, and a count in the billions would stall it first.
+pub(crate) fn check_memory(cf: &CaseFile, d: usize) -> Result<(), CaseError> {
+    let mut total = 0.0;
+    for (k, src) in cf.case.particles.iter().enumerate() {
+        let Some(n) = estimated_count(src, d) else {
+            continue;
+        };
+        total += n;
+        let key = format!(
+            "particles[{k}].{}",
+            if src.kind == "lattice" {
+                "radius"
+            } else {
+                "count"
+            }
+        );
+        let key = if src.kind == "list" {
+            format!("particles[{k}].positions")
+        } else {
+            key
+        };
+        check_particle_budget(cf, &key, n, total)?;
+    }
+    if let Some(sp) = &cf.case.specimen {
+        let z = &sp.sizes;
+        if let (Some(rmin), true) = (
+            z.min.or(z
+                .radii
+                .as_ref()
+                .and_then(|r| r.iter().cloned().reduce(f64::min))),
+            sp.min.len() >= d && sp.max.len() >= d,
+        ) {
+            if rmin > 0.0 {
+                let volume: f64 = (0..d).map(|k| (sp.max[k] - sp.min[k]).abs()).product();
+                let per = if d == 2 {
+                    std::f64::consts::PI * rmin * rmin
+                } else {
+                    4.0 / 3.0 * std::f64::consts::PI * rmin.powi(3)
+                };
+                let n = volume / per;
+                check_particle_budget(cf, "specimen.sizes.min", n, total + n)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+fn check_particle_budget(cf: &CaseFile, key: &str, n: f64, total: f64) -> Result<(), CaseError> {
+    let bytes = total * BYTES_PER_PARTICLE;
+    let limit = u32::MAX as f64 / 16.0; // pairs and their two adjacency entries in u32
+    if total > limit {
+        return Err(cf.err(
+            key,
+            format!(
+                "makes about {n:.3e} particles ({total:.3e} in all), more than the {limit:.3e} \
+                 one run can index; coarsen the particles or shrink the region"
+            ),
+        ));
+    }
+    if let Some(avail) = available_memory() {
+        if bytes > avail {
+            return Err(cf.err(
+                key,
+                format!(
+                    "makes about {n:.3e} particles ({total:.3e} in all), which need about \
+                     {:.1} GB ({} kB each); this machine has {:.1} GB available; coarsen \
+                     the particles or shrink the region",
+                    bytes / 1e9,
+                    BYTES_PER_PARTICLE / 1024.0,
+                    avail / 1e9
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The memory available to a new allocation, bytes (Linux: MemAvailable of /proc/meminfo;
+/// elsewhere unknown, and only the index limit is checked).
+fn available_memory() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
 fn add_source<D: Dim>(
     cf: &CaseFile,
     w: &mut World<D>,
@@ -501,6 +620,19 @@ fn add_source<D: Dim>(
                 .positions
                 .as_ref()
                 .ok_or_else(|| cf.err(&k("positions"), "is required for kind = \"list\""))?;
+            if let Some(rs) = &src.radii {
+                if rs.len() != pos.len() {
+                    return Err(cf.err(
+                        &k("radii"),
+                        format!(
+                            "has {} entries for {} positions; give one radius per position (or \
+                             one `radius` for all)",
+                            rs.len(),
+                            pos.len()
+                        ),
+                    ));
+                }
+            }
             for (q, x) in pos.iter().enumerate() {
                 let x = cf.vector(&format!("{key}.positions[{q}]"), x, d)?;
                 let r = match (&src.radii, src.radius) {

@@ -29,7 +29,6 @@ use crate::math::{Dim, Vector};
 use crate::specimen::metrics::Region;
 use crate::world::World;
 use serde_json::{json, Value};
-use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -310,6 +309,7 @@ pub fn run_lab_test<D: Dim>(
     let expected_steps = ((ramp + max_strain.min(0.02) * h0 / v) / world.dt).ceil() as u64;
     let every = (expected_steps / RECORDS).max(1);
     let snap_every = (expected_steps / cf.case.output.snapshots.max(1)).max(1);
+    super::prepare_out_dir(opts)?;
     let mut out = Output::new(&opts.out_dir, &world, cf.case.output.bonds)?;
     out.snapshot(&world)?;
     let bonds_initial = world.bonds.len();
@@ -398,8 +398,8 @@ pub fn run_lab_test<D: Dim>(
             status = if past_peak { "completed" } else { "stopped" };
             break;
         }
-        if opts.interrupt.load(Ordering::Relaxed) {
-            status = "interrupted";
+        if let Some(why) = opts.stop.status() {
+            status = why;
             break;
         }
         // the progress bar's end: 2 % strain until the peak; past it, the fall of the stress

@@ -12,7 +12,7 @@ use crate::world::{SimError, TimeStepChoice, World};
 use output::Output;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -65,8 +65,30 @@ pub struct RunOptions<'a> {
     pub out_dir: PathBuf,
     /// Called a few times a second.
     pub progress: Option<&'a (dyn Fn(&Progress) + Sync)>,
-    /// Set (e.g. by Ctrl-C) to stop cleanly after the current step, outputs written.
-    pub interrupt: Arc<AtomicBool>,
+    /// Set (by Ctrl-C, or the SIGTERM of a batch scheduler) to stop cleanly after the
+    /// current step, outputs written.
+    pub stop: StopRequest,
+}
+
+/// A request to stop a run from outside it (a signal handler stores into the counter), and
+/// why.
+#[derive(Clone, Debug, Default)]
+pub struct StopRequest(pub Arc<AtomicUsize>);
+
+impl StopRequest {
+    pub const NONE: usize = 0;
+    /// Ctrl-C (SIGINT).
+    pub const INTERRUPT: usize = 1;
+    /// A scheduler's or a user's SIGTERM.
+    pub const TERMINATE: usize = 2;
+    /// The run's status once stopped: "interrupted" or "terminated"; none while running on.
+    pub fn status(&self) -> Option<&'static str> {
+        match self.0.load(Ordering::Relaxed) {
+            Self::NONE => None,
+            Self::TERMINATE => Some("terminated"),
+            _ => Some("interrupted"),
+        }
+    }
 }
 
 #[derive(Debug)]
@@ -77,6 +99,8 @@ pub enum RunError {
     Sim(SimError),
     /// Writing outputs failed: exit code 1.
     Io(std::io::Error),
+    /// The output folder cannot be used (it holds another program's files): exit code 2.
+    Output(String),
 }
 
 impl std::fmt::Display for RunError {
@@ -85,6 +109,7 @@ impl std::fmt::Display for RunError {
             RunError::Case(e) => write!(f, "{e}"),
             RunError::Sim(e) => write!(f, "{e}"),
             RunError::Io(e) => write!(f, "cannot write outputs: {e}"),
+            RunError::Output(e) => write!(f, "{e}"),
         }
     }
 }
@@ -92,7 +117,7 @@ impl std::fmt::Display for RunError {
 impl RunError {
     pub fn exit_code(&self) -> i32 {
         match self {
-            RunError::Case(_) => 2,
+            RunError::Case(_) | RunError::Output(_) => 2,
             RunError::Sim(_) => 3,
             RunError::Io(_) => 1,
         }
@@ -108,6 +133,16 @@ impl From<std::io::Error> for RunError {
     fn from(e: std::io::Error) -> Self {
         RunError::Io(e)
     }
+}
+
+/// Makes the output folder ready once the case is built (`io::outdir`): no folder is left
+/// by a run refused before its first step, and a rerun never mixes its files with an
+/// earlier run's.
+pub(crate) fn prepare_out_dir(opts: &RunOptions) -> Result<(), RunError> {
+    crate::io::outdir::prepare(&opts.out_dir).map_err(|e| match e {
+        crate::io::outdir::OutDirError::Io(e) => RunError::Io(e),
+        crate::io::outdir::OutDirError::Foreign(m) => RunError::Output(m),
+    })
 }
 
 /// Reads and runs a case file; returns its summary (also written to summary.json).
@@ -180,6 +215,7 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         }
     };
     let o = &cf.case.output;
+    prepare_out_dir(opts)?;
     let mut out = Output::new(&opts.out_dir, &world, o.bonds)?;
     let snap_every = total_steps
         .checked_div(o.snapshots)
@@ -227,8 +263,8 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
                 break;
             }
         }
-        if opts.interrupt.load(Ordering::Relaxed) {
-            status = "interrupted";
+        if let Some(why) = opts.stop.status() {
+            status = why;
             break;
         }
         reporter.tick(world.steps, total_steps, world.time);
@@ -272,6 +308,9 @@ fn initialize<D: Dim>(
     choice: TimeStepChoice,
 ) -> Result<(), RunError> {
     world.initialize(choice).map_err(|e| {
+        if let SimError::CoincidentParticles { .. } = e {
+            return cf.err("particles", e.to_string()).into();
+        }
         let key = match choice {
             TimeStepChoice::Fixed(_) => "time.time_step",
             TimeStepChoice::Factor(_) => "time.time_step_factor",
@@ -291,9 +330,11 @@ fn run_specimen<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunEr
             "is missing: job = \"specimen\" needs a [specimen] section",
         )
     })?;
+    build::check_memory(cf, D::D)?;
     let spec = build::specimen_spec::<D>(cf, s, s.density)?;
     let n = spec.target_porosity;
     let (world, rep) = generate::<D>(&spec).map_err(|e| cf.err("specimen", e))?;
+    prepare_out_dir(opts)?;
     write_xyzr(&world, &opts.out_dir.join("specimen.xyzr"))?;
     let mut out = Output::new(&opts.out_dir, &world, false)?;
     out.snapshot(&world)?;

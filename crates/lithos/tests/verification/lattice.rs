@@ -102,21 +102,33 @@ fn periodic_hexagonal_lattice_bound_lies_between_half_and_one_exact_step() {
     let ratio = w.critical_time_step / exact;
     println!("hexagonal lattice: bound / exact critical step = {ratio:.4}");
     assert!(ratio > 0.5 && ratio <= 1.0, "{ratio}");
-    // a run at the bound stays bounded for 1e5 steps
+    // A run at the bound stays bounded for 1e5 steps: the time-centred energy is invariant
+    // (the velocities are small enough for the lattice to be linear to 1e-9), and the
+    // elastic energy never swings above the bound of the discrete oscillator at the fastest
+    // mode, e0 / (1 - (dt / exact)^2).
     let mut w2 = hex_lattice(6, 6, r, kn, 0.2 * kn, true);
     let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
     for v in w2.particles.v.iter_mut() {
         *v = D2::v_from(&[rng.random_range(-1e-3..1e-3), rng.random_range(-1e-3..1e-3)]);
     }
     w2.initialize(lithos::TimeStepChoice::Factor(1.0)).unwrap();
+    w2.step().unwrap(); // the ledger's first level
     let e0 = w2.energy.level.stored();
+    let swing = e0 / (1.0 - (w2.dt / exact).powi(2));
+    let mut elastic_max: f64 = 0.0;
     for _ in 0..100_000 {
         w2.step().unwrap();
+        elastic_max = elastic_max.max(w2.energy.level.elastic());
     }
     let e1 = w2.energy.level.stored();
+    assert!((e1 / e0 - 1.0).abs() < 1e-6, "{e0} -> {e1}");
     assert!(
-        e1 < 1.01 * e0.max(w2.energy.max_stored) && e1 > 0.0,
-        "{e0} -> {e1}"
+        elastic_max <= swing,
+        "elastic {elastic_max:e} above {swing:e}"
+    );
+    assert!(
+        elastic_max > 0.1 * e0,
+        "the lattice must swing: {elastic_max:e}"
     );
 }
 

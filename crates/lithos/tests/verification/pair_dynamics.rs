@@ -177,26 +177,39 @@ fn free_pair_growth<D: Dim>(frac: f64, sphere_2d: bool, kt_ratio: f64) -> f64 {
     amax / a0
 }
 
+/// Just below its exact limit a free pair runs to the end (the run's divergence check judges
+/// growth, not the size of the elastic swing, which reaches `1/(1 - f^2)` = 100 times the
+/// invariant at f = 0.995); its amplitude stays within the discrete oscillator's bound
+/// `a0 / sqrt(1 - f^2)` (10 a0 at 0.995). Just above, the run stops as unstable.
 #[test]
 fn free_pair_is_stable_below_and_diverges_above_its_exact_critical_step() {
     // discs (kt <= kn/3), spheres and sphere-inertia discs (kt <= 2kn/7)
+    let f: f64 = 0.995;
     let growth = [
         (
-            free_pair_growth::<D2>(0.99, false, 1.0 / 3.0),
+            free_pair_growth::<D2>(f, false, 1.0 / 3.0),
             free_pair_growth::<D2>(1.01, false, 1.0 / 3.0),
         ),
         (
-            free_pair_growth::<D3>(0.99, false, 2.0 / 7.0),
+            free_pair_growth::<D3>(f, false, 2.0 / 7.0),
             free_pair_growth::<D3>(1.01, false, 2.0 / 7.0),
         ),
         (
-            free_pair_growth::<D2>(0.99, true, 2.0 / 7.0),
+            free_pair_growth::<D2>(f, true, 2.0 / 7.0),
             free_pair_growth::<D2>(1.01, true, 2.0 / 7.0),
         ),
     ];
+    let bound = 1.0 / (1.0 - f * f).sqrt();
     for (stable, unstable) in growth {
-        assert!(stable < 10.0, "0.99: amplitude grew {stable}x");
-        assert!(unstable > 1e6, "1.01: amplitude grew only {unstable}x");
+        assert!(stable.is_finite(), "{f}: the run stopped as unstable");
+        assert!(
+            stable <= 1.0001 * bound,
+            "{f}: amplitude grew {stable}x (bound {bound})"
+        );
+        assert!(
+            unstable.is_infinite(),
+            "1.01: not stopped, amplitude grew {unstable}x"
+        );
     }
 }
 
