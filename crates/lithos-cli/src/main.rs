@@ -230,6 +230,9 @@ fn run(case: &Path, out: Option<PathBuf>, quiet: bool) -> i32 {
     }
     match result {
         Ok(s) => {
+            for n in s["notes"].as_array().into_iter().flatten() {
+                eprintln!("note: {}", n.as_str().unwrap_or_default());
+            }
             if !quiet {
                 eprintln!(
                     "{}: {}, {:.2} s -> {}",

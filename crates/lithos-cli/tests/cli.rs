@@ -770,11 +770,7 @@ fn impossible_inputs_are_refused_before_anything_is_built() {
         "[[0.0, 0.0], [2e-3, 0.0], [0.0, 0.0]]",
     );
     for (name, text, want) in [
-        (
-            "lattice",
-            lattice,
-            vec!["particles[0].radius", "2.887e19"],
-        ),
+        ("lattice", lattice, vec!["particles[0].radius", "2.887e19"]),
         ("random", random, vec!["particles[0].count", "1.000e14"]),
         (
             "radii",
@@ -801,4 +797,54 @@ fn impossible_inputs_are_refused_before_anything_is_built() {
         );
         assert!(!out.exists(), "{name}: a refused run left its folder");
     }
+}
+
+/// Signs of wrong units are reported, not hidden: a run in which nothing ever touches
+/// (status "no_contact"), a wall that never touches (a note), a lab test that reaches
+/// max_strain at its peak (status "no_peak"), and a section the job ignores (a note).
+#[test]
+fn signs_of_wrong_units_are_reported() {
+    // radii in mm written as m: 1e-6 m discs 2 mm apart never meet
+    let apart = r#"
+dimension = 2
+[time]
+steps = 200
+time_step = 1e-6
+[contact]
+kn = 1e7
+kt = 2e6
+friction = 0.5
+[[particles]]
+kind = "list"
+density = 2500.0
+radius = 1e-6
+positions = [[0.0, 0.0], [2e-3, 0.0], [0.0, 0.01]]
+[[walls]]
+name = "floor"
+point = [0.0, -1.0]
+normal = [0.0, 1.0]
+[test]
+max_strain = 0.1
+"#;
+    let (code, err, out) = run_text("apart", apart);
+    assert_eq!(code, 0, "{err}");
+    let s = summary(&out);
+    assert_eq!(s["status"], "no_contact");
+    assert!(s["message"].as_str().unwrap().contains("units"));
+    let notes = s["notes"].to_string();
+    assert!(
+        notes.contains("wall \\\"floor\\\" never touched"),
+        "{notes}"
+    );
+    assert!(notes.contains("[test] is ignored"), "{notes}");
+    assert!(err.contains("note: wall \"floor\" never touched"), "{err}");
+    // bond strengths a thousand times too high (Pa-like numbers for N/m)
+    let strong = lab_case("ucs_2d.toml", "max_strain = 0.004")
+        .replace("strength_normal = 2.9e4", "strength_normal = 2.9e9")
+        .replace("strength_tangential = 2.9e4", "strength_tangential = 2.9e9")
+        + "\n[averaging]\nrve_radius = 2e-3\nspacing = 2e-3\n";
+    let s = lab_run("strong", &strong);
+    assert_eq!(s["status"], "no_peak");
+    assert!(s["message"].as_str().unwrap().contains("did not fail"));
+    assert!(s["notes"].to_string().contains("[averaging] is ignored"));
 }

@@ -500,12 +500,16 @@ pub struct StopSection {
     pub delay: f64,
 }
 
-/// A parsed case with its text, for locating keys in error messages.
+/// A parsed case with its text, for locating keys in error messages, and the notes its
+/// reading and running gathered for the user (a section the job ignores, a mesh's quality, a
+/// picture that could not be drawn): the driver puts them in summary.json `notes`, and the
+/// program shows them.
 pub struct CaseFile {
     pub case: Case,
     pub source: String,
     pub path: String,
     pub dir: std::path::PathBuf,
+    notes: std::sync::Mutex<Vec<String>>,
 }
 
 impl CaseFile {
@@ -535,7 +539,21 @@ impl CaseFile {
             source: source.to_string(),
             path: path.to_string(),
             dir: dir.to_path_buf(),
+            notes: Default::default(),
         })
+    }
+
+    /// Adds a note for the user (see the type's doc).
+    pub fn note(&self, message: impl Into<String>) {
+        self.notes
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .push(message.into());
+    }
+
+    /// The notes so far.
+    pub fn notes(&self) -> Vec<String> {
+        self.notes.lock().unwrap_or_else(|e| e.into_inner()).clone()
     }
 
     /// An error about `key` (a dotted path such as `bonds.kn` or `walls[1].normal`).

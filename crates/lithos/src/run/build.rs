@@ -561,13 +561,25 @@ fn check_particle_budget(cf: &CaseFile, key: &str, n: f64, total: f64) -> Result
     Ok(())
 }
 
-/// The memory available to a new allocation, bytes (Linux: MemAvailable of /proc/meminfo;
-/// elsewhere unknown, and only the index limit is checked).
+/// The memory a run may use, bytes: MemAvailable of /proc/meminfo (Linux; elsewhere unknown,
+/// and only the index limit is checked), capped by the environment's `LITHOS_MAX_MEMORY_GB`
+/// where set (a shared machine, the fuzzer).
 fn available_memory() -> Option<f64> {
-    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024.0)
+    let cap = std::env::var("LITHOS_MAX_MEMORY_GB")
+        .ok()
+        .and_then(|s| s.trim().parse::<f64>().ok())
+        .filter(|g| *g > 0.0)
+        .map(|g| g * 1e9);
+    let meminfo = (|| {
+        let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+        let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+        let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+        Some(kb * 1024.0)
+    })();
+    match (cap, meminfo) {
+        (Some(c), Some(m)) => Some(c.min(m)),
+        (c, m) => c.or(m),
+    }
 }
 
 fn add_source<D: Dim>(
@@ -757,7 +769,7 @@ fn add_source<D: Dim>(
             let (g, rep) = crate::specimen::generate::generate::<D>(&spec)
                 .map_err(|e| cf.err("specimen", e))?;
             if !rep.message.is_empty() {
-                eprintln!("note: {}", rep.message);
+                cf.note(rep.message.clone());
             }
             for q in g.particles.in_id_order() {
                 if keep(&g.particles.x[q].to3()[..d]) {
@@ -1376,14 +1388,14 @@ fn build_fem<D: Dim>(
         plane,
     };
     let quality = mesh.check().map_err(|e| cf.err("fem.mesh", e))?;
-    eprintln!(
+    cf.note(format!(
         "mesh: {} {} elements, {} nodes; smallest relative Jacobian {:.3}, worst aspect ratio {:.2}",
         mesh.elements(),
         kind.name(),
         mesh.nodes.len(),
         quality.min_relative_jacobian,
         quality.worst_aspect_ratio
-    );
+    ));
     let mut solid =
         Solid::<D, LinearElastic>::new(mesh, material).map_err(|e| cf.err("fem.mesh", e))?;
     let mut driver = Explicit::new(&solid, 0.0);

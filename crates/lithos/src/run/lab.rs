@@ -335,6 +335,7 @@ pub fn run_lab_test<D: Dim>(
         std::f64::consts::PI * 0.25 * w0 * w0
     };
     let status;
+    let mut no_peak: Option<String> = None;
     let mut failure = None;
     let loop_start = Instant::now();
     let mut reporter = Reporter::new(opts);
@@ -382,6 +383,7 @@ pub fn run_lab_test<D: Dim>(
         if !peak_image_done && peak.stress > 0.0 && row.stress < 0.97 * peak.stress {
             peak_image_done = true;
             image(
+                cf,
                 &world,
                 &opts.out_dir.join("specimen_peak.png"),
                 rve_radius,
@@ -395,7 +397,21 @@ pub fn run_lab_test<D: Dim>(
             && rows_after_peak >= 5
             && row.stress < stop_fraction * peak.stress;
         if past_peak || row.strain >= max_strain {
-            status = if past_peak { "completed" } else { "stopped" };
+            status = if past_peak {
+                "completed"
+            } else if row.stress >= 0.98 * peak.stress {
+                // still loading at the end: the specimen never failed
+                no_peak = Some(format!(
+                    "the platen strain reached max_strain = {max_strain} with the stress still \
+                     at its peak ({:.4e} Pa): the specimen did not fail. Check the bond \
+                     strengths' units ([bonds] strength_normal, strength_tangential: N/m in \
+                     2D, N in 3D) against the stiffnesses, or raise [test] max_strain",
+                    peak.stress
+                ));
+                "no_peak"
+            } else {
+                "stopped"
+            };
             break;
         }
         if let Some(why) = opts.stop.status() {
@@ -420,6 +436,7 @@ pub fn run_lab_test<D: Dim>(
     out.write_history()?;
     out.write_breaks(&world)?;
     image(
+        cf,
         &world,
         &opts.out_dir.join("specimen_final.png"),
         rve_radius,
@@ -427,13 +444,13 @@ pub fn run_lab_test<D: Dim>(
         "at the end",
     )?;
     write_curve(&opts.out_dir, &rows)?;
-    plot_curves(&opts.out_dir, test, &rows);
+    plot_curves(cf, &opts.out_dir, test, &rows);
     let fit = analyse(&rows, peak_row);
     let mut s = json!({
         "title": cf.case.title.clone().unwrap_or_default(),
         "job": test.name(),
         "status": status,
-        "message": failure.as_ref().map(|f| f.to_string()).unwrap_or_default(),
+        "message": failure.as_ref().map(|f| f.to_string()).or(no_peak).unwrap_or_default(),
         "dimension": d,
         "particles": world.particles.len(),
         "steps": world.steps,
@@ -539,7 +556,7 @@ pub fn run_lab_test<D: Dim>(
             ROSE_BIN_DEG,
             d == 3,
         ) {
-            eprintln!("note: crack_rose.png not written: {e}");
+            cf.note(format!("crack_rose.png not written: {e}"));
         }
     }
     if test == LabTest::Brazilian {
@@ -556,7 +573,7 @@ pub fn run_lab_test<D: Dim>(
         s["breaks_near_loaded_diameter_fraction"] = json!(pattern.near_diameter);
         s["breaks_to_post_peak"] = json!(pattern.breaks);
     }
-    write_summary(&opts.out_dir, &s)?;
+    write_summary(cf, &opts.out_dir, &s)?;
     match failure {
         Some(e) => Err(RunError::Sim(e)),
         None => Ok(s),
@@ -747,6 +764,7 @@ fn platen_contact_width<D: Dim>(w: &World<D>, k: usize) -> f64 {
 /// Particles coloured by the averaged axial stress (eq. 51 at each particle), broken bonds
 /// as marks where they broke (2D; a 3D specimen is drawn in its x-z projection).
 fn image<D: Dim>(
+    cf: &CaseFile,
     w: &World<D>,
     path: &std::path::Path,
     rve_radius: f64,
@@ -780,7 +798,7 @@ fn image<D: Dim>(
         w.time
     );
     if let Err(e) = specimen_image(path, &title, &centres, &p.radius, &values, &breaks) {
-        eprintln!("note: {} not written: {e}", path.display());
+        cf.note(format!("{} not written: {e}", path.display()));
     }
     Ok(())
 }
@@ -807,7 +825,7 @@ fn write_curve(dir: &std::path::Path, rows: &[Row]) -> std::io::Result<()> {
     crate::io::atomic_write(&dir.join("lab_curve.csv"), s.as_bytes())
 }
 
-fn plot_curves(dir: &std::path::Path, test: LabTest, rows: &[Row]) {
+fn plot_curves(cf: &CaseFile, dir: &std::path::Path, test: LabTest, rows: &[Row]) {
     let pts = |f: &dyn Fn(&Row) -> (f64, f64)| rows.iter().map(f).collect::<Vec<_>>();
     let result = if test == LabTest::Brazilian {
         line_plot(
@@ -839,7 +857,7 @@ fn plot_curves(dir: &std::path::Path, test: LabTest, rows: &[Row]) {
         )
     };
     if let Err(e) = result {
-        eprintln!("note: curve plot not written: {e}");
+        cf.note(format!("curve plot not written: {e}"));
     }
 }
 

@@ -135,6 +135,57 @@ impl From<std::io::Error> for RunError {
     }
 }
 
+/// Notes the sections that the case's job does not read, so that a user who wrote one learns
+/// that it had no effect (and why).
+fn note_unused_sections(cf: &CaseFile, lab: bool) {
+    let c = &cf.case;
+    let job = c.job.as_str();
+    let mut unused: Vec<(&str, &str)> = vec![];
+    if lab {
+        if c.averaging.is_some() {
+            unused.push(("[averaging]", "a laboratory test measures its stress at the platens and in the centre RVE ([test] rve_radius); run the specimen as job = \"simulation\" for an averaged stress grid"));
+        }
+        if c.stop.bonds_broken.is_some() {
+            unused.push((
+                "[stop]",
+                "a laboratory test stops by [test] stop_fraction and max_strain",
+            ));
+        }
+        if c.time.steps.is_some() || c.time.duration.is_some() {
+            unused.push((
+                "[time] steps / duration",
+                "a laboratory test runs until [test] stop_fraction or max_strain",
+            ));
+        }
+        if c.wave_speed.is_some() {
+            unused.push((
+                "[wave_speed]",
+                "only job = \"simulation\" measures wave speeds",
+            ));
+        }
+    } else if job == "simulation" && c.test.is_some() {
+        unused.push((
+            "[test]",
+            "it configures the laboratory jobs (ucs, brazilian, biaxial, triaxial)",
+        ));
+    }
+    if job == "specimen" {
+        for (present, name) in [
+            (c.averaging.is_some(), "[averaging]"),
+            (c.test.is_some(), "[test]"),
+            (!c.walls.is_empty(), "[[walls]]"),
+            (c.bonds.is_some(), "[bonds]"),
+        ] {
+            if present {
+                unused.push((name, "the specimen job packs particles only (bonds and tests belong to the cases that read specimen.xyzr)"));
+            }
+        }
+    }
+    for (section, why) in unused {
+        cf.note(format!("{section} is ignored by job = \"{job}\": {why}"));
+    }
+}
+
 /// Makes the output folder ready once the case is built (`io::outdir`): no folder is left
 /// by a run refused before its first step, and a rerun never mixes its files with an
 /// earlier run's.
@@ -165,7 +216,8 @@ pub fn run_case_file(path: &Path, opts: &RunOptions) -> Result<Value, RunError> 
         }
     };
     let specimen = cf.case.job == "specimen";
-    match (cf.case.dimension, specimen, lab) {
+    note_unused_sections(&cf, lab.is_some());
+    let result = match (cf.case.dimension, specimen, lab) {
         (2, _, Some(t)) => lab::run_lab_test::<D2>(&cf, opts, t),
         (3, _, Some(t)) => lab::run_lab_test::<D3>(&cf, opts, t),
         (2, false, None) => run_particles::<D2>(&cf, opts),
@@ -175,7 +227,11 @@ pub fn run_case_file(path: &Path, opts: &RunOptions) -> Result<Value, RunError> 
         (d, _, _) => Err(cf
             .err("dimension", format!("is {d}; allowed are 2 and 3"))
             .into()),
-    }
+    };
+    result.map(|mut s| {
+        s["notes"] = json!(cf.notes());
+        s
+    })
 }
 
 /// The ledger's terms at the last level, as `summary.json` `energy_j` reports them.
@@ -239,11 +295,19 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
     let mut max_balance_error: f64 = 0.0;
     let loop_start = Instant::now();
     let mut reporter = Reporter::new(opts);
+    // signs of wrong units: no contact ever forms, a wall that never touches
+    let mut touched = false;
+    let mut wall_touched = vec![false; world.walls.len()];
     while world.steps < total_steps {
         if let Err(e) = world.step().and_then(|_| waves.after_step(&world)) {
             status = "unstable";
             failure = Some(e);
             break;
+        }
+        touched |=
+            world.energy.level.contact_elastic > 0.0 || world.energy.level.bond_elastic > 0.0;
+        for (t, w) in wall_touched.iter_mut().zip(&world.walls) {
+            *t |= w.force_on_particles != D::V::zero();
         }
         max_balance_error = max_balance_error.max(world.energy.balance_error());
         if world.steps % hist_every == 0 || world.steps == 1 {
@@ -270,6 +334,24 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         reporter.tick(world.steps, total_steps, world.time);
     }
     let loop_time = loop_start.elapsed().as_secs_f64();
+    let mut message = String::new();
+    if status == "completed" && !touched && world.particles.len() >= 2 && world.steps > 0 {
+        status = "no_contact";
+        message = format!(
+            "no two particles and no particle and wall touched in {} steps: check the units \
+             (positions and radii in m, velocities in m/s, duration in s) and the placement",
+            world.steps
+        );
+    }
+    for (w, t) in world.walls.iter().zip(&wall_touched) {
+        if !t && failure.is_none() {
+            cf.note(format!(
+                "wall \"{}\" never touched a particle: check its point and normal (m) and \
+                 velocity (m/s)",
+                w.name
+            ));
+        }
+    }
     if failure.is_none() {
         out.record_history(&world);
         snapshot(&mut out, &world)?;
@@ -277,10 +359,10 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
     out.write_history()?;
     out.write_breaks(&world)?;
     if let Err(e) = out.plot_energy() {
-        eprintln!("note: energy.png not written: {e}");
+        cf.note(format!("energy.png not written: {e}"));
     }
     if let Err(e) = waves.write(&opts.out_dir) {
-        eprintln!("note: displacement profiles not written: {e}");
+        cf.note(format!("displacement profiles not written: {e}"));
     }
     let mut summary = summary(
         &world,
@@ -293,7 +375,10 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         cf,
     );
     waves.summary(&world, &mut summary);
-    write_summary(&opts.out_dir, &summary)?;
+    if !message.is_empty() {
+        summary["message"] = json!(message);
+    }
+    write_summary(cf, &opts.out_dir, &summary)?;
     match failure {
         Some(e) => Err(RunError::Sim(e)),
         None => Ok(summary),
@@ -339,7 +424,7 @@ fn run_specimen<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunEr
     let mut out = Output::new(&opts.out_dir, &world, false)?;
     out.snapshot(&world)?;
     if !rep.message.is_empty() {
-        eprintln!("note: {}", rep.message);
+        cf.note(rep.message.clone());
     }
     // the size curve, as a table and a picture
     let curve = size_curve(&world);
@@ -399,12 +484,15 @@ fn run_specimen<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunEr
         "particle_steps_per_s": rep.particles as f64 * rep.steps as f64 / t0.elapsed().as_secs_f64().max(1e-9),
         "wall_time_s": t0.elapsed().as_secs_f64(),
     });
-    write_summary(&opts.out_dir, &summary)?;
+    write_summary(cf, &opts.out_dir, &summary)?;
     Ok(summary)
 }
 
-fn write_summary(dir: &Path, summary: &Value) -> std::io::Result<()> {
-    let text = serde_json::to_string_pretty(summary).unwrap_or_default();
+/// Writes summary.json with the case's notes (`notes`, a list of sentences).
+fn write_summary(cf: &CaseFile, dir: &Path, summary: &Value) -> std::io::Result<()> {
+    let mut summary = summary.clone();
+    summary["notes"] = json!(cf.notes());
+    let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
     crate::io::atomic_write(&dir.join("summary.json"), text.as_bytes())
 }
 
