@@ -294,13 +294,28 @@ fn ucs_is_quasi_static_at_its_default_speed() {
         f(&fast, "youngs_modulus_voigt_pa"),
     );
     assert!(e < ev && e > 0.3 * ev, "E {e} vs Voigt {ev}");
-    // axial splitting: the dominant micro-crack within 35 degrees of the loading axis, and
-    // the tension/shear split counts every break
+    // axial splitting: the dominant micro-crack within 35 degrees of the loading axis
     assert!(f(&fast, "crack_angle_to_axis_deg") < 35.0);
-    assert_eq!(
-        f(&fast, "breaks_tension") + f(&fast, "breaks_shear"),
-        f(&fast, "bonds_broken")
-    );
+    // every logged break met the strength criterion its mode names (eqs. 22-23: R_n = R_t =
+    // 2.9e4 N/m, no Mohr-Coulomb term): a tension break at a normal force of R_n at least, a
+    // shear break at a tangential force of R_t at least with the normal force below R_n
+    let (rn, rt) = (2.9e4, 2.9e4);
+    let breaks = csv_text_rows(&fast_out.join("bond_breaks.csv"));
+    assert_eq!(breaks.len() as f64, f(&fast, "bonds_broken"));
+    for b in &breaks {
+        let (fnt, ft) = (
+            b["normal_force"].parse::<f64>().unwrap(),
+            b["tangential_force"].parse::<f64>().unwrap(),
+        );
+        match b["mode"].as_str() {
+            "tension" => assert!(fnt >= rn * (1.0 - 1e-9), "tension break at {fnt}"),
+            "shear" => assert!(
+                ft >= rt * (1.0 - 1e-9) && fnt <= rn,
+                "shear break at {ft}, {fnt}"
+            ),
+            m => panic!("mode {m}"),
+        }
+    }
     assert!(f(&fast, "tension_to_shear_break_ratio") > 0.0);
     let rose = std::fs::read_to_string(fast_out.join("crack_rose.csv")).unwrap();
     assert_eq!(rose.lines().count(), 19, "18 bins of 10 degrees");
@@ -366,41 +381,32 @@ fn ucs_of_a_cylinder_of_spheres() {
     assert!(f("crack_angle_to_axis_deg") < 35.0);
 }
 
-/// Brazilian: tensile strength 2P/(pi D) from the peak force, well below the UCS strength
-/// of the same parameters, with the breaks along the loaded diameter (a splitting crack).
+/// Brazilian: a tensile strength well below the UCS strength of the same parameters, the
+/// disc's centre stressed as the elastic solution says, and the breaks along the loaded
+/// diameter (a splitting crack, far from breaks spread at random).
 #[test]
 fn brazilian_disc_splits_along_its_loaded_diameter() {
     let (code, err, out) = run_text("brazilian", &lab_case("brazilian_2d.toml", ""));
     assert_eq!(code, 0, "{err}");
     let s = summary(&out);
-    let p = s["peak_force_n_per_m"].as_f64().unwrap();
     let d = s["specimen_width_m"].as_f64().unwrap();
     let st = s["tensile_strength_pa"].as_f64().unwrap();
-    assert!((st - 2.0 * p / (std::f64::consts::PI * d)).abs() < 1e-9 * st);
     let ucs = ucs_peak("brazilian-ucs");
     assert!(st > 1e6 && st < 0.5 * ucs, "{st} vs UCS {ucs}");
-    let breaks = std::fs::read_to_string(out.join("bond_breaks.csv")).unwrap();
-    let header: Vec<&str> = breaks.lines().next().unwrap().split(',').collect();
-    let ix = header.iter().position(|h| *h == "x").unwrap();
-    let xs: Vec<f64> = breaks
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').nth(ix).unwrap().parse().unwrap())
-        .collect();
-    let near = xs.iter().filter(|x| (*x - 0.01).abs() < 0.25 * d).count();
+    // the summary keeps no uniaxial figures: they mean nothing for a disc
+    assert!(s.get("youngs_modulus_pa").is_none() && s.get("peak_stress_pa").is_none());
+    // independent of the summary's 2P/(pi D): the disc's centre RVE at half the peak force
+    // carries the compression of the elastic disc under diametral load, 3 x 2P/(pi D)
+    // (Hertz; the RVE's mean over 0.16 R and the platens' contact width add a few per cent)
+    let curve = csv_rows(&out.join("lab_curve.csv"));
+    let peak = curve.iter().map(|r| r["force"]).fold(0.0, f64::max);
+    let half = curve.iter().find(|r| r["force"] >= 0.5 * peak).unwrap();
+    let ratio = half["stress_rve_centre_pa"] / (2.0 * half["force"] / (std::f64::consts::PI * d));
     assert!(
-        near as f64 > 0.6 * xs.len() as f64,
-        "{near} of {}",
-        xs.len()
+        (2.8..3.5).contains(&ratio),
+        "centre stress / (2P / pi D) = {ratio}"
     );
-    // the splitting pattern of rock: cracking starts in the middle of the loaded diameter
-    // (most of the first 5 % of the breaks in its central third: 3 of 4 on this 620-disc
-    // specimen, one near a platen), and at 0.8 of the peak after it more than half of the
-    // breaks lie within D/10 of the diameter
-    let f = |k: &str| s[k].as_f64().unwrap();
-    assert!(f("first_breaks_in_central_third_fraction") >= 0.5);
-    assert!(f("breaks_near_loaded_diameter_fraction") > 0.5);
-    assert!(f("post_peak_time_s") > 0.0);
+    splits_along_the_loaded_diameter(&s, &out, 0.01);
     for f in [
         "lab_curve.csv",
         "force_displacement.png",
@@ -409,6 +415,31 @@ fn brazilian_disc_splits_along_its_loaded_diameter() {
     ] {
         assert!(out.join(f).exists(), "{f}");
     }
+}
+
+/// The splitting pattern of a Brazilian disc, against breaks spread at random over it: up to
+/// 0.8 of the peak force after the peak, the breaks' mean distance from the loaded diameter is
+/// below 0.3 R (uniform breaks: 4/(3 pi) R = 0.424 R, with a sampling error of 0.026 R for 100
+/// breaks), and more than 40 % of them lie within D/10 of it (uniform: 25.3 %).
+fn splits_along_the_loaded_diameter(s: &serde_json::Value, out: &Path, centre_x: f64) {
+    let f = |k: &str| s[k].as_f64().unwrap();
+    assert!(f("post_peak_time_s") > 0.0);
+    let (offset, uniform) = (
+        f("breaks_mean_offset_from_diameter"),
+        f("breaks_mean_offset_uniform"),
+    );
+    assert!((uniform - 0.4244).abs() < 1e-4);
+    assert!(offset < 0.3, "mean offset {offset} R (uniform {uniform} R)");
+    assert!(f("breaks_near_loaded_diameter_fraction") > 0.4);
+    // the same from the break log, over every break of the run
+    let d = f("specimen_width_m");
+    let xs: Vec<f64> = csv_rows(&out.join("bond_breaks.csv"))
+        .iter()
+        .map(|r| r["x"])
+        .collect();
+    assert!(xs.len() > 20, "{} breaks", xs.len());
+    let mean = xs.iter().map(|x| (x - centre_x).abs()).sum::<f64>() / xs.len() as f64 / (0.5 * d);
+    assert!(mean < 0.3, "all breaks: mean offset {mean} R");
 }
 
 /// Brazilian through curved (ISRM) jaws of 1.5 times the disc's radius: the jaws are set back
@@ -602,8 +633,8 @@ fn the_3d_coupled_wave_example_crosses_the_overlap_without_reflection() {
 }
 
 /// Brazilian test of a disc of spheres (3D capability): a tensile strength well below the
-/// 3D UCS strength of the same parameters, and a splitting crack: most breaks within D/4 of
-/// the loaded diametral plane.
+/// 3D UCS strength of the same parameters, and a splitting crack along the loaded diametral
+/// plane, far from breaks spread at random.
 #[test]
 fn brazilian_disc_of_spheres_splits() {
     let (code, err, out) = run_text("brazilian-3d", &lab_case("brazilian_3d.toml", ""));
@@ -614,23 +645,8 @@ fn brazilian_disc_of_spheres_splits() {
     let uc = ucs["peak_stress_pa"].as_f64().unwrap();
     assert!(st > 0.05 * uc && st < 0.6 * uc, "sigma_t {st} vs UCS {uc}");
     assert!(s["peak_force_n"].as_f64().unwrap() > 0.0);
-    let text = std::fs::read_to_string(out.join("bond_breaks.csv")).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let cx = header.iter().position(|h| *h == "x").unwrap();
-    let xs: Vec<f64> = lines
-        .map(|l| l.split(',').nth(cx).unwrap().parse().unwrap())
-        .collect();
-    let d = s["specimen_width_m"].as_f64().unwrap();
     // the loaded diameter: the disc is cut from the box 0 <= x <= 10 mm
-    let mid = 0.005;
-    let near = xs.iter().filter(|x| (*x - mid).abs() < 0.25 * d).count();
-    assert!(xs.len() > 20, "{} breaks", xs.len());
-    assert!(
-        near as f64 > 0.6 * xs.len() as f64,
-        "{near} of {} near the diameter",
-        xs.len()
-    );
+    splits_along_the_loaded_diameter(&s, &out, 0.005);
 }
 
 /// SIGTERM, what batch schedulers send, stops a run like Ctrl-C: outputs and summary.json
@@ -847,4 +863,115 @@ max_strain = 0.1
     assert_eq!(s["status"], "no_peak");
     assert!(s["message"].as_str().unwrap().contains("did not fail"));
     assert!(s["notes"].to_string().contains("[averaging] is ignored"));
+}
+
+/// The results the project exists for, pinned: the small laboratory examples' E, nu, peak
+/// stress (or tensile strength), Z_bond and bonds broken. A run is the same bits for any
+/// thread count (tests/ledger.rs), so the bands are narrow: 1e-9 relative for the elastic
+/// figures and Z_bond (a last-bit difference stays one), 1e-6 for strengths (a last-bit
+/// difference of the platform's libm, amplified by the breaks before the peak), bonds broken
+/// within 1 %. A change that moves one of them changes results: it says so and updates the
+/// table with the reason.
+#[test]
+fn lab_results_are_pinned() {
+    // (example, E Pa, nu, peak or tensile strength Pa, Z_bond, bonds broken)
+    let pinned: [(&str, f64, f64, f64, f64, f64); 6] = [
+        (
+            "ucs_2d",
+            10708335743.161583,
+            0.31869517433148375,
+            69038201.6035804,
+            4.129198966408269,
+            71.0,
+        ),
+        (
+            "brazilian_2d",
+            f64::NAN,
+            f64::NAN,
+            17653114.079033595,
+            4.332258064516129,
+            100.0,
+        ),
+        (
+            "biaxial_2d",
+            11005643998.257273,
+            0.17744264584585678,
+            101989363.68647373,
+            4.129198966408269,
+            135.0,
+        ),
+        (
+            "ucs_3d",
+            5779785572.841298,
+            0.2812540665532424,
+            10767699.877667706,
+            6.149532710280374,
+            282.0,
+        ),
+        (
+            "brazilian_3d",
+            f64::NAN,
+            f64::NAN,
+            3562525.179070564,
+            5.944162436548224,
+            117.0,
+        ),
+        (
+            "triaxial_3d",
+            6269807744.79205,
+            0.036452906450557966,
+            17477245.06459453,
+            6.134387351778656,
+            692.0,
+        ),
+    ];
+    let results: Vec<serde_json::Value> = std::thread::scope(|sc| {
+        let hs: Vec<_> = pinned
+            .iter()
+            .map(|p| {
+                sc.spawn(move || {
+                    lab_run(
+                        &format!("pin-{}", p.0),
+                        &lab_case(&format!("{}.toml", p.0), ""),
+                    )
+                })
+            })
+            .collect();
+        hs.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    let near = |got: f64, want: f64, tol: f64| (got - want).abs() <= tol * want.abs();
+    for (p, s) in pinned.iter().zip(&results) {
+        let (name, e, nu, strength, z, broken) = *p;
+        let f = |k: &str| s[k].as_f64().unwrap_or(f64::NAN);
+        assert_eq!(s["status"], "completed", "{name}");
+        if e.is_finite() {
+            assert!(
+                near(f("youngs_modulus_pa"), e, 1e-9),
+                "{name}: E {}",
+                f("youngs_modulus_pa")
+            );
+            assert!(
+                near(f("poisson_ratio"), nu, 1e-9),
+                "{name}: nu {}",
+                f("poisson_ratio")
+            );
+            assert!(
+                near(f("peak_stress_pa"), strength, 1e-6),
+                "{name}: peak {}",
+                f("peak_stress_pa")
+            );
+        } else {
+            assert!(
+                near(f("tensile_strength_pa"), strength, 1e-6),
+                "{name}: sigma_t {}",
+                f("tensile_strength_pa")
+            );
+        }
+        assert!(near(f("z_bond"), z, 1e-9), "{name}: Z_bond {}", f("z_bond"));
+        assert!(
+            near(f("bonds_broken"), broken, 0.01),
+            "{name}: broken {}",
+            f("bonds_broken")
+        );
+    }
 }

@@ -137,3 +137,23 @@ pub fn summary_without_timing(out: &Path) -> serde_json::Value {
     });
     s
 }
+
+/// The rows of a CSV file as maps from column name to the text of its value.
+pub fn csv_text_rows(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<String> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(|s| s.to_string())
+        .collect();
+    lines
+        .map(|l| {
+            head.iter()
+                .cloned()
+                .zip(l.split(',').map(|v| v.to_string()))
+                .collect()
+        })
+        .collect()
+}

@@ -95,7 +95,15 @@ pub struct SplittingPattern {
     pub first_in_central_third: f64,
     /// Fraction of the counted breaks within D/10 of the loaded diameter (plane in 3D).
     pub near_diameter: f64,
+    /// Mean distance of the counted breaks from the loaded diameter, over the radius.
+    /// Breaks spread uniformly over the disc give `MEAN_OFFSET_UNIFORM` = 4 / (3 pi) = 0.424
+    /// (the same for a cylinder's circular section); a split disc far less.
+    pub mean_offset: f64,
 }
+
+/// `SplittingPattern::mean_offset` of breaks spread uniformly over a disc: the mean of |x|/R
+/// over the unit disc, `(2/pi) int_-1^1 |x| sqrt(1 - x^2) dx = 4 / (3 pi)`.
+pub const MEAN_OFFSET_UNIFORM: f64 = 4.0 / (3.0 * std::f64::consts::PI);
 
 /// The splitting pattern of `breaks` up to `until` (s) of a disc of diameter `diameter`
 /// centred at `centre`, loaded along `axis`, with its loaded diameter running along `axis`
@@ -124,11 +132,16 @@ pub fn splitting_pattern<D: Dim>(
         .iter()
         .filter(|x| (x[0] - centre[0]).abs() <= diameter / 10.0)
         .count();
+    let offset: f64 = counted
+        .iter()
+        .map(|x| (x[0] - centre[0]).abs() / (0.5 * diameter))
+        .sum();
     SplittingPattern {
         breaks: counted.len(),
         first_breaks: first,
         first_in_central_third: central as f64 / first as f64,
         near_diameter: near as f64 / counted.len() as f64,
+        mean_offset: offset / counted.len() as f64,
     }
 }
 
@@ -198,6 +211,35 @@ mod tests {
     }
 
     /// The first 5 % of the breaks up to the cut-off and the fraction near the diameter.
+    #[test]
+    fn uniform_breaks_give_the_uniform_mean_offset() {
+        // 20 000 points spread uniformly over a disc of radius 1 (rejection from the square,
+        // a fixed generator): the mean offset is 4 / (3 pi) to its sampling error
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        let mut b: Vec<BreakEvent<D2>> = vec![];
+        while b.len() < 20_000 {
+            let (x, y) = (rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            if x * x + y * y <= 1.0 {
+                b.push(event(&[1.0, 0.0], &[x, y], 0.0, PairEvent::BrokeTension));
+            }
+        }
+        let p = splitting_pattern(&b, [0.0, 0.0, 0.0], 1, 2.0, 1.0);
+        // sampling error of the mean: 0.263 / sqrt(20000) = 0.0019
+        assert!(
+            (p.mean_offset - MEAN_OFFSET_UNIFORM).abs() < 0.006,
+            "{}",
+            p.mean_offset
+        );
+        assert!((MEAN_OFFSET_UNIFORM - 0.4244).abs() < 1e-4);
+        // within D/10 of the diameter: the strip |x| <= 0.2 holds 25.3 % of the disc
+        assert!(
+            (p.near_diameter - 0.2530).abs() < 0.01,
+            "{}",
+            p.near_diameter
+        );
+    }
+
     #[test]
     fn splitting_pattern_counts() {
         let mut b: Vec<BreakEvent<D2>> = vec![];

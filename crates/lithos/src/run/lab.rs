@@ -522,6 +522,21 @@ pub fn run_lab_test<D: Dim>(
         }] = json!(p);
         s["tensile_strength_pa"] = json!(2.0 * p / (std::f64::consts::PI * diameter * length));
         s["contact_width_at_peak_m"] = json!(peak.contact_width);
+        // a disc under diametral load has no uniaxial stress or strain: these would mean
+        // nothing (the platen force over the width, moduli from its slope)
+        if let Some(m) = s.as_object_mut() {
+            for k in [
+                "peak_stress_pa",
+                "youngs_modulus_pa",
+                "youngs_modulus_secant_pa",
+                "youngs_modulus_internal_pa",
+                "poisson_ratio",
+                "rve_to_platen_stress_deviation",
+                "rve_paper_to_platen_stress_deviation",
+            ] {
+                m.remove(k);
+            }
+        }
     }
     // the failure, from the broken bonds (run/cracks.rs)
     let cracks = crack_fabric(&world.breaks, ax);
@@ -571,6 +586,8 @@ pub fn run_lab_test<D: Dim>(
         s["post_peak_time_s"] = json!(post);
         s["first_breaks_in_central_third_fraction"] = json!(pattern.first_in_central_third);
         s["breaks_near_loaded_diameter_fraction"] = json!(pattern.near_diameter);
+        s["breaks_mean_offset_from_diameter"] = json!(pattern.mean_offset);
+        s["breaks_mean_offset_uniform"] = json!(crate::run::cracks::MEAN_OFFSET_UNIFORM);
         s["breaks_to_post_peak"] = json!(pattern.breaks);
     }
     write_summary(cf, &opts.out_dir, &s)?;
