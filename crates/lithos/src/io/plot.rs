@@ -34,6 +34,56 @@ fn bounds(points: impl Iterator<Item = (f64, f64)>) -> [f64; 4] {
     b
 }
 
+/// An axis label: plain decimals between 1e-3 and 1e5 (callers scale to MPa, mm, kN), a
+/// mantissa and exponent beyond.
+fn tick(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 {
+        "0".into()
+    } else if (1e-3..1e5).contains(&a) {
+        let digits = (3 - a.log10().floor() as i32).clamp(0, 6) as usize;
+        let s = format!("{v:.digits$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    } else {
+        format!("{v:.2e}")
+    }
+}
+
+/// The corner of the plot the curves leave emptiest, for the legend: the one whose quarter
+/// box (40 % wide, 30 % high) holds the fewest points.
+fn emptiest_corner(curves: &[Curve], b: [f64; 4]) -> plotters::chart::SeriesLabelPosition {
+    use plotters::chart::SeriesLabelPosition as P;
+    let (w, h) = (
+        (b[1] - b[0]).max(f64::MIN_POSITIVE),
+        (b[3] - b[2]).max(f64::MIN_POSITIVE),
+    );
+    let corners = [
+        (P::UpperRight, 1.0, 1.0),
+        (P::UpperLeft, 0.0, 1.0),
+        (P::LowerRight, 1.0, 0.0),
+        (P::LowerLeft, 0.0, 0.0),
+    ];
+    let count = |cx: f64, cy: f64| {
+        curves
+            .iter()
+            .flat_map(|c| c.points.iter())
+            .filter(|(x, y)| {
+                let (u, v) = ((x - b[0]) / w, (y - b[2]) / h);
+                (u - cx).abs() <= 0.4 && (v - cy).abs() <= 0.3
+            })
+            .count()
+    };
+    corners
+        .into_iter()
+        .min_by_key(|(_, cx, cy)| count(*cx, *cy))
+        .map(|c| c.0)
+        .unwrap_or(P::UpperRight)
+}
+
 type Area<'a> =
     plotters::drawing::DrawingArea<plotters::prelude::BitMapBackend<'a>, plotters::coord::Shift>;
 
@@ -98,8 +148,8 @@ pub fn line_plot(
             .configure_mesh()
             .x_desc(x_label)
             .y_desc(y_label)
-            .x_label_formatter(&|v| format!("{v:.2e}"))
-            .y_label_formatter(&|v| format!("{v:.2e}"))
+            .x_label_formatter(&|v| tick(*v))
+            .y_label_formatter(&|v| tick(*v))
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(|e| e.to_string())?;
@@ -118,6 +168,7 @@ pub fn line_plot(
         }
         chart
             .configure_series_labels()
+            .position(emptiest_corner(curves, [x0, x1, y0, y1]))
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
             .label_font(("sans-serif", 14))
@@ -128,8 +179,8 @@ pub fn line_plot(
 }
 
 /// A picture of a specimen: discs (or sphere sections) filled by `values` on a linear scale
-/// from blue (smallest) through white to red (largest), and black crosses at `marks` (broken
-/// bonds).
+/// from blue (smallest) through white to red (largest), with a colour bar labelled in the
+/// values' unit `unit`, and black crosses at `marks` (broken bonds).
 /// Coordinates in metres; the picture keeps the aspect ratio.
 pub fn specimen_image(
     path: &Path,
@@ -137,6 +188,7 @@ pub fn specimen_image(
     centres: &[[f64; 2]],
     radii: &[f64],
     values: &[f64],
+    unit: &str,
     marks: &[[f64; 2]],
 ) -> Result<(), String> {
     use plotters::prelude::*;
@@ -168,11 +220,42 @@ pub fn specimen_image(
         RGBColor((255.0 * r) as u8, (255.0 * g) as u8, (255.0 * b) as u8)
     };
     let px_w = 800u32;
+    let bar_w = 110u32;
     let px_h = ((px_w as f64) * (y1 - y0) / (x1 - x0)).clamp(200.0, 1600.0) as u32 + 60;
-    write_png(path, (px_w, px_h), |root| {
-        let caption = format!("{title}; range {vmin:.3e} .. {vmax:.3e}");
-        let mut chart = ChartBuilder::on(root)
-            .caption(caption, ("sans-serif", 16))
+    write_png(path, (px_w + bar_w, px_h), |whole| {
+        let (root, bar) = whole.split_horizontally(px_w);
+        // the colour bar: the scale from the smallest value (bottom) to the largest (top)
+        let (bw, bh) = bar.dim_in_pixel();
+        let (top, bottom) = (40i32, bh as i32 - 30);
+        let steps = 100;
+        for k in 0..steps {
+            let t0 = k as f64 / steps as f64;
+            let ya = bottom - ((bottom - top) as f64 * (k + 1) as f64 / steps as f64) as i32;
+            let yb = bottom - ((bottom - top) as f64 * t0) as i32;
+            bar.draw(&Rectangle::new(
+                [(10, ya), (30, yb)],
+                colour(vmin + t0 * span).filled(),
+            ))
+            .map_err(|e| e.to_string())?;
+        }
+        bar.draw(&Rectangle::new(
+            [(10, top), (30, bottom)],
+            BLACK.stroke_width(1),
+        ))
+        .map_err(|e| e.to_string())?;
+        for (t, y) in [(0.0, bottom), (0.5, (top + bottom) / 2), (1.0, top)] {
+            bar.draw(&Text::new(
+                tick(vmin + t * span),
+                (34, y - 7),
+                ("sans-serif", 13),
+            ))
+            .map_err(|e| e.to_string())?;
+        }
+        bar.draw(&Text::new(unit.to_string(), (8, 14), ("sans-serif", 14)))
+            .map_err(|e| e.to_string())?;
+        let _ = bw;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 16))
             .margin(10)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(|e| e.to_string())?;

@@ -444,7 +444,7 @@ pub fn run_lab_test<D: Dim>(
         "at the end",
     )?;
     write_curve(&opts.out_dir, &rows)?;
-    plot_curves(cf, &opts.out_dir, test, &rows);
+    plot_curves(cf, &opts.out_dir, test, &rows, h0, d);
     let fit = analyse(&rows, peak_row);
     let mut s = json!({
         "title": cf.case.title.clone().unwrap_or_default(),
@@ -792,8 +792,9 @@ fn image<D: Dim>(
     let ax = d - 1;
     let moments = particle_moments(w);
     let p = &w.particles;
+    // MPa, compression positive
     let values: Vec<f64> = (0..p.len())
-        .map(|k| -rve_stress(w, &moments, p.x[k], rve_radius, Some(body))[ax][ax])
+        .map(|k| -1e-6 * rve_stress(w, &moments, p.x[k], rve_radius, Some(body))[ax][ax])
         .collect();
     let centres: Vec<[f64; 2]> =
         p.x.iter()
@@ -811,10 +812,11 @@ fn image<D: Dim>(
         })
         .collect();
     let title = format!(
-        "axial stress (Pa, compression +) {when}, t = {:.3e} s",
-        w.time
+        "{}: axial stress (compression +) {when}, t = {:.3} ms; x = broken bond",
+        case_title(cf),
+        1e3 * w.time
     );
-    if let Err(e) = specimen_image(path, &title, &centres, &p.radius, &values, &breaks) {
+    if let Err(e) = specimen_image(path, &title, &centres, &p.radius, &values, "MPa", &breaks) {
         cf.note(format!("{} not written: {e}", path.display()));
     }
     Ok(())
@@ -842,33 +844,57 @@ fn write_curve(dir: &std::path::Path, rows: &[Row]) -> std::io::Result<()> {
     crate::io::atomic_write(&dir.join("lab_curve.csv"), s.as_bytes())
 }
 
-fn plot_curves(cf: &CaseFile, dir: &std::path::Path, test: LabTest, rows: &[Row]) {
+/// The case's title for pictures (its file name when it has none).
+fn case_title(cf: &CaseFile) -> String {
+    cf.case.title.clone().unwrap_or_else(|| {
+        std::path::Path::new(&cf.path)
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    })
+}
+
+fn plot_curves(
+    cf: &CaseFile,
+    dir: &std::path::Path,
+    test: LabTest,
+    rows: &[Row],
+    h0: f64,
+    dims: usize,
+) {
     let pts = |f: &dyn Fn(&Row) -> (f64, f64)| rows.iter().map(f).collect::<Vec<_>>();
+    let title = case_title(cf);
     let result = if test == LabTest::Brazilian {
+        // the platens' closing, mm, from the strain of the first gap `h0`
+        let (force_unit, force_scale) = if dims == 2 {
+            ("kN/m", 1e-3)
+        } else {
+            ("kN", 1e-3)
+        };
         line_plot(
             &dir.join("force_displacement.png"),
-            "Brazilian test",
-            "platen displacement (m)",
-            "force (N/m in 2D, N in 3D)",
+            &format!("{title}: force-displacement"),
+            "platen displacement (mm)",
+            &format!("platen force ({force_unit})"),
             &[Curve {
                 label: "platen force",
-                points: pts(&|r| (r.strain, r.force)),
+                points: pts(&|r| (1e3 * r.strain * h0, force_scale * r.force)),
             }],
         )
     } else {
         line_plot(
             &dir.join("stress_strain.png"),
-            "stress-strain",
-            "axial strain",
-            "axial stress (Pa)",
+            &format!("{title}: stress-strain"),
+            "axial strain (%)",
+            "axial stress (MPa)",
             &[
                 Curve {
                     label: "platens (force / current width)",
-                    points: pts(&|r| (r.strain, r.stress)),
+                    points: pts(&|r| (100.0 * r.strain, 1e-6 * r.stress)),
                 },
                 Curve {
                     label: "centre RVE, eq. (51)",
-                    points: pts(&|r| (r.strain, r.stress_rve)),
+                    points: pts(&|r| (100.0 * r.strain, 1e-6 * r.stress_rve)),
                 },
             ],
         )
