@@ -57,9 +57,10 @@ enum Command {
     },
     /// Measure microseconds per particle-step on the shared benchmark workloads.
     Bench {
-        /// Folder with the workload states (gen/*.xyzr, gen/*.bonds).
-        #[arg(long, default_value = "../shared/bench")]
-        data: PathBuf,
+        /// The shared benchmark folder (its gen/*.xyzr, gen/*.bonds); default: the states
+        /// shipped with lithos (B1_s, B2, B3).
+        #[arg(long)]
+        data: Option<PathBuf>,
         /// Workloads: B1_s, B1_l, B2, B3 (particles), F1_H8, F1_T4, F1_Q4, F1_T3 (finite
         /// elements), comma separated.
         #[arg(long, default_value = "B1_s,B2,B3")]
@@ -115,7 +116,7 @@ fn main() {
             workloads,
             steps,
             repeat,
-        } => bench(&data, &workloads, steps, repeat),
+        } => bench(data.as_deref(), &workloads, steps, repeat),
     });
     std::process::exit(code);
 }
@@ -255,7 +256,7 @@ fn run(case: &Path, out: Option<PathBuf>, quiet: bool) -> i32 {
     }
 }
 
-fn bench(data: &Path, workloads: &str, steps: Option<u64>, repeat: usize) -> i32 {
+fn bench(data: Option<&Path>, workloads: &str, steps: Option<u64>, repeat: usize) -> i32 {
     let mut code = 0;
     for w in workloads
         .split(',')

@@ -975,3 +975,44 @@ fn lab_results_are_pinned() {
         );
     }
 }
+
+/// `lithos bench` runs from a clone with no data folder: the default workloads' states ship
+/// with the program (the same particles and bonds as the shared benchmark folder's).
+#[test]
+fn bench_runs_without_a_data_folder() {
+    let o = lithos()
+        .args([
+            "--threads",
+            "1",
+            "bench",
+            "--workloads",
+            "B1_s,B2,B3",
+            "--steps",
+            "2",
+        ])
+        .current_dir(std::env::temp_dir())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let counts: Vec<(u64, u64)> = lines
+        .iter()
+        .map(|v| {
+            (
+                v["particles"].as_u64().unwrap(),
+                v["bonds"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    // the shared README's counts: B1 small 12167 spheres; B2 10636 spheres, 29826 bonds
+    assert_eq!(counts[0], (12167, 0));
+    assert_eq!(counts[1], (10636, 29826));
+    assert!(
+        counts[2].0 > 100_000 - 10_000 && counts[2].1 > 0,
+        "B3 {:?}",
+        counts[2]
+    );
+}

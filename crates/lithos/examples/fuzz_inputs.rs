@@ -164,9 +164,10 @@ fn run_target(target: &str, input: &[u8], dir: &Path) -> Option<String> {
         "gmsh" => {
             let p = dir.join("mesh.msh");
             std::fs::write(&p, input).ok()?;
+            // accepted when it reads in either dimension
             let a = lithos::io::gmsh::read_msh(&p, 2).err();
             let b = lithos::io::gmsh::read_msh(&p, 3).err();
-            a.or(b)
+            a.and(b)
         }
         "particles" => {
             std::fs::write(dir.join("particles.xyzr"), input).ok()?;

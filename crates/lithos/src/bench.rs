@@ -22,10 +22,40 @@ fn law() -> ContactLaw {
     }
 }
 
+/// The default workloads' state files, shipped with the program (gzip; the shared
+/// benchmark folder's `gen/` files byte for byte), so that `lithos bench` runs anywhere.
+const SHIPPED: &[(&str, &[u8])] = &[
+    ("B1_s.xyzr", include_bytes!("../bench-data/B1_s.xyzr.gz")),
+    ("B2.xyzr", include_bytes!("../bench-data/B2.xyzr.gz")),
+    ("B2.bonds", include_bytes!("../bench-data/B2.bonds.gz")),
+    ("B3.xyzr", include_bytes!("../bench-data/B3.xyzr.gz")),
+    ("B3.bonds", include_bytes!("../bench-data/B3.bonds.gz")),
+];
+
+/// A state file: `data/gen/NAME` where a data folder is given, else the shipped copy.
+fn state_text(data: Option<&Path>, name: &str) -> Result<(String, String), String> {
+    if let Some(d) = data {
+        let path = d.join("gen").join(name);
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        return Ok((text, path.display().to_string()));
+    }
+    let (_, gz) = SHIPPED.iter().find(|(n, _)| *n == name).ok_or_else(|| {
+        format!(
+            "{name} is not shipped with lithos (B1_s, B2 and B3 are): give --data with the \
+             shared benchmark folder (its gen/{name})"
+        )
+    })?;
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut flate2::read::GzDecoder::new(*gz), &mut text)
+        .map_err(|e| format!("shipped {name}: {e}"))?;
+    Ok((text, format!("(shipped) {name}")))
+}
+
 /// Reads `# box xlo xhi ylo yhi zlo zhi` and rows `x y z r [frozen]`.
-fn read_xyzr(path: &Path) -> Result<([f64; 6], Vec<[f64; 5]>), String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+fn read_xyzr(data: Option<&Path>, name: &str) -> Result<([f64; 6], Vec<[f64; 5]>), String> {
+    let (text, shown) = state_text(data, name)?;
+    let path = Path::new(&shown);
     let mut bx = [0.0; 6];
     let mut rows = vec![];
     for (ln, line) in text.lines().enumerate() {
@@ -54,9 +84,8 @@ fn read_xyzr(path: &Path) -> Result<([f64; 6], Vec<[f64; 5]>), String> {
     Ok((bx, rows))
 }
 
-fn read_bonds<D: Dim>(w: &mut World<D>, path: &Path) -> Result<(), String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+fn read_bonds<D: Dim>(w: &mut World<D>, data: Option<&Path>, name: &str) -> Result<(), String> {
+    let (text, _) = state_text(data, name)?;
     let bl = BondLaw {
         kn: 1e6,
         kt: 2.5e5,
@@ -80,8 +109,7 @@ fn read_bonds<D: Dim>(w: &mut World<D>, path: &Path) -> Result<(), String> {
     Ok(())
 }
 
-fn build<D: Dim>(data: &Path, name: &str) -> Result<(World<D>, u64), String> {
-    let gen = data.join("gen");
+fn build<D: Dim>(data: Option<&Path>, name: &str) -> Result<(World<D>, u64), String> {
     let (file, steps) = match name {
         "B1_s" => ("B1_s", 2000),
         "B1_l" => ("B1_l", 500),
@@ -93,7 +121,7 @@ fn build<D: Dim>(data: &Path, name: &str) -> Result<(World<D>, u64), String> {
             ))
         }
     };
-    let (bx, rows) = read_xyzr(&gen.join(format!("{file}.xyzr")))?;
+    let (bx, rows) = read_xyzr(data, &format!("{file}.xyzr"))?;
     let mut w = World::<D>::new(law());
     for r in &rows {
         let k = w
@@ -104,7 +132,7 @@ fn build<D: Dim>(data: &Path, name: &str) -> Result<(World<D>, u64), String> {
         }
     }
     if name == "B2" || name == "B3" {
-        read_bonds(&mut w, &gen.join(format!("{file}.bonds")))?;
+        read_bonds(&mut w, data, &format!("{file}.bonds"))?;
         // platens normal to the last axis: fixed at lo, moving down at 0.25 m/s from hi
         let ax = D::D - 1;
         let (lo, hi) = (bx[2 * ax], bx[2 * ax + 1]);
@@ -127,7 +155,7 @@ fn build<D: Dim>(data: &Path, name: &str) -> Result<(World<D>, u64), String> {
     Ok((w, steps))
 }
 
-fn time_run<D: Dim>(data: &Path, name: &str, steps: Option<u64>) -> Result<Value, String> {
+fn time_run<D: Dim>(data: Option<&Path>, name: &str, steps: Option<u64>) -> Result<Value, String> {
     let (mut w, default_steps) = build::<D>(data, name)?;
     let n = steps.unwrap_or(default_steps);
     let t0 = Instant::now();
@@ -245,8 +273,10 @@ fn time_fem<D: Dim>(name: &str, steps: Option<u64>) -> Result<Value, String> {
 }
 
 /// Runs one workload `repeat` times and reports the fastest.
+/// Times a workload; `data` is the shared benchmark folder (its `gen/` state files), none
+/// for the states shipped with the program.
 pub fn run_workload(
-    data: &Path,
+    data: Option<&Path>,
     name: &str,
     steps: Option<u64>,
     repeat: usize,
