@@ -1016,3 +1016,39 @@ fn bench_runs_without_a_data_folder() {
         counts[2]
     );
 }
+
+/// A particle or bond file with a bad line is refused with the file, the line and what a
+/// line must hold.
+#[test]
+fn malformed_particle_and_bond_files_name_their_line() {
+    let d = tmp("files");
+    std::fs::write(
+        d.join("p.xyzr"),
+        "# x y z r\n0 0 0 1e-3\n2e-3 0 zero 1e-3\n",
+    )
+    .unwrap();
+    std::fs::write(d.join("ok.xyzr"), "0 0 0 1e-3\n2e-3 0 0 1e-3\n").unwrap();
+    std::fs::write(d.join("b.bonds"), "0 1 2e-3\n0 7 2e-3\n").unwrap();
+    let case = |xyzr: &str, bonds: bool| {
+        let mut t = format!(
+            "dimension = 2\n[time]\nsteps = 5\n[contact]\nkn = 1e7\nkt = 2e6\nfriction = 0.5\n[[particles]]\nkind = \"file\"\npath = \"{}\"\ndensity = 2500.0\n",
+            d.join(xyzr).display()
+        );
+        if bonds {
+            t += &format!(
+                "[bonds]\nfile = \"{}\"\nkn = 1e7\nkt = 2e6\nstrength_normal = 1.0\nstrength_tangential = 1.0\n",
+                d.join("b.bonds").display()
+            );
+        }
+        t
+    };
+    let (code, err, _) = run_text("bad-xyzr", &case("p.xyzr", false));
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("p.xyzr:3") && err.contains("x y z r"), "{err}");
+    let (code, err, _) = run_text("bad-bonds", &case("ok.xyzr", true));
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("b.bonds:2") && err.contains("0 <= i != j < 2"),
+        "{err}"
+    );
+}

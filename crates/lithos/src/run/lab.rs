@@ -308,6 +308,8 @@ pub fn run_lab_test<D: Dim>(
     // the expected length of the run, for records, snapshots and progress
     let expected_steps = ((ramp + max_strain.min(0.02) * h0 / v) / world.dt).ceil() as u64;
     let every = (expected_steps / RECORDS).max(1);
+    let history_rows = cf.case.output.history_rows.max(1);
+    let mut hist_every = 1;
     let snap_every = (expected_steps / cf.case.output.snapshots.max(1)).max(1);
     super::prepare_out_dir(opts)?;
     let mut out = Output::new(&opts.out_dir, &world, cf.case.output.bonds)?;
@@ -368,11 +370,20 @@ pub fn run_lab_test<D: Dim>(
                 contact_width: platen_contact_width(&world, 1),
             };
         }
+        // history.csv: `[output] history_rows` spread over the run as it goes (its length is
+        // not known beforehand): the interval doubles, and the rows written so far are
+        // thinned, whenever they reach twice the number asked for
+        if world.steps % hist_every == 0 {
+            out.record_history(&world);
+            if out.history.len() as u64 >= 2 * history_rows {
+                out.thin_history();
+                hist_every *= 2;
+            }
+        }
         if world.steps % every != 0 {
             continue;
         }
         let row = record(&world, test, h0, gap0, c3, rve_radius, window, &body);
-        out.record_history(&world);
         rows.push(row);
         area = row.area;
         if row.stress > rows[peak_row].stress {
@@ -382,6 +393,8 @@ pub fn run_lab_test<D: Dim>(
         // just past a peak: the picture of the specimen at its strength
         if !peak_image_done && peak.stress > 0.0 && row.stress < 0.97 * peak.stress {
             peak_image_done = true;
+            // and a frame of the VTU series there, whatever the snapshot spacing
+            out.snapshot(&world)?;
             image(
                 cf,
                 &world,

@@ -196,6 +196,17 @@ impl Output {
         )
     }
 
+    /// Drops every other history row (the first kept), for a run whose length was not known
+    /// beforehand: it records at a fixed interval, and doubles the interval each time the
+    /// rows reach twice the number asked for.
+    pub fn thin_history(&mut self) {
+        let mut k = 0;
+        self.history.retain(|_| {
+            k += 1;
+            k % 2 == 1
+        });
+    }
+
     pub fn write_history(&self) -> io::Result<()> {
         if self.history.is_empty() {
             return Ok(());
