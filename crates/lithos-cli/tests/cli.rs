@@ -483,15 +483,37 @@ fn brazilian_through_curved_jaws() {
 /// confined specimen is stronger than the unconfined one.
 #[test]
 fn biaxial_servo_holds_the_confining_stress() {
-    let s = lab_run("biaxial", &lab_case("biaxial_2d.toml", ""));
+    let (code, err, out) = run_text("biaxial", &lab_case("biaxial_2d.toml", ""));
+    assert_eq!(code, 0, "{err}");
+    let s = summary(&out);
     let held = s["confining_stress_held_pa"].as_f64().unwrap();
     assert!((held / 1e7 - 1.0).abs() < 0.02, "{held}");
+    // the isotropic stage first: the axial loading starts with 10 MPa on every face
+    assert_eq!(s["confinement"], "isotropic");
+    assert!(s["isotropic_stage_s"].as_f64().unwrap() > s["ramp_time_s"].as_f64().unwrap());
+    let first = &csv_rows(&out.join("lab_curve.csv"))[0];
+    for k in ["stress_pa", "lateral_stress_pa"] {
+        assert!(
+            (first[k] / 1e7 - 1.0).abs() < 0.01,
+            "{k} at the start of loading: {}",
+            first[k]
+        );
+    }
+    // the confinement ramped with the axial load instead, on request: it starts from nothing
+    let (code, err, out) = run_text(
+        "biaxial-ramped",
+        &lab_case("biaxial_2d.toml", "confinement = \"ramped\""),
+    );
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(summary(&out)["confinement"], "ramped");
+    assert!(csv_rows(&out.join("lab_curve.csv"))[0]["stress_pa"] < 1e5);
     let ucs = ucs_peak("biaxial-ucs");
     let peak = s["peak_stress_pa"].as_f64().unwrap();
     assert!(peak > 1.2 * ucs, "{peak} vs UCS {ucs}");
 }
 
-/// Triaxial (3D): the servo holds the four side walls at the confining stress within 2 %,
+/// Triaxial (3D), after the isotropic stage: the servo holds the four side walls at the
+/// confining stress within 2 %,
 /// and the specimen's strength rises with the confinement (a failure envelope's slope:
 /// the peak axial stress grows by more than the confinement's rise).
 #[test]
@@ -894,11 +916,11 @@ fn lab_results_are_pinned() {
         ),
         (
             "biaxial_2d",
-            11005643998.257273,
-            0.17744264584585678,
-            101989363.68647373,
+            10991230290.632633,
+            0.17591651565472421,
+            100729544.0953387,
             4.129198966408269,
-            135.0,
+            149.0,
         ),
         (
             "ucs_3d",
@@ -918,11 +940,11 @@ fn lab_results_are_pinned() {
         ),
         (
             "triaxial_3d",
-            6269807744.79205,
-            0.036452906450557966,
-            17477245.06459453,
+            6318736925.239197,
+            0.03779752428736657,
+            17433216.641627584,
             6.134387351778656,
-            692.0,
+            653.0,
         ),
     ];
     let results: Vec<serde_json::Value> = std::thread::scope(|sc| {

@@ -16,6 +16,8 @@ pub struct Wall<D: Dim> {
     /// Target velocity, reached after a smooth ramp of `ramp` seconds.
     pub velocity: D::V,
     pub ramp: f64,
+    /// When the smooth start begins, s (0: at the start of the run).
+    pub ramp_start: f64,
     pub law: ContactLaw,
     /// Particles near the wall (local indices, increasing) and their tangential springs.
     pub contacts: Vec<u32>,
@@ -54,6 +56,7 @@ impl<D: Dim> Wall<D> {
             normal: normal * (1.0 / normal.norm()),
             velocity: D::V::zero(),
             ramp: 0.0,
+            ramp_start: 0.0,
             law,
             contacts: vec![],
             shear: vec![],
@@ -65,7 +68,7 @@ impl<D: Dim> Wall<D> {
 
     /// Wall velocity at time `t`.
     pub fn velocity_at(&self, t: f64) -> D::V {
-        self.velocity * ramp_factor(t, self.ramp)
+        self.velocity * ramp_factor(t - self.ramp_start, self.ramp)
     }
 
     /// Signed distance of a point from the wall.

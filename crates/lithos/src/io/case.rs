@@ -178,6 +178,10 @@ pub struct TestSection {
     pub jaw_radius: Option<f64>,
     /// job = "biaxial": confining stress of the servo-controlled side walls, Pa.
     pub confining_stress: Option<f64>,
+    /// Confined tests: "isotropic" (default: the specimen is first brought to the confining
+    /// stress on every face, the platens servo-controlled too, then loaded axially) or
+    /// "ramped" (the confinement comes on with the platens' smooth start).
+    pub confinement: Option<String>,
     /// Radius of the centre RVE whose stress is recorded, m (default 2.5 r_max).
     pub rve_radius: Option<f64>,
     /// Density scaling factor applied to every particle's mass (default 1), reported.

@@ -296,8 +296,71 @@ pub fn run_lab_test<D: Dim>(
     } else {
         None
     };
+    let isotropic = match ts.confinement.as_deref() {
+        None | Some("isotropic") => true,
+        Some("ramped") => false,
+        Some(other) => {
+            return Err(cf
+                .err(
+                    "test.confinement",
+                    format!("is \"{other}\"; allowed are \"isotropic\", \"ramped\""),
+                )
+                .into())
+        }
+    };
+    if ts.confinement.is_some() && confining.is_none() {
+        cf.note("[test] confinement is ignored: the test has no confining stress");
+    }
     super::initialize(cf, &mut world, choice)?;
-    // strains from the platens' first gap (the height, unless curved jaws were set back)
+    let r_min = world.particles.min_radius();
+    // The isotropic stage: every wall, platens included, servo-controlled to the confining
+    // stress (brought on smoothly over the ramp time), until every face holds it within 1 %
+    // for 100 steps; the axial loading starts from that state.
+    let mut t_load = 0.0;
+    let mut stage_failure = None;
+    if let (Some(s3), true) = (confining, isotropic) {
+        for k in 0..2 {
+            world.walls[k].velocity = D::V::zero();
+            world.walls[k].ramp = 0.0;
+        }
+        let max_steps = world.steps + (20.0 * ramp / world.dt).ceil() as u64 + 1000;
+        let mut held = 0;
+        let all = 0..world.walls.len();
+        while world.steps < max_steps && held < 100 && opts.stop.status().is_none() {
+            let f = crate::dem::particles::ramp_factor(world.time, ramp);
+            servo_walls(&mut world, all.clone(), s3 * f, r_min);
+            if let Err(e) = world.step() {
+                stage_failure = Some(e);
+                break;
+            }
+            let within = all
+                .clone()
+                .all(|k| (face_stress(&world, k) - s3).abs() <= 0.01 * s3);
+            held = if world.time > ramp && within {
+                held + 1
+            } else {
+                0
+            };
+        }
+        if held < 100 && stage_failure.is_none() && opts.stop.status().is_none() {
+            cf.note(format!(
+                "the isotropic stage did not hold {s3:.4e} Pa on every face within 1 % after \
+                 {} steps; the axial loading starts from where it was",
+                world.steps
+            ));
+        }
+        t_load = world.time;
+        // the platens close along their normals, each at half the speed, as in an
+        // unconfined test
+        for k in 0..2 {
+            let n = world.walls[k].normal;
+            world.walls[k].velocity = n * (0.5 * v);
+            world.walls[k].ramp = ramp;
+            world.walls[k].ramp_start = t_load;
+        }
+    }
+    // strains from the platens' gap at the start of the axial loading (the height, unless
+    // curved jaws were set back or an isotropic stage compressed the specimen)
     let gap0 = platen_gap(&world);
     let rve_radius = cf.positive(
         "test.rve_radius",
@@ -342,12 +405,22 @@ pub fn run_lab_test<D: Dim>(
     let loop_start = Instant::now();
     let mut reporter = Reporter::new(opts);
     let c3 = D::v_from(&centre[..d]);
-    let r_min = world.particles.min_radius();
     loop {
+        if let Some(e) = stage_failure.take() {
+            status = "unstable";
+            failure = Some(e);
+            break;
+        }
         if let Some(s) = confining {
-            // the confining stress comes on with the platens' smooth start
-            let f = crate::dem::particles::ramp_factor(world.time, ramp);
-            servo_side_walls(&mut world, s * f, r_min);
+            // isotropic: held from the stage before; ramped: it comes on with the platens'
+            // smooth start
+            let f = if isotropic {
+                1.0
+            } else {
+                crate::dem::particles::ramp_factor(world.time, ramp)
+            };
+            let sides = 2..world.walls.len();
+            servo_walls(&mut world, sides, s * f, r_min);
         }
         if let Err(e) = world.step() {
             status = "unstable";
@@ -406,7 +479,7 @@ pub fn run_lab_test<D: Dim>(
         }
         // (not during the start: a confined specimen's first platen force is the confinement's)
         let rows_after_peak = rows.len() - 1 - peak_row;
-        let past_peak = row.time > 2.0 * ramp
+        let past_peak = row.time - t_load > 2.0 * ramp
             && rows_after_peak >= 5
             && row.stress < stop_fraction * peak.stress;
         if past_peak || row.strain >= max_strain {
@@ -511,10 +584,12 @@ pub fn run_lab_test<D: Dim>(
     s["z_bond"] = json!(z_bond);
     if let Some(c) = confining {
         s["confining_stress_pa"] = json!(c);
+        s["confinement"] = json!(if isotropic { "isotropic" } else { "ramped" });
+        s["isotropic_stage_s"] = json!(t_load);
         // the side walls' mean stress over 20-90 % of the peak, against the target
         let held: Vec<f64> = rows[..=peak_row.min(rows.len().saturating_sub(1))]
             .iter()
-            .filter(|r| r.time > ramp)
+            .filter(|r| r.time - t_load > ramp)
             .map(|r| r.lateral_stress)
             .collect();
         s["confining_stress_held_pa"] = json!(held.iter().sum::<f64>() / held.len().max(1) as f64);
@@ -643,11 +718,29 @@ fn side_face<D: Dim>(w: &World<D>, k: usize) -> f64 {
 /// moves with `v = 0.5 (F - F_target) / (k_n n_c dt)` toward the specimen where it pushes too
 /// little, the classical servo of PFC (n_c its contacts in overlap; one contact when none),
 /// its speed capped at 1e-4 of the particles' smallest radius a step.
-fn servo_side_walls<D: Dim>(w: &mut World<D>, stress: f64, r_min: f64) {
+/// The face a wall `k` loads: the platens' (0, 1) the specimen's cross-section between the
+/// side walls, the side walls' their own (`side_face`).
+fn face_area<D: Dim>(w: &World<D>, k: usize) -> f64 {
+    match (D::D, k) {
+        (2, 0 | 1) => wall_spacing(w, 2),
+        (_, 0 | 1) => wall_spacing(w, 2) * wall_spacing(w, 4),
+        _ => side_face(w, k),
+    }
+}
+
+/// The stress wall `k` exerts on the specimen, compression positive.
+fn face_stress<D: Dim>(w: &World<D>, k: usize) -> f64 {
+    w.walls[k].force_on_particles.dot(w.walls[k].normal) / face_area(w, k)
+}
+
+/// Servo control of `walls` toward `stress` on their faces: each moves along its normal at
+/// the speed that would close half its force error in one step through its contacts' normal
+/// stiffness, at most 1e-4 r_min per step.
+fn servo_walls<D: Dim>(w: &mut World<D>, walls: std::ops::Range<usize>, stress: f64, r_min: f64) {
     let dt = w.dt;
     let vmax = 1e-4 * r_min / dt;
-    for k in 2..w.walls.len() {
-        let target = stress * side_face(w, k);
+    for k in walls {
+        let target = stress * face_area(w, k);
         let wall = &w.walls[k];
         let pushed = wall.force_on_particles.dot(wall.normal);
         let n_c = wall
@@ -664,8 +757,6 @@ fn servo_side_walls<D: Dim>(w: &mut World<D>, stress: f64, r_min: f64) {
         w.walls[k].velocity = n * speed;
     }
 }
-
-/// Mean stress of the side walls on the specimen (0 without side walls).
 fn side_stress<D: Dim>(w: &World<D>) -> f64 {
     let sides = 2..w.walls.len();
     let n = sides.len();
