@@ -373,7 +373,13 @@ pub fn run_lab_test<D: Dim>(
     let every = (expected_steps / RECORDS).max(1);
     let history_rows = cf.case.output.history_rows.max(1);
     let mut hist_every = 1;
-    let snap_every = (expected_steps / cf.case.output.snapshots.max(1)).max(1);
+    // frames, like the history rows, spread over the run as it goes: a fine interval at first
+    // (an eighth of the spacing the expected length would give), doubled with every other
+    // frame dropped whenever they reach twice the number asked for; the frame just past the
+    // peak is kept
+    let snapshots = cf.case.output.snapshots;
+    let mut snap_every = (expected_steps / (8 * snapshots.max(1))).max(1);
+    let mut keep_frames: Vec<f64> = vec![];
     super::prepare_out_dir(opts)?;
     let mut out = Output::new(&opts.out_dir, &world, cf.case.output.bonds)?;
     out.snapshot(&world)?;
@@ -427,9 +433,13 @@ pub fn run_lab_test<D: Dim>(
             failure = Some(e);
             break;
         }
-        if world.steps % snap_every == 0 {
+        if snapshots > 0 && world.steps % snap_every == 0 {
             // the tables too, so that a run stopped from outside keeps what it had
             out.snapshot(&world)?;
+            if out.frames() as u64 > 2 * snapshots {
+                out.thin_snapshots(&keep_frames)?;
+                snap_every *= 2;
+            }
             out.write_history()?;
             out.write_breaks(&world)?;
             write_curve(&opts.out_dir, &rows)?;
@@ -468,6 +478,7 @@ pub fn run_lab_test<D: Dim>(
             peak_image_done = true;
             // and a frame of the VTU series there, whatever the snapshot spacing
             out.snapshot(&world)?;
+            keep_frames.push(world.time);
             image(
                 cf,
                 &world,

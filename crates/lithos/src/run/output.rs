@@ -257,6 +257,53 @@ impl Output {
 
     /// Writes a VTU snapshot of the particles (and bonds, and the mesh) and updates the .pvd
     /// series.
+    /// Frames written so far (distinct snapshot times still in the series).
+    pub fn frames(&self) -> usize {
+        let mut times: Vec<f64> = self.all_pvd.iter().map(|e| e.0).collect();
+        times.dedup();
+        times.len()
+    }
+
+    /// Drops every other frame of the series, the first kept and any at a time in `keep`,
+    /// deleting their files and rewriting the .pvd files: with `frames`, the way a run whose
+    /// length is not known beforehand spreads `[output] snapshots` over itself (it writes at
+    /// a fixed interval and doubles it each time the frames reach twice the number asked).
+    pub fn thin_snapshots(&mut self, keep: &[f64]) -> io::Result<()> {
+        let mut times: Vec<f64> = self.all_pvd.iter().map(|e| e.0).collect();
+        times.dedup();
+        let dropped: Vec<f64> = times
+            .iter()
+            .enumerate()
+            .filter(|(k, t)| k % 2 == 1 && !keep.contains(t))
+            .map(|(_, t)| *t)
+            .collect();
+        let gone = |t: &f64| dropped.contains(t);
+        for (t, name) in self
+            .particles_pvd
+            .iter()
+            .chain(&self.bonds_pvd)
+            .chain(&self.mesh_pvd)
+        {
+            if gone(t) {
+                std::fs::remove_file(self.dir.join(name))?;
+            }
+        }
+        self.particles_pvd.retain(|(t, _)| !gone(t));
+        self.bonds_pvd.retain(|(t, _)| !gone(t));
+        self.mesh_pvd.retain(|(t, _)| !gone(t));
+        self.all_pvd.retain(|(t, _, _)| !gone(t));
+        for (file, list) in [
+            ("particles.pvd", &self.particles_pvd),
+            ("bonds.pvd", &self.bonds_pvd),
+            ("mesh.pvd", &self.mesh_pvd),
+        ] {
+            if !list.is_empty() {
+                write_pvd(&self.dir.join(file), list)?;
+            }
+        }
+        write_pvd_parts(&self.dir.join("simulation.pvd"), &self.all_pvd)
+    }
+
     pub fn snapshot<D: Dim>(&mut self, w: &World<D>) -> io::Result<()> {
         if let Some(fe) = &w.fem {
             self.mesh_snapshot(fe, w.time)?;
