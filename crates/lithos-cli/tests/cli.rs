@@ -319,6 +319,30 @@ fn ucs_is_quasi_static_at_its_default_speed() {
     assert!(f(&fast, "tension_to_shear_break_ratio") > 0.0);
     let rose = std::fs::read_to_string(fast_out.join("crack_rose.csv")).unwrap();
     assert_eq!(rose.lines().count(), 19, "18 bins of 10 degrees");
+    // [output] snapshots = 20 and the default 1000 history rows, spread over a run whose
+    // length was not known beforehand: between the number asked and twice it, and a frame
+    // within 5 % of the run's length after the peak
+    let pvd = std::fs::read_to_string(fast_out.join("particles.pvd")).unwrap();
+    let times: Vec<f64> = pvd
+        .split("timestep=\"")
+        .skip(1)
+        .map(|t| t.split('"').next().unwrap().parse().unwrap())
+        .collect();
+    assert!((20..=41).contains(&times.len()), "{} frames", times.len());
+    let rows = csv_rows(&fast_out.join("history.csv")).len();
+    assert!((1000..=2001).contains(&rows), "{rows} history rows");
+    let curve = csv_rows(&fast_out.join("lab_curve.csv"));
+    let peak_row = curve
+        .iter()
+        .max_by(|a, b| a["stress_pa"].total_cmp(&b["stress_pa"]))
+        .unwrap();
+    let (t_peak, t_end) = (peak_row["time_s"], f(&fast, "simulated_time_s"));
+    assert!(
+        times
+            .iter()
+            .any(|&t| t >= t_peak && t <= t_peak + 0.05 * t_end),
+        "no frame just past the peak at {t_peak}: {times:?}"
+    );
 }
 
 /// The bonding gap sets the bonded network (docs/verification.md, "Sec. 6"): on the small UCS
