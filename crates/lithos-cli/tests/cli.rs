@@ -712,16 +712,7 @@ fn sigterm_stops_a_run_with_its_outputs_written() {
     )
     .unwrap();
     let out = d.join("out");
-    let mut child = lithos()
-        .args([
-            "run",
-            case.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ])
-        .spawn()
-        .unwrap();
+    let mut child = case_command(&case, &out, &[]).spawn().unwrap();
     // wait until the run has started (its first snapshot written)
     let start = std::time::Instant::now();
     while !out.join("particles.pvd").exists() && start.elapsed().as_secs() < 60 {
@@ -753,16 +744,7 @@ fn a_rerun_never_mixes_two_runs_files() {
     let run = |text: &str| {
         let case = d.join("case.toml");
         std::fs::write(&case, text).unwrap();
-        lithos()
-            .args([
-                "run",
-                case.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-                "--quiet",
-            ])
-            .output()
-            .unwrap()
+        run_case(&case, &out, &[])
     };
     // the pair's bond breaks: a break log is written
     let breaking = format!("{PAIR}[initial]\nvelocity = [\"5*x\", \"0\"]\n");
@@ -782,15 +764,7 @@ fn a_rerun_never_mixes_two_runs_files() {
     let other = d.join("other");
     std::fs::create_dir_all(&other).unwrap();
     std::fs::write(other.join("summary.json"), "{}").unwrap();
-    let o = lithos()
-        .args([
-            "run",
-            d.join("case.toml").to_str().unwrap(),
-            "--out",
-            other.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let o = run_case(&d.join("case.toml"), &other, &[]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("summary.json"));
     // refused before the first step: no folder
@@ -800,15 +774,7 @@ fn a_rerun_never_mixes_two_runs_files() {
         "kn = -1e7\nkt = 2e6\nfriction",
     );
     std::fs::write(d.join("bad.toml"), bad).unwrap();
-    let o = lithos()
-        .args([
-            "run",
-            d.join("bad.toml").to_str().unwrap(),
-            "--out",
-            never.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let o = run_case(&d.join("bad.toml"), &never, &[]);
     assert_eq!(o.status.code(), Some(2));
     assert!(!never.exists(), "a refused run left a folder");
 }

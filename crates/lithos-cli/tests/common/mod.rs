@@ -15,22 +15,31 @@ pub fn tmp(name: &str) -> PathBuf {
     d
 }
 
+/// The command `lithos [GLOBAL] run CASE --out OUT --quiet`.
+pub fn case_command(case: &Path, out: &Path, global: &[&str]) -> Command {
+    let mut c = lithos();
+    c.args(global).args([
+        "run",
+        case.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    c
+}
+
+/// The same, run and waited for.
+pub fn run_case(case: &Path, out: &Path, global: &[&str]) -> std::process::Output {
+    case_command(case, out, global).output().unwrap()
+}
+
 /// Runs a case text; returns (exit code, stderr, output folder).
 pub fn run_text(name: &str, text: &str) -> (i32, String, PathBuf) {
     let d = tmp(name);
     let case = d.join("case.toml");
     std::fs::write(&case, text).unwrap();
     let out = d.join("out");
-    let o = lithos()
-        .args([
-            "run",
-            case.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ])
-        .output()
-        .unwrap();
+    let o = run_case(&case, &out, &[]);
     (
         o.status.code().unwrap_or(-1),
         String::from_utf8_lossy(&o.stderr).into_owned(),
@@ -85,17 +94,7 @@ pub fn run_text_with(name: &str, text: &str, global: &[&str]) -> PathBuf {
     let case = d.join("case.toml");
     std::fs::write(&case, text).unwrap();
     let out = d.join("out");
-    let o = lithos()
-        .args(global)
-        .args([
-            "run",
-            case.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ])
-        .output()
-        .unwrap();
+    let o = run_case(&case, &out, global);
     assert!(
         o.status.success(),
         "{name}: {}",
@@ -104,21 +103,13 @@ pub fn run_text_with(name: &str, text: &str, global: &[&str]) -> PathBuf {
     out
 }
 
-/// The rows of a CSV file as maps from column name to value.
+/// The rows of a CSV file as maps from column name to value (the numeric ones).
 pub fn csv_rows(path: &Path) -> Vec<std::collections::HashMap<String, f64>> {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let head: Vec<String> = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(|s| s.to_string())
-        .collect();
-    lines
-        .map(|l| {
-            head.iter()
-                .zip(l.split(','))
-                .filter_map(|(h, v)| v.parse::<f64>().ok().map(|x| (h.clone(), x)))
+    csv_text_rows(path)
+        .into_iter()
+        .map(|r| {
+            r.into_iter()
+                .filter_map(|(h, v)| v.parse::<f64>().ok().map(|x| (h, x)))
                 .collect()
         })
         .collect()
