@@ -192,17 +192,22 @@ fn run(case: &Path, out: Option<PathBuf>, quiet: bool) -> i32 {
         }
     }
     let terminal = std::io::stderr().is_terminal() && !quiet;
+    let filling =
+        ProgressStyle::with_template("{bar:40.cyan/blue} {pos}/{len} steps  {msg}  ETA {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar());
+    let counting = ProgressStyle::with_template("{spinner} {pos} steps  {msg}  (until the peak)")
+        .unwrap_or_else(|_| ProgressStyle::default_spinner());
     let bar = terminal.then(|| {
         let b = ProgressBar::new(1);
-        b.set_style(
-            ProgressStyle::with_template("{bar:40.cyan/blue} {pos}/{len} steps  {msg}  ETA {eta}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
+        b.set_style(filling.clone());
         b
     });
     let last_log = Mutex::new(Instant::now());
     let report = |p: &Progress| {
         if let Some(b) = &bar {
+            // a length that is only a guess (a lab test before its peak) shows as a count
+            let style = if p.estimated { &counting } else { &filling };
+            b.set_style(style.clone());
             b.set_length(p.total_steps);
             b.set_position(p.step);
             b.set_message(format!(
@@ -213,10 +218,17 @@ fn run(case: &Path, out: Option<PathBuf>, quiet: bool) -> i32 {
             let mut l = last_log.lock().unwrap_or_else(|e| e.into_inner());
             if l.elapsed().as_secs_f64() > 5.0 {
                 *l = Instant::now();
-                eprintln!(
-                    "step {}/{}  t = {:.4e} s  {:.0} steps/s  ETA {:.0} s",
-                    p.step, p.total_steps, p.time, p.steps_per_s, p.eta_s
-                );
+                if p.estimated {
+                    eprintln!(
+                        "step {}  t = {:.4e} s  {:.0} steps/s  (length known after the peak)",
+                        p.step, p.time, p.steps_per_s
+                    );
+                } else {
+                    eprintln!(
+                        "step {}/{}  t = {:.4e} s  {:.0} steps/s  ETA {:.0} s",
+                        p.step, p.total_steps, p.time, p.steps_per_s, p.eta_s
+                    );
+                }
             }
         }
     };

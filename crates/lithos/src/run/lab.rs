@@ -519,12 +519,14 @@ pub fn run_lab_test<D: Dim>(
         // since the peak extrapolated to the stop fraction
         let since_peak = rows_after_peak as u64 * every;
         let fall = (peak.stress - row.stress) / since_peak.max(1) as f64;
-        let total = if rows_after_peak >= 5 && fall > 0.0 {
-            world.steps + ((row.stress - stop_fraction * peak.stress) / fall).max(0.0) as u64
+        let (total, estimated) = if rows_after_peak >= 5 && fall > 0.0 {
+            let left = ((row.stress - stop_fraction * peak.stress) / fall).max(0.0) as u64;
+            (world.steps + left, false)
         } else {
-            expected_steps
+            // before the peak the length is unknown: the display counts steps instead
+            (expected_steps, true)
         };
-        reporter.tick(world.steps, total, world.time);
+        reporter.tick_as(world.steps, total, world.time, estimated);
     }
     let loop_time = loop_start.elapsed().as_secs_f64();
     if failure.is_none() {

@@ -20,7 +20,10 @@ use std::time::Instant;
 #[derive(Clone, Copy, Debug)]
 pub struct Progress {
     pub step: u64,
+    /// The expected length; a guess while `estimated` (a lab test before its peak).
     pub total_steps: u64,
+    /// The length is not known yet: a display shows the steps done, not a fraction.
+    pub estimated: bool,
     pub time: f64,
     pub steps_per_s: f64,
     pub eta_s: f64,
@@ -44,6 +47,11 @@ impl<'a> Reporter<'a> {
 
     /// `total_steps` is the expected length (at least one more than done).
     fn tick(&mut self, step: u64, total_steps: u64, time: f64) {
+        self.tick_as(step, total_steps, time, false)
+    }
+
+    /// The same, `estimated` telling that the length is a guess.
+    fn tick_as(&mut self, step: u64, total_steps: u64, time: f64, estimated: bool) {
         let Some(cb) = self.callback else { return };
         if self.last.elapsed().as_secs_f64() <= 0.2 {
             return;
@@ -54,6 +62,7 @@ impl<'a> Reporter<'a> {
         cb(&Progress {
             step,
             total_steps: total,
+            estimated,
             time,
             steps_per_s: sps,
             eta_s: (total - step) as f64 / sps.max(1e-9),
