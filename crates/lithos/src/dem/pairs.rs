@@ -389,12 +389,13 @@ fn pair_force<D: Dim>(
     let d2 = branch.norm2();
     if b == NO_BOND && d2 >= touch * touch {
         // listed neighbours not in contact (the common case): no force
+        // (most such pairs have no spring left: no store for them)
         if *sh != D::V::zero() {
             let g = PairGeometry::<D>::with_norm2(branch, d2, p.radius[i], p.radius[j]);
             let v_rel = contact_velocity(p, &g, i, j);
             e.friction_dissipated += wgt * opening_dissipation::<D>(law, g.n, *sh, v_rel, dt);
+            *sh = D::V::zero();
         }
-        *sh = D::V::zero();
         return PairForce::default();
     }
     let g = PairGeometry::<D>::with_norm2(branch, d2, p.radius[i], p.radius[j]);
