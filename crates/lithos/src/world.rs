@@ -458,7 +458,7 @@ impl<D: Dim> World<D> {
                 }
                 _ => crate::dem::timestep::Translation::None,
             };
-            let elements = |visit: &mut crate::fem::solid::BlockVisitor| {
+            let elements = |visit: &mut crate::dem::timestep::BlockVisitor| {
                 fe.solid.for_each_stiffness_block(visit)
             };
             let dofs = crate::dem::timestep::CoupledDofs {

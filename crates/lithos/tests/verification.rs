@@ -2,6 +2,7 @@
 //! independent computations. One binary, one module per topic.
 
 mod verification {
+    mod architecture;
     mod averaging;
     mod cantilever;
     pub mod common;

@@ -80,8 +80,13 @@ pub struct CoupledDofs<'a> {
     pub translation: &'a dyn Fn(usize) -> Translation<'a>,
     /// Calls `visit(a, b, block)` for every nodal stiffness block K_ab (d x d, row-major
     /// in a 3x3) of every element; `a == b` for the diagonal ones.
-    pub elements: &'a dyn Fn(&mut crate::fem::solid::BlockVisitor),
+    pub elements: &'a dyn Fn(&mut BlockVisitor),
 }
+
+/// What `CoupledDofs::elements` calls per nodal block: `(a, b, K_ab)`. A plain closure type, so
+/// that the discrete elements need nothing of the finite elements' code (the coupling passes
+/// the solid's own iteration, which has the same signature).
+pub type BlockVisitor<'a> = dyn FnMut(usize, usize, &[[f64; 3]; 3]) + 'a;
 
 /// Guaranteed upper bound on omega_max^2 of the particle network, or, with `coupled`, of the
 /// coupled system of particles and finite element nodes (the constrained particles

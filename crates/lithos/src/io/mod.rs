@@ -38,3 +38,17 @@ pub fn write_csv(path: &Path, header: &[String], rows: &[Vec<f64>]) -> io::Resul
     }
     atomic_write(path, s.as_bytes())
 }
+
+/// Writes a packing as `x y z r` lines (the `kind = "file"` particle source).
+pub fn write_xyzr<D: crate::math::Dim>(w: &crate::world::World<D>, path: &Path) -> io::Result<()> {
+    use crate::math::Vector;
+    let mut s = String::from("# lithos specimen: x y z r (m)\n");
+    for k in w.particles.in_id_order() {
+        let x = w.particles.x[k].to3();
+        s.push_str(&format!(
+            "{:.12e} {:.12e} {:.12e} {:.12e}\n",
+            x[0], x[1], x[2], w.particles.radius[k]
+        ));
+    }
+    atomic_write(path, s.as_bytes())
+}

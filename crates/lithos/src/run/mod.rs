@@ -416,7 +416,8 @@ fn initialize<D: Dim>(
 /// job = "specimen": generates the packing of `[specimen]`, writes `specimen.xyzr` (the
 /// `kind = "file"` particle source), a particle snapshot and summary.json.
 fn run_specimen<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunError> {
-    use crate::specimen::generate::{generate, size_curve, write_xyzr};
+    use crate::io::write_xyzr;
+    use crate::specimen::generate::{generate, size_curve};
     let t0 = Instant::now();
     let s = cf.case.specimen.as_ref().ok_or_else(|| {
         cf.err(
@@ -459,7 +460,7 @@ fn run_specimen<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunEr
             },
         ],
     ) {
-        eprintln!("note: size_curve.png not written: {e}");
+        cf.note(format!("size_curve.png not written: {e}"));
     }
     let summary = json!({
         "job": "specimen",

@@ -656,16 +656,3 @@ pub fn size_curve<D: Dim>(w: &World<D>) -> Vec<[f64; 3]> {
         })
         .collect()
 }
-
-/// Writes the packing as `x y z r` lines (the `kind = "file"` particle source).
-pub fn write_xyzr<D: Dim>(w: &World<D>, path: &std::path::Path) -> std::io::Result<()> {
-    let mut s = String::from("# lithos specimen: x y z r (m)\n");
-    for k in w.particles.in_id_order() {
-        let x = w.particles.x[k].to3();
-        s.push_str(&format!(
-            "{:.12e} {:.12e} {:.12e} {:.12e}\n",
-            x[0], x[1], x[2], w.particles.radius[k]
-        ));
-    }
-    crate::io::atomic_write(path, s.as_bytes())
-}

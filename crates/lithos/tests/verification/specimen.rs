@@ -114,7 +114,7 @@ fn radius_expansion_reaches_a_loose_porosity_and_jams_below_it() {
     assert!(rep.mean_overlap < 1e-3);
     // the saved packing lists every particle, `x y z r`
     let path = std::env::temp_dir().join(format!("lithos-specimen-{}.xyzr", std::process::id()));
-    lithos::specimen::generate::write_xyzr(&w, &path).unwrap();
+    lithos::io::write_xyzr(&w, &path).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
     assert_eq!(
         text.lines().filter(|l| !l.starts_with('#')).count(),
