@@ -27,62 +27,75 @@ impl Motion {
     }
 }
 
-#[derive(Clone, Debug)]
-pub struct Particles<D: Dim> {
-    pub gid: Vec<u64>,
-    /// Position x^n.
-    pub x: Vec<D::V>,
-    /// Reference (undisplaced) position, for displacement output.
-    pub x_ref: Vec<D::V>,
-    /// Half-step velocity: v^(n-1/2) before the velocity update of a step, v^(n+1/2) after.
-    pub v: Vec<D::V>,
-    /// Half-step angular velocity, like `v`.
-    pub w: Vec<D::A>,
-    /// Orientation, tracked in total (needed by the bond's total shear displacement).
-    pub rot: Vec<D::R>,
-    /// Resultant contact force F^cont at x^n.
-    pub f: Vec<D::V>,
-    /// Resultant contact torque T^cont at x^n.
-    pub t: Vec<D::A>,
-    pub radius: Vec<f64>,
-    pub mass: Vec<f64>,
-    pub inertia: Vec<f64>,
-    pub inv_mass: Vec<f64>,
-    pub inv_inertia: Vec<f64>,
-    pub motion: Vec<Motion>,
-    /// Prescribed (target) velocity and angular velocity of `Motion::Prescribed` particles.
-    pub presc_v: Vec<D::V>,
-    pub presc_w: Vec<D::A>,
-    /// Smooth start-up time of the prescribed motion (0: immediate).
-    pub presc_ramp: Vec<f64>,
-    /// Velocity components a free particle is held at zero in (bit k: component k), a
-    /// roller: the component's reaction does no work.
-    pub held: Vec<u8>,
+/// Reorders `v` so that new slot `k` holds old slot `order[k]`.
+fn apply<T: Copy>(v: &mut Vec<T>, order: &[usize]) {
+    let old = std::mem::take(v);
+    v.extend(order.iter().map(|&k| old[k]));
 }
 
-impl<D: Dim> Default for Particles<D> {
-    fn default() -> Self {
-        Self {
-            gid: vec![],
-            x: vec![],
-            x_ref: vec![],
-            v: vec![],
-            w: vec![],
-            rot: vec![],
-            f: vec![],
-            t: vec![],
-            radius: vec![],
-            mass: vec![],
-            inertia: vec![],
-            inv_mass: vec![],
-            inv_inertia: vec![],
-            motion: vec![],
-            presc_v: vec![],
-            presc_w: vec![],
-            presc_ramp: vec![],
-            held: vec![],
+/// The particle store and everything that must visit each of its per-particle arrays
+/// (`Default`, `permute`, the field list), from one declaration: a field added to the list
+/// below cannot be forgotten by the renumbering (and later by checkpoints and migration).
+macro_rules! particle_store {
+    ($($(#[$doc:meta])* $name:ident: $ty:ty,)*) => {
+        #[derive(Clone, Debug)]
+        pub struct Particles<D: Dim> {
+            $($(#[$doc])* pub $name: Vec<$ty>,)*
         }
-    }
+
+        impl<D: Dim> Default for Particles<D> {
+            fn default() -> Self {
+                Self { $($name: vec![],)* }
+            }
+        }
+
+        impl<D: Dim> Particles<D> {
+            /// The names of the per-particle arrays, in declaration order.
+            pub const FIELDS: &'static [&'static str] = &[$(stringify!($name)),*];
+
+            /// The length of every per-particle array, in `FIELDS` order.
+            pub fn field_lengths(&self) -> Vec<usize> {
+                vec![$(self.$name.len()),*]
+            }
+
+            /// Reorders every per-particle array: new slot `k` takes old slot `order[k]`.
+            pub fn permute(&mut self, order: &[usize]) {
+                $(apply(&mut self.$name, order);)*
+            }
+        }
+    };
+}
+
+particle_store! {
+    gid: u64,
+    /// Position x^n.
+    x: D::V,
+    /// Reference (undisplaced) position, for displacement output.
+    x_ref: D::V,
+    /// Half-step velocity: v^(n-1/2) before the velocity update of a step, v^(n+1/2) after.
+    v: D::V,
+    /// Half-step angular velocity, like `v`.
+    w: D::A,
+    /// Orientation, tracked in total (needed by the bond's total shear displacement).
+    rot: D::R,
+    /// Resultant contact force F^cont at x^n.
+    f: D::V,
+    /// Resultant contact torque T^cont at x^n.
+    t: D::A,
+    radius: f64,
+    mass: f64,
+    inertia: f64,
+    inv_mass: f64,
+    inv_inertia: f64,
+    motion: Motion,
+    /// Prescribed (target) velocity and angular velocity of `Motion::Prescribed` particles.
+    presc_v: D::V,
+    presc_w: D::A,
+    /// Smooth start-up time of the prescribed motion (0: immediate).
+    presc_ramp: f64,
+    /// Velocity components a free particle is held at zero in (bit k: component k), a
+    /// roller: the component's reaction does no work.
+    held: u8,
 }
 
 impl<D: Dim> Particles<D> {
@@ -120,32 +133,6 @@ impl<D: Dim> Particles<D> {
 
     pub fn is_free(&self, k: usize) -> bool {
         self.motion[k] == Motion::Free
-    }
-
-    /// Reorders every per-particle array: new slot `k` takes old slot `order[k]`.
-    pub fn permute(&mut self, order: &[usize]) {
-        fn apply<T: Copy>(v: &mut Vec<T>, order: &[usize]) {
-            let old = std::mem::take(v);
-            v.extend(order.iter().map(|&k| old[k]));
-        }
-        apply(&mut self.gid, order);
-        apply(&mut self.x, order);
-        apply(&mut self.x_ref, order);
-        apply(&mut self.v, order);
-        apply(&mut self.w, order);
-        apply(&mut self.rot, order);
-        apply(&mut self.f, order);
-        apply(&mut self.t, order);
-        apply(&mut self.radius, order);
-        apply(&mut self.mass, order);
-        apply(&mut self.inertia, order);
-        apply(&mut self.inv_mass, order);
-        apply(&mut self.inv_inertia, order);
-        apply(&mut self.motion, order);
-        apply(&mut self.presc_v, order);
-        apply(&mut self.presc_w, order);
-        apply(&mut self.presc_ramp, order);
-        apply(&mut self.held, order);
     }
 
     /// Keeps the particles with `keep[k]`, in order (global ids unchanged).
@@ -195,5 +182,44 @@ pub fn ramp_factor(t: f64, ramp: f64) -> f64 {
         0.0
     } else {
         0.5 * (1.0 - (std::f64::consts::PI * t / ramp).cos())
+    }
+}
+
+#[cfg(test)]
+mod store_tests {
+    use super::*;
+    use crate::math::{D2, D3};
+
+    /// `push` fills every per-particle array (a field added to the store but not to `push`
+    /// fails here), and `permute` moves them all together.
+    fn push_and_permute<D: Dim>() {
+        let mut p = Particles::<D>::default();
+        for k in 0..3 {
+            p.push(
+                D::v_from(&[k as f64, 0.0, 0.0][..D::D]),
+                1.0 + k as f64,
+                2500.0,
+                false,
+            );
+        }
+        assert_eq!(p.field_lengths().len(), Particles::<D>::FIELDS.len());
+        assert!(
+            p.field_lengths().iter().all(|&n| n == 3),
+            "{:?}",
+            p.field_lengths()
+        );
+        p.permute(&[2, 0, 1]);
+        assert!(p.field_lengths().iter().all(|&n| n == 3));
+        assert_eq!(p.gid, vec![2, 0, 1]);
+        assert_eq!(p.radius, vec![3.0, 1.0, 2.0]);
+        assert_eq!(p.x[0], D::v_from(&[2.0, 0.0, 0.0][..D::D]));
+        assert!(p.mass[0] > p.mass[2] && p.mass[2] > p.mass[1]);
+    }
+
+    #[test]
+    fn every_field_is_pushed_and_permuted() {
+        push_and_permute::<D2>();
+        push_and_permute::<D3>();
+        assert_eq!(Particles::<D2>::FIELDS.len(), 18);
     }
 }
