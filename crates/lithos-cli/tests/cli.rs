@@ -1022,11 +1022,8 @@ fn bench_runs_without_a_data_folder() {
     // the shared README's counts: B1 small 12167 spheres; B2 10636 spheres, 29826 bonds
     assert_eq!(counts[0], (12167, 0));
     assert_eq!(counts[1], (10636, 29826));
-    assert!(
-        counts[2].0 > 100_000 - 10_000 && counts[2].1 > 0,
-        "B3 {:?}",
-        counts[2]
-    );
+    // B3: one disc a line of B3.xyzr (100465) and one bond a line of B3.bonds (200304)
+    assert_eq!(counts[2], (100_465, 200_304));
 }
 
 /// A particle or bond file with a bad line is refused with the file, the line and what a

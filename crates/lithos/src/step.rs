@@ -10,7 +10,7 @@
 //! 5. the neighbour list is rebuilt if anything moved more than half the skin, and the
 //!    critical step re-evaluated on the new network.
 
-use crate::dem::contact::{bond_state, PairEvent, PairGeometry};
+use crate::dem::contact::{bond_state, contact_force, PairEvent, PairGeometry};
 use crate::dem::energy::Energy;
 use crate::dem::pairs::{Kinematics, CHUNK, NO_BOND};
 use crate::dem::particles::{ramp_factor, Motion, Particles};
@@ -258,7 +258,7 @@ impl<D: Dim> World<D> {
             let (f_c, e_c) = if overlap > 0.0 {
                 let sh = self.pairs.shear[k];
                 (
-                    g.n * (law.kn * overlap) - sh * law.kt,
+                    contact_force::<D>(law, g.n, overlap, sh),
                     0.5 * law.kn * overlap * overlap + 0.5 * law.kt * sh.norm2(),
                 )
             } else {

@@ -188,13 +188,20 @@ pub fn frictional_contact<D: Dim>(
         ut2 *= c * c;
     }
     *shear = u;
-    let f = n * fn_mag - u * law.kt;
+    let f = contact_force::<D>(law, n, overlap, u);
     ContactOutcome {
         f,
         energy: 0.5 * law.kn * overlap * overlap + 0.5 * law.kt * ut2,
         dissipated,
         fn_mag,
     }
+}
+
+/// The force on the second body of an unbonded contact with overlap `overlap` and
+/// tangential spring `shear` (eqs. 20, 21): `k_n delta n - k_t u_t`.
+#[inline(always)]
+pub fn contact_force<D: Dim>(law: &ContactLaw, n: D::V, overlap: f64, shear: D::V) -> D::V {
+    n * (law.kn * overlap) - shear * law.kt
 }
 
 /// Friction dissipated by a contact that opened in this step, whose tangential spring `shear`

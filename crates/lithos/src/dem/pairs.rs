@@ -361,6 +361,26 @@ fn contact_velocity<D: Dim>(p: &Kinematics<D>, g: &PairGeometry<D>, i: usize, j:
     p.v[j] - p.v[i] - D::ang_cross(p.w[j] * g.s_j + p.w[i] * g.s_i, g.n)
 }
 
+/// A contact that opened this step: its tangential spring is booked as friction
+/// (`opening_dissipation`) and cleared.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn book_opening<D: Dim>(
+    p: &Kinematics<D>,
+    g: &PairGeometry<D>,
+    i: usize,
+    j: usize,
+    law: &ContactLaw,
+    dt: f64,
+    wgt: f64,
+    sh: &mut D::V,
+    e: &mut PairEnergy,
+) {
+    let v_rel = contact_velocity(p, g, i, j);
+    e.friction_dissipated += wgt * opening_dissipation::<D>(law, g.n, *sh, v_rel, dt);
+    *sh = D::V::zero();
+}
+
 /// Force and torques of one pair at x^n: an intact bond (total form, eqs. 20-23) or an
 /// unbonded contact (eqs. 20, 21, 24), times the pair's weight `wgt` (1 but in a coupling's
 /// overlap zone). Updates the pair's tangential spring and flags a breakage in `ev` (judged
@@ -392,9 +412,7 @@ fn pair_force<D: Dim>(
         // (most such pairs have no spring left: no store for them)
         if *sh != D::V::zero() {
             let g = PairGeometry::<D>::with_norm2(branch, d2, p.radius[i], p.radius[j]);
-            let v_rel = contact_velocity(p, &g, i, j);
-            e.friction_dissipated += wgt * opening_dissipation::<D>(law, g.n, *sh, v_rel, dt);
-            *sh = D::V::zero();
+            book_opening(p, &g, i, j, law, dt, wgt, sh, e);
         }
         return PairForce::default();
     }
@@ -430,12 +448,12 @@ fn pair_force<D: Dim>(
     }
     let overlap = touch - g.dist;
     if overlap <= 0.0 {
-        if !breaking && *sh != D::V::zero() {
+        if breaking {
+            *sh = D::V::zero();
+        } else if *sh != D::V::zero() {
             // a broken bond's contact that opened
-            let v_rel = contact_velocity(p, &g, i, j);
-            e.friction_dissipated += wgt * opening_dissipation::<D>(law, g.n, *sh, v_rel, dt);
+            book_opening(p, &g, i, j, law, dt, wgt, sh, e);
         }
-        *sh = D::V::zero();
         return PairForce::default();
     }
     let (v_rel, twist) = if breaking {

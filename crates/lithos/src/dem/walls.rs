@@ -163,17 +163,18 @@ impl<D: Dim> Wall<D> {
             let k = *c as usize;
             let (dist, n) = surface::<D>(point, normal, jaw.as_ref(), x[k]);
             let overlap = radius[k] - dist;
+            let v_rel = |lever: D::V| v[k] + D::ang_cross(w[k], lever) - v_wall;
             let lever = contact_lever(n, radius[k], overlap);
-            let v_rel = || v[k] + D::ang_cross(w[k], lever) - v_wall;
             if overlap <= 0.0 {
+                // a contact that opened this step (most candidates have no spring left)
                 if *sh != D::V::zero() {
                     e.friction_dissipated +=
-                        opening_dissipation::<D>(&self.law, n, *sh, v_rel(), dt);
+                        opening_dissipation::<D>(&self.law, n, *sh, v_rel(lever), dt);
+                    *sh = D::V::zero();
                 }
-                *sh = D::V::zero();
                 continue;
             }
-            let v_rel = v_rel();
+            let v_rel = v_rel(lever);
             let twist = 0.5 * D::ang_along(w[k], n);
             let r = frictional_contact::<D>(&self.law, n, overlap, v_rel, twist, dt, sh);
             f[k] += r.f;

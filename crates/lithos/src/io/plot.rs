@@ -225,7 +225,7 @@ pub fn specimen_image(
     write_png(path, (px_w + bar_w, px_h), |whole| {
         let (root, bar) = whole.split_horizontally(px_w);
         // the colour bar: the scale from the smallest value (bottom) to the largest (top)
-        let (bw, bh) = bar.dim_in_pixel();
+        let (_, bh) = bar.dim_in_pixel();
         let (top, bottom) = (40i32, bh as i32 - 30);
         let steps = 100;
         for k in 0..steps {
@@ -253,7 +253,6 @@ pub fn specimen_image(
         }
         bar.draw(&Text::new(unit.to_string(), (8, 14), ("sans-serif", 14)))
             .map_err(|e| e.to_string())?;
-        let _ = bw;
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 16))
             .margin(10)

@@ -507,25 +507,27 @@ pub(crate) fn check_memory(cf: &CaseFile, d: usize) -> Result<(), CaseError> {
         };
         check_particle_budget(cf, &key, n, total)?;
     }
-    if let Some(sp) = &cf.case.specimen {
+    // a generated specimen: its box filled with its smallest particles (an upper bound)
+    if let Some(sp) = cf
+        .case
+        .specimen
+        .as_ref()
+        .filter(|sp| sp.min.len() >= d && sp.max.len() >= d)
+    {
         let z = &sp.sizes;
-        if let (Some(rmin), true) = (
-            z.min.or(z
-                .radii
-                .as_ref()
-                .and_then(|r| r.iter().cloned().reduce(f64::min))),
-            sp.min.len() >= d && sp.max.len() >= d,
-        ) {
-            if rmin > 0.0 {
-                let volume: f64 = (0..d).map(|k| (sp.max[k] - sp.min[k]).abs()).product();
-                let per = if d == 2 {
-                    std::f64::consts::PI * rmin * rmin
-                } else {
-                    4.0 / 3.0 * std::f64::consts::PI * rmin.powi(3)
-                };
-                let n = volume / per;
-                check_particle_budget(cf, "specimen.sizes.min", n, total + n)?;
-            }
+        let radii_min = z
+            .radii
+            .as_ref()
+            .and_then(|r| r.iter().cloned().reduce(f64::min));
+        if let Some(rmin) = z.min.or(radii_min).filter(|r| *r > 0.0) {
+            let volume: f64 = (0..d).map(|k| (sp.max[k] - sp.min[k]).abs()).product();
+            let per = if d == 2 {
+                std::f64::consts::PI * rmin * rmin
+            } else {
+                4.0 / 3.0 * std::f64::consts::PI * rmin.powi(3)
+            };
+            let n = volume / per;
+            check_particle_budget(cf, "specimen.sizes.min", n, total + n)?;
         }
     }
     Ok(())

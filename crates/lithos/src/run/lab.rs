@@ -691,7 +691,7 @@ pub fn run_lab_test<D: Dim>(
         s["breaks_mean_offset_uniform"] = json!(crate::run::cracks::MEAN_OFFSET_UNIFORM);
         s["breaks_to_post_peak"] = json!(pattern.breaks);
     }
-    write_summary(cf, &opts.out_dir, &s)?;
+    write_summary(cf, &opts.out_dir, &mut s)?;
     match failure {
         Some(e) => Err(RunError::Sim(e)),
         None => Ok(s),
@@ -776,10 +776,7 @@ fn side_stress<D: Dim>(w: &World<D>) -> f64 {
     if n == 0 {
         return 0.0;
     }
-    sides
-        .map(|k| w.walls[k].force_on_particles.dot(w.walls[k].normal) / side_face(w, k))
-        .sum::<f64>()
-        / n as f64
+    sides.map(|k| face_stress(w, k)).sum::<f64>() / n as f64
 }
 
 /// The specimen's shape from its initial extent: a rectangle or box (UCS in 2D, biaxial,
@@ -983,11 +980,7 @@ fn plot_curves(
     let title = case_title(cf);
     let result = if test == LabTest::Brazilian {
         // the platens' closing, mm, from the strain of the first gap `h0`
-        let (force_unit, force_scale) = if dims == 2 {
-            ("kN/m", 1e-3)
-        } else {
-            ("kN", 1e-3)
-        };
+        let force_unit = if dims == 2 { "kN/m" } else { "kN" };
         line_plot(
             &dir.join("force_displacement.png"),
             &format!("{title}: force-displacement"),
@@ -995,7 +988,7 @@ fn plot_curves(
             &format!("platen force ({force_unit})"),
             &[Curve {
                 label: "platen force",
-                points: pts(&|r| (1e3 * r.strain * h0, force_scale * r.force)),
+                points: pts(&|r| (1e3 * r.strain * h0, 1e-3 * r.force)),
             }],
         )
     } else {

@@ -237,10 +237,7 @@ pub fn run_case_file(path: &Path, opts: &RunOptions) -> Result<Value, RunError> 
             .err("dimension", format!("is {d}; allowed are 2 and 3"))
             .into()),
     };
-    result.map(|mut s| {
-        s["notes"] = json!(cf.notes());
-        s
-    })
+    result
 }
 
 /// The ledger's terms at the last level, as `summary.json` `energy_j` reports them.
@@ -387,7 +384,7 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
     if !message.is_empty() {
         summary["message"] = json!(message);
     }
-    write_summary(cf, &opts.out_dir, &summary)?;
+    write_summary(cf, &opts.out_dir, &mut summary)?;
     match failure {
         Some(e) => Err(RunError::Sim(e)),
         None => Ok(summary),
@@ -462,7 +459,7 @@ fn run_specimen<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunEr
     ) {
         cf.note(format!("size_curve.png not written: {e}"));
     }
-    let summary = json!({
+    let mut summary = json!({
         "job": "specimen",
         "status": "completed",
         "title": cf.case.title.clone().unwrap_or_default(),
@@ -494,15 +491,14 @@ fn run_specimen<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunEr
         "particle_steps_per_s": rep.particles as f64 * rep.steps as f64 / t0.elapsed().as_secs_f64().max(1e-9),
         "wall_time_s": t0.elapsed().as_secs_f64(),
     });
-    write_summary(cf, &opts.out_dir, &summary)?;
+    write_summary(cf, &opts.out_dir, &mut summary)?;
     Ok(summary)
 }
 
-/// Writes summary.json with the case's notes (`notes`, a list of sentences).
-fn write_summary(cf: &CaseFile, dir: &Path, summary: &Value) -> std::io::Result<()> {
-    let mut summary = summary.clone();
+/// Adds the case's notes to the summary (`notes`, a list of sentences) and writes it.
+fn write_summary(cf: &CaseFile, dir: &Path, summary: &mut Value) -> std::io::Result<()> {
     summary["notes"] = json!(cf.notes());
-    let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
+    let text = serde_json::to_string_pretty(summary).unwrap_or_default();
     crate::io::atomic_write(&dir.join("summary.json"), text.as_bytes())
 }
 

@@ -257,11 +257,16 @@ impl Output {
 
     /// Writes a VTU snapshot of the particles (and bonds, and the mesh) and updates the .pvd
     /// series.
-    /// Frames written so far (distinct snapshot times still in the series).
-    pub fn frames(&self) -> usize {
+    /// The times of the frames still in the series, in order.
+    fn frame_times(&self) -> Vec<f64> {
         let mut times: Vec<f64> = self.all_pvd.iter().map(|e| e.0).collect();
         times.dedup();
-        times.len()
+        times
+    }
+
+    /// Frames written so far.
+    pub fn frames(&self) -> usize {
+        self.frame_times().len()
     }
 
     /// Drops every other frame of the series, the first kept and any at a time in `keep`,
@@ -269,9 +274,8 @@ impl Output {
     /// length is not known beforehand spreads `[output] snapshots` over itself (it writes at
     /// a fixed interval and doubles it each time the frames reach twice the number asked).
     pub fn thin_snapshots(&mut self, keep: &[f64]) -> io::Result<()> {
-        let mut times: Vec<f64> = self.all_pvd.iter().map(|e| e.0).collect();
-        times.dedup();
-        let dropped: Vec<f64> = times
+        let dropped: Vec<f64> = self
+            .frame_times()
             .iter()
             .enumerate()
             .filter(|(k, t)| k % 2 == 1 && !keep.contains(t))
