@@ -1,6 +1,6 @@
 //! `lithos`: the command-line program.
 
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use lithos::run::{run_case_file, Progress, RunOptions, StopRequest};
 use std::io::IsTerminal;
@@ -23,37 +23,35 @@ struct Cli {
     command: Command,
 }
 
+/// What every way of running a case takes.
+#[derive(Args)]
+struct RunArgs {
+    /// The case file (TOML).
+    case: PathBuf,
+    /// Output folder (default: out/<case name>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// No progress display.
+    #[arg(long)]
+    quiet: bool,
+    /// Continue from the newest checkpoint in the output folder, appending to its outputs.
+    #[arg(long)]
+    resume: bool,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run a case file (any job: the file says which).
-    Run {
-        /// The case file (TOML).
-        case: PathBuf,
-        /// Output folder (default: out/<case name>).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// No progress display.
-        #[arg(long)]
-        quiet: bool,
-    },
+    Run(RunArgs),
     /// Generate a specimen: `lithos run` of a case with job = "specimen".
-    Specimen {
-        case: PathBuf,
-        #[arg(long)]
-        out: Option<PathBuf>,
-        #[arg(long)]
-        quiet: bool,
-    },
+    Specimen(RunArgs),
     /// A virtual laboratory test: `lithos run` of a case with job = "ucs", "brazilian",
     /// "biaxial" or "triaxial" (the test named must be the case's job).
     Test {
         /// ucs, brazilian, biaxial (2D) or triaxial (3D).
         test: String,
-        case: PathBuf,
-        #[arg(long)]
-        out: Option<PathBuf>,
-        #[arg(long)]
-        quiet: bool,
+        #[command(flatten)]
+        args: RunArgs,
     },
     /// Measure microseconds per particle-step on the shared benchmark workloads.
     Bench {
@@ -94,16 +92,11 @@ fn main() {
     // The whole run executes on a pool thread, so that the step's parallel loops run inline
     // there instead of waking another thread several times a step.
     let code = pool.install(|| match cli.command {
-        Command::Run { case, out, quiet } => run(&case, out, quiet),
-        Command::Specimen { case, out, quiet } => run_job(&case, "specimen", out, quiet),
-        Command::Test {
-            test,
-            case,
-            out,
-            quiet,
-        } => {
+        Command::Run(args) => run(args),
+        Command::Specimen(args) => run_job(args, "specimen"),
+        Command::Test { test, args } => {
             if ["ucs", "brazilian", "biaxial", "triaxial"].contains(&test.as_str()) {
-                run_job(&case, &test, out, quiet)
+                run_job(args, &test)
             } else {
                 eprintln!(
                     "error: test \"{test}\" is not known; allowed are ucs, brazilian, biaxial, triaxial"
@@ -122,13 +115,13 @@ fn main() {
 }
 
 /// Runs a case after checking that its job is `job`.
-fn run_job(case: &Path, job: &str, out: Option<PathBuf>, quiet: bool) -> i32 {
-    match lithos::io::case::CaseFile::read(case) {
-        Ok(cf) if cf.case.job == job => run(case, out, quiet),
+fn run_job(args: RunArgs, job: &str) -> i32 {
+    match lithos::io::case::CaseFile::read(&args.case) {
+        Ok(cf) if cf.case.job == job => run(args),
         Ok(cf) => {
             eprintln!(
                 "error: {}: `job` is \"{}\", not \"{job}\"; run it with `lithos run`",
-                case.display(),
+                args.case.display(),
                 cf.case.job
             );
             2
@@ -172,7 +165,14 @@ fn headline(s: &serde_json::Value) -> String {
     }
 }
 
-fn run(case: &Path, out: Option<PathBuf>, quiet: bool) -> i32 {
+fn run(args: RunArgs) -> i32 {
+    let RunArgs {
+        case,
+        out,
+        quiet,
+        resume,
+    } = args;
+    let case = case.as_path();
     let out_dir = out.unwrap_or_else(|| {
         let stem = case
             .file_stem()
@@ -236,7 +236,17 @@ fn run(case: &Path, out: Option<PathBuf>, quiet: bool) -> i32 {
         out_dir: out_dir.clone(),
         progress: Some(&report),
         stop: stop.clone(),
+        resume,
     };
+    if resume && !quiet {
+        let dir = lithos::io::checkpoint::dir_of(&out_dir);
+        if let Some(step) = lithos::io::checkpoint::newest_step(&dir) {
+            eprintln!(
+                "resuming from the checkpoint of step {step} in {}",
+                dir.display()
+            );
+        }
+    }
     let result = run_case_file(case, &opts);
     if let Some(b) = &bar {
         b.finish_and_clear();

@@ -11,6 +11,7 @@ pub mod io;
 pub mod math;
 pub mod run;
 pub mod specimen;
+pub mod state;
 pub mod step;
 pub mod world;
 

@@ -23,6 +23,8 @@ pub trait Vector:
     + Neg<Output = Self>
     + AddAssign
     + SubAssign
+    + serde::Serialize
+    + serde::de::DeserializeOwned
     + 'static
 {
     fn dot(self, o: Self) -> f64;
@@ -84,7 +86,7 @@ pub trait Dim: Copy + Clone + Debug + Default + Send + Sync + 'static {
     /// Angular vector (angular velocity, torque, rotation increment).
     type A: Vector;
     /// Orientation: total angle in 2D (with its cosine and sine), unit quaternion in 3D.
-    type R: Copy + Debug + Send + Sync + 'static;
+    type R: Copy + Debug + Send + Sync + serde::Serialize + serde::de::DeserializeOwned + 'static;
 
     /// `a x b` (in 2D the z component).
     fn cross(a: Self::V, b: Self::V) -> Self::A;
@@ -132,7 +134,7 @@ pub struct D2;
 /// A 2D orientation: the total angle and its (cos, sin), computed once when the angle
 /// changes. Bonds rotate their body-frame vectors by it twice per bond and step; the cached
 /// pair spares those sin/cos (the same bits as rotating by `from_angle(angle)`).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Rot2 {
     pub angle: f64,
     pub cos_sin: DVec2,

@@ -46,7 +46,8 @@ pub enum SimError {
 }
 
 /// One bond breakage, as logged in `bond_breaks.csv`.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
 pub struct BreakEvent<D: Dim> {
     pub time: f64,
     pub step: u64,

@@ -122,6 +122,53 @@ pub struct Coupling<D: Dim> {
     v_prev: Vec<D::V>,
 }
 
+/// What of a coupling evolves: the multipliers, the previous velocities of the constrained
+/// particles, the penalty springs and their energy, and the particles' slots (they follow a
+/// renumbering). The overlap's geometry, shape values and weights are its model.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
+pub struct CouplingState<D: Dim> {
+    pub particle: Vec<u32>,
+    pub lambda: Vec<D::V>,
+    pub v_prev: Vec<D::V>,
+    pub penalty: Vec<f64>,
+    pub spring_energy: f64,
+}
+
+impl<D: Dim> Coupling<D> {
+    /// A copy of the evolving state.
+    pub fn state(&self) -> CouplingState<D> {
+        CouplingState {
+            particle: self.particle.clone(),
+            lambda: self.lambda.clone(),
+            v_prev: self.v_prev.clone(),
+            penalty: self.penalty.clone(),
+            spring_energy: self.spring_energy,
+        }
+    }
+
+    /// Puts a saved state into a coupling built from the same case; `Err((saved, built))`
+    /// counts of constrained particles when it does not fit.
+    pub fn restore(&mut self, s: CouplingState<D>) -> Result<(), (usize, usize)> {
+        let n = self.particle.len();
+        if [
+            s.particle.len(),
+            s.lambda.len(),
+            s.v_prev.len(),
+            s.penalty.len(),
+        ] != [n; 4]
+        {
+            return Err((s.particle.len(), n));
+        }
+        self.particle = s.particle;
+        self.lambda = s.lambda;
+        self.v_prev = s.v_prev;
+        self.penalty = s.penalty;
+        self.spring_energy = s.spring_energy;
+        Ok(())
+    }
+}
+
 /// Everything `World::couple` reports.
 #[derive(Clone, Debug, Default)]
 pub struct CouplingReport {

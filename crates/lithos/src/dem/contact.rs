@@ -10,7 +10,7 @@ use crate::math::{splitmix64, Dim, Vector};
 
 /// Unbonded contact: linear normal spring (compression only, eq. 20) and a tangential spring
 /// capped by Coulomb friction (eqs. 21, 24).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactLaw {
     /// Normal stiffness k_n (2D: Pa = N/m per unit thickness; 3D: N/m).
     pub kn: f64,
@@ -21,7 +21,7 @@ pub struct ContactLaw {
 }
 
 /// Cohesive bond: linear in both directions (eqs. 20-21), perfectly brittle (eqs. 22-23).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BondLaw {
     pub kn: f64,
     pub kt: f64,
@@ -38,7 +38,8 @@ pub struct BondLaw {
 }
 
 /// A bond between two particles, with its reference state: the bonded state is stress free.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
 pub struct Bond<D: Dim> {
     /// Global ids of the partners (stable across reordering).
     pub gid_i: u64,
@@ -58,7 +59,7 @@ pub struct Bond<D: Dim> {
 }
 
 /// What happened to a bonded pair in the step.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum PairEvent {
     #[default]
     None,

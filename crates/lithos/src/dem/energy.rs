@@ -7,7 +7,7 @@
 
 use serde::Serialize;
 
-#[derive(Clone, Copy, Debug, Default, Serialize)]
+#[derive(Clone, Copy, Debug, Default, Serialize, serde::Deserialize)]
 pub struct Energy {
     pub kinetic_translational: f64,
     pub kinetic_rotational: f64,
@@ -54,7 +54,7 @@ impl Energy {
 }
 
 /// The ledger over a run: the energies at the current level and the scales for the error.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct EnergyLedger {
     /// Energies at the last completed level n.
     pub level: Energy,

@@ -26,7 +26,10 @@ pub struct PairEnergy {
     pub friction_dissipated: f64,
 }
 
-#[derive(Clone, Debug)]
+/// The pair list with its history: state (checkpointed), except the per-step force slots
+/// and chunk sums, which the force stage refills (`ensure_scratch` sizes them).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
 pub struct Pairs<D: Dim> {
     pub i: Vec<u32>,
     pub j: Vec<u32>,
@@ -35,11 +38,13 @@ pub struct Pairs<D: Dim> {
     /// Incremental tangential spring of an unbonded contact.
     pub shear: Vec<D::V>,
     /// Force slots of the current step.
+    #[serde(skip)]
     pub out: Vec<PairForce<D>>,
     pub event: Vec<PairEvent>,
     /// Weight of each pair's force, torques and energies (the coupling's 1 - alpha at the
     /// contact point); empty: every pair counts fully.
     pub weight: Vec<f64>,
+    #[serde(skip)]
     pub chunk_energy: Vec<PairEnergy>,
     /// Adjacency (CSR): for particle p, `refs[offsets[p]..offsets[p+1]]` are `2*pair + side`
     /// (side 0: p is i, side 1: p is j), in increasing pair order.
@@ -70,6 +75,15 @@ impl<D: Dim> Pairs<D> {
     }
     pub fn is_empty(&self) -> bool {
         self.i.is_empty()
+    }
+
+    /// Sizes the per-step scratch (force slots, chunk sums) for the list, as a restored list
+    /// comes without it.
+    pub fn ensure_scratch(&mut self) {
+        let n = self.i.len();
+        self.out.resize(n, PairForce::default());
+        self.chunk_energy
+            .resize(n.div_ceil(CHUNK), PairEnergy::default());
     }
 
     /// Replaces the list by the neighbour pairs `(new_i, new_j)` (sorted) plus every intact

@@ -6,7 +6,7 @@
 use crate::math::{Dim, Vector};
 
 /// How a particle moves.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Motion {
     /// Integrated by eqs. (10)-(15).
     Free,
@@ -38,7 +38,8 @@ fn apply<T: Copy>(v: &mut Vec<T>, order: &[usize]) {
 /// below cannot be forgotten by the renumbering (and later by checkpoints and migration).
 macro_rules! particle_store {
     ($($(#[$doc:meta])* $name:ident: $ty:ty,)*) => {
-        #[derive(Clone, Debug)]
+        #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+        #[serde(bound = "")]
         pub struct Particles<D: Dim> {
             $($(#[$doc])* pub $name: Vec<$ty>,)*
         }

@@ -6,7 +6,8 @@ use super::contact::{frictional_contact, opening_dissipation, ContactLaw};
 use super::particles::{ramp_factor, Particles};
 use crate::math::{Dim, Vector};
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
 pub struct Wall<D: Dim> {
     pub name: String,
     /// A point of the wall at the current time.
@@ -34,7 +35,7 @@ pub struct Wall<D: Dim> {
 /// along coordinate `axis`) of radius `radius`, concave toward the particles, touching the
 /// flat wall's plane at `point`, its centre of curvature at `point + normal radius`; it holds
 /// the particles within `half_angle` of the normal seen from that centre.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Jaw {
     pub radius: f64,
     pub half_angle: f64,

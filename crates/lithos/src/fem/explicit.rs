@@ -19,7 +19,7 @@ pub struct Constraint {
 }
 
 /// Energies of the subdomain at level n (docs/theory.md, "Energy").
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct FeEnergy {
     /// 1/2 v^(n-1/2) . M v^(n+1/2).
     pub kinetic: f64,

@@ -347,6 +347,13 @@ pub struct OutputSection {
     /// (`displacement_profiles.csv`, `displacement_profiles.png`).
     #[serde(default)]
     pub profile_times: Vec<f64>,
+    /// Write a checkpoint every this many steps (`OUT/checkpoints/`, the newest two kept);
+    /// `lithos run CASE --out OUT --resume` continues from the newest.
+    #[serde(default)]
+    pub checkpoint_every_steps: Option<u64>,
+    /// Write a checkpoint every this many seconds of wall time.
+    #[serde(default)]
+    pub checkpoint_every_s: Option<f64>,
 }
 
 fn default_snapshots() -> u64 {
@@ -367,6 +374,8 @@ impl Default for OutputSection {
             bonds: true,
             orientation: false,
             profile_times: vec![],
+            checkpoint_every_steps: None,
+            checkpoint_every_s: None,
         }
     }
 }
@@ -556,6 +565,11 @@ impl CaseFile {
     }
 
     /// The notes so far.
+    /// Replaces the notes (a resumed run takes those of the run it continues).
+    pub fn set_notes(&self, notes: Vec<String>) {
+        *self.notes.lock().unwrap_or_else(|e| e.into_inner()) = notes;
+    }
+
     pub fn notes(&self) -> Vec<String> {
         self.notes.lock().unwrap_or_else(|e| e.into_inner()).clone()
     }

@@ -1,6 +1,7 @@
 //! Input and output: case files, expressions, VTU/PVD, CSV, summary.json.
 
 pub mod case;
+pub mod checkpoint;
 pub mod expr;
 pub mod gmsh;
 pub mod outdir;

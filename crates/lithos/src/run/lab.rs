@@ -63,7 +63,7 @@ impl LabTest {
 const RECORDS: u64 = 500;
 
 /// One recorded state.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 struct Row {
     time: f64,
     strain: f64,
@@ -82,6 +82,35 @@ struct Row {
     /// |sum_p V_p sigma_p,aa + F gap| / (F gap): the static virial identity along the axis
     /// (the platens' contacts are the only external ones; sides free).
     virial_deviation: f64,
+}
+
+/// What the axial loading carries from step to step besides the world and its outputs.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+struct LabLoop {
+    /// When the axial loading started, and the platens' gap then.
+    t_load: f64,
+    gap0: f64,
+    /// The Voigt bound and bond coordination of the network the loading started from.
+    e_voigt: f64,
+    z_bond: f64,
+    rows: Vec<Row>,
+    peak: Peak,
+    peak_row: usize,
+    peak_image_done: bool,
+    area: f64,
+    hist_every: u64,
+    snap_every: u64,
+    keep_frames: Vec<f64>,
+}
+
+/// A laboratory test's checkpoint, written during the axial loading.
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
+struct LabCheckpoint<D: Dim> {
+    world: crate::state::WorldState<D>,
+    output: super::output::OutputState,
+    lab: LabLoop,
+    notes: Vec<String>,
 }
 
 /// The quasi-static default closing speed: 5 % of the long-wave speed times the bonds'
@@ -120,7 +149,7 @@ fn axial_force<D: Dim>(w: &World<D>) -> f64 {
 }
 
 /// The strongest state of the run, looked for at every step (the rows are sparser).
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 struct Peak {
     stress: f64,
     strain: f64,
@@ -312,13 +341,19 @@ pub fn run_lab_test<D: Dim>(
         cf.note("[test] confinement is ignored: the test has no confining stress");
     }
     super::initialize(cf, &mut world, choice)?;
+    let mut checkpoints = super::checkpoint::Checkpoints::new(cf, opts, d)?;
+    // a resumed test continues its axial loading: the isotropic stage is behind it
+    let mut saved: Option<LabCheckpoint<D>> = match opts.resume {
+        true => Some(checkpoints.resume()?),
+        false => None,
+    };
     let r_min = world.particles.min_radius();
     // The isotropic stage: every wall, platens included, servo-controlled to the confining
     // stress (brought on smoothly over the ramp time), until every face holds it within 1 %
     // for 100 steps; the axial loading starts from that state.
     let mut t_load = 0.0;
     let mut stage_failure = None;
-    if let (Some(s3), true) = (confining, isotropic) {
+    if let (Some(s3), true, false) = (confining, isotropic, saved.is_some()) {
         for k in 0..2 {
             world.walls[k].velocity = D::V::zero();
             world.walls[k].ramp = 0.0;
@@ -382,7 +417,9 @@ pub fn run_lab_test<D: Dim>(
     let mut keep_frames: Vec<f64> = vec![];
     super::prepare_out_dir(opts)?;
     let mut out = Output::new(&opts.out_dir, &world, cf.case.output.bonds)?;
-    out.snapshot(&world)?;
+    if saved.is_none() {
+        out.snapshot(&world)?;
+    }
     let bonds_initial = world.bonds.len();
     // the affine (Voigt) upper bound of the specimen's own bond network, along the load
     let volume = match (d, test) {
@@ -391,7 +428,7 @@ pub fn run_lab_test<D: Dim>(
         (_, LabTest::Brazilian) => std::f64::consts::PI * 0.25 * w0 * w0 * (hi[1] - lo[1]),
         _ => std::f64::consts::PI * 0.25 * w0 * w0 * h0,
     };
-    let (e_voigt, z_bond) = crate::averaging::voigt_modulus(&world, volume, ax);
+    let (mut e_voigt, mut z_bond) = crate::averaging::voigt_modulus(&world, volume, ax);
     // the specimen's initial shape cuts the RVEs at its surface (eq. 36 over the material)
     let body = specimen_body(test, d, &lo, &hi);
     let mut rows: Vec<Row> = vec![];
@@ -405,17 +442,70 @@ pub fn run_lab_test<D: Dim>(
     } else {
         std::f64::consts::PI * 0.25 * w0 * w0
     };
+    let mut gap0 = gap0;
+    if let Some(s) = saved.take() {
+        world.restore(s.world)?;
+        out.restore(s.output);
+        cf.set_notes(s.notes);
+        let l = s.lab;
+        (t_load, gap0, e_voigt, z_bond) = (l.t_load, l.gap0, l.e_voigt, l.z_bond);
+        (rows, peak, peak_row, peak_image_done) = (l.rows, l.peak, l.peak_row, l.peak_image_done);
+        (area, hist_every, snap_every, keep_frames) =
+            (l.area, l.hist_every, l.snap_every, l.keep_frames);
+    }
+    // a stop during the isotropic stage leaves a state no uninterrupted run passes through:
+    // no checkpoint of it
+    let checkpoint_ok = opts.stop.status().is_none();
     let status;
     let mut no_peak: Option<String> = None;
     let mut failure = None;
     let loop_start = Instant::now();
     let mut reporter = Reporter::new(opts);
     let c3 = D::v_from(&centre[..d]);
+    let checkpoint = |ck: &mut super::checkpoint::Checkpoints,
+                      world: &World<D>,
+                      out: &Output,
+                      lab: LabLoop|
+     -> Result<(), RunError> {
+        let notes = cf.notes();
+        let body = LabCheckpoint {
+            world: world.state(),
+            output: out.state(),
+            lab,
+            notes,
+        };
+        ck.write(world.steps, &body)
+    };
+    macro_rules! lab_loop {
+        () => {
+            LabLoop {
+                t_load,
+                gap0,
+                e_voigt,
+                z_bond,
+                rows: rows.clone(),
+                peak,
+                peak_row,
+                peak_image_done,
+                area,
+                hist_every,
+                snap_every,
+                keep_frames: keep_frames.clone(),
+            }
+        };
+    }
+    // the step whose end state is checkpointed (the loop's top sees the end of the step
+    // before; a resumed run starts there with its checkpoint already written)
+    let mut checkpointed = world.steps;
     loop {
         if let Some(e) = stage_failure.take() {
             status = "unstable";
             failure = Some(e);
             break;
+        }
+        if checkpoint_ok && world.steps != checkpointed && checkpoints.due(world.steps) {
+            checkpoint(&mut checkpoints, &world, &out, lab_loop!())?;
+            checkpointed = world.steps;
         }
         if let Some(s) = confining {
             // isotropic: held from the stage before; ramped: it comes on with the platens'
@@ -512,6 +602,10 @@ pub fn run_lab_test<D: Dim>(
             break;
         }
         if let Some(why) = opts.stop.status() {
+            if checkpoint_ok {
+                // a final checkpoint: the test can be resumed where it was stopped
+                checkpoint(&mut checkpoints, &world, &out, lab_loop!())?;
+            }
             status = why;
             break;
         }
@@ -691,6 +785,7 @@ pub fn run_lab_test<D: Dim>(
         s["breaks_mean_offset_uniform"] = json!(crate::run::cracks::MEAN_OFFSET_UNIFORM);
         s["breaks_to_post_peak"] = json!(pattern.breaks);
     }
+    super::checkpoint_summary(&checkpoints, &mut s);
     write_summary(cf, &opts.out_dir, &mut s)?;
     match failure {
         Some(e) => Err(RunError::Sim(e)),

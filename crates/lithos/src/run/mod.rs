@@ -1,6 +1,7 @@
 //! Running a case file: `lithos run CASE --out DIR` lands here, whatever the job.
 
 pub mod build;
+pub(crate) mod checkpoint;
 pub mod cracks;
 pub mod lab;
 pub mod output;
@@ -77,6 +78,9 @@ pub struct RunOptions<'a> {
     /// Set (by Ctrl-C, or the SIGTERM of a batch scheduler) to stop cleanly after the
     /// current step, outputs written.
     pub stop: StopRequest,
+    /// Continue from the newest checkpoint in `out_dir` (its outputs are kept and continued)
+    /// instead of starting afresh.
+    pub resume: bool,
 }
 
 /// A request to stop a run from outside it (a signal handler stores into the counter), and
@@ -110,6 +114,10 @@ pub enum RunError {
     Io(std::io::Error),
     /// The output folder cannot be used (it holds another program's files): exit code 2.
     Output(String),
+    /// A checkpoint cannot be written (exit code 1) or resumed from (exit code 2).
+    Checkpoint(crate::io::checkpoint::CheckpointError),
+    /// A checkpoint does not fit the case it is resumed with: exit code 2.
+    State(crate::state::StateError),
 }
 
 impl std::fmt::Display for RunError {
@@ -119,6 +127,11 @@ impl std::fmt::Display for RunError {
             RunError::Sim(e) => write!(f, "{e}"),
             RunError::Io(e) => write!(f, "cannot write outputs: {e}"),
             RunError::Output(e) => write!(f, "{e}"),
+            RunError::Checkpoint(e) => write!(f, "{e}"),
+            RunError::State(e) => write!(
+                f,
+                "the checkpoint does not fit the case: {e}; resume with the case it was written by"
+            ),
         }
     }
 }
@@ -126,7 +139,9 @@ impl std::fmt::Display for RunError {
 impl RunError {
     pub fn exit_code(&self) -> i32 {
         match self {
-            RunError::Case(_) | RunError::Output(_) => 2,
+            RunError::Case(_) | RunError::Output(_) | RunError::State(_) => 2,
+            RunError::Checkpoint(crate::io::checkpoint::CheckpointError::Io { .. }) => 1,
+            RunError::Checkpoint(_) => 2,
             RunError::Sim(_) => 3,
             RunError::Io(_) => 1,
         }
@@ -136,6 +151,11 @@ impl RunError {
 impl From<CaseError> for RunError {
     fn from(e: CaseError) -> Self {
         RunError::Case(e)
+    }
+}
+impl From<crate::state::StateError> for RunError {
+    fn from(e: crate::state::StateError) -> Self {
+        RunError::State(e)
     }
 }
 impl From<std::io::Error> for RunError {
@@ -198,7 +218,11 @@ fn note_unused_sections(cf: &CaseFile, lab: bool) {
 /// Makes the output folder ready once the case is built (`io::outdir`): no folder is left
 /// by a run refused before its first step, and a rerun never mixes its files with an
 /// earlier run's.
+/// A resumed run keeps the folder as it is: its outputs are continued.
 pub(crate) fn prepare_out_dir(opts: &RunOptions) -> Result<(), RunError> {
+    if opts.resume {
+        return Ok(());
+    }
     crate::io::outdir::prepare(&opts.out_dir).map_err(|e| match e {
         crate::io::outdir::OutDirError::Io(e) => RunError::Io(e),
         crate::io::outdir::OutDirError::Foreign(m) => RunError::Output(m),
@@ -277,6 +301,7 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         }
     };
     let o = &cf.case.output;
+    let mut checkpoints = checkpoint::Checkpoints::new(cf, opts, D::D)?;
     prepare_out_dir(opts)?;
     let mut out = Output::new(&opts.out_dir, &world, o.bonds)?;
     let snap_every = total_steps
@@ -291,31 +316,56 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         }
         Ok(())
     };
-    snapshot(&mut out, &world)?;
     let mut waves = wave::WaveMeasurements::new(cf, &world)?;
-    waves.after_step(&world).map_err(RunError::Sim)?;
+    // what the loop carries from step to step, besides the world (checkpointed with it)
+    let mut lp = ParticleRunLoop {
+        stop_time: None,
+        max_balance_error: 0.0,
+        // signs of wrong units: no contact ever forms, a wall that never touches
+        touched: false,
+        wall_touched: vec![false; world.walls.len()],
+    };
+    if opts.resume {
+        let saved: ParticleRunCheckpoint<D> = checkpoints.resume()?;
+        world.restore(saved.world)?;
+        out.restore(saved.output);
+        waves.restore(saved.waves)?;
+        lp = saved.run;
+    } else {
+        snapshot(&mut out, &world)?;
+        waves.after_step(&world).map_err(RunError::Sim)?;
+    }
     let stop_after = cf.case.stop.bonds_broken;
-    let mut stop_time: Option<f64> = None;
     let mut status = "completed";
     let mut failure: Option<SimError> = None;
-    let mut max_balance_error: f64 = 0.0;
     let loop_start = Instant::now();
     let mut reporter = Reporter::new(opts);
-    // signs of wrong units: no contact ever forms, a wall that never touches
-    let mut touched = false;
-    let mut wall_touched = vec![false; world.walls.len()];
+    let checkpoint = |ck: &mut checkpoint::Checkpoints,
+                      world: &World<D>,
+                      out: &Output,
+                      waves: &wave::WaveMeasurements<D>,
+                      lp: &ParticleRunLoop|
+     -> Result<(), RunError> {
+        let body = ParticleRunCheckpoint {
+            world: world.state(),
+            output: out.state(),
+            waves: waves.state(),
+            run: lp.clone(),
+        };
+        ck.write(world.steps, &body)
+    };
     while world.steps < total_steps {
         if let Err(e) = world.step().and_then(|_| waves.after_step(&world)) {
             status = "unstable";
             failure = Some(e);
             break;
         }
-        touched |=
+        lp.touched |=
             world.energy.level.contact_elastic > 0.0 || world.energy.level.bond_elastic > 0.0;
-        for (t, w) in wall_touched.iter_mut().zip(&world.walls) {
+        for (t, w) in lp.wall_touched.iter_mut().zip(&world.walls) {
             *t |= w.force_on_particles != D::V::zero();
         }
-        max_balance_error = max_balance_error.max(world.energy.balance_error());
+        lp.max_balance_error = lp.max_balance_error.max(world.energy.balance_error());
         if world.steps % hist_every == 0 || world.steps == 1 {
             out.record_history(&world);
         }
@@ -325,23 +375,28 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
             out.write_breaks(&world)?;
         }
         if let Some(n) = stop_after {
-            if stop_time.is_none() && world.breaks.len() >= n {
-                stop_time = Some(world.time + cf.case.stop.delay);
+            if lp.stop_time.is_none() && world.breaks.len() >= n {
+                lp.stop_time = Some(world.time + cf.case.stop.delay);
             }
-            if stop_time.is_some_and(|ts| world.time >= ts) {
+            if lp.stop_time.is_some_and(|ts| world.time >= ts) {
                 status = "stopped";
                 break;
             }
         }
         if let Some(why) = opts.stop.status() {
+            // a final checkpoint: the run can be resumed where it was stopped
+            checkpoint(&mut checkpoints, &world, &out, &waves, &lp)?;
             status = why;
             break;
+        }
+        if checkpoints.due(world.steps) && world.steps < total_steps {
+            checkpoint(&mut checkpoints, &world, &out, &waves, &lp)?;
         }
         reporter.tick(world.steps, total_steps, world.time);
     }
     let loop_time = loop_start.elapsed().as_secs_f64();
     let mut message = String::new();
-    if status == "completed" && !touched && world.particles.len() >= 2 && world.steps > 0 {
+    if status == "completed" && !lp.touched && world.particles.len() >= 2 && world.steps > 0 {
         status = "no_contact";
         message = format!(
             "no two particles and no particle and wall touched in {} steps: check the units \
@@ -349,7 +404,7 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
             world.steps
         );
     }
-    for (w, t) in world.walls.iter().zip(&wall_touched) {
+    for (w, t) in world.walls.iter().zip(&lp.wall_touched) {
         if !t && failure.is_none() {
             cf.note(format!(
                 "wall \"{}\" never touched a particle: check its point and normal (m) and \
@@ -375,12 +430,13 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         bonds_initial,
         loop_time,
         wall_clock.elapsed().as_secs_f64(),
-        max_balance_error,
+        lp.max_balance_error,
         status,
         failure.as_ref(),
         cf,
     );
     waves.summary(&world, &mut summary);
+    checkpoint_summary(&checkpoints, &mut summary);
     if !message.is_empty() {
         summary["message"] = json!(message);
     }
@@ -388,6 +444,36 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
     match failure {
         Some(e) => Err(RunError::Sim(e)),
         None => Ok(summary),
+    }
+}
+
+/// What a particle run's loop carries from step to step besides the world.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+struct ParticleRunLoop {
+    /// When the run stops, once `[stop] bonds_broken` is reached.
+    stop_time: Option<f64>,
+    max_balance_error: f64,
+    touched: bool,
+    wall_touched: Vec<bool>,
+}
+
+/// A particle run's checkpoint: the world, its outputs, its measurements and its loop.
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
+struct ParticleRunCheckpoint<D: Dim> {
+    world: crate::state::WorldState<D>,
+    output: output::OutputState,
+    waves: wave::WaveState<D>,
+    run: ParticleRunLoop,
+}
+
+/// The cost of the checkpoints this process wrote, under `stage_time_s` (a timing key: a
+/// resumed run writes fewer than an uninterrupted one, its other outputs being the same).
+fn checkpoint_summary(c: &checkpoint::Checkpoints, s: &mut Value) {
+    if c.written > 0 {
+        s["stage_time_s"]["checkpoints"] = json!(c.write_time.as_secs_f64());
+        s["stage_time_s"]["checkpoints_written"] = json!(c.written);
+        s["stage_time_s"]["checkpoint_bytes"] = json!(c.last_bytes);
     }
 }
 
@@ -416,6 +502,15 @@ fn run_specimen<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunEr
     use crate::io::write_xyzr;
     use crate::specimen::generate::{generate, size_curve};
     let t0 = Instant::now();
+    if opts.resume {
+        return Err(cf
+            .err(
+                "job",
+                "is \"specimen\": a specimen generation is not resumed (it writes no \
+                 checkpoints); run it again without --resume",
+            )
+            .into());
+    }
     let s = cf.case.specimen.as_ref().ok_or_else(|| {
         cf.err(
             "specimen",

@@ -13,6 +13,18 @@ use crate::world::World;
 use std::io;
 use std::path::{Path, PathBuf};
 
+/// What of an `Output` evolves: the series written so far, the history rows and the
+/// snapshot counter (the header and folder come from the case).
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+pub struct OutputState {
+    particles_pvd: Vec<(f64, String)>,
+    bonds_pvd: Vec<(f64, String)>,
+    history: Vec<Vec<f64>>,
+    snapshot: usize,
+    mesh_pvd: Vec<(f64, String)>,
+    all_pvd: Vec<(f64, u32, String)>,
+}
+
 pub struct Output {
     pub dir: PathBuf,
     pub write_bonds: bool,
@@ -96,6 +108,29 @@ impl Output {
             mesh_pvd: vec![],
             all_pvd: vec![],
         })
+    }
+
+    /// A copy of the evolving part.
+    pub fn state(&self) -> OutputState {
+        OutputState {
+            particles_pvd: self.particles_pvd.clone(),
+            bonds_pvd: self.bonds_pvd.clone(),
+            history: self.history.clone(),
+            snapshot: self.snapshot,
+            mesh_pvd: self.mesh_pvd.clone(),
+            all_pvd: self.all_pvd.clone(),
+        }
+    }
+
+    /// Continues the series of a saved state: the snapshots after it are written again
+    /// under the same names, the history and series files rewritten whole.
+    pub fn restore(&mut self, s: OutputState) {
+        self.particles_pvd = s.particles_pvd;
+        self.bonds_pvd = s.bonds_pvd;
+        self.history = s.history;
+        self.snapshot = s.snapshot;
+        self.mesh_pvd = s.mesh_pvd;
+        self.all_pvd = s.all_pvd;
     }
 
     /// A history row for the energy level just completed (time t^n = time - dt).

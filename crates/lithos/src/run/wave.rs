@@ -81,7 +81,7 @@ pub fn nearest_node<D: Dim>(w: &World<D>, x: D::V) -> Option<usize> {
 
 /// Displacement profiles: rows `time, subdomain (0 particles, 1 nodes), x, y, [z], ux, uy,
 /// [uz]` of every particle (free or coupled) and every node.
-#[derive(Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Profiles {
     pub rows: Vec<Vec<f64>>,
     pub times: Vec<f64>,
@@ -159,6 +159,18 @@ impl Profiles {
             &curves,
         )
     }
+}
+
+/// What of the wave measurements evolves: the profile times still ahead, the profiles and
+/// probe samples taken, the reference world, the reflection once measured.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
+pub struct WaveState<D: Dim> {
+    profile_times: Vec<f64>,
+    profiles: Profiles,
+    samples: [Option<[Vec<f64>; 2]>; 2],
+    reference: Option<crate::state::WorldState<D>>,
+    reflection: Option<(f64, f64)>,
 }
 
 /// The wave measurements a case asks for: profiles at `[output] profile_times`, wave speeds
@@ -253,6 +265,37 @@ impl<D: Dim> WaveMeasurements<D> {
             reference,
             reflection: None,
         })
+    }
+
+    /// A copy of the evolving part.
+    pub fn state(&self) -> WaveState<D> {
+        let samples = |p: &Option<ProbePair>| p.as_ref().map(|p| p.samples.clone());
+        WaveState {
+            profile_times: self.profile_times.clone(),
+            profiles: self.profiles.clone(),
+            samples: [samples(&self.particle_probes), samples(&self.mesh_probes)],
+            reference: self.reference.as_ref().map(|(rw, _)| rw.state()),
+            reflection: self.reflection,
+        }
+    }
+
+    /// Puts a saved state into measurements built from the same case.
+    pub fn restore(&mut self, s: WaveState<D>) -> Result<(), crate::state::StateError> {
+        self.profile_times = s.profile_times;
+        self.profiles = s.profiles;
+        for (p, saved) in [self.particle_probes.as_mut(), self.mesh_probes.as_mut()]
+            .into_iter()
+            .zip(s.samples)
+        {
+            if let (Some(p), Some(saved)) = (p, saved) {
+                p.samples = saved;
+            }
+        }
+        if let (Some((rw, _)), Some(rs)) = (self.reference.as_mut(), s.reference) {
+            rw.restore(rs)?;
+        }
+        self.reflection = s.reflection;
+        Ok(())
     }
 
     /// After each step of the run (and once before the first).
