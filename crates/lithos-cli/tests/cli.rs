@@ -1061,3 +1061,52 @@ fn malformed_particle_and_bond_files_name_their_line() {
         "{err}"
     );
 }
+
+/// The contact model's keys: each model takes its own parameters, Hertz-Mindlin needs
+/// spheres, and a model that does not exist is refused with its line.
+#[test]
+fn contact_model_keys_are_checked() {
+    let hertz = "[contact]\nmodel = \"hertz_mindlin\"\nyoungs_modulus = 1e9\npoisson_ratio = 0.3\nfriction = 0.5";
+    let linear = "[contact]\nkn = 1e7\nkt = 2e6\nfriction = 0.5";
+    assert!(PAIR.contains(linear));
+    for (name, contact, want) in [
+        (
+            "hertz-2d",
+            hertz.to_string(),
+            vec!["contact.model", "dimension = 3"],
+        ),
+        (
+            "hertz-kn",
+            format!("{hertz}\nkn = 1e7"),
+            vec!["contact.kn", "model = \"linear\""],
+        ),
+        (
+            "hertz-nu",
+            hertz.replace("poisson_ratio = 0.3", "poisson_ratio = 0.7"),
+            vec!["contact.poisson_ratio", "0.7", "< 0.5"],
+        ),
+        (
+            "linear-e",
+            format!("{linear}\nyoungs_modulus = 1e9"),
+            vec!["contact.youngs_modulus", "hertz_mindlin"],
+        ),
+        (
+            "unknown",
+            linear.replace("[contact]\n", "[contact]\nmodel = \"hertz\"\n"),
+            vec![":6:", "unknown variant `hertz`", "hertz_mindlin"],
+        ),
+    ] {
+        let mut text = PAIR.replace(linear, &contact);
+        if name != "hertz-2d" {
+            text = text.replace("dimension = 2", "dimension = 3").replace(
+                "[[0.0, 0.0], [2e-3, 0.0]]",
+                "[[0.0, 0.0, 0.0], [2e-3, 0.0, 0.0]]",
+            );
+        }
+        let (code, err, _) = run_text(name, &text);
+        assert_eq!(code, 2, "{name}: {err}");
+        for w in want {
+            assert!(err.contains(w), "{name}: no \"{w}\" in {err}");
+        }
+    }
+}

@@ -19,6 +19,7 @@ fn law() -> ContactLaw {
         kn: 1e6,
         kt: 2.5e5,
         friction: 0.5,
+        model: Default::default(),
     }
 }
 

@@ -10,7 +10,7 @@
 //! 5. the neighbour list is rebuilt if anything moved more than half the skin, and the
 //!    critical step re-evaluated on the new network.
 
-use crate::dem::contact::{bond_state, contact_force, PairEvent, PairGeometry};
+use crate::dem::contact::{bond_state, contact_at_rest, effective_radius, PairEvent, PairGeometry};
 use crate::dem::energy::Energy;
 use crate::dem::pairs::{Kinematics, CHUNK, NO_BOND};
 use crate::dem::particles::{ramp_factor, Motion, Particles};
@@ -256,11 +256,8 @@ impl<D: Dim> World<D> {
             // the spring it left in `shear`): the same force to the bit
             let overlap = p.radius[i] + p.radius[j] - g.dist;
             let (f_c, e_c) = if overlap > 0.0 {
-                let sh = self.pairs.shear[k];
-                (
-                    contact_force::<D>(law, g.n, overlap, sh),
-                    0.5 * law.kn * overlap * overlap + 0.5 * law.kt * sh.norm2(),
-                )
+                let r_star = effective_radius(p.radius[i], p.radius[j]);
+                contact_at_rest::<D>(law, g.n, overlap, r_star, self.pairs.shear[k])
             } else {
                 (D::V::zero(), 0.0)
             };

@@ -415,15 +415,15 @@ impl<D: Dim> World<D> {
     /// positions rounded to the last bit (a bonded lattice at rest holds about 1e-27 J there),
     /// so an error measured against them would mean nothing.
     fn energy_floor(&self) -> f64 {
-        let k = self
-            .bonds
-            .iter()
-            .map(|b| b.law.kn)
-            .fold(self.contact_law.kn, f64::max);
         let r = self.particles.min_radius();
         if !r.is_finite() {
             return 0.0;
         }
+        let k = self
+            .bonds
+            .iter()
+            .map(|b| b.law.kn)
+            .fold(self.contact_law.bound_stiffness(0.0, 0.5 * r).0, f64::max);
         let d = 1e-6 * r;
         self.particles.len() as f64 * 0.5 * k * d * d
     }

@@ -12,6 +12,7 @@ mod verification {
     pub mod fem_elements;
     mod friction;
     mod gmsh;
+    mod hertz;
     mod lattice;
     mod neighbours;
     mod pair_dynamics;

@@ -8,16 +8,137 @@
 
 use crate::math::{splitmix64, Dim, Vector};
 
-/// Unbonded contact: linear normal spring (compression only, eq. 20) and a tangential spring
-/// capped by Coulomb friction (eqs. 21, 24).
+/// Unbonded contact: a normal spring (compression only) and a tangential spring capped by
+/// Coulomb friction (eqs. 21, 24), the springs' stiffness given by the normal sub-model.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactLaw {
-    /// Normal stiffness k_n (2D: Pa = N/m per unit thickness; 3D: N/m).
+    /// Normal stiffness k_n of the linear model (2D: Pa = N/m per unit thickness; 3D: N/m).
     pub kn: f64,
-    /// Tangential stiffness k_t.
+    /// Tangential stiffness k_t of the linear model.
     pub kt: f64,
     /// Coulomb friction coefficient mu.
     pub friction: f64,
+    /// How the springs' stiffness depends on the overlap.
+    pub model: ContactModel,
+}
+
+/// The elastic sub-model of an unbonded contact: the one place that turns an overlap and
+/// the pair's effective radius into the normal force, the tangential stiffness and the
+/// stored normal energy, for the force kernel, the walls, the break stage, the time-step
+/// bound and the energy ledger alike.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum ContactModel {
+    /// The paper's linear springs, eqs. (20)-(21): `F_n = k_n delta`, `k_t` constant.
+    #[default]
+    Linear,
+    /// Hertz-Mindlin (no-slip) for spheres of one elastic material: `F_n = 4/3 E* sqrt(R*
+    /// delta) delta`, `k_t = 8 G* sqrt(R* delta)`, with `R* = r_i r_j / (r_i + r_j)` (a wall:
+    /// `r`), `E* = E / (2 (1 - nu^2))`, `G* = E / (4 (2 - nu)(1 + nu))`. The tangential
+    /// spring keeps its displacement and takes the stiffness of the current overlap (as
+    /// LIGGGHTS' `hertz/history`); the work that a changing stiffness does on a loaded spring
+    /// is not an elastic potential, so a sliding or sticking contact's tangential energy is
+    /// booked as the spring holds it, `1/2 k_t |u_t|^2`.
+    HertzMindlin {
+        e_star: f64,
+        g_star: f64,
+        /// The overlap, relative to `R*`, whose tangent stiffness bounds the time step
+        /// before contacts reach it (a Hertz spring has no stiffness at first touch).
+        bound_overlap: f64,
+    },
+}
+
+/// What the elastic sub-model gives at one overlap.
+#[derive(Clone, Copy, Debug)]
+pub struct ContactSprings {
+    /// Normal force magnitude (compression).
+    pub fn_mag: f64,
+    /// Tangential stiffness at this overlap.
+    pub kt: f64,
+    /// Elastic energy of the normal spring.
+    pub normal_energy: f64,
+}
+
+/// The effective radius of two spheres in contact, `r_i r_j / (r_i + r_j)`.
+#[inline(always)]
+pub fn effective_radius(r_i: f64, r_j: f64) -> f64 {
+    r_i * r_j / (r_i + r_j)
+}
+
+impl ContactLaw {
+    /// The paper's linear law.
+    pub fn linear(kn: f64, kt: f64, friction: f64) -> Self {
+        Self {
+            kn,
+            kt,
+            friction,
+            model: ContactModel::Linear,
+        }
+    }
+
+    /// Hertz-Mindlin for spheres of Young's modulus `e` and Poisson's ratio `nu`.
+    pub fn hertz_mindlin(e: f64, nu: f64, friction: f64, bound_overlap: f64) -> Self {
+        Self {
+            kn: 0.0,
+            kt: 0.0,
+            friction,
+            model: ContactModel::HertzMindlin {
+                e_star: e / (2.0 * (1.0 - nu * nu)),
+                g_star: e / (4.0 * (2.0 - nu) * (1.0 + nu)),
+                bound_overlap,
+            },
+        }
+    }
+
+    /// The springs at overlap `overlap > 0` of a pair of effective radius `r_star`.
+    #[inline(always)]
+    pub fn springs(&self, overlap: f64, r_star: f64) -> ContactSprings {
+        match self.model {
+            ContactModel::Linear => ContactSprings {
+                fn_mag: self.kn * overlap,
+                kt: self.kt,
+                normal_energy: 0.5 * self.kn * overlap * overlap,
+            },
+            ContactModel::HertzMindlin { e_star, g_star, .. } => {
+                let a = (r_star * overlap).sqrt();
+                let fn_mag = 4.0 / 3.0 * e_star * a * overlap;
+                ContactSprings {
+                    fn_mag,
+                    kt: 8.0 * g_star * a,
+                    // the integral of F_n: 8/15 E* sqrt(R*) delta^(5/2) = 2/5 F_n delta
+                    normal_energy: 0.4 * fn_mag * overlap,
+                }
+            }
+        }
+    }
+
+    /// Upper bounds of the tangent stiffnesses (dF_n/d delta, k_t) of a contact at overlap
+    /// `overlap` (0 for a listed pair apart) for the time-step bound: the linear springs;
+    /// Hertz's at the larger of the overlap and `bound_overlap R*`.
+    pub fn bound_stiffness(&self, overlap: f64, r_star: f64) -> (f64, f64) {
+        match self.model {
+            ContactModel::Linear => (self.kn, self.kt),
+            ContactModel::HertzMindlin {
+                e_star,
+                g_star,
+                bound_overlap,
+            } => {
+                let a = (r_star * overlap.max(bound_overlap * r_star)).sqrt();
+                (2.0 * e_star * a, 8.0 * g_star * a)
+            }
+        }
+    }
+
+    /// The tangential stiffness with which an opening contact's spring is booked as friction
+    /// (`opening_dissipation`): the linear one; none for Hertz, whose `k_t` vanishes with the
+    /// overlap (the spring's last energy, of order delta^(5/2) of the last overlap, stays in
+    /// the ledger's residual).
+    #[inline(always)]
+    pub fn opening_kt(&self) -> f64 {
+        match self.model {
+            ContactModel::Linear => self.kt,
+            ContactModel::HertzMindlin { .. } => 0.0,
+        }
+    }
 }
 
 /// Cohesive bond: linear in both directions (eqs. 20-21), perfectly brittle (eqs. 22-23).
@@ -142,16 +263,19 @@ pub struct ContactOutcome<D: Dim> {
 /// friction limit, and the work of the tangential force not stored in the spring is
 /// dissipated.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 pub fn frictional_contact<D: Dim>(
     law: &ContactLaw,
     n: D::V,
     overlap: f64,
+    r_star: f64,
     v_rel: D::V,
     twist: f64,
     dt: f64,
     shear: &mut D::V,
 ) -> ContactOutcome<D> {
-    let fn_mag = law.kn * overlap;
+    let springs = law.springs(overlap, r_star);
+    let (fn_mag, kt) = (springs.fn_mag, springs.kt);
     let mut u = *shear;
     let u2 = u.norm2();
     if u2 > 0.0 {
@@ -178,31 +302,47 @@ pub fn frictional_contact<D: Dim>(
     let mut dissipated = 0.0;
     let limit = law.friction * fn_mag;
     let mut ut2 = u.norm2();
-    if law.kt * law.kt * ut2 > limit * limit {
+    if kt * kt * ut2 > limit * limit {
         // slide back onto the friction limit: u <- c u_trial
-        let c = limit / (law.kt * ut2.sqrt());
+        let c = limit / (kt * ut2.sqrt());
         // Work of the tangential force over the step by the trapezoidal rule, minus the
         // change of the spring's energy: the same rule as the energy ledger, so that the
         // balance closes (0.5 kt (1-c)(u_old . u_trial + c |u_trial|^2), zero for c = 1).
-        dissipated = 0.5 * law.kt * (1.0 - c) * (u_old.dot(u) + c * ut2);
+        dissipated = 0.5 * kt * (1.0 - c) * (u_old.dot(u) + c * ut2);
         u = u * c;
         ut2 *= c * c;
     }
     *shear = u;
-    let f = contact_force::<D>(law, n, overlap, u);
+    let f = contact_force::<D>(&springs, n, u);
     ContactOutcome {
         f,
-        energy: 0.5 * law.kn * overlap * overlap + 0.5 * law.kt * ut2,
+        energy: springs.normal_energy + 0.5 * kt * ut2,
         dissipated,
         fn_mag,
     }
 }
 
-/// The force on the second body of an unbonded contact with overlap `overlap` and
-/// tangential spring `shear` (eqs. 20, 21): `k_n delta n - k_t u_t`.
+/// The force on the second body of an unbonded contact with springs `springs` and
+/// tangential spring `shear` (eqs. 20, 21): `F_n n - k_t u_t`.
 #[inline(always)]
-pub fn contact_force<D: Dim>(law: &ContactLaw, n: D::V, overlap: f64, shear: D::V) -> D::V {
-    n * (law.kn * overlap) - shear * law.kt
+pub fn contact_force<D: Dim>(springs: &ContactSprings, n: D::V, shear: D::V) -> D::V {
+    n * springs.fn_mag - shear * springs.kt
+}
+
+/// The force and elastic energy of an unbonded contact at rest (no history advanced).
+#[inline]
+pub fn contact_at_rest<D: Dim>(
+    law: &ContactLaw,
+    n: D::V,
+    overlap: f64,
+    r_star: f64,
+    shear: D::V,
+) -> (D::V, f64) {
+    let s = law.springs(overlap, r_star);
+    (
+        contact_force::<D>(&s, n, shear),
+        s.normal_energy + 0.5 * s.kt * shear.norm2(),
+    )
 }
 
 /// Friction dissipated by a contact that opened in this step, whose tangential spring `shear`
@@ -222,16 +362,23 @@ pub fn opening_dissipation<D: Dim>(
     dt: f64,
 ) -> f64 {
     let du = (v_rel - n * v_rel.dot(n)) * dt;
-    0.5 * law.kt * shear.dot(shear + du)
+    0.5 * law.opening_kt() * shear.dot(shear + du)
 }
 
 /// The tangential spring left by a bond that broke: its shear displacement, capped by friction.
 #[inline(always)]
-pub fn capped_shear<D: Dim>(law: &ContactLaw, overlap: f64, ut: D::V) -> D::V {
+pub fn capped_shear<D: Dim>(law: &ContactLaw, overlap: f64, r_star: f64, ut: D::V) -> D::V {
     if overlap <= 0.0 {
         return D::V::zero();
     }
-    let limit = law.friction * law.kn * overlap / law.kt;
+    let limit = match law.model {
+        // (this order of the products: the linear law's bits as before)
+        ContactModel::Linear => law.friction * law.kn * overlap / law.kt,
+        ContactModel::HertzMindlin { .. } => {
+            let s = law.springs(overlap, r_star);
+            law.friction * s.fn_mag / s.kt
+        }
+    };
     let m = ut.norm();
     if m > limit {
         ut * (limit / m)

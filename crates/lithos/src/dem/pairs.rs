@@ -6,8 +6,8 @@
 //! adjacency list. No float reduction depends on how threads were scheduled.
 
 use super::contact::{
-    bond_state, capped_shear, frictional_contact, opening_dissipation, Bond, ContactLaw, PairEvent,
-    PairForce, PairGeometry,
+    bond_state, capped_shear, effective_radius, frictional_contact, opening_dissipation, Bond,
+    ContactLaw, PairEvent, PairForce, PairGeometry,
 };
 use super::grid::Domain;
 use crate::math::{Dim, Vector};
@@ -456,7 +456,8 @@ fn pair_force<D: Dim>(
             };
             // The broken pair is an ordinary contact from this step on; its tangential
             // spring starts from the bond's, capped by friction.
-            *sh = capped_shear::<D>(law, touch - g.dist, s.ut);
+            let r_star = effective_radius(p.radius[i], p.radius[j]);
+            *sh = capped_shear::<D>(law, touch - g.dist, r_star, s.ut);
             breaking = true;
         }
     }
@@ -478,7 +479,8 @@ fn pair_force<D: Dim>(
             0.5 * (D::ang_along(p.w[i], g.n) + D::ang_along(p.w[j], g.n)),
         )
     };
-    let r = frictional_contact::<D>(law, g.n, overlap, v_rel, twist, dt, sh);
+    let r_star = effective_radius(p.radius[i], p.radius[j]);
+    let r = frictional_contact::<D>(law, g.n, overlap, r_star, v_rel, twist, dt, sh);
     let (ti, tj) = g.torques(r.f);
     e.contact += wgt * r.energy;
     e.friction_dissipated += wgt * r.dissipated;

@@ -20,7 +20,7 @@
 //! terms. Prescribed and fixed particles are not degrees of freedom: their off-diagonal blocks
 //! drop out.
 
-use super::contact::{Bond, ContactLaw};
+use super::contact::{effective_radius, Bond, ContactLaw};
 use super::pairs::{Pairs, NO_BOND};
 use super::particles::{Motion, Particles};
 use super::walls::Wall;
@@ -159,7 +159,12 @@ fn bound<D: Dim>(
             b if b != NO_BOND && bonds[b as usize].intact => {
                 (bonds[b as usize].law.kn, bonds[b as usize].law.kt)
             }
-            _ => (law.kn, law.kt),
+            // the contact model's bound at the pair's overlap now (Hertz stiffens with it)
+            _ => {
+                let (ri, rj) = (p.radius[i], p.radius[j]);
+                let gap = domain.delta::<D>(p.x[i], p.x[j]).norm() - ri - rj;
+                law.bound_stiffness((-gap).max(0.0), effective_radius(ri, rj))
+            }
         };
         // a coupling's weighted pair is that much softer
         let wgt = pairs.weight.get(k).copied().unwrap_or(1.0);
@@ -234,8 +239,10 @@ fn bound<D: Dim>(
         for &c in &w.contacts {
             let a = c as usize;
             // a jaw's normal depends on where the particle is
-            let nv = w.gap_normal(p.x[a]).1.to3();
+            let (dist, nv) = w.gap_normal(p.x[a]);
+            let nv = nv.to3();
             let s = p.radius[a];
+            let (w_kn, w_kt) = w.law.bound_stiffness((s - dist).max(0.0), s);
             translation(a, &mut ta);
             let ra = rotation(a);
             for &(x, wx) in &ta {
@@ -243,30 +250,29 @@ fn bound<D: Dim>(
                     if x == y {
                         add_sym(
                             &mut rows[x].diag,
-                            wx * wy * w.law.kt,
-                            wx * wy * (w.law.kn - w.law.kt),
+                            wx * wy * w_kt,
+                            wx * wy * (w_kn - w_kt),
                             nv,
                         );
                     } else {
-                        rows[x].off +=
-                            wx * wy * w.law.kn.max(w.law.kt) / (mass(x) * mass(y)).sqrt();
+                        rows[x].off += wx * wy * w_kn.max(w_kt) / (mass(x) * mass(y)).sqrt();
                     }
                 }
             }
             if let Some(r) = ra {
                 if D::DR == 1 {
-                    rows[r].diag[0] += w.law.kt * s * s;
+                    rows[r].diag[0] += w_kt * s * s;
                 } else {
-                    add_sym(&mut rows[r].diag, w.law.kt * s * s, -w.law.kt * s * s, nv);
+                    add_sym(&mut rows[r].diag, w_kt * s * s, -w_kt * s * s, nv);
                 }
                 for &(x, wx) in &ta {
                     // lever from the centre to the contact point is -s n (pairs: +s_i n for i)
                     if x == a {
                         for (cv, nq) in rows[a].coupling.iter_mut().zip(nv) {
-                            *cv -= w.law.kt * s * nq;
+                            *cv -= w_kt * s * nq;
                         }
                     } else {
-                        let t = wx * w.law.kt * s / (mass(x) * mass(r)).sqrt();
+                        let t = wx * w_kt * s / (mass(x) * mass(r)).sqrt();
                         rows[x].off += t;
                         rows[r].off += t;
                     }

@@ -2,7 +2,7 @@
 //! and a reaction-force history; or curved jaws (circular arcs in 2D, cylinders in 3D), the
 //! loading jaws of the Brazilian test.
 
-use super::contact::{frictional_contact, opening_dissipation, ContactLaw};
+use super::contact::{contact_at_rest, frictional_contact, opening_dissipation, ContactLaw};
 use super::particles::{ramp_factor, Particles};
 use crate::math::{Dim, Vector};
 
@@ -113,7 +113,7 @@ impl<D: Dim> Wall<D> {
             let (dist, n) = self.gap_normal(x[k]);
             let overlap = radius[k] - dist;
             if overlap > 0.0 {
-                let f = n * (self.law.kn * overlap) - sh * self.law.kt;
+                let (f, _) = contact_at_rest::<D>(&self.law, n, overlap, radius[k], sh);
                 visit(k, f, contact_lever(n, radius[k], overlap));
             }
         }
@@ -177,7 +177,7 @@ impl<D: Dim> Wall<D> {
             }
             let v_rel = v_rel(lever);
             let twist = 0.5 * D::ang_along(w[k], n);
-            let r = frictional_contact::<D>(&self.law, n, overlap, v_rel, twist, dt, sh);
+            let r = frictional_contact::<D>(&self.law, n, overlap, radius[k], v_rel, twist, dt, sh);
             f[k] += r.f;
             t[k] += D::cross(lever, r.f);
             total += r.f;
@@ -227,6 +227,7 @@ mod tests {
             kn: 1.0,
             kt: 0.0,
             friction: 0.0,
+            model: Default::default(),
         };
         let mut w = Wall::<D2>::new(
             "jaw",

@@ -432,10 +432,29 @@ pub struct PrescribedRegion {
 #[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct ContactSection {
-    pub kn: f64,
-    pub kt: f64,
+    /// The elastic sub-model of unbonded contacts.
+    #[serde(default)]
+    pub model: ContactModelName,
+    /// Linear model: normal and tangential stiffness.
+    pub kn: Option<f64>,
+    pub kt: Option<f64>,
     #[serde(default)]
     pub friction: f64,
+    /// Hertz-Mindlin: the particles' Young's modulus (Pa) and Poisson's ratio.
+    pub youngs_modulus: Option<f64>,
+    pub poisson_ratio: Option<f64>,
+    /// Hertz-Mindlin: the overlap, relative to the effective radius, whose stiffness bounds
+    /// the time step (default 0.01).
+    pub bound_overlap: Option<f64>,
+}
+
+/// `[contact] model`.
+#[derive(Debug, Deserialize, Clone, Copy, Default, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactModelName {
+    #[default]
+    Linear,
+    HertzMindlin,
 }
 
 #[derive(Debug, Deserialize, Clone)]

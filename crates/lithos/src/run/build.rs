@@ -1,6 +1,6 @@
 //! From a case file to a `World`: particles, motions, bonds, walls, initial fields.
 
-use crate::dem::contact::{BondLaw, ContactLaw};
+use crate::dem::contact::{BondLaw, ContactLaw, ContactModel};
 use crate::dem::grid::Domain;
 use crate::dem::particles::Motion;
 use crate::dem::walls::Wall;
@@ -18,6 +18,87 @@ pub fn build_world<D: Dim>(cf: &CaseFile) -> Result<(World<D>, TimeStepChoice), 
     build_world_as::<D>(cf, false)
 }
 
+/// The `[contact]` law: its model and that model's parameters.
+fn contact_law(
+    cf: &CaseFile,
+    s: &crate::io::case::ContactSection,
+    d: usize,
+) -> Result<ContactLaw, CaseError> {
+    use crate::io::case::ContactModelName;
+    let friction = cf.positive("contact.friction", s.friction, true)?;
+    let required = |key: &str, v: Option<f64>, what: &str| {
+        v.ok_or_else(|| cf.err(key, format!("is missing: {what}")))
+    };
+    match s.model {
+        ContactModelName::Linear => {
+            for (key, v) in [
+                ("contact.youngs_modulus", s.youngs_modulus),
+                ("contact.poisson_ratio", s.poisson_ratio),
+                ("contact.bound_overlap", s.bound_overlap),
+            ] {
+                if v.is_some() {
+                    return Err(cf.err(
+                        key,
+                        "belongs to model = \"hertz_mindlin\"; the linear model takes kn and kt",
+                    ));
+                }
+            }
+            let kn = required(
+                "contact.kn",
+                s.kn,
+                "the normal stiffness (N/m; 2D: N/m per m)",
+            )?;
+            let kt = required("contact.kt", s.kt, "the tangential stiffness")?;
+            Ok(ContactLaw::linear(
+                cf.positive("contact.kn", kn, false)?,
+                cf.positive("contact.kt", kt, true)?,
+                friction,
+            ))
+        }
+        ContactModelName::HertzMindlin => {
+            if d != 3 {
+                return Err(cf.err(
+                    "contact.model",
+                    "is \"hertz_mindlin\", a law of spheres: it needs dimension = 3 (discs use \
+                     model = \"linear\")",
+                ));
+            }
+            for (key, v) in [("contact.kn", s.kn), ("contact.kt", s.kt)] {
+                if v.is_some() {
+                    return Err(cf.err(
+                        key,
+                        "belongs to model = \"linear\"; hertz_mindlin takes youngs_modulus and \
+                         poisson_ratio",
+                    ));
+                }
+            }
+            let e = required(
+                "contact.youngs_modulus",
+                s.youngs_modulus,
+                "the particles' Young's modulus (Pa)",
+            )?;
+            let e = cf.positive("contact.youngs_modulus", e, false)?;
+            let nu = required(
+                "contact.poisson_ratio",
+                s.poisson_ratio,
+                "the particles' Poisson's ratio",
+            )?;
+            if !(-1.0 < nu && nu < 0.5) {
+                return Err(cf.err(
+                    "contact.poisson_ratio",
+                    format!("is {nu}; allowed is -1 < value < 0.5"),
+                ));
+            }
+            let bound = cf.positive(
+                "contact.bound_overlap",
+                s.bound_overlap.unwrap_or(0.01),
+                false,
+            )?;
+            Ok(ContactLaw::hertz_mindlin(e, nu, friction, bound))
+        }
+    }
+}
+
 /// The case's world; with `reference`, a coupled case's all-particle reference instead: no
 /// mesh, no coupling, the particles everywhere (`[coupling.reference]`).
 pub fn build_world_as<D: Dim>(
@@ -28,17 +109,9 @@ pub fn build_world_as<D: Dim>(
     let coupling = if reference { None } else { c.coupling.as_ref() };
     let d = D::D;
     let contact = match &c.contact {
-        Some(s) => ContactLaw {
-            kn: cf.positive("contact.kn", s.kn, false)?,
-            kt: cf.positive("contact.kt", s.kt, true)?,
-            friction: cf.positive("contact.friction", s.friction, true)?,
-        },
+        Some(s) => contact_law(cf, s, d)?,
         // a finite element run without particles needs no contact law
-        None if c.particles.is_empty() && c.fem.is_some() => ContactLaw {
-            kn: 0.0,
-            kt: 0.0,
-            friction: 0.0,
-        },
+        None if c.particles.is_empty() && c.fem.is_some() => ContactLaw::linear(0.0, 0.0, 0.0),
         None => {
             return Err(cf.err(
                 "contact",
@@ -216,14 +289,32 @@ pub fn build_world_as<D: Dim>(
         if normal.norm() == 0.0 {
             return Err(cf.err(&format!("{key}.normal"), "is the zero vector"));
         }
-        let law = ContactLaw {
-            kn: cf.positive(&format!("{key}.kn"), ws.kn.unwrap_or(contact.kn), false)?,
-            kt: cf.positive(&format!("{key}.kt"), ws.kt.unwrap_or(contact.kt), true)?,
-            friction: cf.positive(
-                &format!("{key}.friction"),
-                ws.friction.unwrap_or(contact.friction),
-                true,
-            )?,
+        let friction = cf.positive(
+            &format!("{key}.friction"),
+            ws.friction.unwrap_or(contact.friction),
+            true,
+        )?;
+        let law = match contact.model {
+            ContactModel::Linear => ContactLaw {
+                kn: cf.positive(&format!("{key}.kn"), ws.kn.unwrap_or(contact.kn), false)?,
+                kt: cf.positive(&format!("{key}.kt"), ws.kt.unwrap_or(contact.kt), true)?,
+                friction,
+                model: ContactModel::Linear,
+            },
+            // a wall of the particles' material, R* = r
+            ContactModel::HertzMindlin { .. } => {
+                if ws.kn.is_some() || ws.kt.is_some() {
+                    return Err(cf.err(
+                        &format!("{key}.kn"),
+                        "is a linear contact's stiffness; with [contact] model = \"hertz_mindlin\" \
+                         a wall touches with the particles' Young's modulus and Poisson's ratio",
+                    ));
+                }
+                ContactLaw {
+                    friction,
+                    ..contact
+                }
+            }
         };
         let name = ws.name.clone().unwrap_or_else(|| format!("wall{k}"));
         let mut wall = Wall::new(&name, point, normal, law);

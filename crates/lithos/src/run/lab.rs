@@ -126,7 +126,10 @@ pub fn default_platen_velocity<D: Dim>(w: &World<D>) -> f64 {
     let r = p.radius.iter().sum::<f64>() / p.len().max(1) as f64;
     let (kn, strength) = match w.bonds.first() {
         Some(b) => (b.law.kn, b.law.strength_normal),
-        None => (w.contact_law.kn, 1e-3 * w.contact_law.kn * 2.0 * r),
+        None => {
+            let kn = w.contact_law.bound_stiffness(0.0, 0.5 * r).0;
+            (kn, 1e-3 * kn * 2.0 * r)
+        }
     };
     let eps_b = (strength / (kn * 2.0 * r)).max(1e-6);
     0.05 * long_wave_speed(w, r) * eps_b
@@ -138,7 +141,10 @@ pub fn default_platen_velocity<D: Dim>(w: &World<D>) -> f64 {
 fn long_wave_speed<D: Dim>(w: &World<D>, r: f64) -> f64 {
     let p = &w.particles;
     let rho = p.mass[0] / D::particle_volume(p.radius[0]);
-    let kn = w.bonds.first().map_or(w.contact_law.kn, |b| b.law.kn);
+    let kn = w
+        .bonds
+        .first()
+        .map_or(w.contact_law.bound_stiffness(0.0, 0.5 * r).0, |b| b.law.kn);
     (kn / (rho * (2.0 * r).powi(D::D as i32 - 2))).sqrt()
 }
 
@@ -860,7 +866,8 @@ fn servo_walls<D: Dim>(w: &mut World<D>, walls: std::ops::Range<usize>, stress: 
             })
             .count()
             .max(1);
-        let speed = (0.5 * (target - pushed) / (wall.law.kn * n_c as f64 * dt)).clamp(-vmax, vmax);
+        let kn = wall.law.bound_stiffness(0.0, r_min).0;
+        let speed = (0.5 * (target - pushed) / (kn * n_c as f64 * dt)).clamp(-vmax, vmax);
         let n = wall.normal;
         w.walls[k].velocity = n * speed;
     }

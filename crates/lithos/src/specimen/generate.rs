@@ -338,6 +338,7 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
         kn,
         kt: 0.0,
         friction: 0.0,
+        model: Default::default(),
     };
     let mean_r = radii.iter().sum::<f64>() / radii.len() as f64;
     let (m_ref, _) = D::mass_inertia(spec.density, mean_r, spec.sphere_2d);

@@ -9,6 +9,7 @@ pub fn contact_law(kn: f64, kt: f64, mu: f64) -> ContactLaw {
         kn,
         kt,
         friction: mu,
+        model: Default::default(),
     }
 }
 
