@@ -6,6 +6,7 @@ pub mod averaging;
 pub mod bench;
 pub mod coupling;
 pub mod dem;
+pub mod driver;
 pub mod fem;
 pub mod io;
 pub mod math;

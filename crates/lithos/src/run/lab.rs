@@ -113,6 +113,225 @@ struct LabCheckpoint<D: Dim> {
     notes: Vec<String>,
 }
 
+/// The isotropic stage of a confined test as the driver's hooks: every wall servo-controlled
+/// to the confining stress (smoothly brought on over the ramp), until every face holds it
+/// within 1 % for 100 steps ("held") or `max_steps` is reached ("max_steps").
+struct IsotropicStage {
+    stress: f64,
+    ramp: f64,
+    r_min: f64,
+    max_steps: u64,
+    held: u32,
+}
+
+impl<D: Dim> crate::driver::Job<D> for IsotropicStage {
+    type Error = RunError;
+
+    fn done(&mut self, w: &World<D>) -> Option<&'static str> {
+        if self.held >= 100 {
+            Some("held")
+        } else {
+            (w.steps >= self.max_steps).then_some("max_steps")
+        }
+    }
+
+    fn before_forces(&mut self, w: &mut World<D>) {
+        let f = crate::dem::particles::ramp_factor(w.time, self.ramp);
+        servo_walls(w, 0..w.walls.len(), self.stress * f, self.r_min);
+    }
+
+    fn end_of_step(&mut self, w: &World<D>) -> Result<crate::driver::Control, RunError> {
+        let s3 = self.stress;
+        let within = (0..w.walls.len()).all(|k| (face_stress(w, k) - s3).abs() <= 0.01 * s3);
+        self.held = if w.time > self.ramp && within {
+            self.held + 1
+        } else {
+            0
+        };
+        Ok(crate::driver::Control::Continue)
+    }
+}
+
+/// The axial loading of a laboratory test as the driver's hooks: the side walls' servo
+/// (confined tests) before the forces; after each step the peak, the history and frames
+/// at their intervals, the recorded rows with their picture past the peak, and the stop
+/// tests (past the peak by the stop fraction, or the largest strain).
+struct AxialLoading<'a, D: Dim> {
+    cf: &'a CaseFile,
+    out_dir: std::path::PathBuf,
+    test: LabTest,
+    h0: f64,
+    centre: D::V,
+    rve_radius: f64,
+    window: f64,
+    body: Region,
+    snapshots: u64,
+    every: u64,
+    history_rows: u64,
+    ramp: f64,
+    stop_fraction: f64,
+    max_strain: f64,
+    /// The confining stress, and whether an isotropic stage brought it on.
+    confining: Option<(f64, bool)>,
+    r_min: f64,
+    expected_steps: u64,
+    out: Output,
+    lab: LabLoop,
+    no_peak: Option<String>,
+    reporter: Reporter<'a>,
+    checkpoints: super::checkpoint::Checkpoints,
+    checkpoint_ok: bool,
+}
+
+impl<D: Dim> crate::driver::Job<D> for AxialLoading<'_, D> {
+    type Error = RunError;
+
+    fn before_forces(&mut self, world: &mut World<D>) {
+        if let Some((s, isotropic)) = self.confining {
+            // isotropic: held from the stage before; ramped: it comes on with the platens'
+            // smooth start
+            let f = if isotropic {
+                1.0
+            } else {
+                crate::dem::particles::ramp_factor(world.time, self.ramp)
+            };
+            let sides = 2..world.walls.len();
+            servo_walls(world, sides, s * f, self.r_min);
+        }
+    }
+
+    fn end_of_step(&mut self, world: &World<D>) -> Result<crate::driver::Control, RunError> {
+        use crate::driver::Control;
+        let (l, out, h0) = (&mut self.lab, &mut self.out, self.h0);
+        if self.snapshots > 0 && world.steps.is_multiple_of(l.snap_every) {
+            // the tables too, so that a run stopped from outside keeps what it had
+            out.snapshot(world)?;
+            if out.frames() as u64 > 2 * self.snapshots {
+                out.thin_snapshots(&l.keep_frames)?;
+                l.snap_every *= 2;
+            }
+            out.write_history()?;
+            out.write_breaks(world)?;
+            write_curve(&self.out_dir, &l.rows)?;
+        }
+        let force = axial_force(world);
+        if force / l.area > l.peak.stress {
+            l.peak = Peak {
+                stress: force / l.area,
+                strain: (l.gap0 - platen_gap(world)) / h0,
+                force,
+                contact_width: platen_contact_width(world, 1),
+            };
+        }
+        // history.csv: `[output] history_rows` spread over the run as it goes (its length is
+        // not known beforehand): the interval doubles, and the rows written so far are
+        // thinned, whenever they reach twice the number asked for
+        if world.steps.is_multiple_of(l.hist_every) {
+            out.record_history(world);
+            if out.history.len() as u64 >= 2 * self.history_rows {
+                out.thin_history();
+                l.hist_every *= 2;
+            }
+        }
+        if !world.steps.is_multiple_of(self.every) {
+            return Ok(Control::Continue);
+        }
+        let row = record(
+            world,
+            self.test,
+            h0,
+            l.gap0,
+            self.centre,
+            self.rve_radius,
+            self.window,
+            &self.body,
+        );
+        l.rows.push(row);
+        l.area = row.area;
+        if row.stress > l.rows[l.peak_row].stress {
+            l.peak_row = l.rows.len() - 1;
+            l.peak_image_done = false;
+        }
+        // just past a peak: the picture of the specimen at its strength
+        if !l.peak_image_done && l.peak.stress > 0.0 && row.stress < 0.97 * l.peak.stress {
+            l.peak_image_done = true;
+            // and a frame of the VTU series there, whatever the snapshot spacing
+            out.snapshot(world)?;
+            l.keep_frames.push(world.time);
+            image(
+                self.cf,
+                world,
+                &self.out_dir.join("specimen_peak.png"),
+                self.rve_radius,
+                &self.body,
+                "after the peak",
+            )?;
+        }
+        // (not during the start: a confined specimen's first platen force is the confinement's)
+        let rows_after_peak = l.rows.len() - 1 - l.peak_row;
+        let past_peak = row.time - l.t_load > 2.0 * self.ramp
+            && rows_after_peak >= 5
+            && row.stress < self.stop_fraction * l.peak.stress;
+        if past_peak || row.strain >= self.max_strain {
+            return Ok(Control::Stop(if past_peak {
+                "completed"
+            } else if row.stress >= 0.98 * l.peak.stress {
+                // still loading at the end: the specimen never failed
+                self.no_peak = Some(format!(
+                    "the platen strain reached max_strain = {} with the stress still \
+                     at its peak ({:.4e} Pa): the specimen did not fail. Check the bond \
+                     strengths' units ([bonds] strength_normal, strength_tangential: N/m in \
+                     2D, N in 3D) against the stiffnesses, or raise [test] max_strain",
+                    self.max_strain, l.peak.stress
+                ));
+                "no_peak"
+            } else {
+                "stopped"
+            }));
+        }
+        Ok(Control::Continue)
+    }
+
+    fn checkpoint_due(&self, w: &World<D>) -> bool {
+        self.checkpoint_ok && self.checkpoints.due(w.steps)
+    }
+
+    fn checkpoint(&mut self, world: &World<D>, _last: bool) -> Result<(), RunError> {
+        if !self.checkpoint_ok {
+            return Ok(());
+        }
+        let body = LabCheckpoint {
+            world: world.state(),
+            output: self.out.state(),
+            lab: self.lab.clone(),
+            notes: self.cf.notes(),
+        };
+        self.checkpoints.write(world.steps, &body)
+    }
+
+    /// The progress bar's end: 2 % strain until the peak; past it, the fall of the stress
+    /// since the peak extrapolated to the stop fraction.
+    fn progress(&mut self, world: &World<D>) {
+        let l = &self.lab;
+        let Some(row) = l.rows.last() else { return };
+        if !world.steps.is_multiple_of(self.every) {
+            return;
+        }
+        let rows_after_peak = l.rows.len() - 1 - l.peak_row;
+        let since_peak = rows_after_peak as u64 * self.every;
+        let fall = (l.peak.stress - row.stress) / since_peak.max(1) as f64;
+        let (total, estimated) = if rows_after_peak >= 5 && fall > 0.0 {
+            let left = ((row.stress - self.stop_fraction * l.peak.stress) / fall).max(0.0) as u64;
+            (world.steps + left, false)
+        } else {
+            // before the peak the length is unknown: the display counts steps instead
+            (self.expected_steps, true)
+        };
+        self.reporter
+            .tick_as(world.steps, total, world.time, estimated);
+    }
+}
+
 /// The quasi-static default closing speed: 5 % of the long-wave speed times the bonds'
 /// breaking strain, `v0 = 0.05 c eps_b`, `c = sqrt(k_n / (rho (2 r)^(d-2)))`,
 /// `eps_b = R_n / (k_n 2 r)` (r the mean radius). For a bar compressed at v the ratio of
@@ -347,7 +566,7 @@ pub fn run_lab_test<D: Dim>(
         cf.note("[test] confinement is ignored: the test has no confining stress");
     }
     super::initialize(cf, &mut world, choice)?;
-    let mut checkpoints = super::checkpoint::Checkpoints::new(cf, opts, d)?;
+    let checkpoints = super::checkpoint::Checkpoints::new(cf, opts, d)?;
     // a resumed test continues its axial loading: the isotropic stage is behind it
     let mut saved: Option<LabCheckpoint<D>> = match opts.resume {
         true => Some(checkpoints.resume()?),
@@ -364,26 +583,16 @@ pub fn run_lab_test<D: Dim>(
             world.walls[k].velocity = D::V::zero();
             world.walls[k].ramp = 0.0;
         }
-        let max_steps = world.steps + (20.0 * ramp / world.dt).ceil() as u64 + 1000;
-        let mut held = 0;
-        let all = 0..world.walls.len();
-        while world.steps < max_steps && held < 100 && opts.stop.status().is_none() {
-            let f = crate::dem::particles::ramp_factor(world.time, ramp);
-            servo_walls(&mut world, all.clone(), s3 * f, r_min);
-            if let Err(e) = world.step() {
-                stage_failure = Some(e);
-                break;
-            }
-            let within = all
-                .clone()
-                .all(|k| (face_stress(&world, k) - s3).abs() <= 0.01 * s3);
-            held = if world.time > ramp && within {
-                held + 1
-            } else {
-                0
-            };
-        }
-        if held < 100 && stage_failure.is_none() && opts.stop.status().is_none() {
+        let mut stage = IsotropicStage {
+            stress: s3,
+            ramp,
+            r_min,
+            max_steps: world.steps + (20.0 * ramp / world.dt).ceil() as u64 + 1000,
+            held: 0,
+        };
+        let o = crate::driver::drive(&mut world, &mut stage, &opts.stop)?;
+        stage_failure = o.failure;
+        if o.status == "max_steps" {
             cf.note(format!(
                 "the isotropic stage did not hold {s3:.4e} Pa on every face within 1 % after \
                  {} steps; the axial loading starts from where it was",
@@ -408,19 +617,9 @@ pub fn run_lab_test<D: Dim>(
         ts.rve_radius.unwrap_or(2.5 * rmax),
         false,
     )?;
-    let window = 0.25 * w0.min(h0);
     // the expected length of the run, for records, snapshots and progress
     let expected_steps = ((ramp + max_strain.min(0.02) * h0 / v) / world.dt).ceil() as u64;
-    let every = (expected_steps / RECORDS).max(1);
-    let history_rows = cf.case.output.history_rows.max(1);
-    let mut hist_every = 1;
-    // frames, like the history rows, spread over the run as it goes: a fine interval at first
-    // (an eighth of the spacing the expected length would give), doubled with every other
-    // frame dropped whenever they reach twice the number asked for; the frame just past the
-    // peak is kept
     let snapshots = cf.case.output.snapshots;
-    let mut snap_every = (expected_steps / (8 * snapshots.max(1))).max(1);
-    let mut keep_frames: Vec<f64> = vec![];
     super::prepare_out_dir(opts)?;
     let mut out = Output::new(&opts.out_dir, &world, cf.case.output.bonds)?;
     if saved.is_none() {
@@ -434,200 +633,90 @@ pub fn run_lab_test<D: Dim>(
         (_, LabTest::Brazilian) => std::f64::consts::PI * 0.25 * w0 * w0 * (hi[1] - lo[1]),
         _ => std::f64::consts::PI * 0.25 * w0 * w0 * h0,
     };
-    let (mut e_voigt, mut z_bond) = crate::averaging::voigt_modulus(&world, volume, ax);
-    // the specimen's initial shape cuts the RVEs at its surface (eq. 36 over the material)
-    let body = specimen_body(test, d, &lo, &hi);
-    let mut rows: Vec<Row> = vec![];
-    let mut peak = Peak::default();
-    let mut peak_row = 0usize;
-    let mut peak_image_done = false;
-    let mut area = if d == 2 {
-        w0
-    } else if test == LabTest::Triaxial {
-        w0 * (hi[1] - lo[1])
-    } else {
-        std::f64::consts::PI * 0.25 * w0 * w0
+    let (e_voigt, z_bond) = crate::averaging::voigt_modulus(&world, volume, ax);
+    let mut lab = LabLoop {
+        t_load,
+        gap0,
+        e_voigt,
+        z_bond,
+        rows: vec![],
+        peak: Peak::default(),
+        peak_row: 0,
+        peak_image_done: false,
+        area: if d == 2 {
+            w0
+        } else if test == LabTest::Triaxial {
+            w0 * (hi[1] - lo[1])
+        } else {
+            std::f64::consts::PI * 0.25 * w0 * w0
+        },
+        hist_every: 1,
+        // frames, like the history rows, spread over the run as it goes: a fine interval at
+        // first (an eighth of the spacing the expected length would give), doubled with
+        // every other frame dropped whenever they reach twice the number asked for; the
+        // frame just past the peak is kept
+        snap_every: (expected_steps / (8 * snapshots.max(1))).max(1),
+        keep_frames: vec![],
     };
-    let mut gap0 = gap0;
     if let Some(s) = saved.take() {
         world.restore(s.world)?;
         out.restore(s.output);
         cf.set_notes(s.notes);
-        let l = s.lab;
-        (t_load, gap0, e_voigt, z_bond) = (l.t_load, l.gap0, l.e_voigt, l.z_bond);
-        (rows, peak, peak_row, peak_image_done) = (l.rows, l.peak, l.peak_row, l.peak_image_done);
-        (area, hist_every, snap_every, keep_frames) =
-            (l.area, l.hist_every, l.snap_every, l.keep_frames);
+        lab = s.lab;
     }
-    // a stop during the isotropic stage leaves a state no uninterrupted run passes through:
-    // no checkpoint of it
-    let checkpoint_ok = opts.stop.status().is_none();
-    let status;
-    let mut no_peak: Option<String> = None;
-    let mut failure = None;
-    let loop_start = Instant::now();
-    let mut reporter = Reporter::new(opts);
-    let c3 = D::v_from(&centre[..d]);
-    let checkpoint = |ck: &mut super::checkpoint::Checkpoints,
-                      world: &World<D>,
-                      out: &Output,
-                      lab: LabLoop|
-     -> Result<(), RunError> {
-        let notes = cf.notes();
-        let body = LabCheckpoint {
-            world: world.state(),
-            output: out.state(),
-            lab,
-            notes,
-        };
-        ck.write(world.steps, &body)
+    let mut job = AxialLoading {
+        cf,
+        out_dir: opts.out_dir.clone(),
+        test,
+        h0,
+        centre: D::v_from(&centre[..d]),
+        rve_radius,
+        window: 0.25 * w0.min(h0),
+        // the specimen's initial shape cuts the RVEs at its surface (eq. 36 over the material)
+        body: specimen_body(test, d, &lo, &hi),
+        snapshots,
+        every: (expected_steps / RECORDS).max(1),
+        history_rows: cf.case.output.history_rows.max(1),
+        ramp,
+        stop_fraction,
+        max_strain,
+        confining: confining.map(|s| (s, isotropic)),
+        r_min,
+        expected_steps,
+        out,
+        lab,
+        no_peak: None,
+        reporter: Reporter::new(opts),
+        checkpoints,
+        // a stop during the isotropic stage leaves a state no uninterrupted run passes
+        // through: no checkpoint of it
+        checkpoint_ok: opts.stop.status().is_none(),
     };
-    macro_rules! lab_loop {
-        () => {
-            LabLoop {
-                t_load,
-                gap0,
-                e_voigt,
-                z_bond,
-                rows: rows.clone(),
-                peak,
-                peak_row,
-                peak_image_done,
-                area,
-                hist_every,
-                snap_every,
-                keep_frames: keep_frames.clone(),
-            }
-        };
-    }
-    // the step whose end state is checkpointed (the loop's top sees the end of the step
-    // before; a resumed run starts there with its checkpoint already written)
-    let mut checkpointed = world.steps;
-    loop {
-        if let Some(e) = stage_failure.take() {
-            status = "unstable";
-            failure = Some(e);
-            break;
+    let loop_start = Instant::now();
+    let (status, failure) = match stage_failure {
+        Some(e) => ("unstable", Some(e)),
+        None => {
+            let o = crate::driver::drive(&mut world, &mut job, &opts.stop)?;
+            (o.status, o.failure)
         }
-        if checkpoint_ok && world.steps != checkpointed && checkpoints.due(world.steps) {
-            checkpoint(&mut checkpoints, &world, &out, lab_loop!())?;
-            checkpointed = world.steps;
-        }
-        if let Some(s) = confining {
-            // isotropic: held from the stage before; ramped: it comes on with the platens'
-            // smooth start
-            let f = if isotropic {
-                1.0
-            } else {
-                crate::dem::particles::ramp_factor(world.time, ramp)
-            };
-            let sides = 2..world.walls.len();
-            servo_walls(&mut world, sides, s * f, r_min);
-        }
-        if let Err(e) = world.step() {
-            status = "unstable";
-            failure = Some(e);
-            break;
-        }
-        if snapshots > 0 && world.steps % snap_every == 0 {
-            // the tables too, so that a run stopped from outside keeps what it had
-            out.snapshot(&world)?;
-            if out.frames() as u64 > 2 * snapshots {
-                out.thin_snapshots(&keep_frames)?;
-                snap_every *= 2;
-            }
-            out.write_history()?;
-            out.write_breaks(&world)?;
-            write_curve(&opts.out_dir, &rows)?;
-        }
-        let force = axial_force(&world);
-        if force / area > peak.stress {
-            peak = Peak {
-                stress: force / area,
-                strain: (gap0 - platen_gap(&world)) / h0,
-                force,
-                contact_width: platen_contact_width(&world, 1),
-            };
-        }
-        // history.csv: `[output] history_rows` spread over the run as it goes (its length is
-        // not known beforehand): the interval doubles, and the rows written so far are
-        // thinned, whenever they reach twice the number asked for
-        if world.steps % hist_every == 0 {
-            out.record_history(&world);
-            if out.history.len() as u64 >= 2 * history_rows {
-                out.thin_history();
-                hist_every *= 2;
-            }
-        }
-        if world.steps % every != 0 {
-            continue;
-        }
-        let row = record(&world, test, h0, gap0, c3, rve_radius, window, &body);
-        rows.push(row);
-        area = row.area;
-        if row.stress > rows[peak_row].stress {
-            peak_row = rows.len() - 1;
-            peak_image_done = false;
-        }
-        // just past a peak: the picture of the specimen at its strength
-        if !peak_image_done && peak.stress > 0.0 && row.stress < 0.97 * peak.stress {
-            peak_image_done = true;
-            // and a frame of the VTU series there, whatever the snapshot spacing
-            out.snapshot(&world)?;
-            keep_frames.push(world.time);
-            image(
-                cf,
-                &world,
-                &opts.out_dir.join("specimen_peak.png"),
-                rve_radius,
-                &body,
-                "after the peak",
-            )?;
-        }
-        // (not during the start: a confined specimen's first platen force is the confinement's)
-        let rows_after_peak = rows.len() - 1 - peak_row;
-        let past_peak = row.time - t_load > 2.0 * ramp
-            && rows_after_peak >= 5
-            && row.stress < stop_fraction * peak.stress;
-        if past_peak || row.strain >= max_strain {
-            status = if past_peak {
-                "completed"
-            } else if row.stress >= 0.98 * peak.stress {
-                // still loading at the end: the specimen never failed
-                no_peak = Some(format!(
-                    "the platen strain reached max_strain = {max_strain} with the stress still \
-                     at its peak ({:.4e} Pa): the specimen did not fail. Check the bond \
-                     strengths' units ([bonds] strength_normal, strength_tangential: N/m in \
-                     2D, N in 3D) against the stiffnesses, or raise [test] max_strain",
-                    peak.stress
-                ));
-                "no_peak"
-            } else {
-                "stopped"
-            };
-            break;
-        }
-        if let Some(why) = opts.stop.status() {
-            if checkpoint_ok {
-                // a final checkpoint: the test can be resumed where it was stopped
-                checkpoint(&mut checkpoints, &world, &out, lab_loop!())?;
-            }
-            status = why;
-            break;
-        }
-        // the progress bar's end: 2 % strain until the peak; past it, the fall of the stress
-        // since the peak extrapolated to the stop fraction
-        let since_peak = rows_after_peak as u64 * every;
-        let fall = (peak.stress - row.stress) / since_peak.max(1) as f64;
-        let (total, estimated) = if rows_after_peak >= 5 && fall > 0.0 {
-            let left = ((row.stress - stop_fraction * peak.stress) / fall).max(0.0) as u64;
-            (world.steps + left, false)
-        } else {
-            // before the peak the length is unknown: the display counts steps instead
-            (expected_steps, true)
-        };
-        reporter.tick_as(world.steps, total, world.time, estimated);
-    }
+    };
+    let AxialLoading {
+        mut out,
+        lab,
+        no_peak,
+        checkpoints,
+        rve_radius,
+        body,
+        ..
+    } = job;
+    let LabLoop {
+        rows,
+        peak,
+        peak_row,
+        e_voigt,
+        z_bond,
+        ..
+    } = lab;
     let loop_time = loop_start.elapsed().as_secs_f64();
     if failure.is_none() {
         out.snapshot(&world)?;

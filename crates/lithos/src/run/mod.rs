@@ -13,8 +13,6 @@ use crate::world::{SimError, TimeStepChoice, World};
 use output::Output;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Arc;
 use std::time::Instant;
 
 /// Where a run stands, for progress displays.
@@ -83,26 +81,7 @@ pub struct RunOptions<'a> {
     pub resume: bool,
 }
 
-/// A request to stop a run from outside it (a signal handler stores into the counter), and
-/// why.
-#[derive(Clone, Debug, Default)]
-pub struct StopRequest(pub Arc<AtomicUsize>);
-
-impl StopRequest {
-    pub const NONE: usize = 0;
-    /// Ctrl-C (SIGINT).
-    pub const INTERRUPT: usize = 1;
-    /// A scheduler's or a user's SIGTERM.
-    pub const TERMINATE: usize = 2;
-    /// The run's status once stopped: "interrupted" or "terminated"; none while running on.
-    pub fn status(&self) -> Option<&'static str> {
-        match self.0.load(Ordering::Relaxed) {
-            Self::NONE => None,
-            Self::TERMINATE => Some("terminated"),
-            _ => Some("interrupted"),
-        }
-    }
-}
+pub use crate::driver::StopRequest;
 
 #[derive(Debug)]
 pub enum RunError {
@@ -301,100 +280,49 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         }
     };
     let o = &cf.case.output;
-    let mut checkpoints = checkpoint::Checkpoints::new(cf, opts, D::D)?;
+    let checkpoints = checkpoint::Checkpoints::new(cf, opts, D::D)?;
     prepare_out_dir(opts)?;
-    let mut out = Output::new(&opts.out_dir, &world, o.bonds)?;
-    let snap_every = total_steps
-        .checked_div(o.snapshots)
-        .map_or(u64::MAX, |k| k.max(1));
-    let hist_every = (total_steps / o.history_rows.max(1)).max(1);
-    let plan = averaging_plan(cf, &world)?;
-    let snapshot = |out: &mut Output, world: &World<D>| -> Result<(), RunError> {
-        out.snapshot(world)?;
-        if let Some(p) = &plan {
-            out.averaged_stress(world, p)?;
-        }
-        Ok(())
-    };
-    let mut waves = wave::WaveMeasurements::new(cf, &world)?;
-    // what the loop carries from step to step, besides the world (checkpointed with it)
-    let mut lp = ParticleRunLoop {
-        stop_time: None,
-        max_balance_error: 0.0,
-        // signs of wrong units: no contact ever forms, a wall that never touches
-        touched: false,
-        wall_touched: vec![false; world.walls.len()],
+    let out = Output::new(&opts.out_dir, &world, o.bonds)?;
+    let mut job = ParticleRun {
+        cf,
+        snap_every: total_steps
+            .checked_div(o.snapshots)
+            .map_or(u64::MAX, |k| k.max(1)),
+        hist_every: (total_steps / o.history_rows.max(1)).max(1),
+        total_steps,
+        plan: averaging_plan(cf, &world)?,
+        waves: wave::WaveMeasurements::new(cf, &world)?,
+        out,
+        checkpoints,
+        reporter: Reporter::new(opts),
+        lp: ParticleRunLoop {
+            stop_time: None,
+            max_balance_error: 0.0,
+            touched: false,
+            wall_touched: vec![false; world.walls.len()],
+        },
     };
     if opts.resume {
-        let saved: ParticleRunCheckpoint<D> = checkpoints.resume()?;
+        let saved: ParticleRunCheckpoint<D> = job.checkpoints.resume()?;
         world.restore(saved.world)?;
-        out.restore(saved.output);
-        waves.restore(saved.waves)?;
-        lp = saved.run;
+        job.out.restore(saved.output);
+        job.waves.restore(saved.waves)?;
+        job.lp = saved.run;
     } else {
-        snapshot(&mut out, &world)?;
-        waves.after_step(&world).map_err(RunError::Sim)?;
+        job.snapshot(&world)?;
+        job.waves.after_step(&world).map_err(RunError::Sim)?;
     }
-    let stop_after = cf.case.stop.bonds_broken;
-    let mut status = "completed";
-    let mut failure: Option<SimError> = None;
     let loop_start = Instant::now();
-    let mut reporter = Reporter::new(opts);
-    let checkpoint = |ck: &mut checkpoint::Checkpoints,
-                      world: &World<D>,
-                      out: &Output,
-                      waves: &wave::WaveMeasurements<D>,
-                      lp: &ParticleRunLoop|
-     -> Result<(), RunError> {
-        let body = ParticleRunCheckpoint {
-            world: world.state(),
-            output: out.state(),
-            waves: waves.state(),
-            run: lp.clone(),
-        };
-        ck.write(world.steps, &body)
-    };
-    while world.steps < total_steps {
-        if let Err(e) = world.step().and_then(|_| waves.after_step(&world)) {
-            status = "unstable";
-            failure = Some(e);
-            break;
-        }
-        lp.touched |=
-            world.energy.level.contact_elastic > 0.0 || world.energy.level.bond_elastic > 0.0;
-        for (t, w) in lp.wall_touched.iter_mut().zip(&world.walls) {
-            *t |= w.force_on_particles != D::V::zero();
-        }
-        lp.max_balance_error = lp.max_balance_error.max(world.energy.balance_error());
-        if world.steps % hist_every == 0 || world.steps == 1 {
-            out.record_history(&world);
-        }
-        if world.steps % snap_every == 0 && world.steps < total_steps {
-            snapshot(&mut out, &world)?;
-            out.write_history()?;
-            out.write_breaks(&world)?;
-        }
-        if let Some(n) = stop_after {
-            if lp.stop_time.is_none() && world.breaks.len() >= n {
-                lp.stop_time = Some(world.time + cf.case.stop.delay);
-            }
-            if lp.stop_time.is_some_and(|ts| world.time >= ts) {
-                status = "stopped";
-                break;
-            }
-        }
-        if let Some(why) = opts.stop.status() {
-            // a final checkpoint: the run can be resumed where it was stopped
-            checkpoint(&mut checkpoints, &world, &out, &waves, &lp)?;
-            status = why;
-            break;
-        }
-        if checkpoints.due(world.steps) && world.steps < total_steps {
-            checkpoint(&mut checkpoints, &world, &out, &waves, &lp)?;
-        }
-        reporter.tick(world.steps, total_steps, world.time);
-    }
+    let outcome = crate::driver::drive(&mut world, &mut job, &opts.stop)?;
+    let (mut status, failure) = (outcome.status, outcome.failure);
     let loop_time = loop_start.elapsed().as_secs_f64();
+    let ParticleRun {
+        mut out,
+        waves,
+        lp,
+        checkpoints,
+        ..
+    } = job;
     let mut message = String::new();
     if status == "completed" && !lp.touched && world.particles.len() >= 2 && world.steps > 0 {
         status = "no_contact";
@@ -415,7 +343,10 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
     }
     if failure.is_none() {
         out.record_history(&world);
-        snapshot(&mut out, &world)?;
+        out.snapshot(&world)?;
+        if let Some(p) = &job.plan {
+            out.averaged_stress(&world, p)?;
+        }
     }
     out.write_history()?;
     out.write_breaks(&world)?;
@@ -444,6 +375,91 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
     match failure {
         Some(e) => Err(RunError::Sim(e)),
         None => Ok(summary),
+    }
+}
+
+/// job = "simulation" as the driver's hooks: the wave measurements, the signs of wrong
+/// units and the ledger's largest error after each step; history rows, snapshots and the
+/// averaged stress at their intervals; the stop after `[stop] bonds_broken`.
+struct ParticleRun<'a, D: Dim> {
+    cf: &'a CaseFile,
+    total_steps: u64,
+    snap_every: u64,
+    hist_every: u64,
+    plan: Option<output::AveragingPlan<D>>,
+    waves: wave::WaveMeasurements<D>,
+    out: Output,
+    checkpoints: checkpoint::Checkpoints,
+    reporter: Reporter<'a>,
+    lp: ParticleRunLoop,
+}
+
+impl<D: Dim> ParticleRun<'_, D> {
+    fn snapshot(&mut self, world: &World<D>) -> Result<(), RunError> {
+        self.out.snapshot(world)?;
+        if let Some(p) = &self.plan {
+            self.out.averaged_stress(world, p)?;
+        }
+        Ok(())
+    }
+}
+
+impl<D: Dim> crate::driver::Job<D> for ParticleRun<'_, D> {
+    type Error = RunError;
+
+    fn done(&mut self, w: &World<D>) -> Option<&'static str> {
+        (w.steps >= self.total_steps).then_some("completed")
+    }
+
+    fn end_of_step(&mut self, world: &World<D>) -> Result<crate::driver::Control, RunError> {
+        use crate::driver::Control;
+        if let Err(e) = self.waves.after_step(world) {
+            return Ok(Control::Unstable(e));
+        }
+        let lp = &mut self.lp;
+        // signs of wrong units: no contact ever forms, a wall that never touches
+        lp.touched |=
+            world.energy.level.contact_elastic > 0.0 || world.energy.level.bond_elastic > 0.0;
+        for (t, w) in lp.wall_touched.iter_mut().zip(&world.walls) {
+            *t |= w.force_on_particles != D::V::zero();
+        }
+        lp.max_balance_error = lp.max_balance_error.max(world.energy.balance_error());
+        if world.steps.is_multiple_of(self.hist_every) || world.steps == 1 {
+            self.out.record_history(world);
+        }
+        if world.steps.is_multiple_of(self.snap_every) && world.steps < self.total_steps {
+            self.snapshot(world)?;
+            self.out.write_history()?;
+            self.out.write_breaks(world)?;
+        }
+        if let Some(n) = self.cf.case.stop.bonds_broken {
+            let lp = &mut self.lp;
+            if lp.stop_time.is_none() && world.breaks.len() >= n {
+                lp.stop_time = Some(world.time + self.cf.case.stop.delay);
+            }
+            if lp.stop_time.is_some_and(|ts| world.time >= ts) {
+                return Ok(Control::Stop("stopped"));
+            }
+        }
+        Ok(Control::Continue)
+    }
+
+    fn checkpoint_due(&self, w: &World<D>) -> bool {
+        self.checkpoints.due(w.steps) && w.steps < self.total_steps
+    }
+
+    fn checkpoint(&mut self, world: &World<D>, _last: bool) -> Result<(), RunError> {
+        let body = ParticleRunCheckpoint {
+            world: world.state(),
+            output: self.out.state(),
+            waves: self.waves.state(),
+            run: self.lp.clone(),
+        };
+        self.checkpoints.write(world.steps, &body)
+    }
+
+    fn progress(&mut self, w: &World<D>) {
+        self.reporter.tick(w.steps, self.total_steps, w.time);
     }
 }
 

@@ -1,0 +1,124 @@
+//! One time loop for every job.
+//!
+//! A job (a particle run, a laboratory test's stages) is not a loop of its own: it is a set
+//! of hooks that the driver calls at fixed points of every step, top to bottom:
+//!
+//! 1. `before_forces`: controllers act on the world (the lab's servo-controlled walls);
+//! 2. the step itself, `World::step` (forces, breaks, coupling, integration, finite
+//!    elements, ledger, walls, neighbours: see `step.rs`);
+//! 3. `end_of_step`: measurements, records and outputs of the new level; it says whether
+//!    the job goes on, stops (with its status) or has gone unstable;
+//! 4. a stop asked from outside (Ctrl-C, SIGTERM): a final `checkpoint`, then the stop;
+//! 5. `checkpoint`, when `checkpoint_due` says so;
+//! 6. `progress`.
+//!
+//! Jobs differ only by their hooks, so that a new job (a cutting tool's advance, a
+//! calibration's series of tests) adds hooks, not another loop.
+
+use crate::math::Dim;
+use crate::world::{SimError, World};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
+
+/// A request to stop a run from outside it (a signal handler stores into the counter), and
+/// why.
+#[derive(Clone, Debug, Default)]
+pub struct StopRequest(pub Arc<AtomicUsize>);
+
+impl StopRequest {
+    pub const NONE: usize = 0;
+    /// Ctrl-C (SIGINT).
+    pub const INTERRUPT: usize = 1;
+    /// A scheduler's or a user's SIGTERM.
+    pub const TERMINATE: usize = 2;
+    /// The run's status once stopped: "interrupted" or "terminated"; none while running on.
+    pub fn status(&self) -> Option<&'static str> {
+        match self.0.load(Ordering::Relaxed) {
+            Self::NONE => None,
+            Self::TERMINATE => Some("terminated"),
+            _ => Some("interrupted"),
+        }
+    }
+}
+
+/// What a job says after a step.
+#[derive(Debug)]
+pub enum Control {
+    Continue,
+    /// The job is done, with this status.
+    Stop(&'static str),
+    /// A measurement failed as the step would (the all-particle reference diverged).
+    Unstable(SimError),
+}
+
+/// The hooks of a job; every one but `end_of_step` does nothing by default.
+pub trait Job<D: Dim> {
+    /// The job's own errors (writing outputs): they end the run at once.
+    type Error;
+    /// Whether the job is done before the next step (its length reached).
+    fn done(&mut self, _w: &World<D>) -> Option<&'static str> {
+        None
+    }
+    fn before_forces(&mut self, _w: &mut World<D>) {}
+    fn end_of_step(&mut self, w: &World<D>) -> Result<Control, Self::Error>;
+    fn checkpoint_due(&self, _w: &World<D>) -> bool {
+        false
+    }
+    /// Writes a checkpoint of the job with the world (the last one, `last`, when stopped
+    /// from outside).
+    fn checkpoint(&mut self, _w: &World<D>, _last: bool) -> Result<(), Self::Error> {
+        Ok(())
+    }
+    fn progress(&mut self, _w: &World<D>) {}
+}
+
+/// How a drive ended.
+#[derive(Debug)]
+pub struct Outcome {
+    pub status: &'static str,
+    /// The instability that ended it (status "unstable").
+    pub failure: Option<SimError>,
+}
+
+/// Steps `w` through the job's hooks until the job is done, stops, goes unstable or is
+/// stopped from outside.
+pub fn drive<D: Dim, J: Job<D>>(
+    w: &mut World<D>,
+    job: &mut J,
+    stop: &StopRequest,
+) -> Result<Outcome, J::Error> {
+    let ended = |status| {
+        Ok(Outcome {
+            status,
+            failure: None,
+        })
+    };
+    loop {
+        if let Some(status) = job.done(w) {
+            return ended(status);
+        }
+        job.before_forces(w);
+        let control = match w.step() {
+            Ok(()) => job.end_of_step(w)?,
+            Err(e) => Control::Unstable(e),
+        };
+        match control {
+            Control::Continue => {}
+            Control::Stop(status) => return ended(status),
+            Control::Unstable(e) => {
+                return Ok(Outcome {
+                    status: "unstable",
+                    failure: Some(e),
+                })
+            }
+        }
+        if let Some(why) = stop.status() {
+            job.checkpoint(w, true)?;
+            return ended(why);
+        }
+        if job.checkpoint_due(w) {
+            job.checkpoint(w, false)?;
+        }
+        job.progress(w);
+    }
+}
