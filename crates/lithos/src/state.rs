@@ -152,7 +152,7 @@ impl<D: Dim> World<D> {
         self.timers.rebuilds = s.rebuilds;
         self.chunk_sums.resize(
             self.particles.len().div_ceil(crate::dem::pairs::CHUNK),
-            [0.0; 10],
+            Default::default(),
         );
         Ok(())
     }

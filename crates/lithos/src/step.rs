@@ -1,14 +1,24 @@
 //! The time step: central difference, eqs. (10)-(15), in named stages.
 //!
-//! State on entry: positions x^n, half-step velocities v^(n-1/2). One step:
-//! 1. contact and bond forces at x^n, in per-pair slots, gathered per particle (eqs. 19-24);
-//!    walls add theirs;
-//! 2. bonds that exceeded their strength this step are broken and logged (eqs. 22-23);
-//! 3. external forces and damping (eqs. 25-26); half-step velocities v^(n+1/2) (eqs. 10-11,
-//!    13-14); the energy ledger at level n;
-//! 4. positions x^(n+1) and orientations (eqs. 12, 15); walls move;
-//! 5. the neighbour list is rebuilt if anything moved more than half the skin, and the
-//!    critical step re-evaluated on the new network.
+//! State on entry: positions x^n, half-step velocities v^(n-1/2) (the nodes' u^n and
+//! v^(n-1/2) likewise). One step, `World::step`, calls in this order:
+//! 1. `compute_contact_forces`: contact and bond forces at x^n in per-pair slots, gathered
+//!    per particle (eqs. 19-24); walls add theirs;
+//! 2. `process_breaks`: bonds that exceeded their strength are broken and logged
+//!    (eqs. 22-23);
+//! 3. `exchange_coupling_forces`: the coupling's forces between constrained particles and
+//!    nodes at level n (eqs. 86, 89);
+//! 4. `integrate`: external forces and damping (eqs. 25-26), half-step velocities
+//!    v^(n+1/2) (eqs. 10-11, 13-14), positions x^(n+1) and orientations (eqs. 12, 15), in one
+//!    pass;
+//! 5. `step_finite_elements`: the subdomain's internal forces at u^n, v^(n+1/2), u^(n+1)
+//!    (eqs. 29-33); the coupled particles follow the nodes (eqs. 72-74);
+//! 6. `book_level`: the energy ledger at level n, and the divergence check;
+//! 7. `move_walls`; the time advances;
+//! 8. `update_neighbours`: the neighbour list is rebuilt if anything moved more than half
+//!    the skin, and the critical step re-evaluated on the new network.
+//!
+//! Each stage's wall time is kept in `World::timers`.
 
 use crate::dem::contact::{bond_state, contact_at_rest, effective_radius, PairEvent, PairGeometry};
 use crate::dem::energy::Energy;
@@ -30,30 +40,140 @@ fn direction<V: Vector>(v: V) -> V {
     }
 }
 
+/// What the integration pass sums over the particles (in chunk order, so that the sums do
+/// not depend on the threads): the ledger's particle terms at level n, each work and
+/// dissipation as its two trapezoidal halves `[dt/2 f^n . v^(n-1/2), dt/2 f^n . v^(n+1/2)]`,
+/// and the neighbour list's and divergence checks' data.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct IntegrationSums {
+    /// Time-centred kinetic energies, 1/2 m v^(n-1/2) . v^(n+1/2).
+    pub kinetic_translational: f64,
+    pub kinetic_rotational: f64,
+    pub work_body_forces: [f64; 2],
+    pub dissipated_damping: [f64; 2],
+    pub work_prescribed: [f64; 2],
+    /// Largest squared displacement since the last neighbour rebuild.
+    pub max_disp2: f64,
+    /// A position or velocity is no longer finite.
+    pub not_finite: bool,
+}
+
+impl IntegrationSums {
+    /// Adds a chunk's sums (maxima for the checks).
+    fn add(&mut self, o: &Self) {
+        self.kinetic_translational += o.kinetic_translational;
+        self.kinetic_rotational += o.kinetic_rotational;
+        for (a, b) in [
+            (&mut self.work_body_forces, o.work_body_forces),
+            (&mut self.dissipated_damping, o.dissipated_damping),
+            (&mut self.work_prescribed, o.work_prescribed),
+        ] {
+            a[0] += b[0];
+            a[1] += b[1];
+        }
+        self.max_disp2 = self.max_disp2.max(o.max_disp2);
+        self.not_finite |= o.not_finite;
+    }
+}
+
+/// The step's contributions to the energy ledger at level n, from the stages that made them.
+struct LevelTerms {
+    pairs: crate::dem::pairs::PairEnergy,
+    /// The walls' (elastic, friction dissipated).
+    walls: (f64, f64),
+    released: f64,
+    coupling_spring: f64,
+    fe: crate::fem::explicit::FeEnergy,
+}
+
 impl<D: Dim> World<D> {
-    /// Advances one step. On error the state is that of the failed step; outputs written
-    /// before it stay valid.
+    /// Advances one step, in named stages (see the module's doc). On error the state is
+    /// that of the failed step; outputs written before it stay valid.
     pub fn step(&mut self) -> Result<(), SimError> {
         debug_assert!(self.initialized, "World::initialize must be called first");
         let t0 = Instant::now();
         // 1. forces at x^n
-        let (pair_e, wall_e) = self.compute_contact_forces();
+        let (pairs, walls) = self.compute_contact_forces();
         // 2. bond breakage of this step
         let released = self.process_breaks();
         // coupling: the forces between particles and nodes at level n (eqs. 86, 89)
-        let spring = match (self.coupling.as_mut(), self.fem.as_mut()) {
+        let coupling_spring = self.exchange_coupling_forces();
+        let t1 = Instant::now();
+        self.timers.forces += t1 - t0;
+        // 3.-4. velocities v^(n+1/2) and positions x^(n+1) in one pass
+        let sums = self.integrate();
+        // finite elements: forces at u^n, v^(n+1/2), u^(n+1) (eqs. 29-33); coupled, the
+        // eliminated particles then follow the nodes (eqs. 72-74)
+        let (fe, fe_disp2) = self.step_finite_elements();
+        // the ledger at level n, and the divergence check on it
+        self.book_level(
+            &sums,
+            LevelTerms {
+                pairs,
+                walls,
+                released,
+                coupling_spring,
+                fe,
+            },
+        )?;
+        // 4. walls move
+        self.move_walls();
+        self.time += self.dt;
+        self.steps += 1;
+        let t2 = Instant::now();
+        self.timers.integrate += t2 - t1;
+        if sums.not_finite {
+            return Err(SimError::Unstable {
+                step: self.steps,
+                time: self.time,
+                what: "a particle position or velocity is no longer finite".into(),
+            });
+        }
+        // 5. neighbour list
+        self.update_neighbours(sums.max_disp2.max(fe_disp2))
+    }
+
+    /// The coupling's exchange of forces at level n (none without a coupling); returns the
+    /// penalty springs' energy.
+    fn exchange_coupling_forces(&mut self) -> f64 {
+        match (self.coupling.as_mut(), self.fem.as_mut()) {
             (Some(c), Some(fe)) => {
                 c.exchange(&mut self.particles, &fe.solid.u, &mut fe.driver.f_coupling)
             }
             _ => 0.0,
+        }
+    }
+
+    /// The finite element subdomain's step and the coupled particles' following of its
+    /// nodes; returns its energies at level n and the coupled particles' largest squared
+    /// displacement since the neighbour list was built.
+    fn step_finite_elements(&mut self) -> (crate::fem::explicit::FeEnergy, f64) {
+        let Some(fe) = self.fem.as_mut() else {
+            return Default::default();
         };
-        let t1 = Instant::now();
-        self.timers.forces += t1 - t0;
-        // 3.-4. velocities v^(n+1/2) and positions x^(n+1) in one pass; ledger at level n
-        let s = self.integrate();
-        let (max_disp2, finite) = (s[8], s[9] == 0.0);
+        let t_fe = Instant::now();
+        let e = fe.driver.step(&mut fe.solid);
+        let mut d2 = 0.0;
+        if let Some(c) = self.coupling.as_mut() {
+            d2 = c.follow_nodes(
+                &mut self.particles,
+                &fe.solid.u,
+                &fe.solid.v,
+                self.gravity,
+                self.dt,
+                &self.x_at_build,
+            );
+        }
+        self.timers.fem += t_fe.elapsed();
+        (e, d2)
+    }
+
+    /// The energy ledger at level n: the running works and dissipations take the halves of
+    /// the interval [n-1/2, n] (none before the first level), the level is recorded with the
+    /// stored energies of every stage, then the halves of [n, n+1/2] are added for the next.
+    /// A run whose elastic energy grows without bound is stopped here.
+    fn book_level(&mut self, s: &IntegrationSums, t: LevelTerms) -> Result<(), SimError> {
         let first = self.steps == 0;
-        let r = &mut self.running;
         let half = 0.5 * self.dt;
         let mut wall_minus = 0.0;
         let mut wall_plus = 0.0;
@@ -62,47 +182,25 @@ impl<D: Dim> World<D> {
             wall_minus += half * fw.dot(w.velocity_at(self.time - half));
             wall_plus += half * fw.dot(w.velocity_at(self.time + half));
         }
+        let r = &mut self.running;
         if !first {
-            r.work_body_forces += s[2];
-            r.dissipated_damping += s[4];
-            r.work_prescribed += s[6];
+            r.work_body_forces += s.work_body_forces[0];
+            r.dissipated_damping += s.dissipated_damping[0];
+            r.work_prescribed += s.work_prescribed[0];
             r.work_walls += wall_minus;
         }
-        r.dissipated_friction += pair_e.friction_dissipated + wall_e.1;
-        r.released_breakage += released;
-        // finite elements: forces at u^n, v^(n+1/2), u^(n+1) (eqs. 29-33)
-        // (coupled: the eliminated particles then follow the nodes, eqs. 72-74)
-        let mut max_disp2 = max_disp2;
-        let fe = match self.fem.as_mut() {
-            Some(fe) => {
-                let t_fe = Instant::now();
-                let e = fe.driver.step(&mut fe.solid);
-                if let Some(c) = self.coupling.as_mut() {
-                    let d2 = c.follow_nodes(
-                        &mut self.particles,
-                        &fe.solid.u,
-                        &fe.solid.v,
-                        self.gravity,
-                        self.dt,
-                        &self.x_at_build,
-                    );
-                    max_disp2 = max_disp2.max(d2);
-                }
-                self.timers.fem += t_fe.elapsed();
-                e
-            }
-            None => Default::default(),
-        };
+        r.dissipated_friction += t.pairs.friction_dissipated + t.walls.1;
+        r.released_breakage += t.released;
         let level = Energy {
-            kinetic_translational: s[0],
-            kinetic_rotational: s[1],
-            bond_elastic: pair_e.bond,
-            contact_elastic: pair_e.contact + wall_e.0,
-            fe_kinetic: fe.kinetic,
-            fe_strain: fe.strain,
-            fe_work: fe.work_external + fe.work_constraints,
-            fe_dissipated_damping: fe.dissipated_damping,
-            coupling_elastic: spring,
+            kinetic_translational: s.kinetic_translational,
+            kinetic_rotational: s.kinetic_rotational,
+            bond_elastic: t.pairs.bond,
+            contact_elastic: t.pairs.contact + t.walls.0,
+            fe_kinetic: t.fe.kinetic,
+            fe_strain: t.fe.strain,
+            fe_work: t.fe.work_external + t.fe.work_constraints,
+            fe_dissipated_damping: t.fe.dissipated_damping,
+            coupling_elastic: t.coupling_spring,
             ..*r
         };
         self.energy.record(level);
@@ -122,28 +220,27 @@ impl<D: Dim> World<D> {
                 ),
             });
         }
-        r.work_body_forces += s[3];
-        r.dissipated_damping += s[5];
-        r.work_prescribed += s[7];
+        let r = &mut self.running;
+        r.work_body_forces += s.work_body_forces[1];
+        r.dissipated_damping += s.dissipated_damping[1];
+        r.work_prescribed += s.work_prescribed[1];
         r.work_walls += wall_plus;
-        // 4. walls move
+        Ok(())
+    }
+
+    /// The walls move by their velocity at the half step.
+    fn move_walls(&mut self) {
+        let half = 0.5 * self.dt;
         for w in self.walls.iter_mut() {
             let dx = w.velocity_at(self.time + half) * self.dt;
             w.point += dx;
             w.displacement += dx;
         }
-        self.time += self.dt;
-        self.steps += 1;
-        let t2 = Instant::now();
-        self.timers.integrate += t2 - t1;
-        if !finite {
-            return Err(SimError::Unstable {
-                step: self.steps,
-                time: self.time,
-                what: "a particle position or velocity is no longer finite".into(),
-            });
-        }
-        // 5. neighbour list
+    }
+
+    /// Stage 5: rebuilds the neighbour list when anything may have closed a gap the skin
+    /// covers, and re-checks the time step against the new network's bound.
+    fn update_neighbours(&mut self, max_disp2: f64) -> Result<(), SimError> {
         let wall_move = self
             .walls
             .iter()
@@ -290,11 +387,16 @@ impl<D: Dim> World<D> {
     /// Stages 3-4, one pass over the particles: v^(n+1/2) from v^(n-1/2) for free particles
     /// (external force, non-viscous damping; eqs. 10-11, 13-14, 25-26), prescribed velocities
     /// for the others; then x^(n+1) = x^n + dt v^(n+1/2) and the orientations by the
-    /// incremental rotation dt w^(n+1/2) (eqs. 12, 15). Returns, summed in chunk order:
-    /// [KE_trans, KE_rot (time-centred), W_body-, W_body+, D_damp-, D_damp+, W_presc-, W_presc+,
-    /// largest squared displacement since the last rebuild, 1 if a position is not finite],
-    /// the `-`/`+` halves being dt/2 f^n . v^(n-1/2) and dt/2 f^n . v^(n+1/2).
-    fn integrate(&mut self) -> [f64; 10] {
+    /// incremental rotation dt w^(n+1/2) (eqs. 12, 15). Returns the sums of the pass.
+    fn integrate(&mut self) -> IntegrationSums {
+        // slots of the pass's local sums
+        const KE_T: usize = 0;
+        const KE_R: usize = 1;
+        const BODY: usize = 2;
+        const DAMP: usize = 4;
+        const PRESC: usize = 6;
+        const MAX_D2: usize = 8;
+        const NOT_FINITE: usize = 9;
         let dt = self.dt;
         let half = 0.5 * dt;
         let t_next = self.time + half;
@@ -325,6 +427,9 @@ impl<D: Dim> World<D> {
             .enumerate()
             .for_each(|(c, ((((vc, wc), xc), rc), sums))| {
                 let base = c * CHUNK;
+                // One local array, stored in the chunk's sums at the end (measured with
+                // cachegrind on B3: as separate named locals the pass takes a fifth more
+                // instructions).
                 let mut s = [0.0; 10];
                 // chunk-local views of exactly the chunk's length: no bounds checks below
                 let r = base..base + vc.len();
@@ -370,12 +475,12 @@ impl<D: Dim> World<D> {
                                 held[k],
                             );
                             let w1 = w0 + (t[k] + t_damp) * (dt * ij[k]);
-                            s[0] += 0.5 * m[k] * v0.dot(v1);
-                            s[1] += 0.5 * jj[k] * w0.dot(w1);
-                            s[2] += half * f_ext.dot(v0);
-                            s[3] += half * f_ext.dot(v1);
-                            s[4] -= half * (f_damp.dot(v0) + t_damp.dot(w0));
-                            s[5] -= half * (f_damp.dot(v1) + t_damp.dot(w1));
+                            s[KE_T] += 0.5 * m[k] * v0.dot(v1);
+                            s[KE_R] += 0.5 * jj[k] * w0.dot(w1);
+                            s[BODY] += half * f_ext.dot(v0);
+                            s[BODY + 1] += half * f_ext.dot(v1);
+                            s[DAMP] -= half * (f_damp.dot(v0) + t_damp.dot(w0));
+                            s[DAMP + 1] -= half * (f_damp.dot(v1) + t_damp.dot(w1));
                             *v = v1;
                             *w = w1;
                         }
@@ -384,8 +489,8 @@ impl<D: Dim> World<D> {
                             let v1 = pv[k] * r;
                             let w1 = pw[k] * r;
                             // work done on the rest of the system through this particle
-                            s[6] -= half * (f[k].dot(v0) + t[k].dot(w0));
-                            s[7] -= half * (f[k].dot(v1) + t[k].dot(w1));
+                            s[PRESC] -= half * (f[k].dot(v0) + t[k].dot(w0));
+                            s[PRESC + 1] -= half * (f[k].dot(v1) + t[k].dot(w1));
                             *v = v1;
                             *w = w1;
                         }
@@ -393,7 +498,7 @@ impl<D: Dim> World<D> {
                             // translation follows the nodes (`Coupling::follow_nodes`); the
                             // rotation is free, eq. (86) 3
                             let w1 = w0 + t[k] * (dt * ij[k]);
-                            s[1] += 0.5 * jj[k] * w0.dot(w1);
+                            s[KE_R] += 0.5 * jj[k] * w0.dot(w1);
                             *w = w1;
                             if track_orientation {
                                 *q = D::rot_integrate(*q, *w * dt);
@@ -408,19 +513,23 @@ impl<D: Dim> World<D> {
                     }
                     let d2 = (*x - xb[k]).norm2();
                     if !d2.is_finite() {
-                        s[9] = 1.0;
+                        s[NOT_FINITE] = 1.0;
                     }
-                    s[8] = s[8].max(d2);
+                    s[MAX_D2] = s[MAX_D2].max(d2);
                 }
-                *sums = s;
+                *sums = IntegrationSums {
+                    kinetic_translational: s[KE_T],
+                    kinetic_rotational: s[KE_R],
+                    work_body_forces: [s[BODY], s[BODY + 1]],
+                    dissipated_damping: [s[DAMP], s[DAMP + 1]],
+                    work_prescribed: [s[PRESC], s[PRESC + 1]],
+                    max_disp2: s[MAX_D2],
+                    not_finite: s[NOT_FINITE] != 0.0,
+                };
             });
-        let mut tot = [0.0; 10];
+        let mut tot = IntegrationSums::default();
         for s in &self.chunk_sums {
-            for q in 0..8 {
-                tot[q] += s[q];
-            }
-            tot[8] = tot[8].max(s[8]);
-            tot[9] = tot[9].max(s[9]);
+            tot.add(s);
         }
         tot
     }

@@ -127,7 +127,7 @@ pub struct World<D: Dim> {
     pub(crate) radius_growth_since_build: f64,
     pub(crate) new_i: Vec<u32>,
     pub(crate) new_j: Vec<u32>,
-    pub(crate) chunk_sums: Vec<[f64; 10]>,
+    pub(crate) chunk_sums: Vec<crate::step::IntegrationSums>,
     /// Running sums of works and dissipations (trapezoidal, see dem::energy).
     pub(crate) running: crate::dem::energy::Energy,
     pub(crate) initialized: bool,
@@ -362,7 +362,7 @@ impl<D: Dim> World<D> {
             self.update_critical_time_step();
         }
         self.chunk_sums
-            .resize(self.particles.len().div_ceil(CHUNK), [0.0; 10]);
+            .resize(self.particles.len().div_ceil(CHUNK), Default::default());
         self.timers.rebuilds += 1;
         self.timers.neighbours += t0.elapsed();
     }
