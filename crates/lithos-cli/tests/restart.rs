@@ -296,3 +296,16 @@ fn a_checkpoint_that_does_not_fit_is_refused() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("no checkpoint to resume from"), "{err}");
 }
+
+/// A biaxial test (its isotropic stage first, then the axial loading under servo-held
+/// sides), killed during the loading: its confinement figures and curve are those of the
+/// test never stopped.
+#[test]
+fn a_killed_confined_test_resumes_to_the_same_bytes() {
+    let text = with_output(
+        &lab_case("biaxial_2d.toml", ""),
+        "checkpoint_every_steps = 500",
+    );
+    let (whole, _) = kill_and_resume("restart-biaxial", &text);
+    assert!(summary(&whole)["isotropic_stage_s"].as_f64().unwrap() > 0.0);
+}

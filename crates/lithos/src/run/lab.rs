@@ -709,12 +709,14 @@ pub fn run_lab_test<D: Dim>(
         body,
         ..
     } = job;
+    // (a resumed test's loading began in the run it continues)
     let LabLoop {
         rows,
         peak,
         peak_row,
         e_voigt,
         z_bond,
+        t_load,
         ..
     } = lab;
     let loop_time = loop_start.elapsed().as_secs_f64();
