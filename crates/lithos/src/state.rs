@@ -117,19 +117,13 @@ impl<D: Dim> World<D> {
                 built: has(self.fem.is_some()),
             });
         }
+        // the subdomains report a mismatch as (saved, built) counts
+        let mismatch = |what| move |(saved, built)| StateError::Count { what, saved, built };
         if let (Some(fs), Some(fe)) = (s.fem, self.fem.as_mut()) {
-            fe.restore(fs).map_err(|(saved, built)| StateError::Count {
-                what: "nodes",
-                saved,
-                built,
-            })?;
+            fe.restore(fs).map_err(mismatch("nodes"))?;
         }
         if let (Some(cs), Some(c)) = (s.coupling, self.coupling.as_mut()) {
-            c.restore(cs).map_err(|(saved, built)| StateError::Count {
-                what: "coupled particles",
-                saved,
-                built,
-            })?;
+            c.restore(cs).map_err(mismatch("coupled particles"))?;
         }
         self.particles = s.particles;
         self.pairs = s.pairs;

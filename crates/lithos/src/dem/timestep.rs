@@ -155,25 +155,22 @@ fn bound<D: Dim>(
     let (mut ta, mut tb) = (vec![], vec![]);
     for k in 0..pairs.len() {
         let (i, j) = (pairs.i[k] as usize, pairs.j[k] as usize);
-        let (kn, kt) = match pairs.bond[k] {
-            b if b != NO_BOND && bonds[b as usize].intact => {
-                (bonds[b as usize].law.kn, bonds[b as usize].law.kt)
-            }
-            // the contact model's bound at the pair's overlap now (Hertz stiffens with it)
-            _ => {
-                let (ri, rj) = (p.radius[i], p.radius[j]);
-                let gap = domain.delta::<D>(p.x[i], p.x[j]).norm() - ri - rj;
-                law.bound_stiffness((-gap).max(0.0), effective_radius(ri, rj))
-            }
-        };
-        // a coupling's weighted pair is that much softer
-        let wgt = pairs.weight.get(k).copied().unwrap_or(1.0);
-        let (kn, kt) = (kn * wgt, kt * wgt);
         let branch = domain.delta::<D>(p.x[i], p.x[j]);
         let d = branch.norm();
         if d == 0.0 {
             continue;
         }
+        let (ri, rj) = (p.radius[i], p.radius[j]);
+        let (kn, kt) = match pairs.bond[k] {
+            b if b != NO_BOND && bonds[b as usize].intact => {
+                (bonds[b as usize].law.kn, bonds[b as usize].law.kt)
+            }
+            // the contact model's bound at the pair's overlap now (Hertz stiffens with it)
+            _ => law.bound_stiffness((ri + rj - d).max(0.0), effective_radius(ri, rj)),
+        };
+        // a coupling's weighted pair is that much softer
+        let wgt = pairs.weight.get(k).copied().unwrap_or(1.0);
+        let (kn, kt) = (kn * wgt, kt * wgt);
         let nv = (branch * (1.0 / d)).to3();
         let s_i = (0.5 * (d + p.radius[i] - p.radius[j])).max(p.radius[i]);
         let s_j = (d - 0.5 * (d + p.radius[i] - p.radius[j])).max(p.radius[j]);

@@ -316,8 +316,12 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
     let outcome = crate::driver::drive(&mut world, &mut job, &opts.stop)?;
     let (mut status, failure) = (outcome.status, outcome.failure);
     let loop_time = loop_start.elapsed().as_secs_f64();
+    if failure.is_none() {
+        job.out.record_history(&world);
+        job.snapshot(&world)?;
+    }
     let ParticleRun {
-        mut out,
+        out,
         waves,
         lp,
         checkpoints,
@@ -339,13 +343,6 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
                  velocity (m/s)",
                 w.name
             ));
-        }
-    }
-    if failure.is_none() {
-        out.record_history(&world);
-        out.snapshot(&world)?;
-        if let Some(p) = &job.plan {
-            out.averaged_stress(&world, p)?;
         }
     }
     out.write_history()?;
