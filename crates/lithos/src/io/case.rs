@@ -541,7 +541,50 @@ pub struct CaseFile {
     pub source: String,
     pub path: String,
     pub dir: std::path::PathBuf,
+    /// The line of every key and array element of the file, by its dotted path
+    /// (`walls[1].normal`, `coupling.particle_region.planes[0].point`), inline tables included:
+    /// from the parser's spans.
+    lines: BTreeMap<String, usize>,
     notes: std::sync::Mutex<Vec<String>>,
+}
+
+/// The line of each key of a TOML text by its dotted path (see `CaseFile::lines`).
+fn key_lines(source: &str) -> BTreeMap<String, usize> {
+    use toml::de::{DeTable, DeValue};
+    use toml::Spanned;
+    fn line(source: &str, at: usize) -> usize {
+        source[..at.min(source.len())].matches('\n').count() + 1
+    }
+    fn walk(source: &str, path: &str, v: &Spanned<DeValue>, out: &mut BTreeMap<String, usize>) {
+        match v.get_ref() {
+            DeValue::Table(t) => {
+                for (k, v) in t {
+                    let p = if path.is_empty() {
+                        k.get_ref().to_string()
+                    } else {
+                        format!("{path}.{}", k.get_ref())
+                    };
+                    out.entry(p.clone())
+                        .or_insert_with(|| line(source, k.span().start));
+                    walk(source, &p, v, out);
+                }
+            }
+            DeValue::Array(a) => {
+                for (i, v) in a.iter().enumerate() {
+                    let p = format!("{path}[{i}]");
+                    out.insert(p.clone(), line(source, v.span().start));
+                    walk(source, &p, v, out);
+                }
+            }
+            _ => {}
+        }
+    }
+    let mut out = BTreeMap::new();
+    if let Ok(doc) = DeTable::parse(source) {
+        let root = Spanned::new(doc.span(), DeValue::Table(doc.into_inner()));
+        walk(source, "", &root, &mut out);
+    }
+    out
 }
 
 impl CaseFile {
@@ -568,6 +611,7 @@ impl CaseFile {
         })?;
         Ok(Self {
             case,
+            lines: key_lines(source),
             source: source.to_string(),
             path: path.to_string(),
             dir: dir.to_path_buf(),
@@ -602,43 +646,19 @@ impl CaseFile {
         }
     }
 
-    /// Best-effort line of a key: the first `name =` after the header of its table.
+    /// The line of a key: its own, or where it is missing, that of the nearest table or
+    /// array element above it that the file has (`walls[1].kn` missing: the `[[walls]]`
+    /// header of the second wall).
     fn line_of(&self, key: &str) -> Option<usize> {
-        let parts: Vec<&str> = key.split('.').collect();
-        let name = parts.last()?.split('[').next()?;
-        let table = if parts.len() > 1 {
-            Some(parts[parts.len() - 2].split('[').next()?)
-        } else {
-            None
-        };
-        let mut start = 0;
-        if let Some(t) = table {
-            let index: usize = parts[parts.len() - 2]
-                .split('[')
-                .nth(1)
-                .and_then(|s| s.trim_end_matches(']').parse().ok())
-                .unwrap_or(0);
-            let mut seen = 0;
-            for (k, l) in self.source.lines().enumerate() {
-                let l = l.trim();
-                if l == format!("[{t}]") || l == format!("[[{t}]]") {
-                    if seen == index {
-                        start = k;
-                        break;
-                    }
-                    seen += 1;
-                }
+        let mut key = key;
+        loop {
+            if let Some(&l) = self.lines.get(key) {
+                return Some(l);
             }
+            // drop the last segment: `a.b[2]` -> `a.b`, `a.b` -> `a`
+            let cut = key.rfind(['.', '['])?;
+            key = &key[..cut];
         }
-        for (k, l) in self.source.lines().enumerate().skip(start) {
-            let l = l.trim_start();
-            if let Some(rest) = l.strip_prefix(name) {
-                if rest.trim_start().starts_with('=') {
-                    return Some(k + 1);
-                }
-            }
-        }
-        None
     }
 
     /// A vector of exactly `dim` components, or an error naming the key.
@@ -700,5 +720,58 @@ impl CaseFile {
         } else {
             self.dir.join(pb)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TEXT: &str = r#"dimension = 2
+title = "lines"
+
+[contact]
+kn = 1e6
+kt = 5e5
+
+[[walls]]
+point = [0.0, 0.0]
+normal = [0.0, 1.0]
+
+[[walls]]
+point = [0.0, 1.0]
+normal = [0.0, -1.0]
+kn = 2e6
+
+[coupling]
+particle_region = { min = [0.0, 0.0],
+                    max = [1.0, 1.0] }
+[coupling.reference]
+time = 1.0
+min = [0.0, 0.0]
+max = [1.0, 1.0]
+"#;
+
+    #[test]
+    fn keys_are_found_on_their_lines_inline_tables_and_array_elements_included() {
+        let cf = CaseFile::parse(TEXT, "t.toml", Path::new(".")).unwrap();
+        for (key, line) in [
+            ("dimension", 1),
+            ("contact.kt", 6),
+            ("walls[0].normal", 10),
+            ("walls[1].normal", 14),
+            ("walls[1].kn", 15),
+            ("coupling.particle_region.min", 18),
+            ("coupling.particle_region.max", 19),
+            ("coupling.reference.time", 21),
+        ] {
+            assert_eq!(cf.line_of(key), Some(line), "{key}");
+        }
+        // a missing key: the nearest table or element above it that the file has
+        assert_eq!(cf.line_of("walls[0].kn"), cf.line_of("walls[0]"));
+        let w1 = cf.line_of("walls[1]").unwrap();
+        assert!((12..=13).contains(&w1), "walls[1] at {w1}");
+        assert_eq!(cf.line_of("contact.friction"), Some(4));
+        assert_eq!(cf.line_of("stop.delay"), None);
     }
 }
