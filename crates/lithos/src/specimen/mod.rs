@@ -3,3 +3,4 @@
 pub mod front;
 pub mod generate;
 pub mod metrics;
+pub mod placement;

@@ -137,8 +137,14 @@ impl Strip {
 fn lattice_top(name: &str, width: f64) -> f64 {
     // the cubic lattice's rows are the square lattice's
     let name = if name == "cubic" { "square" } else { name };
-    let p = lithos::run::build::lattice_points(&[0.0; 3], &[4.0 * R, width, width], R, name, 2)
-        .unwrap();
+    let p = lithos::specimen::placement::lattice_points(
+        &[0.0; 3],
+        &[4.0 * R, width, width],
+        R,
+        name,
+        2,
+    )
+    .unwrap();
     p.iter().map(|q| q[1]).fold(0.0, f64::max)
 }
 
@@ -156,7 +162,7 @@ fn strip<D: Dim>(spec: &Strip, coupled: bool) -> World<D> {
     let (pulse_c, side_c) = if shear { (1, 0) } else { (0, 1) };
     let x_max = coupled.map_or(f64::INFINITY, |s| s.x_interface().1 + 1e-9);
     let hi = [end + R, width, width];
-    let pts = lithos::run::build::lattice_points(&[0.0; 3], &hi, R, name, D::D).unwrap();
+    let pts = lithos::specimen::placement::lattice_points(&[0.0; 3], &hi, R, name, D::D).unwrap();
     // the outer rows, held on the long sides
     let (lo, top) = (R + 1e-9, lattice_top(name, width) - 1e-9);
     for (id, p) in pts.iter().enumerate() {

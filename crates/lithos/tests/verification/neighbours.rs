@@ -63,7 +63,7 @@ fn final_state(threads: usize) -> Vec<u64> {
     pool.install(|| {
         let law = contact_law(1e4, 3e3, 0.4);
         let mut w = World::<D3>::new(law);
-        let pts = lithos::run::build::random_placement(
+        let pts = lithos::specimen::placement::random_placement(
             &[0.0, 0.0, 0.0],
             &[0.03, 0.03, 0.03],
             5e-4,
@@ -118,7 +118,7 @@ fn renumbering_mid_run_keeps_every_history() {
     let run = |reorder_at: Option<usize>| {
         let law = contact_law(1e4, 3e3, 0.4);
         let mut w = World::<D2>::new(law);
-        let pts = lithos::run::build::random_placement(
+        let pts = lithos::specimen::placement::random_placement(
             &[0.0, 0.0],
             &[0.02, 0.02],
             4e-4,

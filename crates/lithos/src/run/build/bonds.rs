@@ -1,0 +1,99 @@
+//! The `[bonds]` section: the bond law and which pairs are bonded (the gap rule or a file).
+
+use crate::dem::contact::BondLaw;
+use crate::io::case::{CaseError, CaseFile};
+use crate::math::Dim;
+use crate::world::World;
+
+pub(super) fn read_bond_file<D: Dim>(
+    cf: &CaseFile,
+    w: &mut World<D>,
+    file: &str,
+    law: BondLaw,
+) -> Result<(), CaseError> {
+    let full = cf.resolve(file);
+    let text = std::fs::read_to_string(&full)
+        .map_err(|e| cf.err("bonds.file", format!("cannot read {}: {e}", full.display())))?;
+    let n = w.particles.len();
+    for (ln, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let f: Vec<&str> = line.split_whitespace().collect();
+        let parsed = (f.len() >= 3).then(|| {
+            (
+                f[0].parse::<usize>(),
+                f[1].parse::<usize>(),
+                f[2].parse::<f64>(),
+            )
+        });
+        match parsed {
+            Some((Ok(i), Ok(j), Ok(l))) if i < n && j < n && i != j && l > 0.0 => {
+                w.add_bond(i, j, l, law)
+            }
+            _ => {
+                return Err(cf.err(
+                    "bonds.file",
+                    format!(
+                        "{}:{}: expected `i j rest_length` with 0 <= i != j < {n} and rest_length > 0, found \"{line}\"",
+                        full.display(),
+                        ln + 1
+                    ),
+                ))
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The bond law of `[bonds]` and the bonds: between neighbours within the gap, or listed in a
+/// file (eqs. 19-24).
+pub(super) fn add_bonds<D: Dim>(
+    cf: &CaseFile,
+    w: &mut World<D>,
+    b: &crate::io::case::BondSection,
+) -> Result<(), CaseError> {
+    let law = BondLaw {
+        kn: cf.positive("bonds.kn", b.kn, false)?,
+        kt: cf.positive("bonds.kt", b.kt, true)?,
+        strength_normal: cf.positive("bonds.strength_normal", b.strength_normal, true)?,
+        strength_tangential: cf.positive(
+            "bonds.strength_tangential",
+            b.strength_tangential,
+            true,
+        )?,
+        shear_friction: cf.positive(
+            "bonds.shear_friction",
+            b.shear_friction.unwrap_or(0.0),
+            true,
+        )?,
+        unbreakable: b.unbreakable,
+    };
+    if let Some(m) = b.weibull_modulus {
+        w.bond_strength_scatter = Some(crate::dem::contact::WeibullScatter {
+            modulus: cf.positive("bonds.weibull_modulus", m, false)?,
+            seed: cf.case.seed,
+        });
+    }
+    if let Some(file) = &b.file {
+        read_bond_file(cf, w, file, law)?;
+    } else {
+        match (b.gap, b.gap_absolute) {
+            (Some(_), Some(_)) => {
+                return Err(cf.err("bonds.gap", "give either gap or gap_absolute, not both"))
+            }
+            (_, Some(g)) => {
+                w.create_bonds(cf.positive("bonds.gap_absolute", g, true)?, true, law);
+            }
+            (g, None) => {
+                w.create_bonds(
+                    cf.positive("bonds.gap", g.unwrap_or(0.0), true)?,
+                    false,
+                    law,
+                );
+            }
+        };
+    }
+    Ok(())
+}

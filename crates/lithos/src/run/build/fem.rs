@@ -1,0 +1,241 @@
+//! The finite element subdomain of `[fem]`: mesh, material, constraints, tractions, probes.
+
+use super::fields::InitialFields;
+use crate::io::case::{CaseError, CaseFile};
+use crate::math::Dim;
+
+/// The finite element subdomain of `[fem]`.
+pub(super) fn build_fem<D: Dim>(
+    cf: &CaseFile,
+    fs: &crate::io::case::FemSection,
+) -> Result<crate::fem::FeBody<D>, CaseError> {
+    use crate::fem::element::ElementKind;
+    use crate::fem::explicit::Explicit;
+    use crate::fem::material::{Kinematics2D, LinearElastic};
+    use crate::fem::mesh::{cuboid, rectangle};
+    use crate::fem::solid::Solid;
+    let d = D::D;
+    let m = &fs.mesh;
+    let mesh = if m.kind == "gmsh" {
+        let p = m
+            .path
+            .as_ref()
+            .ok_or_else(|| cf.err("fem.mesh.path", "is required for kind = \"gmsh\""))?;
+        crate::io::gmsh::read_msh(&cf.resolve(p), d).map_err(|e| cf.err("fem.mesh.path", e))?
+    } else {
+        let need = |key: &str, v: &Option<Vec<f64>>| -> Result<Vec<f64>, CaseError> {
+            match v {
+                Some(v) => cf.vector(key, v, d),
+                None => Err(cf.err(key, format!("is required for kind = \"{}\"", m.kind))),
+            }
+        };
+        let element = m.element.as_deref().unwrap_or("");
+        let kind = match element {
+            "T3" => ElementKind::Tri3,
+            "Q4" => ElementKind::Quad4,
+            "T4" => ElementKind::Tet4,
+            "H8" => ElementKind::Hex8,
+            other => {
+                return Err(cf.err(
+                    "fem.mesh.element",
+                    format!("is \"{other}\"; allowed are \"T3\", \"Q4\" (2D), \"T4\", \"H8\" (3D)"),
+                ))
+            }
+        };
+        if kind.dimension() != d {
+            return Err(cf.err(
+                "fem.mesh.element",
+                format!(
+                    "{} elements are {}D; this case is {d}D",
+                    kind.name(),
+                    kind.dimension()
+                ),
+            ));
+        }
+        let lo = need("fem.mesh.min", &m.min)?;
+        let hi = need("fem.mesh.max", &m.max)?;
+        let cells = m.cells.clone().unwrap_or_default();
+        if cells.len() != d || cells.contains(&0) {
+            return Err(cf.err(
+                "fem.mesh.cells",
+                format!("is {cells:?}; give {d} cell counts, each at least 1"),
+            ));
+        }
+        if (0..d).any(|k| hi[k] <= lo[k]) {
+            return Err(cf.err(
+                "fem.mesh.max",
+                "must exceed fem.mesh.min in every component",
+            ));
+        }
+        match (m.kind.as_str(), d) {
+            ("rectangle", 2) => rectangle([lo[0], lo[1]], [hi[0], hi[1]], cells[0], cells[1], kind),
+            ("box", 3) => cuboid(
+                [lo[0], lo[1], lo[2]],
+                [hi[0], hi[1], hi[2]],
+                [cells[0], cells[1], cells[2]],
+                kind,
+            ),
+            (other, _) => {
+                return Err(cf.err(
+                    "fem.mesh.kind",
+                    format!(
+                        "is \"{other}\"; allowed are \"rectangle\" (2D), \"box\" (3D), \"gmsh\""
+                    ),
+                ))
+            }
+        }
+        .map_err(|e| cf.err("fem.mesh", e))?
+    };
+    let kind = mesh.kind;
+    let mat = &fs.material;
+    let nu = mat.poisson_ratio;
+    if !(nu > -1.0 && nu < 0.5) {
+        return Err(cf.err(
+            "fem.material.poisson_ratio",
+            format!("is {nu}; allowed is -1 < nu < 0.5"),
+        ));
+    }
+    let plane = if d == 2 {
+        match mat.plane.as_deref().unwrap_or("strain") {
+            "strain" => Some(Kinematics2D::PlaneStrain),
+            "stress" => Some(Kinematics2D::PlaneStress),
+            other => {
+                return Err(cf.err(
+                    "fem.material.plane",
+                    format!("is \"{other}\"; allowed are \"strain\" and \"stress\""),
+                ))
+            }
+        }
+    } else {
+        None
+    };
+    let material = LinearElastic {
+        youngs_modulus: cf.positive("fem.material.youngs_modulus", mat.youngs_modulus, false)?,
+        poisson_ratio: nu,
+        density: cf.positive("fem.material.density", mat.density, false)?,
+        plane,
+    };
+    let quality = mesh.check().map_err(|e| cf.err("fem.mesh", e))?;
+    cf.note(format!(
+        "mesh: {} {} elements, {} nodes; smallest relative Jacobian {:.3}, worst aspect ratio {:.2}",
+        mesh.elements(),
+        kind.name(),
+        mesh.nodes.len(),
+        quality.min_relative_jacobian,
+        quality.worst_aspect_ratio
+    ));
+    let mut solid =
+        Solid::<D, LinearElastic>::new(mesh, material).map_err(|e| cf.err("fem.mesh", e))?;
+    let mut driver = Explicit::new(&solid, 0.0);
+    driver.damping = cf.positive("fem.damping", fs.damping, true)?;
+    let set = |key: &str, name: &str| -> Result<Vec<u32>, CaseError> {
+        solid.mesh.node_sets.get(name).cloned().ok_or_else(|| {
+            let known: Vec<&str> = solid.mesh.node_sets.keys().map(|s| s.as_str()).collect();
+            cf.err(
+                key,
+                format!(
+                    "names no node set \"{name}\"; the mesh has {}",
+                    known.join(", ")
+                ),
+            )
+        })
+    };
+    let mut reaction_groups = vec![];
+    for (k, c) in fs.constraints.iter().enumerate() {
+        let key = format!("fem.constraints[{k}]");
+        let nodes = set(&format!("{key}.set"), &c.set)?;
+        if let Some(v) = &c.velocity {
+            if v.len() != c.components.len() {
+                return Err(cf.err(
+                    &format!("{key}.velocity"),
+                    format!(
+                        "has {} values for {} components",
+                        v.len(),
+                        c.components.len()
+                    ),
+                ));
+            }
+        }
+        for (q, comp) in c.components.iter().enumerate() {
+            let axis = match comp.as_str() {
+                "x" => 0,
+                "y" => 1,
+                "z" if d == 3 => 2,
+                other => {
+                    return Err(cf.err(
+                        &format!("{key}.components"),
+                        format!(
+                            "has \"{other}\"; allowed are {}",
+                            if d == 2 {
+                                "\"x\", \"y\""
+                            } else {
+                                "\"x\", \"y\", \"z\""
+                            }
+                        ),
+                    ))
+                }
+            };
+            let v = c.velocity.as_ref().map_or(0.0, |v| v[q]);
+            let start = driver.constraints.len();
+            driver.constrain(&nodes, axis, v);
+            reaction_groups.push((format!("{}_{comp}", c.set), start..driver.constraints.len()));
+        }
+    }
+    for (k, t) in fs.tractions.iter().enumerate() {
+        let key = format!("fem.tractions[{k}]");
+        let nodes = set(&format!("{key}.set"), &t.set)?;
+        let tv = D::v_from(&cf.vector(&format!("{key}.traction"), &t.traction, d)?);
+        driver.add_traction(&solid, &nodes, tv);
+    }
+    if let Some(init) = &fs.initial {
+        if init.angular_velocity.is_some() {
+            return Err(cf.err(
+                "fem.initial.angular_velocity",
+                "finite element nodes have no rotations; give displacement and velocity",
+            ));
+        }
+        let fields = InitialFields::parse(cf, "fem.initial", init, d, 0)?;
+        for a in 0..solid.mesh.nodes.len() {
+            let x = solid.mesh.nodes[a];
+            if !fields.applies(x, d) {
+                continue;
+            }
+            if let Some(u) = fields.eval(cf, &fields.displacement, "displacement", x)? {
+                solid.u[a] = D::v_from(&u);
+            }
+            if let Some(v) = fields.eval(cf, &fields.velocity, "velocity", x)? {
+                solid.v[a] = D::v_from(&v);
+            }
+        }
+    }
+    let mut probes = vec![];
+    for (k, p) in fs.probes.iter().enumerate() {
+        let x = cf.vector(&format!("fem.probes[{k}].point"), &p.point, d)?;
+        let a = (0..solid.mesh.nodes.len())
+            .min_by(|&a, &b| {
+                let dist = |n: usize| {
+                    (0..d)
+                        .map(|q| (solid.mesh.nodes[n][q] - x[q]).powi(2))
+                        .sum::<f64>()
+                };
+                dist(a).total_cmp(&dist(b))
+            })
+            .unwrap_or(0);
+        probes.push((p.name.clone(), a as u32));
+    }
+    let safety = fs.safety_factor.unwrap_or(0.9);
+    if !(safety > 0.0 && safety <= 0.9) {
+        return Err(cf.err(
+            "fem.safety_factor",
+            format!("is {safety}; allowed is 0 < value <= 0.9"),
+        ));
+    }
+    Ok(crate::fem::FeBody {
+        solid,
+        driver,
+        probes,
+        reaction_groups,
+        safety,
+        body_force_applied: false,
+    })
+}

@@ -1,0 +1,258 @@
+//! From a case file to a `World`, one concern a file: the particles and their motions
+//! (`particles`), bonds, walls, the coupling's region and options, initial fields, the finite
+//! element body, and the generator's input of a `[specimen]` section. The placement of
+//! lattices and random packings is the specimen module's.
+
+mod bonds;
+mod coupling;
+mod fem;
+mod fields;
+mod particles;
+mod specimen;
+mod walls;
+
+pub(crate) use particles::check_memory;
+pub use specimen::specimen_spec;
+
+use crate::dem::contact::ContactLaw;
+use crate::dem::grid::Domain;
+use crate::io::case::{CaseError, CaseFile};
+use crate::math::{Dim, Vector};
+use crate::world::{Damping, TimeStepChoice, World};
+
+/// Default fraction of the guaranteed critical step.
+pub const DEFAULT_TIME_STEP_FACTOR: f64 = 0.8;
+
+/// Builds the world of a case and tells how to choose its time step.
+pub fn build_world<D: Dim>(cf: &CaseFile) -> Result<(World<D>, TimeStepChoice), CaseError> {
+    build_world_as::<D>(cf, false)
+}
+
+/// The `[contact]` law: its model and that model's parameters.
+fn contact_law(
+    cf: &CaseFile,
+    s: &crate::io::case::ContactSection,
+    d: usize,
+) -> Result<ContactLaw, CaseError> {
+    use crate::io::case::ContactModelName;
+    let friction = cf.positive("contact.friction", s.friction, true)?;
+    let required = |key: &str, v: Option<f64>, what: &str| {
+        v.ok_or_else(|| cf.err(key, format!("is missing: {what}")))
+    };
+    match s.model {
+        ContactModelName::Linear => {
+            for (key, v) in [
+                ("contact.youngs_modulus", s.youngs_modulus),
+                ("contact.poisson_ratio", s.poisson_ratio),
+                ("contact.bound_overlap", s.bound_overlap),
+            ] {
+                if v.is_some() {
+                    return Err(cf.err(
+                        key,
+                        "belongs to model = \"hertz_mindlin\"; the linear model takes kn and kt",
+                    ));
+                }
+            }
+            let kn = required(
+                "contact.kn",
+                s.kn,
+                "the normal stiffness (N/m; 2D: N/m per m)",
+            )?;
+            let kt = required("contact.kt", s.kt, "the tangential stiffness")?;
+            Ok(ContactLaw::linear(
+                cf.positive("contact.kn", kn, false)?,
+                cf.positive("contact.kt", kt, true)?,
+                friction,
+            ))
+        }
+        ContactModelName::HertzMindlin => {
+            if d != 3 {
+                return Err(cf.err(
+                    "contact.model",
+                    "is \"hertz_mindlin\", a law of spheres: it needs dimension = 3 (discs use \
+                     model = \"linear\")",
+                ));
+            }
+            for (key, v) in [("contact.kn", s.kn), ("contact.kt", s.kt)] {
+                if v.is_some() {
+                    return Err(cf.err(
+                        key,
+                        "belongs to model = \"linear\"; hertz_mindlin takes youngs_modulus and \
+                         poisson_ratio",
+                    ));
+                }
+            }
+            let e = required(
+                "contact.youngs_modulus",
+                s.youngs_modulus,
+                "the particles' Young's modulus (Pa)",
+            )?;
+            let e = cf.positive("contact.youngs_modulus", e, false)?;
+            let nu = required(
+                "contact.poisson_ratio",
+                s.poisson_ratio,
+                "the particles' Poisson's ratio",
+            )?;
+            if !(-1.0 < nu && nu < 0.5) {
+                return Err(cf.err(
+                    "contact.poisson_ratio",
+                    format!("is {nu}; allowed is -1 < value < 0.5"),
+                ));
+            }
+            let bound = cf.positive(
+                "contact.bound_overlap",
+                s.bound_overlap.unwrap_or(0.01),
+                false,
+            )?;
+            Ok(ContactLaw::hertz_mindlin(e, nu, friction, bound))
+        }
+    }
+}
+
+/// The case's world; with `reference`, a coupled case's all-particle reference instead: no
+/// mesh, no coupling, the particles everywhere (`[coupling.reference]`).
+pub fn build_world_as<D: Dim>(
+    cf: &CaseFile,
+    reference: bool,
+) -> Result<(World<D>, TimeStepChoice), CaseError> {
+    let c = &cf.case;
+    let coupling = if reference { None } else { c.coupling.as_ref() };
+    let d = D::D;
+    let contact = match &c.contact {
+        Some(s) => contact_law(cf, s, d)?,
+        // a finite element run without particles needs no contact law
+        None if c.particles.is_empty() && c.fem.is_some() => ContactLaw::linear(0.0, 0.0, 0.0),
+        None => {
+            return Err(cf.err(
+                "contact",
+                "is missing: give [contact] kn, kt (stiffnesses) and friction",
+            ))
+        }
+    };
+    let mut w = World::<D>::new(contact);
+    if let Some(g) = &c.gravity {
+        w.gravity = D::v_from(&cf.vector("gravity", g, d)?);
+    }
+    w.damping = Damping {
+        alpha_t: unit_interval(cf, "damping.alpha_t", c.damping.alpha_t)?,
+        alpha_r: unit_interval(cf, "damping.alpha_r", c.damping.alpha_r)?,
+    };
+    if let Some(dom) = &c.domain {
+        let mut domain = Domain::default();
+        if dom.periodic.len() != d {
+            return Err(cf.err(
+                "domain.periodic",
+                format!("has {} entries; a {d}D case needs {d}", dom.periodic.len()),
+            ));
+        }
+        let lo = cf.vector("domain.min", &dom.min, d)?;
+        let hi = cf.vector("domain.max", &dom.max, d)?;
+        for k in 0..d {
+            domain.periodic[k] = dom.periodic[k];
+            domain.lo[k] = lo[k];
+            domain.hi[k] = hi[k];
+            if hi[k] <= lo[k] {
+                return Err(cf.err("domain.max", "must exceed domain.min in every component"));
+            }
+        }
+        w.domain = domain;
+    }
+    if c.particles.is_empty() && c.fem.is_none() {
+        return Err(cf.err(
+            "particles",
+            "no [[particles]] and no [fem] given: add at least one particle source (kind = list, lattice, random or file) or a finite element mesh",
+        ));
+    }
+    if let Some(fs) = &c.fem {
+        if !reference {
+            w.fem = Some(fem::build_fem::<D>(cf, fs)?);
+        }
+    }
+    check_memory(cf, d)?;
+    for (k, src) in c.particles.iter().enumerate() {
+        particles::add_source(cf, &mut w, src, k)?;
+    }
+    let region = match coupling {
+        Some(cs) => Some(coupling::particle_region::<D>(cf, &cs.particle_region)?),
+        None => None,
+    };
+    particles::add_prescribed(cf, &mut w)?;
+    if let Some(region) = &region {
+        // Omega_D: the particles outside the particle region are the mesh's part
+        let tol = 1e-9 * region.size();
+        let keep: Vec<bool> = (0..w.particles.len())
+            .map(|k| region.contains(w.particles.x_ref[k].to3(), tol))
+            .collect();
+        w.particles.retain(&keep);
+        if w.particles.is_empty() {
+            return Err(cf.err(
+                "coupling.particle_region",
+                "holds no particle centre of the [[particles]] sources",
+            ));
+        }
+    }
+    if let Some(b) = &c.bonds {
+        bonds::add_bonds(cf, &mut w, b)?;
+    }
+    walls::add_walls(cf, &mut w, &contact)?;
+    if let (Some(cs), Some(region)) = (coupling, region) {
+        let options = coupling::coupling_options(cf, cs)?;
+        if w.fem.is_none() {
+            return Err(cf.err("coupling", "needs a finite element subdomain: add [fem]"));
+        }
+        w.couple(region, options)
+            .map_err(|e| cf.err("coupling.particle_region", e))?;
+    }
+    if let Some(init) = &c.initial {
+        fields::apply_initial_fields(cf, &mut w, init)?;
+    }
+    if let Some(s) = c.time.skin {
+        w.skin = cf.positive("time.skin", s, false)?;
+    }
+    w.force_time_step = c.time.force_time_step;
+    w.track_orientation = c.output.orientation;
+    let choice = match (c.time.time_step, c.time.time_step_factor) {
+        (Some(_), Some(_)) => {
+            return Err(cf.err(
+                "time.time_step",
+                "give either time_step or time_step_factor, not both",
+            ))
+        }
+        (Some(dt), None) => TimeStepChoice::Fixed(cf.positive("time.time_step", dt, false)?),
+        (None, f) => TimeStepChoice::Factor(cf.positive(
+            "time.time_step_factor",
+            f.unwrap_or(DEFAULT_TIME_STEP_FACTOR),
+            false,
+        )?),
+    };
+    Ok((w, choice))
+}
+
+pub(super) fn unit_interval(cf: &CaseFile, key: &str, v: f64) -> Result<f64, CaseError> {
+    if (0.0..1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(cf.err(key, format!("is {v}; allowed is 0 <= value < 1")))
+    }
+}
+
+pub(super) fn opt_vec<D: Dim>(
+    cf: &CaseFile,
+    key: &str,
+    v: &Option<Vec<f64>>,
+    d: usize,
+) -> Result<Option<D::V>, CaseError> {
+    v.as_ref()
+        .map(|v| cf.vector(key, v, d).map(|v| D::v_from(&v)))
+        .transpose()
+}
+
+pub(super) fn opt_ang<D: Dim>(
+    cf: &CaseFile,
+    key: &str,
+    v: &Option<Vec<f64>>,
+) -> Result<Option<D::A>, CaseError> {
+    v.as_ref()
+        .map(|v| cf.vector(key, v, D::DR).map(|v| D::a_from(&v)))
+        .transpose()
+}

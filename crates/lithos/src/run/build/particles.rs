@@ -1,0 +1,470 @@
+//! The `[[particles]]` sources, the `[[prescribed]]` regions and the memory check before
+//! anything is built.
+
+use super::{opt_ang, opt_vec, specimen::specimen_spec};
+use crate::dem::particles::Motion;
+use crate::io::case::{CaseError, CaseFile, ParticleSource};
+use crate::math::{Dim, Vector};
+use crate::specimen::placement::{lattice_points, random_placement};
+use crate::world::World;
+
+pub(super) fn parse_motion(cf: &CaseFile, key: &str, s: &str) -> Result<Motion, CaseError> {
+    cf.choice(
+        key,
+        s,
+        &[
+            ("free", Motion::Free),
+            ("fixed", Motion::Fixed),
+            ("prescribed", Motion::Prescribed),
+        ],
+    )
+}
+
+pub(super) fn set_motion<D: Dim>(
+    w: &mut World<D>,
+    p: usize,
+    motion: Motion,
+    v: Option<D::V>,
+    om: Option<D::A>,
+    ramp: f64,
+) {
+    let ps = &mut w.particles;
+    ps.motion[p] = motion;
+    if motion == Motion::Prescribed {
+        ps.presc_v[p] = v.unwrap_or_default();
+        ps.presc_w[p] = om.unwrap_or_default();
+        ps.presc_ramp[p] = ramp;
+    }
+}
+
+/// Bytes a particle costs with its share of the pair list, bonds and outputs (measured about
+/// 1 kB in 3D, docs/PERFORMANCE.md), with a margin.
+const BYTES_PER_PARTICLE: f64 = 2048.0;
+
+/// How many particles a source would make, estimated from its keys before anything is built
+/// (none for a file: its size bounds it). The lattice count is the box's volume over the
+/// lattice's volume per particle; a random source's is its count.
+pub(super) fn estimated_count(src: &ParticleSource, d: usize) -> Option<f64> {
+    match src.kind.as_str() {
+        "list" => src.positions.as_ref().map(|p| p.len() as f64),
+        "random" => src.count.map(|c| c as f64),
+        "lattice" => {
+            let (lo, hi, r) = (src.min.as_ref()?, src.max.as_ref()?, src.radius?);
+            if lo.len() < d || hi.len() < d || r <= 0.0 || !r.is_finite() {
+                return None; // the source's own checks name the key
+            }
+            let volume: f64 = (0..d).map(|k| (hi[k] - lo[k]).abs() + 2.0 * r).product();
+            // hexagonal: 2 sqrt(3) r^2 per disc; fcc: 4 sqrt(2) r^3 per sphere (the square
+            // and cubic lattices hold fewer)
+            let per = if d == 2 {
+                2.0 * 3f64.sqrt() * r * r
+            } else {
+                4.0 * 2f64.sqrt() * r.powi(3)
+            };
+            Some(volume / per)
+        }
+        _ => None,
+    }
+}
+
+/// Refuses a case whose particles would not fit in this machine's memory, or in the 32-bit
+/// indices of the pair list, before any is made: an allocation failure would abort the
+/// program, and a count in the billions would stall it first.
+pub(crate) fn check_memory(cf: &CaseFile, d: usize) -> Result<(), CaseError> {
+    let mut total = 0.0;
+    for (k, src) in cf.case.particles.iter().enumerate() {
+        let Some(n) = estimated_count(src, d) else {
+            continue;
+        };
+        total += n;
+        let key = format!(
+            "particles[{k}].{}",
+            if src.kind == "lattice" {
+                "radius"
+            } else {
+                "count"
+            }
+        );
+        let key = if src.kind == "list" {
+            format!("particles[{k}].positions")
+        } else {
+            key
+        };
+        check_particle_budget(cf, &key, n, total)?;
+    }
+    // a generated specimen: its box filled with its smallest particles (an upper bound)
+    if let Some(sp) = cf
+        .case
+        .specimen
+        .as_ref()
+        .filter(|sp| sp.min.len() >= d && sp.max.len() >= d)
+    {
+        let z = &sp.sizes;
+        let radii_min = z
+            .radii
+            .as_ref()
+            .and_then(|r| r.iter().cloned().reduce(f64::min));
+        if let Some(rmin) = z.min.or(radii_min).filter(|r| *r > 0.0) {
+            let volume: f64 = (0..d).map(|k| (sp.max[k] - sp.min[k]).abs()).product();
+            let per = if d == 2 {
+                std::f64::consts::PI * rmin * rmin
+            } else {
+                4.0 / 3.0 * std::f64::consts::PI * rmin.powi(3)
+            };
+            let n = volume / per;
+            check_particle_budget(cf, "specimen.sizes.min", n, total + n)?;
+        }
+    }
+    Ok(())
+}
+
+pub(super) fn check_particle_budget(
+    cf: &CaseFile,
+    key: &str,
+    n: f64,
+    total: f64,
+) -> Result<(), CaseError> {
+    let bytes = total * BYTES_PER_PARTICLE;
+    let limit = u32::MAX as f64 / 16.0; // pairs and their two adjacency entries in u32
+    if total > limit {
+        return Err(cf.err(
+            key,
+            format!(
+                "makes about {n:.3e} particles ({total:.3e} in all), more than the {limit:.3e} \
+                 one run can index; coarsen the particles or shrink the region"
+            ),
+        ));
+    }
+    if let Some(avail) = available_memory() {
+        if bytes > avail {
+            return Err(cf.err(
+                key,
+                format!(
+                    "makes about {n:.3e} particles ({total:.3e} in all), which need about \
+                     {:.1} GB ({} kB each); this machine has {:.1} GB available; coarsen \
+                     the particles or shrink the region",
+                    bytes / 1e9,
+                    BYTES_PER_PARTICLE / 1024.0,
+                    avail / 1e9
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The memory a run may use, bytes: MemAvailable of /proc/meminfo (Linux; elsewhere unknown,
+/// and only the index limit is checked), capped by the environment's `LITHOS_MAX_MEMORY_GB`
+/// where set (a shared machine, the fuzzer).
+pub(super) fn available_memory() -> Option<f64> {
+    let cap = std::env::var("LITHOS_MAX_MEMORY_GB")
+        .ok()
+        .and_then(|s| s.trim().parse::<f64>().ok())
+        .filter(|g| *g > 0.0)
+        .map(|g| g * 1e9);
+    let meminfo = (|| {
+        let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+        let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+        let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+        Some(kb * 1024.0)
+    })();
+    match (cap, meminfo) {
+        (Some(c), Some(m)) => Some(c.min(m)),
+        (c, m) => c.or(m),
+    }
+}
+
+pub(super) fn add_source<D: Dim>(
+    cf: &CaseFile,
+    w: &mut World<D>,
+    src: &ParticleSource,
+    index: usize,
+) -> Result<(), CaseError> {
+    let d = D::D;
+    let key = format!("particles[{index}]");
+    let k = |s: &str| format!("{key}.{s}");
+    let rho = cf.positive(&k("density"), src.density, false)?;
+    let sphere = cf.case.sphere_inertia_2d;
+    let start = w.particles.len();
+    let need = |v: Option<f64>, name: &str| -> Result<f64, CaseError> {
+        match v {
+            Some(x) => cf.positive(&k(name), x, false),
+            None => Err(cf.err(&k(name), format!("is required for kind = \"{}\"", src.kind))),
+        }
+    };
+    let boxed = |name: &str, v: &Option<Vec<f64>>| -> Result<Vec<f64>, CaseError> {
+        match v {
+            Some(v) => cf.vector(&k(name), v, d),
+            None => Err(cf.err(&k(name), format!("is required for kind = \"{}\"", src.kind))),
+        }
+    };
+    // the box the source is cut to (centres inside kept), e.g. the flat ends of a disc
+    let clip = match (&src.clip_min, &src.clip_max) {
+        (None, None) => None,
+        (Some(a), Some(b)) => {
+            let (a, b) = (
+                cf.vector(&k("clip_min"), a, d)?,
+                cf.vector(&k("clip_max"), b, d)?,
+            );
+            if (0..d).any(|q| b[q] <= a[q]) {
+                return Err(cf.err(&k("clip_max"), "must exceed clip_min in every direction"));
+            }
+            Some((a, b))
+        }
+        _ => return Err(cf.err(&k("clip_min"), "give both clip_min and clip_max")),
+    };
+    let keep = |x: &[f64]| {
+        clip.as_ref()
+            .is_none_or(|(a, b)| (0..d).all(|q| x[q] >= a[q] && x[q] <= b[q]))
+    };
+    let mut fixed_flags: Vec<bool> = vec![];
+    match src.kind.as_str() {
+        "list" => {
+            let pos = src
+                .positions
+                .as_ref()
+                .ok_or_else(|| cf.err(&k("positions"), "is required for kind = \"list\""))?;
+            if let Some(rs) = &src.radii {
+                if rs.len() != pos.len() {
+                    return Err(cf.err(
+                        &k("radii"),
+                        format!(
+                            "has {} entries for {} positions; give one radius per position (or \
+                             one `radius` for all)",
+                            rs.len(),
+                            pos.len()
+                        ),
+                    ));
+                }
+            }
+            for (q, x) in pos.iter().enumerate() {
+                let x = cf.vector(&format!("{key}.positions[{q}]"), x, d)?;
+                let r = match (&src.radii, src.radius) {
+                    (Some(rs), _) => {
+                        let r = *rs.get(q).ok_or_else(|| {
+                            cf.err(
+                                &k("radii"),
+                                format!("has {} entries for {} positions", rs.len(), pos.len()),
+                            )
+                        })?;
+                        cf.positive(&k("radii"), r, false)?
+                    }
+                    (None, r) => need(r, "radius")?,
+                };
+                if keep(&x) {
+                    w.particles.push(D::v_from(&x), r, rho, sphere);
+                }
+            }
+        }
+        "lattice" => {
+            let r = need(src.radius, "radius")?;
+            let lo = boxed("min", &src.min)?;
+            let hi = boxed("max", &src.max)?;
+            let kind = src
+                .lattice
+                .as_deref()
+                .unwrap_or(if d == 2 { "hexagonal" } else { "fcc" });
+            let pts = lattice_points(&lo, &hi, r, kind, d).ok_or_else(|| {
+                cf.err(
+                    &k("lattice"),
+                    format!(
+                        "is \"{kind}\"; allowed are {}",
+                        if d == 2 {
+                            "\"hexagonal\", \"square\""
+                        } else {
+                            "\"cubic\", \"fcc\""
+                        }
+                    ),
+                )
+            })?;
+            if pts.is_empty() {
+                return Err(cf.err(&k("max"), "the box is too small to hold one particle"));
+            }
+            for x in pts.into_iter().filter(|x| keep(x)) {
+                w.particles.push(D::v_from(&x[..d]), r, rho, sphere);
+            }
+        }
+        "random" => {
+            let lo = boxed("min", &src.min)?;
+            let hi = boxed("max", &src.max)?;
+            let rmin = need(src.radius_min.or(src.radius), "radius_min")?;
+            let rmax = need(src.radius_max.or(src.radius), "radius_max")?;
+            if rmax < rmin {
+                return Err(cf.err(&k("radius_max"), "is smaller than radius_min"));
+            }
+            let count = src
+                .count
+                .ok_or_else(|| cf.err(&k("count"), "is required for kind = \"random\""))?;
+            let pts = random_placement(&lo, &hi, rmin, rmax, count, d, cf.case.seed ^ index as u64)
+                .map_err(|placed| {
+                    cf.err(
+                        &k("count"),
+                        format!(
+                            "is {count}, but only {placed} non-overlapping particles fit by random placement; lower count or enlarge the box"
+                        ),
+                    )
+                })?;
+            for (x, r) in pts.into_iter().filter(|(x, _)| keep(x)) {
+                w.particles.push(D::v_from(&x[..d]), r, rho, sphere);
+            }
+        }
+        "file" => {
+            let path = src
+                .path
+                .as_ref()
+                .ok_or_else(|| cf.err(&k("path"), "is required for kind = \"file\""))?;
+            let full = cf.resolve(path);
+            let text = std::fs::read_to_string(&full)
+                .map_err(|e| cf.err(&k("path"), format!("cannot read {}: {e}", full.display())))?;
+            for (ln, line) in text.lines().enumerate() {
+                let line = line.trim();
+                if line.is_empty() || line.starts_with('#') {
+                    continue;
+                }
+                let nums: Result<Vec<f64>, _> =
+                    line.split_whitespace().map(|s| s.parse::<f64>()).collect();
+                let nums = nums.ok().filter(|v| v.len() >= 4).ok_or_else(|| {
+                    cf.err(
+                        &k("path"),
+                        format!(
+                            "{}:{}: expected `x y z r [fixed]`, found \"{line}\"",
+                            full.display(),
+                            ln + 1
+                        ),
+                    )
+                })?;
+                if nums[3] <= 0.0 || nums.iter().any(|x| !x.is_finite()) {
+                    return Err(cf.err(
+                        &k("path"),
+                        format!(
+                            "{}:{}: radius must be > 0 and numbers finite",
+                            full.display(),
+                            ln + 1
+                        ),
+                    ));
+                }
+                if keep(&nums[..d]) {
+                    w.particles
+                        .push(D::v_from(&nums[..d]), nums[3], rho, sphere);
+                    fixed_flags.push(nums.get(4).is_some_and(|f| *f != 0.0));
+                }
+            }
+        }
+        "specimen" => {
+            let s = cf.case.specimen.as_ref().ok_or_else(|| {
+                cf.err(
+                    &k("kind"),
+                    "is \"specimen\", but the case has no [specimen] section to generate",
+                )
+            })?;
+            let spec = specimen_spec::<D>(cf, s, rho)?;
+            let (g, rep) = crate::specimen::generate::generate::<D>(&spec)
+                .map_err(|e| cf.err("specimen", e))?;
+            if !rep.message.is_empty() {
+                cf.note(rep.message.clone());
+            }
+            for q in g.particles.in_id_order() {
+                if keep(&g.particles.x[q].to3()[..d]) {
+                    w.particles
+                        .push(g.particles.x[q], g.particles.radius[q], rho, sphere);
+                }
+            }
+        }
+        other => {
+            return Err(cf.err(
+                &k("kind"),
+                format!("is \"{other}\"; allowed are \"list\", \"lattice\", \"random\", \"file\", \"specimen\""),
+            ))
+        }
+    }
+    if clip.is_some() && w.particles.len() == start {
+        return Err(cf.err(
+            &k("clip_min"),
+            "the clip box holds no particle of this source",
+        ));
+    }
+    let motion = parse_motion(cf, &k("motion"), src.motion.as_deref().unwrap_or("free"))?;
+    let v = opt_vec::<D>(cf, &k("velocity"), &src.velocity, d)?;
+    let om = opt_ang::<D>(cf, &k("angular_velocity"), &src.angular_velocity)?;
+    for p in start..w.particles.len() {
+        if motion != Motion::Free {
+            set_motion(w, p, motion, v, om, src.ramp_time.unwrap_or(0.0));
+        } else {
+            if let Some(v) = v {
+                w.particles.v[p] = v;
+            }
+            if let Some(om) = om {
+                w.particles.w[p] = om;
+            }
+        }
+        if fixed_flags.get(p - start).copied().unwrap_or(false) {
+            w.particles.motion[p] = Motion::Fixed;
+        }
+    }
+    Ok(())
+}
+
+/// The `[[prescribed]]` regions: the motion of the particles whose centres lie in each box.
+pub(super) fn add_prescribed<D: Dim>(cf: &CaseFile, w: &mut World<D>) -> Result<(), CaseError> {
+    let d = D::D;
+    for (k, reg) in cf.case.prescribed.iter().enumerate() {
+        let key = format!("prescribed[{k}]");
+        let lo = cf.vector(&format!("{key}.min"), &reg.min, d)?;
+        let hi = cf.vector(&format!("{key}.max"), &reg.max, d)?;
+        // a roller: free, with the listed velocity components held at zero
+        let (motion, held) = if reg.motion == "roller" {
+            let Some(comps) = &reg.components else {
+                return Err(cf.err(
+                    &format!("{key}.components"),
+                    "is missing: motion = \"roller\" holds the components listed here, e.g. [\"y\"]",
+                ));
+            };
+            let mut mask = 0u8;
+            for c in comps {
+                let k = cf.choice(
+                    &format!("{key}.components"),
+                    c,
+                    &[("x", 0), ("y", 1), ("z", 2)][..d],
+                )?;
+                mask |= 1 << k;
+            }
+            (Motion::Free, mask)
+        } else {
+            if reg.components.is_some() {
+                return Err(cf.err(
+                    &format!("{key}.components"),
+                    "applies to motion = \"roller\" only",
+                ));
+            }
+            if !["free", "fixed", "prescribed"].contains(&reg.motion.as_str()) {
+                return Err(cf.err(
+                    &format!("{key}.motion"),
+                    format!(
+                        "is \"{}\"; allowed are \"free\", \"fixed\", \"prescribed\", \"roller\"",
+                        reg.motion
+                    ),
+                ));
+            }
+            (parse_motion(cf, &format!("{key}.motion"), &reg.motion)?, 0)
+        };
+        let v = opt_vec::<D>(cf, &format!("{key}.velocity"), &reg.velocity, d)?;
+        let om = opt_ang::<D>(
+            cf,
+            &format!("{key}.angular_velocity"),
+            &reg.angular_velocity,
+        )?;
+        let mut hit = 0;
+        for p in 0..w.particles.len() {
+            let x = w.particles.x[p].to3();
+            if (0..d).all(|q| x[q] >= lo[q] && x[q] <= hi[q]) {
+                set_motion(w, p, motion, v, om, reg.ramp_time.unwrap_or(0.0));
+                w.particles.held[p] |= held;
+                hit += 1;
+            }
+        }
+        if hit == 0 {
+            return Err(cf.err(&format!("{key}.min"), "the box holds no particle centre"));
+        }
+    }
+    Ok(())
+}
