@@ -167,7 +167,7 @@ fn run_target(target: &str, input: &[u8], dir: &Path) -> Option<String> {
             // accepted when it reads in either dimension
             let a = lithos::io::gmsh::read_msh(&p, 2).err();
             let b = lithos::io::gmsh::read_msh(&p, 3).err();
-            a.and(b)
+            a.and(b).map(|e| e.to_string())
         }
         "particles" => {
             std::fs::write(dir.join("particles.xyzr"), input).ok()?;

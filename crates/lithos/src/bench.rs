@@ -4,11 +4,39 @@
 use crate::dem::contact::{BondLaw, ContactLaw};
 use crate::dem::particles::Motion;
 use crate::dem::walls::Wall;
+use crate::fem::mesh::MeshError;
 use crate::math::{Dim, Vector, D2, D3};
-use crate::world::{TimeStepChoice, World};
+use crate::world::{SimError, TimeStepChoice, World};
 use serde_json::{json, Value};
 use std::path::Path;
 use std::time::Instant;
+
+/// Why a workload could not be timed.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    #[error("cannot read {path}: {source}")]
+    Read {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error(
+        "{name} is not shipped with lithos (B1_s, B2 and B3 are): give --data with the \
+         shared benchmark folder (its gen/{name})"
+    )]
+    NotShipped { name: String },
+    #[error("{file}:{line}: {what}")]
+    Parse {
+        file: String,
+        line: usize,
+        what: &'static str,
+    },
+    #[error("unknown workload {name}; known: B1_s, B1_l, B2, B3, F1_H8, F1_T4, F1_Q4, F1_T3")]
+    UnknownWorkload { name: String },
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+    #[error(transparent)]
+    Sim(#[from] SimError),
+}
 
 const DT: f64 = 2.5e-7;
 const SKIN: f64 = 1e-4;
@@ -34,38 +62,44 @@ const SHIPPED: &[(&str, &[u8])] = &[
 ];
 
 /// A state file: `data/gen/NAME` where a data folder is given, else the shipped copy.
-fn state_text(data: Option<&Path>, name: &str) -> Result<(String, String), String> {
+fn state_text(data: Option<&Path>, name: &str) -> Result<(String, String), BenchError> {
     if let Some(d) = data {
         let path = d.join("gen").join(name);
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        let text = std::fs::read_to_string(&path).map_err(|source| BenchError::Read {
+            path: path.display().to_string(),
+            source,
+        })?;
         return Ok((text, path.display().to_string()));
     }
-    let (_, gz) = SHIPPED.iter().find(|(n, _)| *n == name).ok_or_else(|| {
-        format!(
-            "{name} is not shipped with lithos (B1_s, B2 and B3 are): give --data with the \
-             shared benchmark folder (its gen/{name})"
-        )
-    })?;
+    let (_, gz) = SHIPPED
+        .iter()
+        .find(|(n, _)| *n == name)
+        .ok_or_else(|| BenchError::NotShipped { name: name.into() })?;
     let mut text = String::new();
-    std::io::Read::read_to_string(&mut flate2::read::GzDecoder::new(*gz), &mut text)
-        .map_err(|e| format!("shipped {name}: {e}"))?;
+    std::io::Read::read_to_string(&mut flate2::read::GzDecoder::new(*gz), &mut text).map_err(
+        |source| BenchError::Read {
+            path: format!("(shipped) {name}"),
+            source,
+        },
+    )?;
     Ok((text, format!("(shipped) {name}")))
 }
 
 /// Reads `# box xlo xhi ylo yhi zlo zhi` and rows `x y z r [frozen]`.
-fn read_xyzr(data: Option<&Path>, name: &str) -> Result<([f64; 6], Vec<[f64; 5]>), String> {
+fn read_xyzr(data: Option<&Path>, name: &str) -> Result<([f64; 6], Vec<[f64; 5]>), BenchError> {
     let (text, shown) = state_text(data, name)?;
-    let path = Path::new(&shown);
+    let bad = |line: usize, what| BenchError::Parse {
+        file: shown.clone(),
+        line: line + 1,
+        what,
+    };
     let mut bx = [0.0; 6];
     let mut rows = vec![];
     for (ln, line) in text.lines().enumerate() {
         let line = line.trim();
         if let Some(rest) = line.strip_prefix("# box") {
             for (k, s) in rest.split_whitespace().take(6).enumerate() {
-                bx[k] = s
-                    .parse()
-                    .map_err(|_| format!("{}:{}: bad box", path.display(), ln + 1))?;
+                bx[k] = s.parse().map_err(|_| bad(ln, "bad box"))?;
             }
             continue;
         }
@@ -76,17 +110,17 @@ fn read_xyzr(data: Option<&Path>, name: &str) -> Result<([f64; 6], Vec<[f64; 5]>
             .split_whitespace()
             .map(|s| s.parse::<f64>())
             .collect::<Result<_, _>>()
-            .map_err(|_| format!("{}:{}: not numbers", path.display(), ln + 1))?;
+            .map_err(|_| bad(ln, "not numbers"))?;
         if v.len() < 4 {
-            return Err(format!("{}:{}: expected x y z r", path.display(), ln + 1));
+            return Err(bad(ln, "expected x y z r"));
         }
         rows.push([v[0], v[1], v[2], v[3], v.get(4).copied().unwrap_or(0.0)]);
     }
     Ok((bx, rows))
 }
 
-fn read_bonds<D: Dim>(w: &mut World<D>, data: Option<&Path>, name: &str) -> Result<(), String> {
-    let (text, _) = state_text(data, name)?;
+fn read_bonds<D: Dim>(w: &mut World<D>, data: Option<&Path>, name: &str) -> Result<(), BenchError> {
+    let (text, shown) = state_text(data, name)?;
     let bl = BondLaw {
         kn: 1e6,
         kt: 2.5e5,
@@ -95,32 +129,43 @@ fn read_bonds<D: Dim>(w: &mut World<D>, data: Option<&Path>, name: &str) -> Resu
         shear_friction: 0.0,
         unbreakable: false,
     };
-    for line in text.lines() {
+    let n = w.particles.len();
+    for (ln, line) in text.lines().enumerate() {
         let f: Vec<&str> = line.split_whitespace().collect();
         if f.len() < 3 || line.starts_with('#') {
             continue;
         }
-        let (i, j, l) = (
-            f[0].parse::<usize>().map_err(|e| e.to_string())?,
-            f[1].parse::<usize>().map_err(|e| e.to_string())?,
-            f[2].parse::<f64>().map_err(|e| e.to_string())?,
+        let parsed = (
+            f[0].parse::<usize>(),
+            f[1].parse::<usize>(),
+            f[2].parse::<f64>(),
         );
+        let (Ok(i), Ok(j), Ok(l)) = parsed else {
+            return Err(BenchError::Parse {
+                file: shown,
+                line: ln + 1,
+                what: "expected i j rest_length",
+            });
+        };
+        if i >= n || j >= n || i == j {
+            return Err(BenchError::Parse {
+                file: shown,
+                line: ln + 1,
+                what: "a bond between two distinct particles of the state file",
+            });
+        }
         w.add_bond(i, j, l, bl);
     }
     Ok(())
 }
 
-fn build<D: Dim>(data: Option<&Path>, name: &str) -> Result<(World<D>, u64), String> {
+fn build<D: Dim>(data: Option<&Path>, name: &str) -> Result<(World<D>, u64), BenchError> {
     let (file, steps) = match name {
         "B1_s" => ("B1_s", 2000),
         "B1_l" => ("B1_l", 500),
         "B2" => ("B2", 1000),
         "B3" => ("B3", 1000),
-        _ => {
-            return Err(format!(
-                "unknown workload {name}; known: B1_s, B1_l, B2, B3"
-            ))
-        }
+        _ => return Err(BenchError::UnknownWorkload { name: name.into() }),
     };
     let (bx, rows) = read_xyzr(data, &format!("{file}.xyzr"))?;
     let mut w = World::<D>::new(law());
@@ -151,17 +196,20 @@ fn build<D: Dim>(data: Option<&Path>, name: &str) -> Result<(World<D>, u64), Str
     }
     w.skin = SKIN;
     w.force_time_step = true;
-    w.initialize(TimeStepChoice::Fixed(DT))
-        .map_err(|e| e.to_string())?;
+    w.initialize(TimeStepChoice::Fixed(DT))?;
     Ok((w, steps))
 }
 
-fn time_run<D: Dim>(data: Option<&Path>, name: &str, steps: Option<u64>) -> Result<Value, String> {
+fn time_run<D: Dim>(
+    data: Option<&Path>,
+    name: &str,
+    steps: Option<u64>,
+) -> Result<Value, BenchError> {
     let (mut w, default_steps) = build::<D>(data, name)?;
     let n = steps.unwrap_or(default_steps);
     let t0 = Instant::now();
     for _ in 0..n {
-        w.step().map_err(|e| e.to_string())?;
+        w.step()?;
     }
     let secs = t0.elapsed().as_secs_f64();
     let np = w.particles.len();
@@ -192,7 +240,7 @@ fn time_run<D: Dim>(data: Option<&Path>, name: &str, steps: Option<u64>) -> Resu
 
 /// F1: explicit linear-elastic steel block on a structured grid (the shared CalculiX deck),
 /// bottom fixed, every other node starting at 1 m/s towards it.
-fn time_fem<D: Dim>(name: &str, steps: Option<u64>) -> Result<Value, String> {
+fn time_fem<D: Dim>(name: &str, steps: Option<u64>) -> Result<Value, BenchError> {
     use crate::fem::element::ElementKind;
     use crate::fem::explicit::Explicit;
     use crate::fem::material::{Kinematics2D, LinearElastic};
@@ -229,7 +277,7 @@ fn time_fem<D: Dim>(name: &str, steps: Option<u64>) -> Result<Value, String> {
             4e-8,
             "bottom",
         ),
-        _ => return Err(format!("unknown workload {name}")),
+        _ => return Err(BenchError::UnknownWorkload { name: name.into() }),
     };
     let plane = (D::D == 2).then_some(Kinematics2D::PlaneStrain);
     let mat = LinearElastic {
@@ -273,32 +321,31 @@ fn time_fem<D: Dim>(name: &str, steps: Option<u64>) -> Result<Value, String> {
     }))
 }
 
-/// Runs one workload `repeat` times and reports the fastest.
-/// Times a workload; `data` is the shared benchmark folder (its `gen/` state files), none
+/// Runs one workload `repeat` times (at least once) and reports the fastest; `data` is the shared benchmark folder (its `gen/` state files), none
 /// for the states shipped with the program.
 pub fn run_workload(
     data: Option<&Path>,
     name: &str,
     steps: Option<u64>,
     repeat: usize,
-) -> Result<Value, String> {
-    let mut best: Option<Value> = None;
-    for _ in 0..repeat {
-        let r = match name {
-            "B3" => time_run::<D2>(data, name, steps)?,
-            "F1_H8" | "F1_T4" => time_fem::<D3>(name, steps)?,
-            "F1_Q4" | "F1_T3" => time_fem::<D2>(name, steps)?,
-            _ => time_run::<D3>(data, name, steps)?,
-        };
-        let key = |v: &Value| {
-            v["us_per_particle_step"]
-                .as_f64()
-                .or(v["ns_per_element_step"].as_f64())
-        };
-        let better = best.as_ref().is_none_or(|b| key(&r) < key(b));
-        if better {
-            best = Some(r);
+) -> Result<Value, BenchError> {
+    let once = || match name {
+        "B3" => time_run::<D2>(data, name, steps),
+        "F1_H8" | "F1_T4" => time_fem::<D3>(name, steps),
+        "F1_Q4" | "F1_T3" => time_fem::<D2>(name, steps),
+        _ => time_run::<D3>(data, name, steps),
+    };
+    let key = |v: &Value| {
+        v["us_per_particle_step"]
+            .as_f64()
+            .or(v["ns_per_element_step"].as_f64())
+    };
+    let mut best = once()?;
+    for _ in 1..repeat {
+        let r = once()?;
+        if key(&r) < key(&best) {
+            best = r;
         }
     }
-    best.ok_or_else(|| "no repetition".into())
+    Ok(best)
 }

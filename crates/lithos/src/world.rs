@@ -235,13 +235,11 @@ impl<D: Dim> World<D> {
         &mut self,
         region: crate::coupling::geometry::ParticleRegion,
         options: crate::coupling::CouplingOptions,
-    ) -> Result<crate::coupling::CouplingReport, String> {
-        let fe = self
-            .fem
-            .as_mut()
-            .ok_or("coupling needs a finite element subdomain ([fem])")?;
+    ) -> Result<crate::coupling::CouplingReport, crate::coupling::CouplingError> {
+        use crate::coupling::CouplingError;
+        let fe = self.fem.as_mut().ok_or(CouplingError::NoMesh)?;
         if self.initialized {
-            return Err("couple() must come before initialize()".into());
+            return Err(CouplingError::AfterInitialize);
         }
         let c = crate::coupling::build(&mut self.particles, &mut self.bonds, fe, region, options)?;
         let report = c.report.clone();

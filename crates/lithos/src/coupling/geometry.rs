@@ -573,13 +573,16 @@ impl Blend {
     /// A facet belongs to a surface if its centroid does (a facet half inside the other
     /// subdomain is kept whole: mesh and region boundaries that cross each other inside a
     /// facet are not split).
-    pub fn new(region: ParticleRegion, mesh: &Mesh, locator: &Locator) -> Result<Self, String> {
+    pub fn new(
+        region: ParticleRegion,
+        mesh: &Mesh,
+        locator: &Locator,
+    ) -> Result<Self, super::CouplingError> {
         if region.dimension() != mesh.kind.dimension() {
-            return Err(format!(
-                "the particle region is {}D, the mesh is {}D",
-                region.dimension(),
-                mesh.kind.dimension()
-            ));
+            return Err(super::CouplingError::Dimension {
+                region: region.dimension(),
+                mesh: mesh.kind.dimension(),
+            });
         }
         let gamma_f = mesh_boundary(mesh);
         let gamma_d = region.boundary();
@@ -625,14 +628,10 @@ impl Blend {
                     tie: true,
                 });
             }
-            return Err(format!(
-                "the mesh and the particle region have no overlap zone: {} of the mesh's \
-                 boundary facets lie inside the particle region, {} of the region's boundary \
-                 facets inside the mesh (both must be some, eqs. 64-65), and no mesh facet lies \
-                 on the region's boundary (a tie)",
-                alpha0.len(),
-                alpha1.len()
-            ));
+            return Err(super::CouplingError::NoOverlap {
+                mesh_facets: alpha0.len(),
+                region_facets: alpha1.len(),
+            });
         }
         Ok(Self {
             region,

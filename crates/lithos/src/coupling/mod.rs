@@ -23,6 +23,36 @@ use crate::fem::FeBody;
 use crate::math::{Dim, Vector};
 use geometry::{Blend, Locator, ParticleRegion, P3};
 
+/// Why the particles and the mesh cannot be coupled.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CouplingError {
+    #[error("coupling needs a finite element subdomain ([fem])")]
+    NoMesh,
+    #[error("the coupling must be set up before the world is initialized")]
+    AfterInitialize,
+    #[error("the particle region is {region}D, the mesh is {mesh}D")]
+    Dimension { region: usize, mesh: usize },
+    #[error(
+        "the mesh and the particle region have no overlap zone: {mesh_facets} of the mesh's \
+         boundary facets lie inside the particle region, {region_facets} of the region's \
+         boundary facets inside the mesh (both must be some, eqs. 64-65), and no mesh facet \
+         lies on the region's boundary (a tie)"
+    )]
+    NoOverlap {
+        mesh_facets: usize,
+        region_facets: usize,
+    },
+    #[error("particle {id} at {x:?} lies outside the particle region of the coupling")]
+    OutsideRegion { id: u64, x: [f64; 3] },
+    #[error(transparent)]
+    Mesh(#[from] crate::fem::mesh::MeshError),
+    #[error(
+        "no particle centre lies in the overlap zone: nothing couples the particles to the \
+         mesh (eq. 70)"
+    )]
+    NothingCoupled,
+}
+
 /// How particle forces are weighted.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ForceWeighting {
@@ -436,7 +466,7 @@ pub(crate) fn build<D: Dim>(
     fe: &mut FeBody<D>,
     region: ParticleRegion,
     options: CouplingOptions,
-) -> Result<Coupling<D>, String> {
+) -> Result<Coupling<D>, CouplingError> {
     let mesh = &fe.solid.mesh;
     let locator = Locator::new(mesh);
     let blend = Blend::new(region, mesh, &locator)?;
@@ -448,11 +478,10 @@ pub(crate) fn build<D: Dim>(
             .region
             .contains(p3(p.x_ref[k]), tol + 1e-9 * p.radius[k])
         {
-            return Err(format!(
-                "particle {} at {:?} lies outside the particle region of the coupling",
-                p.gid[k],
-                p.x_ref[k].to3()
-            ));
+            return Err(CouplingError::OutsideRegion {
+                id: p.gid[k],
+                x: p.x_ref[k].to3(),
+            });
         }
     }
     // 1. finite element weights at the integration points, eqs. (77)-(79)
@@ -503,7 +532,7 @@ pub(crate) fn build<D: Dim>(
                 weight: 1.0,
             },
         )
-        .ok_or_else(|| format!("element {} is degenerate", loc.element))?;
+        .ok_or_else(|| mesh.degenerate(loc.element))?;
         c.particle.push(k as u32);
         c.nodes.extend_from_slice(en);
         c.shape.extend_from_slice(&loc.n);
@@ -514,11 +543,7 @@ pub(crate) fn build<D: Dim>(
     let nc = c.particle.len();
     let (mut slaved, mut guarded_nodes, mut unbreakable_bonds) = (0, 0, 0);
     if nc == 0 {
-        return Err(
-            "no particle centre lies in the overlap zone: nothing couples the particles \
-                    to the mesh (eq. 70)"
-                .into(),
-        );
+        return Err(CouplingError::NothingCoupled);
     }
     // 3. mass weights
     let mass_particles_full: f64 = p.mass.iter().sum();

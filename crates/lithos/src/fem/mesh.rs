@@ -4,6 +4,41 @@
 use super::element::{point_gradients, ElementKind};
 use std::collections::BTreeMap;
 
+/// Why a mesh cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MeshError {
+    #[error("element {element} ({kind}, nodes {nodes:?}) is inverted or degenerate")]
+    Degenerate {
+        element: usize,
+        kind: &'static str,
+        nodes: Vec<u32>,
+    },
+    #[error("{kind} elements are {element_dimension}D; this is a {dimension}D simulation")]
+    Dimension {
+        kind: &'static str,
+        element_dimension: usize,
+        dimension: usize,
+    },
+    #[error("a {shape} needs {allowed} and at least one cell each way, not {kind} with {cells}")]
+    Structured {
+        shape: &'static str,
+        allowed: &'static str,
+        kind: &'static str,
+        cells: String,
+    },
+}
+
+impl Mesh {
+    /// The error of an inverted or degenerate element `e`.
+    pub fn degenerate(&self, e: usize) -> MeshError {
+        MeshError::Degenerate {
+            element: e,
+            kind: self.kind.name(),
+            nodes: self.element_nodes(e).to_vec(),
+        }
+    }
+}
+
 #[derive(Clone, Debug)]
 pub struct Mesh {
     pub kind: ElementKind,
@@ -103,7 +138,7 @@ impl Mesh {
 
     /// Checks every element (positive Jacobian at every integration point) and reports the
     /// mesh quality; an inverted or degenerate element is an error naming it.
-    pub fn check(&self) -> Result<Quality, String> {
+    pub fn check(&self) -> Result<Quality, MeshError> {
         let quad = self.kind.quadrature();
         let mut q = Quality {
             min_relative_jacobian: f64::INFINITY,
@@ -115,13 +150,7 @@ impl Mesh {
             for p in &quad {
                 match point_gradients(self.kind, &x, p) {
                     Some(g) => dets.push(g.det_j),
-                    None => {
-                        return Err(format!(
-                            "element {e} ({}, nodes {:?}) is inverted or degenerate",
-                            self.kind.name(),
-                            self.element_nodes(e)
-                        ))
-                    }
+                    None => return Err(self.degenerate(e)),
                 }
             }
             let mean = dets.iter().sum::<f64>() / dets.len() as f64;
@@ -161,12 +190,14 @@ pub fn rectangle(
     nx: usize,
     ny: usize,
     kind: ElementKind,
-) -> Result<Mesh, String> {
+) -> Result<Mesh, MeshError> {
     if kind.dimension() != 2 || nx == 0 || ny == 0 {
-        return Err(format!(
-            "a rectangle needs T3 or Q4 and at least one cell each way, not {} with {nx} x {ny}",
-            kind.name()
-        ));
+        return Err(MeshError::Structured {
+            shape: "rectangle",
+            allowed: "T3 or Q4",
+            kind: kind.name(),
+            cells: format!("{nx} x {ny}"),
+        });
     }
     let mut nodes = vec![];
     for j in 0..=ny {
@@ -223,12 +254,14 @@ pub fn cuboid(
     hi: [f64; 3],
     n: [usize; 3],
     kind: ElementKind,
-) -> Result<Mesh, String> {
+) -> Result<Mesh, MeshError> {
     if kind.dimension() != 3 || n.contains(&0) {
-        return Err(format!(
-            "a box needs T4 or H8 and at least one cell each way, not {} with {n:?}",
-            kind.name()
-        ));
+        return Err(MeshError::Structured {
+            shape: "box",
+            allowed: "T4 or H8",
+            kind: kind.name(),
+            cells: format!("{n:?}"),
+        });
     }
     let mut nodes = vec![];
     for k in 0..=n[2] {

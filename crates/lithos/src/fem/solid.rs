@@ -9,7 +9,7 @@
 
 use super::element::{point_gradients, ElementKind};
 use super::material::{Material, Voigt};
-use super::mesh::Mesh;
+use super::mesh::{Mesh, MeshError};
 use crate::math::{Dim, Vector};
 use rayon::prelude::*;
 
@@ -77,14 +77,13 @@ const CHUNK: usize = 256;
 impl<D: Dim, M: Material> Solid<D, M> {
     /// Builds the subdomain; refuses a mesh of the wrong dimension or with an inverted or
     /// degenerate element.
-    pub fn new(mesh: Mesh, material: M) -> Result<Self, String> {
+    pub fn new(mesh: Mesh, material: M) -> Result<Self, MeshError> {
         if mesh.kind.dimension() != D::D {
-            return Err(format!(
-                "{} elements are {}D; this is a {}D simulation",
-                mesh.kind.name(),
-                mesh.kind.dimension(),
-                D::D
-            ));
+            return Err(MeshError::Dimension {
+                kind: mesh.kind.name(),
+                element_dimension: mesh.kind.dimension(),
+                dimension: D::D,
+            });
         }
         let quad = mesh.kind.quadrature();
         let mut ips = IpTable {
@@ -94,13 +93,7 @@ impl<D: Dim, M: Material> Solid<D, M> {
         for e in 0..mesh.elements() {
             let x = mesh.element_coords(e);
             for q in &quad {
-                let g = point_gradients(mesh.kind, &x, q).ok_or_else(|| {
-                    format!(
-                        "element {e} ({}, nodes {:?}) is inverted or degenerate",
-                        mesh.kind.name(),
-                        mesh.element_nodes(e)
-                    )
-                })?;
+                let g = point_gradients(mesh.kind, &x, q).ok_or_else(|| mesh.degenerate(e))?;
                 ips.grad.extend_from_slice(&g.grad);
                 ips.n.extend_from_slice(&g.n);
                 ips.dvol.push(g.dvol);

@@ -5,27 +5,16 @@
 
 use serde::Deserialize;
 use std::collections::BTreeMap;
-use std::fmt;
 use std::path::Path;
 
 /// An error in a case file: where, and what is wrong.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("{}{}: {message}", .file, .line.map(|l| format!(":{l}")).unwrap_or_default())]
 pub struct CaseError {
     pub file: String,
     pub line: Option<usize>,
     pub message: String,
 }
-
-impl fmt::Display for CaseError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self.line {
-            Some(l) => write!(f, "{}:{}: {}", self.file, l, self.message),
-            None => write!(f, "{}: {}", self.file, self.message),
-        }
-    }
-}
-
-impl std::error::Error for CaseError {}
 
 #[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
@@ -638,11 +627,11 @@ impl CaseFile {
     }
 
     /// An error about `key` (a dotted path such as `bonds.kn` or `walls[1].normal`).
-    pub fn err(&self, key: &str, message: impl Into<String>) -> CaseError {
+    pub fn err(&self, key: &str, message: impl std::fmt::Display) -> CaseError {
         CaseError {
             file: self.path.clone(),
             line: self.line_of(key),
-            message: format!("`{key}`: {}", message.into()),
+            message: format!("`{key}`: {message}"),
         }
     }
 

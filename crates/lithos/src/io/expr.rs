@@ -61,6 +61,24 @@ pub struct Expr {
     slots: Vec<Slot>,
 }
 
+/// Why an expression cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ExprError {
+    #[error("cannot parse \"{text}\": {reason}")]
+    Parse { text: String, reason: String },
+    #[error("unknown name `{name}` in \"{text}\": allowed are x, y, z, t{constants}")]
+    UnknownName {
+        name: String,
+        text: String,
+        /// " and the constants a, b" or nothing.
+        constants: String,
+    },
+    #[error("cannot evaluate \"{text}\": {reason}")]
+    Eval { text: String, reason: String },
+    #[error("\"{text}\" is not finite at ({}, {}, {})", .at[0], .at[1], .at[2])]
+    NotFinite { text: String, at: [f64; 3] },
+}
+
 #[derive(Clone, Debug)]
 enum Slot {
     Coord(usize),
@@ -70,10 +88,12 @@ enum Slot {
 
 impl Expr {
     /// Parses `src`; unknown names are an error listing what is allowed.
-    pub fn parse(src: &str, constants: &BTreeMap<String, f64>) -> Result<Self, String> {
+    pub fn parse(src: &str, constants: &BTreeMap<String, f64>) -> Result<Self, ExprError> {
         let (text, literals) = name_exponent_literals(src);
-        let flat =
-            exmex::parse::<f64>(&text).map_err(|e| format!("cannot parse \"{src}\": {e}"))?;
+        let flat = exmex::parse::<f64>(&text).map_err(|e| ExprError::Parse {
+            text: src.into(),
+            reason: e.to_string(),
+        })?;
         let mut slots = vec![];
         for v in flat.var_names() {
             let s = match v.as_str() {
@@ -85,15 +105,15 @@ impl Expr {
                     Some(c) => Slot::Const(*c),
                     None => {
                         let known: Vec<&str> = constants.keys().map(|k| k.as_str()).collect();
-                        return Err(format!(
-                            "unknown name `{other}` in \"{src}\": allowed are x, y, z, t{}{}",
-                            if known.is_empty() {
-                                ""
+                        return Err(ExprError::UnknownName {
+                            name: other.into(),
+                            text: src.into(),
+                            constants: if known.is_empty() {
+                                String::new()
                             } else {
-                                " and the constants "
+                                format!(" and the constants {}", known.join(", "))
                             },
-                            known.join(", ")
-                        ));
+                        });
                     }
                 },
             };
@@ -111,7 +131,7 @@ impl Expr {
     }
 
     /// Value at point `p` (padded to 3) and time `t`.
-    pub fn eval(&self, p: [f64; 3], t: f64) -> Result<f64, String> {
+    pub fn eval(&self, p: [f64; 3], t: f64) -> Result<f64, ExprError> {
         let vals: Vec<f64> = self
             .slots
             .iter()
@@ -121,17 +141,17 @@ impl Expr {
                 Slot::Const(c) => *c,
             })
             .collect();
-        let v = self
-            .flat
-            .eval(&vals)
-            .map_err(|e| format!("cannot evaluate \"{}\": {e}", self.source))?;
+        let v = self.flat.eval(&vals).map_err(|e| ExprError::Eval {
+            text: self.source.clone(),
+            reason: e.to_string(),
+        })?;
         if v.is_finite() {
             Ok(v)
         } else {
-            Err(format!(
-                "\"{}\" is not finite at ({}, {}, {})",
-                self.source, p[0], p[1], p[2]
-            ))
+            Err(ExprError::NotFinite {
+                text: self.source.clone(),
+                at: p,
+            })
         }
     }
 }
@@ -161,8 +181,11 @@ mod tests {
                 "{src}: {v} vs {want}"
             );
         }
-        assert!(Expr::parse("1e-6*q", &c)
-            .unwrap_err()
-            .contains("unknown name `q`"));
+        let e = Expr::parse("1e-6*q", &c).unwrap_err();
+        assert!(
+            matches!(&e, ExprError::UnknownName { name, .. } if name == "q"),
+            "{e:?}"
+        );
+        assert!(e.to_string().contains("unknown name `q`"), "{e}");
     }
 }

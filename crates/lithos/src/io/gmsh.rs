@@ -9,31 +9,69 @@ use mshio::mshfile::ElementType;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::Path;
 
+/// Why a Gmsh file cannot be read: the file, and what is wrong with it.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: {problem}")]
+pub struct GmshError {
+    pub path: String,
+    pub problem: GmshProblem,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum GmshProblem {
+    #[error("cannot read the file: {0}")]
+    Read(std::io::Error),
+    #[error("not a readable Gmsh 4.1 mesh: {0}")]
+    Parse(String),
+    #[error("Gmsh format {0} is not supported; save as format 4.1 (gmsh -format msh41)")]
+    Version(f64),
+    #[error("no ${0} section")]
+    Missing(&'static str),
+    #[error("element refers to unknown node {0}")]
+    UnknownNode(u64),
+    #[error(
+        "element type {element_type} (entity {entity} of dimension {entity_dimension}) is not \
+         supported; lithos reads {allowed} meshes of one type"
+    )]
+    ElementType {
+        element_type: String,
+        entity: i32,
+        entity_dimension: i32,
+        allowed: &'static str,
+    },
+    #[error("mixed element types ({0} and {1}); lithos reads meshes of one type")]
+    Mixed(&'static str, &'static str),
+    #[error("no {dimension}D elements (a {dimension}D case needs {needs})")]
+    NoElements {
+        dimension: usize,
+        needs: &'static str,
+    },
+}
+
 /// Reads a Gmsh 4.1 mesh whose volume elements (surface elements in 2D) are of one type among
 /// T3, Q4 (2D) and T4, H8 (3D). 2D elements numbered clockwise are renumbered
 /// counter-clockwise.
-pub fn read_msh(path: &Path, dimension: usize) -> Result<Mesh, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let msh = mshio::parse_msh_bytes(&bytes)
-        .map_err(|e| format!("{} is not a readable Gmsh 4.1 mesh: {e}", path.display()))?;
+pub fn read_msh(path: &Path, dimension: usize) -> Result<Mesh, GmshError> {
+    let err = |problem| GmshError {
+        path: path.display().to_string(),
+        problem,
+    };
+    let bytes = std::fs::read(path).map_err(|e| err(GmshProblem::Read(e)))?;
+    let msh = mshio::parse_msh_bytes(&bytes).map_err(|e| err(GmshProblem::Parse(e.to_string())))?;
     if msh.header.version < 4.1 {
-        return Err(format!(
-            "{}: Gmsh format {} is not supported; save as format 4.1 (gmsh -format msh41)",
-            path.display(),
-            msh.header.version
-        ));
+        return Err(err(GmshProblem::Version(msh.header.version as f64)));
     }
     let names = physical_names(&bytes);
     let nodes_sec = msh
         .data
         .nodes
         .as_ref()
-        .ok_or_else(|| format!("{}: no $Nodes section", path.display()))?;
+        .ok_or_else(|| err(GmshProblem::Missing("Nodes")))?;
     let elems_sec = msh
         .data
         .elements
         .as_ref()
-        .ok_or_else(|| format!("{}: no $Elements section", path.display()))?;
+        .ok_or_else(|| err(GmshProblem::Missing("Elements")))?;
     // node tag -> index
     let mut nodes = vec![];
     let mut index: HashMap<u64, u32> = HashMap::new();
@@ -49,7 +87,7 @@ pub fn read_msh(path: &Path, dimension: usize) -> Result<Mesh, String> {
             nodes.push([n.x, n.y, if dimension == 2 { 0.0 } else { n.z }]);
         }
     }
-    let node_index = |tag: u64| -> Result<u32, String> {
+    let node_index = |tag: u64| -> Result<u32, GmshError> {
         let i = if sparse {
             index.get(&tag).copied()
         } else {
@@ -57,7 +95,7 @@ pub fn read_msh(path: &Path, dimension: usize) -> Result<Mesh, String> {
                 .map(|i| i as u32)
                 .filter(|&i| (i as usize) < nodes.len())
         };
-        i.ok_or_else(|| format!("{}: element refers to unknown node {tag}", path.display()))
+        i.ok_or_else(|| err(GmshProblem::UnknownNode(tag)))
     };
     // entity (dim, tag) -> physical tags
     let mut phys: HashMap<(i32, i32), Vec<i32>> = HashMap::new();
@@ -92,22 +130,23 @@ pub fn read_msh(path: &Path, dimension: usize) -> Result<Mesh, String> {
                 (ElementType::Tet4, 3) => ElementKind::Tet4,
                 (ElementType::Hex8, 3) => ElementKind::Hex8,
                 (t, _) => {
-                    return Err(format!(
-                        "{}: element type {t:?} (entity {} of dimension {}) is not supported; lithos reads {} meshes of one type",
-                        path.display(),
-                        b.entity_tag,
-                        b.entity_dim,
-                        if dimension == 2 { "T3 or Q4" } else { "T4 or H8" }
-                    ))
+                    return Err(err(GmshProblem::ElementType {
+                        element_type: format!("{t:?}"),
+                        entity: b.entity_tag,
+                        entity_dimension: b.entity_dim,
+                        allowed: if dimension == 2 {
+                            "T3 or Q4"
+                        } else {
+                            "T4 or H8"
+                        },
+                    }))
                 }
             };
             if kind.is_some_and(|k0| k0 != k) {
-                return Err(format!(
-                    "{}: mixed element types ({} and {}); lithos reads meshes of one type",
-                    path.display(),
+                return Err(err(GmshProblem::Mixed(
                     kind.map(|k| k.name()).unwrap_or(""),
-                    k.name()
-                ));
+                    k.name(),
+                )));
             }
             kind = Some(k);
             conn.extend_from_slice(&block_nodes);
@@ -127,15 +166,14 @@ pub fn read_msh(path: &Path, dimension: usize) -> Result<Mesh, String> {
         }
     }
     let kind = kind.ok_or_else(|| {
-        format!(
-            "{}: no {dimension}D elements (a {dimension}D case needs {})",
-            path.display(),
-            if dimension == 2 {
+        err(GmshProblem::NoElements {
+            dimension,
+            needs: if dimension == 2 {
                 "triangles or quadrangles"
             } else {
                 "tetrahedra or hexahedra"
-            }
-        )
+            },
+        })
     })?;
     let mut mesh = Mesh {
         kind,

@@ -31,16 +31,13 @@ fn files_under(dir: &Path) -> io::Result<BTreeSet<PathBuf>> {
 }
 
 /// Why a folder cannot take a run's outputs.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum OutDirError {
-    Io(io::Error),
+    #[error("cannot write outputs: {0}")]
+    Io(#[from] io::Error),
+    /// The folder holds files that no lithos run wrote: what they are and what to do.
+    #[error("{0}")]
     Foreign(String),
-}
-
-impl From<io::Error> for OutDirError {
-    fn from(e: io::Error) -> Self {
-        OutDirError::Io(e)
-    }
 }
 
 /// Makes `dir` ready for a run's outputs: created if missing; an earlier run's files removed

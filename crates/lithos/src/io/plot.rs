@@ -84,6 +84,22 @@ fn emptiest_corner(curves: &[Curve], b: [f64; 4]) -> plotters::chart::SeriesLabe
         .unwrap_or(P::UpperRight)
 }
 
+/// Why a picture was not drawn.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// The drawing library's error (generic over its back end: kept as its message).
+    #[error("drawing failed: {0}")]
+    Draw(String),
+    #[error("nothing to draw")]
+    Empty,
+    #[error("cannot write the picture: {0}")]
+    Io(#[from] std::io::Error),
+}
+
+fn draw_err(e: impl std::fmt::Display) -> PlotError {
+    PlotError::Draw(e.to_string())
+}
+
 type Area<'a> =
     plotters::drawing::DrawingArea<plotters::prelude::BitMapBackend<'a>, plotters::coord::Shift>;
 
@@ -92,8 +108,8 @@ type Area<'a> =
 fn write_png(
     path: &Path,
     size: (u32, u32),
-    draw: impl FnOnce(&Area) -> Result<(), String>,
-) -> Result<(), String> {
+    draw: impl FnOnce(&Area) -> Result<(), PlotError>,
+) -> Result<(), PlotError> {
     use plotters::prelude::*;
     register_font();
     let name = path
@@ -103,11 +119,11 @@ fn write_png(
     let tmp = path.with_file_name(format!(".tmp.{name}"));
     {
         let root = BitMapBackend::new(&tmp, size).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        root.fill(&WHITE).map_err(draw_err)?;
         draw(&root)?;
-        root.present().map_err(|e| e.to_string())?;
+        root.present().map_err(draw_err)?;
     }
-    std::fs::rename(&tmp, path).map_err(|e| e.to_string())
+    Ok(std::fs::rename(&tmp, path)?)
 }
 
 /// Draws the curves into a PNG at `path` (written to a temporary name, then renamed).
@@ -117,7 +133,7 @@ pub fn line_plot(
     x_label: &str,
     y_label: &str,
     curves: &[Curve],
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     use plotters::prelude::*;
     let [mut x0, mut x1, mut y0, mut y1] =
         bounds(curves.iter().flat_map(|c| c.points.iter().copied()));
@@ -143,7 +159,7 @@ pub fn line_plot(
             .x_label_area_size(45)
             .y_label_area_size(80)
             .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_err)?;
         chart
             .configure_mesh()
             .x_desc(x_label)
@@ -152,7 +168,7 @@ pub fn line_plot(
             .y_label_formatter(&|v| tick(*v))
             .label_style(("sans-serif", 14))
             .draw()
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_err)?;
         for (k, c) in curves.iter().enumerate() {
             let color = Palette99::pick(k).to_rgba();
             chart
@@ -160,7 +176,7 @@ pub fn line_plot(
                     c.points.iter().cloned(),
                     color.stroke_width(2),
                 ))
-                .map_err(|e| e.to_string())?
+                .map_err(draw_err)?
                 .label(c.label)
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
@@ -173,7 +189,7 @@ pub fn line_plot(
             .border_style(BLACK)
             .label_font(("sans-serif", 14))
             .draw()
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_err)?;
         Ok(())
     })
 }
@@ -190,7 +206,7 @@ pub fn specimen_image(
     values: &[f64],
     unit: &str,
     marks: &[[f64; 2]],
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     use plotters::prelude::*;
     let corners = centres
         .iter()
@@ -198,7 +214,7 @@ pub fn specimen_image(
         .flat_map(|(c, r)| [(c[0] - r, c[1] - r), (c[0] + r, c[1] + r)]);
     let [x0, x1, y0, y1] = bounds(corners);
     if !(x1 > x0 && y1 > y0) {
-        return Err("nothing to draw".into());
+        return Err(PlotError::Empty);
     }
     let (vmin, vmax) = values
         .iter()
@@ -236,42 +252,42 @@ pub fn specimen_image(
                 [(10, ya), (30, yb)],
                 colour(vmin + t0 * span).filled(),
             ))
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_err)?;
         }
         bar.draw(&Rectangle::new(
             [(10, top), (30, bottom)],
             BLACK.stroke_width(1),
         ))
-        .map_err(|e| e.to_string())?;
+        .map_err(draw_err)?;
         for (t, y) in [(0.0, bottom), (0.5, (top + bottom) / 2), (1.0, top)] {
             bar.draw(&Text::new(
                 tick(vmin + t * span),
                 (34, y - 7),
                 ("sans-serif", 13),
             ))
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_err)?;
         }
         bar.draw(&Text::new(unit.to_string(), (8, 14), ("sans-serif", 14)))
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_err)?;
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 16))
             .margin(10)
             .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_err)?;
         let scale = (px_w as f64 - 20.0) / (x1 - x0);
         chart
             .draw_series(centres.iter().zip(radii).zip(values).map(|((c, r), v)| {
                 let px = ((r * scale) as i32).max(1);
                 Circle::new((c[0], c[1]), px, colour(*v).filled())
             }))
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_err)?;
         chart
             .draw_series(
                 marks
                     .iter()
                     .map(|m| Cross::new((m[0], m[1]), 3, BLACK.stroke_width(1))),
             )
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_err)?;
         Ok(())
     })
 }
@@ -286,11 +302,11 @@ pub fn rose_plot(
     counts: &[f64],
     bin_deg: f64,
     quadrants: bool,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     use plotters::prelude::*;
     let top = counts.iter().cloned().fold(0.0, f64::max);
     if top <= 0.0 {
-        return Err("nothing to draw".into());
+        return Err(PlotError::Empty);
     }
     let point = |deg: f64, r: f64| {
         let a = deg.to_radians();
@@ -301,20 +317,20 @@ pub fn rose_plot(
             .caption(title, ("sans-serif", 18))
             .margin(12)
             .build_cartesian_2d(-1.1..1.1, -1.1..1.1)
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_err)?;
         // rings at a quarter, half, three quarters and all of the largest count
         for f in [0.25, 0.5, 0.75, 1.0] {
             let ring: Vec<(f64, f64)> = (0..=72).map(|k| point(5.0 * k as f64, f)).collect();
             chart
                 .draw_series(std::iter::once(PathElement::new(ring, BLACK.mix(0.3))))
-                .map_err(|e| e.to_string())?;
+                .map_err(draw_err)?;
         }
         chart
             .draw_series(std::iter::once(PathElement::new(
                 vec![(0.0, -1.05), (0.0, 1.05)],
                 BLACK.mix(0.5),
             )))
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_err)?;
         let mut wedges = vec![];
         for (k, &c) in counts.iter().enumerate() {
             let r = c / top;
@@ -335,14 +351,14 @@ pub fn rose_plot(
                     .into_iter()
                     .map(|w| Polygon::new(w, RGBColor(200, 60, 40).mix(0.8).filled())),
             )
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_err)?;
         chart
             .draw_series(std::iter::once(Text::new(
                 format!("outer ring: {top} breaks; vertical = loading axis"),
                 (-1.05, -1.05),
                 ("sans-serif", 14),
             )))
-            .map_err(|e| e.to_string())?;
+            .map_err(draw_err)?;
         Ok(())
     })
 }

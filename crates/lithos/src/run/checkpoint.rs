@@ -8,16 +8,10 @@
 
 use super::{RunError, RunOptions};
 use crate::io::case::CaseFile;
-use crate::io::checkpoint::{self, CheckpointError};
+use crate::io::checkpoint;
 use serde::{de::DeserializeOwned, Serialize};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
-
-impl From<CheckpointError> for RunError {
-    fn from(e: CheckpointError) -> Self {
-        RunError::Checkpoint(e)
-    }
-}
 
 /// When a job writes its checkpoints, and what they cost.
 pub(crate) struct Checkpoints {

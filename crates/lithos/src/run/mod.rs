@@ -83,36 +83,26 @@ pub struct RunOptions<'a> {
 
 pub use crate::driver::StopRequest;
 
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum RunError {
     /// Wrong input: exit code 2.
-    Case(CaseError),
+    #[error(transparent)]
+    Case(#[from] CaseError),
     /// The run went unstable: exit code 3; the outputs up to the last good state are kept.
-    Sim(SimError),
+    #[error(transparent)]
+    Sim(#[from] SimError),
     /// Writing outputs failed: exit code 1.
-    Io(std::io::Error),
+    #[error("cannot write outputs: {0}")]
+    Io(#[from] std::io::Error),
     /// The output folder cannot be used (it holds another program's files): exit code 2.
+    #[error("{0}")]
     Output(String),
     /// A checkpoint cannot be written (exit code 1) or resumed from (exit code 2).
-    Checkpoint(crate::io::checkpoint::CheckpointError),
+    #[error(transparent)]
+    Checkpoint(#[from] crate::io::checkpoint::CheckpointError),
     /// A checkpoint does not fit the case it is resumed with: exit code 2.
-    State(crate::state::StateError),
-}
-
-impl std::fmt::Display for RunError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            RunError::Case(e) => write!(f, "{e}"),
-            RunError::Sim(e) => write!(f, "{e}"),
-            RunError::Io(e) => write!(f, "cannot write outputs: {e}"),
-            RunError::Output(e) => write!(f, "{e}"),
-            RunError::Checkpoint(e) => write!(f, "{e}"),
-            RunError::State(e) => write!(
-                f,
-                "the checkpoint does not fit the case: {e}; resume with the case it was written by"
-            ),
-        }
-    }
+    #[error("the checkpoint does not fit the case: {0}; resume with the case it was written by")]
+    State(#[from] crate::state::StateError),
 }
 
 impl RunError {
@@ -124,22 +114,6 @@ impl RunError {
             RunError::Sim(_) => 3,
             RunError::Io(_) => 1,
         }
-    }
-}
-
-impl From<CaseError> for RunError {
-    fn from(e: CaseError) -> Self {
-        RunError::Case(e)
-    }
-}
-impl From<crate::state::StateError> for RunError {
-    fn from(e: crate::state::StateError) -> Self {
-        RunError::State(e)
-    }
-}
-impl From<std::io::Error> for RunError {
-    fn from(e: std::io::Error) -> Self {
-        RunError::Io(e)
     }
 }
 

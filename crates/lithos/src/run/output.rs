@@ -182,7 +182,7 @@ impl Output {
     }
 
     /// `energy.png`: kinetic, elastic, external work and dissipated energy over time.
-    pub fn plot_energy(&self) -> Result<(), String> {
+    pub fn plot_energy(&self) -> Result<(), crate::io::plot::PlotError> {
         if self.history.len() < 2 {
             return Ok(());
         }

@@ -110,14 +110,13 @@ impl Profiles {
 
     /// `displacement_profiles.csv` and `displacement_profiles.png` (u_x against x, averaged
     /// over the points at the same x, per time and subdomain).
-    pub fn write(&self, dir: &Path, d: usize) -> Result<(), String> {
+    pub fn write(&self, dir: &Path, d: usize) -> Result<(), crate::io::plot::PlotError> {
         let mut header: Vec<String> = ["time", "subdomain", "x", "y", "z"][..2 + d]
             .iter()
             .map(|s| s.to_string())
             .collect();
         header.extend(["ux", "uy", "uz"][..d].iter().map(|s| s.to_string()));
-        crate::io::write_csv(&dir.join("displacement_profiles.csv"), &header, &self.rows)
-            .map_err(|e| e.to_string())?;
+        crate::io::write_csv(&dir.join("displacement_profiles.csv"), &header, &self.rows)?;
         let mut labels = vec![];
         let mut curves_pts = vec![];
         for &t in &self.times {
@@ -333,7 +332,7 @@ impl<D: Dim> WaveMeasurements<D> {
     }
 
     /// Writes the profiles (if any were asked for).
-    pub fn write(&self, dir: &Path) -> Result<(), String> {
+    pub fn write(&self, dir: &Path) -> Result<(), crate::io::plot::PlotError> {
         if self.profiles.times.is_empty() {
             return Ok(());
         }

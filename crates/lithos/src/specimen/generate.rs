@@ -27,7 +27,36 @@ use super::metrics::{
 use crate::dem::contact::ContactLaw;
 use crate::dem::walls::Wall;
 use crate::math::{Dim, Vector};
-use crate::world::{Damping, TimeStepChoice, World};
+use crate::world::{Damping, SimError, TimeStepChoice, World};
+
+/// Why a specimen cannot be generated.
+#[derive(Debug, thiserror::Error)]
+pub enum GenerateError {
+    #[error("radius range [{min}, {max}] is not valid")]
+    Radii { min: f64, max: f64 },
+    #[error("target porosity {0} is not in (0, 1)")]
+    Porosity(f64),
+    #[error("the box's max must exceed its min in every direction")]
+    Box,
+    #[error("the box must be at least 4 r_max wide in every direction")]
+    BoxTooSmall,
+    #[error("a {shape} needs a box square in {axes}")]
+    NotSquare {
+        shape: &'static str,
+        axes: &'static str,
+    },
+    #[error("shape {shape:?} is not available in {dimension}D")]
+    Shape {
+        shape: SpecimenShape,
+        dimension: usize,
+    },
+    #[error("more than 1e7 particles: enlarge the radii or shrink the box")]
+    TooMany,
+    #[error("no particle left in the specimen's shape")]
+    Empty,
+    #[error(transparent)]
+    Sim(#[from] SimError),
+}
 use rand::{RngExt, SeedableRng};
 
 /// Radius distributions.
@@ -228,9 +257,9 @@ impl<D: Dim> Growth<D> {
         self.w.running = Default::default();
     }
 
-    fn block(&mut self) -> Result<(), String> {
+    fn block(&mut self) -> Result<(), SimError> {
         for _ in 0..BLOCK {
-            self.w.step().map_err(|e| e.to_string())?;
+            self.w.step()?;
         }
         Ok(())
     }
@@ -253,7 +282,7 @@ impl<D: Dim> Growth<D> {
         target_overlap: f64,
         porosity_floor: f64,
         max_blocks: usize,
-    ) -> Result<bool, String> {
+    ) -> Result<bool, SimError> {
         let d = D::D as i32;
         let mut floor_blocks = 0;
         for _ in 0..max_blocks {
@@ -302,22 +331,22 @@ impl<D: Dim> Growth<D> {
 }
 
 /// Generates the packing; the returned world holds the particles (walls removed) at rest.
-pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport), String> {
+pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport), GenerateError> {
     let d = D::D;
     let (rmin, rmax) = spec.sizes.range();
     if !(rmin > 0.0 && rmax >= rmin && rmax.is_finite()) {
-        return Err(format!("radius range [{rmin}, {rmax}] is not valid"));
+        return Err(GenerateError::Radii {
+            min: rmin,
+            max: rmax,
+        });
     }
     if !(spec.target_porosity > 0.0 && spec.target_porosity < 1.0) {
-        return Err(format!(
-            "target porosity {} is not in (0, 1)",
-            spec.target_porosity
-        ));
+        return Err(GenerateError::Porosity(spec.target_porosity));
     }
     let region = region_of(spec, d)?;
     let box_vol: f64 = (0..d).map(|k| spec.hi[k] - spec.lo[k]).product();
     if (0..d).any(|k| spec.hi[k] - spec.lo[k] < 4.0 * rmax) {
-        return Err("the box must be at least 4 r_max wide in every direction".into());
+        return Err(GenerateError::BoxTooSmall);
     }
     let mut rng = rand_pcg::Pcg64::seed_from_u64(spec.seed);
     // radii until the solid volume of the box is reached
@@ -329,7 +358,7 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
         vol += D::particle_volume(r);
         radii.push(r);
         if radii.len() > 10_000_000 {
-            return Err("more than 1e7 particles: enlarge the radii or shrink the box".into());
+            return Err(GenerateError::TooMany);
         }
     }
     // contact law for compaction: frictionless, stiffness scaled to the particle size
@@ -387,8 +416,7 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
     w.force_time_step = true;
     // the bound (reported) on the start's and the final network, not at every rebuild
     w.bound_on_rebuild = false;
-    w.initialize(TimeStepChoice::Fixed(0.3 * (m_ref / kn).sqrt()))
-        .map_err(|e| e.to_string())?;
+    w.initialize(TimeStepChoice::Fixed(0.3 * (m_ref / kn).sqrt()))?;
     w.update_critical_time_step();
     // the drawn radii by global id (`initialize` renumbered the slots, not the ids)
     let mut g = Growth {
@@ -521,10 +549,10 @@ fn random_start(
     (start, scale0)
 }
 
-fn region_of(spec: &SpecimenSpec, d: usize) -> Result<Region, String> {
+fn region_of(spec: &SpecimenSpec, d: usize) -> Result<Region, GenerateError> {
     let (lo, hi) = (&spec.lo, &spec.hi);
     if lo.len() != d || hi.len() != d || (0..d).any(|k| hi[k] <= lo[k]) {
-        return Err("the box's max must exceed its min in every direction".into());
+        return Err(GenerateError::Box);
     }
     let square = || (hi[0] - lo[0] - (hi[1] - lo[1])).abs() <= 1e-9 * (hi[0] - lo[0]);
     let centre = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
@@ -552,12 +580,23 @@ fn region_of(spec: &SpecimenSpec, d: usize) -> Result<Region, String> {
             }
         }
         (SpecimenShape::Disc, 3) => {
-            return Err("a disc (axis along y) needs a box square in x and z".into())
+            return Err(GenerateError::NotSquare {
+                shape: "disc (axis along y)",
+                axes: "x and z",
+            })
         }
         (SpecimenShape::Circle, 2) | (SpecimenShape::Cylinder, 3) => {
-            return Err("a circle or cylinder needs a box square in x and y".into())
+            return Err(GenerateError::NotSquare {
+                shape: "circle or cylinder",
+                axes: "x and y",
+            })
         }
-        (s, _) => return Err(format!("shape {s:?} is not available in {d}D")),
+        (s, _) => {
+            return Err(GenerateError::Shape {
+                shape: s.clone(),
+                dimension: d,
+            })
+        }
     })
 }
 
@@ -570,7 +609,7 @@ fn finish<D: Dim>(
     overlap_for_target: Option<f64>,
     region: Region,
     rmax: f64,
-) -> Result<(World<D>, SpecimenReport), String> {
+) -> Result<(World<D>, SpecimenReport), GenerateError> {
     g.w.update_critical_time_step();
     let src = &g.w.particles;
     let mut w = World::<D>::new(g.w.contact_law);
@@ -581,7 +620,7 @@ fn finish<D: Dim>(
         }
     }
     if w.particles.is_empty() {
-        return Err("no particle left in the specimen's shape".into());
+        return Err(GenerateError::Empty);
     }
     w.skin = g.w.skin;
     w.rebuild_neighbours();

@@ -103,3 +103,41 @@ fn the_library_never_prints_nor_imports_the_program() {
         }
     }
 }
+
+/// Every fallible library function names its error type (one per layer, thiserror): no
+/// `Result<_, String>`, whose messages a caller can neither match nor map to an exit code.
+#[test]
+fn the_library_returns_typed_errors() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut checked = 0;
+    for p in sources(&src) {
+        // signatures may span lines: look at the code with its whitespace folded
+        let c: String = code(&p).split_whitespace().collect::<Vec<_>>().join(" ");
+        let mut rest = c.as_str();
+        while let Some(i) = rest.find("Result<") {
+            rest = &rest[i + 7..];
+            // the Result's own arguments, to its matching `>`
+            let mut depth = 1;
+            let end = rest
+                .char_indices()
+                .find(|&(_, ch)| {
+                    depth += match ch {
+                        '<' => 1,
+                        '>' => -1,
+                        _ => 0,
+                    };
+                    depth == 0
+                })
+                .map_or(rest.len(), |(k, _)| k);
+            // (a signature rustfmt splits over lines ends its arguments with a comma)
+            let args = rest[..end].trim_end().trim_end_matches(',').trim_end();
+            assert!(
+                !args.ends_with(", String"),
+                "{} returns Result<{args}>",
+                p.display()
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 50, "{checked} results");
+}

@@ -252,5 +252,12 @@ fn inverted_elements_are_refused_by_name() {
     let e = Solid::<D2, _>::new(m, steel(Some(Kinematics2D::PlaneStrain)))
         .err()
         .unwrap();
-    assert!(e.contains("element 0"), "{e}");
+    assert!(
+        matches!(
+            e,
+            lithos::fem::mesh::MeshError::Degenerate { element: 0, .. }
+        ),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("element 0"), "{e}");
 }

@@ -68,9 +68,12 @@ fn a_gmsh_tetrahedron_mesh_is_read_with_its_face_sets() {
 #[test]
 fn wrong_meshes_are_refused_with_a_reason() {
     let e = read_msh(&data("plate_q4.msh"), 3).unwrap_err();
+    let e = e.to_string();
     assert!(e.contains("no 3D elements"), "{e}");
     let e = read_msh(&data("plate.geo"), 2).unwrap_err();
+    let e = e.to_string();
     assert!(e.contains("not a readable Gmsh"), "{e}");
     let e = read_msh(&data("missing.msh"), 2).unwrap_err();
+    let e = e.to_string();
     assert!(e.contains("cannot read"), "{e}");
 }
