@@ -1110,3 +1110,70 @@ fn contact_model_keys_are_checked() {
         }
     }
 }
+
+/// Species in a case file: the default one named by `[contact] name`, more in
+/// `[[contact.species]]` (keys left out taken from `[contact]`), explicit pair laws in
+/// `[[contact.pairs]]`, and each particle source's `species`. Wrong names are refused with
+/// the key, its line and the species there are; a good case runs and writes each particle's
+/// species.
+#[test]
+fn species_keys_are_checked_and_written() {
+    let species =
+        "friction = 0.5\nname = \"rock\"\n[[contact.species]]\nname = \"steel\"\nkn = 5e7\n\
+                   [[contact.pairs]]\nspecies = [\"rock\", \"steel\"]\nfriction = 0.2";
+    let base = PAIR.replace("friction = 0.5", species).replace(
+        "positions = [[0.0, 0.0], [2e-3, 0.0]]",
+        "positions = [[0.0, 0.0], [2e-3, 0.0]]\nspecies = \"steel\"",
+    );
+    for (name, text, want) in [
+        (
+            "species-unknown",
+            base.replace("species = \"steel\"\n", "species = \"stel\"\n"),
+            vec![
+                "particles[0].species",
+                "species = \"stel\"",
+                "\"rock\", \"steel\"",
+            ],
+        ),
+        (
+            "species-pair",
+            base.replace("[\"rock\", \"steel\"]", "[\"rock\", \"iron\"]"),
+            vec![
+                "contact.pairs[0].species",
+                "[\"rock\", \"iron\"]",
+                "\"iron\"",
+            ],
+        ),
+        (
+            "species-twice",
+            base.replace("name = \"steel\"", "name = \"rock\""),
+            vec![
+                "contact.species[0].name",
+                "name = \"rock\"\nkn",
+                "already defined",
+            ],
+        ),
+        (
+            "species-negative",
+            base.replace("kn = 5e7", "kn = -5e7"),
+            vec!["contact.species[0].kn", "kn = -5e7", "-50000000"],
+        ),
+    ] {
+        let (code, err, _) = run_text(name, &text);
+        assert_eq!(code, 2, "{name}: {err}");
+        // the second item is the offending line's text: the error names its number
+        let at = text.find(want[1]).unwrap();
+        let line = format!(":{}:", text[..at].matches('\n').count() + 1);
+        assert!(err.contains(&line), "{name}: no \"{line}\" in {err}");
+        for w in [want[0], want[2]].into_iter().chain(want.get(3).copied()) {
+            assert!(err.contains(w), "{name}: no \"{w}\" in {err}");
+        }
+    }
+    let out = run_text_with("species-ok", &base, &[]);
+    let vtu = std::fs::read(out.join("vtk/particles_000000.vtu")).unwrap();
+    let name = b"Name=\"species\"";
+    assert!(
+        vtu.windows(name.len()).any(|w| w == name),
+        "no species array"
+    );
+}

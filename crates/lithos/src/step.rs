@@ -279,6 +279,7 @@ impl<D: Dim> World<D> {
             w,
             rot,
             radius,
+            species,
             f,
             t,
             ..
@@ -289,8 +290,9 @@ impl<D: Dim> World<D> {
             w,
             rot,
             radius,
+            species,
         };
-        let (bonds, law, domain, dt) = (&self.bonds, &self.contact_law, &self.domain, self.dt);
+        let (bonds, law, domain, dt) = (&self.bonds, &self.contacts, &self.domain, self.dt);
         if rayon::current_num_threads() == 1 {
             self.pairs
                 .compute_forces_serial(&kin, bonds, law, domain, dt, f, t);
@@ -348,7 +350,7 @@ impl<D: Dim> World<D> {
             let wgt = self.pairs.weight.get(k).copied().unwrap_or(1.0);
             let bond = &mut self.bonds[b as usize];
             let s = bond_state(bond, &g, p.rot[i], p.rot[j]);
-            let law = &self.contact_law;
+            let law = self.contacts.for_pair(&p.species, i, j);
             // the contact the force stage put in the bond's place (`frictional_contact` with
             // the spring it left in `shear`): the same force to the bit
             let overlap = p.radius[i] + p.radius[j] - g.dist;

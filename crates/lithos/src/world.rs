@@ -7,6 +7,7 @@ use crate::dem::energy::EnergyLedger;
 use crate::dem::grid::{CellList, Domain};
 use crate::dem::pairs::{Pairs, CHUNK};
 use crate::dem::particles::{ramp_factor, Motion, Particles};
+use crate::dem::species::ContactTable;
 use crate::dem::timestep::critical_time_step;
 use crate::dem::walls::Wall;
 use crate::math::{Dim, Vector};
@@ -86,7 +87,8 @@ pub struct World<D: Dim> {
     pub pairs: Pairs<D>,
     pub bonds: Vec<Bond<D>>,
     pub walls: Vec<Wall<D>>,
-    pub contact_law: ContactLaw,
+    /// The contact law of every pair of species (`dem::species`); one species by default.
+    pub contacts: ContactTable,
     pub domain: Domain,
     pub gravity: D::V,
     pub damping: Damping,
@@ -142,7 +144,7 @@ impl<D: Dim> World<D> {
             pairs: Pairs::default(),
             bonds: vec![],
             walls: vec![],
-            contact_law,
+            contacts: ContactTable::single(contact_law),
             domain: Domain::default(),
             gravity: D::V::zero(),
             damping: Damping::default(),
@@ -372,7 +374,7 @@ impl<D: Dim> World<D> {
             &self.particles,
             &self.pairs,
             &self.bonds,
-            &self.contact_law,
+            &self.contacts,
             &self.walls,
             &self.domain,
         );
@@ -417,11 +419,14 @@ impl<D: Dim> World<D> {
         if !r.is_finite() {
             return 0.0;
         }
-        let k = self
-            .bonds
-            .iter()
-            .map(|b| b.law.kn)
-            .fold(self.contact_law.bound_stiffness(0.0, 0.5 * r).0, f64::max);
+        let k = self.bonds.iter().map(|b| b.law.kn).fold(
+            self.contacts
+                .laws()
+                .iter()
+                .map(|l| l.bound_stiffness(0.0, 0.5 * r).0)
+                .fold(0.0, f64::max),
+            f64::max,
+        );
         let d = 1e-6 * r;
         self.particles.len() as f64 * 0.5 * k * d * d
     }
@@ -469,7 +474,7 @@ impl<D: Dim> World<D> {
                 &self.particles,
                 &self.pairs,
                 &self.bonds,
-                &self.contact_law,
+                &self.contacts,
                 &self.walls,
                 &self.domain,
                 Some(&dofs),

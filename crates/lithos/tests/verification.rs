@@ -16,5 +16,6 @@ mod verification {
     mod lattice;
     mod neighbours;
     mod pair_dynamics;
+    mod species;
     mod specimen;
 }

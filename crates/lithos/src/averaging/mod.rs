@@ -32,9 +32,10 @@ pub fn particle_moments<D: Dim>(w: &World<D>) -> Vec<Tensor> {
         w: &p.w,
         rot: &p.rot,
         radius: &p.radius,
+        species: &p.species,
     };
     w.pairs
-        .for_each_force(&kin, &w.bonds, &w.contact_law, &w.domain, |i, j, f, xc| {
+        .for_each_force(&kin, &w.bonds, &w.contacts, &w.domain, |i, j, f, xc| {
             // force on j is f, on i it is -f; both at the shared point xc
             let (si, sj) = (
                 w.domain.delta::<D>(p.x[i], xc),

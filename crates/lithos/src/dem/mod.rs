@@ -6,5 +6,6 @@ pub mod energy;
 pub mod grid;
 pub mod pairs;
 pub mod particles;
+pub mod species;
 pub mod timestep;
 pub mod walls;

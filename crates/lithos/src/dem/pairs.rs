@@ -10,6 +10,7 @@ use super::contact::{
     ContactLaw, PairEvent, PairForce, PairGeometry,
 };
 use super::grid::Domain;
+use super::species::ContactTable;
 use crate::math::{Dim, Vector};
 use rayon::prelude::*;
 
@@ -213,7 +214,7 @@ impl<D: Dim> Pairs<D> {
         &mut self,
         kin: &Kinematics<D>,
         bonds: &[Bond<D>],
-        law: &ContactLaw,
+        laws: &ContactTable,
         domain: &Domain,
         dt: f64,
     ) {
@@ -236,7 +237,7 @@ impl<D: Dim> Pairs<D> {
                     let g = range.start + k;
                     let (i, j, b) = (pi_all[g], pj_all[g], pb_all[g]);
                     let wgt = weights.get(g).copied().unwrap_or(1.0);
-                    *o = pair_force(kin, bonds, law, domain, dt, i, j, b, sh, ev, wgt, &mut e);
+                    *o = pair_force(kin, bonds, laws, domain, dt, i, j, b, sh, ev, wgt, &mut e);
                 }
                 *energy = e;
             });
@@ -254,7 +255,7 @@ impl<D: Dim> Pairs<D> {
         &mut self,
         kin: &Kinematics<D>,
         bonds: &[Bond<D>],
-        law: &ContactLaw,
+        laws: &ContactTable,
         domain: &Domain,
         dt: f64,
         f: &mut [D::V],
@@ -274,7 +275,7 @@ impl<D: Dim> Pairs<D> {
                 .enumerate()
             {
                 let wgt = self.weight.get(start + k).copied().unwrap_or(1.0);
-                let o = pair_force(kin, bonds, law, domain, dt, i, j, b, sh, ev, wgt, &mut e);
+                let o = pair_force(kin, bonds, laws, domain, dt, i, j, b, sh, ev, wgt, &mut e);
                 let (i, j) = (i as usize, j as usize);
                 f[i] -= o.f;
                 t[i] += o.ti;
@@ -292,7 +293,7 @@ impl<D: Dim> Pairs<D> {
         &self,
         kin: &Kinematics<D>,
         bonds: &[Bond<D>],
-        law: &ContactLaw,
+        laws: &ContactTable,
         domain: &Domain,
         mut visit: impl FnMut(usize, usize, D::V, D::V),
     ) {
@@ -303,7 +304,7 @@ impl<D: Dim> Pairs<D> {
             let mut ev = PairEvent::None;
             let wgt = self.weight.get(k).copied().unwrap_or(1.0);
             let o = pair_force(
-                kin, bonds, law, domain, 0.0, i, j, b, &mut sh, &mut ev, wgt, &mut e,
+                kin, bonds, laws, domain, 0.0, i, j, b, &mut sh, &mut ev, wgt, &mut e,
             );
             if o.f == D::V::zero() {
                 continue;
@@ -366,6 +367,7 @@ pub struct Kinematics<'a, D: Dim> {
     pub w: &'a [D::A],
     pub rot: &'a [D::R],
     pub radius: &'a [f64],
+    pub species: &'a [u8],
 }
 
 /// Velocity of j's contact point relative to i's, at v^(n-1/2):
@@ -405,7 +407,7 @@ fn book_opening<D: Dim>(
 fn pair_force<D: Dim>(
     p: &Kinematics<D>,
     bonds: &[Bond<D>],
-    law: &ContactLaw,
+    laws: &ContactTable,
     domain: &Domain,
     dt: f64,
     i: u32,
@@ -426,10 +428,12 @@ fn pair_force<D: Dim>(
         // (most such pairs have no spring left: no store for them)
         if *sh != D::V::zero() {
             let g = PairGeometry::<D>::with_norm2(branch, d2, p.radius[i], p.radius[j]);
+            let law = laws.for_pair(p.species, i, j);
             book_opening(p, &g, i, j, law, dt, wgt, sh, e);
         }
         return PairForce::default();
     }
+    let law = laws.for_pair(p.species, i, j);
     let g = PairGeometry::<D>::with_norm2(branch, d2, p.radius[i], p.radius[j]);
     let mut breaking = false;
     if b != NO_BOND {

@@ -97,6 +97,8 @@ particle_store! {
     /// Velocity components a free particle is held at zero in (bit k: component k), a
     /// roller: the component's reaction does no work.
     held: u8,
+    /// The particle's species: its row of the contact table (`dem::species`).
+    species: u8,
 }
 
 impl<D: Dim> Particles<D> {
@@ -129,6 +131,7 @@ impl<D: Dim> Particles<D> {
         self.presc_w.push(D::A::zero());
         self.presc_ramp.push(0.0);
         self.held.push(0);
+        self.species.push(0);
         k
     }
 
@@ -221,6 +224,6 @@ mod store_tests {
     fn every_field_is_pushed_and_permuted() {
         push_and_permute::<D2>();
         push_and_permute::<D3>();
-        assert_eq!(Particles::<D2>::FIELDS.len(), 18);
+        assert_eq!(Particles::<D2>::FIELDS.len(), 19);
     }
 }

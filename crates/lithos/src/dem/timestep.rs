@@ -20,9 +20,10 @@
 //! terms. Prescribed and fixed particles are not degrees of freedom: their off-diagonal blocks
 //! drop out.
 
-use super::contact::{effective_radius, Bond, ContactLaw};
+use super::contact::{effective_radius, Bond};
 use super::pairs::{Pairs, NO_BOND};
 use super::particles::{Motion, Particles};
+use super::species::ContactTable;
 use super::walls::Wall;
 use crate::math::{Dim, Vector};
 
@@ -101,16 +102,16 @@ pub fn omega_max_squared<D: Dim>(
     p: &Particles<D>,
     pairs: &Pairs<D>,
     bonds: &[Bond<D>],
-    law: &ContactLaw,
+    laws: &ContactTable,
     walls: &[Wall<D>],
     domain: &super::grid::Domain,
     coupled: Option<&CoupledDofs>,
 ) -> f64 {
-    let lam = bound(p, pairs, bonds, law, walls, domain, false, coupled);
+    let lam = bound(p, pairs, bonds, laws, walls, domain, false, coupled);
     if lam > 0.0 || coupled.is_some() {
         lam
     } else {
-        bound(p, pairs, bonds, law, walls, domain, true, None)
+        bound(p, pairs, bonds, laws, walls, domain, true, None)
     }
 }
 
@@ -119,7 +120,7 @@ fn bound<D: Dim>(
     p: &Particles<D>,
     pairs: &Pairs<D>,
     bonds: &[Bond<D>],
-    law: &ContactLaw,
+    laws: &ContactTable,
     walls: &[Wall<D>],
     domain: &super::grid::Domain,
     all_free: bool,
@@ -166,7 +167,9 @@ fn bound<D: Dim>(
                 (bonds[b as usize].law.kn, bonds[b as usize].law.kt)
             }
             // the contact model's bound at the pair's overlap now (Hertz stiffens with it)
-            _ => law.bound_stiffness((ri + rj - d).max(0.0), effective_radius(ri, rj)),
+            _ => laws
+                .for_pair(&p.species, i, j)
+                .bound_stiffness((ri + rj - d).max(0.0), effective_radius(ri, rj)),
         };
         // a coupling's weighted pair is that much softer
         let wgt = pairs.weight.get(k).copied().unwrap_or(1.0);
@@ -327,11 +330,11 @@ pub fn critical_time_step<D: Dim>(
     p: &Particles<D>,
     pairs: &Pairs<D>,
     bonds: &[Bond<D>],
-    law: &ContactLaw,
+    laws: &ContactTable,
     walls: &[Wall<D>],
     domain: &super::grid::Domain,
 ) -> f64 {
-    let lam = omega_max_squared(p, pairs, bonds, law, walls, domain, None);
+    let lam = omega_max_squared(p, pairs, bonds, laws, walls, domain, None);
     if lam > 0.0 {
         2.0 / lam.sqrt()
     } else {

@@ -397,6 +397,9 @@ pub struct ParticleSource {
     pub velocity: Option<Vec<f64>>,
     pub angular_velocity: Option<Vec<f64>>,
     pub ramp_time: Option<f64>,
+    /// The particles' species (`[contact] name` or a `[[contact.species]]`; default: the
+    /// first).
+    pub species: Option<String>,
     /// Keep only the particles whose centres lie in the box [clip_min, clip_max] (any kind;
     /// e.g. the flat ends of a flattened Brazilian disc).
     pub clip_min: Option<Vec<f64>>,
@@ -435,6 +438,39 @@ pub struct ContactSection {
     /// Hertz-Mindlin: the overlap, relative to the effective radius, whose stiffness bounds
     /// the time step (default 0.01).
     pub bound_overlap: Option<f64>,
+    /// The name of the species this section defines, the one every particle source has
+    /// unless it names another (default "default").
+    pub name: Option<String>,
+    /// More species, each with the keys of this section (those left out: this section's).
+    #[serde(default)]
+    pub species: Vec<SpeciesSection>,
+    /// Laws between two species given instead of mixed (`dem::species`).
+    #[serde(default)]
+    pub pairs: Vec<SpeciesPairSection>,
+}
+
+/// `[[contact.species]]`: a species of particles and its contact parameters.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct SpeciesSection {
+    pub name: String,
+    pub kn: Option<f64>,
+    pub kt: Option<f64>,
+    pub friction: Option<f64>,
+    pub youngs_modulus: Option<f64>,
+    pub poisson_ratio: Option<f64>,
+    pub bound_overlap: Option<f64>,
+}
+
+/// `[[contact.pairs]]`: the law between two species; each key left out takes the mixed value.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct SpeciesPairSection {
+    pub species: [String; 2],
+    /// Linear model: the pair's stiffnesses.
+    pub kn: Option<f64>,
+    pub kt: Option<f64>,
+    pub friction: Option<f64>,
 }
 
 /// `[contact] model`.

@@ -405,6 +405,12 @@ impl Output {
             grid.point_data
                 .push(arr("rotation", 3, ArrayValues::F64(&rot)));
         }
+        // the species' index (`[contact] name` 0, then `[[contact.species]]`), where several
+        let species: Vec<i64> = p.species.iter().map(|&s| s as i64).collect();
+        if w.contacts.len() > 1 {
+            grid.point_data
+                .push(arr("species", 1, ArrayValues::I64(&species)));
+        }
         // coupling: blending factor and coupling force (multiplier or spring) per particle
         let (mut alpha, mut lambda) = (vec![], vec![]);
         if let Some(c) = &w.coupling {

@@ -612,7 +612,7 @@ fn finish<D: Dim>(
 ) -> Result<(World<D>, SpecimenReport), GenerateError> {
     g.w.update_critical_time_step();
     let src = &g.w.particles;
-    let mut w = World::<D>::new(g.w.contact_law);
+    let mut w = World::<D>::new(*g.w.contacts.base());
     for k in src.in_id_order() {
         if region.contains(&src.x[k].to3()) {
             w.particles

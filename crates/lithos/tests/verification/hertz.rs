@@ -3,6 +3,7 @@
 //! against a wall, the energy ledger, and the time-step bound.
 
 use lithos::dem::contact::ContactLaw;
+use lithos::dem::species::ContactTable;
 use lithos::dem::walls::Wall;
 use lithos::{TimeStepChoice, Vector, World, D3};
 
@@ -44,9 +45,27 @@ struct Collision {
 /// Two spheres (radii r1, r2) approaching head-on at relative speed `v` (or one sphere
 /// against a wall, `r2 = None`), stepped at `dt_frac` of Hertz's duration.
 fn collide(r1: f64, r2: Option<f64>, v: f64, dt_frac: f64) -> Collision {
+    collide_materials(r1, r2, v, dt_frac, None)
+}
+
+/// The same, the second sphere of another material `(E, nu)` (its own species) where given.
+fn collide_materials(
+    r1: f64,
+    r2: Option<f64>,
+    v: f64,
+    dt_frac: f64,
+    second: Option<(f64, f64)>,
+) -> Collision {
     let law = ContactLaw::hertz_mindlin(E, NU, 0.3, 0.01);
-    let e_star = E / (2.0 * (1.0 - NU * NU));
     let mut w = World::<D3>::new(law);
+    // the effective modulus of the two bodies, 1/E* = (1 - nu1^2)/E1 + (1 - nu2^2)/E2
+    let (e2, nu2) = second.unwrap_or((E, NU));
+    let e_star = 1.0 / ((1.0 - NU * NU) / E + (1.0 - nu2 * nu2) / e2);
+    if second.is_some() {
+        let other = ContactLaw::hertz_mindlin(e2, nu2, 0.3, 0.01);
+        w.contacts =
+            ContactTable::new(&[("rock".into(), law), ("steel".into(), other)], &[]).unwrap();
+    }
     let gap = 1e-6;
     w.particles.push(glam::DVec3::ZERO, r1, RHO, false);
     let m1 = w.particles.mass[0];
@@ -54,6 +73,7 @@ fn collide(r1: f64, r2: Option<f64>, v: f64, dt_frac: f64) -> Collision {
         Some(r2) => {
             w.particles
                 .push(glam::DVec3::new(r1 + r2 + gap, 0.0, 0.0), r2, RHO, false);
+            w.particles.species[1] = second.is_some() as u8;
             let m2 = w.particles.mass[1];
             w.particles.v[0] = glam::DVec3::new(0.5 * v, 0.0, 0.0);
             w.particles.v[1] = glam::DVec3::new(-0.5 * v, 0.0, 0.0);
@@ -151,6 +171,22 @@ fn head_on_collision_lasts_hertz_duration() {
     let v = 0.8;
     check(&collide(0.01, Some(0.006), v, 2e-4), v, "two spheres");
     check(&collide(0.01, None, v, 2e-4), v, "sphere on a wall");
+}
+
+/// Spheres of two materials (two species, their law mixed by `dem::species`) collide with
+/// the effective modulus of two elastic bodies: Hertz's duration and largest overlap with
+/// that E*, which differs from either material's own.
+#[test]
+fn spheres_of_two_materials_collide_with_their_effective_modulus() {
+    let v = 0.8;
+    let steel = (2.1e11, 0.29);
+    let c = collide_materials(0.01, Some(0.006), v, 2e-4, Some(steel));
+    let own = E / (2.0 * (1.0 - NU * NU));
+    assert!(c.e_star > 1.5 * own, "{} {own}", c.e_star);
+    check(&c, v, "rock on steel");
+    // the same spheres of one material last longer (softer contact)
+    let one = collide(0.01, Some(0.006), v, 2e-4);
+    assert!(one.duration > 1.2 * c.duration);
 }
 
 /// Hertz's duration falls as v^(-1/5): the model's stiffening with overlap, not a linear

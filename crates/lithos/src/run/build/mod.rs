@@ -14,8 +14,9 @@ mod walls;
 pub(crate) use particles::check_memory;
 pub use specimen::specimen_spec;
 
-use crate::dem::contact::ContactLaw;
+use crate::dem::contact::{ContactLaw, ContactModel};
 use crate::dem::grid::Domain;
+use crate::dem::species::ContactTable;
 use crate::io::case::{CaseError, CaseFile};
 use crate::math::{Dim, Vector};
 use crate::world::{Damping, TimeStepChoice, World};
@@ -28,40 +29,151 @@ pub fn build_world<D: Dim>(cf: &CaseFile) -> Result<(World<D>, TimeStepChoice), 
     build_world_as::<D>(cf, false)
 }
 
-/// The `[contact]` law: its model and that model's parameters.
-fn contact_law(
+/// The keys of a contact law, wherever they are written (`[contact]`, a species, a pair).
+struct LawKeys {
+    kn: Option<f64>,
+    kt: Option<f64>,
+    friction: f64,
+    youngs_modulus: Option<f64>,
+    poisson_ratio: Option<f64>,
+    bound_overlap: Option<f64>,
+}
+
+/// The `[contact]` section: the default species' law, the other species' and the pairs given
+/// explicitly, mixed into the table of every pair (`dem::species`).
+fn contact_table(
     cf: &CaseFile,
     s: &crate::io::case::ContactSection,
     d: usize,
+) -> Result<ContactTable, CaseError> {
+    let base_keys = LawKeys {
+        kn: s.kn,
+        kt: s.kt,
+        friction: s.friction,
+        youngs_modulus: s.youngs_modulus,
+        poisson_ratio: s.poisson_ratio,
+        bound_overlap: s.bound_overlap,
+    };
+    let base = contact_law(cf, "contact", &base_keys, s.model, d)?;
+    let mut species = vec![(s.name.clone().unwrap_or_else(|| "default".into()), base)];
+    for (k, sp) in s.species.iter().enumerate() {
+        let key = format!("contact.species[{k}]");
+        if species.iter().any(|(n, _)| *n == sp.name) {
+            return Err(cf.err(
+                &format!("{key}.name"),
+                format!("\"{}\" names a species already defined", sp.name),
+            ));
+        }
+        // the keys left out are the [contact] section's
+        let keys = LawKeys {
+            kn: sp.kn.or(s.kn),
+            kt: sp.kt.or(s.kt),
+            friction: sp.friction.unwrap_or(s.friction),
+            youngs_modulus: sp.youngs_modulus.or(s.youngs_modulus),
+            poisson_ratio: sp.poisson_ratio.or(s.poisson_ratio),
+            bound_overlap: sp.bound_overlap.or(s.bound_overlap),
+        };
+        species.push((sp.name.clone(), contact_law(cf, &key, &keys, s.model, d)?));
+    }
+    let mut explicit = vec![];
+    for (k, pr) in s.pairs.iter().enumerate() {
+        let key = format!("contact.pairs[{k}]");
+        let find = |name: &str| {
+            species.iter().position(|(n, _)| n == name).ok_or_else(|| {
+                let names: Vec<String> = species.iter().map(|(n, _)| format!("\"{n}\"")).collect();
+                cf.err(
+                    &format!("{key}.species"),
+                    format!("names \"{name}\"; the species are {}", names.join(", ")),
+                )
+            })
+        };
+        let (a, b) = (find(&pr.species[0])?, find(&pr.species[1])?);
+        // (one model for every species: their laws mix)
+        let Some(mixed) = crate::dem::species::mix(&species[a].1, &species[b].1) else {
+            return Err(cf.err(&key, "the two species' laws cannot be mixed"));
+        };
+        if mixed.model != ContactModel::Linear {
+            if let Some(k) = [("kn", pr.kn), ("kt", pr.kt)]
+                .iter()
+                .find(|k| k.1.is_some())
+            {
+                return Err(cf.err(
+                    &format!("{key}.{}", k.0),
+                    "is a linear contact's stiffness; a pair of hertz_mindlin species takes its \
+                     moduli from the species (give friction only)",
+                ));
+            }
+        }
+        let value = |name: &str, v: Option<f64>, m: f64, zero: bool| match v {
+            Some(v) => cf.positive(&format!("{key}.{name}"), v, zero),
+            None => Ok(m),
+        };
+        explicit.push((
+            a,
+            b,
+            ContactLaw {
+                kn: value("kn", pr.kn, mixed.kn, false)?,
+                kt: value("kt", pr.kt, mixed.kt, true)?,
+                friction: value("friction", pr.friction, mixed.friction, true)?,
+                model: mixed.model,
+            },
+        ));
+    }
+    ContactTable::new(&species, &explicit).map_err(|e| cf.err("contact.species", e))
+}
+
+/// The species index of a particle source's `species` key.
+fn species_index(
+    cf: &CaseFile,
+    table: &ContactTable,
+    key: &str,
+    name: &str,
+) -> Result<u8, CaseError> {
+    table.index(name).map(|k| k as u8).ok_or_else(|| {
+        let names: Vec<String> = table.names().iter().map(|n| format!("\"{n}\"")).collect();
+        cf.err(
+            key,
+            format!(
+                "names \"{name}\"; the species are {} ([contact] name and [[contact.species]])",
+                names.join(", ")
+            ),
+        )
+    })
+}
+
+/// A contact law of `model` from its keys, `prefix` naming where they are written.
+fn contact_law(
+    cf: &CaseFile,
+    prefix: &str,
+    s: &LawKeys,
+    model: crate::io::case::ContactModelName,
+    d: usize,
 ) -> Result<ContactLaw, CaseError> {
     use crate::io::case::ContactModelName;
-    let friction = cf.positive("contact.friction", s.friction, true)?;
+    let k = |name: &str| format!("{prefix}.{name}");
+    let friction = cf.positive(&k("friction"), s.friction, true)?;
     let required = |key: &str, v: Option<f64>, what: &str| {
         v.ok_or_else(|| cf.err(key, format!("is missing: {what}")))
     };
-    match s.model {
+    match model {
         ContactModelName::Linear => {
             for (key, v) in [
-                ("contact.youngs_modulus", s.youngs_modulus),
-                ("contact.poisson_ratio", s.poisson_ratio),
-                ("contact.bound_overlap", s.bound_overlap),
+                (k("youngs_modulus"), s.youngs_modulus),
+                (k("poisson_ratio"), s.poisson_ratio),
+                (k("bound_overlap"), s.bound_overlap),
             ] {
                 if v.is_some() {
                     return Err(cf.err(
-                        key,
+                        &key,
                         "belongs to model = \"hertz_mindlin\"; the linear model takes kn and kt",
                     ));
                 }
             }
-            let kn = required(
-                "contact.kn",
-                s.kn,
-                "the normal stiffness (N/m; 2D: N/m per m)",
-            )?;
-            let kt = required("contact.kt", s.kt, "the tangential stiffness")?;
+            let kn = required(&k("kn"), s.kn, "the normal stiffness (N/m; 2D: N/m per m)")?;
+            let kt = required(&k("kt"), s.kt, "the tangential stiffness")?;
             Ok(ContactLaw::linear(
-                cf.positive("contact.kn", kn, false)?,
-                cf.positive("contact.kt", kt, true)?,
+                cf.positive(&k("kn"), kn, false)?,
+                cf.positive(&k("kt"), kt, true)?,
                 friction,
             ))
         }
@@ -73,37 +185,33 @@ fn contact_law(
                      model = \"linear\")",
                 ));
             }
-            for (key, v) in [("contact.kn", s.kn), ("contact.kt", s.kt)] {
+            for (key, v) in [(k("kn"), s.kn), (k("kt"), s.kt)] {
                 if v.is_some() {
                     return Err(cf.err(
-                        key,
+                        &key,
                         "belongs to model = \"linear\"; hertz_mindlin takes youngs_modulus and \
                          poisson_ratio",
                     ));
                 }
             }
             let e = required(
-                "contact.youngs_modulus",
+                &k("youngs_modulus"),
                 s.youngs_modulus,
                 "the particles' Young's modulus (Pa)",
             )?;
-            let e = cf.positive("contact.youngs_modulus", e, false)?;
+            let e = cf.positive(&k("youngs_modulus"), e, false)?;
             let nu = required(
-                "contact.poisson_ratio",
+                &k("poisson_ratio"),
                 s.poisson_ratio,
                 "the particles' Poisson's ratio",
             )?;
             if !(-1.0 < nu && nu < 0.5) {
                 return Err(cf.err(
-                    "contact.poisson_ratio",
+                    &k("poisson_ratio"),
                     format!("is {nu}; allowed is -1 < value < 0.5"),
                 ));
             }
-            let bound = cf.positive(
-                "contact.bound_overlap",
-                s.bound_overlap.unwrap_or(0.01),
-                false,
-            )?;
+            let bound = cf.positive(&k("bound_overlap"), s.bound_overlap.unwrap_or(0.01), false)?;
             Ok(ContactLaw::hertz_mindlin(e, nu, friction, bound))
         }
     }
@@ -118,10 +226,12 @@ pub fn build_world_as<D: Dim>(
     let c = &cf.case;
     let coupling = if reference { None } else { c.coupling.as_ref() };
     let d = D::D;
-    let contact = match &c.contact {
-        Some(s) => contact_law(cf, s, d)?,
+    let contacts = match &c.contact {
+        Some(s) => contact_table(cf, s, d)?,
         // a finite element run without particles needs no contact law
-        None if c.particles.is_empty() && c.fem.is_some() => ContactLaw::linear(0.0, 0.0, 0.0),
+        None if c.particles.is_empty() && c.fem.is_some() => {
+            ContactTable::single(ContactLaw::linear(0.0, 0.0, 0.0))
+        }
         None => {
             return Err(cf.err(
                 "contact",
@@ -129,7 +239,9 @@ pub fn build_world_as<D: Dim>(
             ))
         }
     };
+    let contact = *contacts.base();
     let mut w = World::<D>::new(contact);
+    w.contacts = contacts;
     if let Some(g) = &c.gravity {
         w.gravity = D::v_from(&cf.vector("gravity", g, d)?);
     }
@@ -170,7 +282,12 @@ pub fn build_world_as<D: Dim>(
     }
     check_memory(cf, d)?;
     for (k, src) in c.particles.iter().enumerate() {
+        let start = w.particles.len();
         particles::add_source(cf, &mut w, src, k)?;
+        if let Some(name) = &src.species {
+            let s = species_index(cf, &w.contacts, &format!("particles[{k}].species"), name)?;
+            w.particles.species[start..].fill(s);
+        }
     }
     let region = match coupling {
         Some(cs) => Some(coupling::particle_region::<D>(cf, &cs.particle_region)?),

@@ -113,10 +113,10 @@ pub(super) fn prepare<D: Dim>(
     let law = ContactLaw {
         friction: cf.positive(
             "test.platen_friction",
-            ts.platen_friction.unwrap_or(world.contact_law.friction),
+            ts.platen_friction.unwrap_or(world.contacts.base().friction),
             true,
         )?,
-        ..world.contact_law
+        ..*world.contacts.base()
     };
     let axis = |s: f64| {
         let mut e = [0.0; 3];
@@ -244,7 +244,7 @@ pub fn default_platen_velocity<D: Dim>(w: &World<D>) -> f64 {
     let (kn, strength) = match w.bonds.first() {
         Some(b) => (b.law.kn, b.law.strength_normal),
         None => {
-            let kn = w.contact_law.bound_stiffness(0.0, 0.5 * r).0;
+            let kn = w.contacts.base().bound_stiffness(0.0, 0.5 * r).0;
             (kn, 1e-3 * kn * 2.0 * r)
         }
     };
@@ -261,7 +261,9 @@ pub(super) fn long_wave_speed<D: Dim>(w: &World<D>, r: f64) -> f64 {
     let kn = w
         .bonds
         .first()
-        .map_or(w.contact_law.bound_stiffness(0.0, 0.5 * r).0, |b| b.law.kn);
+        .map_or(w.contacts.base().bound_stiffness(0.0, 0.5 * r).0, |b| {
+            b.law.kn
+        });
     (kn / (rho * (2.0 * r).powi(D::D as i32 - 2))).sqrt()
 }
 
