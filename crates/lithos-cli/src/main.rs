@@ -117,7 +117,7 @@ fn main() {
 /// Runs a case after checking that its job is `job`.
 fn run_job(args: RunArgs, job: &str) -> i32 {
     match lithos::io::case::CaseFile::read(&args.case) {
-        Ok(cf) if cf.case.job == job => run(args),
+        Ok(cf) if cf.case.job.name() == job => run(args),
         Ok(cf) => {
             eprintln!(
                 "error: {}: `job` is \"{}\", not \"{job}\"; run it with `lithos run`",

@@ -1177,3 +1177,43 @@ fn species_keys_are_checked_and_written() {
         "no species array"
     );
 }
+
+/// Every choice is an enum of the case file: an unknown name is refused by the parser with
+/// its key, its line and the names allowed; a name the dimension does not allow, by the
+/// build with the same.
+#[test]
+fn choices_are_refused_with_key_line_and_names() {
+    for (name, text, key, bad, allowed) in [
+        (
+            "motion",
+            PAIR.replace("radius = 1e-3\n", "radius = 1e-3\nmotion = \"frozen\"\n"),
+            "particles[0].motion",
+            "frozen",
+            "`free`, `fixed`, `prescribed`",
+        ),
+        (
+            "job",
+            PAIR.replace("dimension = 2", "dimension = 2\njob = \"ucss\""),
+            "job",
+            "ucss",
+            "`ucs`, `brazilian`",
+        ),
+        (
+            "roller",
+            format!(
+                "{PAIR}[[prescribed]]\nmin = [-1.0, -1.0]\nmax = [1.0, 1.0]\nmotion = \"roller\"\ncomponents = [\"z\"]\n"
+            ),
+            "prescribed[0].components",
+            "z",
+            "\"x\", \"y\"",
+        ),
+    ] {
+        let (code, err, _) = run_text(&format!("choice-{name}"), &text);
+        assert_eq!(code, 2, "{name}: {err}");
+        let at = text.find(&format!("\"{bad}\"")).unwrap();
+        let line = format!(":{}:", text[..at].matches('\n').count() + 1);
+        for w in [line.as_str(), key, bad, allowed] {
+            assert!(err.contains(w), "{name}: no {w:?} in {err}");
+        }
+    }
+}

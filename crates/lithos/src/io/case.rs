@@ -1,7 +1,9 @@
 //! Case files: TOML, SI units. docs/case-reference.md lists every key.
 //!
-//! Parsing rejects unknown keys and wrong types with the line of the offending key; the
-//! checks of values (`CaseError::at`) name the key, the value and what is allowed.
+//! The file is read once into the typed sections below (serde; every choice an enum), so
+//! that the build reads structs, not keys. Parsing rejects unknown keys, wrong types and
+//! unknown names with the key and its line (from the parser's spans); the checks of values
+//! (`CaseFile::err`) name the key, its line, the value and what is allowed.
 
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -16,12 +18,160 @@ pub struct CaseError {
     pub message: String,
 }
 
+/// A choice the case file writes as a name: the enum, its names, and `name()` for messages.
+/// An unknown name is refused by the parser with its key, line and the names allowed.
+macro_rules! choice {
+    ($(#[$doc:meta])* $name:ident { $($(#[$vdoc:meta])* $variant:ident = $text:literal,)* }) => {
+        $(#[$doc])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+        pub enum $name {
+            $($(#[$vdoc])* #[serde(rename = $text)] $variant,)*
+        }
+
+        impl $name {
+            /// The name the case file writes.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $($name::$variant => $text,)*
+                }
+            }
+        }
+
+        impl std::fmt::Display for $name {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(self.name())
+            }
+        }
+    };
+}
+
+choice! {
+    /// `job`: what the case file asks for.
+    Job {
+        Simulation = "simulation",
+        Specimen = "specimen",
+        Ucs = "ucs",
+        Brazilian = "brazilian",
+        Biaxial = "biaxial",
+        Triaxial = "triaxial",
+    }
+}
+
+choice! {
+    /// A coordinate axis (`components`, `[wave_speed] component`).
+    Axis { X = "x", Y = "y", Z = "z", }
+}
+
+impl Axis {
+    /// Its index, 0 to 2.
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+choice! {
+    /// `[coupling] method`.
+    CouplingMethodName { Lagrange = "lagrange", Penalty = "penalty", }
+}
+
+choice! {
+    /// `[coupling] force_weighting`.
+    ForceWeightingName { PerContact = "per_contact", PerParticle = "per_particle", }
+}
+
+choice! {
+    /// `[coupling] mass_weighting`.
+    MassWeightingName { Complement = "complement", Local = "local", }
+}
+
+choice! {
+    /// `[test] confinement`.
+    Confinement { Isotropic = "isotropic", Ramped = "ramped", }
+}
+
+choice! {
+    /// `[specimen] shape`.
+    SpecimenShapeName { Box = "box", Circle = "circle", Cylinder = "cylinder", Disc = "disc", }
+}
+
+choice! {
+    /// `[specimen] placement`.
+    Placement { Front = "front", Random = "random", }
+}
+
+choice! {
+    /// `[specimen.sizes] distribution`.
+    SizeDistribution {
+        Uniform = "uniform",
+        PowerLaw = "power_law",
+        LogUniform = "log_uniform",
+        ByVolume = "by_volume",
+        List = "list",
+    }
+}
+
+choice! {
+    /// `[averaging] body`.
+    AveragingBody { Extent = "extent", None = "none", }
+}
+
+choice! {
+    /// `[fem.mesh] kind`.
+    MeshKindName { Rectangle = "rectangle", Box = "box", Gmsh = "gmsh", }
+}
+
+choice! {
+    /// `[fem.mesh] element`.
+    ElementName { T3 = "T3", Q4 = "Q4", T4 = "T4", H8 = "H8", }
+}
+
+choice! {
+    /// `[fem.material] plane` (2D).
+    Plane { Strain = "strain", Stress = "stress", }
+}
+
+choice! {
+    /// `[[particles]] kind`.
+    SourceKind {
+        List = "list",
+        Lattice = "lattice",
+        Random = "random",
+        File = "file",
+        Specimen = "specimen",
+    }
+}
+
+// (the `choice!` enums derive no Default: most have none)
+#[allow(clippy::derivable_impls)]
+impl Default for SourceKind {
+    fn default() -> Self {
+        SourceKind::List
+    }
+}
+
+choice! {
+    /// `[[particles]] lattice`.
+    LatticeName { Hexagonal = "hexagonal", Square = "square", Cubic = "cubic", Fcc = "fcc", }
+}
+
+choice! {
+    /// `[[particles]] motion` and `[[prescribed]] motion`.
+    MotionName { Free = "free", Fixed = "fixed", Prescribed = "prescribed", Roller = "roller", }
+}
+
+#[allow(clippy::derivable_impls)]
+impl Default for MotionName {
+    fn default() -> Self {
+        MotionName::Free
+    }
+}
+
 #[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct Case {
     /// What the file asks for; only "simulation" so far.
     #[serde(default = "default_job")]
-    pub job: String,
+    pub job: Job,
     pub dimension: u8,
     pub title: Option<String>,
     /// job = "specimen": the packing to generate.
@@ -72,15 +222,15 @@ pub struct Case {
 pub struct CouplingSection {
     /// "lagrange" (default) or "penalty".
     #[serde(default = "default_coupling_method")]
-    pub method: String,
+    pub method: CouplingMethodName,
     /// Omega_D, the region the particles model: particles outside it are removed.
     pub particle_region: RegionSection,
     /// "per_contact" (default) or "per_particle" (the paper's eq. 80).
     #[serde(default = "default_force_weighting")]
-    pub force_weighting: String,
+    pub force_weighting: ForceWeightingName,
     /// "complement" (default: 1 - the finite element share) or "local" (1 - alpha, eq. 81).
     #[serde(default = "default_mass_weighting")]
-    pub mass_weighting: String,
+    pub mass_weighting: MassWeightingName,
     /// Constrained particles with a mass weight below this follow the FE rotation too.
     pub slave_threshold: Option<f64>,
     /// Penalty: k_p = factor omega_Dmax^2 m_red (default 0.5) ...
@@ -92,14 +242,14 @@ pub struct CouplingSection {
     pub reference: Option<ReferenceSection>,
 }
 
-fn default_coupling_method() -> String {
-    "lagrange".into()
+fn default_coupling_method() -> CouplingMethodName {
+    CouplingMethodName::Lagrange
 }
-fn default_force_weighting() -> String {
-    "per_contact".into()
+fn default_force_weighting() -> ForceWeightingName {
+    ForceWeightingName::PerContact
 }
-fn default_mass_weighting() -> String {
-    "complement".into()
+fn default_mass_weighting() -> MassWeightingName {
+    MassWeightingName::Complement
 }
 
 /// A box (`min`, `max`), a polygon (2D) or a convex polyhedron of half-spaces (3D).
@@ -139,13 +289,13 @@ pub struct WaveSpeedSection {
     pub mesh: Option<[Vec<f64>; 2]>,
     /// Velocity component compared: "x" (default), "y" or "z".
     #[serde(default = "default_component")]
-    pub component: String,
+    pub component: Axis,
     /// Record until this time, s (before echoes come back past the probes).
     pub until: Option<f64>,
 }
 
-fn default_component() -> String {
-    "x".into()
+fn default_component() -> Axis {
+    Axis::X
 }
 
 #[derive(Debug, Deserialize, Clone, Default)]
@@ -170,7 +320,7 @@ pub struct TestSection {
     /// Confined tests: "isotropic" (default: the specimen is first brought to the confining
     /// stress on every face, the platens servo-controlled too, then loaded axially) or
     /// "ramped" (the confinement comes on with the platens' smooth start).
-    pub confinement: Option<String>,
+    pub confinement: Option<Confinement>,
     /// Radius of the centre RVE whose stress is recorded, m (default 2.5 r_max).
     pub rve_radius: Option<f64>,
     /// Density scaling factor applied to every particle's mass (default 1), reported.
@@ -184,7 +334,7 @@ pub struct SpecimenSection {
     pub min: Vec<f64>,
     pub max: Vec<f64>,
     /// "box" (default), "circle" (2D) or "cylinder" (3D, axis z): cut from the box.
-    pub shape: Option<String>,
+    pub shape: Option<SpecimenShapeName>,
     pub sizes: SizesSection,
     pub target_porosity: f64,
     pub density: f64,
@@ -192,7 +342,7 @@ pub struct SpecimenSection {
     pub max_mean_overlap: Option<f64>,
     /// "front" (default: an advancing front of touching particles) or "random" (random
     /// centres): the start of the compaction.
-    pub placement: Option<String>,
+    pub placement: Option<Placement>,
     /// false: keep the advancing front's packing (touching, no overlap, no compaction; the
     /// fastest start for large DEM regions). Default true.
     pub compaction: Option<bool>,
@@ -202,7 +352,7 @@ pub struct SpecimenSection {
 #[serde(deny_unknown_fields)]
 pub struct SizesSection {
     /// "uniform", "power_law", "log_uniform", "by_volume" or "list".
-    pub distribution: String,
+    pub distribution: SizeDistribution,
     pub min: Option<f64>,
     pub max: Option<f64>,
     /// power_law: number density proportional to r^exponent.
@@ -224,7 +374,7 @@ pub struct AveragingSection {
     pub points: Vec<ProbeSection>,
     /// The body that cuts the RVEs at its boundary: "extent" (default: the particles'
     /// bounding box at the start, radii included) or "none" (RVEs never cut).
-    pub body: Option<String>,
+    pub body: Option<AveragingBody>,
 }
 
 #[derive(Debug, Deserialize, Clone)]
@@ -250,9 +400,9 @@ pub struct FemSection {
 #[serde(deny_unknown_fields)]
 pub struct MeshSection {
     /// "rectangle" (2D) or "box" (3D): a structured mesh; "gmsh": a Gmsh 4.1 file.
-    pub kind: String,
+    pub kind: MeshKindName,
     /// Structured: "T3" or "Q4" (rectangle), "T4" or "H8" (box).
-    pub element: Option<String>,
+    pub element: Option<ElementName>,
     pub min: Option<Vec<f64>>,
     pub max: Option<Vec<f64>>,
     /// Cells along each direction.
@@ -268,7 +418,7 @@ pub struct MaterialSection {
     pub poisson_ratio: f64,
     pub density: f64,
     /// 2D: "strain" (default) or "stress".
-    pub plane: Option<String>,
+    pub plane: Option<Plane>,
 }
 
 #[derive(Debug, Deserialize, Clone)]
@@ -277,7 +427,7 @@ pub struct ConstraintSection {
     /// A node set of the mesh (structured meshes: left, right, bottom, top / xmin ... zmax, all).
     pub set: String,
     /// Constrained components: "x", "y", "z".
-    pub components: Vec<String>,
+    pub components: Vec<Axis>,
     /// Prescribed velocity of each listed component (default 0: fixed).
     pub velocity: Option<Vec<f64>>,
 }
@@ -298,8 +448,8 @@ pub struct ProbeSection {
     pub point: Vec<f64>,
 }
 
-fn default_job() -> String {
-    "simulation".into()
+fn default_job() -> Job {
+    Job::Simulation
 }
 
 #[derive(Debug, Deserialize, Clone, Default)]
@@ -373,8 +523,8 @@ impl Default for OutputSection {
 #[serde(deny_unknown_fields)]
 pub struct ParticleSource {
     pub name: Option<String>,
-    /// "list", "lattice", "random" or "file".
-    pub kind: String,
+    /// "list", "lattice", "random", "file" or "specimen".
+    pub kind: SourceKind,
     /// kg/m^3.
     pub density: f64,
     pub radius: Option<f64>,
@@ -384,7 +534,7 @@ pub struct ParticleSource {
     pub positions: Option<Vec<Vec<f64>>>,
     pub radii: Option<Vec<f64>>,
     /// kind = "lattice": "hexagonal" or "square" (2D), "cubic" or "fcc" (3D).
-    pub lattice: Option<String>,
+    pub lattice: Option<LatticeName>,
     /// kind = "lattice" / "random": the box that holds the particles.
     pub min: Option<Vec<f64>>,
     pub max: Option<Vec<f64>>,
@@ -393,7 +543,7 @@ pub struct ParticleSource {
     /// kind = "file": a text file `x y z r [fixed]` a line, '#' comments.
     pub path: Option<String>,
     /// "free" (default), "fixed" or "prescribed".
-    pub motion: Option<String>,
+    pub motion: Option<MotionName>,
     pub velocity: Option<Vec<f64>>,
     pub angular_velocity: Option<Vec<f64>>,
     pub ramp_time: Option<f64>,
@@ -412,10 +562,10 @@ pub struct PrescribedRegion {
     /// Particles whose centres lie in this box.
     pub min: Vec<f64>,
     pub max: Vec<f64>,
-    /// "fixed", "prescribed" or "roller".
-    pub motion: String,
+    /// "fixed", "prescribed", "roller" (or "free").
+    pub motion: MotionName,
     /// motion = "roller": the velocity components held at zero, e.g. ["y"].
-    pub components: Option<Vec<String>>,
+    pub components: Option<Vec<Axis>>,
     pub velocity: Option<Vec<f64>>,
     pub angular_velocity: Option<Vec<f64>>,
     pub ramp_time: Option<f64>,
@@ -624,19 +774,32 @@ impl CaseFile {
     }
 
     pub fn parse(source: &str, path: &str, dir: &Path) -> Result<Self, CaseError> {
+        let lines = key_lines(source);
         let case: Case = toml::from_str(source).map_err(|e| {
             let line = e
                 .span()
                 .map(|s| source[..s.start.min(source.len())].matches('\n').count() + 1);
+            // the key the parser stopped at: the most specific one on that line
+            let key = line.and_then(|l| {
+                lines
+                    .iter()
+                    .filter(|(_, &kl)| kl == l)
+                    .map(|(k, _)| k)
+                    .max_by_key(|k| (k.matches(['.', '[']).count(), k.len()))
+            });
+            let message = e.message().trim();
             CaseError {
                 file: path.to_string(),
                 line,
-                message: e.message().trim().to_string(),
+                message: match key {
+                    Some(k) => format!("`{k}`: {message}"),
+                    None => message.to_string(),
+                },
             }
         })?;
         Ok(Self {
             case,
-            lines: key_lines(source),
+            lines,
             source: source.to_string(),
             path: path.to_string(),
             dir: dir.to_path_buf(),
@@ -718,23 +881,6 @@ impl CaseFile {
                 ),
             ))
         }
-    }
-
-    /// One of a fixed set of names: its value, or an error listing what is allowed.
-    pub fn choice<T: Copy>(
-        &self,
-        key: &str,
-        v: &str,
-        allowed: &[(&str, T)],
-    ) -> Result<T, CaseError> {
-        allowed
-            .iter()
-            .find(|(name, _)| *name == v)
-            .map(|(_, t)| *t)
-            .ok_or_else(|| {
-                let names: Vec<String> = allowed.iter().map(|(n, _)| format!("\"{n}\"")).collect();
-                self.err(key, format!("is \"{v}\"; allowed are {}", names.join(", ")))
-            })
     }
 
     /// A path relative to the case file's folder.

@@ -47,7 +47,7 @@ impl Checkpoints {
             every_s: o.checkpoint_every_s,
             last: Instant::now(),
             dimension,
-            job: cf.case.job.clone(),
+            job: cf.case.job.name().to_string(),
             written: 0,
             last_bytes: 0,
             write_time: Duration::ZERO,

@@ -7,7 +7,7 @@ pub mod lab;
 pub mod output;
 pub mod wave;
 
-use crate::io::case::{CaseError, CaseFile};
+use crate::io::case::{CaseError, CaseFile, Job};
 use crate::math::{Dim, Vector, D2, D3};
 use crate::world::{SimError, TimeStepChoice, World};
 use output::Output;
@@ -121,7 +121,7 @@ impl RunError {
 /// that it had no effect (and why).
 fn note_unused_sections(cf: &CaseFile, lab: bool) {
     let c = &cf.case;
-    let job = c.job.as_str();
+    let job = c.job;
     let mut unused: Vec<(&str, &str)> = vec![];
     if lab {
         if c.averaging.is_some() {
@@ -145,13 +145,13 @@ fn note_unused_sections(cf: &CaseFile, lab: bool) {
                 "only job = \"simulation\" measures wave speeds",
             ));
         }
-    } else if job == "simulation" && c.test.is_some() {
+    } else if job == Job::Simulation && c.test.is_some() {
         unused.push((
             "[test]",
             "it configures the laboratory jobs (ucs, brazilian, biaxial, triaxial)",
         ));
     }
-    if job == "specimen" {
+    if job == Job::Specimen {
         for (present, name) in [
             (c.averaging.is_some(), "[averaging]"),
             (c.test.is_some(), "[test]"),
@@ -186,22 +186,14 @@ pub(crate) fn prepare_out_dir(opts: &RunOptions) -> Result<(), RunError> {
 pub fn run_case_file(path: &Path, opts: &RunOptions) -> Result<Value, RunError> {
     let cf = CaseFile::read(path)?;
     use lab::LabTest;
-    let lab = match cf.case.job.as_str() {
-        "simulation" | "specimen" => None,
-        "ucs" => Some(LabTest::Ucs),
-        "brazilian" => Some(LabTest::Brazilian),
-        "biaxial" => Some(LabTest::Biaxial),
-        "triaxial" => Some(LabTest::Triaxial),
-        other => {
-            return Err(cf
-                .err(
-                    "job",
-                    format!("is \"{other}\"; allowed are \"simulation\", \"specimen\", \"ucs\", \"brazilian\", \"biaxial\", \"triaxial\""),
-                )
-                .into())
-        }
+    let lab = match cf.case.job {
+        Job::Simulation | Job::Specimen => None,
+        Job::Ucs => Some(LabTest::Ucs),
+        Job::Brazilian => Some(LabTest::Brazilian),
+        Job::Biaxial => Some(LabTest::Biaxial),
+        Job::Triaxial => Some(LabTest::Triaxial),
     };
-    let specimen = cf.case.job == "specimen";
+    let specimen = cf.case.job == Job::Specimen;
     note_unused_sections(&cf, lab.is_some());
     let result = match (cf.case.dimension, specimen, lab) {
         (2, _, Some(t)) => lab::run_lab_test::<D2>(&cf, opts, t),
@@ -606,11 +598,7 @@ fn averaging_plan<D: Dim>(
         let x = cf.vector(&format!("averaging.points[{k}].point"), &p.point, D::D)?;
         named.push((p.name.clone(), D::v_from(&x)));
     }
-    let cut = cf.choice(
-        "averaging.body",
-        a.body.as_deref().unwrap_or("extent"),
-        &[("extent", true), ("none", false)],
-    )?;
+    let cut = a.body != Some(crate::io::case::AveragingBody::None);
     Ok(Some(output::AveragingPlan::new(
         w, radius, spacing, named, cut,
     )))

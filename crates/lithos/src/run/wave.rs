@@ -198,11 +198,13 @@ impl<D: Dim> WaveMeasurements<D> {
         profile_times.sort_by(f64::total_cmp);
         let (mut particle_probes, mut mesh_probes) = (None, None);
         if let Some(ws) = &c.wave_speed {
-            let component = cf.choice(
-                "wave_speed.component",
-                &ws.component,
-                &[("x", 0), ("y", 1), ("z", 2)][..D::D],
-            )?;
+            let component = ws.component.index();
+            if component >= D::D {
+                return Err(cf.err(
+                    "wave_speed.component",
+                    format!("is \"{}\"; a 2D case allows \"x\", \"y\"", ws.component),
+                ));
+            }
             let until = ws.until.unwrap_or(f64::INFINITY);
             if let Some(pts) = &ws.particles {
                 let a = D::v_from(&cf.vector("wave_speed.particles[0]", &pts[0], D::D)?);

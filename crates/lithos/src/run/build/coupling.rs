@@ -80,9 +80,10 @@ pub(super) fn coupling_options(
     cs: &crate::io::case::CouplingSection,
 ) -> Result<crate::coupling::CouplingOptions, CaseError> {
     use crate::coupling::{CouplingOptions, ForceWeighting, MassWeighting, Method};
-    let method = match cs.method.as_str() {
-        "lagrange" => Method::Lagrange,
-        "penalty" => Method::Penalty {
+    use crate::io::case::{CouplingMethodName, ForceWeightingName, MassWeightingName};
+    let method = match cs.method {
+        CouplingMethodName::Lagrange => Method::Lagrange,
+        CouplingMethodName::Penalty => Method::Penalty {
             factor: cf.positive(
                 "coupling.penalty_factor",
                 cs.penalty_factor.unwrap_or(0.5),
@@ -93,29 +94,15 @@ pub(super) fn coupling_options(
                 None => None,
             },
         },
-        other => {
-            return Err(cf.err(
-                "coupling.method",
-                format!("is \"{other}\"; allowed are \"lagrange\" and \"penalty\""),
-            ))
-        }
     };
-    let force_weighting = cf.choice(
-        "coupling.force_weighting",
-        &cs.force_weighting,
-        &[
-            ("per_contact", ForceWeighting::PerContact),
-            ("per_particle", ForceWeighting::PerParticle),
-        ],
-    )?;
-    let mass_weighting = cf.choice(
-        "coupling.mass_weighting",
-        &cs.mass_weighting,
-        &[
-            ("complement", MassWeighting::Complement),
-            ("local", MassWeighting::Local),
-        ],
-    )?;
+    let force_weighting = match cs.force_weighting {
+        ForceWeightingName::PerContact => ForceWeighting::PerContact,
+        ForceWeightingName::PerParticle => ForceWeighting::PerParticle,
+    };
+    let mass_weighting = match cs.mass_weighting {
+        MassWeightingName::Complement => MassWeighting::Complement,
+        MassWeightingName::Local => MassWeighting::Local,
+    };
     let mut o = CouplingOptions {
         method,
         force_weighting,

@@ -16,7 +16,8 @@ pub(super) fn build_fem<D: Dim>(
     use crate::fem::solid::Solid;
     let d = D::D;
     let m = &fs.mesh;
-    let mesh = if m.kind == "gmsh" {
+    use crate::io::case::{ElementName, MeshKindName, Plane};
+    let mesh = if m.kind == MeshKindName::Gmsh {
         let p = m
             .path
             .as_ref()
@@ -29,16 +30,18 @@ pub(super) fn build_fem<D: Dim>(
                 None => Err(cf.err(key, format!("is required for kind = \"{}\"", m.kind))),
             }
         };
-        let element = m.element.as_deref().unwrap_or("");
-        let kind = match element {
-            "T3" => ElementKind::Tri3,
-            "Q4" => ElementKind::Quad4,
-            "T4" => ElementKind::Tet4,
-            "H8" => ElementKind::Hex8,
-            other => {
+        let kind = match m.element {
+            Some(ElementName::T3) => ElementKind::Tri3,
+            Some(ElementName::Q4) => ElementKind::Quad4,
+            Some(ElementName::T4) => ElementKind::Tet4,
+            Some(ElementName::H8) => ElementKind::Hex8,
+            None => {
                 return Err(cf.err(
                     "fem.mesh.element",
-                    format!("is \"{other}\"; allowed are \"T3\", \"Q4\" (2D), \"T4\", \"H8\" (3D)"),
+                    format!(
+                        "is required for kind = \"{}\": \"T3\", \"Q4\" (2D), \"T4\", \"H8\" (3D)",
+                        m.kind
+                    ),
                 ))
             }
         };
@@ -67,9 +70,11 @@ pub(super) fn build_fem<D: Dim>(
                 "must exceed fem.mesh.min in every component",
             ));
         }
-        match (m.kind.as_str(), d) {
-            ("rectangle", 2) => rectangle([lo[0], lo[1]], [hi[0], hi[1]], cells[0], cells[1], kind),
-            ("box", 3) => cuboid(
+        match (m.kind, d) {
+            (MeshKindName::Rectangle, 2) => {
+                rectangle([lo[0], lo[1]], [hi[0], hi[1]], cells[0], cells[1], kind)
+            }
+            (MeshKindName::Box, 3) => cuboid(
                 [lo[0], lo[1], lo[2]],
                 [hi[0], hi[1], hi[2]],
                 [cells[0], cells[1], cells[2]],
@@ -79,7 +84,8 @@ pub(super) fn build_fem<D: Dim>(
                 return Err(cf.err(
                     "fem.mesh.kind",
                     format!(
-                        "is \"{other}\"; allowed are \"rectangle\" (2D), \"box\" (3D), \"gmsh\""
+                        "is \"{other}\"; a {d}D case allows \"{}\" or \"gmsh\"",
+                        if d == 2 { "rectangle" } else { "box" }
                     ),
                 ))
             }
@@ -96,15 +102,9 @@ pub(super) fn build_fem<D: Dim>(
         ));
     }
     let plane = if d == 2 {
-        match mat.plane.as_deref().unwrap_or("strain") {
-            "strain" => Some(Kinematics2D::PlaneStrain),
-            "stress" => Some(Kinematics2D::PlaneStress),
-            other => {
-                return Err(cf.err(
-                    "fem.material.plane",
-                    format!("is \"{other}\"; allowed are \"strain\" and \"stress\""),
-                ))
-            }
+        match mat.plane.unwrap_or(Plane::Strain) {
+            Plane::Strain => Some(Kinematics2D::PlaneStrain),
+            Plane::Stress => Some(Kinematics2D::PlaneStress),
         }
     } else {
         None
@@ -157,24 +157,13 @@ pub(super) fn build_fem<D: Dim>(
             }
         }
         for (q, comp) in c.components.iter().enumerate() {
-            let axis = match comp.as_str() {
-                "x" => 0,
-                "y" => 1,
-                "z" if d == 3 => 2,
-                other => {
-                    return Err(cf.err(
-                        &format!("{key}.components"),
-                        format!(
-                            "has \"{other}\"; allowed are {}",
-                            if d == 2 {
-                                "\"x\", \"y\""
-                            } else {
-                                "\"x\", \"y\", \"z\""
-                            }
-                        ),
-                    ))
-                }
-            };
+            let axis = comp.index();
+            if axis >= d {
+                return Err(cf.err(
+                    &format!("{key}.components"),
+                    format!("has \"{comp}\"; a {d}D case allows \"x\", \"y\""),
+                ));
+            }
             let v = c.velocity.as_ref().map_or(0.0, |v| v[q]);
             let start = driver.constraints.len();
             driver.constrain(&nodes, axis, v);

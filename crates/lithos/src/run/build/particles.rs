@@ -3,21 +3,24 @@
 
 use super::{opt_ang, opt_vec, specimen::specimen_spec};
 use crate::dem::particles::Motion;
-use crate::io::case::{CaseError, CaseFile, ParticleSource};
+use crate::io::case::{CaseError, CaseFile, LatticeName, MotionName, ParticleSource, SourceKind};
 use crate::math::{Dim, Vector};
 use crate::specimen::placement::{lattice_points, random_placement};
 use crate::world::World;
 
-pub(super) fn parse_motion(cf: &CaseFile, key: &str, s: &str) -> Result<Motion, CaseError> {
-    cf.choice(
-        key,
-        s,
-        &[
-            ("free", Motion::Free),
-            ("fixed", Motion::Fixed),
-            ("prescribed", Motion::Prescribed),
-        ],
-    )
+/// A source's or region's motion (a roller is a free particle with held components: the
+/// caller's).
+pub(super) fn parse_motion(cf: &CaseFile, key: &str, m: MotionName) -> Result<Motion, CaseError> {
+    match m {
+        MotionName::Free => Ok(Motion::Free),
+        MotionName::Fixed => Ok(Motion::Fixed),
+        MotionName::Prescribed => Ok(Motion::Prescribed),
+        MotionName::Roller => Err(cf.err(
+            key,
+            "is \"roller\", a motion of [[prescribed]] regions; a source's particles are \
+             \"free\", \"fixed\" or \"prescribed\"",
+        )),
+    }
 }
 
 pub(super) fn set_motion<D: Dim>(
@@ -45,10 +48,10 @@ const BYTES_PER_PARTICLE: f64 = 2048.0;
 /// (none for a file: its size bounds it). The lattice count is the box's volume over the
 /// lattice's volume per particle; a random source's is its count.
 pub(super) fn estimated_count(src: &ParticleSource, d: usize) -> Option<f64> {
-    match src.kind.as_str() {
-        "list" => src.positions.as_ref().map(|p| p.len() as f64),
-        "random" => src.count.map(|c| c as f64),
-        "lattice" => {
+    match src.kind {
+        SourceKind::List => src.positions.as_ref().map(|p| p.len() as f64),
+        SourceKind::Random => src.count.map(|c| c as f64),
+        SourceKind::Lattice => {
             let (lo, hi, r) = (src.min.as_ref()?, src.max.as_ref()?, src.radius?);
             if lo.len() < d || hi.len() < d || r <= 0.0 || !r.is_finite() {
                 return None; // the source's own checks name the key
@@ -79,13 +82,13 @@ pub(crate) fn check_memory(cf: &CaseFile, d: usize) -> Result<(), CaseError> {
         total += n;
         let key = format!(
             "particles[{k}].{}",
-            if src.kind == "lattice" {
+            if src.kind == SourceKind::Lattice {
                 "radius"
             } else {
                 "count"
             }
         );
-        let key = if src.kind == "list" {
+        let key = if src.kind == SourceKind::List {
             format!("particles[{k}].positions")
         } else {
             key
@@ -218,8 +221,8 @@ pub(super) fn add_source<D: Dim>(
             .is_none_or(|(a, b)| (0..d).all(|q| x[q] >= a[q] && x[q] <= b[q]))
     };
     let mut fixed_flags: Vec<bool> = vec![];
-    match src.kind.as_str() {
-        "list" => {
+    match src.kind {
+        SourceKind::List => {
             let pos = src
                 .positions
                 .as_ref()
@@ -256,19 +259,20 @@ pub(super) fn add_source<D: Dim>(
                 }
             }
         }
-        "lattice" => {
+        SourceKind::Lattice => {
             let r = need(src.radius, "radius")?;
             let lo = boxed("min", &src.min)?;
             let hi = boxed("max", &src.max)?;
-            let kind = src
-                .lattice
-                .as_deref()
-                .unwrap_or(if d == 2 { "hexagonal" } else { "fcc" });
-            let pts = lattice_points(&lo, &hi, r, kind, d).ok_or_else(|| {
+            let kind = src.lattice.unwrap_or(if d == 2 {
+                LatticeName::Hexagonal
+            } else {
+                LatticeName::Fcc
+            });
+            let pts = lattice_points(&lo, &hi, r, kind.name(), d).ok_or_else(|| {
                 cf.err(
                     &k("lattice"),
                     format!(
-                        "is \"{kind}\"; allowed are {}",
+                        "is \"{kind}\"; a {d}D case allows {}",
                         if d == 2 {
                             "\"hexagonal\", \"square\""
                         } else {
@@ -284,7 +288,7 @@ pub(super) fn add_source<D: Dim>(
                 w.particles.push(D::v_from(&x[..d]), r, rho, sphere);
             }
         }
-        "random" => {
+        SourceKind::Random => {
             let lo = boxed("min", &src.min)?;
             let hi = boxed("max", &src.max)?;
             let rmin = need(src.radius_min.or(src.radius), "radius_min")?;
@@ -308,7 +312,7 @@ pub(super) fn add_source<D: Dim>(
                 w.particles.push(D::v_from(&x[..d]), r, rho, sphere);
             }
         }
-        "file" => {
+        SourceKind::File => {
             let path = src
                 .path
                 .as_ref()
@@ -350,7 +354,7 @@ pub(super) fn add_source<D: Dim>(
                 }
             }
         }
-        "specimen" => {
+        SourceKind::Specimen => {
             let s = cf.case.specimen.as_ref().ok_or_else(|| {
                 cf.err(
                     &k("kind"),
@@ -370,12 +374,6 @@ pub(super) fn add_source<D: Dim>(
                 }
             }
         }
-        other => {
-            return Err(cf.err(
-                &k("kind"),
-                format!("is \"{other}\"; allowed are \"list\", \"lattice\", \"random\", \"file\", \"specimen\""),
-            ))
-        }
     }
     if clip.is_some() && w.particles.len() == start {
         return Err(cf.err(
@@ -383,7 +381,7 @@ pub(super) fn add_source<D: Dim>(
             "the clip box holds no particle of this source",
         ));
     }
-    let motion = parse_motion(cf, &k("motion"), src.motion.as_deref().unwrap_or("free"))?;
+    let motion = parse_motion(cf, &k("motion"), src.motion.unwrap_or_default())?;
     let v = opt_vec::<D>(cf, &k("velocity"), &src.velocity, d)?;
     let om = opt_ang::<D>(cf, &k("angular_velocity"), &src.angular_velocity)?;
     for p in start..w.particles.len() {
@@ -412,7 +410,7 @@ pub(super) fn add_prescribed<D: Dim>(cf: &CaseFile, w: &mut World<D>) -> Result<
         let lo = cf.vector(&format!("{key}.min"), &reg.min, d)?;
         let hi = cf.vector(&format!("{key}.max"), &reg.max, d)?;
         // a roller: free, with the listed velocity components held at zero
-        let (motion, held) = if reg.motion == "roller" {
+        let (motion, held) = if reg.motion == MotionName::Roller {
             let Some(comps) = &reg.components else {
                 return Err(cf.err(
                     &format!("{key}.components"),
@@ -421,12 +419,13 @@ pub(super) fn add_prescribed<D: Dim>(cf: &CaseFile, w: &mut World<D>) -> Result<
             };
             let mut mask = 0u8;
             for c in comps {
-                let k = cf.choice(
-                    &format!("{key}.components"),
-                    c,
-                    &[("x", 0), ("y", 1), ("z", 2)][..d],
-                )?;
-                mask |= 1 << k;
+                if c.index() >= d {
+                    return Err(cf.err(
+                        &format!("{key}.components"),
+                        format!("has \"{c}\"; a {d}D case allows \"x\", \"y\""),
+                    ));
+                }
+                mask |= 1 << c.index();
             }
             (Motion::Free, mask)
         } else {
@@ -436,16 +435,7 @@ pub(super) fn add_prescribed<D: Dim>(cf: &CaseFile, w: &mut World<D>) -> Result<
                     "applies to motion = \"roller\" only",
                 ));
             }
-            if !["free", "fixed", "prescribed"].contains(&reg.motion.as_str()) {
-                return Err(cf.err(
-                    &format!("{key}.motion"),
-                    format!(
-                        "is \"{}\"; allowed are \"free\", \"fixed\", \"prescribed\", \"roller\"",
-                        reg.motion
-                    ),
-                ));
-            }
-            (parse_motion(cf, &format!("{key}.motion"), &reg.motion)?, 0)
+            (parse_motion(cf, &format!("{key}.motion"), reg.motion)?, 0)
         };
         let v = opt_vec::<D>(cf, &format!("{key}.velocity"), &reg.velocity, d)?;
         let om = opt_ang::<D>(

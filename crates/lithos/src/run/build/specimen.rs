@@ -9,6 +9,9 @@ pub fn specimen_spec<D: Dim>(
     s: &crate::io::case::SpecimenSection,
     density: f64,
 ) -> Result<crate::specimen::generate::SpecimenSpec, CaseError> {
+    use crate::io::case::{
+        Placement as PlacementName, SizeDistribution as Sizes, SpecimenShapeName as Shape,
+    };
     use crate::specimen::generate::{Placement, SizeDistribution, SpecimenShape, SpecimenSpec};
     let d = D::D;
     let z = &s.sizes;
@@ -29,16 +32,16 @@ pub fn specimen_spec<D: Dim>(
         }
         Ok((a, b))
     };
-    let sizes = match z.distribution.as_str() {
-        "uniform" => {
+    let sizes = match z.distribution {
+        Sizes::Uniform => {
             let (min, max) = range()?;
             SizeDistribution::Uniform { min, max }
         }
-        "log_uniform" => {
+        Sizes::LogUniform => {
             let (min, max) = range()?;
             SizeDistribution::LogUniform { min, max }
         }
-        "by_volume" => {
+        Sizes::ByVolume => {
             let (min, max) = range()?;
             SizeDistribution::ByVolume {
                 min,
@@ -46,7 +49,7 @@ pub fn specimen_spec<D: Dim>(
                 dimension: d,
             }
         }
-        "power_law" => {
+        Sizes::PowerLaw => {
             let (min, max) = range()?;
             let exponent = z.exponent.ok_or_else(|| {
                 cf.err(
@@ -59,7 +62,7 @@ pub fn specimen_spec<D: Dim>(
             }
             SizeDistribution::PowerLaw { min, max, exponent }
         }
-        "list" => {
+        Sizes::List => {
             let radii = z.radii.clone().unwrap_or_default();
             if radii.is_empty() {
                 return Err(cf.err(
@@ -82,14 +85,6 @@ pub fn specimen_spec<D: Dim>(
             }
             SizeDistribution::List { radii, weights }
         }
-        other => {
-            return Err(cf.err(
-                "specimen.sizes.distribution",
-                format!(
-                    "is \"{other}\"; allowed are \"uniform\", \"power_law\", \"log_uniform\", \"by_volume\", \"list\""
-                ),
-            ))
-        }
     };
     let n = s.target_porosity;
     if !(n > 0.0 && n < 1.0) {
@@ -98,11 +93,11 @@ pub fn specimen_spec<D: Dim>(
             format!("is {n}; allowed is 0 < value < 1"),
         ));
     }
-    let shape = match (s.shape.as_deref().unwrap_or("box"), d) {
-        ("box", _) => SpecimenShape::Box,
-        ("circle", 2) => SpecimenShape::Circle,
-        ("cylinder", 3) => SpecimenShape::Cylinder,
-        ("disc", 3) => SpecimenShape::Disc,
+    let shape = match (s.shape.unwrap_or(Shape::Box), d) {
+        (Shape::Box, _) => SpecimenShape::Box,
+        (Shape::Circle, 2) => SpecimenShape::Circle,
+        (Shape::Cylinder, 3) => SpecimenShape::Cylinder,
+        (Shape::Disc, 3) => SpecimenShape::Disc,
         (other, _) => {
             return Err(cf.err(
                 "specimen.shape",
@@ -117,15 +112,9 @@ pub fn specimen_spec<D: Dim>(
             ))
         }
     };
-    let placement = match s.placement.as_deref().unwrap_or("front") {
-        "front" => Placement::Front,
-        "random" => Placement::Random,
-        other => {
-            return Err(cf.err(
-                "specimen.placement",
-                format!("is \"{other}\"; allowed are \"front\", \"random\""),
-            ))
-        }
+    let placement = match s.placement.unwrap_or(PlacementName::Front) {
+        PlacementName::Front => Placement::Front,
+        PlacementName::Random => Placement::Random,
     };
     let compaction = s.compaction.unwrap_or(true);
     if !compaction && placement == Placement::Random {

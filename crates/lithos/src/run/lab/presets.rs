@@ -193,18 +193,7 @@ pub(super) fn prepare<D: Dim>(
     } else {
         None
     };
-    let isotropic = match ts.confinement.as_deref() {
-        None | Some("isotropic") => true,
-        Some("ramped") => false,
-        Some(other) => {
-            return Err(cf
-                .err(
-                    "test.confinement",
-                    format!("is \"{other}\"; allowed are \"isotropic\", \"ramped\""),
-                )
-                .into())
-        }
-    };
+    let isotropic = ts.confinement != Some(crate::io::case::Confinement::Ramped);
     if ts.confinement.is_some() && confining.is_none() {
         cf.note("[test] confinement is ignored: the test has no confining stress");
     }
