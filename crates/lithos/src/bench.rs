@@ -208,9 +208,7 @@ fn time_run<D: Dim>(
     let (mut w, default_steps) = build::<D>(data, name)?;
     let n = steps.unwrap_or(default_steps);
     let t0 = Instant::now();
-    for _ in 0..n {
-        w.step()?;
-    }
+    crate::driver::advance(&mut w, n)?;
     let secs = t0.elapsed().as_secs_f64();
     let np = w.particles.len();
     Ok(json!({

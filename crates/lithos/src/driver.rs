@@ -3,9 +3,10 @@
 //! A job (a particle run, a laboratory test's stages) is not a loop of its own: it is a set
 //! of hooks that the driver calls at fixed points of every step, top to bottom:
 //!
-//! 1. `before_forces`: controllers act on the world (the lab's servo-controlled walls);
-//! 2. the step itself, `World::step` (forces, breaks, coupling, integration, finite
-//!    elements, ledger, walls, neighbours: see `step.rs`);
+//! 1. `before_forces`: controllers act on the world (the lab's servo-controlled walls, the
+//!    specimen generator's radius servo);
+//! 2. the step itself, `World::step_with` (forces, breaks, coupling, then `after_forces`,
+//!    then integration, finite elements, ledger, walls, neighbours: see `step.rs`);
 //! 3. `end_of_step`: measurements, records and outputs of the new level; it says whether
 //!    the job goes on, stops (with its status) or has gone unstable;
 //! 4. a stop asked from outside (Ctrl-C, SIGTERM): a final `checkpoint`, then the stop;
@@ -60,6 +61,8 @@ pub trait Job<D: Dim> {
         None
     }
     fn before_forces(&mut self, _w: &mut World<D>) {}
+    /// The forces at x^n are complete and nothing has moved yet.
+    fn after_forces(&mut self, _w: &mut World<D>) {}
     fn end_of_step(&mut self, w: &World<D>) -> Result<Control, Self::Error>;
     fn checkpoint_due(&self, _w: &World<D>) -> bool {
         false
@@ -70,6 +73,36 @@ pub trait Job<D: Dim> {
         Ok(())
     }
     fn progress(&mut self, _w: &World<D>) {}
+}
+
+/// The plainest job: `n` more steps, nothing else (the benchmarks, a script's `step(n)`).
+pub struct Steps {
+    pub until: u64,
+}
+
+impl Steps {
+    /// `n` steps from the world's current one.
+    pub fn more<D: Dim>(w: &World<D>, n: u64) -> Self {
+        Self { until: w.steps + n }
+    }
+}
+
+impl<D: Dim> Job<D> for Steps {
+    type Error = std::convert::Infallible;
+
+    fn done(&mut self, w: &World<D>) -> Option<&'static str> {
+        (w.steps >= self.until).then_some("completed")
+    }
+
+    fn end_of_step(&mut self, _w: &World<D>) -> Result<Control, Self::Error> {
+        Ok(Control::Continue)
+    }
+}
+
+/// Advances `w` by `n` steps through the driver; an instability ends it early.
+pub fn advance<D: Dim>(w: &mut World<D>, n: u64) -> Result<(), SimError> {
+    let Ok(o) = drive(w, &mut Steps::more(w, n), &StopRequest::default());
+    o.failure.map_or(Ok(()), Err)
 }
 
 /// How a drive ended.
@@ -98,7 +131,7 @@ pub fn drive<D: Dim, J: Job<D>>(
             return ended(status);
         }
         job.before_forces(w);
-        let control = match w.step() {
+        let control = match w.step_with(|w| job.after_forces(w)) {
             Ok(()) => job.end_of_step(w)?,
             Err(e) => Control::Unstable(e),
         };

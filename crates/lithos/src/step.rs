@@ -90,6 +90,14 @@ impl<D: Dim> World<D> {
     /// Advances one step, in named stages (see the module's doc). On error the state is
     /// that of the failed step; outputs written before it stay valid.
     pub fn step(&mut self) -> Result<(), SimError> {
+        self.step_with(|_| {})
+    }
+
+    /// The same, calling `after_forces` once the forces at x^n are complete (contacts, breaks,
+    /// coupling) and before they move anything: the driver's after-forces hook point, where
+    /// a job reads the forces or adds its own.
+    #[inline(always)]
+    pub fn step_with(&mut self, after_forces: impl FnOnce(&mut Self)) -> Result<(), SimError> {
         debug_assert!(self.initialized, "World::initialize must be called first");
         let t0 = Instant::now();
         // 1. forces at x^n
@@ -98,6 +106,7 @@ impl<D: Dim> World<D> {
         let released = self.process_breaks();
         // coupling: the forces between particles and nodes at level n (eqs. 86, 89)
         let coupling_spring = self.exchange_coupling_forces();
+        after_forces(self);
         let t1 = Instant::now();
         self.timers.forces += t1 - t0;
         // 3.-4. velocities v^(n+1/2) and positions x^(n+1) in one pass

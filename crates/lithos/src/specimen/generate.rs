@@ -224,6 +224,11 @@ const COMPACTION_OVERLAP: f64 = 10.0;
 /// The generation world: frictionless particles of equal fictitious mass inside walls.
 struct Growth<D: Dim> {
     w: World<D>,
+    servo: Servo,
+}
+
+/// The radii of the generation: the drawn ones, scaled together.
+struct Servo {
     /// The drawn radii, by global id.
     drawn: Vec<f64>,
     scale: f64,
@@ -232,47 +237,132 @@ struct Growth<D: Dim> {
     mean_r: f64,
 }
 
-impl<D: Dim> Growth<D> {
+impl Servo {
     /// Porosity of the box at the current scale (no particle leaves the walls, up to the
     /// overlaps with them).
-    fn porosity(&self) -> f64 {
-        1.0 - self.solid_drawn * self.scale.powi(D::D as i32) / self.box_vol
+    fn porosity(&self, d: usize) -> f64 {
+        1.0 - self.solid_drawn * self.scale.powi(d as i32) / self.box_vol
     }
 
     /// Scales the radii; the neighbour list is rebuilt by the step once the growth and the
     /// displacements together have used up half the skin.
-    fn resize(&mut self, scale: f64) {
+    fn resize<D: Dim>(&mut self, w: &mut World<D>, scale: f64) {
         let growth = (scale - self.scale).max(0.0);
         self.scale = scale;
-        let p = &mut self.w.particles;
+        let p = &mut w.particles;
         let mut grown = 0.0f64;
         for k in 0..p.len() {
             let drawn = self.drawn[p.gid[k] as usize];
             p.radius[k] = scale * drawn;
             grown = grown.max(growth * drawn);
         }
-        self.w.radius_growth_since_build += grown;
+        w.radius_growth_since_build += grown;
         // the radii changed: the energy ledger starts anew (growth is no work of any force)
-        self.w.energy = Default::default();
-        self.w.running = Default::default();
-    }
-
-    fn block(&mut self) -> Result<(), SimError> {
-        for _ in 0..BLOCK {
-            self.w.step()?;
-        }
-        Ok(())
+        w.energy = Default::default();
+        w.running = Default::default();
     }
 
     /// Kinetic energy small against the elastic energy (a jammed packing), or every particle
     /// moving less than 1e-9 of its diameter a step (a loose one).
-    fn at_rest(&self) -> bool {
-        let e = &self.w.energy.level;
-        let p = &self.w.particles;
+    fn at_rest<D: Dim>(&self, w: &World<D>) -> bool {
+        let e = &w.energy.level;
         let mean_d = 2.0 * self.scale * self.mean_r;
-        let v_max2 = p.v.iter().map(|v| v.norm2()).fold(0.0, f64::max);
+        let v_max2 = w.particles.v.iter().map(|v| v.norm2()).fold(0.0, f64::max);
         e.kinetic_translational <= AT_REST * e.contact_elastic
-            || v_max2.sqrt() * self.w.dt < 1e-9 * mean_d
+            || v_max2.sqrt() * w.dt < 1e-9 * mean_d
+    }
+}
+
+/// One stage of the growth as the driver's job: every `BLOCK` steps the servo measures the
+/// overlaps and sets the next scale (applied before the next step's forces), until at rest
+/// at `target_overlap` ("jammed"), at the porosity floor ("floor"), or after `max_blocks`.
+struct Compaction<'a> {
+    servo: &'a mut Servo,
+    target_overlap: f64,
+    porosity_floor: f64,
+    max_blocks: usize,
+    start: u64,
+    blocks: usize,
+    floor_blocks: usize,
+    /// The scale the last block asked for, applied before the next step.
+    pending: Option<f64>,
+}
+
+impl<D: Dim> crate::driver::Job<D> for Compaction<'_> {
+    type Error = std::convert::Infallible;
+
+    fn done(&mut self, _w: &World<D>) -> Option<&'static str> {
+        (self.blocks >= self.max_blocks).then_some("max_blocks")
+    }
+
+    fn before_forces(&mut self, w: &mut World<D>) {
+        if let Some(s) = self.pending.take() {
+            self.servo.resize(w, s);
+        }
+    }
+
+    fn end_of_step(&mut self, w: &World<D>) -> Result<crate::driver::Control, Self::Error> {
+        use crate::driver::Control;
+        if !(w.steps - self.start).is_multiple_of(BLOCK as u64) {
+            return Ok(Control::Continue);
+        }
+        self.blocks += 1;
+        let (servo, target_overlap, porosity_floor) =
+            (&*self.servo, self.target_overlap, self.porosity_floor);
+        let d = D::D as i32;
+        let o = overlaps(w);
+        let mean_overlap = o.mean_relative();
+        // The servo acts on the sum of the overlaps over N d mean diameters: the mean overlap
+        // of an isostatic packing (Z = 2d), far smaller in a loose one, whose few contacts
+        // are transient collisions that must not hold the growth back.
+        let overlap = o.sum / (w.particles.len() * D::D) as f64 / o.mean_diameter;
+        let n = servo.porosity(D::D);
+        // loose: the largest growth; contacts forming: proportional to the overlap error
+        let mut g = if overlap < 0.05 * target_overlap {
+            GROWTH_MAX
+        } else {
+            (0.2 * (target_overlap - overlap)).clamp(-GROWTH_MAX, GROWTH_MAX)
+        };
+        // never grow past the porosity floor
+        let scale_floor =
+            ((1.0 - porosity_floor) * servo.box_vol / servo.solid_drawn).powf(1.0 / d as f64);
+        let at_floor = n <= porosity_floor + 1e-9;
+        if servo.scale * (1.0 + g) > scale_floor {
+            g = scale_floor / servo.scale - 1.0;
+        }
+        let settled = servo.at_rest(w);
+        if at_floor {
+            self.floor_blocks += 1;
+        }
+        // at the floor: done once at rest (a loose packing's rattlers may never stop: 100
+        // blocks then do)
+        if at_floor && mean_overlap <= 2.0 * target_overlap && (settled || self.floor_blocks > 100)
+        {
+            return Ok(Control::Stop("floor"));
+        }
+        // jammed: at rest with the servo's own measure at its target (the mean over the
+        // contacts is larger by 2d / Z, 1.2 in a 3D packing at Z = 5)
+        if !at_floor && settled && (overlap - target_overlap).abs() < 0.2 * target_overlap {
+            return Ok(Control::Stop("jammed"));
+        }
+        if g.abs() > 1e-7 {
+            self.pending = Some(servo.scale * (1.0 + g));
+        }
+        Ok(Control::Continue)
+    }
+}
+
+impl<D: Dim> Growth<D> {
+    fn porosity(&self) -> f64 {
+        self.servo.porosity(D::D)
+    }
+
+    fn at_rest(&self) -> bool {
+        self.servo.at_rest(&self.w)
+    }
+
+    fn resize(&mut self, scale: f64) {
+        self.servo.resize(&mut self.w, scale)
     }
 
     /// Grows (or shrinks) under the overlap servo until at rest at `target_overlap` or at
@@ -283,50 +373,29 @@ impl<D: Dim> Growth<D> {
         porosity_floor: f64,
         max_blocks: usize,
     ) -> Result<bool, SimError> {
-        let d = D::D as i32;
-        let mut floor_blocks = 0;
-        for _ in 0..max_blocks {
-            self.block()?;
-            let o = overlaps(&self.w);
-            let mean_overlap = o.mean_relative();
-            // The servo acts on the sum of the overlaps over N d mean diameters: the mean
-            // overlap of an isostatic packing (Z = 2d), far smaller in a loose one, whose few
-            // contacts are transient collisions that must not hold the growth back.
-            let overlap = o.sum / (self.w.particles.len() * D::D) as f64 / o.mean_diameter;
-            let n = self.porosity();
-            // loose: the largest growth; contacts forming: proportional to the overlap error
-            let mut g = if overlap < 0.05 * target_overlap {
-                GROWTH_MAX
-            } else {
-                (0.2 * (target_overlap - overlap)).clamp(-GROWTH_MAX, GROWTH_MAX)
-            };
-            // never grow past the porosity floor
-            let scale_floor =
-                ((1.0 - porosity_floor) * self.box_vol / self.solid_drawn).powf(1.0 / d as f64);
-            let at_floor = n <= porosity_floor + 1e-9;
-            if self.scale * (1.0 + g) > scale_floor {
-                g = scale_floor / self.scale - 1.0;
-            }
-            let settled = self.at_rest();
-            if at_floor {
-                floor_blocks += 1;
-            }
-            // at the floor: done once at rest (a loose packing's rattlers may never stop:
-            // 100 blocks then do)
-            if at_floor && mean_overlap <= 2.0 * target_overlap && (settled || floor_blocks > 100) {
-                return Ok(true);
-            }
-            // jammed: at rest with the servo's own measure at its target (the mean over the
-            // contacts is larger by 2d / Z, 1.2 in a 3D packing at Z = 5)
-            if !at_floor && settled && (overlap - target_overlap).abs() < 0.2 * target_overlap {
-                return Ok(false);
-            }
-            if g.abs() > 1e-7 {
-                let s = self.scale * (1.0 + g);
-                self.resize(s);
-            }
+        let mut job = Compaction {
+            servo: &mut self.servo,
+            target_overlap,
+            porosity_floor,
+            max_blocks,
+            start: self.w.steps,
+            blocks: 0,
+            floor_blocks: 0,
+            pending: None,
+        };
+        let Ok(o) = crate::driver::drive(&mut self.w, &mut job, &Default::default());
+        if let Some(e) = o.failure {
+            return Err(e);
         }
-        Ok(self.porosity() <= porosity_floor + 1e-9)
+        // the last block's scale, as after every block
+        if let Some(s) = job.pending.take() {
+            self.servo.resize(&mut self.w, s);
+        }
+        Ok(match o.status {
+            "floor" => true,
+            "jammed" => false,
+            _ => self.porosity() <= porosity_floor + 1e-9,
+        })
     }
 }
 
@@ -421,11 +490,13 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
     // the drawn radii by global id (`initialize` renumbered the slots, not the ids)
     let mut g = Growth {
         w,
-        drawn,
-        scale: scale0,
-        box_vol,
-        solid_drawn: vol,
-        mean_r,
+        servo: Servo {
+            drawn,
+            scale: scale0,
+            box_vol,
+            solid_drawn: vol,
+            mean_r,
+        },
     };
     if !spec.compaction {
         // the front's packing as it is: touching, no overlap, no force
@@ -447,7 +518,7 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
     let overlap_for_target = if reached {
         None
     } else {
-        let (x, scale) = (g.w.particles.x.clone(), g.scale);
+        let (x, scale) = (g.w.particles.x.clone(), g.servo.scale);
         g.grow(1.0, spec.target_porosity, max_blocks)?;
         let needed = mean_relative_overlap(&g.w);
         g.w.particles.x = x;
@@ -645,7 +716,7 @@ fn finish<D: Dim>(
         format!(
             "porosity {:.4} is below the jammed porosity of these sizes: the packing jammed at {n_all:.4} (mean overlap {mean_overlap:.2e} d, radii scaled by {:.4}); reaching {:.4} would take a mean overlap of {:.2e} d, above the allowed {:.1e} d",
             spec.target_porosity,
-            g.scale,
+            g.servo.scale,
             spec.target_porosity,
             overlap_for_target.unwrap_or(f64::NAN),
             spec.max_mean_overlap
@@ -668,7 +739,7 @@ fn finish<D: Dim>(
         target_reached: reached,
         jammed,
         overlap_for_target,
-        radius_scale: g.scale,
+        radius_scale: g.servo.scale,
         radius_min,
         radius_max,
         radius_rms,
