@@ -43,12 +43,7 @@ const SKIN: f64 = 1e-4;
 const RHO: f64 = 2500.0;
 
 fn law() -> ContactLaw {
-    ContactLaw {
-        kn: 1e6,
-        kt: 2.5e5,
-        friction: 0.5,
-        model: Default::default(),
-    }
+    ContactLaw::linear(1e6, 2.5e5, 0.5)
 }
 
 /// The default workloads' state files, shipped with the program (gzip; the shared

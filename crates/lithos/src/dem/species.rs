@@ -18,20 +18,20 @@
 //! The table holds the law of every ordered pair, so that the force kernel looks one up by
 //! the two species' indices; a table of one species needs no lookup at all.
 
-use super::contact::{ContactLaw, ContactModel};
+use super::contact::ContactLaw;
 
 /// Why two species' laws cannot be mixed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MixError {
     #[error(
-        "species \"{a}\" and \"{b}\" have different contact models ({model_a} and {model_b}); \
-         give their law explicitly, or one model for both"
+        "species \"{a}\" and \"{b}\" have contact laws of different parts ({model_a} and \
+         {model_b}); give their law explicitly, or one model for both"
     )]
     Models {
         a: String,
         b: String,
-        model_a: &'static str,
-        model_b: &'static str,
+        model_a: String,
+        model_b: String,
     },
     #[error("at most {max} species, not {count}")]
     TooMany { count: usize, max: usize },
@@ -47,56 +47,13 @@ pub struct ContactTable {
     laws: Vec<ContactLaw>,
 }
 
-/// A harmonic mean `2 x y / (x + y)`, exact for equal values (0 if both are 0).
-fn harmonic(x: f64, y: f64) -> f64 {
-    if x == y {
-        x
-    } else if x + y == 0.0 {
-        0.0
-    } else {
-        2.0 * x * y / (x + y)
-    }
-}
-
 /// The law of a contact between a particle of law `a` and one of law `b` (see the module's
-/// doc); `a` itself when they are equal, to the bit.
+/// doc); `a` itself when they are equal, to the bit; none for laws of different parts.
 pub fn mix(a: &ContactLaw, b: &ContactLaw) -> Option<ContactLaw> {
     if a == b {
         return Some(*a);
     }
-    let model = match (a.model, b.model) {
-        (ContactModel::Linear, ContactModel::Linear) => ContactModel::Linear,
-        (
-            ContactModel::HertzMindlin {
-                e_star: ea,
-                g_star: ga,
-                bound_overlap: oa,
-            },
-            ContactModel::HertzMindlin {
-                e_star: eb,
-                g_star: gb,
-                bound_overlap: ob,
-            },
-        ) => ContactModel::HertzMindlin {
-            e_star: harmonic(ea, eb),
-            g_star: harmonic(ga, gb),
-            bound_overlap: oa.min(ob),
-        },
-        _ => return None,
-    };
-    Some(ContactLaw {
-        kn: harmonic(a.kn, b.kn),
-        kt: harmonic(a.kt, b.kt),
-        friction: a.friction.min(b.friction),
-        model,
-    })
-}
-
-fn model_name(m: &ContactModel) -> &'static str {
-    match m {
-        ContactModel::Linear => "linear",
-        ContactModel::HertzMindlin { .. } => "hertz_mindlin",
-    }
+    a.mix(b)
 }
 
 impl ContactTable {
@@ -141,8 +98,8 @@ impl ContactTable {
                     None => mix(a, b).ok_or_else(|| MixError::Models {
                         a: na.clone(),
                         b: nb.clone(),
-                        model_a: model_name(&a.model),
-                        model_b: model_name(&b.model),
+                        model_a: a.name(),
+                        model_b: b.name(),
                     })?,
                 };
                 laws.push(law);
@@ -220,8 +177,9 @@ mod tests {
         let ab = t.law(0, 1);
         // two half-springs 2 k_a and 2 k_b in series
         let series = |x: f64, y: f64| 1.0 / (1.0 / (2.0 * x) + 1.0 / (2.0 * y));
-        assert!((ab.kn / series(1e6, 3e6) - 1.0).abs() < 1e-15, "{}", ab.kn);
-        assert!((ab.kt / series(4e5, 2e5) - 1.0).abs() < 1e-15, "{}", ab.kt);
+        let (kn, kt) = ab.linear_stiffness().unwrap();
+        assert!((kn / series(1e6, 3e6) - 1.0).abs() < 1e-15, "{kn}");
+        assert!((kt / series(4e5, 2e5) - 1.0).abs() < 1e-15, "{kt}");
         assert_eq!(ab.friction, 0.3);
     }
 
@@ -231,14 +189,13 @@ mod tests {
         let a = ContactLaw::hertz_mindlin(e1, nu1, 0.4, 0.01);
         let b = ContactLaw::hertz_mindlin(e2, nu2, 0.6, 0.02);
         let t = ContactTable::new(&named(&[("al", a), ("steel", b)]), &[]).unwrap();
-        let ContactModel::HertzMindlin {
-            e_star,
-            g_star,
-            bound_overlap,
-        } = t.law(0, 1).model
+        use crate::dem::contact::{Normal, Tangential};
+        let (Normal::Hertz(n), Tangential::Mindlin(m)) =
+            (t.law(0, 1).normal, t.law(0, 1).tangential)
         else {
-            panic!("not Hertz")
+            panic!("not Hertz-Mindlin")
         };
+        let (e_star, g_star, bound_overlap) = (n.e_star, m.g_star, n.bound_overlap);
         // the textbook effective moduli of two bodies
         let e_ref = 1.0 / ((1.0 - nu1 * nu1) / e1 + (1.0 - nu2 * nu2) / e2);
         let g_ref =

@@ -223,12 +223,7 @@ mod tests {
     /// distance 0 with the normal toward the centre (0, -2); beyond the half angle, no contact.
     #[test]
     fn jaw_distance_and_normal() {
-        let law = ContactLaw {
-            kn: 1.0,
-            kt: 0.0,
-            friction: 0.0,
-            model: Default::default(),
-        };
+        let law = ContactLaw::linear(1.0, 0.0, 0.0);
         let mut w = Wall::<D2>::new(
             "jaw",
             D2::v_from(&[0.0, 1.0]),

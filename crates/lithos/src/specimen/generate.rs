@@ -432,12 +432,7 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
     }
     // contact law for compaction: frictionless, stiffness scaled to the particle size
     let kn = 1e8 * rmax.powi(d as i32 - 2);
-    let law = ContactLaw {
-        kn,
-        kt: 0.0,
-        friction: 0.0,
-        model: Default::default(),
-    };
+    let law = ContactLaw::linear(kn, 0.0, 0.0);
     let mean_r = radii.iter().sum::<f64>() / radii.len() as f64;
     let (m_ref, _) = D::mass_inertia(spec.density, mean_r, spec.sphere_2d);
     let mut w = World::<D>::new(law);

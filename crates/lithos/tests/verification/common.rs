@@ -5,12 +5,7 @@ use lithos::dem::contact::{BondLaw, ContactLaw};
 use lithos::{Dim, TimeStepChoice, World};
 
 pub fn contact_law(kn: f64, kt: f64, mu: f64) -> ContactLaw {
-    ContactLaw {
-        kn,
-        kt,
-        friction: mu,
-        model: Default::default(),
-    }
+    ContactLaw::linear(kn, kt, mu)
 }
 
 pub fn bond_law(kn: f64, kt: f64, rn: f64, rt: f64) -> BondLaw {

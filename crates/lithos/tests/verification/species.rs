@@ -36,8 +36,12 @@ fn pressed(si: u8, sj: u8, delta: f64) -> World<D2> {
 fn a_contact_of_two_species_has_their_springs_in_series() {
     let delta = 1e-6;
     let (a, b) = laws();
-    let series = 2.0 * a.kn * b.kn / (a.kn + b.kn);
-    for (si, sj, kn) in [(0, 0, a.kn), (1, 1, b.kn), (0, 1, series), (1, 0, series)] {
+    let (ka, kb) = (
+        a.linear_stiffness().unwrap().0,
+        b.linear_stiffness().unwrap().0,
+    );
+    let series = 2.0 * ka * kb / (ka + kb);
+    for (si, sj, kn) in [(0, 0, ka), (1, 1, kb), (0, 1, series), (1, 0, series)] {
         let w = pressed(si, sj, delta);
         let f = w.particles.f[1].x;
         assert!(

@@ -14,7 +14,7 @@ mod walls;
 pub(crate) use particles::check_memory;
 pub use specimen::specimen_spec;
 
-use crate::dem::contact::{ContactLaw, ContactModel};
+use crate::dem::contact::ContactLaw;
 use crate::dem::grid::Domain;
 use crate::dem::species::ContactTable;
 use crate::io::case::{CaseError, CaseFile};
@@ -92,7 +92,7 @@ fn contact_table(
         let Some(mixed) = crate::dem::species::mix(&species[a].1, &species[b].1) else {
             return Err(cf.err(&key, "the two species' laws cannot be mixed"));
         };
-        if mixed.model != ContactModel::Linear {
+        if mixed.linear_stiffness().is_none() {
             if let Some(k) = [("kn", pr.kn), ("kt", pr.kt)]
                 .iter()
                 .find(|k| k.1.is_some())
@@ -108,14 +108,17 @@ fn contact_table(
             Some(v) => cf.positive(&format!("{key}.{name}"), v, zero),
             None => Ok(m),
         };
+        let friction = value("friction", pr.friction, mixed.friction, true)?;
         explicit.push((
             a,
             b,
-            ContactLaw {
-                kn: value("kn", pr.kn, mixed.kn, false)?,
-                kt: value("kt", pr.kt, mixed.kt, true)?,
-                friction: value("friction", pr.friction, mixed.friction, true)?,
-                model: mixed.model,
+            match mixed.linear_stiffness() {
+                Some((kn, kt)) => ContactLaw::linear(
+                    value("kn", pr.kn, kn, false)?,
+                    value("kt", pr.kt, kt, true)?,
+                    friction,
+                ),
+                None => ContactLaw { friction, ..mixed },
             },
         ));
     }

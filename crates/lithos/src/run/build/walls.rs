@@ -1,7 +1,7 @@
 //! The `[[walls]]`: rigid planes with their own contact law (default: the particles').
 
 use super::opt_vec;
-use crate::dem::contact::{ContactLaw, ContactModel};
+use crate::dem::contact::ContactLaw;
 use crate::dem::walls::Wall;
 use crate::io::case::{CaseError, CaseFile};
 use crate::math::{Dim, Vector};
@@ -26,15 +26,14 @@ pub(super) fn add_walls<D: Dim>(
             ws.friction.unwrap_or(contact.friction),
             true,
         )?;
-        let law = match contact.model {
-            ContactModel::Linear => ContactLaw {
-                kn: cf.positive(&format!("{key}.kn"), ws.kn.unwrap_or(contact.kn), false)?,
-                kt: cf.positive(&format!("{key}.kt"), ws.kt.unwrap_or(contact.kt), true)?,
+        let law = match contact.linear_stiffness() {
+            Some((kn, kt)) => ContactLaw::linear(
+                cf.positive(&format!("{key}.kn"), ws.kn.unwrap_or(kn), false)?,
+                cf.positive(&format!("{key}.kt"), ws.kt.unwrap_or(kt), true)?,
                 friction,
-                model: ContactModel::Linear,
-            },
+            ),
             // a wall of the particles' material, R* = r
-            ContactModel::HertzMindlin { .. } => {
+            None => {
                 if ws.kn.is_some() || ws.kt.is_some() {
                     return Err(cf.err(
                         &format!("{key}.kn"),

@@ -8,46 +8,26 @@
 
 use crate::math::{splitmix64, Dim, Vector};
 
-/// Unbonded contact: a normal spring (compression only) and a tangential spring capped by
-/// Coulomb friction (eqs. 21, 24), the springs' stiffness given by the normal sub-model.
+pub mod hertz;
+pub mod linear;
+pub mod parts;
+
+pub use parts::{Normal, Tangential};
+
+/// Unbonded contact, composed of parts (`parts`): a normal part (compression only), a
+/// tangential part (the incremental spring's stiffness) and Coulomb friction capping the
+/// tangential force (eqs. 21, 24). The one place that turns an overlap and the pair's
+/// effective radius into forces, stiffnesses and energies, for the force kernel, the walls,
+/// the break stage, the time-step bound and the energy ledger alike.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactLaw {
-    /// Normal stiffness k_n of the linear model (2D: Pa = N/m per unit thickness; 3D: N/m).
-    pub kn: f64,
-    /// Tangential stiffness k_t of the linear model.
-    pub kt: f64,
+    pub normal: Normal,
+    pub tangential: Tangential,
     /// Coulomb friction coefficient mu.
     pub friction: f64,
-    /// How the springs' stiffness depends on the overlap.
-    pub model: ContactModel,
 }
 
-/// The elastic sub-model of an unbonded contact: the one place that turns an overlap and
-/// the pair's effective radius into the normal force, the tangential stiffness and the
-/// stored normal energy, for the force kernel, the walls, the break stage, the time-step
-/// bound and the energy ledger alike.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-pub enum ContactModel {
-    /// The paper's linear springs, eqs. (20)-(21): `F_n = k_n delta`, `k_t` constant.
-    #[default]
-    Linear,
-    /// Hertz-Mindlin (no-slip) for spheres of one elastic material: `F_n = 4/3 E* sqrt(R*
-    /// delta) delta`, `k_t = 8 G* sqrt(R* delta)`, with `R* = r_i r_j / (r_i + r_j)` (a wall:
-    /// `r`), `E* = E / (2 (1 - nu^2))`, `G* = E / (4 (2 - nu)(1 + nu))`. The tangential
-    /// spring keeps its displacement and takes the stiffness of the current overlap (as
-    /// LIGGGHTS' `hertz/history`); the work that a changing stiffness does on a loaded spring
-    /// is not an elastic potential, so a sliding or sticking contact's tangential energy is
-    /// booked as the spring holds it, `1/2 k_t |u_t|^2`.
-    HertzMindlin {
-        e_star: f64,
-        g_star: f64,
-        /// The overlap, relative to `R*`, whose tangent stiffness bounds the time step
-        /// before contacts reach it (a Hertz spring has no stiffness at first touch).
-        bound_overlap: f64,
-    },
-}
-
-/// What the elastic sub-model gives at one overlap.
+/// What the springs give at one overlap.
 #[derive(Clone, Copy, Debug)]
 pub struct ContactSprings {
     /// Normal force magnitude (compression).
@@ -68,76 +48,69 @@ impl ContactLaw {
     /// The paper's linear law.
     pub fn linear(kn: f64, kt: f64, friction: f64) -> Self {
         Self {
-            kn,
-            kt,
+            normal: Normal::Linear(linear::LinearNormal { kn }),
+            tangential: Tangential::Linear(linear::LinearTangential { kt }),
             friction,
-            model: ContactModel::Linear,
         }
     }
 
     /// Hertz-Mindlin for spheres of Young's modulus `e` and Poisson's ratio `nu`.
     pub fn hertz_mindlin(e: f64, nu: f64, friction: f64, bound_overlap: f64) -> Self {
         Self {
-            kn: 0.0,
-            kt: 0.0,
+            normal: Normal::Hertz(hertz::HertzNormal::of(e, nu, bound_overlap)),
+            tangential: Tangential::Mindlin(hertz::MindlinTangential::of(e, nu, bound_overlap)),
             friction,
-            model: ContactModel::HertzMindlin {
-                e_star: e / (2.0 * (1.0 - nu * nu)),
-                g_star: e / (4.0 * (2.0 - nu) * (1.0 + nu)),
-                bound_overlap,
-            },
         }
+    }
+
+    /// The linear springs' stiffnesses `(k_n, k_t)`, if both parts are linear.
+    pub fn linear_stiffness(&self) -> Option<(f64, f64)> {
+        match (self.normal, self.tangential) {
+            (Normal::Linear(n), Tangential::Linear(t)) => Some((n.kn, t.kt)),
+            _ => None,
+        }
+    }
+
+    /// The law's parts by name ("linear + linear", "hertz + mindlin").
+    pub fn name(&self) -> String {
+        format!("{} + {}", self.normal.name(), self.tangential.name())
     }
 
     /// The springs at overlap `overlap > 0` of a pair of effective radius `r_star`.
     #[inline(always)]
     pub fn springs(&self, overlap: f64, r_star: f64) -> ContactSprings {
-        match self.model {
-            ContactModel::Linear => ContactSprings {
-                fn_mag: self.kn * overlap,
-                kt: self.kt,
-                normal_energy: 0.5 * self.kn * overlap * overlap,
-            },
-            ContactModel::HertzMindlin { e_star, g_star, .. } => {
-                let a = (r_star * overlap).sqrt();
-                let fn_mag = 4.0 / 3.0 * e_star * a * overlap;
-                ContactSprings {
-                    fn_mag,
-                    kt: 8.0 * g_star * a,
-                    // the integral of F_n: 8/15 E* sqrt(R*) delta^(5/2) = 2/5 F_n delta
-                    normal_energy: 0.4 * fn_mag * overlap,
-                }
-            }
+        let n = self.normal.spring(overlap, r_star);
+        ContactSprings {
+            fn_mag: n.fn_mag,
+            kt: self.tangential.stiffness(overlap, r_star),
+            normal_energy: n.energy,
         }
     }
 
     /// Upper bounds of the tangent stiffnesses (dF_n/d delta, k_t) of a contact at overlap
-    /// `overlap` (0 for a listed pair apart) for the time-step bound: the linear springs;
-    /// Hertz's at the larger of the overlap and `bound_overlap R*`.
+    /// `overlap` (0 for a listed pair apart) for the time-step bound.
     pub fn bound_stiffness(&self, overlap: f64, r_star: f64) -> (f64, f64) {
-        match self.model {
-            ContactModel::Linear => (self.kn, self.kt),
-            ContactModel::HertzMindlin {
-                e_star,
-                g_star,
-                bound_overlap,
-            } => {
-                let a = (r_star * overlap.max(bound_overlap * r_star)).sqrt();
-                (2.0 * e_star * a, 8.0 * g_star * a)
-            }
-        }
+        (
+            self.normal.bound_stiffness(overlap, r_star),
+            self.tangential.bound_stiffness(overlap, r_star),
+        )
     }
 
     /// The tangential stiffness with which an opening contact's spring is booked as friction
-    /// (`opening_dissipation`): the linear one; none for Hertz, whose `k_t` vanishes with the
-    /// overlap (the spring's last energy, of order delta^(5/2) of the last overlap, stays in
-    /// the ledger's residual).
+    /// (`opening_dissipation`).
     #[inline(always)]
     pub fn opening_kt(&self) -> f64 {
-        match self.model {
-            ContactModel::Linear => self.kt,
-            ContactModel::HertzMindlin { .. } => 0.0,
-        }
+        self.tangential.opening_stiffness()
+    }
+
+    /// The law of a contact between two bodies of laws `self` and `other` (`dem::species`):
+    /// each part mixed, the smaller friction; none for parts of different types.
+    pub fn mix(&self, other: &Self) -> Option<Self> {
+        Some(Self {
+            normal: self.normal.mix(&other.normal)?,
+            tangential: self.tangential.mix(&other.tangential)?,
+            friction: self.friction.min(other.friction),
+        })
     }
 }
 
@@ -371,10 +344,10 @@ pub fn capped_shear<D: Dim>(law: &ContactLaw, overlap: f64, r_star: f64, ut: D::
     if overlap <= 0.0 {
         return D::V::zero();
     }
-    let limit = match law.model {
+    let limit = match law.linear_stiffness() {
         // (this order of the products: the linear law's bits as before)
-        ContactModel::Linear => law.friction * law.kn * overlap / law.kt,
-        ContactModel::HertzMindlin { .. } => {
+        Some((kn, kt)) => law.friction * kn * overlap / kt,
+        None => {
             let s = law.springs(overlap, r_star);
             law.friction * s.fn_mag / s.kt
         }
