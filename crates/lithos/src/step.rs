@@ -505,7 +505,7 @@ impl<D: Dim> World<D> {
                             *v = v1;
                             *w = w1;
                         }
-                        Motion::Coupled => {
+                        Motion::Constrained => {
                             // translation follows the nodes (`Coupling::follow_nodes`); the
                             // rotation is free, eq. (86) 3
                             let w1 = w0 + t[k] * (dt * ij[k]);
@@ -516,7 +516,7 @@ impl<D: Dim> World<D> {
                             }
                             continue;
                         }
-                        Motion::Fixed | Motion::CoupledSlaved => continue,
+                        Motion::Fixed | Motion::ConstrainedAll => continue,
                     }
                     *x += *v * dt;
                     if track_orientation {

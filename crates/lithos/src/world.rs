@@ -449,35 +449,14 @@ impl<D: Dim> World<D> {
         self.uncoupled_critical_time_step = crit;
         let mut coupled_lambda = 0.0;
         if let (Some(c), Some(fe)) = (self.coupling.as_ref(), self.fem.as_ref()) {
-            // the constrained particles eliminated (eq. 86): a guaranteed bound on the coupled
-            // system of free particles, coupled rotations and nodes
-            let slots = c.particle_slots(self.particles.len());
-            let npe = c.npe;
-            let translation = |k: usize| match slots[k] {
-                Some(q) if self.particles.motion[k].is_coupled() => {
-                    crate::dem::timestep::Translation::Nodes(
-                        &c.nodes[q * npe..(q + 1) * npe],
-                        &c.shape[q * npe..(q + 1) * npe],
-                    )
-                }
-                _ => crate::dem::timestep::Translation::None,
-            };
-            let elements = |visit: &mut crate::dem::timestep::BlockVisitor| {
-                fe.solid.for_each_stiffness_block(visit)
-            };
-            let dofs = crate::dem::timestep::CoupledDofs {
-                node_mass: &fe.driver.mass,
-                translation: &translation,
-                elements: &elements,
-            };
-            let lam = crate::dem::timestep::omega_max_squared(
+            let lam = c.omega_max_squared(
+                fe,
                 &self.particles,
                 &self.pairs,
                 &self.bonds,
                 &self.contacts,
                 &self.walls,
                 &self.domain,
-                Some(&dofs),
             );
             if lam > 0.0 {
                 crit = crit.min(2.0 / lam.sqrt());
@@ -559,11 +538,11 @@ impl<D: Dim> World<D> {
                     p.w[k] = D::A::zero();
                 }
                 // translation set from the nodes (`Coupling::start`), rotation free
-                Motion::Coupled => {
+                Motion::Constrained => {
                     let alpha = p.t[k] * p.inv_inertia[k];
                     p.w[k] -= alpha * (0.5 * dt);
                 }
-                Motion::CoupledSlaved => p.w[k] = D::A::zero(),
+                Motion::ConstrainedAll => p.w[k] = D::A::zero(),
             }
         }
         self.initialized = true;

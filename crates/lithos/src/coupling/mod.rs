@@ -378,7 +378,7 @@ impl<D: Dim> Coupling<D> {
         let npe = self.npe;
         for (c, &k) in self.particle.iter().enumerate() {
             let k = k as usize;
-            if !p.motion[k].is_coupled() {
+            if !p.motion[k].is_constrained() {
                 continue; // a penalty particle moves on its own
             }
             let mut uc = D::V::zero();
@@ -389,7 +389,7 @@ impl<D: Dim> Coupling<D> {
                 let n = self.shape[c * npe + a];
                 uc += u[node] * n;
                 vc += v[node] * n;
-                if p.motion[k] == Motion::CoupledSlaved {
+                if p.motion[k] == Motion::ConstrainedAll {
                     // curl v = grad N_a x v_a
                     let g = self.grad[c * npe + a];
                     let va = v[node].to3();
@@ -405,7 +405,7 @@ impl<D: Dim> Coupling<D> {
             self.v_prev[c] = vc;
             p.x[k] = self.x_ref[c] + uc;
             p.v[k] = vc;
-            if p.motion[k] == Motion::CoupledSlaved {
+            if p.motion[k] == Motion::ConstrainedAll {
                 let w = if D::DR == 1 {
                     D::a_from(&[0.5 * curl[2]])
                 } else {
@@ -424,7 +424,7 @@ impl<D: Dim> Coupling<D> {
     /// Sets the constrained particles' half-step velocities from the nodes at start-up.
     pub fn start(&mut self, p: &mut Particles<D>, v: &[D::V]) {
         for (c, &k) in self.particle.iter().enumerate() {
-            if !p.motion[k as usize].is_coupled() {
+            if !p.motion[k as usize].is_constrained() {
                 continue;
             }
             let mut vc = D::V::zero();
@@ -450,6 +450,50 @@ impl<D: Dim> Coupling<D> {
         for k in self.particle.iter_mut() {
             *k = new_of[*k as usize] as u32;
         }
+    }
+
+    /// The coupled bound: a guaranteed upper bound on omega_max^2 of the system of free
+    /// particles, the constrained particles' rotations and the nodes, the constrained
+    /// particles' translations eliminated through the shape functions (eq. 86): the particle
+    /// network's bound (`dem::timestep`) extended by the nodes' masses, each constrained
+    /// particle's translation mapped onto its element's nodes, and the elements' stiffness
+    /// blocks.
+    #[allow(clippy::too_many_arguments)]
+    pub fn omega_max_squared(
+        &self,
+        fe: &FeBody<D>,
+        particles: &Particles<D>,
+        pairs: &crate::dem::pairs::Pairs<D>,
+        bonds: &[crate::dem::contact::Bond<D>],
+        contacts: &crate::dem::species::ContactTable,
+        walls: &[crate::dem::walls::Wall<D>],
+        domain: &crate::dem::grid::Domain,
+    ) -> f64 {
+        use crate::dem::timestep::{BlockVisitor, ExtraDofs, Translation};
+        let slots = self.particle_slots(particles.len());
+        let npe = self.npe;
+        let translation = |k: usize| match slots[k] {
+            Some(q) if particles.motion[k].is_constrained() => Translation::Nodes(
+                &self.nodes[q * npe..(q + 1) * npe],
+                &self.shape[q * npe..(q + 1) * npe],
+            ),
+            _ => Translation::None,
+        };
+        let elements = |visit: &mut BlockVisitor| fe.solid.for_each_stiffness_block(visit);
+        let dofs = ExtraDofs {
+            node_mass: &fe.driver.mass,
+            translation: &translation,
+            elements: &elements,
+        };
+        crate::dem::timestep::omega_max_squared(
+            particles,
+            pairs,
+            bonds,
+            contacts,
+            walls,
+            domain,
+            Some(&dofs),
+        )
     }
 
     /// Sum of the coupling forces (Lagrange multipliers).
@@ -582,7 +626,7 @@ pub(crate) fn build<D: Dim>(
         let penalty = matches!(options.method, Method::Penalty { .. });
         if w < options.slave_threshold {
             // too light to integrate (or to hold by a spring): eliminated, rotation slaved
-            p.motion[k] = Motion::CoupledSlaved;
+            p.motion[k] = Motion::ConstrainedAll;
             p.inv_mass[k] = 0.0;
             p.inv_inertia[k] = 0.0;
             slaved += 1;
@@ -590,7 +634,7 @@ pub(crate) fn build<D: Dim>(
             p.motion[k] = if penalty {
                 Motion::Free
             } else {
-                Motion::Coupled
+                Motion::Constrained
             };
             p.inv_mass[k] = 1.0 / p.mass[k];
             p.inv_inertia[k] = 1.0 / p.inertia[k];
@@ -602,7 +646,7 @@ pub(crate) fn build<D: Dim>(
     let mut mass = alpha_mass.clone();
     for ci in 0..nc {
         let k = c.particle[ci] as usize;
-        if !p.motion[k].is_coupled() {
+        if !p.motion[k].is_constrained() {
             continue; // a penalty particle keeps its own mass
         }
         for a in 0..npe {
@@ -640,7 +684,7 @@ pub(crate) fn build<D: Dim>(
     c.penalty = vec![0.0; nc];
     c.v_prev = vec![D::V::zero(); nc];
     let free_mass: f64 = (0..p.len())
-        .filter(|&k| !p.motion[k].is_coupled())
+        .filter(|&k| !p.motion[k].is_constrained())
         .map(|k| p.mass[k])
         .sum();
     let report = CouplingReport {

@@ -14,16 +14,18 @@ pub enum Motion {
     Fixed,
     /// Translational and angular velocity prescribed (`presc_v`, `presc_w`, ramped).
     Prescribed,
-    /// Constrained to the finite element interpolation (coupling, eqs. 70-74): position and
-    /// velocity assigned from the nodes; rotation integrated (eq. 86 3).
-    Coupled,
-    /// As `Coupled`, with the rotation slaved to the finite element rotation too.
-    CoupledSlaved,
+    /// Translation constrained from outside the discrete elements: position and velocity
+    /// assigned each step by the constraint (the coupling's interpolation of the nodes, eqs.
+    /// 70-74); rotation integrated (eq. 86 3).
+    Constrained,
+    /// As `Constrained`, the rotation assigned by the constraint too.
+    ConstrainedAll,
 }
 
 impl Motion {
-    pub fn is_coupled(self) -> bool {
-        matches!(self, Motion::Coupled | Motion::CoupledSlaved)
+    /// Moved by a constraint from outside (`Constrained`, `ConstrainedAll`).
+    pub fn is_constrained(self) -> bool {
+        matches!(self, Motion::Constrained | Motion::ConstrainedAll)
     }
 }
 

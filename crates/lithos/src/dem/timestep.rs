@@ -67,16 +67,17 @@ pub(crate) fn sym_norm_bound(m: &[f64; 6], d: usize) -> f64 {
 pub enum Translation<'a> {
     /// Its own block (a free particle).
     Own,
-    /// Finite element nodes with weights (a particle constrained to the mesh, eq. 72).
+    /// Extra degrees of freedom with weights (a particle constrained to an outside body's
+    /// nodes: the coupling's interpolation, eq. 72).
     Nodes(&'a [u32], &'a [f64]),
     /// None (fixed, prescribed).
     None,
 }
 
-/// The degrees of freedom of a coupled run beyond the particles' own: nodes with their
-/// (augmented) masses, where each constrained particle's translation goes, and the nodal
-/// stiffness blocks of the elements.
-pub struct CoupledDofs<'a> {
+/// Degrees of freedom beyond the particles' own, given by whoever constrains them (the
+/// coupling: `coupling::Coupling::omega_max_squared`): nodes with their (augmented) masses,
+/// where each constrained particle's translation goes, and the nodes' stiffness blocks.
+pub struct ExtraDofs<'a> {
     pub node_mass: &'a [f64],
     pub translation: &'a dyn Fn(usize) -> Translation<'a>,
     /// Calls `visit(a, b, block)` for every nodal stiffness block K_ab (d x d, row-major
@@ -84,14 +85,14 @@ pub struct CoupledDofs<'a> {
     pub elements: &'a dyn Fn(&mut BlockVisitor),
 }
 
-/// What `CoupledDofs::elements` calls per nodal block: `(a, b, K_ab)`. A plain closure type, so
+/// What `ExtraDofs::elements` calls per nodal block: `(a, b, K_ab)`. A plain closure type, so
 /// that the discrete elements need nothing of the finite elements' code (the coupling passes
 /// the solid's own iteration, which has the same signature).
 pub type BlockVisitor<'a> = dyn FnMut(usize, usize, &[[f64; 3]; 3]) + 'a;
 
 /// Guaranteed upper bound on omega_max^2 of the particle network, or, with `coupled`, of the
-/// coupled system of particles and finite element nodes (the constrained particles
-/// eliminated, eq. 86): block Gershgorin over free particles' translations and rotations,
+/// network extended by the extra degrees of freedom (the coupled system of particles and
+/// nodes, the constrained particles eliminated, eq. 86): block Gershgorin over free particles' translations and rotations,
 /// constrained particles' rotations and the nodes, with the pairs' blocks mapped through the
 /// shape functions and the elements' blocks added.
 ///
@@ -105,7 +106,7 @@ pub fn omega_max_squared<D: Dim>(
     laws: &ContactTable,
     walls: &[Wall<D>],
     domain: &super::grid::Domain,
-    coupled: Option<&CoupledDofs>,
+    coupled: Option<&ExtraDofs>,
 ) -> f64 {
     let lam = bound(p, pairs, bonds, laws, walls, domain, false, coupled);
     if lam > 0.0 || coupled.is_some() {
@@ -124,7 +125,7 @@ fn bound<D: Dim>(
     walls: &[Wall<D>],
     domain: &super::grid::Domain,
     all_free: bool,
-    coupled: Option<&CoupledDofs>,
+    coupled: Option<&ExtraDofs>,
 ) -> f64 {
     let n = p.len();
     let nn = coupled.map_or(0, |c| c.node_mass.len());
@@ -151,8 +152,8 @@ fn bound<D: Dim>(
             }
         }
     };
-    // a particle's rotation: free and coupled (not slaved) particles
-    let rotation = |k: usize| (own(k) || p.motion[k] == Motion::Coupled).then_some(n + k);
+    // a particle's rotation: free and constrained (rotation not assigned) particles
+    let rotation = |k: usize| (own(k) || p.motion[k] == Motion::Constrained).then_some(n + k);
     let (mut ta, mut tb) = (vec![], vec![]);
     for k in 0..pairs.len() {
         let (i, j) = (pairs.i[k] as usize, pairs.j[k] as usize);

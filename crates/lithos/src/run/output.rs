@@ -376,8 +376,8 @@ impl Output {
                 Motion::Free => 0,
                 Motion::Fixed => 1,
                 Motion::Prescribed => 2,
-                Motion::Coupled => 3,
-                Motion::CoupledSlaved => 4,
+                Motion::Constrained => 3,
+                Motion::ConstrainedAll => 4,
             })
             .collect();
         let conn: Vec<i64> = (0..n as i64).collect();

@@ -315,7 +315,7 @@ fn blending_masses_add_up_on_the_matched_mesh() {
         let w = strip::<D2>(&lagrange(width), true);
         let fe = w.fem.as_ref().unwrap();
         let free: f64 = (0..w.particles.len())
-            .filter(|&k| !w.particles.motion[k].is_coupled())
+            .filter(|&k| !w.particles.motion[k].is_constrained())
             .map(|k| w.particles.mass[k])
             .sum();
         let total = free + fe.driver.mass.iter().sum::<f64>();
@@ -785,7 +785,7 @@ fn coupled_step_bound_holds() {
             })
             .collect();
         let free_r: Vec<bool> = (0..n)
-            .map(|k| p.motion[k] == Motion::Free || p.motion[k] == Motion::Coupled)
+            .map(|k| p.motion[k] == Motion::Free || p.motion[k] == Motion::Constrained)
             .collect();
         let fe = w.fem.as_ref().unwrap();
         let mut node_free = vec![[true; 2]; nn];
@@ -836,7 +836,7 @@ fn coupled_step_bound_holds() {
             for k in 0..n {
                 let mut u =
                     D2::v_from(&[eps * xt[k][0] / m[k].sqrt(), eps * xt[k][1] / m[k].sqrt()]);
-                if p.motion[k].is_coupled() {
+                if p.motion[k].is_constrained() {
                     let q = slots[k].unwrap();
                     u = D2::v_from(&[0.0, 0.0]);
                     for a in 0..npe {
