@@ -298,14 +298,25 @@ fn a_checkpoint_that_does_not_fit_is_refused() {
 }
 
 /// A biaxial test (its isotropic stage first, then the axial loading under servo-held
-/// sides), killed during the loading: its confinement figures and curve are those of the
-/// test never stopped.
+/// sides), killed during its isotropic stage and, again, during the loading: the resumed
+/// runs' confinement figures and curves are those of the test never stopped.
 #[test]
-fn a_killed_confined_test_resumes_to_the_same_bytes() {
-    let text = with_output(
-        &lab_case("biaxial_2d.toml", ""),
-        "checkpoint_every_steps = 500",
-    );
-    let (whole, _) = kill_and_resume("restart-biaxial", &text);
-    assert!(summary(&whole)["isotropic_stage_s"].as_f64().unwrap() > 0.0);
+fn a_killed_confined_test_resumes_to_the_same_bytes_from_either_stage() {
+    for (every, in_stage) in [(500, true), (1500, false)] {
+        let text = with_output(
+            &lab_case("biaxial_2d.toml", ""),
+            &format!("checkpoint_every_steps = {every}"),
+        );
+        let name = format!("restart-biaxial-{every}");
+        let (whole, from) = kill_and_resume(&name, &text);
+        let s = summary(&whole);
+        let stage_steps =
+            s["isotropic_stage_s"].as_f64().unwrap() / s["time_step_s"].as_f64().unwrap();
+        assert!(stage_steps > 0.0);
+        assert_eq!(
+            (from as f64) < stage_steps,
+            in_stage,
+            "{name}: resumed from step {from}, the stage lasts {stage_steps:.0}"
+        );
+    }
 }

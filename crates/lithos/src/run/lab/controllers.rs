@@ -15,17 +15,33 @@ use crate::world::World;
 
 /// The isotropic stage of a confined test as the driver's hooks: every wall servo-controlled
 /// to the confining stress (smoothly brought on over the ramp), until every face holds it
-/// within 1 % for 100 steps ("held") or `max_steps` is reached ("max_steps").
-pub(super) struct IsotropicStage {
+/// within 1 % for 100 steps ("held") or `max_steps` is reached ("max_steps"). Its
+/// checkpoints hold the world and the count of steps held.
+pub(super) struct IsotropicStage<'a> {
     pub(super) stress: f64,
     pub(super) ramp: f64,
     pub(super) r_min: f64,
     pub(super) max_steps: u64,
     pub(super) held: u32,
+    pub(super) cf: &'a CaseFile,
+    pub(super) checkpoints: &'a mut crate::run::checkpoint::Checkpoints,
 }
 
-impl<D: Dim> crate::driver::Job<D> for IsotropicStage {
+impl<D: Dim> crate::driver::Job<D> for IsotropicStage<'_> {
     type Error = RunError;
+
+    fn checkpoint_due(&self, w: &World<D>) -> bool {
+        self.checkpoints.due(w.steps)
+    }
+
+    fn checkpoint(&mut self, world: &World<D>, _last: bool) -> Result<(), RunError> {
+        let body = LabCheckpoint::Isotropic {
+            world: world.state(),
+            held: self.held,
+            notes: self.cf.notes(),
+        };
+        self.checkpoints.write(world.steps, &body)
+    }
 
     fn done(&mut self, w: &World<D>) -> Option<&'static str> {
         if self.held >= 100 {
@@ -200,7 +216,7 @@ impl<D: Dim> crate::driver::Job<D> for AxialLoading<'_, D> {
         if !self.checkpoint_ok {
             return Ok(());
         }
-        let body = LabCheckpoint {
+        let body = LabCheckpoint::Loading {
             world: world.state(),
             output: self.out.state(),
             lab: self.lab.clone(),

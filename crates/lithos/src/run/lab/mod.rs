@@ -112,14 +112,23 @@ struct LabLoop {
     keep_frames: Vec<f64>,
 }
 
-/// A laboratory test's checkpoint, written during the axial loading.
+/// A laboratory test's checkpoint: of its isotropic stage (a confined test's first) or of its
+/// axial loading.
 #[derive(serde::Serialize, serde::Deserialize)]
 #[serde(bound = "")]
-struct LabCheckpoint<D: Dim> {
-    world: crate::state::WorldState<D>,
-    output: super::output::OutputState,
-    lab: LabLoop,
-    notes: Vec<String>,
+enum LabCheckpoint<D: Dim> {
+    Isotropic {
+        world: crate::state::WorldState<D>,
+        /// The steps every face has held the confining stress.
+        held: u32,
+        notes: Vec<String>,
+    },
+    Loading {
+        world: crate::state::WorldState<D>,
+        output: super::output::OutputState,
+        lab: LabLoop,
+        notes: Vec<String>,
+    },
 }
 
 pub fn run_lab_test<D: Dim>(
@@ -148,18 +157,33 @@ pub fn run_lab_test<D: Dim>(
         ..
     } = setup;
     super::initialize(cf, &mut world, choice)?;
-    let checkpoints = super::checkpoint::Checkpoints::new(cf, opts, d)?;
-    // a resumed test continues its axial loading: the isotropic stage is behind it
-    let mut saved: Option<LabCheckpoint<D>> = match opts.resume {
-        true => Some(checkpoints.resume()?),
-        false => None,
-    };
+    let mut checkpoints = super::checkpoint::Checkpoints::new(cf, opts, d)?;
+    // a resumed test continues the stage it was in
+    let (mut saved, mut saved_stage) = (None, None);
+    if opts.resume {
+        match checkpoints.resume::<LabCheckpoint<D>>()? {
+            LabCheckpoint::Isotropic {
+                world: w,
+                held,
+                notes,
+            } => saved_stage = Some((w, held, notes)),
+            LabCheckpoint::Loading {
+                world: w,
+                output,
+                lab,
+                notes,
+            } => saved = Some((w, output, lab, notes)),
+        }
+    }
+    // the folder before the stage: its checkpoints go there
+    super::prepare_out_dir(opts)?;
     let r_min = world.particles.min_radius();
     // The isotropic stage: every wall, platens included, servo-controlled to the confining
     // stress (brought on smoothly over the ramp time), until every face holds it within 1 %
     // for 100 steps; the axial loading starts from that state.
     let mut t_load = 0.0;
     let mut stage_failure = None;
+    let mut stage_stopped = None;
     if let (Some(s3), true, false) = (confining, isotropic, saved.is_some()) {
         for k in 0..2 {
             world.walls[k].velocity = D::V::zero();
@@ -171,9 +195,21 @@ pub fn run_lab_test<D: Dim>(
             r_min,
             max_steps: world.steps + (20.0 * ramp / world.dt).ceil() as u64 + 1000,
             held: 0,
+            cf,
+            checkpoints: &mut checkpoints,
         };
+        if let Some((w, held, notes)) = saved_stage.take() {
+            world.restore(w)?;
+            stage.held = held;
+            cf.set_notes(notes);
+        }
         let o = crate::driver::drive(&mut world, &mut stage, &opts.stop)?;
         stage_failure = o.failure;
+        // stopped from outside: the loading does not start (the stage's last checkpoint
+        // resumes it)
+        if opts.stop.status().is_some() {
+            stage_stopped = Some(o.status);
+        }
         if o.status == "max_steps" {
             cf.note(format!(
                 "the isotropic stage did not hold {s3:.4e} Pa on every face within 1 % after \
@@ -202,7 +238,6 @@ pub fn run_lab_test<D: Dim>(
     // the expected length of the run, for records, snapshots and progress
     let expected_steps = ((ramp + max_strain.min(0.02) * h0 / v) / world.dt).ceil() as u64;
     let snapshots = cf.case.output.snapshots;
-    super::prepare_out_dir(opts)?;
     let mut out = Output::new(&opts.out_dir, &world, cf.case.output.bonds)?;
     if saved.is_none() {
         out.snapshot(&world)?;
@@ -240,11 +275,11 @@ pub fn run_lab_test<D: Dim>(
         snap_every: (expected_steps / (8 * snapshots.max(1))).max(1),
         keep_frames: vec![],
     };
-    if let Some(s) = saved.take() {
-        world.restore(s.world)?;
-        out.restore(s.output);
-        cf.set_notes(s.notes);
-        lab = s.lab;
+    if let Some((w, output, saved_lab, notes)) = saved.take() {
+        world.restore(w)?;
+        out.restore(output);
+        cf.set_notes(notes);
+        lab = saved_lab;
     }
     let mut job = AxialLoading {
         cf,
@@ -270,14 +305,13 @@ pub fn run_lab_test<D: Dim>(
         no_peak: None,
         reporter: Reporter::new(opts),
         checkpoints,
-        // a stop during the isotropic stage leaves a state no uninterrupted run passes
-        // through: no checkpoint of it
-        checkpoint_ok: opts.stop.status().is_none(),
+        checkpoint_ok: true,
     };
     let loop_start = Instant::now();
-    let (status, failure) = match stage_failure {
-        Some(e) => ("unstable", Some(e)),
-        None => {
+    let (status, failure) = match (stage_failure, stage_stopped) {
+        (Some(e), _) => ("unstable", Some(e)),
+        (None, Some(why)) => (why, None),
+        (None, None) => {
             let o = crate::driver::drive(&mut world, &mut job, &opts.stop)?;
             (o.status, o.failure)
         }

@@ -108,9 +108,11 @@ pub(super) fn summary<D: Dim>(
         s["confining_stress_pa"] = json!(c);
         s["confinement"] = json!(if isotropic { "isotropic" } else { "ramped" });
         s["isotropic_stage_s"] = json!(t_load);
-        // the side walls' mean stress over 20-90 % of the peak, against the target
-        let held: Vec<f64> = rows[..=peak_row.min(rows.len().saturating_sub(1))]
+        // the side walls' mean stress from the end of the platens' ramp to the peak, against
+        // the target (no row: a test stopped before its loading)
+        let held: Vec<f64> = rows
             .iter()
+            .take(peak_row + 1)
             .filter(|r| r.time - t_load > ramp)
             .map(|r| r.lateral_stress)
             .collect();
