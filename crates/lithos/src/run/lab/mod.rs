@@ -116,6 +116,8 @@ struct LabLoop {
 /// axial loading.
 #[derive(serde::Serialize, serde::Deserialize)]
 #[serde(bound = "")]
+// (one is made per checkpoint: the variants' sizes do not matter)
+#[allow(clippy::large_enum_variant)]
 enum LabCheckpoint<D: Dim> {
     Isotropic {
         world: crate::state::WorldState<D>,
