@@ -189,8 +189,8 @@ fn build<D: Dim>(data: Option<&Path>, name: &str) -> Result<(World<D>, u64), Ben
         top.velocity = up * -0.25;
         w.walls.push(top);
     }
-    w.skin = SKIN;
-    w.force_time_step = true;
+    w.model.skin = SKIN;
+    w.model.force_time_step = true;
     w.initialize(TimeStepChoice::Fixed(DT))?;
     Ok((w, steps))
 }

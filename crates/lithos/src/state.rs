@@ -87,7 +87,7 @@ impl<D: Dim> World<D> {
             critical_time_step: self.critical_time_step,
             critical_time_step_min: self.critical_time_step_min,
             uncoupled_critical_time_step: self.uncoupled_critical_time_step,
-            track_orientation: self.track_orientation,
+            track_orientation: self.model.track_orientation,
             energy: self.energy,
             running: self.running,
             breaks: self.breaks.clone(),
@@ -136,7 +136,7 @@ impl<D: Dim> World<D> {
         self.critical_time_step = s.critical_time_step;
         self.critical_time_step_min = s.critical_time_step_min;
         self.uncoupled_critical_time_step = s.uncoupled_critical_time_step;
-        self.track_orientation = s.track_orientation;
+        self.model.track_orientation = s.track_orientation;
         self.energy = s.energy;
         self.running = s.running;
         self.breaks = s.breaks;
@@ -144,7 +144,7 @@ impl<D: Dim> World<D> {
         self.wall_disp_at_build = s.wall_disp_at_build;
         self.radius_growth_since_build = s.radius_growth_since_build;
         self.timers.rebuilds = s.rebuilds;
-        self.chunk_sums.resize(
+        self.scratch.chunk_sums.resize(
             self.particles.len().div_ceil(crate::dem::pairs::CHUNK),
             Default::default(),
         );

@@ -168,7 +168,7 @@ impl<D: Dim> World<D> {
                 &mut self.particles,
                 &fe.solid.u,
                 &fe.solid.v,
-                self.gravity,
+                self.model.gravity,
                 self.dt,
                 &self.x_at_build,
             );
@@ -258,11 +258,11 @@ impl<D: Dim> World<D> {
             .fold(0.0, f64::max);
         // a pair's gap closes by at most twice the largest displacement plus twice the largest
         // radius growth: half the skin each keeps every pair within reach listed
-        if max_disp2.sqrt() + wall_move + self.radius_growth_since_build > 0.5 * self.skin {
+        if max_disp2.sqrt() + wall_move + self.radius_growth_since_build > 0.5 * self.model.skin {
             self.rebuild_neighbours();
             // The bound moves with the geometry; a step chosen at the bound itself (factor
             // 1) must not trip on round-off-sized changes of it.
-            if self.dt > self.critical_time_step * (1.0 + 1e-3) && !self.force_time_step {
+            if self.dt > self.critical_time_step * (1.0 + 1e-3) && !self.model.force_time_step {
                 return Err(SimError::Unstable {
                     step: self.steps,
                     time: self.time,
@@ -301,7 +301,12 @@ impl<D: Dim> World<D> {
             radius,
             species,
         };
-        let (bonds, law, domain, dt) = (&self.bonds, &self.contacts, &self.domain, self.dt);
+        let (bonds, law, domain, dt) = (
+            &self.bonds,
+            &self.model.contacts,
+            &self.model.domain,
+            self.dt,
+        );
         if rayon::current_num_threads() == 1 {
             self.pairs
                 .compute_forces_serial(&kin, bonds, law, domain, dt, f, t);
@@ -352,14 +357,14 @@ impl<D: Dim> World<D> {
             let p = &self.particles;
             let (i, j) = (self.pairs.i[k] as usize, self.pairs.j[k] as usize);
             let g = PairGeometry::<D>::new(
-                self.domain.delta::<D>(p.x[i], p.x[j]),
+                self.model.domain.delta::<D>(p.x[i], p.x[j]),
                 p.radius[i],
                 p.radius[j],
             );
             let wgt = self.pairs.weight.get(k).copied().unwrap_or(1.0);
             let bond = &mut self.bonds[b as usize];
             let s = bond_state(bond, &g, p.rot[i], p.rot[j]);
-            let law = self.contacts.for_pair(&p.species, i, j);
+            let law = self.model.contacts.for_pair(&p.species, i, j);
             // the contact the force stage put in the bond's place (`frictional_contact` with
             // the spring it left in `shear`): the same force to the bit
             let overlap = p.radius[i] + p.radius[j] - g.dist;
@@ -411,10 +416,10 @@ impl<D: Dim> World<D> {
         let dt = self.dt;
         let half = 0.5 * dt;
         let t_next = self.time + half;
-        let g = self.gravity;
-        let damp = self.damping;
+        let g = self.model.gravity;
+        let damp = self.model.damping;
         let damped = damp.alpha_t != 0.0 || damp.alpha_r != 0.0;
-        let track_orientation = self.track_orientation;
+        let track_orientation = self.model.track_orientation;
         let p = &mut self.particles;
         let held_all = &p.held;
         let (f, t, m, im, jj, ij, motion, pv, pw, pr, xb) = (
@@ -434,7 +439,7 @@ impl<D: Dim> World<D> {
             .zip(p.w.par_chunks_mut(CHUNK))
             .zip(p.x.par_chunks_mut(CHUNK))
             .zip(p.rot.par_chunks_mut(CHUNK))
-            .zip(self.chunk_sums.par_iter_mut())
+            .zip(self.scratch.chunk_sums.par_iter_mut())
             .enumerate()
             .for_each(|(c, ((((vc, wc), xc), rc), sums))| {
                 let base = c * CHUNK;
@@ -539,7 +544,7 @@ impl<D: Dim> World<D> {
                 };
             });
         let mut tot = IntegrationSums::default();
-        for s in &self.chunk_sums {
+        for s in &self.scratch.chunk_sums {
             tot.add(s);
         }
         tot

@@ -78,15 +78,8 @@ pub struct Timers {
     pub rebuilds: u64,
 }
 
-pub struct World<D: Dim> {
-    pub particles: Particles<D>,
-    /// Finite element subdomain advancing with the same step (none for a particle run).
-    pub fem: Option<crate::fem::FeBody<D>>,
-    /// Coupling of the particles with the finite element subdomain (Sec. 5; `couple`).
-    pub coupling: Option<crate::coupling::Coupling<D>>,
-    pub pairs: Pairs<D>,
-    pub bonds: Vec<Bond<D>>,
-    pub walls: Vec<Wall<D>>,
+/// The parameters of a world, as the case gives them.
+pub struct Model<D: Dim> {
     /// The contact law of every pair of species (`dem::species`); one species by default.
     pub contacts: ContactTable,
     pub domain: Domain,
@@ -94,16 +87,6 @@ pub struct World<D: Dim> {
     pub damping: Damping,
     /// Verlet skin of the neighbour list.
     pub skin: f64,
-    pub dt: f64,
-    /// Time t^n of the current level.
-    pub time: f64,
-    pub steps: u64,
-    /// Guaranteed critical step at the last neighbour rebuild.
-    pub critical_time_step: f64,
-    /// Smallest critical step seen in the run.
-    pub critical_time_step_min: f64,
-    /// The smaller of the subdomains' own critical steps, before the coupling's springs.
-    pub uncoupled_critical_time_step: f64,
     /// Accept a time step above the bound.
     pub force_time_step: bool,
     /// Re-evaluate the critical step at every neighbour rebuild (on by default). A run with a
@@ -118,18 +101,50 @@ pub struct World<D: Dim> {
     /// is in total form), so `initialize` turns this on when there are bonds; set it to have
     /// orientations in the output of a run without bonds.
     pub track_orientation: bool,
+}
+
+/// The buffers of the step that hold nothing between steps: the cell list, the rebuild's
+/// candidate pairs, the integration's chunk sums.
+#[derive(Default)]
+pub(crate) struct Scratch {
+    pub(crate) cells: CellList,
+    pub(crate) new_i: Vec<u32>,
+    pub(crate) new_j: Vec<u32>,
+    pub(crate) chunk_sums: Vec<crate::step::IntegrationSums>,
+}
+
+pub struct World<D: Dim> {
+    pub particles: Particles<D>,
+    /// Finite element subdomain advancing with the same step (none for a particle run).
+    pub fem: Option<crate::fem::FeBody<D>>,
+    /// Coupling of the particles with the finite element subdomain (Sec. 5; `couple`).
+    pub coupling: Option<crate::coupling::Coupling<D>>,
+    pub pairs: Pairs<D>,
+    pub bonds: Vec<Bond<D>>,
+    pub walls: Vec<Wall<D>>,
+    /// The parameters: laws, domain, body forces, damping, neighbour-list and time-step
+    /// settings. Built from the case; not part of the state (a checkpoint does not hold it).
+    pub model: Model<D>,
+    pub dt: f64,
+    /// Time t^n of the current level.
+    pub time: f64,
+    pub steps: u64,
+    /// Guaranteed critical step at the last neighbour rebuild.
+    pub critical_time_step: f64,
+    /// Smallest critical step seen in the run.
+    pub critical_time_step_min: f64,
+    /// The smaller of the subdomains' own critical steps, before the coupling's springs.
+    pub uncoupled_critical_time_step: f64,
     pub energy: EnergyLedger,
     pub breaks: Vec<BreakEvent<D>>,
     pub timers: Timers,
-    pub(crate) cells: CellList,
+    /// Buffers rebuilt or resized from the state (not part of it).
+    pub(crate) scratch: Scratch,
     pub(crate) x_at_build: Vec<D::V>,
     pub(crate) wall_disp_at_build: Vec<D::V>,
     /// Largest growth of any radius since the neighbour list was built (radius expansion in
     /// specimen generation): it closes gaps like a displacement and counts against the skin.
     pub(crate) radius_growth_since_build: f64,
-    pub(crate) new_i: Vec<u32>,
-    pub(crate) new_j: Vec<u32>,
-    pub(crate) chunk_sums: Vec<crate::step::IntegrationSums>,
     /// Running sums of works and dissipations (trapezoidal, see dem::energy).
     pub(crate) running: crate::dem::energy::Energy,
     pub(crate) initialized: bool,
@@ -144,31 +159,30 @@ impl<D: Dim> World<D> {
             pairs: Pairs::default(),
             bonds: vec![],
             walls: vec![],
-            contacts: ContactTable::single(contact_law),
-            domain: Domain::default(),
-            gravity: D::V::zero(),
-            damping: Damping::default(),
-            skin: 0.0,
+            model: Model {
+                contacts: ContactTable::single(contact_law),
+                domain: Domain::default(),
+                gravity: D::V::zero(),
+                damping: Damping::default(),
+                skin: 0.0,
+                force_time_step: false,
+                bound_on_rebuild: true,
+                track_orientation: false,
+                bond_strength_scatter: None,
+            },
             dt: 0.0,
             time: 0.0,
             steps: 0,
             critical_time_step: f64::INFINITY,
             critical_time_step_min: f64::INFINITY,
             uncoupled_critical_time_step: f64::INFINITY,
-            force_time_step: false,
-            bound_on_rebuild: true,
-            track_orientation: false,
-            bond_strength_scatter: None,
             energy: EnergyLedger::default(),
             breaks: vec![],
             timers: Timers::default(),
-            cells: CellList::default(),
+            scratch: Scratch::default(),
             x_at_build: vec![],
             wall_disp_at_build: vec![],
             radius_growth_since_build: 0.0,
-            new_i: vec![],
-            new_j: vec![],
-            chunk_sums: vec![],
             running: Default::default(),
             initialized: false,
         }
@@ -183,11 +197,11 @@ impl<D: Dim> World<D> {
         let window = if absolute { gap } else { gap * 2.0 * rmax };
         let skip: Vec<bool> = p.motion.iter().map(|m| *m == Motion::Fixed).collect();
         let (mut ii, mut jj) = (vec![], vec![]);
-        self.cells.build_pairs::<D>(
+        self.scratch.cells.build_pairs::<D>(
             &p.x,
             &p.radius,
             &skip,
-            &self.domain,
+            &self.model.domain,
             window.max(0.0) * 1.000001 + 1e-300,
             &mut ii,
             &mut jj,
@@ -195,12 +209,13 @@ impl<D: Dim> World<D> {
         let mut made = 0;
         for (&i, &j) in ii.iter().zip(jj.iter()) {
             let (i, j) = (i as usize, j as usize);
-            let branch = self.domain.delta::<D>(p.x[i], p.x[j]);
+            let branch = self.model.domain.delta::<D>(p.x[i], p.x[j]);
             let sum = p.radius[i] + p.radius[j];
             let allowed = if absolute { gap } else { gap * sum };
             if branch.norm() - sum <= allowed {
                 let g = PairGeometry::<D>::new(branch, p.radius[i], p.radius[j]);
                 let law = self
+                    .model
                     .bond_strength_scatter
                     .map_or(law, |s| s.apply(law, p.gid[i], p.gid[j]));
                 self.bonds.push(make_bond(
@@ -217,12 +232,13 @@ impl<D: Dim> World<D> {
     pub fn add_bond(&mut self, i: usize, j: usize, rest_length: f64, law: BondLaw) {
         let p = &self.particles;
         let (i, j) = (i.min(j), i.max(j));
-        let branch = self.domain.delta::<D>(p.x[i], p.x[j]);
+        let branch = self.model.domain.delta::<D>(p.x[i], p.x[j]);
         let mut g = PairGeometry::<D>::new(branch, p.radius[i], p.radius[j]);
         g.dist = rest_length;
         g.s_i = 0.5 * (rest_length + p.radius[i] - p.radius[j]);
         g.s_j = rest_length - g.s_i;
         let law = self
+            .model
             .bond_strength_scatter
             .map_or(law, |s| s.apply(law, p.gid[i], p.gid[j]));
         self.bonds.push(make_bond(
@@ -273,7 +289,7 @@ impl<D: Dim> World<D> {
             self.rebuild_neighbours();
             return;
         }
-        let cs = 2.0 * p.max_radius() + self.skin;
+        let cs = 2.0 * p.max_radius() + self.model.skin;
         let mut lo = [f64::INFINITY; 3];
         for x in &p.x {
             let c = x.to3();
@@ -330,38 +346,43 @@ impl<D: Dim> World<D> {
     pub fn rebuild_neighbours(&mut self) {
         let t0 = std::time::Instant::now();
         let p = &mut self.particles;
-        if self.domain.any_periodic() {
+        if self.model.domain.any_periodic() {
             for x in p.x.iter_mut() {
-                *x = self.domain.wrap::<D>(*x);
+                *x = self.model.domain.wrap::<D>(*x);
             }
         }
         let skip: Vec<bool> = p.motion.iter().map(|m| *m == Motion::Fixed).collect();
-        self.cells.build_pairs::<D>(
+        self.scratch.cells.build_pairs::<D>(
             &p.x,
             &p.radius,
             &skip,
-            &self.domain,
-            self.skin,
-            &mut self.new_i,
-            &mut self.new_j,
+            &self.model.domain,
+            self.model.skin,
+            &mut self.scratch.new_i,
+            &mut self.scratch.new_j,
         );
-        self.pairs
-            .rebuild(&self.new_i, &self.new_j, &self.bonds, p.len());
+        self.pairs.rebuild(
+            &self.scratch.new_i,
+            &self.scratch.new_j,
+            &self.bonds,
+            p.len(),
+        );
         if let (Some(c), Some(fe)) = (&self.coupling, &self.fem) {
-            c.fill_pair_weights(fe, &mut self.pairs, &self.particles, &self.domain);
+            c.fill_pair_weights(fe, &mut self.pairs, &self.particles, &self.model.domain);
         }
         let p = &mut self.particles;
         for w in self.walls.iter_mut() {
-            w.rebuild(p, self.skin);
+            w.rebuild(p, self.model.skin);
         }
         self.x_at_build.clear();
         self.x_at_build.extend_from_slice(&p.x);
         self.wall_disp_at_build = self.walls.iter().map(|w| w.displacement).collect();
         self.radius_growth_since_build = 0.0;
-        if self.bound_on_rebuild {
+        if self.model.bound_on_rebuild {
             self.update_critical_time_step();
         }
-        self.chunk_sums
+        self.scratch
+            .chunk_sums
             .resize(self.particles.len().div_ceil(CHUNK), Default::default());
         self.timers.rebuilds += 1;
         self.timers.neighbours += t0.elapsed();
@@ -374,9 +395,9 @@ impl<D: Dim> World<D> {
             &self.particles,
             &self.pairs,
             &self.bonds,
-            &self.contacts,
+            &self.model.contacts,
             &self.walls,
-            &self.domain,
+            &self.model.domain,
         );
         self.critical_time_step_min = self.critical_time_step_min.min(self.critical_time_step);
     }
@@ -397,7 +418,7 @@ impl<D: Dim> World<D> {
         let p = &self.particles;
         for (&i, &j) in self.pairs.i.iter().zip(&self.pairs.j) {
             let (i, j) = (i as usize, j as usize);
-            let d = self.domain.delta::<D>(p.x[i], p.x[j]).norm();
+            let d = self.model.domain.delta::<D>(p.x[i], p.x[j]).norm();
             if d <= 1e-9 * (p.radius[i] + p.radius[j]) {
                 let (a, b) = (p.gid[i].min(p.gid[j]), p.gid[i].max(p.gid[j]));
                 return Err(SimError::CoincidentParticles {
@@ -420,7 +441,8 @@ impl<D: Dim> World<D> {
             return 0.0;
         }
         let k = self.bonds.iter().map(|b| b.law.kn).fold(
-            self.contacts
+            self.model
+                .contacts
                 .laws()
                 .iter()
                 .map(|l| l.bound_stiffness(0.0, 0.5 * r).0)
@@ -435,10 +457,10 @@ impl<D: Dim> World<D> {
     /// half-step velocity v^(-1/2) = v^0 - dt/2 a^0, so that the first step gives
     /// v^(1/2) = v^0 + dt/2 a^0.
     pub fn initialize(&mut self, choice: TimeStepChoice) -> Result<(), SimError> {
-        if self.skin <= 0.0 {
-            self.skin = self.default_skin();
+        if self.model.skin <= 0.0 {
+            self.model.skin = self.default_skin();
         }
-        self.track_orientation |= !self.bonds.is_empty();
+        self.model.track_orientation |= !self.bonds.is_empty();
         self.reorder_spatially();
         self.check_coincident()?;
         // the run's step: the smallest of the subdomains' limits
@@ -454,9 +476,9 @@ impl<D: Dim> World<D> {
                 &self.particles,
                 &self.pairs,
                 &self.bonds,
-                &self.contacts,
+                &self.model.contacts,
                 &self.walls,
-                &self.domain,
+                &self.model.domain,
             );
             if lam > 0.0 {
                 crit = crit.min(2.0 / lam.sqrt());
@@ -489,7 +511,7 @@ impl<D: Dim> World<D> {
                 ),
             });
         }
-        if self.dt > crit && !self.force_time_step {
+        if self.dt > crit && !self.model.force_time_step {
             return Err(SimError::TimeStepTooLarge {
                 dt: self.dt,
                 critical: crit,
@@ -500,9 +522,9 @@ impl<D: Dim> World<D> {
         let dt = self.dt;
         if let Some(fe) = self.fem.as_mut() {
             // body force, eq. (30): sum_ip N_a rho b dV = m_a b for the lumped mass
-            if self.gravity != D::V::zero() && !fe.body_force_applied {
+            if self.model.gravity != D::V::zero() && !fe.body_force_applied {
                 for (f, m) in fe.driver.f_ext.iter_mut().zip(&fe.driver.mass) {
-                    *f += self.gravity * *m;
+                    *f += self.model.gravity * *m;
                 }
                 fe.body_force_applied = true;
             }
@@ -515,7 +537,7 @@ impl<D: Dim> World<D> {
                 c.start(&mut self.particles, &fe.solid.v);
             }
         }
-        let g = self.gravity;
+        let g = self.model.gravity;
         let p = &mut self.particles;
         for k in 0..p.len() {
             match p.motion[k] {

@@ -34,16 +34,21 @@ pub fn particle_moments<D: Dim>(w: &World<D>) -> Vec<Tensor> {
         radius: &p.radius,
         species: &p.species,
     };
-    w.pairs
-        .for_each_force(&kin, &w.bonds, &w.contacts, &w.domain, |i, j, f, xc| {
+    w.pairs.for_each_force(
+        &kin,
+        &w.bonds,
+        &w.model.contacts,
+        &w.model.domain,
+        |i, j, f, xc| {
             // force on j is f, on i it is -f; both at the shared point xc
             let (si, sj) = (
-                w.domain.delta::<D>(p.x[i], xc),
-                w.domain.delta::<D>(p.x[j], xc),
+                w.model.domain.delta::<D>(p.x[i], xc),
+                w.model.domain.delta::<D>(p.x[j], xc),
             );
             add_dyad(&mut out[i], (-f).to3(), si.to3(), 1.0);
             add_dyad(&mut out[j], f.to3(), sj.to3(), 1.0);
-        });
+        },
+    );
     for wall in &w.walls {
         wall.for_each_force_at_rest(&p.x, &p.radius, |k, f, s| {
             add_dyad(&mut out[k], f.to3(), s.to3(), 1.0)
@@ -131,7 +136,7 @@ pub fn rve_stress<D: Dim>(
     let p = &w.particles;
     let mut t = [[0.0; 3]; 3];
     for (k, mk) in moments.iter().enumerate() {
-        let d = w.domain.delta::<D>(centre, p.x[k]).norm();
+        let d = w.model.domain.delta::<D>(centre, p.x[k]).norm();
         let share = intersection_measure::<D>(p.radius[k], radius, d);
         if share == 0.0 {
             continue;
@@ -295,7 +300,10 @@ pub fn voigt_modulus<D: Dim>(w: &World<D>, volume: f64, axis: usize) -> (f64, f6
     let mut intact = 0usize;
     for b in w.bonds.iter().filter(|b| b.intact) {
         intact += 1;
-        let branch = w.domain.delta::<D>(p.x[b.i as usize], p.x[b.j as usize]);
+        let branch = w
+            .model
+            .domain
+            .delta::<D>(p.x[b.i as usize], p.x[b.j as usize]);
         let l2 = branch.norm2();
         let n = (branch * (1.0 / l2.sqrt())).to3();
         // e n and n.e.n for every basis strain

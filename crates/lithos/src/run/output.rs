@@ -401,13 +401,13 @@ impl Output {
             ],
             cell_data: vec![],
         };
-        if w.track_orientation {
+        if w.model.track_orientation {
             grid.point_data
                 .push(arr("rotation", 3, ArrayValues::F64(&rot)));
         }
         // the species' index (`[contact] name` 0, then `[[contact.species]]`), where several
         let species: Vec<i64> = p.species.iter().map(|&s| s as i64).collect();
-        if w.contacts.len() > 1 {
+        if w.model.contacts.len() > 1 {
             grid.point_data
                 .push(arr("species", 1, ArrayValues::I64(&species)));
         }
@@ -445,7 +445,7 @@ impl Output {
                 let (i, j) = (b.i as usize, b.j as usize);
                 if b.intact {
                     let g = PairGeometry::<D>::new(
-                        w.domain.delta::<D>(p.x[i], p.x[j]),
+                        w.model.domain.delta::<D>(p.x[i], p.x[j]),
                         p.radius[i],
                         p.radius[j],
                     );

@@ -469,17 +469,17 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
         w.walls
             .push(Wall::new("max", D::v_from(&hi[..d]), n * -1.0, law));
     }
-    w.damping = Damping {
+    w.model.damping = Damping {
         alpha_t: 0.7,
         alpha_r: 0.7,
     };
-    w.skin = 0.2 * rmin;
+    w.model.skin = 0.2 * rmin;
     // Equal masses and frictionless contacts: no rotation, and a step of 0.3 sqrt(m/k_n)
     // stays below the critical step of any packing with fewer than ~20 contacts a particle
     // (the divergence check stays on).
-    w.force_time_step = true;
+    w.model.force_time_step = true;
     // the bound (reported) on the start's and the final network, not at every rebuild
-    w.bound_on_rebuild = false;
+    w.model.bound_on_rebuild = false;
     w.initialize(TimeStepChoice::Fixed(0.3 * (m_ref / kn).sqrt()))?;
     w.update_critical_time_step();
     // the drawn radii by global id (`initialize` renumbered the slots, not the ids)
@@ -678,7 +678,7 @@ fn finish<D: Dim>(
 ) -> Result<(World<D>, SpecimenReport), GenerateError> {
     g.w.update_critical_time_step();
     let src = &g.w.particles;
-    let mut w = World::<D>::new(*g.w.contacts.base());
+    let mut w = World::<D>::new(*g.w.model.contacts.base());
     for k in src.in_id_order() {
         if region.contains(&src.x[k].to3()) {
             w.particles
@@ -688,7 +688,7 @@ fn finish<D: Dim>(
     if w.particles.is_empty() {
         return Err(GenerateError::Empty);
     }
-    w.skin = g.w.skin;
+    w.model.skin = g.w.model.skin;
     w.rebuild_neighbours();
     let p = &w.particles;
     let n = p.len() as f64;

@@ -226,7 +226,7 @@ pub fn coordination<D: Dim>(w: &World<D>) -> Coordination {
         let (i, j) = (w.pairs.i[k] as usize, w.pairs.j[k] as usize);
         let bonded = w.pairs.bond[k] != NO_BOND && w.bonds[w.pairs.bond[k] as usize].intact;
         let sum = p.radius[i] + p.radius[j];
-        let gap = w.domain.delta::<D>(p.x[i], p.x[j]).norm() - sum;
+        let gap = w.model.domain.delta::<D>(p.x[i], p.x[j]).norm() - sum;
         if bonded || gap <= 1e-9 * sum {
             touching.push((i, j));
         }
@@ -287,7 +287,7 @@ pub fn fabric_anisotropy<D: Dim>(w: &World<D>) -> f64 {
     let mut count = 0usize;
     for k in 0..w.pairs.len() {
         let (i, j) = (w.pairs.i[k] as usize, w.pairs.j[k] as usize);
-        let b = w.domain.delta::<D>(p.x[i], p.x[j]);
+        let b = w.model.domain.delta::<D>(p.x[i], p.x[j]);
         let d = b.norm();
         let bonded = w.pairs.bond[k] != NO_BOND && w.bonds[w.pairs.bond[k] as usize].intact;
         let sum = p.radius[i] + p.radius[j];
@@ -347,7 +347,7 @@ pub fn overlaps<D: Dim>(w: &World<D>) -> Overlaps {
     let (mut sum, mut count) = (0.0, 0usize);
     for k in 0..w.pairs.len() {
         let (i, j) = (w.pairs.i[k] as usize, w.pairs.j[k] as usize);
-        let ov = p.radius[i] + p.radius[j] - w.domain.delta::<D>(p.x[i], p.x[j]).norm();
+        let ov = p.radius[i] + p.radius[j] - w.model.domain.delta::<D>(p.x[i], p.x[j]).norm();
         if ov > 0.0 {
             sum += ov;
             count += 1;

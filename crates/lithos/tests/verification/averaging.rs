@@ -21,7 +21,7 @@ fn hex_in(
     domain: lithos::dem::grid::Domain,
 ) -> World<D2> {
     let mut w = World::<D2>::new(contact_law(kn, kt, 0.5));
-    w.domain = domain;
+    w.model.domain = domain;
     let dy = r * 3f64.sqrt();
     for b in 0..ny {
         for a in 0..nx {
@@ -252,13 +252,13 @@ fn virial_identity_holds_in_dynamics() {
     upper.velocity = D2::v_from(&[0.0, -2.0]);
     w.walls.push(bottom);
     w.walls.push(upper);
-    w.gravity = D2::v_from(&[0.0, -9.81e3]);
-    w.damping = lithos::Damping {
+    w.model.gravity = D2::v_from(&[0.0, -9.81e3]);
+    w.model.damping = lithos::Damping {
         alpha_t: 0.3,
         alpha_r: 0.3,
     };
     w.initialize(lithos::TimeStepChoice::Factor(0.5)).unwrap();
-    let alpha = w.damping.alpha_t;
+    let alpha = w.model.damping.alpha_t;
     let mut checked = 0;
     // 4 m/s closing over 14 mm: a strain rate near 3e2 /s, 18 times the 2D UCS example's
     for step in 0..400 {
@@ -283,7 +283,7 @@ fn virial_identity_holds_in_dynamics() {
         let mut scale = 0.0;
         for k in 0..p.len() {
             let a = (p.v[k] - v_old[k]) * (1.0 / dt);
-            let f_ext = w.gravity * p.mass[k];
+            let f_ext = w.model.gravity * p.mass[k];
             let vn = v_old[k].norm();
             let f_damp = if vn > 0.0 {
                 v_old[k] * (-alpha * (f_ext + p.f[k]).norm() / vn)
@@ -477,7 +477,7 @@ fn uniaxial_lattice_test_gives_its_e_and_nu() {
         D2::v_from(&[0.0, -1.0]),
         wall_law,
     ));
-    w.damping = lithos::Damping {
+    w.model.damping = lithos::Damping {
         alpha_t: 0.3,
         alpha_r: 0.3,
     };

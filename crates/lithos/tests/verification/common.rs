@@ -32,7 +32,7 @@ pub fn bonded_pair<D: Dim>(r: f64, rho: f64, law: BondLaw, stretch: f64) -> Worl
 }
 
 pub fn init<D: Dim>(w: &mut World<D>, dt: f64, force: bool) {
-    w.force_time_step = force;
+    w.model.force_time_step = force;
     w.initialize(TimeStepChoice::Fixed(dt)).unwrap();
 }
 

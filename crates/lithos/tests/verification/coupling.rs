@@ -684,7 +684,7 @@ fn a_traction_on_the_elements_reaches_the_particles_uniformly() {
     let c = (modulus() / RHO).sqrt();
     let omega1 = std::f64::consts::PI * c / (2.0 * s.end);
     fe.driver.damping = omega1;
-    w.damping.alpha_t = 0.3;
+    w.model.damping.alpha_t = 0.3;
     w.initialize(TimeStepChoice::Factor(0.9)).unwrap();
     let steps = (40.0 * 2.0 * std::f64::consts::PI / omega1 / w.dt) as u64;
     for _ in 0..steps {

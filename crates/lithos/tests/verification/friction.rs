@@ -22,7 +22,7 @@ fn slide_to_roll<D: Dim>(rolling_fraction: f64) {
     let law = contact_law(kn, 0.8 * kn, MU);
     let mut w = World::<D>::new(law);
     let up = D::v_from(&[0.0, 1.0, 0.0][..D::D]);
-    w.gravity = up * -G;
+    w.model.gravity = up * -G;
     let k = w
         .particles
         .push(D::v_from(&[0.0, r, 0.0][..D::D]), r, 2500.0, false);
@@ -102,7 +102,7 @@ fn bonded_block_slides_as_one_body_decelerating_at_mu_g() {
     }
     w.create_bonds(1e-6, false, bond_law(kn, 0.3 * kn, 1e30, 1e30));
     let up = D2::v_from(&[0.0, 1.0]);
-    w.gravity = up * -G;
+    w.model.gravity = up * -G;
     w.walls
         .push(Wall::new("floor", D2::v_from(&[0.0, 0.0]), up, law));
     for v in w.particles.v.iter_mut() {

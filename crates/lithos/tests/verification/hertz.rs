@@ -63,7 +63,7 @@ fn collide_materials(
     let e_star = 1.0 / ((1.0 - NU * NU) / E + (1.0 - nu2 * nu2) / e2);
     if second.is_some() {
         let other = ContactLaw::hertz_mindlin(e2, nu2, 0.3, 0.01);
-        w.contacts =
+        w.model.contacts =
             ContactTable::new(&[("rock".into(), law), ("steel".into(), other)], &[]).unwrap();
     }
     let gap = 1e-6;

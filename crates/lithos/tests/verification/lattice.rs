@@ -19,7 +19,7 @@ fn hex_lattice(nx: usize, ny: usize, r: f64, kn: f64, kt: f64, periodic: bool) -
         }
     }
     if periodic {
-        w.domain = Domain {
+        w.model.domain = Domain {
             periodic: [true, true, false],
             lo: [0.0, r - 0.5 * dy, 0.0],
             hi: [2.0 * r * nx as f64, r - 0.5 * dy + dy * ny as f64, 0.0],

@@ -77,14 +77,14 @@ fn final_state(threads: usize) -> Vec<u64> {
             w.particles.push(D3::v_from(&x), r, 2500.0, false);
         }
         w.create_bonds(0.2, false, bond_law(1e4, 3e3, 0.05, 0.05));
-        w.gravity = D3::v_from(&[0.0, 0.0, -9.81]);
+        w.model.gravity = D3::v_from(&[0.0, 0.0, -9.81]);
         w.walls.push(Wall::new(
             "floor",
             D3::v_from(&[0.0, 0.0, 0.0]),
             D3::v_from(&[0.0, 0.0, 1.0]),
             law,
         ));
-        w.damping = lithos::Damping {
+        w.model.damping = lithos::Damping {
             alpha_t: 0.1,
             alpha_r: 0.1,
         };
@@ -136,7 +136,7 @@ fn renumbering_mid_run_keeps_every_history() {
         for (k, b) in w.bonds.iter_mut().enumerate() {
             b.intact = k % 2 == 0; // half the bonded pairs act as frictional contacts
         }
-        w.gravity = D2::v_from(&[0.0, -9.81]);
+        w.model.gravity = D2::v_from(&[0.0, -9.81]);
         w.walls.push(Wall::new(
             "floor",
             D2::v_from(&[0.0, 0.0]),

@@ -240,7 +240,7 @@ fn translational_damping_keeps_one_minus_alpha_over_one_plus_alpha_per_cycle() {
         let (r, kn) = (1e-3, 1e7);
         let mut w = bonded_pair::<D2>(r, 2500.0, bond_law(kn, 0.0, 1e30, 1e30), 1e-7);
         w.particles.motion[0] = Motion::Fixed;
-        w.damping = Damping {
+        w.model.damping = Damping {
             alpha_t: alpha,
             alpha_r: 0.0,
         };
@@ -296,7 +296,7 @@ fn rotational_damping_keeps_one_minus_alpha_over_one_plus_alpha_per_cycle() {
         w.particles.motion[0] = Motion::Fixed;
         w.particles.motion[2] = Motion::Fixed;
         w.particles.w[1] = 1.0;
-        w.damping = Damping {
+        w.model.damping = Damping {
             alpha_t: 0.0,
             alpha_r: alpha,
         };
@@ -459,7 +459,7 @@ fn weibull_bond_strengths_follow_their_distribution_and_ignore_order() {
                 false,
             );
         }
-        w.bond_strength_scatter = Some(s);
+        w.model.bond_strength_scatter = Some(s);
         let mut pairs = vec![];
         for i in 0..40usize {
             for j in i + 1..40 {

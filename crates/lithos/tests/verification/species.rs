@@ -21,7 +21,7 @@ fn table() -> ContactTable {
 /// Two touching discs at overlap `delta`, of species `si` and `sj`, their forces at rest.
 fn pressed(si: u8, sj: u8, delta: f64) -> World<D2> {
     let mut w = World::<D2>::new(laws().0);
-    w.contacts = table();
+    w.model.contacts = table();
     w.particles.push(D2::v_from(&[0.0, 0.0]), R, 2600.0, false);
     w.particles
         .push(D2::v_from(&[2.0 * R - delta, 0.0]), R, 2600.0, false);
@@ -76,7 +76,7 @@ fn the_time_step_bound_takes_the_pairs_mixed_law() {
 #[test]
 fn an_oblique_impact_of_two_species_slides_at_the_smaller_friction_and_balances() {
     let mut w = World::<D2>::new(laws().0);
-    w.contacts = table();
+    w.model.contacts = table();
     w.particles.push(D2::v_from(&[0.0, 0.0]), R, 2600.0, false);
     w.particles
         .push(D2::v_from(&[2.0 * R + 1e-7, 0.0]), R, 2600.0, false);

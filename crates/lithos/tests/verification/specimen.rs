@@ -14,7 +14,7 @@ fn lattice2d(nx: usize, ny: usize, r: f64, dx: f64, dy: f64, shift: bool) -> Wor
                 .push(D2::v_from(&[x, r + dy * b as f64]), r, 2500.0, false);
         }
     }
-    w.domain = Domain {
+    w.model.domain = Domain {
         periodic: [true, true, false],
         lo: [0.0, 0.0, 0.0],
         hi: [dx * nx as f64, dy * ny as f64, 0.0],

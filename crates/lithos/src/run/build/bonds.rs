@@ -71,7 +71,7 @@ pub(super) fn add_bonds<D: Dim>(
         unbreakable: b.unbreakable,
     };
     if let Some(m) = b.weibull_modulus {
-        w.bond_strength_scatter = Some(crate::dem::contact::WeibullScatter {
+        w.model.bond_strength_scatter = Some(crate::dem::contact::WeibullScatter {
             modulus: cf.positive("bonds.weibull_modulus", m, false)?,
             seed: cf.case.seed,
         });

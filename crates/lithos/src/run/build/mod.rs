@@ -244,11 +244,11 @@ pub fn build_world_as<D: Dim>(
     };
     let contact = *contacts.base();
     let mut w = World::<D>::new(contact);
-    w.contacts = contacts;
+    w.model.contacts = contacts;
     if let Some(g) = &c.gravity {
-        w.gravity = D::v_from(&cf.vector("gravity", g, d)?);
+        w.model.gravity = D::v_from(&cf.vector("gravity", g, d)?);
     }
-    w.damping = Damping {
+    w.model.damping = Damping {
         alpha_t: unit_interval(cf, "damping.alpha_t", c.damping.alpha_t)?,
         alpha_r: unit_interval(cf, "damping.alpha_r", c.damping.alpha_r)?,
     };
@@ -270,7 +270,7 @@ pub fn build_world_as<D: Dim>(
                 return Err(cf.err("domain.max", "must exceed domain.min in every component"));
             }
         }
-        w.domain = domain;
+        w.model.domain = domain;
     }
     if c.particles.is_empty() && c.fem.is_none() {
         return Err(cf.err(
@@ -288,7 +288,12 @@ pub fn build_world_as<D: Dim>(
         let start = w.particles.len();
         particles::add_source(cf, &mut w, src, k)?;
         if let Some(name) = &src.species {
-            let s = species_index(cf, &w.contacts, &format!("particles[{k}].species"), name)?;
+            let s = species_index(
+                cf,
+                &w.model.contacts,
+                &format!("particles[{k}].species"),
+                name,
+            )?;
             w.particles.species[start..].fill(s);
         }
     }
@@ -327,10 +332,10 @@ pub fn build_world_as<D: Dim>(
         fields::apply_initial_fields(cf, &mut w, init)?;
     }
     if let Some(s) = c.time.skin {
-        w.skin = cf.positive("time.skin", s, false)?;
+        w.model.skin = cf.positive("time.skin", s, false)?;
     }
-    w.force_time_step = c.time.force_time_step;
-    w.track_orientation = c.output.orientation;
+    w.model.force_time_step = c.time.force_time_step;
+    w.model.track_orientation = c.output.orientation;
     let choice = match (c.time.time_step, c.time.time_step_factor) {
         (Some(_), Some(_)) => {
             return Err(cf.err(

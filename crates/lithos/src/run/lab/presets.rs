@@ -113,10 +113,11 @@ pub(super) fn prepare<D: Dim>(
     let law = ContactLaw {
         friction: cf.positive(
             "test.platen_friction",
-            ts.platen_friction.unwrap_or(world.contacts.base().friction),
+            ts.platen_friction
+                .unwrap_or(world.model.contacts.base().friction),
             true,
         )?,
-        ..*world.contacts.base()
+        ..*world.model.contacts.base()
     };
     let axis = |s: f64| {
         let mut e = [0.0; 3];
@@ -233,7 +234,7 @@ pub fn default_platen_velocity<D: Dim>(w: &World<D>) -> f64 {
     let (kn, strength) = match w.bonds.first() {
         Some(b) => (b.law.kn, b.law.strength_normal),
         None => {
-            let kn = w.contacts.base().bound_stiffness(0.0, 0.5 * r).0;
+            let kn = w.model.contacts.base().bound_stiffness(0.0, 0.5 * r).0;
             (kn, 1e-3 * kn * 2.0 * r)
         }
     };
@@ -247,12 +248,10 @@ pub fn default_platen_velocity<D: Dim>(w: &World<D>) -> f64 {
 pub(super) fn long_wave_speed<D: Dim>(w: &World<D>, r: f64) -> f64 {
     let p = &w.particles;
     let rho = p.mass[0] / D::particle_volume(p.radius[0]);
-    let kn = w
-        .bonds
-        .first()
-        .map_or(w.contacts.base().bound_stiffness(0.0, 0.5 * r).0, |b| {
-            b.law.kn
-        });
+    let kn = w.bonds.first().map_or(
+        w.model.contacts.base().bound_stiffness(0.0, 0.5 * r).0,
+        |b| b.law.kn,
+    );
     (kn / (rho * (2.0 * r).powi(D::D as i32 - 2))).sqrt()
 }
 
