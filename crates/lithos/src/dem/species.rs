@@ -1,5 +1,6 @@
-//! Species: kinds of particles with their own contact parameters, and the one place where the
-//! law of a contact between two species is made from theirs (the mixing rules).
+//! Species: kinds of particles with their own contact parameters, and the table of the law of
+//! every pair of them. The law between two species is made from theirs by
+//! `ContactLaw::mix`, each part by its own rule (`dem::contact::parts`):
 //!
 //! A species' law is the law of a contact between two particles of that species. The law of
 //! a contact between species a and b is, unless the case gives it explicitly:
@@ -47,15 +48,6 @@ pub struct ContactTable {
     laws: Vec<ContactLaw>,
 }
 
-/// The law of a contact between a particle of law `a` and one of law `b` (see the module's
-/// doc); `a` itself when they are equal, to the bit; none for laws of different parts.
-pub fn mix(a: &ContactLaw, b: &ContactLaw) -> Option<ContactLaw> {
-    if a == b {
-        return Some(*a);
-    }
-    a.mix(b)
-}
-
 impl ContactTable {
     /// The largest number of species (their index is a byte per particle).
     pub const MAX: usize = 256;
@@ -95,7 +87,7 @@ impl ContactTable {
                     .map(|e| e.2);
                 let law = match given {
                     Some(l) => l,
-                    None => mix(a, b).ok_or_else(|| MixError::Models {
+                    None => a.mix(b).ok_or_else(|| MixError::Models {
                         a: na.clone(),
                         b: nb.clone(),
                         model_a: a.name(),
@@ -122,11 +114,6 @@ impl ContactTable {
 
     pub fn names(&self) -> &[String] {
         &self.names
-    }
-
-    /// The index of a species by name.
-    pub fn index(&self, name: &str) -> Option<usize> {
-        self.names.iter().position(|n| n == name)
     }
 
     /// Species 0's own law: the law of a run of one species, and the representative law of

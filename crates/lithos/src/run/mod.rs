@@ -185,14 +185,7 @@ pub(crate) fn prepare_out_dir(opts: &RunOptions) -> Result<(), RunError> {
 /// Reads and runs a case file; returns its summary (also written to summary.json).
 pub fn run_case_file(path: &Path, opts: &RunOptions) -> Result<Value, RunError> {
     let cf = CaseFile::read(path)?;
-    use lab::LabTest;
-    let lab = match cf.case.job {
-        Job::Simulation | Job::Specimen => None,
-        Job::Ucs => Some(LabTest::Ucs),
-        Job::Brazilian => Some(LabTest::Brazilian),
-        Job::Biaxial => Some(LabTest::Biaxial),
-        Job::Triaxial => Some(LabTest::Triaxial),
-    };
+    let lab = lab::LabTest::of(cf.case.job);
     let specimen = cf.case.job == Job::Specimen;
     note_unused_sections(&cf, lab.is_some());
     let result = match (cf.case.dimension, specimen, lab) {

@@ -406,8 +406,12 @@ impl Output {
                 .push(arr("rotation", 3, ArrayValues::F64(&rot)));
         }
         // the species' index (`[contact] name` 0, then `[[contact.species]]`), where several
-        let species: Vec<i64> = p.species.iter().map(|&s| s as i64).collect();
-        if w.model.contacts.len() > 1 {
+        let species: Vec<i64> = if w.model.contacts.len() > 1 {
+            p.species.iter().map(|&s| s as i64).collect()
+        } else {
+            vec![]
+        };
+        if !species.is_empty() {
             grid.point_data
                 .push(arr("species", 1, ArrayValues::I64(&species)));
         }

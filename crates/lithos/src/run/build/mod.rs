@@ -79,17 +79,12 @@ fn contact_table(
     for (k, pr) in s.pairs.iter().enumerate() {
         let key = format!("contact.pairs[{k}]");
         let find = |name: &str| {
-            species.iter().position(|(n, _)| n == name).ok_or_else(|| {
-                let names: Vec<String> = species.iter().map(|(n, _)| format!("\"{n}\"")).collect();
-                cf.err(
-                    &format!("{key}.species"),
-                    format!("names \"{name}\"; the species are {}", names.join(", ")),
-                )
-            })
+            let names: Vec<&str> = species.iter().map(|(n, _)| n.as_str()).collect();
+            species_index(cf, &names, &format!("{key}.species"), name)
         };
         let (a, b) = (find(&pr.species[0])?, find(&pr.species[1])?);
         // (one model for every species: their laws mix)
-        let Some(mixed) = crate::dem::species::mix(&species[a].1, &species[b].1) else {
+        let Some(mixed) = species[a].1.mix(&species[b].1) else {
             return Err(cf.err(&key, "the two species' laws cannot be mixed"));
         };
         if mixed.linear_stiffness().is_none() {
@@ -125,20 +120,16 @@ fn contact_table(
     ContactTable::new(&species, &explicit).map_err(|e| cf.err("contact.species", e))
 }
 
-/// The species index of a particle source's `species` key.
-fn species_index(
-    cf: &CaseFile,
-    table: &ContactTable,
-    key: &str,
-    name: &str,
-) -> Result<u8, CaseError> {
-    table.index(name).map(|k| k as u8).ok_or_else(|| {
-        let names: Vec<String> = table.names().iter().map(|n| format!("\"{n}\"")).collect();
+/// The index of the species `name` (the value of `key`) among `names`, or an error listing
+/// them.
+fn species_index(cf: &CaseFile, names: &[&str], key: &str, name: &str) -> Result<usize, CaseError> {
+    names.iter().position(|n| *n == name).ok_or_else(|| {
+        let quoted: Vec<String> = names.iter().map(|n| format!("\"{n}\"")).collect();
         cf.err(
             key,
             format!(
                 "names \"{name}\"; the species are {} ([contact] name and [[contact.species]])",
-                names.join(", ")
+                quoted.join(", ")
             ),
         )
     })
@@ -288,13 +279,16 @@ pub fn build_world_as<D: Dim>(
         let start = w.particles.len();
         particles::add_source(cf, &mut w, src, k)?;
         if let Some(name) = &src.species {
-            let s = species_index(
-                cf,
-                &w.model.contacts,
-                &format!("particles[{k}].species"),
-                name,
-            )?;
-            w.particles.species[start..].fill(s);
+            let names: Vec<&str> = w
+                .model
+                .contacts
+                .names()
+                .iter()
+                .map(|n| n.as_str())
+                .collect();
+            let s = species_index(cf, &names, &format!("particles[{k}].species"), name)?;
+            // (at most ContactTable::MAX species: the index fits a byte)
+            w.particles.species[start..].fill(s as u8);
         }
     }
     let region = match coupling {

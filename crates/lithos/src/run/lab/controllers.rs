@@ -96,7 +96,6 @@ pub(super) struct AxialLoading<'a, D: Dim> {
     pub(super) no_peak: Option<String>,
     pub(super) reporter: Reporter<'a>,
     pub(super) checkpoints: crate::run::checkpoint::Checkpoints,
-    pub(super) checkpoint_ok: bool,
 }
 
 impl<D: Dim> crate::driver::Job<D> for AxialLoading<'_, D> {
@@ -209,13 +208,10 @@ impl<D: Dim> crate::driver::Job<D> for AxialLoading<'_, D> {
     }
 
     fn checkpoint_due(&self, w: &World<D>) -> bool {
-        self.checkpoint_ok && self.checkpoints.due(w.steps)
+        self.checkpoints.due(w.steps)
     }
 
     fn checkpoint(&mut self, world: &World<D>, _last: bool) -> Result<(), RunError> {
-        if !self.checkpoint_ok {
-            return Ok(());
-        }
         let body = LabCheckpoint::Loading {
             world: world.state(),
             output: self.out.state(),

@@ -31,7 +31,7 @@ pub use presets::default_platen_velocity;
 
 use super::output::Output;
 use super::{write_summary, Reporter, RunError, RunOptions};
-use crate::io::case::CaseFile;
+use crate::io::case::{CaseFile, Job};
 use crate::math::{Dim, Vector};
 use controllers::{AxialLoading, IsotropicStage};
 use observers::{platen_gap, Peak};
@@ -49,13 +49,26 @@ pub enum LabTest {
 }
 
 impl LabTest {
-    pub fn name(self) -> &'static str {
-        match self {
-            LabTest::Ucs => "ucs",
-            LabTest::Brazilian => "brazilian",
-            LabTest::Biaxial => "biaxial",
-            LabTest::Triaxial => "triaxial",
+    /// The test a job runs (none for the simulation and specimen jobs).
+    pub fn of(job: Job) -> Option<Self> {
+        match job {
+            Job::Simulation | Job::Specimen => None,
+            Job::Ucs => Some(LabTest::Ucs),
+            Job::Brazilian => Some(LabTest::Brazilian),
+            Job::Biaxial => Some(LabTest::Biaxial),
+            Job::Triaxial => Some(LabTest::Triaxial),
         }
+    }
+
+    /// The job's name in the case file.
+    pub fn name(self) -> &'static str {
+        let job = match self {
+            LabTest::Ucs => Job::Ucs,
+            LabTest::Brazilian => Job::Brazilian,
+            LabTest::Biaxial => Job::Biaxial,
+            LabTest::Triaxial => Job::Triaxial,
+        };
+        job.name()
     }
 
     /// Side walls held at a confining stress.
@@ -307,7 +320,6 @@ pub fn run_lab_test<D: Dim>(
         no_peak: None,
         reporter: Reporter::new(opts),
         checkpoints,
-        checkpoint_ok: true,
     };
     let loop_start = Instant::now();
     let (status, failure) = match (stage_failure, stage_stopped) {
