@@ -146,6 +146,7 @@ fn examples_dir() -> PathBuf {
 /// Feeds one input to the target; the error message (none if accepted).
 fn run_target(target: &str, input: &[u8], dir: &Path) -> Option<String> {
     let text = String::from_utf8_lossy(input);
+    // the world of the case's dimension, as `lithos run` builds it (the other refuses it)
     let build = |cf: &CaseFile| -> Option<String> {
         let r2 = lithos::run::build::build_world::<D2>(cf)
             .err()
@@ -153,7 +154,11 @@ fn run_target(target: &str, input: &[u8], dir: &Path) -> Option<String> {
         let r3 = lithos::run::build::build_world::<D3>(cf)
             .err()
             .map(|e| e.to_string());
-        r2.or(r3)
+        match cf.case.dimension {
+            2 => r2,
+            3 => r3,
+            _ => r2.or(r3),
+        }
     };
     match target {
         // relative to the examples, so that the seeds' specimen and mesh paths resolve

@@ -38,13 +38,10 @@ impl Checkpoints {
                 )
                 .into());
         }
-        if let Some(s) = o.checkpoint_every_s {
-            cf.positive("output.checkpoint_every_s", s, false)?;
-        }
         Ok(Self {
             dir: checkpoint::dir_of(&opts.out_dir),
             every_steps: o.checkpoint_every_steps,
-            every_s: o.checkpoint_every_s,
+            every_s: o.checkpoint_every_s.map(|s| s.get()),
             last: Instant::now(),
             dimension,
             job: cf.case.job.name().to_string(),

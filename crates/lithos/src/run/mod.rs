@@ -7,7 +7,7 @@ pub mod lab;
 pub mod output;
 pub mod wave;
 
-use crate::io::case::{CaseError, CaseFile, Job};
+use crate::io::case::{or, CaseError, CaseFile, Job};
 use crate::math::{Dim, Vector, D2, D3};
 use crate::world::{SimError, TimeStepChoice, World};
 use output::Output;
@@ -231,7 +231,7 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
                 .into())
         }
         (Some(n), None) => n,
-        (None, Some(d)) => (cf.positive("time.duration", d, false)? / world.dt).ceil() as u64,
+        (None, Some(d)) => (d.get() / world.dt).ceil() as u64,
         (None, None) => {
             return Err(cf
                 .err("time", "give the run's length: duration (s) or steps")
@@ -490,7 +490,7 @@ fn run_specimen<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunEr
         )
     })?;
     build::check_memory(cf, D::D)?;
-    let spec = build::specimen_spec::<D>(cf, s, s.density)?;
+    let spec = build::specimen_spec::<D>(cf, s, s.density.get())?;
     let n = spec.target_porosity;
     let (world, rep) = generate::<D>(&spec).map_err(|e| cf.err("specimen", e))?;
     prepare_out_dir(opts)?;
@@ -580,17 +580,13 @@ fn averaging_plan<D: Dim>(
     if w.particles.is_empty() {
         return Err(cf.err("averaging", "needs particles to average").into());
     }
-    let radius = cf.positive(
-        "averaging.rve_radius",
-        a.rve_radius.unwrap_or(2.5 * w.particles.max_radius()),
-        false,
-    )?;
-    let spacing = cf.positive("averaging.spacing", a.spacing.unwrap_or(radius), false)?;
-    let mut named = vec![];
-    for (k, p) in a.points.iter().enumerate() {
-        let x = cf.vector(&format!("averaging.points[{k}].point"), &p.point, D::D)?;
-        named.push((p.name.clone(), D::v_from(&x)));
-    }
+    let radius = or(a.rve_radius, 2.5 * w.particles.max_radius());
+    let spacing = or(a.spacing, radius);
+    let named = a
+        .points
+        .iter()
+        .map(|p| (p.name.clone(), D::v_from(&p.point)))
+        .collect();
     let cut = a.body != Some(crate::io::case::AveragingBody::None);
     Ok(Some(output::AveragingPlan::new(
         w, radius, spacing, named, cut,

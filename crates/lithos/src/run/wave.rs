@@ -191,10 +191,7 @@ impl<D: Dim> WaveMeasurements<D> {
         world: &World<D>,
     ) -> Result<Self, crate::io::case::CaseError> {
         let c = &cf.case;
-        let mut profile_times = c.output.profile_times.clone();
-        for (k, t) in profile_times.iter().enumerate() {
-            cf.positive(&format!("output.profile_times[{k}]"), *t, true)?;
-        }
+        let mut profile_times: Vec<f64> = c.output.profile_times.iter().map(|t| t.get()).collect();
         profile_times.sort_by(f64::total_cmp);
         let (mut particle_probes, mut mesh_probes) = (None, None);
         if let Some(ws) = &c.wave_speed {
@@ -205,10 +202,9 @@ impl<D: Dim> WaveMeasurements<D> {
                     format!("is \"{}\"; a 2D case allows \"x\", \"y\"", ws.component),
                 ));
             }
-            let until = ws.until.unwrap_or(f64::INFINITY);
+            let until = crate::io::case::or(ws.until, f64::INFINITY);
             if let Some(pts) = &ws.particles {
-                let a = D::v_from(&cf.vector("wave_speed.particles[0]", &pts[0], D::D)?);
-                let b = D::v_from(&cf.vector("wave_speed.particles[1]", &pts[1], D::D)?);
+                let (a, b) = (D::v_from(&pts[0]), D::v_from(&pts[1]));
                 let (Some(i), Some(j)) = (nearest_particle(world, a), nearest_particle(world, b))
                 else {
                     return Err(cf.err("wave_speed.particles", "the case has no particles"));
@@ -222,8 +218,7 @@ impl<D: Dim> WaveMeasurements<D> {
                 });
             }
             if let Some(pts) = &ws.mesh {
-                let a = D::v_from(&cf.vector("wave_speed.mesh[0]", &pts[0], D::D)?);
-                let b = D::v_from(&cf.vector("wave_speed.mesh[1]", &pts[1], D::D)?);
+                let (a, b) = (D::v_from(&pts[0]), D::v_from(&pts[1]));
                 let (Some(i), Some(j)) = (nearest_node(world, a), nearest_node(world, b)) else {
                     return Err(cf.err("wave_speed.mesh", "the case has no [fem] mesh"));
                 };
@@ -243,9 +238,6 @@ impl<D: Dim> WaveMeasurements<D> {
         }
         let reference = match c.coupling.as_ref().and_then(|cs| cs.reference.as_ref()) {
             Some(r) => {
-                cf.positive("coupling.reference.time", r.time, false)?;
-                cf.vector("coupling.reference.min", &r.min, D::D)?;
-                cf.vector("coupling.reference.max", &r.max, D::D)?;
                 let (mut rw, _) = super::build::build_world_as::<D>(cf, true)?;
                 rw.initialize(crate::world::TimeStepChoice::Fixed(world.dt))
                     .map_err(|e| {
@@ -321,7 +313,7 @@ impl<D: Dim> WaveMeasurements<D> {
                 if rw.steps < w.steps {
                     rw.step()?;
                 }
-                if w.time + half >= spec.time {
+                if w.time + half >= spec.time.get() {
                     let e0 = rw.energy.stored_initial.unwrap_or(0.0);
                     let e = super::super::coupling::reflection::difference_energy(
                         w, rw, &spec.min, &spec.max,

@@ -1,7 +1,7 @@
 //! The `[bonds]` section: the bond law and which pairs are bonded (the gap rule or a file).
 
 use crate::dem::contact::BondLaw;
-use crate::io::case::{CaseError, CaseFile};
+use crate::io::case::{or, CaseError, CaseFile};
 use crate::math::Dim;
 use crate::world::World;
 
@@ -55,24 +55,16 @@ pub(super) fn add_bonds<D: Dim>(
     b: &crate::io::case::BondSection,
 ) -> Result<(), CaseError> {
     let law = BondLaw {
-        kn: cf.positive("bonds.kn", b.kn, false)?,
-        kt: cf.positive("bonds.kt", b.kt, true)?,
-        strength_normal: cf.positive("bonds.strength_normal", b.strength_normal, true)?,
-        strength_tangential: cf.positive(
-            "bonds.strength_tangential",
-            b.strength_tangential,
-            true,
-        )?,
-        shear_friction: cf.positive(
-            "bonds.shear_friction",
-            b.shear_friction.unwrap_or(0.0),
-            true,
-        )?,
+        kn: b.kn.get(),
+        kt: b.kt.get(),
+        strength_normal: b.strength_normal.get(),
+        strength_tangential: b.strength_tangential.get(),
+        shear_friction: or(b.shear_friction, 0.0),
         unbreakable: b.unbreakable,
     };
     if let Some(m) = b.weibull_modulus {
         w.model.bond_strength_scatter = Some(crate::dem::contact::WeibullScatter {
-            modulus: cf.positive("bonds.weibull_modulus", m, false)?,
+            modulus: m.get(),
             seed: cf.case.seed,
         });
     }
@@ -84,14 +76,10 @@ pub(super) fn add_bonds<D: Dim>(
                 return Err(cf.err("bonds.gap", "give either gap or gap_absolute, not both"))
             }
             (_, Some(g)) => {
-                w.create_bonds(cf.positive("bonds.gap_absolute", g, true)?, true, law);
+                w.create_bonds(g.get(), true, law);
             }
             (g, None) => {
-                w.create_bonds(
-                    cf.positive("bonds.gap", g.unwrap_or(0.0), true)?,
-                    false,
-                    law,
-                );
+                w.create_bonds(or(g, 0.0), false, law);
             }
         };
     }

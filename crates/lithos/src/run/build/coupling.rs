@@ -1,7 +1,6 @@
 //! The `[coupling]` section: the particle region Omega_D and the coupling's options (Sec. 5).
 
-use super::unit_interval;
-use crate::io::case::{CaseError, CaseFile};
+use crate::io::case::{or, CaseError, CaseFile};
 use crate::math::Dim;
 
 /// The `[coupling] particle_region`: a box, or a polygon in 2D.
@@ -38,15 +37,13 @@ pub(super) fn particle_region<D: Dim>(
     }
     match (&r.min, &r.max, &r.polygon) {
         (Some(lo), Some(hi), None) => {
-            let lo = cf.vector(&format!("{key}.min"), lo, D::D)?;
-            let hi = cf.vector(&format!("{key}.max"), hi, D::D)?;
             if (0..D::D).any(|k| hi[k] <= lo[k]) {
                 return Err(cf.err(&format!("{key}.max"), "must exceed min in every component"));
             }
             let mut a = [0.0; 3];
             let mut b = [0.0; 3];
-            a[..D::D].copy_from_slice(&lo);
-            b[..D::D].copy_from_slice(&hi);
+            a[..D::D].copy_from_slice(lo);
+            b[..D::D].copy_from_slice(hi);
             Ok(ParticleRegion::Box {
                 lo: a,
                 hi: b,
@@ -76,23 +73,15 @@ pub(super) fn particle_region<D: Dim>(
 
 /// The `[coupling]` options.
 pub(super) fn coupling_options(
-    cf: &CaseFile,
     cs: &crate::io::case::CouplingSection,
-) -> Result<crate::coupling::CouplingOptions, CaseError> {
+) -> crate::coupling::CouplingOptions {
     use crate::coupling::{CouplingOptions, ForceWeighting, MassWeighting, Method};
     use crate::io::case::{CouplingMethodName, ForceWeightingName, MassWeightingName};
     let method = match cs.method {
         CouplingMethodName::Lagrange => Method::Lagrange,
         CouplingMethodName::Penalty => Method::Penalty {
-            factor: cf.positive(
-                "coupling.penalty_factor",
-                cs.penalty_factor.unwrap_or(0.5),
-                false,
-            )?,
-            stiffness: match cs.penalty_stiffness {
-                Some(k) => Some(cf.positive("coupling.penalty_stiffness", k, false)?),
-                None => None,
-            },
+            factor: or(cs.penalty_factor, 0.5),
+            stiffness: cs.penalty_stiffness.map(|k| k.get()),
         },
     };
     let force_weighting = match cs.force_weighting {
@@ -110,7 +99,7 @@ pub(super) fn coupling_options(
         ..Default::default()
     };
     if let Some(t) = cs.slave_threshold {
-        o.slave_threshold = unit_interval(cf, "coupling.slave_threshold", t)?;
+        o.slave_threshold = t.get();
     }
-    Ok(o)
+    o
 }

@@ -1,7 +1,7 @@
 //! The finite element subdomain of `[fem]`: mesh, material, constraints, tractions, probes.
 
 use super::fields::InitialFields;
-use crate::io::case::{CaseError, CaseFile};
+use crate::io::case::{CaseError, CaseFile, Components};
 use crate::math::Dim;
 
 /// The finite element subdomain of `[fem]`.
@@ -24,9 +24,9 @@ pub(super) fn build_fem<D: Dim>(
             .ok_or_else(|| cf.err("fem.mesh.path", "is required for kind = \"gmsh\""))?;
         crate::io::gmsh::read_msh(&cf.resolve(p), d).map_err(|e| cf.err("fem.mesh.path", e))?
     } else {
-        let need = |key: &str, v: &Option<Vec<f64>>| -> Result<Vec<f64>, CaseError> {
+        let need = |key: &str, v: &Option<Components>| -> Result<Components, CaseError> {
             match v {
-                Some(v) => cf.vector(key, v, d),
+                Some(v) => Ok(v.clone()),
                 None => Err(cf.err(key, format!("is required for kind = \"{}\"", m.kind))),
             }
         };
@@ -94,13 +94,7 @@ pub(super) fn build_fem<D: Dim>(
     };
     let kind = mesh.kind;
     let mat = &fs.material;
-    let nu = mat.poisson_ratio;
-    if !(nu > -1.0 && nu < 0.5) {
-        return Err(cf.err(
-            "fem.material.poisson_ratio",
-            format!("is {nu}; allowed is -1 < nu < 0.5"),
-        ));
-    }
+    let nu = mat.poisson_ratio.get();
     let plane = if d == 2 {
         match mat.plane.unwrap_or(Plane::Strain) {
             Plane::Strain => Some(Kinematics2D::PlaneStrain),
@@ -110,9 +104,9 @@ pub(super) fn build_fem<D: Dim>(
         None
     };
     let material = LinearElastic {
-        youngs_modulus: cf.positive("fem.material.youngs_modulus", mat.youngs_modulus, false)?,
+        youngs_modulus: mat.youngs_modulus.get(),
         poisson_ratio: nu,
-        density: cf.positive("fem.material.density", mat.density, false)?,
+        density: mat.density.get(),
         plane,
     };
     let quality = mesh.check().map_err(|e| cf.err("fem.mesh", e))?;
@@ -127,7 +121,7 @@ pub(super) fn build_fem<D: Dim>(
     let mut solid =
         Solid::<D, LinearElastic>::new(mesh, material).map_err(|e| cf.err("fem.mesh", e))?;
     let mut driver = Explicit::new(&solid, 0.0);
-    driver.damping = cf.positive("fem.damping", fs.damping, true)?;
+    driver.damping = fs.damping.get();
     let set = |key: &str, name: &str| -> Result<Vec<u32>, CaseError> {
         solid.mesh.node_sets.get(name).cloned().ok_or_else(|| {
             let known: Vec<&str> = solid.mesh.node_sets.keys().map(|s| s.as_str()).collect();
@@ -173,7 +167,7 @@ pub(super) fn build_fem<D: Dim>(
     for (k, t) in fs.tractions.iter().enumerate() {
         let key = format!("fem.tractions[{k}]");
         let nodes = set(&format!("{key}.set"), &t.set)?;
-        let tv = D::v_from(&cf.vector(&format!("{key}.traction"), &t.traction, d)?);
+        let tv = D::v_from(&t.traction);
         driver.add_traction(&solid, &nodes, tv);
     }
     if let Some(init) = &fs.initial {
@@ -198,8 +192,8 @@ pub(super) fn build_fem<D: Dim>(
         }
     }
     let mut probes = vec![];
-    for (k, p) in fs.probes.iter().enumerate() {
-        let x = cf.vector(&format!("fem.probes[{k}].point"), &p.point, d)?;
+    for p in &fs.probes {
+        let x = &p.point;
         let a = (0..solid.mesh.nodes.len())
             .min_by(|&a, &b| {
                 let dist = |n: usize| {

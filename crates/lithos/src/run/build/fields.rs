@@ -43,18 +43,13 @@ impl InitialFields {
                     .map(Some),
             }
         };
-        let bound = |name: &str, v: &Option<Vec<f64>>| {
-            v.as_ref()
-                .map(|v| cf.vector(&format!("{prefix}.{name}"), v, d))
-                .transpose()
-        };
         Ok(Self {
             prefix,
             velocity: parse("velocity", &init.velocity, d)?,
             displacement: parse("displacement", &init.displacement, d)?,
             angular_velocity: parse("angular_velocity", &init.angular_velocity, dr)?,
-            lo: bound("support_min", &init.support_min)?,
-            hi: bound("support_max", &init.support_max)?,
+            lo: init.support_min.as_deref().map(<[f64]>::to_vec),
+            hi: init.support_max.as_deref().map(<[f64]>::to_vec),
         })
     }
 

@@ -17,7 +17,7 @@ pub use specimen::specimen_spec;
 use crate::dem::contact::ContactLaw;
 use crate::dem::grid::Domain;
 use crate::dem::species::ContactTable;
-use crate::io::case::{CaseError, CaseFile};
+use crate::io::case::{or, CaseError, CaseFile, NonNegative, PoissonRatio, Positive};
 use crate::math::{Dim, Vector};
 use crate::world::{Damping, TimeStepChoice, World};
 
@@ -31,12 +31,12 @@ pub fn build_world<D: Dim>(cf: &CaseFile) -> Result<(World<D>, TimeStepChoice), 
 
 /// The keys of a contact law, wherever they are written (`[contact]`, a species, a pair).
 struct LawKeys {
-    kn: Option<f64>,
-    kt: Option<f64>,
-    friction: f64,
-    youngs_modulus: Option<f64>,
-    poisson_ratio: Option<f64>,
-    bound_overlap: Option<f64>,
+    kn: Option<Positive>,
+    kt: Option<NonNegative>,
+    friction: NonNegative,
+    youngs_modulus: Option<Positive>,
+    poisson_ratio: Option<PoissonRatio>,
+    bound_overlap: Option<Positive>,
 }
 
 /// The `[contact]` section: the default species' law, the other species' and the pairs given
@@ -88,9 +88,9 @@ fn contact_table(
             return Err(cf.err(&key, "the two species' laws cannot be mixed"));
         };
         if mixed.linear_stiffness().is_none() {
-            if let Some(k) = [("kn", pr.kn), ("kt", pr.kt)]
+            if let Some(k) = [("kn", pr.kn.is_some()), ("kt", pr.kt.is_some())]
                 .iter()
-                .find(|k| k.1.is_some())
+                .find(|k| k.1)
             {
                 return Err(cf.err(
                     &format!("{key}.{}", k.0),
@@ -99,20 +99,12 @@ fn contact_table(
                 ));
             }
         }
-        let value = |name: &str, v: Option<f64>, m: f64, zero: bool| match v {
-            Some(v) => cf.positive(&format!("{key}.{name}"), v, zero),
-            None => Ok(m),
-        };
-        let friction = value("friction", pr.friction, mixed.friction, true)?;
+        let friction = or(pr.friction, mixed.friction);
         explicit.push((
             a,
             b,
             match mixed.linear_stiffness() {
-                Some((kn, kt)) => ContactLaw::linear(
-                    value("kn", pr.kn, kn, false)?,
-                    value("kt", pr.kt, kt, true)?,
-                    friction,
-                ),
+                Some((kn, kt)) => ContactLaw::linear(or(pr.kn, kn), or(pr.kt, kt), friction),
                 None => ContactLaw { friction, ..mixed },
             },
         ));
@@ -145,31 +137,38 @@ fn contact_law(
 ) -> Result<ContactLaw, CaseError> {
     use crate::io::case::ContactModelName;
     let k = |name: &str| format!("{prefix}.{name}");
-    let friction = cf.positive(&k("friction"), s.friction, true)?;
-    let required = |key: &str, v: Option<f64>, what: &str| {
-        v.ok_or_else(|| cf.err(key, format!("is missing: {what}")))
-    };
+    let friction = s.friction.get();
+    fn required<T: Into<f64>>(
+        cf: &CaseFile,
+        key: &str,
+        v: Option<T>,
+        what: &str,
+    ) -> Result<f64, CaseError> {
+        v.map(Into::into)
+            .ok_or_else(|| cf.err(key, format!("is missing: {what}")))
+    }
     match model {
         ContactModelName::Linear => {
             for (key, v) in [
-                (k("youngs_modulus"), s.youngs_modulus),
-                (k("poisson_ratio"), s.poisson_ratio),
-                (k("bound_overlap"), s.bound_overlap),
+                (k("youngs_modulus"), s.youngs_modulus.is_some()),
+                (k("poisson_ratio"), s.poisson_ratio.is_some()),
+                (k("bound_overlap"), s.bound_overlap.is_some()),
             ] {
-                if v.is_some() {
+                if v {
                     return Err(cf.err(
                         &key,
                         "belongs to model = \"hertz_mindlin\"; the linear model takes kn and kt",
                     ));
                 }
             }
-            let kn = required(&k("kn"), s.kn, "the normal stiffness (N/m; 2D: N/m per m)")?;
-            let kt = required(&k("kt"), s.kt, "the tangential stiffness")?;
-            Ok(ContactLaw::linear(
-                cf.positive(&k("kn"), kn, false)?,
-                cf.positive(&k("kt"), kt, true)?,
-                friction,
-            ))
+            let kn = required(
+                cf,
+                &k("kn"),
+                s.kn,
+                "the normal stiffness (N/m; 2D: N/m per m)",
+            )?;
+            let kt = required(cf, &k("kt"), s.kt, "the tangential stiffness")?;
+            Ok(ContactLaw::linear(kn, kt, friction))
         }
         ContactModelName::HertzMindlin => {
             if d != 3 {
@@ -179,8 +178,8 @@ fn contact_law(
                      model = \"linear\")",
                 ));
             }
-            for (key, v) in [(k("kn"), s.kn), (k("kt"), s.kt)] {
-                if v.is_some() {
+            for (key, v) in [(k("kn"), s.kn.is_some()), (k("kt"), s.kt.is_some())] {
+                if v {
                     return Err(cf.err(
                         &key,
                         "belongs to model = \"linear\"; hertz_mindlin takes youngs_modulus and \
@@ -189,23 +188,18 @@ fn contact_law(
                 }
             }
             let e = required(
+                cf,
                 &k("youngs_modulus"),
                 s.youngs_modulus,
                 "the particles' Young's modulus (Pa)",
             )?;
-            let e = cf.positive(&k("youngs_modulus"), e, false)?;
             let nu = required(
+                cf,
                 &k("poisson_ratio"),
                 s.poisson_ratio,
                 "the particles' Poisson's ratio",
             )?;
-            if !(-1.0 < nu && nu < 0.5) {
-                return Err(cf.err(
-                    &k("poisson_ratio"),
-                    format!("is {nu}; allowed is -1 < value < 0.5"),
-                ));
-            }
-            let bound = cf.positive(&k("bound_overlap"), s.bound_overlap.unwrap_or(0.01), false)?;
+            let bound = or(s.bound_overlap, 0.01);
             Ok(ContactLaw::hertz_mindlin(e, nu, friction, bound))
         }
     }
@@ -218,8 +212,15 @@ pub fn build_world_as<D: Dim>(
     reference: bool,
 ) -> Result<(World<D>, TimeStepChoice), CaseError> {
     let c = &cf.case;
-    let coupling = if reference { None } else { c.coupling.as_ref() };
     let d = D::D;
+    // (the case's vectors were read with its dimension's length)
+    if usize::from(c.dimension) != d {
+        return Err(cf.err(
+            "dimension",
+            format!("is {}; this build is of a {d}D world", c.dimension),
+        ));
+    }
+    let coupling = if reference { None } else { c.coupling.as_ref() };
     let contacts = match &c.contact {
         Some(s) => contact_table(cf, s, d)?,
         // a finite element run without particles needs no contact law
@@ -237,22 +238,15 @@ pub fn build_world_as<D: Dim>(
     let mut w = World::<D>::new(contact);
     w.model.contacts = contacts;
     if let Some(g) = &c.gravity {
-        w.model.gravity = D::v_from(&cf.vector("gravity", g, d)?);
+        w.model.gravity = D::v_from(g);
     }
     w.model.damping = Damping {
-        alpha_t: unit_interval(cf, "damping.alpha_t", c.damping.alpha_t)?,
-        alpha_r: unit_interval(cf, "damping.alpha_r", c.damping.alpha_r)?,
+        alpha_t: c.damping.alpha_t.get(),
+        alpha_r: c.damping.alpha_r.get(),
     };
     if let Some(dom) = &c.domain {
         let mut domain = Domain::default();
-        if dom.periodic.len() != d {
-            return Err(cf.err(
-                "domain.periodic",
-                format!("has {} entries; a {d}D case needs {d}", dom.periodic.len()),
-            ));
-        }
-        let lo = cf.vector("domain.min", &dom.min, d)?;
-        let hi = cf.vector("domain.max", &dom.max, d)?;
+        let (lo, hi) = (&dom.min, &dom.max);
         for k in 0..d {
             domain.periodic[k] = dom.periodic[k];
             domain.lo[k] = lo[k];
@@ -315,7 +309,7 @@ pub fn build_world_as<D: Dim>(
     }
     walls::add_walls(cf, &mut w, &contact)?;
     if let (Some(cs), Some(region)) = (coupling, region) {
-        let options = coupling::coupling_options(cf, cs)?;
+        let options = coupling::coupling_options(cs);
         if w.fem.is_none() {
             return Err(cf.err("coupling", "needs a finite element subdomain: add [fem]"));
         }
@@ -326,7 +320,7 @@ pub fn build_world_as<D: Dim>(
         fields::apply_initial_fields(cf, &mut w, init)?;
     }
     if let Some(s) = c.time.skin {
-        w.model.skin = cf.positive("time.skin", s, false)?;
+        w.model.skin = s.get();
     }
     w.model.force_time_step = c.time.force_time_step;
     w.model.track_orientation = c.output.orientation;
@@ -337,41 +331,8 @@ pub fn build_world_as<D: Dim>(
                 "give either time_step or time_step_factor, not both",
             ))
         }
-        (Some(dt), None) => TimeStepChoice::Fixed(cf.positive("time.time_step", dt, false)?),
-        (None, f) => TimeStepChoice::Factor(cf.positive(
-            "time.time_step_factor",
-            f.unwrap_or(DEFAULT_TIME_STEP_FACTOR),
-            false,
-        )?),
+        (Some(dt), None) => TimeStepChoice::Fixed(dt.get()),
+        (None, f) => TimeStepChoice::Factor(or(f, DEFAULT_TIME_STEP_FACTOR)),
     };
     Ok((w, choice))
-}
-
-pub(super) fn unit_interval(cf: &CaseFile, key: &str, v: f64) -> Result<f64, CaseError> {
-    if (0.0..1.0).contains(&v) {
-        Ok(v)
-    } else {
-        Err(cf.err(key, format!("is {v}; allowed is 0 <= value < 1")))
-    }
-}
-
-pub(super) fn opt_vec<D: Dim>(
-    cf: &CaseFile,
-    key: &str,
-    v: &Option<Vec<f64>>,
-    d: usize,
-) -> Result<Option<D::V>, CaseError> {
-    v.as_ref()
-        .map(|v| cf.vector(key, v, d).map(|v| D::v_from(&v)))
-        .transpose()
-}
-
-pub(super) fn opt_ang<D: Dim>(
-    cf: &CaseFile,
-    key: &str,
-    v: &Option<Vec<f64>>,
-) -> Result<Option<D::A>, CaseError> {
-    v.as_ref()
-        .map(|v| cf.vector(key, v, D::DR).map(|v| D::a_from(&v)))
-        .transpose()
 }

@@ -1,9 +1,12 @@
 //! The `[[particles]]` sources, the `[[prescribed]]` regions and the memory check before
 //! anything is built.
 
-use super::{opt_ang, opt_vec, specimen::specimen_spec};
+use super::specimen::specimen_spec;
 use crate::dem::particles::Motion;
-use crate::io::case::{CaseError, CaseFile, LatticeName, MotionName, ParticleSource, SourceKind};
+use crate::io::case::{
+    or, CaseError, CaseFile, Components, LatticeName, MotionName, ParticleSource, Positive,
+    SourceKind,
+};
 use crate::math::{Dim, Vector};
 use crate::specimen::placement::{lattice_points, random_placement};
 use crate::world::World;
@@ -52,10 +55,7 @@ pub(super) fn estimated_count(src: &ParticleSource, d: usize) -> Option<f64> {
         SourceKind::List => src.positions.as_ref().map(|p| p.len() as f64),
         SourceKind::Random => src.count.map(|c| c as f64),
         SourceKind::Lattice => {
-            let (lo, hi, r) = (src.min.as_ref()?, src.max.as_ref()?, src.radius?);
-            if lo.len() < d || hi.len() < d || r <= 0.0 || !r.is_finite() {
-                return None; // the source's own checks name the key
-            }
+            let (lo, hi, r) = (src.min.as_ref()?, src.max.as_ref()?, src.radius?.get());
             let volume: f64 = (0..d).map(|k| (hi[k] - lo[k]).abs() + 2.0 * r).product();
             // hexagonal: 2 sqrt(3) r^2 per disc; fcc: 4 sqrt(2) r^3 per sphere (the square
             // and cubic lattices hold fewer)
@@ -96,18 +96,13 @@ pub(crate) fn check_memory(cf: &CaseFile, d: usize) -> Result<(), CaseError> {
         check_particle_budget(cf, &key, n, total)?;
     }
     // a generated specimen: its box filled with its smallest particles (an upper bound)
-    if let Some(sp) = cf
-        .case
-        .specimen
-        .as_ref()
-        .filter(|sp| sp.min.len() >= d && sp.max.len() >= d)
-    {
+    if let Some(sp) = &cf.case.specimen {
         let z = &sp.sizes;
         let radii_min = z
             .radii
             .as_ref()
-            .and_then(|r| r.iter().cloned().reduce(f64::min));
-        if let Some(rmin) = z.min.or(radii_min).filter(|r| *r > 0.0) {
+            .and_then(|r| r.iter().map(|r| r.get()).reduce(f64::min));
+        if let Some(rmin) = z.min.map(|r| r.get()).or(radii_min) {
             let volume: f64 = (0..d).map(|k| (sp.max[k] - sp.min[k]).abs()).product();
             let per = if d == 2 {
                 std::f64::consts::PI * rmin * rmin
@@ -186,18 +181,18 @@ pub(super) fn add_source<D: Dim>(
     let d = D::D;
     let key = format!("particles[{index}]");
     let k = |s: &str| format!("{key}.{s}");
-    let rho = cf.positive(&k("density"), src.density, false)?;
+    let rho = src.density.get();
     let sphere = cf.case.sphere_inertia_2d;
     let start = w.particles.len();
-    let need = |v: Option<f64>, name: &str| -> Result<f64, CaseError> {
+    let need = |v: Option<Positive>, name: &str| -> Result<f64, CaseError> {
         match v {
-            Some(x) => cf.positive(&k(name), x, false),
+            Some(x) => Ok(x.get()),
             None => Err(cf.err(&k(name), format!("is required for kind = \"{}\"", src.kind))),
         }
     };
-    let boxed = |name: &str, v: &Option<Vec<f64>>| -> Result<Vec<f64>, CaseError> {
+    let boxed = |name: &str, v: &Option<Components>| -> Result<Components, CaseError> {
         match v {
-            Some(v) => cf.vector(&k(name), v, d),
+            Some(v) => Ok(v.clone()),
             None => Err(cf.err(&k(name), format!("is required for kind = \"{}\"", src.kind))),
         }
     };
@@ -205,10 +200,6 @@ pub(super) fn add_source<D: Dim>(
     let clip = match (&src.clip_min, &src.clip_max) {
         (None, None) => None,
         (Some(a), Some(b)) => {
-            let (a, b) = (
-                cf.vector(&k("clip_min"), a, d)?,
-                cf.vector(&k("clip_max"), b, d)?,
-            );
             if (0..d).any(|q| b[q] <= a[q]) {
                 return Err(cf.err(&k("clip_max"), "must exceed clip_min in every direction"));
             }
@@ -241,21 +232,15 @@ pub(super) fn add_source<D: Dim>(
                 }
             }
             for (q, x) in pos.iter().enumerate() {
-                let x = cf.vector(&format!("{key}.positions[{q}]"), x, d)?;
                 let r = match (&src.radii, src.radius) {
                     (Some(rs), _) => {
-                        let r = *rs.get(q).ok_or_else(|| {
-                            cf.err(
-                                &k("radii"),
-                                format!("has {} entries for {} positions", rs.len(), pos.len()),
-                            )
-                        })?;
-                        cf.positive(&k("radii"), r, false)?
+                        // (as many radii as positions: checked above)
+                        rs[q].get()
                     }
                     (None, r) => need(r, "radius")?,
                 };
-                if keep(&x) {
-                    w.particles.push(D::v_from(&x), r, rho, sphere);
+                if keep(x) {
+                    w.particles.push(D::v_from(x), r, rho, sphere);
                 }
             }
         }
@@ -382,11 +367,11 @@ pub(super) fn add_source<D: Dim>(
         ));
     }
     let motion = parse_motion(cf, &k("motion"), src.motion.unwrap_or_default())?;
-    let v = opt_vec::<D>(cf, &k("velocity"), &src.velocity, d)?;
-    let om = opt_ang::<D>(cf, &k("angular_velocity"), &src.angular_velocity)?;
+    let v = src.velocity.as_deref().map(D::v_from);
+    let om = src.angular_velocity.as_deref().map(D::a_from);
     for p in start..w.particles.len() {
         if motion != Motion::Free {
-            set_motion(w, p, motion, v, om, src.ramp_time.unwrap_or(0.0));
+            set_motion(w, p, motion, v, om, or(src.ramp_time, 0.0));
         } else {
             if let Some(v) = v {
                 w.particles.v[p] = v;
@@ -407,8 +392,7 @@ pub(super) fn add_prescribed<D: Dim>(cf: &CaseFile, w: &mut World<D>) -> Result<
     let d = D::D;
     for (k, reg) in cf.case.prescribed.iter().enumerate() {
         let key = format!("prescribed[{k}]");
-        let lo = cf.vector(&format!("{key}.min"), &reg.min, d)?;
-        let hi = cf.vector(&format!("{key}.max"), &reg.max, d)?;
+        let (lo, hi) = (&reg.min, &reg.max);
         // a roller: free, with the listed velocity components held at zero
         let (motion, held) = if reg.motion == MotionName::Roller {
             let Some(comps) = &reg.components else {
@@ -437,17 +421,13 @@ pub(super) fn add_prescribed<D: Dim>(cf: &CaseFile, w: &mut World<D>) -> Result<
             }
             (parse_motion(cf, &format!("{key}.motion"), reg.motion)?, 0)
         };
-        let v = opt_vec::<D>(cf, &format!("{key}.velocity"), &reg.velocity, d)?;
-        let om = opt_ang::<D>(
-            cf,
-            &format!("{key}.angular_velocity"),
-            &reg.angular_velocity,
-        )?;
+        let v = reg.velocity.as_deref().map(D::v_from);
+        let om = reg.angular_velocity.as_deref().map(D::a_from);
         let mut hit = 0;
         for p in 0..w.particles.len() {
             let x = w.particles.x[p].to3();
             if (0..d).all(|q| x[q] >= lo[q] && x[q] <= hi[q]) {
-                set_motion(w, p, motion, v, om, reg.ramp_time.unwrap_or(0.0));
+                set_motion(w, p, motion, v, om, or(reg.ramp_time, 0.0));
                 w.particles.held[p] |= held;
                 hit += 1;
             }

@@ -1,6 +1,6 @@
 //! The generator's input from a `[specimen]` section.
 
-use crate::io::case::{CaseError, CaseFile};
+use crate::io::case::{or, CaseError, CaseFile, Positive};
 use crate::math::Dim;
 
 /// The generator's input from a `[specimen]` section, with the particles' density.
@@ -15,10 +15,10 @@ pub fn specimen_spec<D: Dim>(
     use crate::specimen::generate::{Placement, SizeDistribution, SpecimenShape, SpecimenSpec};
     let d = D::D;
     let z = &s.sizes;
-    let bound = |name: &str, v: Option<f64>| -> Result<f64, CaseError> {
+    let bound = |name: &str, v: Option<Positive>| -> Result<f64, CaseError> {
         let key = format!("specimen.sizes.{name}");
         match v {
-            Some(x) => cf.positive(&key, x, false),
+            Some(x) => Ok(x.get()),
             None => Err(cf.err(
                 &key,
                 format!("is required for distribution = \"{}\"", z.distribution),
@@ -57,42 +57,34 @@ pub fn specimen_spec<D: Dim>(
                     "is required for distribution = \"power_law\"",
                 )
             })?;
-            if !exponent.is_finite() {
-                return Err(cf.err("specimen.sizes.exponent", "is not finite"));
+            SizeDistribution::PowerLaw {
+                min,
+                max,
+                exponent: exponent.get(),
             }
-            SizeDistribution::PowerLaw { min, max, exponent }
         }
         Sizes::List => {
-            let radii = z.radii.clone().unwrap_or_default();
+            let values = |v: &Option<Vec<Positive>>| -> Vec<f64> {
+                v.iter().flatten().map(|x| x.get()).collect()
+            };
+            let radii = values(&z.radii);
             if radii.is_empty() {
                 return Err(cf.err(
                     "specimen.sizes.radii",
                     "is required (a non-empty list of radii, m) for distribution = \"list\"",
                 ));
             }
-            for &r in &radii {
-                cf.positive("specimen.sizes.radii", r, false)?;
-            }
-            let weights = z.weights.clone().unwrap_or_default();
+            let weights = values(&z.weights);
             if !weights.is_empty() && weights.len() != radii.len() {
                 return Err(cf.err(
                     "specimen.sizes.weights",
                     format!("has {} entries for {} radii", weights.len(), radii.len()),
                 ));
             }
-            for &q in &weights {
-                cf.positive("specimen.sizes.weights", q, false)?;
-            }
             SizeDistribution::List { radii, weights }
         }
     };
-    let n = s.target_porosity;
-    if !(n > 0.0 && n < 1.0) {
-        return Err(cf.err(
-            "specimen.target_porosity",
-            format!("is {n}; allowed is 0 < value < 1"),
-        ));
-    }
+    let n = s.target_porosity.get();
     let shape = match (s.shape.unwrap_or(Shape::Box), d) {
         (Shape::Box, _) => SpecimenShape::Box,
         (Shape::Circle, 2) => SpecimenShape::Circle,
@@ -126,18 +118,14 @@ pub fn specimen_spec<D: Dim>(
     Ok(SpecimenSpec {
         placement,
         compaction,
-        lo: cf.vector("specimen.min", &s.min, d)?,
-        hi: cf.vector("specimen.max", &s.max, d)?,
+        lo: s.min.to_vec(),
+        hi: s.max.to_vec(),
         shape,
         sizes,
         target_porosity: n,
-        density: cf.positive("specimen.density", density, false)?,
+        density,
         seed: cf.case.seed,
-        max_mean_overlap: cf.positive(
-            "specimen.max_mean_overlap",
-            s.max_mean_overlap.unwrap_or(1e-3),
-            false,
-        )?,
+        max_mean_overlap: or(s.max_mean_overlap, 1e-3),
         sphere_2d: cf.case.sphere_inertia_2d,
     })
 }

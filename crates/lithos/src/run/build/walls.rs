@@ -1,9 +1,8 @@
 //! The `[[walls]]`: rigid planes with their own contact law (default: the particles').
 
-use super::opt_vec;
 use crate::dem::contact::ContactLaw;
 use crate::dem::walls::Wall;
-use crate::io::case::{CaseError, CaseFile};
+use crate::io::case::{or, CaseError, CaseFile};
 use crate::math::{Dim, Vector};
 use crate::world::World;
 
@@ -13,25 +12,16 @@ pub(super) fn add_walls<D: Dim>(
     w: &mut World<D>,
     contact: &ContactLaw,
 ) -> Result<(), CaseError> {
-    let d = D::D;
     for (k, ws) in cf.case.walls.iter().enumerate() {
         let key = format!("walls[{k}]");
-        let point = D::v_from(&cf.vector(&format!("{key}.point"), &ws.point, d)?);
-        let normal = D::v_from(&cf.vector(&format!("{key}.normal"), &ws.normal, d)?);
+        let point = D::v_from(&ws.point);
+        let normal = D::v_from(&ws.normal);
         if normal.norm() == 0.0 {
             return Err(cf.err(&format!("{key}.normal"), "is the zero vector"));
         }
-        let friction = cf.positive(
-            &format!("{key}.friction"),
-            ws.friction.unwrap_or(contact.friction),
-            true,
-        )?;
+        let friction = or(ws.friction, contact.friction);
         let law = match contact.linear_stiffness() {
-            Some((kn, kt)) => ContactLaw::linear(
-                cf.positive(&format!("{key}.kn"), ws.kn.unwrap_or(kn), false)?,
-                cf.positive(&format!("{key}.kt"), ws.kt.unwrap_or(kt), true)?,
-                friction,
-            ),
+            Some((kn, kt)) => ContactLaw::linear(or(ws.kn, kn), or(ws.kt, kt), friction),
             // a wall of the particles' material, R* = r
             None => {
                 if ws.kn.is_some() || ws.kt.is_some() {
@@ -49,14 +39,10 @@ pub(super) fn add_walls<D: Dim>(
         };
         let name = ws.name.clone().unwrap_or_else(|| format!("wall{k}"));
         let mut wall = Wall::new(&name, point, normal, law);
-        if let Some(v) = opt_vec::<D>(cf, &format!("{key}.velocity"), &ws.velocity, d)? {
-            wall.velocity = v;
+        if let Some(v) = &ws.velocity {
+            wall.velocity = D::v_from(v);
         }
-        wall.ramp = cf.positive(
-            &format!("{key}.ramp_time"),
-            ws.ramp_time.unwrap_or(0.0),
-            true,
-        )?;
+        wall.ramp = or(ws.ramp_time, 0.0);
         w.walls.push(wall);
     }
     Ok(())

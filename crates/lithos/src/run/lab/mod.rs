@@ -31,7 +31,7 @@ pub use presets::default_platen_velocity;
 
 use super::output::Output;
 use super::{write_summary, Reporter, RunError, RunOptions};
-use crate::io::case::{CaseFile, Job};
+use crate::io::case::{or, CaseFile, Job};
 use crate::math::{Dim, Vector};
 use controllers::{AxialLoading, IsotropicStage};
 use observers::{platen_gap, Peak};
@@ -245,11 +245,7 @@ pub fn run_lab_test<D: Dim>(
     // strains from the platens' gap at the start of the axial loading (the height, unless
     // curved jaws were set back or an isotropic stage compressed the specimen)
     let gap0 = platen_gap(&world);
-    let rve_radius = cf.positive(
-        "test.rve_radius",
-        ts.rve_radius.unwrap_or(2.5 * rmax),
-        false,
-    )?;
+    let rve_radius = or(ts.rve_radius, 2.5 * rmax);
     // the expected length of the run, for records, snapshots and progress
     let expected_steps = ((ramp + max_strain.min(0.02) * h0 / v) / world.dt).ceil() as u64;
     let snapshots = cf.case.output.snapshots;

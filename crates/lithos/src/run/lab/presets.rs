@@ -4,7 +4,7 @@
 use super::LabTest;
 use crate::dem::contact::ContactLaw;
 use crate::dem::walls::{Jaw, Wall};
-use crate::io::case::{CaseFile, TestSection};
+use crate::io::case::{or, CaseFile, TestSection};
 use crate::math::{Dim, Vector};
 use crate::run::{build, RunError};
 use crate::specimen::metrics::Region;
@@ -73,7 +73,7 @@ pub(super) fn prepare<D: Dim>(
             )
             .into());
     }
-    let mass_scaling = cf.positive("test.mass_scaling", ts.mass_scaling.unwrap_or(1.0), false)?;
+    let mass_scaling = or(ts.mass_scaling, 1.0);
     let p = &mut world.particles;
     for k in 0..p.len() {
         p.mass[k] *= mass_scaling;
@@ -90,33 +90,15 @@ pub(super) fn prepare<D: Dim>(
         centre[k] = 0.5 * (lo[k] + hi[k]);
     }
     let v = match ts.platen_velocity {
-        Some(v) => cf.positive("test.platen_velocity", v, false)?,
+        Some(v) => v.get(),
         None => default_platen_velocity(&world),
     };
     let rmax = world.particles.max_radius();
-    let ramp = cf.positive(
-        "test.ramp_time",
-        ts.ramp_time
-            .unwrap_or(10.0 * h0 / long_wave_speed(&world, rmax)),
-        true,
-    )?;
-    let stop_fraction = ts.stop_fraction.unwrap_or(0.7);
-    if !(stop_fraction > 0.0 && stop_fraction < 1.0) {
-        return Err(cf
-            .err(
-                "test.stop_fraction",
-                format!("is {stop_fraction}; allowed is 0 < value < 1"),
-            )
-            .into());
-    }
-    let max_strain = cf.positive("test.max_strain", ts.max_strain.unwrap_or(0.05), false)?;
+    let ramp = or(ts.ramp_time, 10.0 * h0 / long_wave_speed(&world, rmax));
+    let stop_fraction = or(ts.stop_fraction, 0.7);
+    let max_strain = or(ts.max_strain, 0.05);
     let law = ContactLaw {
-        friction: cf.positive(
-            "test.platen_friction",
-            ts.platen_friction
-                .unwrap_or(world.model.contacts.base().friction),
-            true,
-        )?,
+        friction: or(ts.platen_friction, world.model.contacts.base().friction),
         ..*world.model.contacts.base()
     };
     let axis = |s: f64| {
@@ -136,7 +118,7 @@ pub(super) fn prepare<D: Dim>(
     top.velocity = axis(-0.5 * v);
     top.ramp = ramp;
     if let Some(jr) = ts.jaw_radius {
-        let jr = cf.positive("test.jaw_radius", jr, false)?;
+        let jr = jr.get();
         if test != LabTest::Brazilian || jr <= 0.5 * w0 {
             return Err(cf
                 .err(
@@ -178,7 +160,7 @@ pub(super) fn prepare<D: Dim>(
                 format!("is required for job = \"{}\" (Pa)", test.name()),
             )
         })?;
-        let s = cf.positive("test.confining_stress", s, false)?;
+        let s = s.get();
         // side walls 2, 3 (x) and, in 3D, 4, 5 (y), touching the specimen's extremes
         for k in 0..ax {
             let mut e = [0.0; 3];

@@ -1,13 +1,22 @@
 //! Case files: TOML, SI units. docs/case-reference.md lists every key.
 //!
-//! The file is read once into the typed sections below (serde; every choice an enum), so
-//! that the build reads structs, not keys. Parsing rejects unknown keys, wrong types and
-//! unknown names with the key and its line (from the parser's spans); the checks of values
-//! (`CaseFile::err`) name the key, its line, the value and what is allowed.
+//! The file is read once into the typed sections below (serde; every choice an enum, every
+//! number and vector of a checked type, `values`), so that the build reads structs, not keys.
+//! Parsing rejects unknown keys, wrong types, unknown names and values out of their range
+//! (a negative stiffness, a vector of the wrong length) with the key and its line, from the
+//! parser's spans. What only the build can check (two keys that exclude each other, a node
+//! set the mesh lacks) goes through `CaseFile::err`, which names the key, its line, the value
+//! and what is allowed.
 
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::Path;
+
+mod values;
+pub use values::{
+    or, Components, Finite, Fraction, NonNegative, OpenFraction, PerAxis, PoissonRatio, Positive,
+    Spin,
+};
 
 /// An error in a case file: where, and what is wrong.
 #[derive(Debug, Clone, thiserror::Error)]
@@ -180,7 +189,7 @@ pub struct Case {
     #[serde(default)]
     pub seed: u64,
     /// Gravitational acceleration, m/s^2.
-    pub gravity: Option<Vec<f64>>,
+    pub gravity: Option<Components>,
     /// 2D only: give discs the mass and inertia of spheres of the same radius.
     #[serde(default)]
     pub sphere_inertia_2d: bool,
@@ -232,11 +241,11 @@ pub struct CouplingSection {
     #[serde(default = "default_mass_weighting")]
     pub mass_weighting: MassWeightingName,
     /// Constrained particles with a mass weight below this follow the FE rotation too.
-    pub slave_threshold: Option<f64>,
+    pub slave_threshold: Option<Fraction>,
     /// Penalty: k_p = factor omega_Dmax^2 m_red (default 0.5) ...
-    pub penalty_factor: Option<f64>,
+    pub penalty_factor: Option<Positive>,
     /// ... or this stiffness, N/m (2D: N/m per unit thickness).
-    pub penalty_stiffness: Option<f64>,
+    pub penalty_stiffness: Option<Positive>,
     /// Run the same case with particles everywhere (no mesh) beside it and measure the
     /// energy of the difference.
     pub reference: Option<ReferenceSection>,
@@ -256,8 +265,8 @@ fn default_mass_weighting() -> MassWeightingName {
 #[derive(Debug, Deserialize, Clone, Default)]
 #[serde(deny_unknown_fields)]
 pub struct RegionSection {
-    pub min: Option<Vec<f64>>,
-    pub max: Option<Vec<f64>>,
+    pub min: Option<Components>,
+    pub max: Option<Components>,
     pub polygon: Option<Vec<[f64; 2]>>,
     /// The half-spaces `normal . (x - point) <= 0` (normal outward).
     pub planes: Option<Vec<PlaneSection>>,
@@ -274,24 +283,24 @@ pub struct PlaneSection {
 #[serde(deny_unknown_fields)]
 pub struct ReferenceSection {
     /// When to compare, s.
-    pub time: f64,
+    pub time: Positive,
     /// The particles compared: reference positions in this box.
-    pub min: Vec<f64>,
-    pub max: Vec<f64>,
+    pub min: Components,
+    pub max: Components,
 }
 
 #[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct WaveSpeedSection {
     /// Two points in the particles (nearest particle centres).
-    pub particles: Option<[Vec<f64>; 2]>,
+    pub particles: Option<[Components; 2]>,
     /// Two points in the mesh (nearest nodes).
-    pub mesh: Option<[Vec<f64>; 2]>,
+    pub mesh: Option<[Components; 2]>,
     /// Velocity component compared: "x" (default), "y" or "z".
     #[serde(default = "default_component")]
     pub component: Axis,
     /// Record until this time, s (before echoes come back past the probes).
-    pub until: Option<f64>,
+    pub until: Option<Positive>,
 }
 
 fn default_component() -> Axis {
@@ -303,43 +312,43 @@ fn default_component() -> Axis {
 pub struct TestSection {
     /// Closing speed of the two platens, m/s (each moves at half of it). Default: the
     /// quasi-static rule of docs/theory.md.
-    pub platen_velocity: Option<f64>,
+    pub platen_velocity: Option<Positive>,
     /// Smooth start of the platens, s (default: 10 wave transits of the specimen).
-    pub ramp_time: Option<f64>,
+    pub ramp_time: Option<NonNegative>,
     /// Stop once the stress has fallen below this fraction of the peak (default 0.7).
-    pub stop_fraction: Option<f64>,
+    pub stop_fraction: Option<OpenFraction>,
     /// Stop at this platen strain in any case (default 0.05).
-    pub max_strain: Option<f64>,
+    pub max_strain: Option<Positive>,
     /// Friction of the platens (default: the contact law's).
-    pub platen_friction: Option<f64>,
+    pub platen_friction: Option<NonNegative>,
     /// job = "brazilian": load through curved jaws of this radius (m, above the disc's
     /// radius; the ISRM jaw is 1.5 times it) instead of flat platens.
-    pub jaw_radius: Option<f64>,
+    pub jaw_radius: Option<Positive>,
     /// job = "biaxial": confining stress of the servo-controlled side walls, Pa.
-    pub confining_stress: Option<f64>,
+    pub confining_stress: Option<Positive>,
     /// Confined tests: "isotropic" (default: the specimen is first brought to the confining
     /// stress on every face, the platens servo-controlled too, then loaded axially) or
     /// "ramped" (the confinement comes on with the platens' smooth start).
     pub confinement: Option<Confinement>,
     /// Radius of the centre RVE whose stress is recorded, m (default 2.5 r_max).
-    pub rve_radius: Option<f64>,
+    pub rve_radius: Option<Positive>,
     /// Density scaling factor applied to every particle's mass (default 1), reported.
-    pub mass_scaling: Option<f64>,
+    pub mass_scaling: Option<Positive>,
 }
 
 #[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct SpecimenSection {
     /// The box the particles fill.
-    pub min: Vec<f64>,
-    pub max: Vec<f64>,
+    pub min: Components,
+    pub max: Components,
     /// "box" (default), "circle" (2D) or "cylinder" (3D, axis z): cut from the box.
     pub shape: Option<SpecimenShapeName>,
     pub sizes: SizesSection,
-    pub target_porosity: f64,
-    pub density: f64,
+    pub target_porosity: OpenFraction,
+    pub density: Positive,
     /// Largest mean overlap, relative to the mean diameter (default 1e-3).
-    pub max_mean_overlap: Option<f64>,
+    pub max_mean_overlap: Option<Positive>,
     /// "front" (default: an advancing front of touching particles) or "random" (random
     /// centres): the start of the compaction.
     pub placement: Option<Placement>,
@@ -353,22 +362,22 @@ pub struct SpecimenSection {
 pub struct SizesSection {
     /// "uniform", "power_law", "log_uniform", "by_volume" or "list".
     pub distribution: SizeDistribution,
-    pub min: Option<f64>,
-    pub max: Option<f64>,
+    pub min: Option<Positive>,
+    pub max: Option<Positive>,
     /// power_law: number density proportional to r^exponent.
-    pub exponent: Option<f64>,
+    pub exponent: Option<Finite>,
     /// list: the radii, m, and their number fractions (default: equal).
-    pub radii: Option<Vec<f64>>,
-    pub weights: Option<Vec<f64>>,
+    pub radii: Option<Vec<Positive>>,
+    pub weights: Option<Vec<Positive>>,
 }
 
 #[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct AveragingSection {
     /// RVE radius, m (default 2.5 r_max, as in the paper).
-    pub rve_radius: Option<f64>,
+    pub rve_radius: Option<Positive>,
     /// Spacing of the sampling grid over the particles' extent, m (default: the RVE radius).
-    pub spacing: Option<f64>,
+    pub spacing: Option<Positive>,
     /// Named sampling points.
     #[serde(default)]
     pub points: Vec<ProbeSection>,
@@ -384,7 +393,7 @@ pub struct FemSection {
     pub material: MaterialSection,
     /// Mass-proportional damping coefficient, 1/s (default 0).
     #[serde(default)]
-    pub damping: f64,
+    pub damping: NonNegative,
     /// Fraction of the stable element step (default 0.9, at most 0.9).
     pub safety_factor: Option<f64>,
     #[serde(default)]
@@ -403,8 +412,8 @@ pub struct MeshSection {
     pub kind: MeshKindName,
     /// Structured: "T3" or "Q4" (rectangle), "T4" or "H8" (box).
     pub element: Option<ElementName>,
-    pub min: Option<Vec<f64>>,
-    pub max: Option<Vec<f64>>,
+    pub min: Option<Components>,
+    pub max: Option<Components>,
     /// Cells along each direction.
     pub cells: Option<Vec<usize>>,
     /// kind = "gmsh": the .msh file (physical groups become node sets).
@@ -414,9 +423,9 @@ pub struct MeshSection {
 #[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialSection {
-    pub youngs_modulus: f64,
-    pub poisson_ratio: f64,
-    pub density: f64,
+    pub youngs_modulus: Positive,
+    pub poisson_ratio: PoissonRatio,
+    pub density: Positive,
     /// 2D: "strain" (default) or "stress".
     pub plane: Option<Plane>,
 }
@@ -437,7 +446,7 @@ pub struct ConstraintSection {
 pub struct TractionSection {
     pub set: String,
     /// Pa (2D: N/m per unit thickness on an edge).
-    pub traction: Vec<f64>,
+    pub traction: Components,
 }
 
 #[derive(Debug, Deserialize, Clone)]
@@ -445,7 +454,7 @@ pub struct TractionSection {
 pub struct ProbeSection {
     pub name: String,
     /// The probe is the node nearest to this point.
-    pub point: Vec<f64>,
+    pub point: Components,
 }
 
 fn default_job() -> Job {
@@ -456,15 +465,15 @@ fn default_job() -> Job {
 #[serde(deny_unknown_fields)]
 pub struct TimeSection {
     /// Simulated time, s (or `steps`).
-    pub duration: Option<f64>,
+    pub duration: Option<Positive>,
     pub steps: Option<u64>,
     /// Time step, s. Default: `time_step_factor` times the critical step.
-    pub time_step: Option<f64>,
-    pub time_step_factor: Option<f64>,
+    pub time_step: Option<Positive>,
+    pub time_step_factor: Option<Positive>,
     #[serde(default)]
     pub force_time_step: bool,
     /// Verlet skin, m (default: 0.1 r_min).
-    pub skin: Option<f64>,
+    pub skin: Option<Positive>,
 }
 
 #[derive(Debug, Deserialize, Clone)]
@@ -485,14 +494,14 @@ pub struct OutputSection {
     /// Times (s) at which displacement profiles along x are written
     /// (`displacement_profiles.csv`, `displacement_profiles.png`).
     #[serde(default)]
-    pub profile_times: Vec<f64>,
+    pub profile_times: Vec<NonNegative>,
     /// Write a checkpoint every this many steps (`OUT/checkpoints/`, the newest two kept);
     /// `lithos run CASE --out OUT --resume` continues from the newest.
     #[serde(default)]
     pub checkpoint_every_steps: Option<u64>,
     /// Write a checkpoint every this many seconds of wall time.
     #[serde(default)]
-    pub checkpoint_every_s: Option<f64>,
+    pub checkpoint_every_s: Option<Positive>,
 }
 
 fn default_snapshots() -> u64 {
@@ -519,56 +528,56 @@ impl Default for OutputSection {
     }
 }
 
-#[derive(Debug, Deserialize, Clone, Default)]
+#[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct ParticleSource {
     pub name: Option<String>,
     /// "list", "lattice", "random", "file" or "specimen".
     pub kind: SourceKind,
     /// kg/m^3.
-    pub density: f64,
-    pub radius: Option<f64>,
-    pub radius_min: Option<f64>,
-    pub radius_max: Option<f64>,
+    pub density: Positive,
+    pub radius: Option<Positive>,
+    pub radius_min: Option<Positive>,
+    pub radius_max: Option<Positive>,
     /// kind = "list".
-    pub positions: Option<Vec<Vec<f64>>>,
-    pub radii: Option<Vec<f64>>,
+    pub positions: Option<Vec<Components>>,
+    pub radii: Option<Vec<Positive>>,
     /// kind = "lattice": "hexagonal" or "square" (2D), "cubic" or "fcc" (3D).
     pub lattice: Option<LatticeName>,
     /// kind = "lattice" / "random": the box that holds the particles.
-    pub min: Option<Vec<f64>>,
-    pub max: Option<Vec<f64>>,
+    pub min: Option<Components>,
+    pub max: Option<Components>,
     /// kind = "random": number of particles.
     pub count: Option<usize>,
     /// kind = "file": a text file `x y z r [fixed]` a line, '#' comments.
     pub path: Option<String>,
     /// "free" (default), "fixed" or "prescribed".
     pub motion: Option<MotionName>,
-    pub velocity: Option<Vec<f64>>,
-    pub angular_velocity: Option<Vec<f64>>,
-    pub ramp_time: Option<f64>,
+    pub velocity: Option<Components>,
+    pub angular_velocity: Option<Spin>,
+    pub ramp_time: Option<NonNegative>,
     /// The particles' species (`[contact] name` or a `[[contact.species]]`; default: the
     /// first).
     pub species: Option<String>,
     /// Keep only the particles whose centres lie in the box [clip_min, clip_max] (any kind;
     /// e.g. the flat ends of a flattened Brazilian disc).
-    pub clip_min: Option<Vec<f64>>,
-    pub clip_max: Option<Vec<f64>>,
+    pub clip_min: Option<Components>,
+    pub clip_max: Option<Components>,
 }
 
-#[derive(Debug, Deserialize, Clone, Default)]
+#[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct PrescribedRegion {
     /// Particles whose centres lie in this box.
-    pub min: Vec<f64>,
-    pub max: Vec<f64>,
+    pub min: Components,
+    pub max: Components,
     /// "fixed", "prescribed", "roller" (or "free").
     pub motion: MotionName,
     /// motion = "roller": the velocity components held at zero, e.g. ["y"].
     pub components: Option<Vec<Axis>>,
-    pub velocity: Option<Vec<f64>>,
-    pub angular_velocity: Option<Vec<f64>>,
-    pub ramp_time: Option<f64>,
+    pub velocity: Option<Components>,
+    pub angular_velocity: Option<Spin>,
+    pub ramp_time: Option<NonNegative>,
 }
 
 #[derive(Debug, Deserialize, Clone)]
@@ -578,16 +587,16 @@ pub struct ContactSection {
     #[serde(default)]
     pub model: ContactModelName,
     /// Linear model: normal and tangential stiffness.
-    pub kn: Option<f64>,
-    pub kt: Option<f64>,
+    pub kn: Option<Positive>,
+    pub kt: Option<NonNegative>,
     #[serde(default)]
-    pub friction: f64,
+    pub friction: NonNegative,
     /// Hertz-Mindlin: the particles' Young's modulus (Pa) and Poisson's ratio.
-    pub youngs_modulus: Option<f64>,
-    pub poisson_ratio: Option<f64>,
+    pub youngs_modulus: Option<Positive>,
+    pub poisson_ratio: Option<PoissonRatio>,
     /// Hertz-Mindlin: the overlap, relative to the effective radius, whose stiffness bounds
     /// the time step (default 0.01).
-    pub bound_overlap: Option<f64>,
+    pub bound_overlap: Option<Positive>,
     /// The name of the species this section defines, the one every particle source has
     /// unless it names another (default "default").
     pub name: Option<String>,
@@ -604,12 +613,12 @@ pub struct ContactSection {
 #[serde(deny_unknown_fields)]
 pub struct SpeciesSection {
     pub name: String,
-    pub kn: Option<f64>,
-    pub kt: Option<f64>,
-    pub friction: Option<f64>,
-    pub youngs_modulus: Option<f64>,
-    pub poisson_ratio: Option<f64>,
-    pub bound_overlap: Option<f64>,
+    pub kn: Option<Positive>,
+    pub kt: Option<NonNegative>,
+    pub friction: Option<NonNegative>,
+    pub youngs_modulus: Option<Positive>,
+    pub poisson_ratio: Option<PoissonRatio>,
+    pub bound_overlap: Option<Positive>,
 }
 
 /// `[[contact.pairs]]`: the law between two species; each key left out takes the mixed value.
@@ -618,9 +627,9 @@ pub struct SpeciesSection {
 pub struct SpeciesPairSection {
     pub species: [String; 2],
     /// Linear model: the pair's stiffnesses.
-    pub kn: Option<f64>,
-    pub kt: Option<f64>,
-    pub friction: Option<f64>,
+    pub kn: Option<Positive>,
+    pub kt: Option<NonNegative>,
+    pub friction: Option<NonNegative>,
 }
 
 /// `[contact] model`.
@@ -636,20 +645,20 @@ pub enum ContactModelName {
 #[serde(deny_unknown_fields)]
 pub struct BondSection {
     /// Bond neighbours whose gap is at most gap * (r_i + r_j).
-    pub gap: Option<f64>,
+    pub gap: Option<NonNegative>,
     /// Or at most this many metres.
-    pub gap_absolute: Option<f64>,
-    pub kn: f64,
-    pub kt: f64,
-    pub strength_normal: f64,
-    pub strength_tangential: f64,
+    pub gap_absolute: Option<NonNegative>,
+    pub kn: Positive,
+    pub kt: NonNegative,
+    pub strength_normal: NonNegative,
+    pub strength_tangential: NonNegative,
     /// mu_b: shear strength R_t + mu_b x compression (default 0, the paper's eq. 23).
-    pub shear_friction: Option<f64>,
+    pub shear_friction: Option<NonNegative>,
     #[serde(default)]
     pub unbreakable: bool,
     /// Weibull modulus of the bond strengths (none: all bonds equally strong); the strengths
     /// above are then the Weibull scale.
-    pub weibull_modulus: Option<f64>,
+    pub weibull_modulus: Option<Positive>,
     /// Bond list `i j rest_length` a line (0-based particle indices), instead of the gap rule.
     pub file: Option<String>,
 }
@@ -658,31 +667,31 @@ pub struct BondSection {
 #[serde(deny_unknown_fields)]
 pub struct DampingSection {
     #[serde(default)]
-    pub alpha_t: f64,
+    pub alpha_t: Fraction,
     #[serde(default)]
-    pub alpha_r: f64,
+    pub alpha_r: Fraction,
 }
 
 #[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct DomainSection {
-    pub periodic: Vec<bool>,
-    pub min: Vec<f64>,
-    pub max: Vec<f64>,
+    pub periodic: PerAxis<bool>,
+    pub min: Components,
+    pub max: Components,
 }
 
 #[derive(Debug, Deserialize, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct WallSection {
     pub name: Option<String>,
-    pub point: Vec<f64>,
+    pub point: Components,
     /// Points into the particles' side.
-    pub normal: Vec<f64>,
-    pub velocity: Option<Vec<f64>>,
-    pub ramp_time: Option<f64>,
-    pub kn: Option<f64>,
-    pub kt: Option<f64>,
-    pub friction: Option<f64>,
+    pub normal: Components,
+    pub velocity: Option<Components>,
+    pub ramp_time: Option<NonNegative>,
+    pub kn: Option<Positive>,
+    pub kt: Option<NonNegative>,
+    pub friction: Option<NonNegative>,
 }
 
 #[derive(Debug, Deserialize, Clone, Default)]
@@ -693,8 +702,8 @@ pub struct InitialSection {
     pub displacement: Option<Vec<String>>,
     pub angular_velocity: Option<Vec<String>>,
     /// Only particles whose centres lie in this box get the fields.
-    pub support_min: Option<Vec<f64>>,
-    pub support_max: Option<Vec<f64>>,
+    pub support_min: Option<Components>,
+    pub support_max: Option<Components>,
 }
 
 #[derive(Debug, Deserialize, Clone, Default)]
@@ -723,14 +732,12 @@ pub struct CaseFile {
     notes: std::sync::Mutex<Vec<String>>,
 }
 
-/// The line of each key of a TOML text by its dotted path (see `CaseFile::lines`).
-fn key_lines(source: &str) -> BTreeMap<String, usize> {
+/// Where each key of a TOML text is, by its dotted path (see `CaseFile::lines`): the line of
+/// the key and the byte range of its value.
+fn key_spans(source: &str) -> BTreeMap<String, KeySpan> {
     use toml::de::{DeTable, DeValue};
     use toml::Spanned;
-    fn line(source: &str, at: usize) -> usize {
-        source[..at.min(source.len())].matches('\n').count() + 1
-    }
-    fn walk(source: &str, path: &str, v: &Spanned<DeValue>, out: &mut BTreeMap<String, usize>) {
+    fn walk(source: &str, path: &str, v: &Spanned<DeValue>, out: &mut BTreeMap<String, KeySpan>) {
         match v.get_ref() {
             DeValue::Table(t) => {
                 for (k, v) in t {
@@ -739,15 +746,23 @@ fn key_lines(source: &str) -> BTreeMap<String, usize> {
                     } else {
                         format!("{path}.{}", k.get_ref())
                     };
-                    out.entry(p.clone())
-                        .or_insert_with(|| line(source, k.span().start));
+                    out.entry(p.clone()).or_insert_with(|| KeySpan {
+                        line: line_at(source, k.span().start),
+                        value: v.span(),
+                    });
                     walk(source, &p, v, out);
                 }
             }
             DeValue::Array(a) => {
                 for (i, v) in a.iter().enumerate() {
                     let p = format!("{path}[{i}]");
-                    out.insert(p.clone(), line(source, v.span().start));
+                    out.insert(
+                        p.clone(),
+                        KeySpan {
+                            line: line_at(source, v.span().start),
+                            value: v.span(),
+                        },
+                    );
                     walk(source, &p, v, out);
                 }
             }
@@ -762,6 +777,31 @@ fn key_lines(source: &str) -> BTreeMap<String, usize> {
     out
 }
 
+/// A key's line and its value's bytes.
+#[derive(Clone, Debug)]
+struct KeySpan {
+    line: usize,
+    value: std::ops::Range<usize>,
+}
+
+/// The line (from 1) of byte `at` of `source`.
+fn line_at(source: &str, at: usize) -> usize {
+    source[..at.min(source.len())].matches('\n').count() + 1
+}
+
+/// The dimension the case gives, if it reads as one (the vectors are checked against it).
+fn dimension_of(source: &str) -> usize {
+    #[derive(Deserialize)]
+    struct Head {
+        dimension: Option<toml::Value>,
+    }
+    toml::from_str::<Head>(source)
+        .ok()
+        .and_then(|h| h.dimension?.as_integer())
+        .and_then(|d| usize::try_from(d).ok())
+        .unwrap_or(0)
+}
+
 impl CaseFile {
     pub fn read(path: &Path) -> Result<Self, CaseError> {
         let p = path.display().to_string();
@@ -774,32 +814,42 @@ impl CaseFile {
     }
 
     pub fn parse(source: &str, path: &str, dir: &Path) -> Result<Self, CaseError> {
-        let lines = key_lines(source);
-        let case: Case = toml::from_str(source).map_err(|e| {
-            let line = e
-                .span()
-                .map(|s| source[..s.start.min(source.len())].matches('\n').count() + 1);
-            // the key the parser stopped at: the most specific one on that line
-            let key = line.and_then(|l| {
-                lines
-                    .iter()
-                    .filter(|(_, &kl)| kl == l)
-                    .map(|(k, _)| k)
-                    .max_by_key(|k| (k.matches(['.', '[']).count(), k.len()))
-            });
-            let message = e.message().trim();
-            CaseError {
-                file: path.to_string(),
-                line,
-                message: match key {
-                    Some(k) => format!("`{k}`: {message}"),
-                    None => message.to_string(),
-                },
-            }
-        })?;
+        let spans = key_spans(source);
+        let case: Case = values::with_dimension(dimension_of(source), || toml::from_str(source))
+            .map_err(|e| {
+                let at = e.span();
+                // the key the parser stopped at: the innermost whose value holds the place,
+                // or else the most specific one on its line
+                let key = at.as_ref().and_then(|at| {
+                    spans
+                        .iter()
+                        .filter(|(_, s)| s.value.start <= at.start && at.end <= s.value.end)
+                        .min_by_key(|(_, s)| s.value.len())
+                        .or_else(|| {
+                            let l = line_at(source, at.start);
+                            spans
+                                .iter()
+                                .filter(|(_, s)| s.line == l)
+                                .max_by_key(|(k, _)| (k.matches(['.', '[']).count(), k.len()))
+                        })
+                        .map(|(k, s)| (k.clone(), s.line))
+                });
+                let message = e.message().trim();
+                CaseError {
+                    file: path.to_string(),
+                    line: key
+                        .as_ref()
+                        .map(|k| k.1)
+                        .or_else(|| at.map(|a| line_at(source, a.start))),
+                    message: match key {
+                        Some((k, _)) => format!("`{k}`: {message}"),
+                        None => message.to_string(),
+                    },
+                }
+            })?;
         Ok(Self {
             case,
-            lines,
+            lines: spans.into_iter().map(|(k, s)| (k, s.line)).collect(),
             source: source.to_string(),
             path: path.to_string(),
             dir: dir.to_path_buf(),
@@ -846,40 +896,6 @@ impl CaseFile {
             // drop the last segment: `a.b[2]` -> `a.b`, `a.b` -> `a`
             let cut = key.rfind(['.', '['])?;
             key = &key[..cut];
-        }
-    }
-
-    /// A vector of exactly `dim` components, or an error naming the key.
-    pub fn vector(&self, key: &str, v: &[f64], dim: usize) -> Result<Vec<f64>, CaseError> {
-        if v.len() != dim {
-            return Err(self.err(
-                key,
-                format!(
-                    "has {} components {:?}; a {dim}D case needs {dim}",
-                    v.len(),
-                    v
-                ),
-            ));
-        }
-        if let Some(x) = v.iter().find(|x| !x.is_finite()) {
-            return Err(self.err(key, format!("component {x} is not finite")));
-        }
-        Ok(v.to_vec())
-    }
-
-    /// A number that must be > 0 (or >= 0 with `allow_zero`).
-    pub fn positive(&self, key: &str, v: f64, allow_zero: bool) -> Result<f64, CaseError> {
-        let ok = v.is_finite() && (v > 0.0 || (allow_zero && v == 0.0));
-        if ok {
-            Ok(v)
-        } else {
-            Err(self.err(
-                key,
-                format!(
-                    "is {v}; it must be a finite number {}",
-                    if allow_zero { ">= 0" } else { "> 0" }
-                ),
-            ))
         }
     }
 
@@ -944,5 +960,56 @@ max = [1.0, 1.0]
         assert!((12..=13).contains(&w1), "walls[1] at {w1}");
         assert_eq!(cf.line_of("contact.friction"), Some(4));
         assert_eq!(cf.line_of("stop.delay"), None);
+    }
+
+    /// Values out of their range are refused as the file is read, each error naming the
+    /// innermost key (an array's element, a key of an inline table) and its line.
+    #[test]
+    fn values_are_checked_as_read_naming_the_innermost_key() {
+        let refused = |edit: (&str, &str)| {
+            let text = TEXT.replace(edit.0, edit.1);
+            assert_ne!(text, TEXT, "{edit:?}");
+            match CaseFile::parse(&text, "t.toml", Path::new(".")) {
+                Ok(_) => panic!("{edit:?} was accepted"),
+                Err(e) => e.to_string(),
+            }
+        };
+        for (edit, key, line, rule) in [
+            (("kn = 1e6", "kn = -1e6"), "`contact.kn`", 5, "> 0"),
+            (("kn = 1e6", "kn = inf"), "`contact.kn`", 5, "> 0"),
+            (("kt = 5e5", "kt = -1.0"), "`contact.kt`", 6, ">= 0"),
+            (("kn = 2e6", "kn = nan"), "`walls[1].kn`", 15, "> 0"),
+            (
+                ("normal = [0.0, -1.0]", "normal = [0.0, -1.0, 0.0]"),
+                "`walls[1].normal`",
+                14,
+                "a 2D case needs 2",
+            ),
+            (
+                ("max = [1.0, 1.0] }", "max = [1.0] }"),
+                "`coupling.particle_region.max`",
+                19,
+                "a 2D case needs 2",
+            ),
+            (
+                ("time = 1.0", "time = 0.0"),
+                "`coupling.reference.time`",
+                21,
+                "> 0",
+            ),
+        ] {
+            let e = refused(edit);
+            assert!(
+                e.starts_with(&format!("t.toml:{line}: {key}: ")) && e.contains(rule),
+                "{edit:?}: {e}"
+            );
+        }
+        // in 3D the same vectors need three components
+        let e = refused(("dimension = 2", "dimension = 3"));
+        assert!(e.contains("a 3D case needs 3"), "{e}");
+        // a case built by code checks no dimension
+        assert_eq!(PerAxis::new(vec![1.0; 5]).len(), 5);
+        assert_eq!(Positive::new(2.0).unwrap().get(), 2.0);
+        assert!(Positive::new(0.0).is_err() && NonNegative::new(0.0).is_ok());
     }
 }
