@@ -116,14 +116,7 @@ fn read_xyzr(data: Option<&Path>, name: &str) -> Result<([f64; 6], Vec<[f64; 5]>
 
 fn read_bonds<D: Dim>(w: &mut World<D>, data: Option<&Path>, name: &str) -> Result<(), BenchError> {
     let (text, shown) = state_text(data, name)?;
-    let bl = BondLaw {
-        kn: 1e6,
-        kt: 2.5e5,
-        strength_normal: 10.0,
-        strength_tangential: 10.0,
-        shear_friction: 0.0,
-        unbreakable: false,
-    };
+    let bl = BondLaw::brittle(1e6, 2.5e5, 10.0, 10.0, 0.0);
     let n = w.particles.len();
     for (ln, line) in text.lines().enumerate() {
         let f: Vec<&str> = line.split_whitespace().collect();

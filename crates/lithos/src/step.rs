@@ -392,7 +392,7 @@ impl<D: Dim> World<D> {
                 normal: g.n,
                 mode: ev,
                 fn_tension: s.fn_tension,
-                ft: bond.law.kt * s.ut.norm(),
+                ft: s.ft,
                 released: e,
             });
             self.pairs.event[k] = PairEvent::None;

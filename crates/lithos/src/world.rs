@@ -440,7 +440,7 @@ impl<D: Dim> World<D> {
         if !r.is_finite() {
             return 0.0;
         }
-        let k = self.bonds.iter().map(|b| b.law.kn).fold(
+        let k = self.bonds.iter().map(|b| b.law.stiffness().0).fold(
             self.model
                 .contacts
                 .laws()

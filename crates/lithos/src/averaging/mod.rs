@@ -300,6 +300,7 @@ pub fn voigt_modulus<D: Dim>(w: &World<D>, volume: f64, axis: usize) -> (f64, f6
     let mut intact = 0usize;
     for b in w.bonds.iter().filter(|b| b.intact) {
         intact += 1;
+        let (kn, kt) = b.law.stiffness();
         let branch = w
             .model
             .domain
@@ -324,7 +325,7 @@ pub fn voigt_modulus<D: Dim>(w: &World<D>, volume: f64, axis: usize) -> (f64, f6
                 let (va, na) = en[a];
                 let (vb, nb) = en[q];
                 let dotv = va[0] * vb[0] + va[1] * vb[1] + va[2] * vb[2];
-                c[a][q] += l2 * (b.law.kn * na * nb + b.law.kt * (dotv - na * nb)) / volume;
+                c[a][q] += l2 * (kn * na * nb + kt * (dotv - na * nb)) / volume;
             }
         }
     }

@@ -49,7 +49,8 @@ pub fn difference_energy<D: Dim>(
         let d = uj - ui;
         let dn = d.dot(n);
         let dt = d - n * dn;
-        energy += 0.5 * b.law.kn * dn * dn + 0.5 * b.law.kt * dt.norm2();
+        let (kn, kt) = b.law.stiffness();
+        energy += 0.5 * kn * dn * dn + 0.5 * kt * dt.norm2();
     }
     energy
 }

@@ -440,12 +440,8 @@ fn pair_force<D: Dim>(
         let bond = &bonds[b as usize];
         if bond.intact {
             let s = bond_state(bond, &g, p.rot[i], p.rot[j]);
-            let ft = bond.law.kt * s.ut.norm();
-            let shear_strength =
-                bond.law.strength_tangential + bond.law.shear_friction * (-s.fn_tension).max(0.0);
-            if bond.law.unbreakable
-                || (s.fn_tension <= bond.law.strength_normal && ft <= shear_strength)
-            {
+            let event = bond.law.failure(&s);
+            if event == PairEvent::None {
                 e.bond += wgt * s.energy;
                 return PairForce {
                     f: s.f * wgt,
@@ -453,11 +449,7 @@ fn pair_force<D: Dim>(
                     tj: s.tj * wgt,
                 };
             }
-            *ev = if s.fn_tension > bond.law.strength_normal {
-                PairEvent::BrokeTension
-            } else {
-                PairEvent::BrokeShear
-            };
+            *ev = event;
             // The broken pair is an ordinary contact from this step on; its tangential
             // spring starts from the bond's, capped by friction.
             let r_star = effective_radius(p.radius[i], p.radius[j]);

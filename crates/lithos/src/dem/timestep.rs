@@ -164,9 +164,7 @@ fn bound<D: Dim>(
         }
         let (ri, rj) = (p.radius[i], p.radius[j]);
         let (kn, kt) = match pairs.bond[k] {
-            b if b != NO_BOND && bonds[b as usize].intact => {
-                (bonds[b as usize].law.kn, bonds[b as usize].law.kt)
-            }
+            b if b != NO_BOND && bonds[b as usize].intact => bonds[b as usize].law.stiffness(),
             // the contact model's bound at the pair's overlap now (Hertz stiffens with it)
             _ => laws
                 .for_pair(&p.species, i, j)

@@ -455,7 +455,7 @@ impl Output {
                     );
                     let s = bond_state(b, &g, p.rot[i], p.rot[j]);
                     fnv.push(s.fn_tension);
-                    ftv.push(b.law.kt * s.ut.norm());
+                    ftv.push(s.ft);
                 } else {
                     fnv.push(0.0);
                     ftv.push(0.0);

@@ -9,19 +9,13 @@ pub fn contact_law(kn: f64, kt: f64, mu: f64) -> ContactLaw {
 }
 
 pub fn bond_law(kn: f64, kt: f64, rn: f64, rt: f64) -> BondLaw {
-    BondLaw {
-        kn,
-        kt,
-        strength_normal: rn,
-        strength_tangential: rt,
-        shear_friction: 0.0,
-        unbreakable: false,
-    }
+    BondLaw::brittle(kn, kt, rn, rt, 0.0)
 }
 
 /// Two equal particles of radius r touching along x, bonded, then j moved by `stretch` along x.
 pub fn bonded_pair<D: Dim>(r: f64, rho: f64, law: BondLaw, stretch: f64) -> World<D> {
-    let mut w = World::<D>::new(contact_law(law.kn, law.kt, 0.5));
+    let (kn, kt) = law.stiffness();
+    let mut w = World::<D>::new(contact_law(kn, kt, 0.5));
     let x0 = D::v_from(&[0.0, 0.0, 0.0][..D::D]);
     let x1 = D::v_from(&[2.0 * r, 0.0, 0.0][..D::D]);
     w.particles.push(x0, r, rho, false);

@@ -1,7 +1,7 @@
 //! Two bonded particles: normal period of central difference, critical step, breakage.
 
 use super::common::*;
-use lithos::dem::contact::PairEvent;
+use lithos::dem::contact::{BondLaw, PairEvent};
 use lithos::dem::particles::Motion;
 use lithos::world::BreakEvent;
 use lithos::{Damping, Dim, Vector, World, D2, D3};
@@ -127,8 +127,7 @@ fn bond_breaks_in_shear_at_the_first_step_over_strength() {
 /// the first step over it (C and |F_t| both recomputed from the positions each step).
 fn shear_break_under_compression<D: Dim>() {
     let (r, kn, kt, rt, mu_b, c) = (1e-3, 1e7, 2e6, 1.0, 0.5, 1e-6);
-    let mut law = bond_law(kn, kt, 1e30, rt);
-    law.shear_friction = mu_b;
+    let law = BondLaw::brittle(kn, kt, 1e30, rt, mu_b);
     let w = bonded_pair::<D>(r, 2500.0, law, -c);
     let (expected, b, _) = run_until_break(w, [0.0, 3e-3, 0.0], |w| {
         let y = D::v_comp(w.particles.x[1], 1);
@@ -481,7 +480,7 @@ fn weibull_bond_strengths_follow_their_distribution_and_ignore_order() {
                 (
                     b.gid_i.min(b.gid_j),
                     b.gid_i.max(b.gid_j),
-                    b.law.strength_normal.to_bits(),
+                    b.law.strength().0.to_bits(),
                 )
             })
             .collect();

@@ -8,11 +8,12 @@
 
 use crate::math::{splitmix64, Dim, Vector};
 
+pub mod bond;
 pub mod hertz;
 pub mod linear;
 pub mod parts;
 
-pub use parts::{Normal, Tangential};
+pub use parts::{BondModel, Normal, Tangential};
 
 /// Unbonded contact, composed of parts (`parts`): a normal part (compression only), a
 /// tangential part (the incremental spring's stiffness) and Coulomb friction capping the
@@ -114,21 +115,51 @@ impl ContactLaw {
     }
 }
 
-/// Cohesive bond: linear in both directions (eqs. 20-21), perfectly brittle (eqs. 22-23).
+/// Cohesive bond: its registered part (`parts::BondPart`; the paper's is `bond::BrittleBond`,
+/// eqs. 20-23), and whether it may break at all.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BondLaw {
-    pub kn: f64,
-    pub kt: f64,
-    /// Interface strength in tension R_n (2D: N/m; 3D: N).
-    pub strength_normal: f64,
-    /// Interface strength in shear R_t.
-    pub strength_tangential: f64,
-    /// Growth of the shear strength with compression: the bond holds while
-    /// |F_t| <= R_t + mu_b max(0, -F_n). Zero is the paper's eq. (23); a positive value is a
-    /// Mohr-Coulomb interface (as in PFC's parallel bonds), an extension of the paper.
-    pub shear_friction: f64,
+    pub model: BondModel,
     /// Never breaks (e.g. inside a coupling overlap).
     pub unbreakable: bool,
+}
+
+impl BondLaw {
+    /// The paper's brittle bond with springs `kn`, `kt`, strengths `rn`, `rt` and the
+    /// Mohr-Coulomb growth `mu_b` of the shear strength (0: eq. 23).
+    pub fn brittle(kn: f64, kt: f64, rn: f64, rt: f64, mu_b: f64) -> Self {
+        Self {
+            model: BondModel::Brittle(bond::BrittleBond {
+                kn,
+                kt,
+                strength_normal: rn,
+                strength_tangential: rt,
+                shear_friction: mu_b,
+            }),
+            unbreakable: false,
+        }
+    }
+
+    /// The springs `(k_n, k_t)`.
+    #[inline(always)]
+    pub fn stiffness(&self) -> (f64, f64) {
+        self.model.stiffness()
+    }
+
+    /// The strengths `(R_n, R_t)`.
+    pub fn strength(&self) -> (f64, f64) {
+        self.model.strength()
+    }
+
+    /// Whether a bond in state `s` breaks, and how (never, if unbreakable).
+    #[inline(always)]
+    pub fn failure<D: Dim>(&self, s: &BondState<D>) -> PairEvent {
+        if self.unbreakable {
+            PairEvent::None
+        } else {
+            self.model.failure(s.fn_tension, s.ft)
+        }
+    }
 }
 
 /// A bond between two particles, with its reference state: the bonded state is stress free.
@@ -365,8 +396,10 @@ pub fn capped_shear<D: Dim>(law: &ContactLaw, overlap: f64, r_star: f64, ut: D::
 pub struct BondState<D: Dim> {
     /// Normal force, tension positive (eq. 20).
     pub fn_tension: f64,
-    /// Total tangential displacement u_t (eq. 21); the tangential spring force is k_t |u_t|.
+    /// Total tangential displacement u_t (eq. 21).
     pub ut: D::V,
+    /// The tangential spring force's magnitude, k_t |u_t|.
+    pub ft: f64,
     pub energy: f64,
     /// Force on j and torques on i and j.
     pub f: D::V,
@@ -391,19 +424,21 @@ pub fn bond_state<D: Dim>(
     rot_i: D::R,
     rot_j: D::R,
 ) -> BondState<D> {
+    let (kn, kt) = bond.law.stiffness();
     let un = g.dist - bond.d0;
     let p_i = D::rot_apply(rot_i, bond.body_i);
     let p_j = D::rot_apply(rot_j, bond.body_j);
     let rel = g.branch + p_j - p_i;
     let rel_n = rel.dot(g.n);
     let ut = rel - g.n * rel_n;
-    let fn_tension = bond.law.kn * un;
-    let f_t = ut * (-bond.law.kt);
+    let fn_tension = kn * un;
+    let f_t = ut * (-kt);
     let f = g.n * (-fn_tension) + f_t * (1.0 - rel_n / g.dist);
     BondState {
         fn_tension,
         ut,
-        energy: 0.5 * bond.law.kn * un * un + 0.5 * bond.law.kt * ut.norm2(),
+        ft: kt * ut.norm(),
+        energy: 0.5 * kn * un * un + 0.5 * kt * ut.norm2(),
         f,
         ti: -D::cross(p_i, f_t),
         tj: D::cross(p_j, f_t),
@@ -457,10 +492,8 @@ impl WeibullScatter {
     }
 
     pub fn apply(&self, law: BondLaw, a: u64, b: u64) -> BondLaw {
-        let f = self.factor(a, b);
         BondLaw {
-            strength_normal: law.strength_normal * f,
-            strength_tangential: law.strength_tangential * f,
+            model: law.model.scaled_strength(self.factor(a, b)),
             ..law
         }
     }

@@ -6,8 +6,10 @@
 //! `register!` lines below make the enum that a law holds and that the kernel matches, so
 //! that adding a part is its file, one line here, and its test.
 
+use super::bond::BrittleBond;
 use super::hertz::{HertzNormal, MindlinTangential};
 use super::linear::{LinearNormal, LinearTangential};
+use super::PairEvent;
 
 /// What a normal part gives at one overlap.
 #[derive(Clone, Copy, Debug)]
@@ -45,6 +47,22 @@ pub trait TangentialPart: Copy {
     fn mix(&self, other: &Self) -> Self;
 }
 
+/// The bond part: the springs of a bonded pair and the strength test that turns it into an
+/// ordinary contact (`dem::pairs` breaks it, `World::process_breaks` books the release).
+pub trait BondPart: Copy {
+    const NAME: &'static str;
+    /// The springs `(k_n, k_t)` of the bond's total-form force (`bond_state`).
+    fn stiffness(&self) -> (f64, f64);
+    /// What happens to a bond carrying normal force `fn_tension` (tension positive) and
+    /// tangential force `ft` (magnitude): it holds (`PairEvent::None`) or breaks, and how.
+    fn failure(&self, fn_tension: f64, ft: f64) -> PairEvent;
+    /// The strengths `(R_n, R_t)` (for reports and the lab's stress scales).
+    fn strength(&self) -> (f64, f64);
+    /// The same bond with its strengths times `factor` (Weibull scatter).
+    fn scaled_strength(&self, factor: f64) -> Self;
+    fn mix(&self, other: &Self) -> Self;
+}
+
 /// A harmonic mean `2 x y / (x + y)`, exact for equal values (0 if both are 0): the mixing
 /// rule of stiffnesses and moduli in series (dem::species).
 pub fn harmonic(x: f64, y: f64) -> f64 {
@@ -78,6 +96,12 @@ macro_rules! register {
                 }
             };
         }
+
+        $(impl From<$ty> for $enum {
+            fn from(p: $ty) -> Self {
+                $enum::$variant(p)
+            }
+        })*
 
         impl $enum {
             /// The part's name in the case file.
@@ -116,6 +140,13 @@ register! { $
     }
 }
 
+register! { $
+    /// The bond part of a law.
+    BondModel: BondPart, each_bond {
+        Brittle(BrittleBond),
+    }
+}
+
 impl Normal {
     #[inline(always)]
     pub fn spring(&self, overlap: f64, r_star: f64) -> NormalSpring {
@@ -140,6 +171,26 @@ impl Tangential {
     #[inline(always)]
     pub fn opening_stiffness(&self) -> f64 {
         each_tangential!(self, p => p.opening_stiffness())
+    }
+}
+
+impl BondModel {
+    #[inline(always)]
+    pub fn stiffness(&self) -> (f64, f64) {
+        each_bond!(self, p => p.stiffness())
+    }
+
+    #[inline(always)]
+    pub fn failure(&self, fn_tension: f64, ft: f64) -> PairEvent {
+        each_bond!(self, p => p.failure(fn_tension, ft))
+    }
+
+    pub fn strength(&self) -> (f64, f64) {
+        each_bond!(self, p => p.strength())
+    }
+
+    pub fn scaled_strength(&self, factor: f64) -> Self {
+        each_bond!(self, p => BondModel::from(p.scaled_strength(factor)))
     }
 }
 

@@ -55,12 +55,14 @@ pub(super) fn add_bonds<D: Dim>(
     b: &crate::io::case::BondSection,
 ) -> Result<(), CaseError> {
     let law = BondLaw {
-        kn: b.kn.get(),
-        kt: b.kt.get(),
-        strength_normal: b.strength_normal.get(),
-        strength_tangential: b.strength_tangential.get(),
-        shear_friction: or(b.shear_friction, 0.0),
         unbreakable: b.unbreakable,
+        ..BondLaw::brittle(
+            b.kn.get(),
+            b.kt.get(),
+            b.strength_normal.get(),
+            b.strength_tangential.get(),
+            or(b.shear_friction, 0.0),
+        )
     };
     if let Some(m) = b.weibull_modulus {
         w.model.bond_strength_scatter = Some(crate::dem::contact::WeibullScatter {

@@ -1,0 +1,103 @@
+//! The paper's cohesive bond, eqs. (20)-(23): linear springs in both directions, perfectly
+//! brittle in tension and in shear.
+
+use super::parts::{harmonic, BondPart};
+use super::PairEvent;
+
+/// Linear springs `F_n = k_n u_n`, `F_t = k_t |u_t|` (eqs. 20-21), broken at once when
+/// `F_n > R_n` (tension, eq. 22) or `|F_t| > R_t + mu_b max(0, -F_n)` (shear, eq. 23).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BrittleBond {
+    pub kn: f64,
+    pub kt: f64,
+    /// Interface strength in tension R_n (2D: N/m; 3D: N).
+    pub strength_normal: f64,
+    /// Interface strength in shear R_t.
+    pub strength_tangential: f64,
+    /// Growth of the shear strength with compression, mu_b. Zero is the paper's eq. (23); a
+    /// positive value is a Mohr-Coulomb interface (as in PFC's parallel bonds), an extension
+    /// of the paper.
+    pub shear_friction: f64,
+}
+
+impl BondPart for BrittleBond {
+    const NAME: &'static str = "brittle";
+
+    #[inline(always)]
+    fn stiffness(&self) -> (f64, f64) {
+        (self.kn, self.kt)
+    }
+
+    #[inline(always)]
+    fn failure(&self, fn_tension: f64, ft: f64) -> PairEvent {
+        let shear_strength =
+            self.strength_tangential + self.shear_friction * (-fn_tension).max(0.0);
+        if fn_tension <= self.strength_normal && ft <= shear_strength {
+            PairEvent::None
+        } else if fn_tension > self.strength_normal {
+            PairEvent::BrokeTension
+        } else {
+            PairEvent::BrokeShear
+        }
+    }
+
+    fn strength(&self) -> (f64, f64) {
+        (self.strength_normal, self.strength_tangential)
+    }
+
+    fn scaled_strength(&self, factor: f64) -> Self {
+        Self {
+            strength_normal: self.strength_normal * factor,
+            strength_tangential: self.strength_tangential * factor,
+            ..*self
+        }
+    }
+
+    /// Springs in series (harmonic means), the weaker interface's strengths and friction.
+    fn mix(&self, other: &Self) -> Self {
+        Self {
+            kn: harmonic(self.kn, other.kn),
+            kt: harmonic(self.kt, other.kt),
+            strength_normal: self.strength_normal.min(other.strength_normal),
+            strength_tangential: self.strength_tangential.min(other.strength_tangential),
+            shear_friction: self.shear_friction.min(other.shear_friction),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Eqs. (22)-(23) with the Mohr-Coulomb growth: the bond holds up to its strengths, fails
+    /// in tension past R_n and in shear past R_t + mu_b x compression.
+    #[test]
+    fn the_bond_breaks_at_its_strengths() {
+        let b = BrittleBond {
+            kn: 1e9,
+            kt: 2e8,
+            strength_normal: 100.0,
+            strength_tangential: 50.0,
+            shear_friction: 0.5,
+        };
+        assert_eq!(b.failure(100.0, 50.0), PairEvent::None);
+        assert_eq!(b.failure(100.0 + 1e-9, 0.0), PairEvent::BrokeTension);
+        // tension and shear both past: booked as tension (the paper's order)
+        assert_eq!(b.failure(200.0, 200.0), PairEvent::BrokeTension);
+        assert_eq!(b.failure(0.0, 50.0 + 1e-9), PairEvent::BrokeShear);
+        // 40 N of compression adds 20 N of shear strength; tension adds none
+        assert_eq!(b.failure(-40.0, 70.0), PairEvent::None);
+        assert_eq!(b.failure(-40.0, 70.0 + 1e-9), PairEvent::BrokeShear);
+        assert_eq!(b.failure(10.0, 50.0 + 1e-9), PairEvent::BrokeShear);
+        let s = b.scaled_strength(2.0);
+        assert_eq!((s.strength(), s.stiffness()), ((200.0, 100.0), (1e9, 2e8)));
+        let m = b.mix(&BrittleBond {
+            kn: 3e9,
+            strength_normal: 80.0,
+            ..b
+        });
+        assert_eq!(m.kn, 1.5e9);
+        assert_eq!(m.strength(), (80.0, 50.0));
+        assert_eq!(b.mix(&b), b);
+    }
+}
