@@ -1217,3 +1217,53 @@ fn choices_are_refused_with_key_line_and_names() {
         }
     }
 }
+
+/// `[contact] restitution`: a value outside (0, 1] is refused with its key and line; two
+/// discs colliding head-on leave with that restitution (the closed form of the linear
+/// dashpot, within 1 % at the default step), the dashpots' loss in the ledger's damping term.
+#[test]
+fn restitution_is_checked_and_gives_the_rebound() {
+    let collide = r#"
+dimension = 2
+[time]
+duration = 2e-4
+time_step_factor = 0.05
+[contact]
+kn = 1e7
+kt = 2e6
+friction = 0.5
+restitution = 0.5
+[[particles]]
+kind = "list"
+density = 2500.0
+radius = 1e-3
+positions = [[0.0, 0.0]]
+velocity = [0.05, 0.0]
+[[particles]]
+kind = "list"
+density = 2500.0
+radius = 1e-3
+positions = [[2.0001e-3, 0.0]]
+velocity = [-0.05, 0.0]
+"#;
+    let (code, err, _) = run_text(
+        "restitution-bad",
+        &collide.replace("= 0.5\n[[", "= 1.5\n[["),
+    );
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains(":10:") && err.contains("contact.restitution") && err.contains("<= 1"),
+        "{err}"
+    );
+    let out = run_text_with("restitution", collide, &[]);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let e = &s["energy_j"];
+    let kinetic = e["kinetic_translational"].as_f64().unwrap();
+    // the pair starts with 2 x 1/2 m (0.05)^2 and keeps e^2 of it
+    let m = 2500.0 * std::f64::consts::PI * 1e-6;
+    let before = m * 0.05f64.powi(2);
+    assert!((kinetic / before - 0.25).abs() < 0.01, "{kinetic} {before}");
+    let lost = e["dissipated_damping"].as_f64().unwrap();
+    assert!((lost / (0.75 * before) - 1.0).abs() < 0.02, "{lost}");
+}

@@ -191,10 +191,11 @@ impl<D: Dim> World<D> {
             wall_minus += half * fw.dot(w.velocity_at(self.time - half));
             wall_plus += half * fw.dot(w.velocity_at(self.time + half));
         }
+        let dashpot_plus = self.dashpot_second_half();
         let r = &mut self.running;
         if !first {
             r.work_body_forces += s.work_body_forces[0];
-            r.dissipated_damping += s.dissipated_damping[0];
+            r.dissipated_damping += s.dissipated_damping[0] + t.pairs.dashpot_dissipated;
             r.work_prescribed += s.work_prescribed[0];
             r.work_walls += wall_minus;
         }
@@ -231,10 +232,58 @@ impl<D: Dim> World<D> {
         }
         let r = &mut self.running;
         r.work_body_forces += s.work_body_forces[1];
-        r.dissipated_damping += s.dissipated_damping[1];
+        r.dissipated_damping += s.dissipated_damping[1] + dashpot_plus;
         r.work_prescribed += s.work_prescribed[1];
         r.work_walls += wall_plus;
         Ok(())
+    }
+
+    /// The contacts' dashpots (`dem::contact::damping`), none without damping: their forces
+    /// at v^(n-1/2) are added to the particles' and kept per particle for the ledger, which
+    /// books their work as the other particle forces' (`IntegrationSums`), in two halves;
+    /// returns the first, `-dt/2 f_d^n . v^(n-1/2)` summed in particle order.
+    fn add_dashpot_forces(&mut self) -> f64 {
+        if !self.model.contacts.damped() {
+            return 0.0;
+        }
+        let p = &mut self.particles;
+        let fd = &mut self.scratch.dashpot;
+        fd.resize(p.len(), D::V::zero());
+        let kin = Kinematics {
+            x: &p.x,
+            v: &p.v,
+            w: &p.w,
+            rot: &p.rot,
+            radius: &p.radius,
+            species: &p.species,
+        };
+        self.pairs.dashpot_forces(
+            &kin,
+            &p.mass,
+            &p.motion,
+            &self.bonds,
+            &self.model.contacts,
+            &self.model.domain,
+            fd,
+        );
+        let mut half = 0.0;
+        for ((f, fd), v) in p.f.iter_mut().zip(fd.iter()).zip(&p.v) {
+            *f += *fd;
+            half -= fd.dot(*v);
+        }
+        0.5 * self.dt * half
+    }
+
+    /// The dashpots' second half at level n, `-dt/2 f_d^n . v^(n+1/2)` (0 without damping).
+    fn dashpot_second_half(&self) -> f64 {
+        if !self.model.contacts.damped() {
+            return 0.0;
+        }
+        let p = &self.particles;
+        let s: f64 = (0..p.len())
+            .map(|k| self.scratch.dashpot[k].dot(p.v[k]))
+            .sum();
+        -0.5 * self.dt * s
     }
 
     /// The walls move by their velocity at the half step.
@@ -327,7 +376,9 @@ impl<D: Dim> World<D> {
             we.0 += e.elastic;
             we.1 += e.friction_dissipated;
         }
-        (self.pairs.energy(), we)
+        let mut pe = self.pairs.energy();
+        pe.dashpot_dissipated = self.add_dashpot_forces();
+        (pe, we)
     }
 
     /// Stage 2: marks the bonds flagged by the force stage as broken and logs them.

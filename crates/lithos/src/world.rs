@@ -105,12 +105,25 @@ pub struct Model<D: Dim> {
 
 /// The buffers of the step that hold nothing between steps: the cell list, the rebuild's
 /// candidate pairs, the integration's chunk sums.
-#[derive(Default)]
-pub(crate) struct Scratch {
+pub(crate) struct Scratch<D: Dim> {
     pub(crate) cells: CellList,
     pub(crate) new_i: Vec<u32>,
     pub(crate) new_j: Vec<u32>,
     pub(crate) chunk_sums: Vec<crate::step::IntegrationSums>,
+    /// Each particle's sum of contact dashpot forces of the step (empty without damping).
+    pub(crate) dashpot: Vec<D::V>,
+}
+
+impl<D: Dim> Default for Scratch<D> {
+    fn default() -> Self {
+        Self {
+            cells: CellList::default(),
+            new_i: vec![],
+            new_j: vec![],
+            chunk_sums: vec![],
+            dashpot: vec![],
+        }
+    }
 }
 
 pub struct World<D: Dim> {
@@ -139,7 +152,7 @@ pub struct World<D: Dim> {
     pub breaks: Vec<BreakEvent<D>>,
     pub timers: Timers,
     /// Buffers rebuilt or resized from the state (not part of it).
-    pub(crate) scratch: Scratch,
+    pub(crate) scratch: Scratch<D>,
     pub(crate) x_at_build: Vec<D::V>,
     pub(crate) wall_disp_at_build: Vec<D::V>,
     /// Largest growth of any radius since the neighbour list was built (radius expansion in
@@ -481,7 +494,7 @@ impl<D: Dim> World<D> {
                 &self.model.domain,
             );
             if lam > 0.0 {
-                crit = crit.min(2.0 / lam.sqrt());
+                crit = crit.min(2.0 / lam.sqrt() * self.model.contacts.step_factor());
             }
             coupled_lambda = lam;
         }
@@ -489,10 +502,13 @@ impl<D: Dim> World<D> {
             if matches!(c.options.method, crate::coupling::Method::Penalty { .. }) {
                 // penalty springs: k_p from the particles' highest frequency; the coupled
                 // bound of the system without them plus theirs (Weyl's inequality)
-                let omega_d2 = (2.0 / self.critical_time_step).powi(2);
+                // (the particles' highest frequency: their step without the dashpots' factor)
+                let omega_d2 =
+                    (2.0 * self.model.contacts.step_factor() / self.critical_time_step).powi(2);
                 c.set_penalty_stiffness(&self.particles, &fe.driver.mass, omega_d2);
                 let lam = c.spring_bound(&self.particles, &fe.driver.mass);
-                crit = crit.min(2.0 / (coupled_lambda + lam).sqrt());
+                crit = crit
+                    .min(2.0 / (coupled_lambda + lam).sqrt() * self.model.contacts.step_factor());
             }
         }
         self.critical_time_step = crit;

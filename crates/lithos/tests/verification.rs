@@ -7,6 +7,7 @@ mod verification {
     mod cantilever;
     pub mod common;
     mod coupling;
+    mod damping;
     mod energy;
     mod fem_dynamics;
     pub mod fem_elements;

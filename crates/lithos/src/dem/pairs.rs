@@ -10,6 +10,7 @@ use super::contact::{
     ContactLaw, PairEvent, PairForce, PairGeometry,
 };
 use super::grid::Domain;
+use super::particles::Motion;
 use super::species::ContactTable;
 use crate::math::{Dim, Vector};
 use rayon::prelude::*;
@@ -25,6 +26,8 @@ pub struct PairEnergy {
     pub bond: f64,
     pub contact: f64,
     pub friction_dissipated: f64,
+    /// The dashpots' dissipation over [n-1/2, n] (`World` books it; the kernel leaves it 0).
+    pub dashpot_dissipated: f64,
 }
 
 /// The pair list with its history: state (checkpointed), except the per-step force slots
@@ -317,6 +320,68 @@ impl<D: Dim> Pairs<D> {
             );
             visit(i, j, o.f, kin.x[i] + g.n * g.s_i);
         }
+    }
+
+    /// The contacts' dashpot forces (`contact::damping`) at v^(n-1/2), summed per particle
+    /// into `out` (overwritten) over its pairs in adjacency order: parallel over the
+    /// particles, the same bits on any number of threads. Each pair is evaluated from both
+    /// sides with the same arithmetic, so that its two forces are exact opposites. Intact
+    /// bonds carry no dashpot; a fixed or prescribed partner counts as infinitely heavy (a
+    /// pair of two such has none).
+    #[allow(clippy::too_many_arguments)]
+    pub fn dashpot_forces(
+        &self,
+        kin: &Kinematics<D>,
+        mass: &[f64],
+        motion: &[Motion],
+        bonds: &[Bond<D>],
+        laws: &ContactTable,
+        domain: &Domain,
+        out: &mut [D::V],
+    ) {
+        let heavy = |k: usize| matches!(motion[k], Motion::Fixed | Motion::Prescribed);
+        let (offsets, refs) = (&self.offsets, &self.refs);
+        out.par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, chunk)| {
+                for (q, f) in chunk.iter_mut().enumerate() {
+                    let p = c * CHUNK + q;
+                    let mut sum = D::V::zero();
+                    for &r in &refs[offsets[p] as usize..offsets[p + 1] as usize] {
+                        let k = (r / 2) as usize;
+                        let (i, j) = (self.i[k] as usize, self.j[k] as usize);
+                        let b = self.bond[k];
+                        if b != NO_BOND && bonds[b as usize].intact {
+                            continue;
+                        }
+                        let law = laws.for_pair(kin.species, i, j);
+                        let branch = domain.delta::<D>(kin.x[i], kin.x[j]);
+                        let touch = kin.radius[i] + kin.radius[j];
+                        let d2 = branch.norm2();
+                        if law.damping.ratio() == 0.0 || d2 >= touch * touch {
+                            continue;
+                        }
+                        let m_star = match (heavy(i), heavy(j)) {
+                            (false, false) => mass[i] * mass[j] / (mass[i] + mass[j]),
+                            (true, false) => mass[j],
+                            (false, true) => mass[i],
+                            (true, true) => continue,
+                        };
+                        let g =
+                            PairGeometry::<D>::with_norm2(branch, d2, kin.radius[i], kin.radius[j]);
+                        let r_star = effective_radius(kin.radius[i], kin.radius[j]);
+                        let c = law.dashpot(touch - g.dist, r_star, m_star);
+                        // on j: -c v_n n, v_n the centres' separating speed
+                        let f_j = g.n * (-c * (kin.v[j] - kin.v[i]).dot(g.n));
+                        if r & 1 == 0 {
+                            sum -= f_j;
+                        } else {
+                            sum += f_j;
+                        }
+                    }
+                    *f = sum;
+                }
+            });
     }
 
     /// Sums the pair slots into the particles' contact force and torque, per particle in

@@ -139,6 +139,22 @@ impl ContactTable {
         }
     }
 
+    /// Whether any law has a dashpot (`contact::damping`).
+    pub fn damped(&self) -> bool {
+        self.laws.iter().any(|l| l.damping.ratio() > 0.0)
+    }
+
+    /// The factor the dashpots take off the critical step: that of the largest damping
+    /// ratio (`damping::step_factor`; 1 without damping).
+    pub fn step_factor(&self) -> f64 {
+        let zeta = self
+            .laws
+            .iter()
+            .map(|l| l.damping.ratio())
+            .fold(0.0, f64::max);
+        crate::dem::contact::damping::step_factor(zeta)
+    }
+
     /// Every pair's law (for bounds over all of them).
     pub fn laws(&self) -> &[ContactLaw] {
         &self.laws

@@ -324,7 +324,9 @@ fn bound<D: Dim>(
     lam
 }
 
-/// Critical time step 2 / omega_max from the bound (infinite with nothing to integrate).
+/// Critical time step 2 / omega_max from the bound (infinite with nothing to integrate),
+/// times the dashpots' factor (`ContactTable::step_factor`: the single contact's exact rule
+/// for its largest damping ratio).
 pub fn critical_time_step<D: Dim>(
     p: &Particles<D>,
     pairs: &Pairs<D>,
@@ -335,7 +337,7 @@ pub fn critical_time_step<D: Dim>(
 ) -> f64 {
     let lam = omega_max_squared(p, pairs, bonds, laws, walls, domain, None);
     if lam > 0.0 {
-        2.0 / lam.sqrt()
+        2.0 / lam.sqrt() * laws.step_factor()
     } else {
         f64::INFINITY
     }

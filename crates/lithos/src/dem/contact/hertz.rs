@@ -39,10 +39,20 @@ impl NormalPart for HertzNormal {
         }
     }
 
+    /// `dF_n/d delta = 2 E* sqrt(R* delta)`.
+    #[inline(always)]
+    fn stiffness(&self, overlap: f64, r_star: f64) -> f64 {
+        2.0 * self.e_star * (r_star * overlap).sqrt()
+    }
+
     /// `dF_n/d delta = 2 E* sqrt(R* delta_b)`, `delta_b = max(delta, bound_overlap R*)`.
     fn bound_stiffness(&self, overlap: f64, r_star: f64) -> f64 {
         let a = (r_star * overlap.max(self.bound_overlap * r_star)).sqrt();
         2.0 * self.e_star * a
+    }
+
+    fn damping_ratio(e: f64) -> f64 {
+        super::damping::hertz_ratio(e)
     }
 
     /// Two elastic bodies: `1/E* = 1/E*_a + 1/E*_b` over two halves, the harmonic mean.

@@ -20,8 +20,17 @@ impl NormalPart for LinearNormal {
         }
     }
 
+    #[inline(always)]
+    fn stiffness(&self, _overlap: f64, _r_star: f64) -> f64 {
+        self.kn
+    }
+
     fn bound_stiffness(&self, _overlap: f64, _r_star: f64) -> f64 {
         self.kn
+    }
+
+    fn damping_ratio(e: f64) -> f64 {
+        super::damping::linear_ratio(e)
     }
 
     fn mix(&self, other: &Self) -> Self {

@@ -9,11 +9,12 @@
 use crate::math::{splitmix64, Dim, Vector};
 
 pub mod bond;
+pub mod damping;
 pub mod hertz;
 pub mod linear;
 pub mod parts;
 
-pub use parts::{BondModel, Normal, Tangential};
+pub use parts::{BondModel, Damping, Normal, Tangential};
 
 /// Unbonded contact, composed of parts (`parts`): a normal part (compression only), a
 /// tangential part (the incremental spring's stiffness) and Coulomb friction capping the
@@ -26,6 +27,8 @@ pub struct ContactLaw {
     pub tangential: Tangential,
     /// Coulomb friction coefficient mu.
     pub friction: f64,
+    /// The normal dashpot (none by default).
+    pub damping: Damping,
 }
 
 /// What the springs give at one overlap.
@@ -52,6 +55,7 @@ impl ContactLaw {
             normal: Normal::Linear(linear::LinearNormal { kn }),
             tangential: Tangential::Linear(linear::LinearTangential { kt }),
             friction,
+            damping: Damping::default(),
         }
     }
 
@@ -61,6 +65,30 @@ impl ContactLaw {
             normal: Normal::Hertz(hertz::HertzNormal::of(e, nu, bound_overlap)),
             tangential: Tangential::Mindlin(hertz::MindlinTangential::of(e, nu, bound_overlap)),
             friction,
+            damping: Damping::default(),
+        }
+    }
+
+    /// The same law with a normal dashpot that gives a head-on impact the restitution `e`
+    /// (0 < e <= 1; 1: none), by the normal part's law (`damping`).
+    pub fn with_restitution(self, e: f64) -> Self {
+        Self {
+            damping: Damping::Viscous(damping::ViscousNormal {
+                ratio: self.normal.damping_ratio(e),
+            }),
+            ..self
+        }
+    }
+
+    /// The dashpot's coefficient `c = 2 zeta sqrt(m* k_n)` at `overlap` for reduced mass
+    /// `m_star` (0 without damping).
+    #[inline(always)]
+    pub fn dashpot(&self, overlap: f64, r_star: f64, m_star: f64) -> f64 {
+        let zeta = self.damping.ratio();
+        if zeta == 0.0 {
+            0.0
+        } else {
+            2.0 * zeta * (m_star * self.normal.stiffness(overlap, r_star)).sqrt()
         }
     }
 
@@ -111,6 +139,7 @@ impl ContactLaw {
             normal: self.normal.mix(&other.normal)?,
             tangential: self.tangential.mix(&other.tangential)?,
             friction: self.friction.min(other.friction),
+            damping: self.damping.mix(&other.damping)?,
         })
     }
 }

@@ -7,6 +7,7 @@
 //! that adding a part is its file, one line here, and its test.
 
 use super::bond::BrittleBond;
+use super::damping::ViscousNormal;
 use super::hertz::{HertzNormal, MindlinTangential};
 use super::linear::{LinearNormal, LinearTangential};
 use super::PairEvent;
@@ -27,6 +28,10 @@ pub trait NormalPart: Copy {
     /// Force and stored energy at overlap `overlap > 0` of a pair of effective radius
     /// `r_star`.
     fn spring(&self, overlap: f64, r_star: f64) -> NormalSpring;
+    /// The tangent stiffness dF_n/d delta at `overlap > 0` (the dashpot's scale).
+    fn stiffness(&self, overlap: f64, r_star: f64) -> f64;
+    /// The damping ratio that gives a head-on impact the restitution `e` (`damping`).
+    fn damping_ratio(e: f64) -> f64;
     /// An upper bound of the tangent stiffness dF_n/d delta at `overlap` (0 for a listed pair
     /// apart), for the time-step bound.
     fn bound_stiffness(&self, overlap: f64, r_star: f64) -> f64;
@@ -44,6 +49,14 @@ pub trait TangentialPart: Copy {
     /// The stiffness with which an opening contact's spring is booked as friction
     /// (`opening_dissipation`).
     fn opening_stiffness(&self) -> f64;
+    fn mix(&self, other: &Self) -> Self;
+}
+
+/// The damping part: a dashpot on the normal relative motion (`damping`).
+pub trait DampingPart: Copy {
+    const NAME: &'static str;
+    /// The damping ratio zeta, relative to the critical damping `2 sqrt(m* k_n)`.
+    fn ratio(&self) -> f64;
     fn mix(&self, other: &Self) -> Self;
 }
 
@@ -141,6 +154,13 @@ register! { $
 }
 
 register! { $
+    /// The damping part of a law.
+    Damping: DampingPart, each_damping {
+        Viscous(ViscousNormal),
+    }
+}
+
+register! { $
     /// The bond part of a law.
     BondModel: BondPart, each_bond {
         Brittle(BrittleBond),
@@ -155,6 +175,33 @@ impl Normal {
 
     pub fn bound_stiffness(&self, overlap: f64, r_star: f64) -> f64 {
         each_normal!(self, p => p.bound_stiffness(overlap, r_star))
+    }
+
+    #[inline(always)]
+    pub fn stiffness(&self, overlap: f64, r_star: f64) -> f64 {
+        each_normal!(self, p => p.stiffness(overlap, r_star))
+    }
+
+    /// The damping ratio of this part's law for restitution `e`.
+    pub fn damping_ratio(&self, e: f64) -> f64 {
+        fn of<P: NormalPart>(_: &P, e: f64) -> f64 {
+            P::damping_ratio(e)
+        }
+        each_normal!(self, p => of(p, e))
+    }
+}
+
+impl Damping {
+    #[inline(always)]
+    pub fn ratio(&self) -> f64 {
+        each_damping!(self, p => p.ratio())
+    }
+}
+
+impl Default for Damping {
+    /// No damping.
+    fn default() -> Self {
+        Damping::Viscous(ViscousNormal { ratio: 0.0 })
     }
 }
 
@@ -208,6 +255,7 @@ mod tests {
             normal: Normal::Hertz(HertzNormal::of(e, nu, 0.01)),
             tangential: Tangential::Linear(LinearTangential { kt }),
             friction: 0.5,
+            damping: Damping::default(),
         };
         let s = law.springs(overlap, r_star);
         let e_star = e / (2.0 * (1.0 - nu * nu));

@@ -15,7 +15,7 @@ use std::path::Path;
 mod values;
 pub use values::{
     or, Components, Finite, Fraction, NonNegative, OpenFraction, PerAxis, PoissonRatio, Positive,
-    Spin,
+    Restitution, Spin,
 };
 
 /// An error in a case file: where, and what is wrong.
@@ -597,6 +597,9 @@ pub struct ContactSection {
     /// Hertz-Mindlin: the overlap, relative to the effective radius, whose stiffness bounds
     /// the time step (default 0.01).
     pub bound_overlap: Option<Positive>,
+    /// A normal dashpot giving a head-on impact this coefficient of restitution (0 < e <= 1;
+    /// default: none). `dem::contact::damping`.
+    pub restitution: Option<Restitution>,
     /// The name of the species this section defines, the one every particle source has
     /// unless it names another (default "default").
     pub name: Option<String>,
@@ -613,6 +616,7 @@ pub struct ContactSection {
 #[serde(deny_unknown_fields)]
 pub struct SpeciesSection {
     pub name: String,
+    pub restitution: Option<Restitution>,
     pub kn: Option<Positive>,
     pub kt: Option<NonNegative>,
     pub friction: Option<NonNegative>,
@@ -626,6 +630,7 @@ pub struct SpeciesSection {
 #[serde(deny_unknown_fields)]
 pub struct SpeciesPairSection {
     pub species: [String; 2],
+    pub restitution: Option<Restitution>,
     /// Linear model: the pair's stiffnesses.
     pub kn: Option<Positive>,
     pub kt: Option<NonNegative>,

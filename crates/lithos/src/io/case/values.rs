@@ -153,6 +153,11 @@ checked_scalar! {
 }
 
 checked_scalar! {
+    /// A coefficient of restitution, 0 < e <= 1.
+    Restitution, v => v > 0.0 && v <= 1.0, "in 0 < value <= 1"
+}
+
+checked_scalar! {
     /// Any finite number.
     Finite, v => v.is_finite(), "a finite number"
 }

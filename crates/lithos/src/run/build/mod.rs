@@ -17,7 +17,7 @@ pub use specimen::specimen_spec;
 use crate::dem::contact::ContactLaw;
 use crate::dem::grid::Domain;
 use crate::dem::species::ContactTable;
-use crate::io::case::{or, CaseError, CaseFile, NonNegative, PoissonRatio, Positive};
+use crate::io::case::{or, CaseError, CaseFile, NonNegative, PoissonRatio, Positive, Restitution};
 use crate::math::{Dim, Vector};
 use crate::world::{Damping, TimeStepChoice, World};
 
@@ -37,6 +37,7 @@ struct LawKeys {
     youngs_modulus: Option<Positive>,
     poisson_ratio: Option<PoissonRatio>,
     bound_overlap: Option<Positive>,
+    restitution: Option<Restitution>,
 }
 
 /// The `[contact]` section: the default species' law, the other species' and the pairs given
@@ -53,6 +54,7 @@ fn contact_table(
         youngs_modulus: s.youngs_modulus,
         poisson_ratio: s.poisson_ratio,
         bound_overlap: s.bound_overlap,
+        restitution: s.restitution,
     };
     let base = contact_law(cf, "contact", &base_keys, s.model, d)?;
     let mut species = vec![(s.name.clone().unwrap_or_else(|| "default".into()), base)];
@@ -72,6 +74,7 @@ fn contact_table(
             youngs_modulus: sp.youngs_modulus.or(s.youngs_modulus),
             poisson_ratio: sp.poisson_ratio.or(s.poisson_ratio),
             bound_overlap: sp.bound_overlap.or(s.bound_overlap),
+            restitution: sp.restitution.or(s.restitution),
         };
         species.push((sp.name.clone(), contact_law(cf, &key, &keys, s.model, d)?));
     }
@@ -103,13 +106,27 @@ fn contact_table(
         explicit.push((
             a,
             b,
-            match mixed.linear_stiffness() {
-                Some((kn, kt)) => ContactLaw::linear(or(pr.kn, kn), or(pr.kt, kt), friction),
-                None => ContactLaw { friction, ..mixed },
-            },
+            with_restitution(
+                match mixed.linear_stiffness() {
+                    Some((kn, kt)) => ContactLaw {
+                        damping: mixed.damping,
+                        ..ContactLaw::linear(or(pr.kn, kn), or(pr.kt, kt), friction)
+                    },
+                    None => ContactLaw { friction, ..mixed },
+                },
+                pr.restitution,
+            ),
         ));
     }
     ContactTable::new(&species, &explicit).map_err(|e| cf.err("contact.species", e))
+}
+
+/// `law` with the dashpot of restitution `e`, if one below 1 is given.
+fn with_restitution(law: ContactLaw, e: Option<Restitution>) -> ContactLaw {
+    match e.map(|e| e.get()) {
+        Some(e) if e < 1.0 => law.with_restitution(e),
+        _ => law,
+    }
 }
 
 /// The index of the species `name` (the value of `key`) among `names`, or an error listing
@@ -168,7 +185,10 @@ fn contact_law(
                 "the normal stiffness (N/m; 2D: N/m per m)",
             )?;
             let kt = required(cf, &k("kt"), s.kt, "the tangential stiffness")?;
-            Ok(ContactLaw::linear(kn, kt, friction))
+            Ok(with_restitution(
+                ContactLaw::linear(kn, kt, friction),
+                s.restitution,
+            ))
         }
         ContactModelName::HertzMindlin => {
             if d != 3 {
@@ -200,7 +220,10 @@ fn contact_law(
                 "the particles' Poisson's ratio",
             )?;
             let bound = or(s.bound_overlap, 0.01);
-            Ok(ContactLaw::hertz_mindlin(e, nu, friction, bound))
+            Ok(with_restitution(
+                ContactLaw::hertz_mindlin(e, nu, friction, bound),
+                s.restitution,
+            ))
         }
     }
 }
