@@ -9,7 +9,6 @@
 //! Everything works on three-component coordinates (z = 0 in 2D): the same code serves both
 //! dimensions.
 
-use crate::fem::element::ElementKind;
 use crate::fem::mesh::Mesh;
 
 pub type P3 = [f64; 3];
@@ -442,7 +441,7 @@ impl Locator {
                 continue;
             }
             if let Some(xi) = natural_coordinates(mesh, e, p) {
-                if inside(mesh.kind, xi, self.tol) && best.as_ref().is_none_or(|l| e < l.element) {
+                if mesh.kind.contains(xi, self.tol) && best.as_ref().is_none_or(|l| e < l.element) {
                     let mut n = vec![0.0; mesh.kind.nodes()];
                     mesh.kind.shape(xi, &mut n);
                     best = Some(Location { element: e, xi, n });
@@ -450,17 +449,6 @@ impl Locator {
             }
         }
         best
-    }
-}
-
-fn inside(kind: ElementKind, xi: P3, tol: f64) -> bool {
-    match kind {
-        ElementKind::Tri3 => xi[0] >= -tol && xi[1] >= -tol && xi[0] + xi[1] <= 1.0 + tol,
-        ElementKind::Tet4 => {
-            xi[0] >= -tol && xi[1] >= -tol && xi[2] >= -tol && xi[0] + xi[1] + xi[2] <= 1.0 + tol
-        }
-        ElementKind::Quad4 => xi[0].abs() <= 1.0 + tol && xi[1].abs() <= 1.0 + tol,
-        ElementKind::Hex8 => xi.iter().all(|x| x.abs() <= 1.0 + tol),
     }
 }
 
@@ -473,11 +461,7 @@ pub fn natural_coordinates(mesh: &Mesh, e: usize, p: P3) -> Option<P3> {
     let nn = kind.nodes();
     let mut n = vec![0.0; nn];
     let mut dn = vec![[0.0; 3]; nn];
-    let mut xi = match kind {
-        ElementKind::Tri3 => [1.0 / 3.0, 1.0 / 3.0, 0.0],
-        ElementKind::Tet4 => [0.25; 3],
-        _ => [0.0; 3],
-    };
+    let mut xi = kind.centre();
     let scale = (0..d)
         .map(|k| {
             let (a, b) = x
@@ -673,6 +657,7 @@ impl Blend {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fem::element::ElementKind;
     use crate::fem::mesh::rectangle;
 
     #[test]

@@ -38,6 +38,90 @@ const HEX_NODES: [[f64; 3]; 8] = [
 ];
 
 impl ElementKind {
+    /// Every element type, for the readers that look one up by name or Gmsh code.
+    pub const ALL: [ElementKind; 4] = [
+        ElementKind::Tri3,
+        ElementKind::Quad4,
+        ElementKind::Tet4,
+        ElementKind::Hex8,
+    ];
+
+    /// The case file's names of `ALL`, in order.
+    pub const NAMES: [&'static str; 4] = ["T3", "Q4", "T4", "H8"];
+
+    /// The element type of a case file's name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+
+    /// The Gmsh element type number (`$Elements`).
+    pub fn gmsh_type(self) -> i32 {
+        match self {
+            ElementKind::Tri3 => 2,
+            ElementKind::Quad4 => 3,
+            ElementKind::Tet4 => 4,
+            ElementKind::Hex8 => 5,
+        }
+    }
+
+    /// Local node lists of the facets (edges in 2D, faces in 3D), outward oriented.
+    pub fn facets(self) -> &'static [&'static [usize]] {
+        match self {
+            ElementKind::Tri3 => &[&[0, 1], &[1, 2], &[2, 0]],
+            ElementKind::Quad4 => &[&[0, 1], &[1, 2], &[2, 3], &[3, 0]],
+            ElementKind::Tet4 => &[&[0, 2, 1], &[0, 1, 3], &[1, 2, 3], &[0, 3, 2]],
+            ElementKind::Hex8 => &[
+                &[0, 3, 2, 1],
+                &[4, 5, 6, 7],
+                &[0, 1, 5, 4],
+                &[1, 2, 6, 5],
+                &[2, 3, 7, 6],
+                &[3, 0, 4, 7],
+            ],
+        }
+    }
+
+    /// The ratio of the longest node-to-node distance to the longest edge of the undistorted
+    /// element (its diagonal), by which the mesh check normalises an aspect ratio.
+    pub fn diagonal_ratio(self) -> f64 {
+        match self {
+            ElementKind::Quad4 => 2f64.sqrt(),
+            ElementKind::Hex8 => 3f64.sqrt(),
+            ElementKind::Tri3 | ElementKind::Tet4 => 1.0,
+        }
+    }
+
+    /// Whether the natural coordinates `xi` lie in the reference element (within `tol`).
+    pub fn contains(self, xi: [f64; 3], tol: f64) -> bool {
+        match self {
+            ElementKind::Tri3 => xi[0] >= -tol && xi[1] >= -tol && xi[0] + xi[1] <= 1.0 + tol,
+            ElementKind::Tet4 => {
+                xi[0] >= -tol
+                    && xi[1] >= -tol
+                    && xi[2] >= -tol
+                    && xi[0] + xi[1] + xi[2] <= 1.0 + tol
+            }
+            ElementKind::Quad4 => xi[0].abs() <= 1.0 + tol && xi[1].abs() <= 1.0 + tol,
+            ElementKind::Hex8 => xi.iter().all(|x| x.abs() <= 1.0 + tol),
+        }
+    }
+
+    /// The natural coordinates of the reference element's centre.
+    pub fn centre(self) -> [f64; 3] {
+        match self {
+            ElementKind::Tri3 => [1.0 / 3.0, 1.0 / 3.0, 0.0],
+            ElementKind::Tet4 => [0.25; 3],
+            ElementKind::Quad4 | ElementKind::Hex8 => [0.0; 3],
+        }
+    }
+
+    /// Whether the stable step needs the element-frequency bound rather than the
+    /// characteristic-length estimate (`Solid::stable_time_step`): full integration stiffens
+    /// the hexahedron's highest modes beyond `c / L_e`.
+    pub fn needs_frequency_bound(self) -> bool {
+        matches!(self, ElementKind::Hex8)
+    }
+
     pub fn dimension(self) -> usize {
         match self {
             ElementKind::Tri3 | ElementKind::Quad4 => 2,
@@ -215,4 +299,78 @@ pub fn point_gradients(kind: ElementKind, x: &[[f64; 3]], q: &QuadPoint) -> Opti
         dvol: det * q.weight,
         det_j: det,
     })
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+fn norm(a: [f64; 3]) -> f64 {
+    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+}
+
+impl ElementKind {
+    /// Characteristic length of one element of nodes `x` (`Solid::characteristic_lengths`):
+    /// twice the area over the longest edge (T3), the area over the longer diagonal (Q4),
+    /// three times the volume over the largest face (T4, H8).
+    pub fn characteristic_length(self, x: &[[f64; 3]]) -> f64 {
+        match self {
+            ElementKind::Tri3 => {
+                let area = 0.5 * norm(cross(sub(x[1], x[0]), sub(x[2], x[0])));
+                let longest = (0..3)
+                    .map(|a| norm(sub(x[(a + 1) % 3], x[a])))
+                    .fold(0.0, f64::max);
+                2.0 * area / longest
+            }
+            ElementKind::Quad4 => {
+                let area = 0.5 * norm(cross(sub(x[2], x[0]), sub(x[3], x[1])));
+                let diag = norm(sub(x[2], x[0])).max(norm(sub(x[3], x[1])));
+                area / diag
+            }
+            ElementKind::Tet4 => {
+                let vol = (cross(sub(x[1], x[0]), sub(x[2], x[0]))
+                    .iter()
+                    .zip(sub(x[3], x[0]))
+                    .map(|(a, b)| a * b)
+                    .sum::<f64>()
+                    / 6.0)
+                    .abs();
+                let faces = [[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]];
+                let largest = faces
+                    .iter()
+                    .map(|f| 0.5 * norm(cross(sub(x[f[1]], x[f[0]]), sub(x[f[2]], x[f[0]]))))
+                    .fold(0.0, f64::max);
+                3.0 * vol / largest
+            }
+            ElementKind::Hex8 => {
+                // volume by the divergence theorem over 12 triangles of the 6 (possibly warped)
+                // faces, and the largest face area
+                let faces = [
+                    [0, 3, 2, 1],
+                    [4, 5, 6, 7],
+                    [0, 1, 5, 4],
+                    [1, 2, 6, 5],
+                    [2, 3, 7, 6],
+                    [3, 0, 4, 7],
+                ];
+                let mut vol = 0.0;
+                let mut largest: f64 = 0.0;
+                for f in &faces {
+                    let a = 0.5 * norm(cross(sub(x[f[2]], x[f[0]]), sub(x[f[3]], x[f[1]])));
+                    largest = largest.max(a);
+                    for t in [[f[0], f[1], f[2]], [f[0], f[2], f[3]]] {
+                        let c = cross(x[t[1]], x[t[2]]);
+                        vol -= (x[t[0]][0] * c[0] + x[t[0]][1] * c[1] + x[t[0]][2] * c[2]) / 6.0;
+                    }
+                }
+                vol.abs() / largest
+            }
+        }
+    }
 }

@@ -77,20 +77,8 @@ impl Mesh {
     /// Node lists of an element's facets (edges in 2D, faces in 3D), outward oriented.
     pub fn element_facets(&self, e: usize) -> Vec<Vec<u32>> {
         let n = self.element_nodes(e);
-        let local: &[&[usize]] = match self.kind {
-            ElementKind::Tri3 => &[&[0, 1], &[1, 2], &[2, 0]],
-            ElementKind::Quad4 => &[&[0, 1], &[1, 2], &[2, 3], &[3, 0]],
-            ElementKind::Tet4 => &[&[0, 2, 1], &[0, 1, 3], &[1, 2, 3], &[0, 3, 2]],
-            ElementKind::Hex8 => &[
-                &[0, 3, 2, 1],
-                &[4, 5, 6, 7],
-                &[0, 1, 5, 4],
-                &[1, 2, 6, 5],
-                &[2, 3, 7, 6],
-                &[3, 0, 4, 7],
-            ],
-        };
-        local
+        self.kind
+            .facets()
             .iter()
             .map(|f| f.iter().map(|&a| n[a]).collect())
             .collect()
@@ -169,13 +157,7 @@ impl Mesh {
                 }
             }
             // all node pairs of a hexahedron include its diagonals: compare like with like
-            let ratio = hi
-                / lo
-                / match self.kind {
-                    ElementKind::Quad4 => 2f64.sqrt(),
-                    ElementKind::Hex8 => 3f64.sqrt(),
-                    _ => 1.0,
-                };
+            let ratio = hi / lo / self.kind.diagonal_ratio();
             q.worst_aspect_ratio = q.worst_aspect_ratio.max(ratio);
         }
         Ok(q)

@@ -286,9 +286,10 @@ impl<D: Dim, M: Material> Solid<D, M> {
     /// full integration stiffens the element's highest modes beyond `c / L_e` (on a bar one
     /// element thick `L_e / c` exceeds the exact critical step by 40 %).
     pub fn stable_time_step(&self) -> f64 {
-        match self.mesh.kind {
-            ElementKind::Hex8 => self.critical_time_step(),
-            _ => self.time_step_estimate(),
+        if self.mesh.kind.needs_frequency_bound() {
+            self.critical_time_step()
+        } else {
+            self.time_step_estimate()
         }
     }
 
@@ -413,7 +414,11 @@ impl<D: Dim, M: Material> Solid<D, M> {
     /// longest diagonal for Q4, volume over the largest face for H8).
     pub fn characteristic_lengths(&self) -> Vec<f64> {
         (0..self.mesh.elements())
-            .map(|e| characteristic_length(self.mesh.kind, &self.mesh.element_coords(e)))
+            .map(|e| {
+                self.mesh
+                    .kind
+                    .characteristic_length(&self.mesh.element_coords(e))
+            })
             .collect()
     }
 
@@ -424,76 +429,6 @@ impl<D: Dim, M: Material> Solid<D, M> {
         self.characteristic_lengths()
             .iter()
             .fold(f64::INFINITY, |m, l| m.min(l / c))
-    }
-}
-
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn norm(a: [f64; 3]) -> f64 {
-    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
-}
-
-/// Characteristic length of one element (see `Solid::characteristic_lengths`).
-pub fn characteristic_length(kind: ElementKind, x: &[[f64; 3]]) -> f64 {
-    match kind {
-        ElementKind::Tri3 => {
-            let area = 0.5 * norm(cross(sub(x[1], x[0]), sub(x[2], x[0])));
-            let longest = (0..3)
-                .map(|a| norm(sub(x[(a + 1) % 3], x[a])))
-                .fold(0.0, f64::max);
-            2.0 * area / longest
-        }
-        ElementKind::Quad4 => {
-            let area = 0.5 * norm(cross(sub(x[2], x[0]), sub(x[3], x[1])));
-            let diag = norm(sub(x[2], x[0])).max(norm(sub(x[3], x[1])));
-            area / diag
-        }
-        ElementKind::Tet4 => {
-            let vol = (cross(sub(x[1], x[0]), sub(x[2], x[0]))
-                .iter()
-                .zip(sub(x[3], x[0]))
-                .map(|(a, b)| a * b)
-                .sum::<f64>()
-                / 6.0)
-                .abs();
-            let faces = [[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]];
-            let largest = faces
-                .iter()
-                .map(|f| 0.5 * norm(cross(sub(x[f[1]], x[f[0]]), sub(x[f[2]], x[f[0]]))))
-                .fold(0.0, f64::max);
-            3.0 * vol / largest
-        }
-        ElementKind::Hex8 => {
-            // volume by the divergence theorem over 12 triangles of the 6 (possibly warped)
-            // faces, and the largest face area
-            let faces = [
-                [0, 3, 2, 1],
-                [4, 5, 6, 7],
-                [0, 1, 5, 4],
-                [1, 2, 6, 5],
-                [2, 3, 7, 6],
-                [3, 0, 4, 7],
-            ];
-            let mut vol = 0.0;
-            let mut largest: f64 = 0.0;
-            for f in &faces {
-                let a = 0.5 * norm(cross(sub(x[f[2]], x[f[0]]), sub(x[f[3]], x[f[1]])));
-                largest = largest.max(a);
-                for t in [[f[0], f[1], f[2]], [f[0], f[2], f[3]]] {
-                    let c = cross(x[t[1]], x[t[2]]);
-                    vol -= (x[t[0]][0] * c[0] + x[t[0]][1] * c[1] + x[t[0]][2] * c[2]) / 6.0;
-                }
-            }
-            vol.abs() / largest
-        }
     }
 }
 

@@ -5,7 +5,6 @@
 
 use crate::fem::element::{point_gradients, ElementKind};
 use crate::fem::mesh::Mesh;
-use mshio::mshfile::ElementType;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::Path;
 
@@ -37,7 +36,7 @@ pub enum GmshProblem {
         element_type: String,
         entity: i32,
         entity_dimension: i32,
-        allowed: &'static str,
+        allowed: String,
     },
     #[error("mixed element types ({0} and {1}); lithos reads meshes of one type")]
     Mixed(&'static str, &'static str),
@@ -124,23 +123,23 @@ pub fn read_msh(path: &Path, dimension: usize) -> Result<Mesh, GmshError> {
             }
         }
         if b.entity_dim as usize == dimension {
-            let k = match (b.element_type, dimension) {
-                (ElementType::Tri3, 2) => ElementKind::Tri3,
-                (ElementType::Qua4, 2) => ElementKind::Quad4,
-                (ElementType::Tet4, 3) => ElementKind::Tet4,
-                (ElementType::Hex8, 3) => ElementKind::Hex8,
-                (t, _) => {
-                    return Err(err(GmshProblem::ElementType {
-                        element_type: format!("{t:?}"),
-                        entity: b.entity_tag,
-                        entity_dimension: b.entity_dim,
-                        allowed: if dimension == 2 {
-                            "T3 or Q4"
-                        } else {
-                            "T4 or H8"
-                        },
-                    }))
-                }
+            // (mshio's element types are numbered by Gmsh's codes)
+            let code = b.element_type as i32;
+            let known = ElementKind::ALL
+                .into_iter()
+                .find(|k| k.gmsh_type() == code && k.dimension() == dimension);
+            let Some(k) = known else {
+                let allowed: Vec<&str> = ElementKind::ALL
+                    .iter()
+                    .filter(|k| k.dimension() == dimension)
+                    .map(|k| k.name())
+                    .collect();
+                return Err(err(GmshProblem::ElementType {
+                    element_type: format!("{:?}", b.element_type),
+                    entity: b.entity_tag,
+                    entity_dimension: b.entity_dim,
+                    allowed: allowed.join(" or "),
+                }));
             };
             if kind.is_some_and(|k0| k0 != k) {
                 return Err(err(GmshProblem::Mixed(

@@ -38,6 +38,9 @@ macro_rules! choice {
         }
 
         impl $name {
+            /// Every choice, in declaration order.
+            pub const ALL: &'static [$name] = &[$($name::$variant,)*];
+
             /// The name the case file writes.
             pub fn name(self) -> &'static str {
                 match self {
@@ -130,7 +133,7 @@ choice! {
 }
 
 choice! {
-    /// `[fem.mesh] element`.
+    /// `[fem.mesh] element`: the names of `fem::element::ElementKind` (its `NAMES`).
     ElementName { T3 = "T3", Q4 = "Q4", T4 = "T4", H8 = "H8", }
 }
 

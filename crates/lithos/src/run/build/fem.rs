@@ -16,7 +16,7 @@ pub(super) fn build_fem<D: Dim>(
     use crate::fem::solid::Solid;
     let d = D::D;
     let m = &fs.mesh;
-    use crate::io::case::{ElementName, MeshKindName, Plane};
+    use crate::io::case::{MeshKindName, Plane};
     let mesh = if m.kind == MeshKindName::Gmsh {
         let p = m
             .path
@@ -30,11 +30,8 @@ pub(super) fn build_fem<D: Dim>(
                 None => Err(cf.err(key, format!("is required for kind = \"{}\"", m.kind))),
             }
         };
-        let kind = match m.element {
-            Some(ElementName::T3) => ElementKind::Tri3,
-            Some(ElementName::Q4) => ElementKind::Quad4,
-            Some(ElementName::T4) => ElementKind::Tet4,
-            Some(ElementName::H8) => ElementKind::Hex8,
+        let kind = match m.element.and_then(|n| ElementKind::from_name(n.name())) {
+            Some(kind) => kind,
             None => {
                 return Err(cf.err(
                     "fem.mesh.element",
@@ -221,4 +218,22 @@ pub(super) fn build_fem<D: Dim>(
         safety,
         body_force_applied: false,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    /// Every element name the case file accepts is an element type of the library.
+    #[test]
+    fn every_element_name_is_an_element_type() {
+        use crate::fem::element::ElementKind;
+        use crate::io::case::ElementName;
+        let names: Vec<&str> = ElementName::ALL.iter().map(|n| n.name()).collect();
+        assert_eq!(names, ElementKind::NAMES);
+        for n in ElementName::ALL {
+            assert_eq!(
+                ElementKind::from_name(n.name()).map(|k| k.name()),
+                Some(n.name())
+            );
+        }
+    }
 }
