@@ -320,3 +320,21 @@ fn a_killed_confined_test_resumes_to_the_same_bytes_from_either_stage() {
         );
     }
 }
+
+/// Two species settling with contact dashpots (`restitution`, the damping part) killed
+/// part-way: the dashpots keep no history, and their ledger halves close within the step, so
+/// the resumed run is the whole run's to the byte.
+#[test]
+fn a_killed_damped_run_resumes_to_the_same_bytes() {
+    let text = with_output(
+        &example("species_settle_2d.toml")
+            .replace("friction = 0.6\n", "friction = 0.6\nrestitution = 0.4\n"),
+        "checkpoint_every_steps = 3000",
+    );
+    assert!(text.contains("restitution = 0.4"));
+    let (whole, from) = kill_and_resume("restart-damped", &text);
+    let s = summary(&whole);
+    assert!(from < s["steps"].as_u64().unwrap());
+    let damping = s["energy_j"]["dissipated_damping"].as_f64().unwrap();
+    assert!(damping > 0.0, "{damping}");
+}
