@@ -46,6 +46,12 @@ pub struct ContactTable {
     names: Vec<String>,
     /// `laws[a * n + b]`: the law of a contact between species a and b (symmetric).
     laws: Vec<ContactLaw>,
+    /// The largest damping ratio of the laws (asked every step: kept, not searched).
+    max_damping_ratio: f64,
+}
+
+fn max_damping_ratio(laws: &[ContactLaw]) -> f64 {
+    laws.iter().map(|l| l.damping.ratio()).fold(0.0, f64::max)
 }
 
 impl ContactTable {
@@ -57,6 +63,7 @@ impl ContactTable {
         Self {
             names: vec!["default".into()],
             laws: vec![law],
+            max_damping_ratio: max_damping_ratio(&[law]),
         }
     }
 
@@ -99,6 +106,7 @@ impl ContactTable {
         }
         Ok(Self {
             names: species.iter().map(|s| s.0.clone()).collect(),
+            max_damping_ratio: max_damping_ratio(&laws),
             laws,
         })
     }
@@ -141,18 +149,13 @@ impl ContactTable {
 
     /// Whether any law has a dashpot (`contact::damping`).
     pub fn damped(&self) -> bool {
-        self.laws.iter().any(|l| l.damping.ratio() > 0.0)
+        self.max_damping_ratio > 0.0
     }
 
     /// The factor the dashpots take off the critical step: that of the largest damping
     /// ratio (`damping::step_factor`; 1 without damping).
     pub fn step_factor(&self) -> f64 {
-        let zeta = self
-            .laws
-            .iter()
-            .map(|l| l.damping.ratio())
-            .fold(0.0, f64::max);
-        crate::dem::contact::damping::step_factor(zeta)
+        crate::dem::contact::damping::step_factor(self.max_damping_ratio)
     }
 
     /// Every pair's law (for bounds over all of them).
