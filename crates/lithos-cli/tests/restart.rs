@@ -338,3 +338,21 @@ fn a_killed_damped_run_resumes_to_the_same_bytes() {
     let damping = s["energy_j"]["dissipated_damping"].as_f64().unwrap();
     assert!(damping > 0.0, "{damping}");
 }
+
+/// A specimen generation killed during its compaction: the growth resumes from its state at
+/// the checkpoint (the placement made again from the spec) and leaves the same packing, size
+/// curve, pictures and summary as the generation that was never stopped.
+#[test]
+fn a_killed_specimen_generation_resumes_to_the_same_bytes() {
+    let text = example("specimen_2d.toml")
+        .replace("max = [0.02, 0.02]", "max = [0.03, 0.03]")
+        .replace(
+            "[specimen]",
+            "[output]\ncheckpoint_every_steps = 200\n\n[specimen]",
+        );
+    assert!(text.contains("[0.03, 0.03]"));
+    let (whole, from) = kill_and_resume("restart-specimen", &text);
+    let s = summary(&whole);
+    assert!(from < s["steps"].as_u64().unwrap());
+    assert!(whole.join("specimen.xyzr").exists());
+}

@@ -468,21 +468,31 @@ fn initialize<D: Dim>(
     })
 }
 
+/// The run's checkpoints as the generator writes them.
+struct SpecimenCheckpoints<'a>(&'a mut checkpoint::Checkpoints);
+
+impl<D: Dim> crate::specimen::generate::Checkpointing<D> for SpecimenCheckpoints<'_> {
+    fn due(&self, step: u64) -> bool {
+        self.0.due(step)
+    }
+
+    fn write(
+        &mut self,
+        step: u64,
+        state: &crate::specimen::generate::GenerationState<D>,
+    ) -> Result<(), crate::specimen::generate::GenerateError> {
+        self.0
+            .write(step, state)
+            .map_err(|e| crate::specimen::generate::GenerateError::Checkpoint(e.to_string().into()))
+    }
+}
+
 /// job = "specimen": generates the packing of `[specimen]`, writes `specimen.xyzr` (the
 /// `kind = "file"` particle source), a particle snapshot and summary.json.
 fn run_specimen<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunError> {
     use crate::io::write_xyzr;
-    use crate::specimen::generate::{generate, size_curve};
+    use crate::specimen::generate::{generate_resumable, size_curve, GenerationState};
     let t0 = Instant::now();
-    if opts.resume {
-        return Err(cf
-            .err(
-                "job",
-                "is \"specimen\": a specimen generation is not resumed (it writes no \
-                 checkpoints); run it again without --resume",
-            )
-            .into());
-    }
     let s = cf.case.specimen.as_ref().ok_or_else(|| {
         cf.err(
             "specimen",
@@ -492,8 +502,30 @@ fn run_specimen<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunEr
     build::check_memory(cf, D::D)?;
     let spec = build::specimen_spec::<D>(cf, s, s.density.get())?;
     let n = spec.target_porosity;
-    let (world, rep) = generate::<D>(&spec).map_err(|e| cf.err("specimen", e))?;
-    prepare_out_dir(opts)?;
+    // the growth's checkpoints, in the output folder (made ready before them)
+    let mut checkpoints = checkpoint::Checkpoints::new(cf, opts, D::D)?;
+    let checkpointing = cf.case.output.checkpoint_every_steps.is_some()
+        || cf.case.output.checkpoint_every_s.is_some();
+    if checkpointing {
+        prepare_out_dir(opts)?;
+    }
+    let resume: Option<GenerationState<D>> = if opts.resume {
+        Some(checkpoints.resume()?)
+    } else {
+        None
+    };
+    let (world, rep) = {
+        let mut ck = SpecimenCheckpoints(&mut checkpoints);
+        generate_resumable::<D>(&spec, &mut ck, resume).map_err(|e| match e {
+            crate::specimen::generate::GenerateError::Checkpoint(e) => {
+                RunError::Output(e.to_string())
+            }
+            e => cf.err("specimen", e).into(),
+        })?
+    };
+    if !checkpointing {
+        prepare_out_dir(opts)?;
+    }
     write_xyzr(&world, &opts.out_dir.join("specimen.xyzr"))?;
     let mut out = Output::new(&opts.out_dir, &world, false)?;
     out.snapshot(&world)?;
@@ -558,6 +590,7 @@ fn run_specimen<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunEr
         "particle_steps_per_s": rep.particles as f64 * rep.steps as f64 / t0.elapsed().as_secs_f64().max(1e-9),
         "wall_time_s": t0.elapsed().as_secs_f64(),
     });
+    checkpoint_summary(&checkpoints, &mut summary);
     write_summary(cf, &opts.out_dir, &mut summary)?;
     Ok(summary)
 }

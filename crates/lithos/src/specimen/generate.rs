@@ -56,6 +56,51 @@ pub enum GenerateError {
     Empty,
     #[error(transparent)]
     Sim(#[from] SimError),
+    /// The caller's checkpoint could not be written.
+    #[error("checkpoint: {0}")]
+    Checkpoint(Box<dyn std::error::Error + Send + Sync>),
+    /// A checkpoint that does not fit this generation.
+    #[error("the checkpoint does not fit this generation: {0}")]
+    Resume(String),
+}
+
+/// Where a generation writes its checkpoints (the caller's files: the library writes none).
+pub trait Checkpointing<D: Dim> {
+    /// Whether the end of `step` is a checkpoint's time.
+    fn due(&self, step: u64) -> bool;
+    fn write(&mut self, step: u64, state: &GenerationState<D>) -> Result<(), GenerateError>;
+}
+
+/// No checkpoints.
+pub struct NoCheckpoints;
+
+impl<D: Dim> Checkpointing<D> for NoCheckpoints {
+    fn due(&self, _step: u64) -> bool {
+        false
+    }
+    fn write(&mut self, _step: u64, _state: &GenerationState<D>) -> Result<(), GenerateError> {
+        Ok(())
+    }
+}
+
+/// The evolving state of a generation at the end of a block of its growth: which growth
+/// stage it is in and how far, the world, the radii's scale. The placement before the growth
+/// is made again from the spec (it is deterministic), the state put into it.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
+pub struct GenerationState<D: Dim> {
+    /// 0: compaction; 1: unloading; 2: the overlap the target would need.
+    stage: u8,
+    world: crate::state::WorldState<D>,
+    scale: f64,
+    /// The stage's servo: its first step, blocks so far, blocks at the floor, the scale the
+    /// last block asked for.
+    start: u64,
+    blocks: usize,
+    floor_blocks: usize,
+    pending: Option<f64>,
+    /// Stage 2: the jammed positions and scale it returns to, and whether they were at rest.
+    jammed_at: Option<(Vec<D::V>, f64, bool)>,
 }
 use rand::{RngExt, SeedableRng};
 
@@ -276,8 +321,11 @@ impl Servo {
 /// One stage of the growth as the driver's job: every `BLOCK` steps the servo measures the
 /// overlaps and sets the next scale (applied before the next step's forces), until at rest
 /// at `target_overlap` ("jammed"), at the porosity floor ("floor"), or after `max_blocks`.
-struct Compaction<'a> {
+struct Compaction<'a, D: Dim> {
     servo: &'a mut Servo,
+    stage: u8,
+    checkpoints: &'a mut dyn Checkpointing<D>,
+    jammed_at: Option<&'a (Vec<D::V>, f64, bool)>,
     target_overlap: f64,
     porosity_floor: f64,
     max_blocks: usize,
@@ -288,8 +336,26 @@ struct Compaction<'a> {
     pending: Option<f64>,
 }
 
-impl<D: Dim> crate::driver::Job<D> for Compaction<'_> {
-    type Error = std::convert::Infallible;
+impl<D: Dim> crate::driver::Job<D> for Compaction<'_, D> {
+    type Error = GenerateError;
+
+    fn checkpoint_due(&self, w: &World<D>) -> bool {
+        self.checkpoints.due(w.steps)
+    }
+
+    fn checkpoint(&mut self, w: &World<D>, _last: bool) -> Result<(), GenerateError> {
+        let state = GenerationState {
+            stage: self.stage,
+            world: w.state(),
+            scale: self.servo.scale,
+            start: self.start,
+            blocks: self.blocks,
+            floor_blocks: self.floor_blocks,
+            pending: self.pending,
+            jammed_at: self.jammed_at.cloned(),
+        };
+        self.checkpoints.write(w.steps, &state)
+    }
 
     fn done(&mut self, _w: &World<D>) -> Option<&'static str> {
         (self.blocks >= self.max_blocks).then_some("max_blocks")
@@ -366,26 +432,36 @@ impl<D: Dim> Growth<D> {
     }
 
     /// Grows (or shrinks) under the overlap servo until at rest at `target_overlap` or at
-    /// `porosity_floor`; returns whether it reached the floor.
+    /// `porosity_floor`; returns whether it reached the floor. Stage `stage` of the
+    /// generation (`GenerationState`), checkpointed as `checkpoints` asks, continued from
+    /// `resume` (the world and scale already restored) where given.
+    #[allow(clippy::too_many_arguments)]
     fn grow(
         &mut self,
+        stage: u8,
         target_overlap: f64,
         porosity_floor: f64,
         max_blocks: usize,
-    ) -> Result<bool, SimError> {
+        checkpoints: &mut dyn Checkpointing<D>,
+        resume: Option<&GenerationState<D>>,
+        jammed_at: Option<&(Vec<D::V>, f64, bool)>,
+    ) -> Result<bool, GenerateError> {
         let mut job = Compaction {
             servo: &mut self.servo,
+            stage,
+            checkpoints,
+            jammed_at,
             target_overlap,
             porosity_floor,
             max_blocks,
-            start: self.w.steps,
-            blocks: 0,
-            floor_blocks: 0,
-            pending: None,
+            start: resume.map_or(self.w.steps, |r| r.start),
+            blocks: resume.map_or(0, |r| r.blocks),
+            floor_blocks: resume.map_or(0, |r| r.floor_blocks),
+            pending: resume.and_then(|r| r.pending),
         };
-        let Ok(o) = crate::driver::drive(&mut self.w, &mut job, &Default::default());
+        let o = crate::driver::drive(&mut self.w, &mut job, &Default::default())?;
         if let Some(e) = o.failure {
-            return Err(e);
+            return Err(e.into());
         }
         // the last block's scale, as after every block
         if let Some(s) = job.pending.take() {
@@ -401,6 +477,17 @@ impl<D: Dim> Growth<D> {
 
 /// Generates the packing; the returned world holds the particles (walls removed) at rest.
 pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport), GenerateError> {
+    generate_resumable(spec, &mut NoCheckpoints, None)
+}
+
+/// The same, writing checkpoints of the growth where `checkpoints` asks, and continuing from
+/// `resume` (a state such a checkpoint held) where given: the result is that of the
+/// generation that was never stopped, to the bit.
+pub fn generate_resumable<D: Dim>(
+    spec: &SpecimenSpec,
+    checkpoints: &mut dyn Checkpointing<D>,
+    resume: Option<GenerationState<D>>,
+) -> Result<(World<D>, SpecimenReport), GenerateError> {
     let d = D::D;
     let (rmin, rmax) = spec.sizes.range();
     if !(rmin > 0.0 && rmax >= rmin && rmax.is_finite()) {
@@ -498,28 +585,73 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
         let reached = g.porosity() <= spec.target_porosity + 0.005;
         return finish(spec, g, reached, false, None, region, rmax);
     }
+    // a resumed generation: its state at the end of the block it was checkpointed at
+    let resume = match resume {
+        Some(r) => {
+            if r.stage > 2 {
+                return Err(GenerateError::Resume(format!("stage {}", r.stage)));
+            }
+            g.w.restore(r.world.clone())
+                .map_err(|e| GenerateError::Resume(e.to_string()))?;
+            g.servo.scale = r.scale;
+            Some(r)
+        }
+        None => None,
+    };
+    let at = |stage: u8| resume.as_ref().filter(|r| r.stage == stage);
+    let past = |stage: u8| resume.as_ref().is_some_and(|r| r.stage > stage);
     let target_overlap = 0.5 * spec.max_mean_overlap;
     let max_blocks = 4000 + (2.0 * (1.0 / scale0).ln() / GROWTH_MAX) as usize;
     // compaction at ten times the allowed overlap, then unloading to half of it
-    g.grow(
-        COMPACTION_OVERLAP * spec.max_mean_overlap,
-        spec.target_porosity,
-        max_blocks,
-    )?;
-    let reached = g.grow(target_overlap, spec.target_porosity, max_blocks)?;
-    let jammed = !reached && g.at_rest();
+    if !past(0) {
+        g.grow(
+            0,
+            COMPACTION_OVERLAP * spec.max_mean_overlap,
+            spec.target_porosity,
+            max_blocks,
+            checkpoints,
+            at(0),
+            None,
+        )?;
+    }
+    // (a generation in stage 2 had not reached the target at the end of stage 1)
+    let reached = if past(1) {
+        false
+    } else {
+        g.grow(
+            1,
+            target_overlap,
+            spec.target_porosity,
+            max_blocks,
+            checkpoints,
+            at(1),
+            None,
+        )?
+    };
     // where jamming came first: the overlap the target would need, measured by growing on
     // to it, then back to the jammed state
-    let overlap_for_target = if reached {
-        None
+    let (jammed, overlap_for_target) = if reached {
+        (false, None)
     } else {
-        let (x, scale) = (g.w.particles.x.clone(), g.servo.scale);
-        g.grow(1.0, spec.target_porosity, max_blocks)?;
+        let jammed_at = match at(2).and_then(|r| r.jammed_at.clone()) {
+            Some(j) => j,
+            None => (g.w.particles.x.clone(), g.servo.scale, g.at_rest()),
+        };
+        g.grow(
+            2,
+            1.0,
+            spec.target_porosity,
+            max_blocks,
+            checkpoints,
+            at(2),
+            Some(&jammed_at),
+        )?;
         let needed = mean_relative_overlap(&g.w);
+        let (x, scale, jammed) = jammed_at;
         g.w.particles.x = x;
         g.resize(scale);
         g.w.rebuild_neighbours();
-        Some(needed)
+        (jammed, Some(needed))
     };
     finish(spec, g, reached, jammed, overlap_for_target, region, rmax)
 }
