@@ -355,4 +355,28 @@ fn a_killed_specimen_generation_resumes_to_the_same_bytes() {
     let s = summary(&whole);
     assert!(from < s["steps"].as_u64().unwrap());
     assert!(whole.join("specimen.xyzr").exists());
+    // SIGTERM without periodic checkpoints: a final one, status terminated, exit 143
+    let d = tmp("restart-specimen-term");
+    let case = d.join("case.toml");
+    std::fs::write(&case, text.replace("checkpoint_every_steps = 200\n", "")).unwrap();
+    let out = d.join("out");
+    let t0 = Instant::now();
+    let st = interrupt(&case, &out, &[], "-TERM", |_| {
+        t0.elapsed() > Duration::from_millis(300)
+    });
+    assert_eq!(st.code(), Some(143));
+    assert_eq!(summary(&out)["status"], "terminated");
+    assert!(newest_checkpoint(&out).is_some());
+    let o = lithos()
+        .args([
+            "run",
+            case.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(["--quiet", "--resume"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    same_outputs(&whole, &out, "specimen after SIGTERM");
 }

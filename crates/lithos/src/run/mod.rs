@@ -502,30 +502,38 @@ fn run_specimen<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunEr
     build::check_memory(cf, D::D)?;
     let spec = build::specimen_spec::<D>(cf, s, s.density.get())?;
     let n = spec.target_porosity;
-    // the growth's checkpoints, in the output folder (made ready before them)
+    // the growth's checkpoints (periodic, or a final one when stopped from outside), in
+    // the output folder made ready before them
     let mut checkpoints = checkpoint::Checkpoints::new(cf, opts, D::D)?;
-    let checkpointing = cf.case.output.checkpoint_every_steps.is_some()
-        || cf.case.output.checkpoint_every_s.is_some();
-    if checkpointing {
-        prepare_out_dir(opts)?;
-    }
+    prepare_out_dir(opts)?;
     let resume: Option<GenerationState<D>> = if opts.resume {
         Some(checkpoints.resume()?)
     } else {
         None
     };
-    let (world, rep) = {
+    let generated = {
         let mut ck = SpecimenCheckpoints(&mut checkpoints);
-        generate_resumable::<D>(&spec, &mut ck, resume).map_err(|e| match e {
-            crate::specimen::generate::GenerateError::Checkpoint(e) => {
-                RunError::Output(e.to_string())
-            }
-            e => cf.err("specimen", e).into(),
-        })?
+        generate_resumable::<D>(&spec, &mut ck, resume, &opts.stop)
     };
-    if !checkpointing {
-        prepare_out_dir(opts)?;
-    }
+    use crate::specimen::generate::GenerateError;
+    let (world, rep) = match generated {
+        Ok(r) => r,
+        // stopped from outside: its final checkpoint resumes it; no packing yet
+        Err(GenerateError::Stopped(status)) => {
+            let mut summary = json!({
+                "job": "specimen",
+                "status": status,
+                "title": cf.case.title.clone().unwrap_or_default(),
+                "dimension": D::D,
+                "wall_time_s": t0.elapsed().as_secs_f64(),
+            });
+            checkpoint_summary(&checkpoints, &mut summary);
+            write_summary(cf, &opts.out_dir, &mut summary)?;
+            return Ok(summary);
+        }
+        Err(GenerateError::Checkpoint(e)) => return Err(RunError::Output(e.to_string())),
+        Err(e) => return Err(cf.err("specimen", e).into()),
+    };
     write_xyzr(&world, &opts.out_dir.join("specimen.xyzr"))?;
     let mut out = Output::new(&opts.out_dir, &world, false)?;
     out.snapshot(&world)?;

@@ -59,6 +59,9 @@ pub enum GenerateError {
     /// The caller's checkpoint could not be written.
     #[error("checkpoint: {0}")]
     Checkpoint(Box<dyn std::error::Error + Send + Sync>),
+    /// Stopped from outside ("interrupted", "terminated"), a final checkpoint written.
+    #[error("the generation was {0}")]
+    Stopped(&'static str),
     /// A checkpoint that does not fit this generation.
     #[error("the checkpoint does not fit this generation: {0}")]
     Resume(String),
@@ -445,6 +448,7 @@ impl<D: Dim> Growth<D> {
         checkpoints: &mut dyn Checkpointing<D>,
         resume: Option<&GenerationState<D>>,
         jammed_at: Option<&(Vec<D::V>, f64, bool)>,
+        stop: &crate::driver::StopRequest,
     ) -> Result<bool, GenerateError> {
         let mut job = Compaction {
             servo: &mut self.servo,
@@ -459,9 +463,12 @@ impl<D: Dim> Growth<D> {
             floor_blocks: resume.map_or(0, |r| r.floor_blocks),
             pending: resume.and_then(|r| r.pending),
         };
-        let o = crate::driver::drive(&mut self.w, &mut job, &Default::default())?;
+        let o = crate::driver::drive(&mut self.w, &mut job, stop)?;
         if let Some(e) = o.failure {
             return Err(e.into());
+        }
+        if stop.status() == Some(o.status) {
+            return Err(GenerateError::Stopped(o.status));
         }
         // the last block's scale, as after every block
         if let Some(s) = job.pending.take() {
@@ -477,16 +484,18 @@ impl<D: Dim> Growth<D> {
 
 /// Generates the packing; the returned world holds the particles (walls removed) at rest.
 pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport), GenerateError> {
-    generate_resumable(spec, &mut NoCheckpoints, None)
+    generate_resumable(spec, &mut NoCheckpoints, None, &Default::default())
 }
 
 /// The same, writing checkpoints of the growth where `checkpoints` asks, and continuing from
 /// `resume` (a state such a checkpoint held) where given: the result is that of the
-/// generation that was never stopped, to the bit.
+/// generation that was never stopped, to the bit. A `stop` from outside ends it at the end
+/// of a step with a final checkpoint (`GenerateError::Stopped`).
 pub fn generate_resumable<D: Dim>(
     spec: &SpecimenSpec,
     checkpoints: &mut dyn Checkpointing<D>,
     resume: Option<GenerationState<D>>,
+    stop: &crate::driver::StopRequest,
 ) -> Result<(World<D>, SpecimenReport), GenerateError> {
     let d = D::D;
     let (rmin, rmax) = spec.sizes.range();
@@ -612,6 +621,7 @@ pub fn generate_resumable<D: Dim>(
             checkpoints,
             at(0),
             None,
+            stop,
         )?;
     }
     // (a generation in stage 2 had not reached the target at the end of stage 1)
@@ -626,6 +636,7 @@ pub fn generate_resumable<D: Dim>(
             checkpoints,
             at(1),
             None,
+            stop,
         )?
     };
     // where jamming came first: the overlap the target would need, measured by growing on
@@ -645,6 +656,7 @@ pub fn generate_resumable<D: Dim>(
             checkpoints,
             at(2),
             Some(&jammed_at),
+            stop,
         )?;
         let needed = mean_relative_overlap(&g.w);
         let (x, scale, jammed) = jammed_at;
