@@ -4,6 +4,7 @@
 
 pub mod averaging;
 pub mod bench;
+pub mod calibration;
 pub mod coupling;
 pub mod dem;
 pub mod driver;
