@@ -1220,14 +1220,15 @@ fn choices_are_refused_with_key_line_and_names() {
 
 /// `[contact] restitution`: a value outside (0, 1] is refused with its key and line; two
 /// discs colliding head-on leave with that restitution (the closed form of the linear
-/// dashpot, within 1 % at the default step), the dashpots' loss in the ledger's damping term.
+/// dashpot: kinetic energy e^2 of the start within 0.5 % at about 450 steps per contact,
+/// 0.16 % measured), the dashpots' loss in the ledger's damping term (0.05 % measured).
 #[test]
 fn restitution_is_checked_and_gives_the_rebound() {
     let collide = r#"
 dimension = 2
 [time]
 duration = 2e-4
-time_step_factor = 0.05
+time_step_factor = 0.005
 [contact]
 kn = 1e7
 kt = 2e6
@@ -1263,7 +1264,10 @@ velocity = [-0.05, 0.0]
     // the pair starts with 2 x 1/2 m (0.05)^2 and keeps e^2 of it
     let m = 2500.0 * std::f64::consts::PI * 1e-6;
     let before = m * 0.05f64.powi(2);
-    assert!((kinetic / before - 0.25).abs() < 0.01, "{kinetic} {before}");
+    assert!(
+        (kinetic / before / 0.25 - 1.0).abs() < 5e-3,
+        "{kinetic} {before}"
+    );
     let lost = e["dissipated_damping"].as_f64().unwrap();
-    assert!((lost / (0.75 * before) - 1.0).abs() < 0.02, "{lost}");
+    assert!((lost / (0.75 * before) - 1.0).abs() < 5e-3, "{lost}");
 }

@@ -191,7 +191,7 @@ impl<D: Dim> World<D> {
             wall_minus += half * fw.dot(w.velocity_at(self.time - half));
             wall_plus += half * fw.dot(w.velocity_at(self.time + half));
         }
-        let dashpot_plus = self.dashpot_second_half();
+        let dashpot_plus = self.dashpot_half();
         let r = &mut self.running;
         if !first {
             r.work_body_forces += s.work_body_forces[0];
@@ -246,19 +246,11 @@ impl<D: Dim> World<D> {
         if !self.model.contacts.damped() {
             return 0.0;
         }
-        let p = &mut self.particles;
+        let p = &self.particles;
         let fd = &mut self.scratch.dashpot;
         fd.resize(p.len(), D::V::zero());
-        let kin = Kinematics {
-            x: &p.x,
-            v: &p.v,
-            w: &p.w,
-            rot: &p.rot,
-            radius: &p.radius,
-            species: &p.species,
-        };
         self.pairs.dashpot_forces(
-            &kin,
+            &Kinematics::of(p),
             &p.mass,
             &p.motion,
             &self.bonds,
@@ -266,22 +258,26 @@ impl<D: Dim> World<D> {
             &self.model.domain,
             fd,
         );
-        let mut half = 0.0;
-        for ((f, fd), v) in p.f.iter_mut().zip(fd.iter()).zip(&p.v) {
+        for (f, fd) in self.particles.f.iter_mut().zip(fd.iter()) {
             *f += *fd;
-            half -= fd.dot(*v);
         }
-        0.5 * self.dt * half
+        self.dashpot_half()
     }
 
-    /// The dashpots' second half at level n, `-dt/2 f_d^n . v^(n+1/2)` (0 without damping).
-    fn dashpot_second_half(&self) -> f64 {
+    /// A half of the dashpots' work at level n in the ledger, `-dt/2 f_d^n . v` at the
+    /// particles' current velocities: v^(n-1/2) before the integration, v^(n+1/2) after it
+    /// (0 without damping).
+    fn dashpot_half(&self) -> f64 {
         if !self.model.contacts.damped() {
             return 0.0;
         }
         let p = &self.particles;
-        let s: f64 = (0..p.len())
-            .map(|k| self.scratch.dashpot[k].dot(p.v[k]))
+        let s: f64 = self
+            .scratch
+            .dashpot
+            .iter()
+            .zip(&p.v)
+            .map(|(f, v)| f.dot(*v))
             .sum();
         -0.5 * self.dt * s
     }

@@ -26,14 +26,7 @@ fn add_dyad(t: &mut Tensor, f: [f64; 3], s: [f64; 3], scale: f64) {
 pub fn particle_moments<D: Dim>(w: &World<D>) -> Vec<Tensor> {
     let p = &w.particles;
     let mut out = vec![[[0.0; 3]; 3]; p.len()];
-    let kin = Kinematics {
-        x: &p.x,
-        v: &p.v,
-        w: &p.w,
-        rot: &p.rot,
-        radius: &p.radius,
-        species: &p.species,
-    };
+    let kin = Kinematics::of(p);
     w.pairs.for_each_force(
         &kin,
         &w.bonds,

@@ -435,6 +435,20 @@ pub struct Kinematics<'a, D: Dim> {
     pub species: &'a [u8],
 }
 
+impl<'a, D: Dim> Kinematics<'a, D> {
+    /// The particles' motion as the pair computations read it.
+    pub fn of(p: &'a super::particles::Particles<D>) -> Self {
+        Self {
+            x: &p.x,
+            v: &p.v,
+            w: &p.w,
+            rot: &p.rot,
+            radius: &p.radius,
+            species: &p.species,
+        }
+    }
+}
+
 /// Velocity of j's contact point relative to i's, at v^(n-1/2):
 /// `w_j x (-s_j n) - w_i x (s_i n) = -(s_j w_j + s_i w_i) x n` added to `v_j - v_i`.
 #[inline(always)]
