@@ -53,6 +53,9 @@ enum Command {
         #[command(flatten)]
         args: RunArgs,
     },
+    /// Calibrate the particle parameters to a rock's E, nu, UCS and sigma_t: `lithos run` of
+    /// a case with job = "calibrate" (exit code 4: a target out of reach).
+    Calibrate(RunArgs),
     /// Measure microseconds per particle-step on the shared benchmark workloads.
     Bench {
         /// The shared benchmark folder (its gen/*.xyzr, gen/*.bonds); default: the states
@@ -94,6 +97,7 @@ fn main() {
     let code = pool.install(|| match cli.command {
         Command::Run(args) => run(args),
         Command::Specimen(args) => run_job(args, "specimen"),
+        Command::Calibrate(args) => run_job(args, "calibrate"),
         Command::Test { test, args } => {
             if ["ucs", "brazilian", "biaxial", "triaxial"].contains(&test.as_str()) {
                 run_job(args, &test)
@@ -153,6 +157,22 @@ fn headline(s: &serde_json::Value) -> String {
             f("poisson_ratio")
         ),
         "brazilian" => format!("tensile strength {:.4e} Pa", f("tensile_strength_pa")),
+        "calibrate" => {
+            let a = |k: &str| s["achieved"][k].as_f64().unwrap_or(f64::NAN);
+            format!(
+                "kn {:.4e}, ks {:.4e}, Rn {:.4e}, Rs {:.4e}, gap {:.4}; achieved E {:.4e} Pa, \
+                 nu {:.3}, UCS {:.4e} Pa, sigma_t {:.4e} Pa",
+                f("kn_pa"),
+                f("ks_pa"),
+                f("rn_n_per_m"),
+                f("rs_n_per_m"),
+                f("bond_gap"),
+                a("youngs_modulus_pa"),
+                a("poisson_ratio"),
+                a("peak_stress_pa"),
+                a("tensile_strength_pa")
+            )
+        }
         _ => format!(
             "{} particles, {} steps (dt = {:.3e} s), {} of {} bonds broken, energy balance error {:.2e}",
             s["particles"],
@@ -195,6 +215,9 @@ fn run(args: RunArgs) -> i32 {
     let filling =
         ProgressStyle::with_template("{bar:40.cyan/blue} {pos}/{len} steps  {msg}  ETA {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar());
+    let runs =
+        ProgressStyle::with_template("{bar:40.cyan/blue} {pos}/{len} runs  {msg}  ETA {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar());
     let counting = ProgressStyle::with_template("{spinner} {pos} steps  {msg}  (until the peak)")
         .unwrap_or_else(|_| ProgressStyle::default_spinner());
     let bar = terminal.then(|| {
@@ -206,19 +229,29 @@ fn run(args: RunArgs) -> i32 {
     let report = |p: &Progress| {
         if let Some(b) = &bar {
             // a length that is only a guess (a lab test before its peak) shows as a count
-            let style = if p.estimated { &counting } else { &filling };
+            let style = match (p.unit, p.estimated) {
+                ("runs", _) => &runs,
+                (_, true) => &counting,
+                _ => &filling,
+            };
             b.set_style(style.clone());
             b.set_length(p.total_steps);
             b.set_position(p.step);
-            b.set_message(format!(
-                "t = {:.4e} s  {:.0} steps/s",
-                p.time, p.steps_per_s
-            ));
+            b.set_message(if p.unit == "runs" {
+                format!("stage {}", p.stage)
+            } else {
+                format!("t = {:.4e} s  {:.0} steps/s", p.time, p.steps_per_s)
+            });
         } else if !quiet {
             let mut l = last_log.lock().unwrap_or_else(|e| e.into_inner());
             if l.elapsed().as_secs_f64() > 5.0 {
                 *l = Instant::now();
-                if p.estimated {
+                if p.unit == "runs" {
+                    eprintln!(
+                        "run {}/{}  stage {}  {:.0} s",
+                        p.step, p.total_steps, p.stage, p.time
+                    );
+                } else if p.estimated {
                     eprintln!(
                         "step {}  t = {:.4e} s  {:.0} steps/s  (length known after the peak)",
                         p.step, p.time, p.steps_per_s

@@ -1,6 +1,7 @@
 //! Running a case file: `lithos run CASE --out DIR` lands here, whatever the job.
 
 pub mod build;
+mod calibrate;
 pub(crate) mod checkpoint;
 pub mod cracks;
 pub mod lab;
@@ -26,6 +27,11 @@ pub struct Progress {
     pub time: f64,
     pub steps_per_s: f64,
     pub eta_s: f64,
+    /// What `step` counts: "steps" of a run, or the "runs" of a calibration (then `time`
+    /// and `steps_per_s` are the wall time and runs per second, and `stage` names the
+    /// calibration's stage).
+    pub unit: &'static str,
+    pub stage: &'static str,
 }
 
 /// Calls a run's progress callback, at most five times a second.
@@ -65,6 +71,8 @@ impl<'a> Reporter<'a> {
             time,
             steps_per_s: sps,
             eta_s: (total - step) as f64 / sps.max(1e-9),
+            unit: "steps",
+            stage: "",
         });
     }
 }
@@ -103,6 +111,10 @@ pub enum RunError {
     /// A checkpoint does not fit the case it is resumed with: exit code 2.
     #[error("the checkpoint does not fit the case: {0}; resume with the case it was written by")]
     State(#[from] crate::state::StateError),
+    /// A calibration's target that the specimen and the levers cannot reach: exit code 4
+    /// (the report says the range reached and what would be needed).
+    #[error("{0}")]
+    OutOfReach(String),
 }
 
 impl RunError {
@@ -113,6 +125,7 @@ impl RunError {
             RunError::Checkpoint(_) => 2,
             RunError::Sim(_) => 3,
             RunError::Io(_) => 1,
+            RunError::OutOfReach(_) => 4,
         }
     }
 }
@@ -184,17 +197,30 @@ pub(crate) fn prepare_out_dir(opts: &RunOptions) -> Result<(), RunError> {
 
 /// Reads and runs a case file; returns its summary (also written to summary.json).
 pub fn run_case_file(path: &Path, opts: &RunOptions) -> Result<Value, RunError> {
-    let cf = CaseFile::read(path)?;
+    run_case(&CaseFile::read(path)?, opts)
+}
+
+/// Runs a case read already (the calibration's virtual tests are cases it writes).
+pub fn run_case(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunError> {
+    if cf.case.job == Job::Calibrate {
+        return match cf.case.dimension {
+            2 => calibrate::run_calibration::<D2>(cf, opts),
+            3 => calibrate::run_calibration::<D3>(cf, opts),
+            d => Err(cf
+                .err("dimension", format!("is {d}; allowed are 2 and 3"))
+                .into()),
+        };
+    }
     let lab = lab::LabTest::of(cf.case.job);
     let specimen = cf.case.job == Job::Specimen;
-    note_unused_sections(&cf, lab.is_some());
+    note_unused_sections(cf, lab.is_some());
     let result = match (cf.case.dimension, specimen, lab) {
-        (2, _, Some(t)) => lab::run_lab_test::<D2>(&cf, opts, t),
-        (3, _, Some(t)) => lab::run_lab_test::<D3>(&cf, opts, t),
-        (2, false, None) => run_particles::<D2>(&cf, opts),
-        (3, false, None) => run_particles::<D3>(&cf, opts),
-        (2, true, None) => run_specimen::<D2>(&cf, opts),
-        (3, true, None) => run_specimen::<D3>(&cf, opts),
+        (2, _, Some(t)) => lab::run_lab_test::<D2>(cf, opts, t),
+        (3, _, Some(t)) => lab::run_lab_test::<D3>(cf, opts, t),
+        (2, false, None) => run_particles::<D2>(cf, opts),
+        (3, false, None) => run_particles::<D3>(cf, opts),
+        (2, true, None) => run_specimen::<D2>(cf, opts),
+        (3, true, None) => run_specimen::<D3>(cf, opts),
         (d, _, _) => Err(cf
             .err("dimension", format!("is {d}; allowed are 2 and 3"))
             .into()),
@@ -241,7 +267,7 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
     let o = &cf.case.output;
     let checkpoints = checkpoint::Checkpoints::new(cf, opts, D::D)?;
     prepare_out_dir(opts)?;
-    let out = Output::new(&opts.out_dir, &world, o.bonds)?;
+    let out = Output::new(&opts.out_dir, &world, o.bonds, o.vtu)?;
     let mut job = ParticleRun {
         cf,
         snap_every: total_steps
@@ -535,7 +561,7 @@ fn run_specimen<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunEr
         Err(e) => return Err(cf.err("specimen", e).into()),
     };
     write_xyzr(&world, &opts.out_dir.join("specimen.xyzr"))?;
-    let mut out = Output::new(&opts.out_dir, &world, false)?;
+    let mut out = Output::new(&opts.out_dir, &world, false, cf.case.output.vtu)?;
     out.snapshot(&world)?;
     if !rep.message.is_empty() {
         cf.note(rep.message.clone());

@@ -28,6 +28,8 @@ pub struct OutputState {
 pub struct Output {
     pub dir: PathBuf,
     pub write_bonds: bool,
+    /// Write the VTU series (`[output] vtu`).
+    pub vtu: bool,
     particles_pvd: Vec<(f64, String)>,
     bonds_pvd: Vec<(f64, String)>,
     pub history_header: Vec<String>,
@@ -39,8 +41,17 @@ pub struct Output {
 }
 
 impl Output {
-    pub fn new<D: Dim>(dir: &Path, world: &World<D>, write_bonds: bool) -> io::Result<Self> {
-        std::fs::create_dir_all(dir.join("vtk"))?;
+    pub fn new<D: Dim>(
+        dir: &Path,
+        world: &World<D>,
+        write_bonds: bool,
+        vtu: bool,
+    ) -> io::Result<Self> {
+        std::fs::create_dir_all(if vtu {
+            dir.join("vtk")
+        } else {
+            dir.to_path_buf()
+        })?;
         let mut h: Vec<String> = [
             "time",
             "step",
@@ -100,6 +111,7 @@ impl Output {
         Ok(Self {
             dir: dir.to_path_buf(),
             write_bonds: write_bonds && !world.bonds.is_empty(),
+            vtu,
             particles_pvd: vec![],
             bonds_pvd: vec![],
             history_header: h,
@@ -344,6 +356,9 @@ impl Output {
     }
 
     pub fn snapshot<D: Dim>(&mut self, w: &World<D>) -> io::Result<()> {
+        if !self.vtu {
+            return Ok(());
+        }
         if let Some(fe) = &w.fem {
             self.mesh_snapshot(fe, w.time)?;
         }

@@ -14,8 +14,8 @@ use std::path::Path;
 
 mod values;
 pub use values::{
-    or, Components, Finite, Fraction, NonNegative, OpenFraction, PerAxis, PoissonRatio, Positive,
-    Restitution, Spin,
+    or, Components, Finite, Fraction, Lever, NonNegative, OpenFraction, PerAxis, PoissonRatio,
+    Positive, Restitution, Spin,
 };
 
 /// An error in a case file: where, and what is wrong.
@@ -66,7 +66,19 @@ choice! {
         Brazilian = "brazilian",
         Biaxial = "biaxial",
         Triaxial = "triaxial",
+        Calibrate = "calibrate",
     }
+}
+
+choice! {
+    /// `[calibration] priority`: a macroscopic property of the rock.
+    Property { E = "E", Nu = "nu", Ucs = "UCS", SigmaT = "sigma_t", }
+}
+
+choice! {
+    /// `[calibration] poisson_reading` (2D): which reading of a 2D run's Poisson's ratio is
+    /// matched to the rock's.
+    PoissonReading { PlaneStrain = "plane_strain", InPlane = "in_plane", }
 }
 
 choice! {
@@ -227,6 +239,62 @@ pub struct Case {
     pub coupling: Option<CouplingSection>,
     /// Wave speeds measured between probe points (cross-correlation of their velocities).
     pub wave_speed: Option<WaveSpeedSection>,
+    /// job = "calibrate": the rock to match, the levers and the specimens.
+    pub calibration: Option<CalibrationSection>,
+}
+
+/// `[calibration]`: the micro parameters of the bonded particles from a rock's E, nu, UCS and
+/// sigma_t (Sec. 4.4.2 and 6.1 of the paper; docs/theory.md, "Calibration").
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationSection {
+    /// The rock's Young's modulus, Pa (a target; any of the four may be given).
+    pub youngs_modulus: Option<Positive>,
+    /// The rock's Poisson's ratio.
+    pub poisson_ratio: Option<PoissonRatio>,
+    /// The rock's uniaxial compressive strength, Pa.
+    pub peak_stress: Option<Positive>,
+    /// The rock's tensile strength, Pa (the Brazilian test's 2P / (pi D L)).
+    pub tensile_strength: Option<Positive>,
+    /// 2D: "plane_strain" (default: nu2 / (1 + nu2) is matched) or "in_plane" (what a 2D run
+    /// measures).
+    pub poisson_reading: Option<PoissonReading>,
+    /// The targets to match, in order; the others are reported with their deviation. Default:
+    /// every target given, sigma_t left out when it is out of reach.
+    pub priority: Option<Vec<Property>>,
+    /// k_s / k_n: held (a number) or calibrated in a range (default [0.1, 1.0]).
+    pub ks_kn: Option<Lever>,
+    /// R_s / R_n: held (default 1) or calibrated in a range.
+    pub rs_rn: Option<Lever>,
+    /// The bonding gap, a fraction of r_i + r_j: held (default `[bonds] gap`) or calibrated in
+    /// a range.
+    pub bond_gap: Option<Lever>,
+    /// Sweep points over each calibrated lever (default 5).
+    pub points: Option<u32>,
+    /// Seeds (specimens) of each sweep point (default 3).
+    pub seeds: Option<u32>,
+    /// Fresh seeds the parameters found are verified on (default 8; 0: none).
+    pub verification_seeds: Option<u32>,
+    /// Largest platen strain of the elastic-only runs that give E and nu (default half the
+    /// target UCS / E, else 3e-3).
+    pub elastic_strain: Option<Positive>,
+    /// The UCS test's specimen.
+    pub ucs_specimen: CalibrationSpecimen,
+    /// The Brazilian test's disc (without it sigma_t is neither matched nor reported).
+    pub brazilian_specimen: Option<CalibrationSpecimen>,
+}
+
+/// A calibration's specimen: a particle file (one packing for every seed) or a generation,
+/// done once per seed and reused by every run of that seed.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationSpecimen {
+    /// An `x y [z] r` file (relative to the case file).
+    pub file: Option<String>,
+    /// The file's particle density, kg/m^3.
+    pub density: Option<Positive>,
+    /// A `[specimen]` generation (its seed is each run's).
+    pub generate: Option<SpecimenSection>,
 }
 
 #[derive(Debug, Deserialize, Clone)]
@@ -505,6 +573,10 @@ pub struct OutputSection {
     /// Write a checkpoint every this many seconds of wall time.
     #[serde(default)]
     pub checkpoint_every_s: Option<Positive>,
+    /// Write the VTU series (particles.pvd, bonds.pvd, ...); false writes the tables,
+    /// pictures and summary only (the calibration's sweep runs).
+    #[serde(default = "yes")]
+    pub vtu: bool,
 }
 
 fn default_snapshots() -> u64 {
@@ -527,6 +599,7 @@ impl Default for OutputSection {
             profile_times: vec![],
             checkpoint_every_steps: None,
             checkpoint_every_s: None,
+            vtu: true,
         }
     }
 }

@@ -280,3 +280,73 @@ impl Deref for Spin {
         &self.0
     }
 }
+
+/// A calibration lever (`[calibration] ks_kn`, `rs_rn`, `bond_gap`): a number holds it at
+/// that value; an array `[lo, hi]` (0 <= lo < hi, finite) lets the calibration choose it in
+/// that range.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Lever {
+    Fixed(f64),
+    Free { lo: f64, hi: f64 },
+}
+
+impl Lever {
+    /// The rule a value must meet, as the error messages state it.
+    pub const RULE: &'static str =
+        "a finite number >= 0 (held) or a range [lo, hi] with 0 <= lo < hi (calibrated)";
+
+    pub fn is_free(self) -> bool {
+        matches!(self, Lever::Free { .. })
+    }
+
+    /// The value held, or the middle of the range.
+    pub fn middle(self) -> f64 {
+        match self {
+            Lever::Fixed(v) => v,
+            Lever::Free { lo, hi } => 0.5 * (lo + hi),
+        }
+    }
+}
+
+struct LeverVisitor;
+
+impl<'de> Visitor<'de> for LeverVisitor {
+    type Value = Lever;
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str(Lever::RULE)
+    }
+    fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Lever, E> {
+        if v.is_finite() && v >= 0.0 {
+            Ok(Lever::Fixed(v))
+        } else {
+            Err(E::custom(format!("is {v}; it must be {}", Lever::RULE)))
+        }
+    }
+    fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Lever, E> {
+        self.visit_f64(v as f64)
+    }
+    fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Lever, E> {
+        self.visit_f64(v as f64)
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Lever, A::Error> {
+        let mut v: Vec<f64> = vec![];
+        while let Some(x) = seq.next_element::<f64>()? {
+            v.push(x);
+        }
+        match v[..] {
+            [lo, hi] if lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo < hi => {
+                Ok(Lever::Free { lo, hi })
+            }
+            _ => Err(serde::de::Error::custom(format!(
+                "is {v:?}; it must be {}",
+                Lever::RULE
+            ))),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Lever {
+    fn deserialize<De: Deserializer<'de>>(d: De) -> Result<Self, De::Error> {
+        d.deserialize_any(LeverVisitor)
+    }
+}

@@ -52,7 +52,7 @@ impl LabTest {
     /// The test a job runs (none for the simulation and specimen jobs).
     pub fn of(job: Job) -> Option<Self> {
         match job {
-            Job::Simulation | Job::Specimen => None,
+            Job::Simulation | Job::Specimen | Job::Calibrate => None,
             Job::Ucs => Some(LabTest::Ucs),
             Job::Brazilian => Some(LabTest::Brazilian),
             Job::Biaxial => Some(LabTest::Biaxial),
@@ -249,7 +249,12 @@ pub fn run_lab_test<D: Dim>(
     // the expected length of the run, for records, snapshots and progress
     let expected_steps = ((ramp + max_strain.min(0.02) * h0 / v) / world.dt).ceil() as u64;
     let snapshots = cf.case.output.snapshots;
-    let mut out = Output::new(&opts.out_dir, &world, cf.case.output.bonds)?;
+    let mut out = Output::new(
+        &opts.out_dir,
+        &world,
+        cf.case.output.bonds,
+        cf.case.output.vtu,
+    )?;
     if saved.is_none() {
         out.snapshot(&world)?;
     }

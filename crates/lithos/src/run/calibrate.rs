@@ -1,0 +1,1402 @@
+//! job = "calibrate": the bonded particles' micro parameters from a rock's E, nu, UCS and
+//! sigma_t, by the dimensionless relationships of eqs. (57)-(59) (docs/theory.md,
+//! "Calibration").
+//!
+//! The stages, each a set of virtual tests run in parallel (every test a case file this job
+//! writes under `OUT/runs/`, run as `lithos run` would; each gives the same bits on any
+//! number of threads, so the calibration does too):
+//!
+//! 1. **specimens**: one UCS specimen and one Brazilian disc per seed, generated once and
+//!    reused by every run of that seed;
+//! 2. **ratio** (when R_s/R_n or the bonding gap is calibrated and sigma_t is asked): the
+//!    reach of sigma_t / UCS over each free lever, and the lever that gives the target's;
+//! 3. **elastic**: elastic-only UCS runs (bonds unbreakable, to a small strain) over k_s/k_n
+//!    at a reference k_n: `Phi_E = E / k_n` and `Phi_nu` (eqs. 57, 58); nu's target gives
+//!    k_s/k_n, then E's gives k_n;
+//! 4. **strength**: a probe at the reference R_n, then two points about the value eq. (59)'s
+//!    proportionality predicts; UCS's target (or sigma_t's) gives R_n;
+//! 5. **verification**: UCS and Brazilian tests of the parameters found, on fresh seeds.
+//!
+//! What it writes: the curves (`curve_*.csv`, `curve_*.png`), `runs.csv`,
+//! `calibration_report.md` / `.json`, `calibrated_ucs.toml` / `calibrated_brazilian.toml`
+//! (ready to run) and summary.json.
+
+use super::{prepare_out_dir, run_case, write_summary, Progress, RunError, RunOptions};
+use crate::calibration::{plane_strain_modulus, plane_strain_poisson, Answer, Spread, Sweep};
+use crate::io::case::{
+    or, CalibrationSection, CalibrationSpecimen, CaseError, CaseFile, Lever, PoissonReading,
+    Property,
+};
+use crate::math::Dim;
+use rayon::prelude::*;
+use serde_json::{json, Value};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// The elastic runs' largest platen strain when the targets do not give UCS / E.
+const ELASTIC_STRAIN: f64 = 3e-3;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Test {
+    Ucs,
+    Brazilian,
+}
+
+impl Test {
+    fn job(self) -> &'static str {
+        match self {
+            Test::Ucs => "ucs",
+            Test::Brazilian => "brazilian",
+        }
+    }
+}
+
+/// The micro parameters of one run: the bonds' (and the contacts', the paper's one k_n, k_s
+/// for both) stiffnesses and strengths, and the bonding gap.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Micro {
+    kn: f64,
+    ks_kn: f64,
+    rn: f64,
+    rs_rn: f64,
+    gap: f64,
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Loading {
+    /// Bonds unbreakable, to `max_strain`, at a fixed platen speed: E and nu.
+    Elastic { max_strain: f64, velocity: f64 },
+    /// The full test at its default quasi-static speed.
+    Full,
+}
+
+struct Point {
+    name: String,
+    test: Test,
+    micro: Micro,
+    seed: u64,
+    loading: Loading,
+}
+
+/// What a run measured (the lab test's summary keys).
+#[derive(Clone, Copy, Debug, Default)]
+struct Measured {
+    e: f64,
+    nu2: f64,
+    ucs: f64,
+    sigma_t: f64,
+}
+
+/// The model around the levers, from the case's sections.
+struct Base {
+    friction: f64,
+    shear_friction: Option<f64>,
+    weibull_modulus: Option<f64>,
+    alpha_t: f64,
+    alpha_r: f64,
+    /// `[test]` keys passed on to every run, as TOML lines.
+    test_lines: Vec<String>,
+    sphere_inertia_2d: bool,
+}
+
+/// A specimen: the test it is for and its seed.
+type SpecimenKey = (Test, u64);
+
+struct Calibration<'a> {
+    cf: &'a CaseFile,
+    c: &'a CalibrationSection,
+    d: usize,
+    out: PathBuf,
+    base: Base,
+    /// The particle file (absolute) and density of each test's specimen, per seed.
+    specimens: Mutex<std::collections::BTreeMap<SpecimenKey, (PathBuf, f64)>>,
+    opts: &'a RunOptions<'a>,
+    start: Instant,
+    done: AtomicU64,
+    total: AtomicU64,
+    stage: Mutex<&'static str>,
+    /// Every run, in the order of its stage's list.
+    runs: Mutex<Vec<(String, Micro, u64, Measured)>>,
+}
+
+/// Where the targets stand after a stage: the lever found, or why not.
+#[derive(Clone, Debug, serde::Serialize)]
+struct LeverReport {
+    lever: &'static str,
+    property: &'static str,
+    /// "value", "not_identifiable", "out_of_reach" or "held".
+    result: &'static str,
+    value: f64,
+    band: [f64; 2],
+    reach: [f64; 2],
+}
+
+pub(super) fn run_calibration<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunError> {
+    let start = Instant::now();
+    let c = cf.case.calibration.as_ref().ok_or_else(|| {
+        cf.err(
+            "calibration",
+            "is missing: job = \"calibrate\" needs a [calibration] section",
+        )
+    })?;
+    let d = D::D;
+    let bonds = cf.case.bonds.as_ref().ok_or_else(|| {
+        cf.err(
+            "bonds",
+            "is missing: the calibration starts from its kn and strength_normal (the reference \
+             point) and keeps its shear_friction and weibull_modulus",
+        )
+    })?;
+    if bonds.file.is_some() {
+        return Err(cf
+            .err(
+                "bonds.file",
+                "a calibration bonds each specimen by the bonding gap: remove `file`",
+            )
+            .into());
+    }
+    let friction = cf.case.contact.as_ref().map_or(0.0, |k| k.friction.get());
+    if let Some(k) = &cf.case.contact {
+        if k.model != crate::io::case::ContactModelName::default() || !k.species.is_empty() {
+            return Err(cf
+                .err(
+                    "contact",
+                    "a calibration uses the linear contact law of one species (its friction \
+                     only; k_n and k_s are the bonds')",
+                )
+                .into());
+        }
+    }
+    let targets = [
+        (Property::E, c.youngs_modulus.map(|v| v.get())),
+        (Property::Nu, c.poisson_ratio.map(|v| v.get())),
+        (Property::Ucs, c.peak_stress.map(|v| v.get())),
+        (Property::SigmaT, c.tensile_strength.map(|v| v.get())),
+    ];
+    if targets.iter().all(|t| t.1.is_none()) {
+        return Err(cf
+            .err(
+                "calibration",
+                "gives no target: give any of youngs_modulus, poisson_ratio, peak_stress (Pa), \
+                 tensile_strength (Pa)",
+            )
+            .into());
+    }
+    let target = |p: Property| targets.iter().find(|t| t.0 == p).and_then(|t| t.1);
+    if let Some(list) = &c.priority {
+        for (i, p) in list.iter().enumerate() {
+            if target(*p).is_none() {
+                return Err(cf
+                    .err(
+                        &format!("calibration.priority[{i}]"),
+                        format!("is \"{p}\", a property the case gives no target for"),
+                    )
+                    .into());
+            }
+        }
+    }
+    if c.tensile_strength.is_some() && c.brazilian_specimen.is_none() {
+        return Err(cf
+            .err(
+                "calibration.brazilian_specimen",
+                "is required with tensile_strength (the disc the Brazilian test splits)",
+            )
+            .into());
+    }
+    let points = c.points.unwrap_or(5);
+    if points < 2 {
+        return Err(cf
+            .err(
+                "calibration.points",
+                format!("is {points}; it must be at least 2"),
+            )
+            .into());
+    }
+    if c.seeds == Some(0) {
+        return Err(cf
+            .err("calibration.seeds", "is 0; it must be at least 1")
+            .into());
+    }
+    let ks_kn = c.ks_kn.unwrap_or(Lever::Free { lo: 0.1, hi: 1.0 });
+    let rs_rn = c.rs_rn.unwrap_or(Lever::Fixed(1.0));
+    let gap = c.bond_gap.unwrap_or(Lever::Fixed(or(bonds.gap, 0.0)));
+    if bonds.gap_absolute.is_some() {
+        return Err(cf
+            .err(
+                "bonds.gap_absolute",
+                "a calibration's bonding gap is relative: use [bonds] gap or [calibration] bond_gap",
+            )
+            .into());
+    }
+    let ts = cf.case.test.clone().unwrap_or_default();
+    if ts.platen_velocity.is_some() || ts.max_strain.is_some() || ts.confining_stress.is_some() {
+        return Err(cf
+            .err(
+                "test",
+                "a calibration sets the platens' speed and the elastic runs' strain itself: \
+                 remove platen_velocity, max_strain and confining_stress",
+            )
+            .into());
+    }
+    let mut test_lines = vec![];
+    if let Some(v) = ts.platen_friction {
+        test_lines.push(format!("platen_friction = {:?}", v.get()));
+    }
+    if let Some(v) = ts.stop_fraction {
+        test_lines.push(format!("stop_fraction = {:?}", v.get()));
+    }
+    if let Some(v) = ts.ramp_time {
+        test_lines.push(format!("ramp_time = {:?}", v.get()));
+    }
+    if let Some(v) = ts.mass_scaling {
+        test_lines.push(format!("mass_scaling = {:?}", v.get()));
+    }
+    let base = Base {
+        friction,
+        shear_friction: bonds.shear_friction.map(|v| v.get()),
+        weibull_modulus: bonds.weibull_modulus.map(|v| v.get()),
+        alpha_t: cf.case.damping.alpha_t.get(),
+        alpha_r: cf.case.damping.alpha_r.get(),
+        test_lines,
+        sphere_inertia_2d: cf.case.sphere_inertia_2d,
+    };
+    // check the specimens' sections before any run
+    for (key, s) in specimen_sections(c) {
+        specimen_source::<D>(cf, key, s)?;
+    }
+    prepare_out_dir(opts)?;
+    let out = std::path::absolute(&opts.out_dir)?;
+    let cal = Calibration {
+        cf,
+        c,
+        d,
+        out,
+        base,
+        specimens: Default::default(),
+        opts,
+        start,
+        done: AtomicU64::new(0),
+        total: AtomicU64::new(0),
+        stage: Mutex::new("specimens"),
+        runs: Mutex::new(vec![]),
+    };
+    cal.run::<D>(
+        targets,
+        ks_kn,
+        rs_rn,
+        gap,
+        bonds.kn.get(),
+        bonds.strength_normal.get(),
+    )
+}
+
+/// The case's specimen sections with their keys.
+fn specimen_sections(c: &CalibrationSection) -> Vec<(&'static str, &CalibrationSpecimen)> {
+    let mut v = vec![("calibration.ucs_specimen", &c.ucs_specimen)];
+    if let Some(b) = &c.brazilian_specimen {
+        v.push(("calibration.brazilian_specimen", b));
+    }
+    v
+}
+
+/// A specimen's source: a file (with its density) or a generation spec, checked.
+enum Source {
+    File(PathBuf, f64),
+    Generate(crate::specimen::generate::SpecimenSpec),
+}
+
+fn specimen_source<D: Dim>(
+    cf: &CaseFile,
+    key: &str,
+    s: &CalibrationSpecimen,
+) -> Result<Source, CaseError> {
+    match (&s.file, &s.generate) {
+        (Some(f), None) => {
+            let density = s.density.ok_or_else(|| {
+                cf.err(
+                    &format!("{key}.density"),
+                    "is required with `file` (kg/m^3)",
+                )
+            })?;
+            let path = cf.dir.join(f);
+            if !path.is_file() {
+                return Err(cf.err(
+                    &format!("{key}.file"),
+                    format!("is \"{f}\": no such file ({})", path.display()),
+                ));
+            }
+            Ok(Source::File(
+                std::path::absolute(&path).unwrap_or(path),
+                density.get(),
+            ))
+        }
+        (None, Some(g)) => {
+            if s.density.is_some() {
+                return Err(cf.err(
+                    &format!("{key}.density"),
+                    "goes in the generation's own section (`generate.density`)",
+                ));
+            }
+            // the generator's checks name `specimen.*`: put them under this section's key
+            super::build::specimen_spec::<D>(cf, g, g.density.get())
+                .map(Source::Generate)
+                .map_err(|e| {
+                    let m = e.message.clone();
+                    match m.strip_prefix("`specimen.") {
+                        Some(rest) => match rest.split_once("`: ") {
+                            Some((k, why)) => cf.err(&format!("{key}.generate.{k}"), why),
+                            None => e,
+                        },
+                        None => e,
+                    }
+                })
+        }
+        _ => Err(cf.err(
+            key,
+            "give either `file` (with `density`) or a `generate` section, not both or neither",
+        )),
+    }
+}
+
+impl Calibration<'_> {
+    fn seeds(&self) -> u64 {
+        self.c.seeds.unwrap_or(3) as u64
+    }
+
+    fn verification_seeds(&self) -> u64 {
+        self.c.verification_seeds.unwrap_or(8) as u64
+    }
+
+    /// The sweep seeds (`seed + 1 ..`) and the verification's fresh ones after them.
+    fn sweep_seeds(&self) -> Vec<u64> {
+        (1..=self.seeds()).map(|k| self.cf.case.seed + k).collect()
+    }
+
+    fn fresh_seeds(&self) -> Vec<u64> {
+        let n = self.seeds();
+        (1..=self.verification_seeds())
+            .map(|k| self.cf.case.seed + n + k)
+            .collect()
+    }
+
+    fn tests(&self) -> Vec<Test> {
+        let mut t = vec![Test::Ucs];
+        if self.c.brazilian_specimen.is_some() {
+            t.push(Test::Brazilian);
+        }
+        t
+    }
+
+    fn set_stage(&self, stage: &'static str, more_runs: u64) {
+        *self.stage.lock().unwrap_or_else(|e| e.into_inner()) = stage;
+        self.total.fetch_add(more_runs, Ordering::Relaxed);
+        self.tick();
+    }
+
+    fn tick(&self) {
+        let Some(cb) = self.opts.progress else { return };
+        let done = self.done.load(Ordering::Relaxed);
+        let total = self.total.load(Ordering::Relaxed).max(done + 1);
+        let t = self.start.elapsed().as_secs_f64();
+        let rate = done as f64 / t.max(1e-9);
+        cb(&Progress {
+            step: done,
+            total_steps: total,
+            estimated: false,
+            time: t,
+            steps_per_s: rate,
+            eta_s: if done > 0 {
+                (total - done) as f64 / rate
+            } else {
+                0.0
+            },
+            unit: "runs",
+            stage: *self.stage.lock().unwrap_or_else(|e| e.into_inner()),
+        });
+    }
+
+    fn stopped(&self) -> Option<&'static str> {
+        self.opts.stop.status()
+    }
+
+    /// Generates (or takes from the case) each test's specimen for `seeds`, in parallel.
+    fn make_specimens<D: Dim>(&self, seeds: &[u64]) -> Result<(), RunError> {
+        let jobs: Vec<(Test, u64)> = self
+            .tests()
+            .into_iter()
+            .flat_map(|t| seeds.iter().map(move |&s| (t, s)))
+            .collect();
+        let results: Vec<Result<(SpecimenKey, PathBuf, f64), RunError>> = jobs
+            .par_iter()
+            .map(|&(t, seed)| {
+                let (key, s) = specimen_sections(self.c)[t as usize];
+                let r = match specimen_source::<D>(self.cf, key, s)? {
+                    Source::File(p, density) => (p, density),
+                    Source::Generate(mut spec) => {
+                        spec.seed = seed;
+                        let (world, _) = crate::specimen::generate::generate::<D>(&spec)
+                            .map_err(|e| self.cf.err(&format!("{key}.generate"), e))?;
+                        let name = match t {
+                            Test::Ucs => "ucs",
+                            Test::Brazilian => "disc",
+                        };
+                        let p = self
+                            .out
+                            .join("specimens")
+                            .join(format!("{name}_seed{seed}.xyzr"));
+                        std::fs::create_dir_all(self.out.join("specimens"))?;
+                        crate::io::write_xyzr(&world, &p)?;
+                        (p, spec.density)
+                    }
+                };
+                self.done.fetch_add(1, Ordering::Relaxed);
+                self.tick();
+                Ok(((t, seed), r.0, r.1))
+            })
+            .collect();
+        let mut map = self.specimens.lock().unwrap_or_else(|e| e.into_inner());
+        for r in results {
+            let (k, p, density) = r?;
+            map.insert(k, (p, density));
+        }
+        Ok(())
+    }
+
+    /// The case file of one virtual test.
+    fn case_text(&self, p: &Point, specimen: &str, density: f64, vtu: bool) -> String {
+        let m = &p.micro;
+        let b = &self.base;
+        let (kt, rt) = (m.ks_kn * m.kn, m.rs_rn * m.rn);
+        let mut t = String::new();
+        let title = self.cf.case.title.clone().unwrap_or_default();
+        t.push_str(&format!(
+            "# written by lithos's calibration ({title}); run it with `lithos run`\n\
+             title = {:?}\njob = \"{}\"\ndimension = {}\nseed = {}\n",
+            format!("{} ({})", p.name, p.test.job()),
+            p.test.job(),
+            self.d,
+            p.seed
+        ));
+        if b.sphere_inertia_2d {
+            t.push_str("sphere_inertia_2d = true\n");
+        }
+        // (a sweep run keeps its tables and pictures, not the VTU series, and a tenth of the
+        // history rows)
+        t.push_str(&format!(
+            "\n[output]\nsnapshots = {}\nhistory_rows = {}\nvtu = {vtu}\n",
+            if vtu { 10 } else { 0 },
+            if vtu { 1000 } else { 100 }
+        ));
+        t.push_str(&format!(
+            "\n[contact]\nkn = {:?}\nkt = {:?}\nfriction = {:?}\n",
+            m.kn, kt, b.friction
+        ));
+        t.push_str(&format!(
+            "\n[bonds]\ngap = {:?}\nkn = {:?}\nkt = {:?}\nstrength_normal = {:?}\nstrength_tangential = {:?}\n",
+            m.gap, m.kn, kt, m.rn, rt
+        ));
+        if let Some(v) = b.shear_friction {
+            t.push_str(&format!("shear_friction = {v:?}\n"));
+        }
+        if let Some(v) = b.weibull_modulus {
+            t.push_str(&format!("weibull_modulus = {v:?}\n"));
+        }
+        if matches!(p.loading, Loading::Elastic { .. }) {
+            t.push_str("unbreakable = true\n");
+        }
+        t.push_str(&format!(
+            "\n[damping]\nalpha_t = {:?}\nalpha_r = {:?}\n",
+            b.alpha_t, b.alpha_r
+        ));
+        t.push_str(&format!(
+            "\n[[particles]]\nkind = \"file\"\npath = {specimen:?}\ndensity = {density:?}\n"
+        ));
+        t.push_str("\n[test]\n");
+        for l in &b.test_lines {
+            t.push_str(l);
+            t.push('\n');
+        }
+        if let Loading::Elastic {
+            max_strain,
+            velocity,
+        } = p.loading
+        {
+            t.push_str(&format!(
+                "max_strain = {max_strain:?}\nplaten_velocity = {velocity:?}\n"
+            ));
+        }
+        t
+    }
+
+    /// Runs the points in parallel; their measurements in the list's order.
+    fn run_points(&self, points: &[Point]) -> Result<Vec<Measured>, RunError> {
+        let results: Vec<Result<Measured, RunError>> = points
+            .par_iter()
+            .map(|p| {
+                let (path, density) = self
+                    .specimens
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .get(&(p.test, p.seed))
+                    .cloned()
+                    .ok_or_else(|| RunError::Output(format!("no specimen for {}", p.name)))?;
+                let dir = self.out.join("runs").join(&p.name);
+                std::fs::create_dir_all(&dir)?;
+                let text = self.case_text(p, &path.to_string_lossy(), density, false);
+                let case_path = dir.join("case.toml");
+                crate::io::atomic_write(&case_path, text.as_bytes())?;
+                let cf = CaseFile::parse(&text, &case_path.to_string_lossy(), &dir)?;
+                let opts = RunOptions {
+                    out_dir: dir,
+                    progress: None,
+                    stop: self.opts.stop.clone(),
+                    resume: false,
+                };
+                let s = run_case(&cf, &opts)?;
+                let f = |k: &str| s[k].as_f64().unwrap_or(f64::NAN);
+                let m = Measured {
+                    e: f("youngs_modulus_pa"),
+                    nu2: f("poisson_ratio"),
+                    ucs: f("peak_stress_pa"),
+                    sigma_t: f("tensile_strength_pa"),
+                };
+                self.done.fetch_add(1, Ordering::Relaxed);
+                self.tick();
+                Ok(m)
+            })
+            .collect();
+        let mut out = Vec::with_capacity(points.len());
+        let mut runs = self.runs.lock().unwrap_or_else(|e| e.into_inner());
+        for (p, r) in points.iter().zip(results) {
+            let m = r?;
+            runs.push((p.name.clone(), p.micro, p.seed, m));
+            out.push(m);
+        }
+        Ok(out)
+    }
+
+    /// The Poisson's ratio in the reading matched (2D: plane strain unless the case says
+    /// in-plane; 3D: as measured).
+    fn nu_reading(&self, nu2: f64) -> f64 {
+        if self.d == 2 && self.c.poisson_reading != Some(PoissonReading::InPlane) {
+            plane_strain_poisson(nu2)
+        } else {
+            nu2
+        }
+    }
+
+    fn reading_name(&self) -> &'static str {
+        match (self.d, self.c.poisson_reading) {
+            (3, _) => "3D",
+            (_, Some(PoissonReading::InPlane)) => "in_plane",
+            _ => "plane_strain",
+        }
+    }
+
+    /// The platen speed of the elastic runs: the quasi-static default of the reference point
+    /// (`lab::default_platen_velocity`'s rule, `0.05 c eps_b`), one speed for every point.
+    fn elastic_velocity(&self, m: &Micro) -> Result<f64, RunError> {
+        let (path, density) = self
+            .specimens
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .get(&(Test::Ucs, self.sweep_seeds()[0]))
+            .cloned()
+            .ok_or_else(|| RunError::Output("no UCS specimen".into()))?;
+        let text = std::fs::read_to_string(&path)?;
+        let radii: Vec<f64> = text
+            .lines()
+            .filter_map(|l| l.split_whitespace().last()?.parse::<f64>().ok())
+            .collect();
+        let r = radii.iter().sum::<f64>() / radii.len().max(1) as f64;
+        let c = (m.kn / (density * (2.0 * r).powi(self.d as i32 - 2))).sqrt();
+        let eps_b = (m.rn / (m.kn * 2.0 * r)).max(1e-6);
+        Ok(0.05 * c * eps_b)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn run<D: Dim>(
+        &self,
+        targets: [(Property, Option<f64>); 4],
+        ks_kn: Lever,
+        rs_rn: Lever,
+        gap: Lever,
+        kn_ref: f64,
+        rn_ref: f64,
+    ) -> Result<Value, RunError> {
+        let target = |p: Property| targets.iter().find(|t| t.0 == p).and_then(|t| t.1);
+        let seeds = self.sweep_seeds();
+        let fresh = self.fresh_seeds();
+        let ntests = self.tests().len() as u64;
+        let mut times = serde_json::Map::new();
+        let mut notes: Vec<String> = vec![];
+        let mut levers: Vec<LeverReport> = vec![];
+        let mut curves: Vec<(String, &'static str, &'static str, Sweep)> = vec![];
+
+        // 1. specimens
+        let t0 = Instant::now();
+        self.set_stage("specimens", ntests * (seeds.len() + fresh.len()) as u64);
+        self.make_specimens::<D>(&seeds)?;
+        self.make_specimens::<D>(&fresh)?;
+        if self.c.ucs_specimen.file.is_some() && seeds.len() + fresh.len() > 1 {
+            notes.push(
+                "the UCS specimen is one file: every seed runs the same packing (the seeds \
+                 vary the Weibull scatter only), and the verification's seeds are not fresh \
+                 packings"
+                    .into(),
+            );
+        }
+        times.insert("specimens".into(), json!(t0.elapsed().as_secs_f64()));
+
+        let mut micro = Micro {
+            kn: kn_ref,
+            ks_kn: ks_kn.middle(),
+            rn: rn_ref,
+            rs_rn: rs_rn.middle(),
+            gap: gap.middle(),
+        };
+        let mut priority: Vec<Property> = self.c.priority.clone().unwrap_or_else(|| {
+            targets
+                .iter()
+                .filter(|t| t.1.is_some())
+                .map(|t| t.0)
+                .collect()
+        });
+        let explicit = self.c.priority.is_some();
+        let t_sweeps = Instant::now();
+
+        // 2. the reach of sigma_t / UCS over the free strength levers (each in turn, the
+        // others at their middle), and the lever that gives the target's ratio
+        let ratio_target = match (target(Property::SigmaT), target(Property::Ucs)) {
+            (Some(t), Some(u)) => Some(t / u),
+            _ => None,
+        };
+        let mut ratio_reach: Option<(f64, f64)> = None;
+        let free_shape: Vec<(&'static str, Lever)> = [("rs_rn", rs_rn), ("bond_gap", gap)]
+            .into_iter()
+            .filter(|l| l.1.is_free())
+            .collect();
+        if ratio_target.is_some() && !free_shape.is_empty() {
+            let n = (points_of(self.c) * seeds.len()) as u64 * 2 * free_shape.len() as u64;
+            self.set_stage("ratio", n);
+            let mut found = false;
+            for (name, lever) in &free_shape {
+                let xs = grid(*lever, points_of(self.c));
+                let mut pts = vec![];
+                for (i, &x) in xs.iter().enumerate() {
+                    for &s in &seeds {
+                        for t in [Test::Ucs, Test::Brazilian] {
+                            let mut m = micro;
+                            set_lever(&mut m, name, x);
+                            pts.push(Point {
+                                name: format!("ratio_{name}{i}_{}_seed{s}", t.job()),
+                                test: t,
+                                micro: m,
+                                seed: s,
+                                loading: Loading::Full,
+                            });
+                        }
+                    }
+                }
+                let ms = self.run_points(&pts)?;
+                let per_seed: Vec<Vec<f64>> = ms
+                    .chunks(2 * seeds.len())
+                    .map(|c| c.chunks(2).map(|p| p[1].sigma_t / p[0].ucs).collect())
+                    .collect();
+                let sweep = Sweep { x: xs, per_seed };
+                let (a, b) = sweep.reach();
+                ratio_reach = Some(match ratio_reach {
+                    Some((lo, hi)) => (lo.min(a), hi.max(b)),
+                    None => (a, b),
+                });
+                let q = ratio_target.unwrap_or(f64::NAN);
+                let ans = sweep
+                    .answer(q)
+                    .map_err(|e| RunError::Output(e.to_string()))?;
+                let rep = lever_report(name, "sigma_t/UCS", &ans, &sweep);
+                if let (false, Answer::Value { x, .. }) = (found, &ans) {
+                    set_lever(&mut micro, name, *x);
+                    found = true;
+                } else if let (false, Answer::NotIdentifiable { lo, hi }) = (found, &ans) {
+                    // held at the middle of what gives the target; said so in the report
+                    set_lever(&mut micro, name, 0.5 * (lo + hi));
+                    notes.push(format!(
+                        "{name} is not identifiable from sigma_t/UCS to better than \
+                         [{lo:.3}, {hi:.3}]: held at {:.3}",
+                        0.5 * (lo + hi)
+                    ));
+                    found = true;
+                }
+                levers.push(rep);
+                curves.push((format!("ratio_{name}"), name, "sigma_t/UCS", sweep));
+                if let Some(s) = self.stopped() {
+                    return self.finish_stopped(s, notes, times);
+                }
+            }
+            if !found {
+                let (lo, hi) = ratio_reach.unwrap_or_default();
+                self.out_of_reach_ratio(&mut priority, explicit, lo, hi, &mut notes)?;
+            }
+        }
+
+        // 3. elastic: Phi_E and Phi_nu over the lever nu is matched with
+        let nu_lever: Option<(&'static str, Lever)> = if ks_kn.is_free() {
+            Some(("ks_kn", ks_kn))
+        } else if gap.is_free()
+            && !free_shape
+                .iter()
+                .any(|l| l.0 == "bond_gap" && ratio_target.is_some())
+        {
+            Some(("bond_gap", gap))
+        } else {
+            None
+        };
+        let xs = match nu_lever {
+            Some((_, l)) => grid(l, points_of(self.c)),
+            None => vec![micro.ks_kn],
+        };
+        let lever_name = nu_lever.map_or("ks_kn", |l| l.0);
+        let strain = self.c.elastic_strain.map(|v| v.get()).unwrap_or(
+            match (target(Property::Ucs), target(Property::E)) {
+                (Some(u), Some(e)) => 0.5 * u / e,
+                _ => ELASTIC_STRAIN,
+            },
+        );
+        let velocity = self.elastic_velocity(&micro)?;
+        self.set_stage("elastic", (xs.len() * seeds.len()) as u64);
+        let mut pts = vec![];
+        for (i, &x) in xs.iter().enumerate() {
+            for &s in &seeds {
+                let mut m = micro;
+                set_lever(&mut m, lever_name, x);
+                pts.push(Point {
+                    name: format!("elastic_{lever_name}{i}_seed{s}"),
+                    test: Test::Ucs,
+                    micro: m,
+                    seed: s,
+                    loading: Loading::Elastic {
+                        max_strain: strain,
+                        velocity,
+                    },
+                });
+            }
+        }
+        let ms = self.run_points(&pts)?;
+        let chunk = |f: &dyn Fn(&Measured) -> f64| -> Vec<Vec<f64>> {
+            ms.chunks(seeds.len())
+                .map(|c| c.iter().map(f).collect())
+                .collect()
+        };
+        let phi_e = Sweep {
+            x: xs.clone(),
+            per_seed: chunk(&|m| m.e / micro.kn),
+        };
+        let nu = Sweep {
+            x: xs.clone(),
+            per_seed: chunk(&|m| self.nu_reading(m.nu2)),
+        };
+        let nu_in_plane = Sweep {
+            x: xs.clone(),
+            per_seed: chunk(&|m| m.nu2),
+        };
+        let nu_reach = nu.reach();
+        let mut x_nu = micro_lever(&micro, lever_name);
+        if let (Some(t), true) = (target(Property::Nu), priority.contains(&Property::Nu)) {
+            if let Some((name, _)) = nu_lever {
+                let ans = nu.answer(t).map_err(|e| RunError::Output(e.to_string()))?;
+                levers.push(lever_report(name, "nu", &ans, &nu));
+                match ans {
+                    Answer::Value { x, .. } => x_nu = x,
+                    Answer::NotIdentifiable { lo, hi } => {
+                        x_nu = 0.5 * (lo + hi);
+                        notes.push(format!(
+                            "{name} is not identifiable from nu to better than [{lo:.3}, {hi:.3}]: held at {x_nu:.3}"
+                        ));
+                    }
+                    Answer::OutOfReach { min, max } => {
+                        let why = format!(
+                            "the target nu = {t} ({} reading) is out of reach on this packing: \
+                             {lever_name} over [{:.3}, {:.3}] gives {min:.4} to {max:.4} (means \
+                             +- seed spread); widen the lever's range, calibrate the bonding \
+                             gap, or use another packing",
+                            self.reading_name(),
+                            xs[0],
+                            xs[xs.len() - 1]
+                        );
+                        self.write_report(
+                            &json!({"status": "out_of_reach", "message": why}),
+                            &levers,
+                            &curves,
+                        )?;
+                        return Err(RunError::OutOfReach(why));
+                    }
+                }
+            } else {
+                notes.push(format!(
+                    "nu is not matched: no lever is free for it (k_s/k_n and the bonding gap are held); the packing gives {:.4}",
+                    nu.spreads()[0].mean
+                ));
+            }
+        }
+        set_lever(&mut micro, lever_name, x_nu);
+        let fit_e = phi_e.fit().map_err(|e| RunError::Output(e.to_string()))?;
+        let phi = fit_e.eval(x_nu);
+        let phi_sd = phi_e.spread_at(x_nu);
+        if let (Some(e), true) = (target(Property::E), priority.contains(&Property::E)) {
+            micro.kn = e / phi;
+        }
+        curves.push(("phi_e".into(), lever_name, "Phi_E = E / k_n", phi_e));
+        curves.push(("nu".into(), lever_name, "nu", nu));
+        curves.push((
+            "nu_in_plane".into(),
+            lever_name,
+            "nu, in-plane",
+            nu_in_plane,
+        ));
+        if let Some(s) = self.stopped() {
+            return self.finish_stopped(s, notes, times);
+        }
+
+        // 4. strength: a probe at the reference R_n, then R_n from eq. (59)'s proportionality
+        let strength = [Property::Ucs, Property::SigmaT]
+            .into_iter()
+            .find(|p| target(*p).is_some() && priority.contains(p));
+        let probe_tests = self.tests();
+        self.set_stage("strength", (probe_tests.len() * seeds.len()) as u64);
+        let mut pts = vec![];
+        for &s in &seeds {
+            for &t in &probe_tests {
+                pts.push(Point {
+                    name: format!("probe_{}_seed{s}", t.job()),
+                    test: t,
+                    micro,
+                    seed: s,
+                    loading: Loading::Full,
+                });
+            }
+        }
+        let probe = self.run_points(&pts)?;
+        let nt = probe_tests.len();
+        let probe_ucs: Vec<f64> = probe.chunks(nt).map(|c| c[0].ucs).collect();
+        let probe_ratio: Vec<f64> = if nt == 2 {
+            probe.chunks(2).map(|c| c[1].sigma_t / c[0].ucs).collect()
+        } else {
+            vec![]
+        };
+        if ratio_reach.is_none() && !probe_ratio.is_empty() {
+            let s = Spread::of(&probe_ratio);
+            ratio_reach = Some((s.mean - s.sd, s.mean + s.sd));
+            if let Some(q) = ratio_target {
+                if !(s.mean - 2.0 * s.sd..=s.mean + 2.0 * s.sd).contains(&q) {
+                    self.out_of_reach_ratio(
+                        &mut priority,
+                        explicit,
+                        s.mean - s.sd,
+                        s.mean + s.sd,
+                        &mut notes,
+                    )?;
+                }
+            }
+        }
+        let strength = strength.filter(|p| priority.contains(p));
+        if let Some(p) = strength {
+            let t = target(p).unwrap_or(f64::NAN);
+            let (test, probe_mean) = match p {
+                Property::Ucs => (Test::Ucs, Spread::of(&probe_ucs).mean),
+                _ => (
+                    Test::Brazilian,
+                    Spread::of(&probe.chunks(nt).map(|c| c[1].sigma_t).collect::<Vec<_>>()).mean,
+                ),
+            };
+            let guess = micro.rn * t / probe_mean;
+            let xs_rn = [0.9 * guess, 1.1 * guess];
+            self.set_stage("strength", (2 * seeds.len()) as u64);
+            let mut pts = vec![];
+            for (i, &rn) in xs_rn.iter().enumerate() {
+                for &s in &seeds {
+                    pts.push(Point {
+                        name: format!("strength_rn{i}_{}_seed{s}", test.job()),
+                        test,
+                        micro: Micro { rn, ..micro },
+                        seed: s,
+                        loading: Loading::Full,
+                    });
+                }
+            }
+            let ms = self.run_points(&pts)?;
+            let value = |m: &Measured| if test == Test::Ucs { m.ucs } else { m.sigma_t };
+            let mut rows: Vec<(f64, Vec<f64>)> = vec![(
+                micro.rn,
+                probe
+                    .chunks(nt)
+                    .map(|c| value(&c[if test == Test::Ucs { 0 } else { 1 }]))
+                    .collect(),
+            )];
+            for (i, &rn) in xs_rn.iter().enumerate() {
+                rows.push((
+                    rn,
+                    ms[i * seeds.len()..(i + 1) * seeds.len()]
+                        .iter()
+                        .map(value)
+                        .collect(),
+                ));
+            }
+            rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+            rows.dedup_by(|a, b| a.0 == b.0);
+            let sweep = Sweep {
+                x: rows.iter().map(|r| r.0).collect(),
+                per_seed: rows.into_iter().map(|r| r.1).collect(),
+            };
+            let ans = sweep
+                .answer(t)
+                .map_err(|e| RunError::Output(e.to_string()))?;
+            levers.push(lever_report("rn", p.name(), &ans, &sweep));
+            match ans {
+                Answer::Value { x, .. } => micro.rn = x,
+                Answer::NotIdentifiable { lo, hi } => micro.rn = 0.5 * (lo + hi),
+                Answer::OutOfReach { .. } => {
+                    // UCS grows with R_n without bound: the sweep's ends missed it; take
+                    // eq. (59)'s proportionality from the nearer end
+                    let c = sweep.fit().map_err(|e| RunError::Output(e.to_string()))?;
+                    let (x0, x1) = (sweep.x[0], sweep.x[sweep.x.len() - 1]);
+                    let near = if (c.eval(x0) - t).abs() < (c.eval(x1) - t).abs() {
+                        x0
+                    } else {
+                        x1
+                    };
+                    micro.rn = near * t / c.eval(near);
+                    notes.push(format!(
+                        "R_n from proportionality outside the strength sweep ({x0:.4e} to {x1:.4e} N/m)"
+                    ));
+                }
+            }
+            curves.push(("strength".into(), "rn", p.name(), sweep));
+        }
+        times.insert("sweeps".into(), json!(t_sweeps.elapsed().as_secs_f64()));
+        if let Some(s) = self.stopped() {
+            return self.finish_stopped(s, notes, times);
+        }
+
+        // 5. verification on fresh seeds, with the case files written for the user
+        let t_ver = Instant::now();
+        let mut achieved = serde_json::Map::new();
+        let mut spreads = serde_json::Map::new();
+        if !fresh.is_empty() {
+            self.set_stage("verification", (fresh.len() * self.tests().len()) as u64);
+            let mut pts = vec![];
+            for &s in &fresh {
+                for t in self.tests() {
+                    pts.push(Point {
+                        name: format!("verify_{}_seed{s}", t.job()),
+                        test: t,
+                        micro,
+                        seed: s,
+                        loading: Loading::Full,
+                    });
+                }
+            }
+            let ms = self.run_points(&pts)?;
+            let nt = self.tests().len();
+            let col = |f: &dyn Fn(&Measured) -> f64, k: usize| -> Spread {
+                Spread::of(&ms.chunks(nt).map(|c| f(&c[k])).collect::<Vec<_>>())
+            };
+            let e = col(&|m| m.e, 0);
+            let nu_r = col(&|m| self.nu_reading(m.nu2), 0);
+            let nu2 = col(&|m| m.nu2, 0);
+            let ucs = col(&|m| m.ucs, 0);
+            achieved.insert("youngs_modulus_pa".into(), json!(e.mean));
+            achieved.insert("poisson_ratio".into(), json!(nu_r.mean));
+            achieved.insert("peak_stress_pa".into(), json!(ucs.mean));
+            spreads.insert("youngs_modulus_pa".into(), json!(e.sd));
+            spreads.insert("poisson_ratio".into(), json!(nu_r.sd));
+            spreads.insert("peak_stress_pa".into(), json!(ucs.sd));
+            spreads.insert("poisson_ratio_in_plane".into(), json!(nu2.sd));
+            achieved.insert("poisson_ratio_in_plane".into(), json!(nu2.mean));
+            if self.d == 2 {
+                let eps = col(&|m| plane_strain_modulus(m.e, m.nu2), 0);
+                achieved.insert("youngs_modulus_plane_strain_pa".into(), json!(eps.mean));
+            }
+            if nt == 2 {
+                let st = col(&|m| m.sigma_t, 1);
+                achieved.insert("tensile_strength_pa".into(), json!(st.mean));
+                spreads.insert("tensile_strength_pa".into(), json!(st.sd));
+            }
+        }
+        times.insert("verification".into(), json!(t_ver.elapsed().as_secs_f64()));
+        self.write_cases(
+            &micro,
+            fresh.first().or(seeds.first()).copied().unwrap_or(1),
+        )?;
+
+        // the summary and the report
+        let mut tgt = serde_json::Map::new();
+        for (p, v) in targets {
+            if let Some(v) = v {
+                tgt.insert(key_of(p).into(), json!(v));
+            }
+        }
+        let deviation: serde_json::Map<String, Value> = tgt
+            .iter()
+            .filter_map(|(k, t)| {
+                let a = achieved.get(k)?.as_f64()?;
+                let t = t.as_f64()?;
+                Some((
+                    k.clone(),
+                    json!(if k == "poisson_ratio" {
+                        a - t
+                    } else {
+                        a / t - 1.0
+                    }),
+                ))
+            })
+            .collect();
+        times.insert("total".into(), json!(self.start.elapsed().as_secs_f64()));
+        let mut s = json!({
+            "title": self.cf.case.title.clone().unwrap_or_default(),
+            "job": "calibrate",
+            "status": "completed",
+            "dimension": self.d,
+            "kn_pa": micro.kn,
+            "ks_pa": micro.ks_kn * micro.kn,
+            "ks_kn": micro.ks_kn,
+            "rn_n_per_m": micro.rn,
+            "rs_n_per_m": micro.rs_rn * micro.rn,
+            "rs_rn": micro.rs_rn,
+            "mu": self.base.friction,
+            "bond_gap": micro.gap,
+            "poisson_reading": self.reading_name(),
+            "priority": priority.iter().map(|p| p.name()).collect::<Vec<_>>(),
+            "target": tgt,
+            "achieved": achieved,
+            "achieved_spread": spreads,
+            "deviation": deviation,
+            "phi_e": phi,
+            "phi_e_spread": phi_sd,
+            "nu_reach": [nu_reach.0, nu_reach.1],
+            "tensile_to_ucs_reach": ratio_reach.map(|r| json!([r.0, r.1])).unwrap_or(Value::Null),
+            "tensile_to_ucs_target": ratio_target,
+            "levers": levers,
+            "seeds": seeds,
+            "verification_seeds": fresh,
+            "runs": self.runs.lock().unwrap_or_else(|e| e.into_inner()).len(),
+            "stage_wall_time_s": times,
+            "wall_time_s": self.start.elapsed().as_secs_f64(),
+            "threads": rayon::current_num_threads(),
+        });
+        for n in notes {
+            self.cf.note(n);
+        }
+        self.write_report(&s, &levers, &curves)?;
+        write_summary(self.cf, &self.out, &mut s)?;
+        Ok(s)
+    }
+
+    /// sigma_t / UCS cannot be reached: an error when the case asks for sigma_t by name,
+    /// else sigma_t is left to the report.
+    fn out_of_reach_ratio(
+        &self,
+        priority: &mut Vec<Property>,
+        explicit: bool,
+        lo: f64,
+        hi: f64,
+        notes: &mut Vec<String>,
+    ) -> Result<(), RunError> {
+        let q = match (self.c.tensile_strength, self.c.peak_stress) {
+            (Some(t), Some(u)) => t.get() / u.get(),
+            _ => return Ok(()),
+        };
+        let why = format!(
+            "the target sigma_t / UCS = {q:.4} is out of reach on this packing: the free levers \
+             give {lo:.4} to {hi:.4} (means +- seed spread); it needs a bond law whose tensile \
+             and compressive strengths are set apart (docs/theory.md, \"Calibration\")"
+        );
+        if explicit && priority.contains(&Property::SigmaT) {
+            return Err(RunError::OutOfReach(why));
+        }
+        priority.retain(|p| *p != Property::SigmaT);
+        notes.push(format!("{why}; sigma_t is reported, not matched"));
+        Ok(())
+    }
+
+    fn finish_stopped(
+        &self,
+        status: &'static str,
+        notes: Vec<String>,
+        times: serde_json::Map<String, Value>,
+    ) -> Result<Value, RunError> {
+        for n in notes {
+            self.cf.note(n);
+        }
+        let mut s = json!({
+            "title": self.cf.case.title.clone().unwrap_or_default(),
+            "job": "calibrate",
+            "status": status,
+            "dimension": self.d,
+            "stage_wall_time_s": times,
+            "wall_time_s": self.start.elapsed().as_secs_f64(),
+        });
+        write_summary(self.cf, &self.out, &mut s)?;
+        Ok(s)
+    }
+
+    /// `calibrated_ucs.toml` and `calibrated_brazilian.toml`: the tests of the parameters
+    /// found, on the specimens of `seed`, at the default speed, ready to run.
+    fn write_cases(&self, micro: &Micro, seed: u64) -> Result<(), RunError> {
+        for t in self.tests() {
+            let Some((path, density)) = self
+                .specimens
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .get(&(t, seed))
+                .cloned()
+            else {
+                continue;
+            };
+            // a specimen written here is named relative to the case, the user's own as given
+            let spec = path
+                .strip_prefix(&self.out)
+                .map(|p| p.to_string_lossy().into_owned())
+                .unwrap_or_else(|_| path.to_string_lossy().into_owned());
+            let p = Point {
+                name: format!("calibrated {}", t.job()),
+                test: t,
+                micro: *micro,
+                seed,
+                loading: Loading::Full,
+            };
+            let text = self.case_text(&p, &spec, density, true);
+            crate::io::atomic_write(
+                &self.out.join(format!("calibrated_{}.toml", t.job())),
+                text.as_bytes(),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// The curves (CSV and PNG), runs.csv, and the report (Markdown and JSON).
+    fn write_report(
+        &self,
+        s: &Value,
+        levers: &[LeverReport],
+        curves: &[(String, &'static str, &'static str, Sweep)],
+    ) -> Result<(), RunError> {
+        use crate::io::plot::{line_plot, Curve};
+        for (name, lever, property, sweep) in curves {
+            let mut csv = format!("{lever},mean,sd,fit,seeds\n");
+            let fit = sweep.fit().ok();
+            for (x, sp) in sweep.x.iter().zip(sweep.spreads()) {
+                csv.push_str(&format!(
+                    "{x:.9e},{:.9e},{:.9e},{:.9e},{}\n",
+                    sp.mean,
+                    sp.sd,
+                    fit.as_ref().map_or(f64::NAN, |f| f.eval(*x)),
+                    sweep.per_seed[0].len()
+                ));
+            }
+            crate::io::atomic_write(&self.out.join(format!("curve_{name}.csv")), csv.as_bytes())?;
+            let spreads = sweep.spreads();
+            let band = |k: f64| -> Vec<(f64, f64)> {
+                sweep
+                    .x
+                    .iter()
+                    .zip(&spreads)
+                    .map(|(x, s)| (*x, s.mean + k * s.sd))
+                    .collect()
+            };
+            let mut cs = vec![
+                Curve {
+                    label: "mean over the seeds",
+                    points: band(0.0),
+                },
+                Curve {
+                    label: "mean + sd",
+                    points: band(1.0),
+                },
+                Curve {
+                    label: "mean - sd",
+                    points: band(-1.0),
+                },
+            ];
+            if let Some(f) = &fit {
+                let (x0, x1) = (sweep.x[0], sweep.x[sweep.x.len() - 1]);
+                cs.push(Curve {
+                    label: "monotone fit",
+                    points: (0..=100)
+                        .map(|i| {
+                            let x = x0 + (x1 - x0) * i as f64 / 100.0;
+                            (x, f.eval(x))
+                        })
+                        .collect(),
+                });
+            }
+            if let Err(e) = line_plot(
+                &self.out.join(format!("curve_{name}.png")),
+                &format!("{property} against {lever}"),
+                lever,
+                property,
+                &cs,
+            ) {
+                self.cf.note(format!("curve_{name}.png not drawn: {e}"));
+            }
+        }
+        let mut csv = String::from("run,kn,ks_kn,rn,rs_rn,bond_gap,seed,youngs_modulus_pa,poisson_ratio_in_plane,peak_stress_pa,tensile_strength_pa\n");
+        for (name, m, seed, r) in self.runs.lock().unwrap_or_else(|e| e.into_inner()).iter() {
+            csv.push_str(&format!(
+                "{name},{:.9e},{:.6},{:.9e},{:.6},{:.6},{seed},{:.9e},{:.6},{:.9e},{:.9e}\n",
+                m.kn, m.ks_kn, m.rn, m.rs_rn, m.gap, r.e, r.nu2, r.ucs, r.sigma_t
+            ));
+        }
+        crate::io::atomic_write(&self.out.join("runs.csv"), csv.as_bytes())?;
+        let report = json!({ "summary": s, "levers": levers });
+        crate::io::atomic_write(
+            &self.out.join("calibration_report.json"),
+            serde_json::to_string_pretty(&report)
+                .unwrap_or_default()
+                .as_bytes(),
+        )?;
+        crate::io::atomic_write(
+            &self.out.join("calibration_report.md"),
+            markdown(s, levers).as_bytes(),
+        )?;
+        Ok(())
+    }
+}
+
+fn points_of(c: &CalibrationSection) -> usize {
+    c.points.unwrap_or(5) as usize
+}
+
+/// `n` lever values evenly over a free lever's range; the value of a held one.
+fn grid(l: Lever, n: usize) -> Vec<f64> {
+    match l {
+        Lever::Fixed(v) => vec![v],
+        Lever::Free { lo, hi } => (0..n)
+            .map(|i| lo + (hi - lo) * i as f64 / (n - 1).max(1) as f64)
+            .collect(),
+    }
+}
+
+fn set_lever(m: &mut Micro, name: &str, x: f64) {
+    match name {
+        "ks_kn" => m.ks_kn = x,
+        "rs_rn" => m.rs_rn = x,
+        "bond_gap" => m.gap = x,
+        _ => m.rn = x,
+    }
+}
+
+fn micro_lever(m: &Micro, name: &str) -> f64 {
+    match name {
+        "ks_kn" => m.ks_kn,
+        "rs_rn" => m.rs_rn,
+        "bond_gap" => m.gap,
+        _ => m.rn,
+    }
+}
+
+fn key_of(p: Property) -> &'static str {
+    match p {
+        Property::E => "youngs_modulus_pa",
+        Property::Nu => "poisson_ratio",
+        Property::Ucs => "peak_stress_pa",
+        Property::SigmaT => "tensile_strength_pa",
+    }
+}
+
+fn lever_report(
+    lever: &'static str,
+    property: &'static str,
+    ans: &Answer,
+    sweep: &Sweep,
+) -> LeverReport {
+    let (lo, hi) = sweep.reach();
+    let (result, value, band) = match *ans {
+        Answer::Value { x, lo, hi } => ("value", x, [lo, hi]),
+        Answer::NotIdentifiable { lo, hi } => ("not_identifiable", f64::NAN, [lo, hi]),
+        Answer::OutOfReach { .. } => ("out_of_reach", f64::NAN, [f64::NAN, f64::NAN]),
+    };
+    LeverReport {
+        lever,
+        property,
+        result,
+        value: if value.is_finite() { value } else { 0.0 },
+        band: band.map(|v| if v.is_finite() { v } else { 0.0 }),
+        reach: [lo, hi],
+    }
+}
+
+/// The report for a reader: the parameters, target against achieved, the levers' answers.
+fn markdown(s: &Value, levers: &[LeverReport]) -> String {
+    let f = |v: &Value| v.as_f64().map_or("-".into(), |x| format!("{x:.4e}"));
+    let mut t = format!(
+        "# Calibration: {}\n\nstatus: {}\n\n## Parameters found\n\n| parameter | value |\n|---|---|\n",
+        s["title"].as_str().unwrap_or(""),
+        s["status"].as_str().unwrap_or("")
+    );
+    for (k, what) in [
+        ("kn_pa", "k_n"),
+        ("ks_pa", "k_s"),
+        ("ks_kn", "k_s / k_n"),
+        ("rn_n_per_m", "R_n"),
+        ("rs_n_per_m", "R_s"),
+        ("rs_rn", "R_s / R_n"),
+        ("mu", "friction"),
+        ("bond_gap", "bonding gap (of r_i + r_j)"),
+    ] {
+        t.push_str(&format!("| {what} | {} |\n", f(&s[k])));
+    }
+    t.push_str(&format!(
+        "\n## Target and achieved (verification seeds: mean +- sd)\n\nnu reading: {}; matched: {}\n\n| property | target | achieved | sd | deviation |\n|---|---|---|---|---|\n",
+        s["poisson_reading"].as_str().unwrap_or(""),
+        s["priority"]
+    ));
+    for k in [
+        "youngs_modulus_pa",
+        "poisson_ratio",
+        "poisson_ratio_in_plane",
+        "youngs_modulus_plane_strain_pa",
+        "peak_stress_pa",
+        "tensile_strength_pa",
+    ] {
+        if s["achieved"].get(k).is_none() && s["target"].get(k).is_none() {
+            continue;
+        }
+        t.push_str(&format!(
+            "| {k} | {} | {} | {} | {} |\n",
+            f(&s["target"][k]),
+            f(&s["achieved"][k]),
+            f(&s["achieved_spread"][k]),
+            f(&s["deviation"][k])
+        ));
+    }
+    t.push_str(&format!(
+        "\n## Reach on this packing\n\n- nu ({} reading): {} to {}\n- Phi_E = E / k_n at the lever found: {} +- {}\n- sigma_t / UCS: {} (target {})\n\n## Levers\n\n| lever | from | result | value | band (seed spread) | property's reach |\n|---|---|---|---|---|---|\n",
+        s["poisson_reading"].as_str().unwrap_or(""),
+        f(&s["nu_reach"][0]),
+        f(&s["nu_reach"][1]),
+        f(&s["phi_e"]),
+        f(&s["phi_e_spread"]),
+        s["tensile_to_ucs_reach"],
+        f(&s["tensile_to_ucs_target"]),
+    ));
+    for l in levers {
+        let text = match l.result {
+            "not_identifiable" => format!(
+                "not identifiable to better than [{:.4}, {:.4}]",
+                l.band[0], l.band[1]
+            ),
+            r => r.to_string(),
+        };
+        t.push_str(&format!(
+            "| {} | {} | {text} | {:.5e} | [{:.5e}, {:.5e}] | [{:.4e}, {:.4e}] |\n",
+            l.lever, l.property, l.value, l.band[0], l.band[1], l.reach[0], l.reach[1]
+        ));
+    }
+    t.push_str(&format!(
+        "\n## Wall time\n\n{}\n\nThe curves: curve_*.csv and curve_*.png; every run: runs.csv and runs/.\n",
+        s["stage_wall_time_s"]
+    ));
+    t
+}
