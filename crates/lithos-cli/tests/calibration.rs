@@ -1,0 +1,153 @@
+//! The calibration job (`job = "calibrate"`, docs/theory.md "Calibration"): a reduced
+//! calibration that recovers known micro parameters, a target out of reach, bad input.
+
+mod common;
+use common::*;
+
+fn specimen() -> String {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    format!("{}/specimens/ucs_10x20_2d.xyzr", root.display())
+}
+
+/// The chosen micro parameters: k_s/k_n = 0.35, R_s/R_n = 1, k_n and R_n off every sweep
+/// point the calibration below runs.
+const KN: f64 = 1.7e10;
+const KS_KN: f64 = 0.35;
+const RN: f64 = 3.1e4;
+
+/// A UCS test of the chosen parameters on the 387-disc specimen: the "rock" to calibrate to.
+fn rock() -> serde_json::Value {
+    let text = format!(
+        "job = \"ucs\"\ndimension = 2\n[output]\nsnapshots = 0\nvtu = false\n\
+         [contact]\nkn = {KN:e}\nkt = {:e}\nfriction = 0.839\n\
+         [bonds]\ngap = 0.05\nkn = {KN:e}\nkt = {:e}\nstrength_normal = {RN:e}\nstrength_tangential = {RN:e}\n\
+         [damping]\nalpha_t = 0.1\nalpha_r = 0.1\n\
+         [[particles]]\nkind = \"file\"\npath = \"{}\"\ndensity = 2600.0\n[test]\n",
+        KS_KN * KN,
+        KS_KN * KN,
+        specimen()
+    );
+    lab_run("calibration-rock", &text)
+}
+
+/// A calibration case on the same specimen file, one seed, the reference point of the
+/// paper's sweeps (k_n = 1.5e10 Pa, R_n = 2.5e4 N/m) and `targets` as TOML lines.
+fn calibration_case(targets: &str, verification_seeds: u32) -> String {
+    format!(
+        "title = \"recovery\"\njob = \"calibrate\"\ndimension = 2\n\
+         [calibration]\n{targets}\npoisson_reading = \"in_plane\"\nks_kn = [0.1, 1.0]\n\
+         rs_rn = 1.0\nbond_gap = 0.05\npoints = 5\nseeds = 1\nverification_seeds = {verification_seeds}\n\
+         [calibration.ucs_specimen]\nfile = \"{}\"\ndensity = 2600.0\n\
+         [contact]\nfriction = 0.839\n\
+         [bonds]\nkn = 1.5e10\nkt = 0.3e10\nstrength_normal = 2.5e4\nstrength_tangential = 2.5e4\n\
+         [damping]\nalpha_t = 0.1\nalpha_r = 0.1\n",
+        specimen()
+    )
+}
+
+/// Macro properties made on one packing from chosen micro parameters, then calibrated back on
+/// E, nu and UCS on the same packing: k_n within 2 %, k_s/k_n within 0.03, R_n within 8 %
+/// (the issue's bounds). The calibration's own elastic runs stop at a small strain with
+/// unbreakable bonds, so E and nu are not read the same way as in the full test that made
+/// the targets: what this recovers includes that shortcut's error. The same calibration on
+/// one thread gives the same bits.
+#[test]
+fn a_reduced_calibration_recovers_known_parameters() {
+    let r = rock();
+    let f = |k: &str| r[k].as_f64().unwrap();
+    let (e, nu, ucs) = (
+        f("youngs_modulus_pa"),
+        f("poisson_ratio"),
+        f("peak_stress_pa"),
+    );
+    let text = calibration_case(
+        &format!("youngs_modulus = {e:e}\npoisson_ratio = {nu}\npeak_stress = {ucs:e}"),
+        1,
+    );
+    let out = run_text_with("calibration-recover", &text, &[]);
+    let s = summary(&out);
+    let g = |k: &str| s[k].as_f64().unwrap_or_else(|| panic!("no {k} in {s}"));
+    let (kn, ks, rn) = (g("kn_pa"), g("ks_pa"), g("rn_n_per_m"));
+    println!(
+        "rock E {e:.4e} nu {nu:.4} UCS {ucs:.4e}; found kn {kn:.4e} ({:+.2} %), ks/kn {:.4}, \
+         Rn {rn:.4e} ({:+.2} %)",
+        100.0 * (kn / KN - 1.0),
+        ks / kn,
+        100.0 * (rn / RN - 1.0)
+    );
+    assert!((kn / KN - 1.0).abs() < 0.02, "kn {kn:.4e}");
+    assert!((ks / kn - KS_KN).abs() < 0.03, "ks/kn {}", ks / kn);
+    assert!((rn / RN - 1.0).abs() < 0.08, "Rn {rn:.4e}");
+    assert_eq!(s["status"], "completed");
+    assert_eq!(g("rs_n_per_m"), rn, "R_s / R_n held at 1");
+    for k in ["mu", "bond_gap"] {
+        assert!(s[k].is_number(), "{k}");
+    }
+    // the verification run (the same packing) against the targets
+    let a = |k: &str| s["achieved"][k].as_f64().unwrap();
+    assert!((a("youngs_modulus_pa") / e - 1.0).abs() < 0.02);
+    assert!((a("peak_stress_pa") / ucs - 1.0).abs() < 0.08);
+    assert_eq!(s["target"]["poisson_ratio"].as_f64(), Some(nu));
+    // what the user gets: the curves, the report, ready-to-run cases
+    for f in [
+        "curve_phi_e.csv",
+        "curve_nu.png",
+        "curve_strength.csv",
+        "calibration_report.md",
+        "calibration_report.json",
+        "runs.csv",
+        "calibrated_ucs.toml",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let cal = std::fs::read_to_string(out.join("calibrated_ucs.toml")).unwrap();
+    assert!(cal.contains(&format!("kn = {kn:?}")), "{cal}");
+    // one thread: the same bits
+    let one = run_text_with("calibration-recover-1", &text, &["--threads", "1"]);
+    assert_eq!(
+        std::fs::read(out.join("runs.csv")).unwrap(),
+        std::fs::read(one.join("runs.csv")).unwrap()
+    );
+    assert_eq!(summary(&one)["kn_pa"], s["kn_pa"]);
+}
+
+/// A Poisson's ratio that no k_s/k_n in the range gives stops the job with exit code 4 and a
+/// message naming the target, the range reached and what to change.
+#[test]
+fn a_target_out_of_reach_stops_with_its_range() {
+    let text = calibration_case("youngs_modulus = 1e10\npoisson_ratio = 0.45", 0);
+    let (code, err, out) = run_text("calibration-reach", &text);
+    assert_eq!(code, 4, "{err}");
+    assert!(err.contains("nu = 0.45"), "{err}");
+    assert!(
+        err.contains("out of reach") && err.contains("ks_kn over [0.100, 1.000]"),
+        "{err}"
+    );
+    let report = std::fs::read_to_string(out.join("calibration_report.md")).unwrap();
+    assert!(report.contains("out_of_reach"), "{report}");
+}
+
+/// Bad input is refused before any run, naming the key (exit code 2).
+#[test]
+fn bad_calibration_input_names_the_key() {
+    for (targets, key) in [
+        (
+            "poisson_ratio = 0.2\npriority = [\"UCS\"]",
+            "calibration.priority[0]",
+        ),
+        ("poisson_ratio = 0.2\nks_kn = [1.0, 0.5]", "ks_kn"),
+        ("", "calibration"),
+    ] {
+        let text = calibration_case(targets, 0).replace(
+            "ks_kn = [0.1, 1.0]\n",
+            if targets.contains("ks_kn") {
+                ""
+            } else {
+                "ks_kn = [0.1, 1.0]\n"
+            },
+        );
+        let (code, err, _) = run_text("calibration-bad", &text);
+        assert_eq!(code, 2, "{targets}: {err}");
+        assert!(err.contains(key), "{targets}: {err}");
+    }
+}
