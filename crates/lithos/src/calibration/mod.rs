@@ -220,7 +220,9 @@ mod tests {
         }
         match sweep.answer(0.5).unwrap() {
             Answer::OutOfReach { min, max } => {
-                assert!((max - (truth(0.1) + sweep.spreads()[0].sd)).abs() < 1e-12);
+                // the largest mean (at the sweep's start) plus its spread
+                let s0 = sweep.spreads()[0];
+                assert!((max - (s0.mean + s0.sd)).abs() < 1e-12, "{max}");
                 assert!(min < truth(0.9));
             }
             a => panic!("{a:?}"),

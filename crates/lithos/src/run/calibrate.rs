@@ -389,9 +389,8 @@ impl Calibration<'_> {
         t
     }
 
-    fn set_stage(&self, stage: &'static str, more_runs: u64) {
+    fn set_stage(&self, stage: &'static str) {
         *self.stage.lock().unwrap_or_else(|e| e.into_inner()) = stage;
-        self.total.fetch_add(more_runs, Ordering::Relaxed);
         self.tick();
     }
 
@@ -635,9 +634,46 @@ impl Calibration<'_> {
         let mut levers: Vec<LeverReport> = vec![];
         let mut curves: Vec<(String, &'static str, &'static str, Sweep)> = vec![];
 
+        // the runs planned, for the progress display: specimens, the ratio's sweeps, the
+        // elastic sweep, the strength probe and pair, the verification
+        let free_shape: Vec<(&'static str, Lever)> = [("rs_rn", rs_rn), ("bond_gap", gap)]
+            .into_iter()
+            .filter(|l| l.1.is_free())
+            .collect();
+        let ratio_target = match (target(Property::SigmaT), target(Property::Ucs)) {
+            (Some(t), Some(u)) => Some(t / u),
+            _ => None,
+        };
+        let ns = seeds.len() as u64;
+        let p = points_of(self.c) as u64;
+        let ratio_runs = if ratio_target.is_some() {
+            2 * p * ns * free_shape.len() as u64
+        } else {
+            0
+        };
+        let elastic_runs = if ks_kn.is_free() || gap.is_free() {
+            p * ns
+        } else {
+            ns
+        };
+        let strength_runs = ntests * ns
+            + if target(Property::Ucs).is_some() || target(Property::SigmaT).is_some() {
+                2 * ns
+            } else {
+                0
+            };
+        self.total.store(
+            ntests * (ns + fresh.len() as u64)
+                + ratio_runs
+                + elastic_runs
+                + strength_runs
+                + ntests * fresh.len() as u64,
+            Ordering::Relaxed,
+        );
+
         // 1. specimens
         let t0 = Instant::now();
-        self.set_stage("specimens", ntests * (seeds.len() + fresh.len()) as u64);
+        self.set_stage("specimens");
         self.make_specimens::<D>(&seeds)?;
         self.make_specimens::<D>(&fresh)?;
         if self.c.ucs_specimen.file.is_some() && seeds.len() + fresh.len() > 1 {
@@ -669,18 +705,9 @@ impl Calibration<'_> {
 
         // 2. the reach of sigma_t / UCS over the free strength levers (each in turn, the
         // others at their middle), and the lever that gives the target's ratio
-        let ratio_target = match (target(Property::SigmaT), target(Property::Ucs)) {
-            (Some(t), Some(u)) => Some(t / u),
-            _ => None,
-        };
         let mut ratio_reach: Option<(f64, f64)> = None;
-        let free_shape: Vec<(&'static str, Lever)> = [("rs_rn", rs_rn), ("bond_gap", gap)]
-            .into_iter()
-            .filter(|l| l.1.is_free())
-            .collect();
         if ratio_target.is_some() && !free_shape.is_empty() {
-            let n = (points_of(self.c) * seeds.len()) as u64 * 2 * free_shape.len() as u64;
-            self.set_stage("ratio", n);
+            self.set_stage("ratio");
             let mut found = false;
             for (name, lever) in &free_shape {
                 let xs = grid(*lever, points_of(self.c));
@@ -765,7 +792,7 @@ impl Calibration<'_> {
             },
         );
         let velocity = self.elastic_velocity(&micro)?;
-        self.set_stage("elastic", (xs.len() * seeds.len()) as u64);
+        self.set_stage("elastic");
         let mut pts = vec![];
         for (i, &x) in xs.iter().enumerate() {
             for &s in &seeds {
@@ -864,7 +891,7 @@ impl Calibration<'_> {
             .into_iter()
             .find(|p| target(*p).is_some() && priority.contains(p));
         let probe_tests = self.tests();
-        self.set_stage("strength", (probe_tests.len() * seeds.len()) as u64);
+        self.set_stage("strength");
         let mut pts = vec![];
         for &s in &seeds {
             for &t in &probe_tests {
@@ -912,7 +939,7 @@ impl Calibration<'_> {
             };
             let guess = micro.rn * t / probe_mean;
             let xs_rn = [0.9 * guess, 1.1 * guess];
-            self.set_stage("strength", (2 * seeds.len()) as u64);
+            self.set_stage("strength");
             let mut pts = vec![];
             for (i, &rn) in xs_rn.iter().enumerate() {
                 for &s in &seeds {
@@ -984,7 +1011,7 @@ impl Calibration<'_> {
         let mut achieved = serde_json::Map::new();
         let mut spreads = serde_json::Map::new();
         if !fresh.is_empty() {
-            self.set_stage("verification", (fresh.len() * self.tests().len()) as u64);
+            self.set_stage("verification");
             let mut pts = vec![];
             for &s in &fresh {
                 for t in self.tests() {
