@@ -151,3 +151,51 @@ fn bad_calibration_input_names_the_key() {
         assert!(err.contains(key), "{targets}: {err}");
     }
 }
+
+/// R_s / R_n above about 2: no bond breaks in shear, so sigma_t / UCS is the same to the bit
+/// at 2, 3 and 4 (measured on these specimens). A case that asks for R_s/R_n there gets the
+/// curve and "not identifiable to better than [2, 4]", not a number.
+#[test]
+fn rs_rn_on_its_plateau_is_not_identifiable() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    // the rock: the example tests with R_t = 3 R_n
+    let rock = |example: &str, key: &str| {
+        let text = lab_case(example, "")
+            .replace("strength_tangential = 2.9e4", "strength_tangential = 8.7e4");
+        lab_run(&format!("calibration-plateau-{key}"), &text)[key]
+            .as_f64()
+            .unwrap()
+    };
+    let ucs = rock("ucs_2d.toml", "peak_stress_pa");
+    let sigma_t = rock("brazilian_2d.toml", "tensile_strength_pa");
+    let text = format!(
+        "title = \"plateau\"\njob = \"calibrate\"\ndimension = 2\n\
+         [calibration]\nyoungs_modulus = 1.0e10\npeak_stress = {ucs:e}\ntensile_strength = {sigma_t:e}\n\
+         ks_kn = {}\nrs_rn = [2.0, 4.0]\nbond_gap = 0.05\npoints = 3\nseeds = 1\nverification_seeds = 0\n\
+         [calibration.ucs_specimen]\nfile = \"{r}/specimens/ucs_10x20_2d.xyzr\"\ndensity = 2600.0\n\
+         [calibration.brazilian_specimen]\nfile = \"{r}/specimens/disc_20_2d.xyzr\"\ndensity = 2600.0\n\
+         [contact]\nfriction = 0.839\n\
+         [bonds]\nkn = 1.61129e10\nkt = 0.3222e10\nstrength_normal = 2.9e4\nstrength_tangential = 2.9e4\n\
+         [damping]\nalpha_t = 0.1\nalpha_r = 0.1\n",
+        0.3222e10 / 1.61129e10,
+        r = root.display()
+    );
+    let out = run_text_with("calibration-plateau", &text, &[]);
+    let s = summary(&out);
+    let lever = &s["levers"][0];
+    assert_eq!(lever["lever"], "rs_rn", "{s}");
+    assert_eq!(lever["result"], "not_identifiable", "{s}");
+    assert_eq!(lever["band"][0].as_f64(), Some(2.0));
+    assert_eq!(lever["band"][1].as_f64(), Some(4.0));
+    let report = std::fs::read_to_string(out.join("calibration_report.md")).unwrap();
+    assert!(
+        report.contains("not identifiable to better than [2.0000, 4.0000]"),
+        "{report}"
+    );
+    let curve = csv_rows(&out.join("curve_ratio_rs_rn.csv"));
+    assert_eq!(curve.len(), 3);
+    assert!(
+        curve.iter().all(|r| r["mean"] == curve[0]["mean"]),
+        "{curve:?}"
+    );
+}

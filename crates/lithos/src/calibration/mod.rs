@@ -89,6 +89,14 @@ impl Sweep {
         MonotoneCurve::fit(&self.x, &mean, &sd)
     }
 
+    /// The property at `x`: the fit, or the mean of a sweep of one point (a held lever).
+    pub fn value_at(&self, x: f64) -> Result<f64, fit::FitError> {
+        if self.x.len() == 1 {
+            return Ok(self.spreads()[0].mean);
+        }
+        Ok(self.fit()?.eval(x))
+    }
+
     /// The spread at `x`, interpolated linearly between the points.
     pub fn spread_at(&self, x: f64) -> f64 {
         let s = self.spreads();

@@ -104,6 +104,9 @@ struct Base {
 /// A specimen: the test it is for and its seed.
 type SpecimenKey = (Test, u64);
 
+/// A specimen made: its key, its particle file and density.
+type Made = (SpecimenKey, PathBuf, f64);
+
 struct Calibration<'a> {
     cf: &'a CaseFile,
     c: &'a CalibrationSection,
@@ -420,45 +423,75 @@ impl Calibration<'_> {
         self.opts.stop.status()
     }
 
-    /// Generates (or takes from the case) each test's specimen for `seeds`, in parallel.
+    /// Generates (or takes from the case) each test's specimen for `seeds`, in parallel over
+    /// the seeds. A Brazilian disc whose generation differs from the UCS specimen's box in its
+    /// shape only is cut from that seed's box packing (`specimen::generate::cut`: the same
+    /// particles as its own generation, to the bit, for no second growth).
     fn make_specimens<D: Dim>(&self, seeds: &[u64]) -> Result<(), RunError> {
-        let jobs: Vec<(Test, u64)> = self
-            .tests()
-            .into_iter()
-            .flat_map(|t| seeds.iter().map(move |&s| (t, s)))
-            .collect();
-        let results: Vec<Result<(SpecimenKey, PathBuf, f64), RunError>> = jobs
-            .par_iter()
-            .map(|&(t, seed)| {
-                let (key, s) = specimen_sections(self.c)[t as usize];
-                let r = match specimen_source::<D>(self.cf, key, s)? {
-                    Source::File(p, density) => (p, density),
-                    Source::Generate(mut spec) => {
-                        spec.seed = seed;
-                        let (world, _) = crate::specimen::generate::generate::<D>(&spec)
-                            .map_err(|e| self.cf.err(&format!("{key}.generate"), e))?;
-                        let name = match t {
-                            Test::Ucs => "ucs",
-                            Test::Brazilian => "disc",
-                        };
-                        let p = self
-                            .out
-                            .join("specimens")
-                            .join(format!("{name}_seed{seed}.xyzr"));
-                        std::fs::create_dir_all(self.out.join("specimens"))?;
-                        crate::io::write_xyzr(&world, &p)?;
-                        (p, spec.density)
-                    }
+        use crate::specimen::generate::{cut, generate, SpecimenShape};
+        let sections = specimen_sections(self.c);
+        let sources: Vec<Source> = sections
+            .iter()
+            .map(|(key, s)| specimen_source::<D>(self.cf, key, s))
+            .collect::<Result<_, _>>()?;
+        let shared = match (&sources[0], sources.get(1)) {
+            (Source::Generate(a), Some(Source::Generate(b))) => {
+                let boxed = |s: &crate::specimen::generate::SpecimenSpec| {
+                    let mut s = s.clone();
+                    s.shape = SpecimenShape::Box;
+                    format!("{s:?}")
                 };
+                matches!(a.shape, SpecimenShape::Box) && boxed(a) == boxed(b)
+            }
+            _ => false,
+        };
+        let written =
+            |t: Test, seed: u64, w: &crate::world::World<D>| -> Result<PathBuf, RunError> {
+                let name = match t {
+                    Test::Ucs => "ucs",
+                    Test::Brazilian => "disc",
+                };
+                let dir = self.out.join("specimens");
+                std::fs::create_dir_all(&dir)?;
+                let p = dir.join(format!("{name}_seed{seed}.xyzr"));
+                crate::io::write_xyzr(w, &p)?;
                 self.done.fetch_add(1, Ordering::Relaxed);
                 self.tick();
-                Ok(((t, seed), r.0, r.1))
+                Ok(p)
+            };
+        let results: Vec<Result<Vec<Made>, RunError>> = seeds
+            .par_iter()
+            .map(|&seed| {
+                let mut made = vec![];
+                let mut packing = None;
+                for (k, (t, src)) in self.tests().into_iter().zip(&sources).enumerate() {
+                    match src {
+                        Source::File(p, density) => {
+                            self.done.fetch_add(1, Ordering::Relaxed);
+                            made.push(((t, seed), p.clone(), *density));
+                        }
+                        Source::Generate(spec) => {
+                            let mut spec = spec.clone();
+                            spec.seed = seed;
+                            let key = sections[k].0;
+                            let failed = |e| self.cf.err(&format!("{key}.generate"), e);
+                            let w = match (&packing, shared && t == Test::Brazilian) {
+                                (Some(boxed), true) => cut(&spec, boxed).map_err(failed)?,
+                                _ => generate::<D>(&spec).map_err(failed)?.0,
+                            };
+                            made.push(((t, seed), written(t, seed, &w)?, spec.density));
+                            packing = Some(w);
+                        }
+                    }
+                }
+                Ok(made)
             })
             .collect();
         let mut map = self.specimens.lock().unwrap_or_else(|e| e.into_inner());
         for r in results {
-            let (k, p, density) = r?;
-            map.insert(k, (p, density));
+            for (k, p, density) in r? {
+                map.insert(k, (p, density));
+            }
         }
         Ok(())
     }
@@ -709,6 +742,9 @@ impl Calibration<'_> {
         if ratio_target.is_some() && !free_shape.is_empty() {
             self.set_stage("ratio");
             let mut found = false;
+            // the sweep point nearest the target's ratio: where a lever is held when none
+            // reaches it (sigma_t then as near as this bond law comes)
+            let mut nearest: Option<(f64, &'static str, f64)> = None;
             for (name, lever) in &free_shape {
                 let xs = grid(*lever, points_of(self.c));
                 let mut pts = vec![];
@@ -739,6 +775,12 @@ impl Calibration<'_> {
                     None => (a, b),
                 });
                 let q = ratio_target.unwrap_or(f64::NAN);
+                for (x, sp) in sweep.x.iter().zip(sweep.spreads()) {
+                    let d = (sp.mean - q).abs();
+                    if nearest.is_none_or(|n| d < n.0) {
+                        nearest = Some((d, name, *x));
+                    }
+                }
                 let ans = sweep
                     .answer(q)
                     .map_err(|e| RunError::Output(e.to_string()))?;
@@ -765,6 +807,12 @@ impl Calibration<'_> {
             if !found {
                 let (lo, hi) = ratio_reach.unwrap_or_default();
                 self.out_of_reach_ratio(&mut priority, explicit, lo, hi, &mut notes)?;
+                if let Some((_, name, x)) = nearest {
+                    set_lever(&mut micro, name, x);
+                    notes.push(format!(
+                        "{name} held at {x:.4}, the sweep point nearest the target's sigma_t/UCS"
+                    ));
+                }
             }
         }
 
@@ -868,8 +916,9 @@ impl Calibration<'_> {
             }
         }
         set_lever(&mut micro, lever_name, x_nu);
-        let fit_e = phi_e.fit().map_err(|e| RunError::Output(e.to_string()))?;
-        let phi = fit_e.eval(x_nu);
+        let phi = phi_e
+            .value_at(x_nu)
+            .map_err(|e| RunError::Output(e.to_string()))?;
         let phi_sd = phi_e.spread_at(x_nu);
         if let (Some(e), true) = (target(Property::E), priority.contains(&Property::E)) {
             micro.kn = e / phi;

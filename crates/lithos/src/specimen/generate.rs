@@ -487,6 +487,27 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
     generate_resumable(spec, &mut NoCheckpoints, None, &Default::default())
 }
 
+/// The particles of `packing` whose centres lie in `spec`'s shape, with `spec`'s density.
+/// The growth does not depend on the shape (it fills the box; the shape is cut at the end),
+/// so where `packing` is `generate` of the same spec with `shape = Box`, this is the
+/// particle list `generate(spec)` gives, to the bit, for the cost of none: a calibration's
+/// Brazilian disc and UCS specimen of one seed come from one growth.
+pub fn cut<D: Dim>(spec: &SpecimenSpec, packing: &World<D>) -> Result<World<D>, GenerateError> {
+    let region = region_of(spec, D::D)?;
+    let src = &packing.particles;
+    let mut w = World::<D>::new(*packing.model.contacts.base());
+    for k in src.in_id_order() {
+        if region.contains(&src.x[k].to3()) {
+            w.particles
+                .push(src.x[k], src.radius[k], spec.density, spec.sphere_2d);
+        }
+    }
+    if w.particles.is_empty() {
+        return Err(GenerateError::Empty);
+    }
+    Ok(w)
+}
+
 /// The same, writing checkpoints of the growth where `checkpoints` asks, and continuing from
 /// `resume` (a state such a checkpoint held) where given: the result is that of the
 /// generation that was never stopped, to the bit. A `stop` from outside ends it at the end

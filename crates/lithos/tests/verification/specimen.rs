@@ -169,10 +169,14 @@ fn radius_expansion_reaches_a_loose_porosity_and_jams_below_it() {
 }
 
 /// A disc cut from a jammed box packing: every centre inside the circle, its interior
-/// porosity (2 r_max inside the surface) that of the box packing's interior within 0.01.
+/// porosity (2 r_max inside the surface) that of the box packing's interior within 0.01;
+/// and `cut` of the box packing of the same seed is the disc's particle list, to the bit (the
+/// calibration's disc and UCS specimen share one growth).
 #[test]
 fn circle_specimen_is_cut_from_the_box_packing() {
-    use lithos::specimen::generate::{generate, SizeDistribution, SpecimenShape, SpecimenSpec};
+    use lithos::specimen::generate::{
+        cut, generate, SizeDistribution, SpecimenShape, SpecimenSpec,
+    };
     let spec = SpecimenSpec {
         shape: SpecimenShape::Circle,
         sizes: SizeDistribution::Uniform {
@@ -183,12 +187,26 @@ fn circle_specimen_is_cut_from_the_box_packing() {
         ..paper_sizes(0.012, 5)
     };
     let (w, rep) = generate::<D2>(&spec).unwrap();
-    let (_, boxed) = generate::<D2>(&SpecimenSpec {
+    let (box_world, boxed) = generate::<D2>(&SpecimenSpec {
         shape: SpecimenShape::Box,
-        ..spec
+        ..spec.clone()
     })
     .unwrap();
     println!("circle: {rep:?}\nbox: {boxed:?}");
+    let c = cut(&spec, &box_world).unwrap();
+    assert!(c.particles.len() < box_world.particles.len());
+    let bits = |w: &World<D2>| -> Vec<[u64; 3]> {
+        w.particles
+            .in_id_order()
+            .into_iter()
+            .map(|k| {
+                let (x, r) = (w.particles.x[k], w.particles.radius[k]);
+                [x.x.to_bits(), x.y.to_bits(), r.to_bits()]
+            })
+            .collect()
+    };
+    assert_eq!(bits(&c), bits(&w));
+    assert_eq!(c.particles.mass, w.particles.mass);
     for x in &w.particles.x {
         assert!(((x.x - 0.006).powi(2) + (x.y - 0.006).powi(2)).sqrt() <= 0.006);
     }
