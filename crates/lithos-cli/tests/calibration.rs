@@ -100,6 +100,16 @@ fn a_reduced_calibration_recovers_known_parameters() {
     ] {
         assert!(out.join(f).is_file(), "{f}");
     }
+    // each fit's residual at its points is within the seeds' spread (one seed: none)
+    let report: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("calibration_report.json")).unwrap(),
+    )
+    .unwrap();
+    let fits = report["fits"].as_array().unwrap();
+    assert!(fits.len() >= 3);
+    for f in fits {
+        assert_eq!(f["residual_below_spread"], true, "{f}");
+    }
     let cal = std::fs::read_to_string(out.join("calibrated_ucs.toml")).unwrap();
     assert!(cal.contains(&format!("kn = {kn:?}")), "{cal}");
     // one thread: the same bits

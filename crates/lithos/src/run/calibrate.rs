@@ -64,6 +64,45 @@ struct Micro {
     gap: f64,
 }
 
+/// A micro parameter a sweep moves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Knob {
+    KsKn,
+    RsRn,
+    Gap,
+    Rn,
+}
+
+impl Knob {
+    /// Its name in the case file, the report and the curves' files.
+    fn name(self) -> &'static str {
+        match self {
+            Knob::KsKn => "ks_kn",
+            Knob::RsRn => "rs_rn",
+            Knob::Gap => "bond_gap",
+            Knob::Rn => "rn",
+        }
+    }
+
+    fn set(self, m: &mut Micro, x: f64) {
+        match self {
+            Knob::KsKn => m.ks_kn = x,
+            Knob::RsRn => m.rs_rn = x,
+            Knob::Gap => m.gap = x,
+            Knob::Rn => m.rn = x,
+        }
+    }
+
+    fn get(self, m: &Micro) -> f64 {
+        match self {
+            Knob::KsKn => m.ks_kn,
+            Knob::RsRn => m.rs_rn,
+            Knob::Gap => m.gap,
+            Knob::Rn => m.rn,
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug)]
 enum Loading {
     /// Bonds unbreakable, to `max_strain`, at a fixed platen speed: E and nu.
@@ -562,6 +601,24 @@ impl Calibration<'_> {
         t
     }
 
+    /// The full tests (UCS, and Brazilian where the case has a disc) of `micro` on `seeds`,
+    /// seed by seed.
+    fn full_tests(&self, stage: &str, seeds: &[u64], micro: Micro) -> Vec<Point> {
+        let mut pts = vec![];
+        for &s in seeds {
+            for t in self.tests() {
+                pts.push(Point {
+                    name: format!("{stage}_{}_seed{s}", t.job()),
+                    test: t,
+                    micro,
+                    seed: s,
+                    loading: Loading::Full,
+                });
+            }
+        }
+        pts
+    }
+
     /// Runs the points in parallel; their measurements in the list's order.
     fn run_points(&self, points: &[Point]) -> Result<Vec<Measured>, RunError> {
         let results: Vec<Result<Measured, RunError>> = points
@@ -669,7 +726,7 @@ impl Calibration<'_> {
 
         // the runs planned, for the progress display: specimens, the ratio's sweeps, the
         // elastic sweep, the strength probe and pair, the verification
-        let free_shape: Vec<(&'static str, Lever)> = [("rs_rn", rs_rn), ("bond_gap", gap)]
+        let free_shape: Vec<(Knob, Lever)> = [(Knob::RsRn, rs_rn), (Knob::Gap, gap)]
             .into_iter()
             .filter(|l| l.1.is_free())
             .collect();
@@ -744,15 +801,16 @@ impl Calibration<'_> {
             let mut found = false;
             // the sweep point nearest the target's ratio: where a lever is held when none
             // reaches it (sigma_t then as near as this bond law comes)
-            let mut nearest: Option<(f64, &'static str, f64)> = None;
-            for (name, lever) in &free_shape {
-                let xs = grid(*lever, points_of(self.c));
+            let mut nearest: Option<(f64, Knob, f64)> = None;
+            for &(knob, lever) in &free_shape {
+                let name = knob.name();
+                let xs = grid(lever, points_of(self.c));
                 let mut pts = vec![];
                 for (i, &x) in xs.iter().enumerate() {
                     for &s in &seeds {
                         for t in [Test::Ucs, Test::Brazilian] {
                             let mut m = micro;
-                            set_lever(&mut m, name, x);
+                            knob.set(&mut m, x);
                             pts.push(Point {
                                 name: format!("ratio_{name}{i}_{}_seed{s}", t.job()),
                                 test: t,
@@ -778,7 +836,7 @@ impl Calibration<'_> {
                 for (x, sp) in sweep.x.iter().zip(sweep.spreads()) {
                     let d = (sp.mean - q).abs();
                     if nearest.is_none_or(|n| d < n.0) {
-                        nearest = Some((d, name, *x));
+                        nearest = Some((d, knob, *x));
                     }
                 }
                 let ans = sweep
@@ -786,11 +844,11 @@ impl Calibration<'_> {
                     .map_err(|e| RunError::Output(e.to_string()))?;
                 let rep = lever_report(name, "sigma_t/UCS", &ans, &sweep);
                 if let (false, Answer::Value { x, .. }) = (found, &ans) {
-                    set_lever(&mut micro, name, *x);
+                    knob.set(&mut micro, *x);
                     found = true;
                 } else if let (false, Answer::NotIdentifiable { lo, hi }) = (found, &ans) {
                     // held at the middle of what gives the target; said so in the report
-                    set_lever(&mut micro, name, 0.5 * (lo + hi));
+                    knob.set(&mut micro, 0.5 * (lo + hi));
                     notes.push(format!(
                         "{name} is not identifiable from sigma_t/UCS to better than \
                          [{lo:.3}, {hi:.3}]: held at {:.3}",
@@ -807,24 +865,25 @@ impl Calibration<'_> {
             if !found {
                 let (lo, hi) = ratio_reach.unwrap_or_default();
                 self.out_of_reach_ratio(&mut priority, explicit, lo, hi, &mut notes)?;
-                if let Some((_, name, x)) = nearest {
-                    set_lever(&mut micro, name, x);
+                if let Some((_, knob, x)) = nearest {
+                    knob.set(&mut micro, x);
                     notes.push(format!(
-                        "{name} held at {x:.4}, the sweep point nearest the target's sigma_t/UCS"
+                        "{} held at {x:.4}, the sweep point nearest the target's sigma_t/UCS",
+                        knob.name()
                     ));
                 }
             }
         }
 
         // 3. elastic: Phi_E and Phi_nu over the lever nu is matched with
-        let nu_lever: Option<(&'static str, Lever)> = if ks_kn.is_free() {
-            Some(("ks_kn", ks_kn))
+        let nu_lever: Option<(Knob, Lever)> = if ks_kn.is_free() {
+            Some((Knob::KsKn, ks_kn))
         } else if gap.is_free()
             && !free_shape
                 .iter()
-                .any(|l| l.0 == "bond_gap" && ratio_target.is_some())
+                .any(|l| l.0 == Knob::Gap && ratio_target.is_some())
         {
-            Some(("bond_gap", gap))
+            Some((Knob::Gap, gap))
         } else {
             None
         };
@@ -832,7 +891,8 @@ impl Calibration<'_> {
             Some((_, l)) => grid(l, points_of(self.c)),
             None => vec![micro.ks_kn],
         };
-        let lever_name = nu_lever.map_or("ks_kn", |l| l.0);
+        let knob = nu_lever.map_or(Knob::KsKn, |l| l.0);
+        let lever_name = knob.name();
         let strain = self.c.elastic_strain.map(|v| v.get()).unwrap_or(
             match (target(Property::Ucs), target(Property::E)) {
                 (Some(u), Some(e)) => 0.5 * u / e,
@@ -845,7 +905,7 @@ impl Calibration<'_> {
         for (i, &x) in xs.iter().enumerate() {
             for &s in &seeds {
                 let mut m = micro;
-                set_lever(&mut m, lever_name, x);
+                knob.set(&mut m, x);
                 pts.push(Point {
                     name: format!("elastic_{lever_name}{i}_seed{s}"),
                     test: Test::Ucs,
@@ -877,9 +937,10 @@ impl Calibration<'_> {
             per_seed: chunk(&|m| m.nu2),
         };
         let nu_reach = nu.reach();
-        let mut x_nu = micro_lever(&micro, lever_name);
+        let mut x_nu = knob.get(&micro);
         if let (Some(t), true) = (target(Property::Nu), priority.contains(&Property::Nu)) {
-            if let Some((name, _)) = nu_lever {
+            if let Some((k, _)) = nu_lever {
+                let name = k.name();
                 let ans = nu.answer(t).map_err(|e| RunError::Output(e.to_string()))?;
                 levers.push(lever_report(name, "nu", &ans, &nu));
                 match ans {
@@ -915,7 +976,7 @@ impl Calibration<'_> {
                 ));
             }
         }
-        set_lever(&mut micro, lever_name, x_nu);
+        knob.set(&mut micro, x_nu);
         let phi = phi_e
             .value_at(x_nu)
             .map_err(|e| RunError::Output(e.to_string()))?;
@@ -925,12 +986,14 @@ impl Calibration<'_> {
         }
         curves.push(("phi_e".into(), lever_name, "Phi_E = E / k_n", phi_e));
         curves.push(("nu".into(), lever_name, "nu", nu));
-        curves.push((
-            "nu_in_plane".into(),
-            lever_name,
-            "nu, in-plane",
-            nu_in_plane,
-        ));
+        if self.d == 2 {
+            curves.push((
+                "nu_in_plane".into(),
+                lever_name,
+                "nu, in-plane",
+                nu_in_plane,
+            ));
+        }
         if let Some(s) = self.stopped() {
             return self.finish_stopped(s, notes, times);
         }
@@ -941,19 +1004,7 @@ impl Calibration<'_> {
             .find(|p| target(*p).is_some() && priority.contains(p));
         let probe_tests = self.tests();
         self.set_stage("strength");
-        let mut pts = vec![];
-        for &s in &seeds {
-            for &t in &probe_tests {
-                pts.push(Point {
-                    name: format!("probe_{}_seed{s}", t.job()),
-                    test: t,
-                    micro,
-                    seed: s,
-                    loading: Loading::Full,
-                });
-            }
-        }
-        let probe = self.run_points(&pts)?;
+        let probe = self.run_points(&self.full_tests("probe", &seeds, micro))?;
         let nt = probe_tests.len();
         let probe_ucs: Vec<f64> = probe.chunks(nt).map(|c| c[0].ucs).collect();
         let probe_ratio: Vec<f64> = if nt == 2 {
@@ -1028,7 +1079,7 @@ impl Calibration<'_> {
             let ans = sweep
                 .answer(t)
                 .map_err(|e| RunError::Output(e.to_string()))?;
-            levers.push(lever_report("rn", p.name(), &ans, &sweep));
+            levers.push(lever_report(Knob::Rn.name(), p.name(), &ans, &sweep));
             match ans {
                 Answer::Value { x, .. } => micro.rn = x,
                 Answer::NotIdentifiable { lo, hi } => micro.rn = 0.5 * (lo + hi),
@@ -1048,7 +1099,7 @@ impl Calibration<'_> {
                     ));
                 }
             }
-            curves.push(("strength".into(), "rn", p.name(), sweep));
+            curves.push(("strength".into(), Knob::Rn.name(), p.name(), sweep));
         }
         times.insert("sweeps".into(), json!(t_sweeps.elapsed().as_secs_f64()));
         if let Some(s) = self.stopped() {
@@ -1061,19 +1112,7 @@ impl Calibration<'_> {
         let mut spreads = serde_json::Map::new();
         if !fresh.is_empty() {
             self.set_stage("verification");
-            let mut pts = vec![];
-            for &s in &fresh {
-                for t in self.tests() {
-                    pts.push(Point {
-                        name: format!("verify_{}_seed{s}", t.job()),
-                        test: t,
-                        micro,
-                        seed: s,
-                        loading: Loading::Full,
-                    });
-                }
-            }
-            let ms = self.run_points(&pts)?;
+            let ms = self.run_points(&self.full_tests("verify", &fresh, micro))?;
             let nt = self.tests().len();
             let col = |f: &dyn Fn(&Measured) -> f64, k: usize| -> Spread {
                 Spread::of(&ms.chunks(nt).map(|c| f(&c[k])).collect::<Vec<_>>())
@@ -1325,7 +1364,25 @@ impl Calibration<'_> {
             ));
         }
         crate::io::atomic_write(&self.out.join("runs.csv"), csv.as_bytes())?;
-        let report = json!({ "summary": s, "levers": levers });
+        // each fit's largest residual at its points against the smallest seed spread there
+        let fits: Vec<Value> = curves
+            .iter()
+            .map(|(name, lever, property, sweep)| {
+                let residual = sweep
+                    .fit()
+                    .map_or(0.0, |f| f.residual.iter().fold(0.0f64, |a, r| a.max(*r)));
+                let spread = sweep
+                    .spreads()
+                    .iter()
+                    .fold(f64::INFINITY, |a, s| a.min(s.sd));
+                json!({
+                    "curve": name, "lever": lever, "property": property,
+                    "max_residual": residual, "min_seed_spread": spread,
+                    "residual_below_spread": residual <= spread,
+                })
+            })
+            .collect();
+        let report = json!({ "summary": s, "levers": levers, "fits": fits });
         crate::io::atomic_write(
             &self.out.join("calibration_report.json"),
             serde_json::to_string_pretty(&report)
@@ -1351,24 +1408,6 @@ fn grid(l: Lever, n: usize) -> Vec<f64> {
         Lever::Free { lo, hi } => (0..n)
             .map(|i| lo + (hi - lo) * i as f64 / (n - 1).max(1) as f64)
             .collect(),
-    }
-}
-
-fn set_lever(m: &mut Micro, name: &str, x: f64) {
-    match name {
-        "ks_kn" => m.ks_kn = x,
-        "rs_rn" => m.rs_rn = x,
-        "bond_gap" => m.gap = x,
-        _ => m.rn = x,
-    }
-}
-
-fn micro_lever(m: &Micro, name: &str) -> f64 {
-    match name {
-        "ks_kn" => m.ks_kn,
-        "rs_rn" => m.rs_rn,
-        "bond_gap" => m.gap,
-        _ => m.rn,
     }
 }
 

@@ -493,7 +493,16 @@ pub fn generate<D: Dim>(spec: &SpecimenSpec) -> Result<(World<D>, SpecimenReport
 /// particle list `generate(spec)` gives, to the bit, for the cost of none: a calibration's
 /// Brazilian disc and UCS specimen of one seed come from one growth.
 pub fn cut<D: Dim>(spec: &SpecimenSpec, packing: &World<D>) -> Result<World<D>, GenerateError> {
-    let region = region_of(spec, D::D)?;
+    particles_in(spec, &region_of(spec, D::D)?, packing)
+}
+
+/// The particles of `packing` whose centres lie in `region`, in their id order, with `spec`'s
+/// density: what a generation keeps of its box (`finish`) and what `cut` takes.
+fn particles_in<D: Dim>(
+    spec: &SpecimenSpec,
+    region: &Region,
+    packing: &World<D>,
+) -> Result<World<D>, GenerateError> {
     let src = &packing.particles;
     let mut w = World::<D>::new(*packing.model.contacts.base());
     for k in src.in_id_order() {
@@ -842,17 +851,7 @@ fn finish<D: Dim>(
     rmax: f64,
 ) -> Result<(World<D>, SpecimenReport), GenerateError> {
     g.w.update_critical_time_step();
-    let src = &g.w.particles;
-    let mut w = World::<D>::new(*g.w.model.contacts.base());
-    for k in src.in_id_order() {
-        if region.contains(&src.x[k].to3()) {
-            w.particles
-                .push(src.x[k], src.radius[k], spec.density, spec.sphere_2d);
-        }
-    }
-    if w.particles.is_empty() {
-        return Err(GenerateError::Empty);
-    }
+    let mut w = particles_in(spec, &region, &g.w)?;
     w.model.skin = g.w.model.skin;
     w.rebuild_neighbours();
     let p = &w.particles;
