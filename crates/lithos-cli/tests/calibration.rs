@@ -209,3 +209,55 @@ fn rs_rn_on_its_plateau_is_not_identifiable() {
         "{curve:?}"
     );
 }
+
+/// The same recovery in 3D on the 429-sphere cylinder (3D units: k_n in N/m, R_n in N):
+/// k_n = 1.2e7 N/m, k_s/k_n = 0.35, R_n = 6 N made into E, nu, UCS by a full UCS test, then
+/// calibrated back from the reference point 1e7 N/m, 5 N. The same bounds as in 2D.
+#[test]
+fn a_reduced_3d_calibration_recovers_known_parameters() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let specimen = format!("{}/specimens/ucs_cylinder_3d.xyzr", root.display());
+    let (kn, ks_kn, rn) = (1.2e7, 0.35, 6.0);
+    let rock = lab_run(
+        "calibration-rock-3d",
+        &format!(
+            "job = \"ucs\"\ndimension = 3\n[output]\nsnapshots = 0\nvtu = false\n\
+             [contact]\nkn = {kn:e}\nkt = {:e}\nfriction = 0.5\n\
+             [bonds]\ngap = 0.05\nkn = {kn:e}\nkt = {:e}\nstrength_normal = {rn:e}\nstrength_tangential = {rn:e}\n\
+             [damping]\nalpha_t = 0.1\nalpha_r = 0.1\n\
+             [[particles]]\nkind = \"file\"\npath = \"{specimen}\"\ndensity = 2600.0\n[test]\n",
+            ks_kn * kn,
+            ks_kn * kn
+        ),
+    );
+    let f = |k: &str| rock[k].as_f64().unwrap();
+    let text = format!(
+        "title = \"recovery 3D\"\njob = \"calibrate\"\ndimension = 3\n\
+         [calibration]\nyoungs_modulus = {:e}\npoisson_ratio = {}\npeak_stress = {:e}\n\
+         ks_kn = [0.1, 1.0]\nrs_rn = 1.0\nbond_gap = 0.05\npoints = 5\nseeds = 1\nverification_seeds = 0\n\
+         [calibration.ucs_specimen]\nfile = \"{specimen}\"\ndensity = 2600.0\n\
+         [contact]\nfriction = 0.5\n\
+         [bonds]\nkn = 1.0e7\nkt = 2.0e6\nstrength_normal = 5.0\nstrength_tangential = 5.0\n\
+         [damping]\nalpha_t = 0.1\nalpha_r = 0.1\n",
+        f("youngs_modulus_pa"),
+        f("poisson_ratio"),
+        f("peak_stress_pa")
+    );
+    let s = summary(&run_text_with("calibration-recover-3d", &text, &[]));
+    let g = |k: &str| s[k].as_f64().unwrap_or_else(|| panic!("no {k} in {s}"));
+    println!(
+        "3D rock E {:.4e} nu {:.4} UCS {:.4e}; found kn {:.4e} ({:+.2} %), ks/kn {:.4}, Rn {:.4} ({:+.2} %)",
+        f("youngs_modulus_pa"),
+        f("poisson_ratio"),
+        f("peak_stress_pa"),
+        g("kn_pa"),
+        100.0 * (g("kn_pa") / kn - 1.0),
+        g("ks_pa") / g("kn_pa"),
+        g("rn_n_per_m"),
+        100.0 * (g("rn_n_per_m") / rn - 1.0)
+    );
+    assert_eq!(s["poisson_reading"], "3D");
+    assert!((g("kn_pa") / kn - 1.0).abs() < 0.02);
+    assert!((g("ks_pa") / g("kn_pa") - ks_kn).abs() < 0.03);
+    assert!((g("rn_n_per_m") / rn - 1.0).abs() < 0.08);
+}

@@ -35,7 +35,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
-/// The elastic runs' largest platen strain when the targets do not give UCS / E.
+/// The elastic runs' largest platen strain when the targets do not give UCS / E (the strain
+/// at which a linear specimen of the target E reaches the target UCS: its 40-60 % band, where
+/// E is fitted, then lies where the full test's does).
 const ELASTIC_STRAIN: f64 = 3e-3;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -684,8 +686,11 @@ impl Calibration<'_> {
         }
     }
 
-    /// The platen speed of the elastic runs: the quasi-static default of the reference point
-    /// (`lab::default_platen_velocity`'s rule, `0.05 c eps_b`), one speed for every point.
+    /// The platen speed of the elastic runs, one for every point: twice the quasi-static
+    /// default of the reference point (`lab::default_platen_velocity`'s rule,
+    /// `0.05 c eps_b`). That default is set by the bursts of breaking bonds; with none, twice
+    /// it changes E by 0.02 % (2D, the paper's size) and 0.4 % (3D, 429 spheres) against the
+    /// full test (docs/verification.md, "Calibration").
     fn elastic_velocity(&self, m: &Micro) -> Result<f64, RunError> {
         let (path, density) = self
             .specimens
@@ -702,7 +707,7 @@ impl Calibration<'_> {
         let r = radii.iter().sum::<f64>() / radii.len().max(1) as f64;
         let c = (m.kn / (density * (2.0 * r).powi(self.d as i32 - 2))).sqrt();
         let eps_b = (m.rn / (m.kn * 2.0 * r)).max(1e-6);
-        Ok(0.05 * c * eps_b)
+        Ok(2.0 * 0.05 * c * eps_b)
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -895,7 +900,7 @@ impl Calibration<'_> {
         let lever_name = knob.name();
         let strain = self.c.elastic_strain.map(|v| v.get()).unwrap_or(
             match (target(Property::Ucs), target(Property::E)) {
-                (Some(u), Some(e)) => 0.5 * u / e,
+                (Some(u), Some(e)) => u / e,
                 _ => ELASTIC_STRAIN,
             },
         );
@@ -1127,9 +1132,9 @@ impl Calibration<'_> {
             spreads.insert("youngs_modulus_pa".into(), json!(e.sd));
             spreads.insert("poisson_ratio".into(), json!(nu_r.sd));
             spreads.insert("peak_stress_pa".into(), json!(ucs.sd));
-            spreads.insert("poisson_ratio_in_plane".into(), json!(nu2.sd));
-            achieved.insert("poisson_ratio_in_plane".into(), json!(nu2.mean));
             if self.d == 2 {
+                spreads.insert("poisson_ratio_in_plane".into(), json!(nu2.sd));
+                achieved.insert("poisson_ratio_in_plane".into(), json!(nu2.mean));
                 let eps = col(&|m| plane_strain_modulus(m.e, m.nu2), 0);
                 achieved.insert("youngs_modulus_plane_strain_pa".into(), json!(eps.mean));
             }

@@ -275,8 +275,8 @@ pub struct CalibrationSection {
     pub seeds: Option<u32>,
     /// Fresh seeds the parameters found are verified on (default 8; 0: none).
     pub verification_seeds: Option<u32>,
-    /// Largest platen strain of the elastic-only runs that give E and nu (default half the
-    /// target UCS / E, else 3e-3).
+    /// Largest platen strain of the elastic-only runs that give E and nu (default the target
+    /// UCS / E, else 3e-3).
     pub elastic_strain: Option<Positive>,
     /// The UCS test's specimen.
     pub ucs_specimen: CalibrationSpecimen,
