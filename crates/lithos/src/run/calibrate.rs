@@ -692,6 +692,14 @@ impl Calibration<'_> {
     /// it changes E by 0.02 % (2D, the paper's size) and 0.4 % (3D, 429 spheres) against the
     /// full test (docs/verification.md, "Calibration").
     fn elastic_velocity(&self, m: &Micro) -> Result<f64, RunError> {
+        let (r, density) = self.mean_radius()?;
+        let c = (m.kn / (density * (2.0 * r).powi(self.d as i32 - 2))).sqrt();
+        let eps_b = (m.rn / (m.kn * 2.0 * r)).max(1e-6);
+        Ok(2.0 * 0.05 * c * eps_b)
+    }
+
+    /// The mean radius of the first sweep seed's UCS specimen, and its density.
+    fn mean_radius(&self) -> Result<(f64, f64), RunError> {
         let (path, density) = self
             .specimens
             .lock()
@@ -700,14 +708,15 @@ impl Calibration<'_> {
             .cloned()
             .ok_or_else(|| RunError::Output("no UCS specimen".into()))?;
         let text = std::fs::read_to_string(&path)?;
+        // (comment lines do not end in a number)
         let radii: Vec<f64> = text
             .lines()
             .filter_map(|l| l.split_whitespace().last()?.parse::<f64>().ok())
             .collect();
-        let r = radii.iter().sum::<f64>() / radii.len().max(1) as f64;
-        let c = (m.kn / (density * (2.0 * r).powi(self.d as i32 - 2))).sqrt();
-        let eps_b = (m.rn / (m.kn * 2.0 * r)).max(1e-6);
-        Ok(2.0 * 0.05 * c * eps_b)
+        Ok((
+            radii.iter().sum::<f64>() / radii.len().max(1) as f64,
+            density,
+        ))
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -1104,7 +1113,34 @@ impl Calibration<'_> {
                     ));
                 }
             }
+            // the same points in the dimensionless form of eq. (59), the paper's Fig. 12:
+            // Phi_c = sigma r^(d-1) / R_n against k_n r / R_n (increasing: R_n falling)
+            let (r, _) = self.mean_radius()?;
+            let rd = r.powi(self.d as i32 - 1);
+            let n = sweep.x.len();
+            let phi_c = Sweep {
+                x: (0..n).rev().map(|i| micro.kn * r / sweep.x[i]).collect(),
+                per_seed: (0..n)
+                    .rev()
+                    .map(|i| {
+                        sweep.per_seed[i]
+                            .iter()
+                            .map(|v| v * rd / sweep.x[i])
+                            .collect()
+                    })
+                    .collect(),
+            };
             curves.push(("strength".into(), Knob::Rn.name(), p.name(), sweep));
+            curves.push((
+                "phi_c".into(),
+                "kn r / Rn",
+                if p == Property::Ucs {
+                    "Phi_c = UCS r^(d-1) / R_n"
+                } else {
+                    "sigma_t r^(d-1) / R_n"
+                },
+                phi_c,
+            ));
         }
         times.insert("sweeps".into(), json!(t_sweeps.elapsed().as_secs_f64()));
         if let Some(s) = self.stopped() {
@@ -1145,6 +1181,9 @@ impl Calibration<'_> {
             }
         }
         times.insert("verification".into(), json!(t_ver.elapsed().as_secs_f64()));
+        if let Some(s) = self.stopped() {
+            return self.finish_stopped(s, notes, times);
+        }
         self.write_cases(
             &micro,
             fresh.first().or(seeds.first()).copied().unwrap_or(1),
