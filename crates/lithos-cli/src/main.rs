@@ -159,14 +159,19 @@ fn headline(s: &serde_json::Value) -> String {
         "brazilian" => format!("tensile strength {:.4e} Pa", f("tensile_strength_pa")),
         "calibrate" => {
             let a = |k: &str| s["achieved"][k].as_f64().unwrap_or(f64::NAN);
-            format!(
-                "kn {:.4e}, ks {:.4e}, Rn {:.4e}, Rs {:.4e}, gap {:.4}; achieved E {:.4e} Pa, \
-                 nu {:.3}, UCS {:.4e} Pa, sigma_t {:.4e} Pa",
+            let found = format!(
+                "kn {:.4e}, ks {:.4e}, Rn {:.4e}, Rs {:.4e}, gap {:.4}",
                 f("kn_pa"),
                 f("ks_pa"),
                 f("rn_n_per_m"),
                 f("rs_n_per_m"),
-                f("bond_gap"),
+                f("bond_gap")
+            );
+            if s["achieved"].as_object().is_none_or(|m| m.is_empty()) {
+                return format!("{found} (no verification seeds)");
+            }
+            format!(
+                "{found}; achieved E {:.4e} Pa, nu {:.3}, UCS {:.4e} Pa, sigma_t {:.4e} Pa",
                 a("youngs_modulus_pa"),
                 a("poisson_ratio"),
                 a("peak_stress_pa"),
