@@ -853,9 +853,7 @@ impl Calibration<'_> {
                         nearest = Some((d, knob, *x));
                     }
                 }
-                let ans = sweep
-                    .answer(q)
-                    .map_err(|e| RunError::Output(e.to_string()))?;
+                let ans = sweep.answer(q)?;
                 let rep = lever_report(name, "sigma_t/UCS", &ans, &sweep);
                 if let (false, Answer::Value { x, .. }) = (found, &ans) {
                     knob.set(&mut micro, *x);
@@ -955,7 +953,7 @@ impl Calibration<'_> {
         if let (Some(t), true) = (target(Property::Nu), priority.contains(&Property::Nu)) {
             if let Some((k, _)) = nu_lever {
                 let name = k.name();
-                let ans = nu.answer(t).map_err(|e| RunError::Output(e.to_string()))?;
+                let ans = nu.answer(t)?;
                 levers.push(lever_report(name, "nu", &ans, &nu));
                 match ans {
                     Answer::Value { x, .. } => x_nu = x,
@@ -991,9 +989,7 @@ impl Calibration<'_> {
             }
         }
         knob.set(&mut micro, x_nu);
-        let phi = phi_e
-            .value_at(x_nu)
-            .map_err(|e| RunError::Output(e.to_string()))?;
+        let phi = phi_e.value_at(x_nu)?;
         let phi_sd = phi_e.spread_at(x_nu);
         if let (Some(e), true) = (target(Property::E), priority.contains(&Property::E)) {
             micro.kn = e / phi;
@@ -1090,9 +1086,7 @@ impl Calibration<'_> {
                 x: rows.iter().map(|r| r.0).collect(),
                 per_seed: rows.into_iter().map(|r| r.1).collect(),
             };
-            let ans = sweep
-                .answer(t)
-                .map_err(|e| RunError::Output(e.to_string()))?;
+            let ans = sweep.answer(t)?;
             levers.push(lever_report(Knob::Rn.name(), p.name(), &ans, &sweep));
             match ans {
                 Answer::Value { x, .. } => micro.rn = x,
@@ -1100,7 +1094,7 @@ impl Calibration<'_> {
                 Answer::OutOfReach { .. } => {
                     // UCS grows with R_n without bound: the sweep's ends missed it; take
                     // eq. (59)'s proportionality from the nearer end
-                    let c = sweep.fit().map_err(|e| RunError::Output(e.to_string()))?;
+                    let c = sweep.fit()?;
                     let (x0, x1) = (sweep.x[0], sweep.x[sweep.x.len() - 1]);
                     let near = if (c.eval(x0) - t).abs() < (c.eval(x1) - t).abs() {
                         x0

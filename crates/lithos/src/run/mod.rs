@@ -115,6 +115,10 @@ pub enum RunError {
     /// (the report says the range reached and what would be needed).
     #[error("{0}")]
     OutOfReach(String),
+    /// A calibration sweep whose tests did not give usable numbers (a property not measured,
+    /// NaN): exit code 3, like a run gone unstable; its runs are kept in `OUT/runs/`.
+    #[error("a calibration sweep cannot be fitted: {0} (see runs.csv and runs/)")]
+    Fit(#[from] crate::calibration::fit::FitError),
 }
 
 impl RunError {
@@ -126,6 +130,7 @@ impl RunError {
             RunError::Sim(_) => 3,
             RunError::Io(_) => 1,
             RunError::OutOfReach(_) => 4,
+            RunError::Fit(_) => 3,
         }
     }
 }
