@@ -112,6 +112,14 @@ fn a_reduced_calibration_recovers_known_parameters() {
     }
     let cal = std::fs::read_to_string(out.join("calibrated_ucs.toml")).unwrap();
     assert!(cal.contains(&format!("kn = {kn:?}")), "{cal}");
+    // ready to run: the calibrated case is the verification's test, to the bit
+    let again = tmp("calibration-recover-case");
+    let o = run_case(&out.join("calibrated_ucs.toml"), &again, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        summary(&again)["peak_stress_pa"],
+        summary(&out.join("runs/verify_ucs_seed2"))["peak_stress_pa"]
+    );
     // one thread: the same bits
     let one = run_text_with("calibration-recover-1", &text, &["--threads", "1"]);
     assert_eq!(
