@@ -15,19 +15,24 @@ const KN: f64 = 1.7e10;
 const KS_KN: f64 = 0.35;
 const RN: f64 = 3.1e4;
 
-/// A UCS test of the chosen parameters on the 387-disc specimen: the "rock" to calibrate to.
-fn rock() -> serde_json::Value {
+/// A UCS test of micro parameters `(k_n, k_s/k_n, R_n)` on a specimen file (gap 0.05): the
+/// "rock" to calibrate to.
+fn rock(
+    name: &str,
+    d: u8,
+    (kn, ks_kn, rn): (f64, f64, f64),
+    friction: f64,
+    specimen: &str,
+) -> serde_json::Value {
     let text = format!(
-        "job = \"ucs\"\ndimension = 2\n[output]\nsnapshots = 0\nvtu = false\n\
-         [contact]\nkn = {KN:e}\nkt = {:e}\nfriction = 0.839\n\
-         [bonds]\ngap = 0.05\nkn = {KN:e}\nkt = {:e}\nstrength_normal = {RN:e}\nstrength_tangential = {RN:e}\n\
+        "job = \"ucs\"\ndimension = {d}\n[output]\nsnapshots = 0\nvtu = false\n\
+         [contact]\nkn = {kn:e}\nkt = {kt:e}\nfriction = {friction}\n\
+         [bonds]\ngap = 0.05\nkn = {kn:e}\nkt = {kt:e}\nstrength_normal = {rn:e}\nstrength_tangential = {rn:e}\n\
          [damping]\nalpha_t = 0.1\nalpha_r = 0.1\n\
-         [[particles]]\nkind = \"file\"\npath = \"{}\"\ndensity = 2600.0\n[test]\n",
-        KS_KN * KN,
-        KS_KN * KN,
-        specimen()
+         [[particles]]\nkind = \"file\"\npath = \"{specimen}\"\ndensity = 2600.0\n[test]\n",
+        kt = ks_kn * kn,
     );
-    lab_run("calibration-rock", &text)
+    lab_run(name, &text)
 }
 
 /// A calibration case on the same specimen file, one seed, the reference point of the
@@ -53,7 +58,7 @@ fn calibration_case(targets: &str, verification_seeds: u32) -> String {
 /// one thread gives the same bits.
 #[test]
 fn a_reduced_calibration_recovers_known_parameters() {
-    let r = rock();
+    let r = rock("calibration-rock", 2, (KN, KS_KN, RN), 0.839, &specimen());
     let f = |k: &str| r[k].as_f64().unwrap();
     let (e, nu, ucs) = (
         f("youngs_modulus_pa"),
@@ -226,18 +231,7 @@ fn a_reduced_3d_calibration_recovers_known_parameters() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
     let specimen = format!("{}/specimens/ucs_cylinder_3d.xyzr", root.display());
     let (kn, ks_kn, rn) = (1.2e7, 0.35, 6.0);
-    let rock = lab_run(
-        "calibration-rock-3d",
-        &format!(
-            "job = \"ucs\"\ndimension = 3\n[output]\nsnapshots = 0\nvtu = false\n\
-             [contact]\nkn = {kn:e}\nkt = {:e}\nfriction = 0.5\n\
-             [bonds]\ngap = 0.05\nkn = {kn:e}\nkt = {:e}\nstrength_normal = {rn:e}\nstrength_tangential = {rn:e}\n\
-             [damping]\nalpha_t = 0.1\nalpha_r = 0.1\n\
-             [[particles]]\nkind = \"file\"\npath = \"{specimen}\"\ndensity = 2600.0\n[test]\n",
-            ks_kn * kn,
-            ks_kn * kn
-        ),
-    );
+    let rock = rock("calibration-rock-3d", 3, (kn, ks_kn, rn), 0.5, &specimen);
     let f = |k: &str| rock[k].as_f64().unwrap();
     let text = format!(
         "title = \"recovery 3D\"\njob = \"calibrate\"\ndimension = 3\n\
