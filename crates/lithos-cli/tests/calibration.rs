@@ -263,3 +263,53 @@ fn a_reduced_3d_calibration_recovers_known_parameters() {
     assert!((g("ks_pa") / g("kn_pa") - ks_kn).abs() < 0.03);
     assert!((g("rn_n_per_m") / rn - 1.0).abs() < 0.08);
 }
+
+/// A calibration stopped by Ctrl-C in its elastic stage ends with status "interrupted" (exit
+/// 130); `--resume` takes the runs that had finished as they are and runs the rest: the same
+/// bits as a calibration never stopped.
+#[test]
+fn an_interrupted_calibration_resumes_to_the_same_result() {
+    let text = calibration_case(
+        "youngs_modulus = 1.3e10\npoisson_ratio = 0.25\npeak_stress = 6.9e7",
+        0,
+    );
+    let whole = run_text_with("calibration-resume-whole", &text, &[]);
+    let d = tmp("calibration-resume");
+    let case = d.join("case.toml");
+    std::fs::write(&case, &text).unwrap();
+    let out = d.join("out");
+    let mut child = case_command(&case, &out, &[]).spawn().unwrap();
+    let ready = out.join("runs/elastic_ks_kn1_seed1/summary.json");
+    let t0 = std::time::Instant::now();
+    while !ready.is_file() {
+        assert!(child.try_wait().unwrap().is_none(), "ended before the stop");
+        assert!(t0.elapsed().as_secs() < 120);
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    let sent = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let code = child.wait().unwrap().code();
+    assert_eq!(code, Some(130));
+    assert_eq!(summary(&out)["status"], "interrupted");
+    let o = lithos()
+        .args([
+            "run",
+            case.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+            "--resume",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        std::fs::read(whole.join("runs.csv")).unwrap(),
+        std::fs::read(out.join("runs.csv")).unwrap()
+    );
+    assert_eq!(summary(&whole)["kn_pa"], summary(&out)["kn_pa"]);
+    assert_eq!(summary(&whole)["rn_n_per_m"], summary(&out)["rn_n_per_m"]);
+}

@@ -142,6 +142,19 @@ struct Base {
     sphere_inertia_2d: bool,
 }
 
+/// Why the job's stages end early: an error, or a stop from outside (Ctrl-C, SIGTERM) that
+/// ended the runs of a stage, whose numbers are then not used.
+enum Halt {
+    Run(RunError),
+    Stopped(&'static str),
+}
+
+impl<E: Into<RunError>> From<E> for Halt {
+    fn from(e: E) -> Self {
+        Halt::Run(e.into())
+    }
+}
+
 /// A specimen: the test it is for and its seed.
 type SpecimenKey = (Test, u64);
 
@@ -326,14 +339,20 @@ pub(super) fn run_calibration<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Resul
         stage: Mutex::new("specimens"),
         runs: Mutex::new(vec![]),
     };
-    cal.run::<D>(
+    let result = cal.run::<D>(
         targets,
         ks_kn,
         rs_rn,
         gap,
         bonds.kn.get(),
         bonds.strength_normal.get(),
-    )
+    );
+    match result {
+        Ok(s) => Ok(s),
+        Err(Halt::Run(e)) => Err(e),
+        // the runs finished so far are kept: `--resume` takes them as they are
+        Err(Halt::Stopped(status)) => cal.finish_stopped(status),
+    }
 }
 
 /// The case's specimen sections with their keys.
@@ -346,6 +365,7 @@ fn specimen_sections(c: &CalibrationSection) -> Vec<(&'static str, &CalibrationS
 }
 
 /// A specimen's source: a file (with its density) or a generation spec, checked.
+#[derive(Debug)]
 enum Source {
     File(PathBuf, f64),
     Generate(crate::specimen::generate::SpecimenSpec),
@@ -486,24 +506,50 @@ impl Calibration<'_> {
             }
             _ => false,
         };
+        let dir = self.out.join("specimens");
+        let path = |t: Test, seed: u64| {
+            let name = match t {
+                Test::Ucs => "ucs",
+                Test::Brazilian => "disc",
+            };
+            dir.join(format!("{name}_seed{seed}.xyzr"))
+        };
         let written =
             |t: Test, seed: u64, w: &crate::world::World<D>| -> Result<PathBuf, RunError> {
-                let name = match t {
-                    Test::Ucs => "ucs",
-                    Test::Brazilian => "disc",
-                };
-                let dir = self.out.join("specimens");
                 std::fs::create_dir_all(&dir)?;
-                let p = dir.join(format!("{name}_seed{seed}.xyzr"));
+                let p = path(t, seed);
                 crate::io::write_xyzr(w, &p)?;
                 self.done.fetch_add(1, Ordering::Relaxed);
                 self.tick();
                 Ok(p)
             };
+        // what the files were generated from: a resumed calibration reuses a seed's files
+        // (written atomically: whole, or not there) only where it is the same
+        let stamp = format!("{sources:?}\n");
+        let stamp_path = dir.join("sources.txt");
+        let reuse =
+            self.opts.resume && std::fs::read_to_string(&stamp_path).is_ok_and(|s| s == stamp);
         let results: Vec<Result<Vec<Made>, RunError>> = seeds
             .par_iter()
             .map(|&seed| {
                 let mut made = vec![];
+                let tests = self.tests();
+                let generated = |t: &Test| matches!(sources[*t as usize], Source::Generate(_));
+                if reuse
+                    && tests
+                        .iter()
+                        .filter(|t| generated(t))
+                        .all(|&t| path(t, seed).is_file())
+                {
+                    for (&t, src) in tests.iter().zip(&sources) {
+                        self.done.fetch_add(1, Ordering::Relaxed);
+                        made.push(match src {
+                            Source::File(p, density) => ((t, seed), p.clone(), *density),
+                            Source::Generate(spec) => ((t, seed), path(t, seed), spec.density),
+                        });
+                    }
+                    return Ok(made);
+                }
                 let mut packing = None;
                 for (k, (t, src)) in self.tests().into_iter().zip(&sources).enumerate() {
                     match src {
@@ -528,6 +574,10 @@ impl Calibration<'_> {
                 Ok(made)
             })
             .collect();
+        if sources.iter().any(|s| matches!(s, Source::Generate(_))) {
+            std::fs::create_dir_all(&dir)?;
+            crate::io::atomic_write(&stamp_path, stamp.as_bytes())?;
+        }
         let mut map = self.specimens.lock().unwrap_or_else(|e| e.into_inner());
         for r in results {
             for (k, p, density) in r? {
@@ -622,7 +672,7 @@ impl Calibration<'_> {
     }
 
     /// Runs the points in parallel; their measurements in the list's order.
-    fn run_points(&self, points: &[Point]) -> Result<Vec<Measured>, RunError> {
+    fn run_points(&self, points: &[Point]) -> Result<Vec<Measured>, Halt> {
         let results: Vec<Result<Measured, RunError>> = points
             .par_iter()
             .map(|p| {
@@ -634,18 +684,25 @@ impl Calibration<'_> {
                     .cloned()
                     .ok_or_else(|| RunError::Output(format!("no specimen for {}", p.name)))?;
                 let dir = self.out.join("runs").join(&p.name);
-                std::fs::create_dir_all(&dir)?;
                 let text = self.case_text(p, &path.to_string_lossy(), density, false);
                 let case_path = dir.join("case.toml");
-                crate::io::atomic_write(&case_path, text.as_bytes())?;
-                let cf = CaseFile::parse(&text, &case_path.to_string_lossy(), &dir)?;
-                let opts = RunOptions {
-                    out_dir: dir,
-                    progress: None,
-                    stop: self.opts.stop.clone(),
-                    resume: false,
+                // resumed: a run of the same case that finished is taken as it is (its bits
+                // are what it would give again)
+                let s = match self.finished(&case_path, &text) {
+                    Some(s) => s,
+                    None => {
+                        std::fs::create_dir_all(&dir)?;
+                        crate::io::atomic_write(&case_path, text.as_bytes())?;
+                        let cf = CaseFile::parse(&text, &case_path.to_string_lossy(), &dir)?;
+                        let opts = RunOptions {
+                            out_dir: dir,
+                            progress: None,
+                            stop: self.opts.stop.clone(),
+                            resume: false,
+                        };
+                        run_case(&cf, &opts)?
+                    }
                 };
-                let s = run_case(&cf, &opts)?;
                 let f = |k: &str| s[k].as_f64().unwrap_or(f64::NAN);
                 let m = Measured {
                     e: f("youngs_modulus_pa"),
@@ -658,6 +715,9 @@ impl Calibration<'_> {
                 Ok(m)
             })
             .collect();
+        if let Some(status) = self.stopped() {
+            return Err(Halt::Stopped(status));
+        }
         let mut out = Vec::with_capacity(points.len());
         let mut runs = self.runs.lock().unwrap_or_else(|e| e.into_inner());
         for (p, r) in points.iter().zip(results) {
@@ -666,6 +726,21 @@ impl Calibration<'_> {
             out.push(m);
         }
         Ok(out)
+    }
+
+    /// With `--resume`, the summary of a run of exactly this case that ended by itself.
+    fn finished(&self, case_path: &std::path::Path, text: &str) -> Option<Value> {
+        if !self.opts.resume || std::fs::read_to_string(case_path).ok()? != text {
+            return None;
+        }
+        let dir = case_path.parent()?;
+        let s: Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).ok()?).ok()?;
+        matches!(
+            s["status"].as_str(),
+            Some("completed" | "no_peak" | "stopped")
+        )
+        .then_some(s)
     }
 
     /// The Poisson's ratio in the reading matched (2D: plane strain unless the case says
@@ -728,7 +803,7 @@ impl Calibration<'_> {
         gap: Lever,
         kn_ref: f64,
         rn_ref: f64,
-    ) -> Result<Value, RunError> {
+    ) -> Result<Value, Halt> {
         let target = |p: Property| targets.iter().find(|t| t.0 == p).and_then(|t| t.1);
         let seeds = self.sweep_seeds();
         let fresh = self.fresh_seeds();
@@ -870,9 +945,6 @@ impl Calibration<'_> {
                 }
                 levers.push(rep);
                 curves.push((format!("ratio_{name}"), name, "sigma_t/UCS", sweep));
-                if let Some(s) = self.stopped() {
-                    return self.finish_stopped(s, notes, times);
-                }
             }
             if !found {
                 let (lo, hi) = ratio_reach.unwrap_or_default();
@@ -978,7 +1050,7 @@ impl Calibration<'_> {
                             &levers,
                             &curves,
                         )?;
-                        return Err(RunError::OutOfReach(why));
+                        return Err(RunError::OutOfReach(why).into());
                     }
                 }
             } else {
@@ -1003,9 +1075,6 @@ impl Calibration<'_> {
                 "nu, in-plane",
                 nu_in_plane,
             ));
-        }
-        if let Some(s) = self.stopped() {
-            return self.finish_stopped(s, notes, times);
         }
 
         // 4. strength: a probe at the reference R_n, then R_n from eq. (59)'s proportionality
@@ -1137,9 +1206,6 @@ impl Calibration<'_> {
             ));
         }
         times.insert("sweeps".into(), json!(t_sweeps.elapsed().as_secs_f64()));
-        if let Some(s) = self.stopped() {
-            return self.finish_stopped(s, notes, times);
-        }
 
         // 5. verification on fresh seeds, with the case files written for the user
         let t_ver = Instant::now();
@@ -1175,9 +1241,6 @@ impl Calibration<'_> {
             }
         }
         times.insert("verification".into(), json!(t_ver.elapsed().as_secs_f64()));
-        if let Some(s) = self.stopped() {
-            return self.finish_stopped(s, notes, times);
-        }
         self.write_cases(
             &micro,
             fresh.first().or(seeds.first()).copied().unwrap_or(1),
@@ -1273,21 +1336,14 @@ impl Calibration<'_> {
         Ok(())
     }
 
-    fn finish_stopped(
-        &self,
-        status: &'static str,
-        notes: Vec<String>,
-        times: serde_json::Map<String, Value>,
-    ) -> Result<Value, RunError> {
-        for n in notes {
-            self.cf.note(n);
-        }
+    fn finish_stopped(&self, status: &'static str) -> Result<Value, RunError> {
         let mut s = json!({
             "title": self.cf.case.title.clone().unwrap_or_default(),
             "job": "calibrate",
             "status": status,
             "dimension": self.d,
-            "stage_wall_time_s": times,
+            "stage": *self.stage.lock().unwrap_or_else(|e| e.into_inner()),
+            "runs_done": self.done.load(Ordering::Relaxed),
             "wall_time_s": self.start.elapsed().as_secs_f64(),
         });
         write_summary(self.cf, &self.out, &mut s)?;
