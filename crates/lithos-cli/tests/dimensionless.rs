@@ -55,10 +55,11 @@ fn case(stiffness: f64, strength: f64, specimen: &str) -> String {
         )
 }
 
-/// The specimen with every length multiplied by `s`, written beside the tests' runs.
-fn scaled_specimen(s: f64) -> String {
+/// The specimen `name` (of examples/specimens) with every length multiplied by `s`, written
+/// beside the tests' runs.
+fn scaled_specimen_of(name: &str, s: f64) -> String {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
-    let text = std::fs::read_to_string(root.join("specimens/ucs_10x20_2d.xyzr")).unwrap();
+    let text = std::fs::read_to_string(root.join("specimens").join(name)).unwrap();
     let mut out = String::new();
     for line in text.lines() {
         if line.starts_with('#') || line.trim().is_empty() {
@@ -72,9 +73,13 @@ fn scaled_specimen(s: f64) -> String {
         }
         out.push('\n');
     }
-    let p = tmp("dimensionless-specimen").join("scaled.xyzr");
+    let p = tmp(&format!("dimensionless-specimen-{name}")).join("scaled.xyzr");
     std::fs::write(&p, out).unwrap();
     p.display().to_string()
+}
+
+fn scaled_specimen(s: f64) -> String {
+    scaled_specimen_of("ucs_10x20_2d.xyzr", s)
 }
 
 /// Eq. (57): the elastic constants scale with the springs (both doubled: E doubles, nu
@@ -117,4 +122,35 @@ fn the_macroscopic_properties_follow_the_dimensionless_relationships() {
     assert!((large.nu - base.nu).abs() < 2e-3);
     assert!(rel(large.peak, base.peak).abs() < 5e-3);
     assert!((large_weak.peak / base.peak * 3.0 - 1.0).abs() < 0.05);
+}
+
+/// Eq. (59) for the tensile strength: the Brazilian disc (620 discs) three times larger in
+/// every length with R_n, R_t x 3 gives the same sigma_t (dynamically similar: within 0.5 %,
+/// the bound; to round-off measured).
+#[test]
+fn the_tensile_strength_follows_the_length_scaling() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let here = format!("{}/specimens/disc_20_2d.xyzr", root.display());
+    let text = |strength: f64, specimen: &str| {
+        let rn = format!("{:e}", 2.9e4 * strength);
+        lab_case("brazilian_2d.toml", "")
+            .replace(
+                "strength_normal = 2.9e4",
+                &format!("strength_normal = {rn}"),
+            )
+            .replace(
+                "strength_tangential = 2.9e4",
+                &format!("strength_tangential = {rn}"),
+            )
+            .replace(&here, specimen)
+    };
+    let sigma = |name: &str, t: &str| lab_run(name, t)["tensile_strength_pa"].as_f64().unwrap();
+    let base = sigma("dimensionless-disc", &text(1.0, &here));
+    let big = scaled_specimen_of("disc_20_2d.xyzr", 3.0);
+    let large = sigma("dimensionless-disc-large", &text(3.0, &big));
+    println!(
+        "sigma_t {base:.6e} Pa; x3 with 3 Rn: {:+.2e}",
+        large / base - 1.0
+    );
+    assert!((large / base - 1.0).abs() < 5e-3);
 }
