@@ -278,34 +278,11 @@ fn an_interrupted_calibration_resumes_to_the_same_result() {
     let case = d.join("case.toml");
     std::fs::write(&case, &text).unwrap();
     let out = d.join("out");
-    let mut child = case_command(&case, &out, &[]).spawn().unwrap();
     let ready = out.join("runs/elastic_ks_kn1_seed1/summary.json");
-    let t0 = std::time::Instant::now();
-    while !ready.is_file() {
-        assert!(child.try_wait().unwrap().is_none(), "ended before the stop");
-        assert!(t0.elapsed().as_secs() < 120);
-        std::thread::sleep(std::time::Duration::from_millis(2));
-    }
-    let sent = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(sent.success());
-    let code = child.wait().unwrap().code();
-    assert_eq!(code, Some(130));
+    let status = interrupt(&case, &out, &[], "-INT", |_| ready.is_file());
+    assert_eq!(status.code(), Some(130));
     assert_eq!(summary(&out)["status"], "interrupted");
-    let o = lithos()
-        .args([
-            "run",
-            case.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-            "--resume",
-        ])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    resume(&case, &out, &[]);
     assert_eq!(
         std::fs::read(whole.join("runs.csv")).unwrap(),
         std::fs::read(out.join("runs.csv")).unwrap()

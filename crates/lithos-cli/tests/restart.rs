@@ -90,41 +90,6 @@ fn newest_checkpoint(out: &Path) -> Option<u64> {
         .max()
 }
 
-/// Starts the case, waits until `ready(out)` holds, and sends `signal` while it still runs;
-/// returns the exit status.
-fn interrupt(
-    case: &Path,
-    out: &Path,
-    global: &[&str],
-    signal: &str,
-    ready: impl Fn(&Path) -> bool,
-) -> std::process::ExitStatus {
-    let mut child = case_command(case, out, global).spawn().unwrap();
-    let t0 = Instant::now();
-    while !ready(out) {
-        assert!(
-            child.try_wait().unwrap().is_none(),
-            "the run ended before it could be interrupted"
-        );
-        assert!(
-            t0.elapsed() < Duration::from_secs(120),
-            "nothing to wait for"
-        );
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    assert!(
-        child.try_wait().unwrap().is_none(),
-        "the run ended before it could be interrupted"
-    );
-    let pid = child.id().to_string();
-    let sent = std::process::Command::new("kill")
-        .args([signal, &pid])
-        .status()
-        .unwrap();
-    assert!(sent.success());
-    child.wait().unwrap()
-}
-
 /// Kills the case with SIGKILL after its first checkpoint (2 threads), resumes it on 1
 /// thread, and compares everything with the run that was never stopped (2 threads).
 /// Returns (the uninterrupted run's folder, the step resumed from).
@@ -145,20 +110,7 @@ fn kill_and_resume(name: &str, text: &str) -> (PathBuf, u64) {
         "{name}: killed before its end, the run has no summary"
     );
     let from = newest_checkpoint(&killed).unwrap();
-    let o = lithos()
-        .args([
-            "--threads",
-            "1",
-            "run",
-            case.to_str().unwrap(),
-            "--out",
-            killed.to_str().unwrap(),
-            "--quiet",
-            "--resume",
-        ])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    resume(&case, &killed, &["--threads", "1"]);
     same_outputs(&whole, &killed, name);
     (whole, from)
 }

@@ -148,3 +148,47 @@ pub fn csv_text_rows(path: &Path) -> Vec<std::collections::HashMap<String, Strin
         })
         .collect()
 }
+
+/// Starts the case, waits until `ready(out)` holds, and sends `signal` while it still runs;
+/// returns the exit status.
+pub fn interrupt(
+    case: &Path,
+    out: &Path,
+    global: &[&str],
+    signal: &str,
+    ready: impl Fn(&Path) -> bool,
+) -> std::process::ExitStatus {
+    let mut child = case_command(case, out, global).spawn().unwrap();
+    let t0 = std::time::Instant::now();
+    while !ready(out) {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before it could be interrupted"
+        );
+        assert!(
+            t0.elapsed() < std::time::Duration::from_secs(120),
+            "nothing to wait for"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the run ended before it could be interrupted"
+    );
+    let pid = child.id().to_string();
+    let sent = std::process::Command::new("kill")
+        .args([signal, &pid])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    child.wait().unwrap()
+}
+
+/// `lithos [GLOBAL] run CASE --out OUT --quiet --resume`, required to succeed.
+pub fn resume(case: &Path, out: &Path, global: &[&str]) {
+    let o = case_command(case, out, global)
+        .arg("--resume")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
