@@ -616,7 +616,13 @@ impl Calibration<'_> {
                 _ => ELASTIC_STRAIN,
             },
         );
-        let velocity = self.elastic_velocity(&micro)?;
+        // The elastic runs' one platen speed: twice the quasi-static default of the reference
+        // point (`lab::default_platen_velocity`). That default is set by the bursts of
+        // breaking bonds; with none, twice it changes E by 0.02 % (2D, the paper's size) and
+        // 0.4 % (3D, 429 spheres) against the full test (docs/verification.md,
+        // "Calibration").
+        let reference = self.reference_world::<D>(micro)?;
+        let velocity = 2.0 * crate::run::lab::default_platen_velocity(&reference);
         self.set_stage("elastic");
         let mut pts = vec![];
         for (i, &x) in xs.iter().enumerate() {
@@ -811,7 +817,8 @@ impl Calibration<'_> {
             }
             // the same points in the dimensionless form of eq. (59), the paper's Fig. 12:
             // Phi_c = sigma r^(d-1) / R_n against k_n r / R_n (increasing: R_n falling)
-            let (r, _) = self.mean_radius()?;
+            let radii = &reference.particles.radius;
+            let r = radii.iter().sum::<f64>() / radii.len() as f64;
             let rd = r.powi(self.d as i32 - 1);
             let n = sweep.x.len();
             let phi_c = Sweep {

@@ -20,13 +20,7 @@ impl Calibration<'_> {
     /// found, on the specimens of `seed`, at the default speed, ready to run.
     pub(super) fn write_cases(&self, micro: &Micro, seed: u64) -> Result<(), RunError> {
         for t in self.tests() {
-            let Some((path, density)) = self
-                .specimens
-                .lock()
-                .unwrap_or_else(|e| e.into_inner())
-                .get(&(t, seed))
-                .cloned()
-            else {
+            let Some((path, density)) = self.specimen(t, seed) else {
                 continue;
             };
             // a specimen written here is named relative to the case, the user's own as given

@@ -94,11 +94,7 @@ impl Calibration<'_> {
             .par_iter()
             .map(|p| {
                 let (path, density) = self
-                    .specimens
-                    .lock()
-                    .unwrap_or_else(|e| e.into_inner())
-                    .get(&(p.test, p.seed))
-                    .cloned()
+                    .specimen(p.test, p.seed)
                     .ok_or_else(|| RunError::Output(format!("no specimen for {}", p.name)))?;
                 let dir = self.out.join("runs").join(&p.name);
                 let text = self.case_text(p, &path.to_string_lossy(), density, false);

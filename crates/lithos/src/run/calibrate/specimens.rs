@@ -178,36 +178,35 @@ impl Calibration<'_> {
         Ok(())
     }
 
-    /// The platen speed of the elastic runs, one for every point: twice the quasi-static
-    /// default of the reference point (`lab::default_platen_velocity`'s rule,
-    /// `0.05 c eps_b`). That default is set by the bursts of breaking bonds; with none, twice
-    /// it changes E by 0.02 % (2D, the paper's size) and 0.4 % (3D, 429 spheres) against the
-    /// full test (docs/verification.md, "Calibration").
-    pub(super) fn elastic_velocity(&self, m: &Micro) -> Result<f64, RunError> {
-        let (r, density) = self.mean_radius()?;
-        let c = (m.kn / (density * (2.0 * r).powi(self.d as i32 - 2))).sqrt();
-        let eps_b = (m.rn / (m.kn * 2.0 * r)).max(1e-6);
-        Ok(2.0 * 0.05 * c * eps_b)
-    }
-
-    /// The mean radius of the first sweep seed's UCS specimen, and its density.
-    pub(super) fn mean_radius(&self) -> Result<(f64, f64), RunError> {
-        let (path, density) = self
-            .specimens
+    /// The particle file and density of test `t`'s specimen of `seed`.
+    pub(super) fn specimen(&self, t: Test, seed: u64) -> Option<(PathBuf, f64)> {
+        self.specimens
             .lock()
             .unwrap_or_else(|e| e.into_inner())
-            .get(&(Test::Ucs, self.sweep_seeds()[0]))
+            .get(&(t, seed))
             .cloned()
+    }
+
+    /// The world of the UCS test of `micro` on the first sweep seed's specimen, as its run
+    /// builds it (the particle file read by the case's own reader, the bonds made): the
+    /// reference for the elastic runs' speed and for the mean radius of eq. (59).
+    pub(super) fn reference_world<D: Dim>(
+        &self,
+        micro: Micro,
+    ) -> Result<crate::world::World<D>, RunError> {
+        let seed = self.sweep_seeds()[0];
+        let (path, density) = self
+            .specimen(Test::Ucs, seed)
             .ok_or_else(|| RunError::Output("no UCS specimen".into()))?;
-        let text = std::fs::read_to_string(&path)?;
-        // (comment lines do not end in a number)
-        let radii: Vec<f64> = text
-            .lines()
-            .filter_map(|l| l.split_whitespace().last()?.parse::<f64>().ok())
-            .collect();
-        Ok((
-            radii.iter().sum::<f64>() / radii.len().max(1) as f64,
-            density,
-        ))
+        let p = Point {
+            name: "reference".into(),
+            test: Test::Ucs,
+            micro,
+            seed,
+            loading: Loading::Full,
+        };
+        let text = self.case_text(&p, &path.to_string_lossy(), density, false);
+        let cf = CaseFile::parse(&text, "reference.toml", &self.out)?;
+        Ok(crate::run::build::build_world::<D>(&cf)?.0)
     }
 }
