@@ -527,22 +527,16 @@ impl Calibration<'_> {
             for &(knob, lever) in &free_shape {
                 let name = knob.name();
                 let xs = grid(lever, points_of(self.c));
-                let mut pts = vec![];
-                for (i, &x) in xs.iter().enumerate() {
-                    for &s in &seeds {
-                        for t in [Test::Ucs, Test::Brazilian] {
-                            let mut m = micro;
-                            knob.set(&mut m, x);
-                            pts.push(Point {
-                                name: format!("ratio_{name}{i}_{}_seed{s}", t.job()),
-                                test: t,
-                                micro: m,
-                                seed: s,
-                                loading: Loading::Full,
-                            });
-                        }
-                    }
-                }
+                let tests = [Test::Ucs, Test::Brazilian];
+                let pts = self.sweep_points(
+                    knob,
+                    &xs,
+                    &seeds,
+                    &tests,
+                    micro,
+                    Loading::Full,
+                    |i, t, s| format!("ratio_{name}{i}_{}_seed{s}", t.job()),
+                );
                 let ms = self.run_points(&pts)?;
                 let per_seed: Vec<Vec<f64>> = ms
                     .chunks(2 * seeds.len())
@@ -624,23 +618,19 @@ impl Calibration<'_> {
         let reference = self.reference_world::<D>(micro)?;
         let velocity = 2.0 * crate::run::lab::default_platen_velocity(&reference);
         self.set_stage("elastic");
-        let mut pts = vec![];
-        for (i, &x) in xs.iter().enumerate() {
-            for &s in &seeds {
-                let mut m = micro;
-                knob.set(&mut m, x);
-                pts.push(Point {
-                    name: format!("elastic_{lever_name}{i}_seed{s}"),
-                    test: Test::Ucs,
-                    micro: m,
-                    seed: s,
-                    loading: Loading::Elastic {
-                        max_strain: strain,
-                        velocity,
-                    },
-                });
-            }
-        }
+        let elastic = Loading::Elastic {
+            max_strain: strain,
+            velocity,
+        };
+        let pts = self.sweep_points(
+            knob,
+            &xs,
+            &seeds,
+            &[Test::Ucs],
+            micro,
+            elastic,
+            |i, _, s| format!("elastic_{lever_name}{i}_seed{s}"),
+        );
         let ms = self.run_points(&pts)?;
         let chunk = |f: &dyn Fn(&Measured) -> f64| -> Vec<Vec<f64>> {
             ms.chunks(seeds.len())
@@ -717,13 +707,9 @@ impl Calibration<'_> {
         }
 
         // 4. strength: a probe at the reference R_n, then R_n from eq. (59)'s proportionality
-        let strength = [Property::Ucs, Property::SigmaT]
-            .into_iter()
-            .find(|p| target(*p).is_some() && priority.contains(p));
-        let probe_tests = self.tests();
         self.set_stage("strength");
         let probe = self.run_points(&self.full_tests("probe", &seeds, micro))?;
-        let nt = probe_tests.len();
+        let nt = self.tests().len();
         let probe_ucs: Vec<f64> = probe.chunks(nt).map(|c| c[0].ucs).collect();
         let probe_ratio: Vec<f64> = if nt == 2 {
             probe.chunks(2).map(|c| c[1].sigma_t / c[0].ucs).collect()
@@ -745,7 +731,10 @@ impl Calibration<'_> {
                 }
             }
         }
-        let strength = strength.filter(|p| priority.contains(p));
+        // (after the probe: an unreachable sigma_t has left the priority)
+        let strength = [Property::Ucs, Property::SigmaT]
+            .into_iter()
+            .find(|p| target(*p).is_some() && priority.contains(p));
         if let Some(p) = strength {
             let t = target(p).unwrap_or(f64::NAN);
             let (test, probe_mean) = match p {
@@ -758,18 +747,15 @@ impl Calibration<'_> {
             let guess = micro.rn * t / probe_mean;
             let xs_rn = [0.9 * guess, 1.1 * guess];
             self.set_stage("strength");
-            let mut pts = vec![];
-            for (i, &rn) in xs_rn.iter().enumerate() {
-                for &s in &seeds {
-                    pts.push(Point {
-                        name: format!("strength_rn{i}_{}_seed{s}", test.job()),
-                        test,
-                        micro: Micro { rn, ..micro },
-                        seed: s,
-                        loading: Loading::Full,
-                    });
-                }
-            }
+            let pts = self.sweep_points(
+                Knob::Rn,
+                &xs_rn,
+                &seeds,
+                &[test],
+                micro,
+                Loading::Full,
+                |i, t, s| format!("strength_rn{i}_{}_seed{s}", t.job()),
+            );
             let ms = self.run_points(&pts)?;
             let value = |m: &Measured| if test == Test::Ucs { m.ucs } else { m.sigma_t };
             let mut rows: Vec<(f64, Vec<f64>)> = vec![(

@@ -70,22 +70,52 @@ impl Calibration<'_> {
         t
     }
 
-    /// The full tests (UCS, and Brazilian where the case has a disc) of `micro` on `seeds`,
-    /// seed by seed.
-    pub(super) fn full_tests(&self, stage: &str, seeds: &[u64], micro: Micro) -> Vec<Point> {
+    /// The runs of a sweep: `knob` of `micro` at each of `xs`, on each of `seeds`, each of
+    /// `tests`, in that order (the measurements come back in it); `name(i, test, seed)` names
+    /// each run's folder.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn sweep_points(
+        &self,
+        knob: Knob,
+        xs: &[f64],
+        seeds: &[u64],
+        tests: &[Test],
+        micro: Micro,
+        loading: Loading,
+        name: impl Fn(usize, Test, u64) -> String,
+    ) -> Vec<Point> {
         let mut pts = vec![];
-        for &s in seeds {
-            for t in self.tests() {
-                pts.push(Point {
-                    name: format!("{stage}_{}_seed{s}", t.job()),
-                    test: t,
-                    micro,
-                    seed: s,
-                    loading: Loading::Full,
-                });
+        for (i, &x) in xs.iter().enumerate() {
+            for &seed in seeds {
+                for &test in tests {
+                    let mut m = micro;
+                    knob.set(&mut m, x);
+                    pts.push(Point {
+                        name: name(i, test, seed),
+                        test,
+                        micro: m,
+                        seed,
+                        loading,
+                    });
+                }
             }
         }
         pts
+    }
+
+    /// The full tests (UCS, and Brazilian where the case has a disc) of `micro` on `seeds`,
+    /// seed by seed.
+    pub(super) fn full_tests(&self, stage: &str, seeds: &[u64], micro: Micro) -> Vec<Point> {
+        let x = [Knob::Rn.get(&micro)];
+        self.sweep_points(
+            Knob::Rn,
+            &x,
+            seeds,
+            &self.tests(),
+            micro,
+            Loading::Full,
+            |_, t, s| format!("{stage}_{}_seed{s}", t.job()),
+        )
     }
 
     /// Runs the points in parallel; their measurements in the list's order.
