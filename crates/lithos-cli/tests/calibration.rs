@@ -153,25 +153,25 @@ fn a_target_out_of_reach_stops_with_its_range() {
 /// Bad input is refused before any run, naming the key (exit code 2).
 #[test]
 fn bad_calibration_input_names_the_key() {
-    for (targets, key) in [
+    // (the message names the key in backticks; the file's path holds "calibration" too)
+    for (targets, ks_kn, said) in [
         (
             "poisson_ratio = 0.2\npriority = [\"UCS\"]",
-            "calibration.priority[0]",
+            "[0.1, 1.0]",
+            "`calibration.priority[0]`: is \"UCS\", a property the case gives no target for",
         ),
-        ("poisson_ratio = 0.2\nks_kn = [1.0, 0.5]", "ks_kn"),
-        ("", "calibration"),
+        (
+            "poisson_ratio = 0.2",
+            "[1.0, 0.5]",
+            "`calibration.ks_kn`: is [1.0, 0.5]; it must be",
+        ),
+        ("", "[0.1, 1.0]", "`calibration`: gives no target"),
     ] {
-        let text = calibration_case(targets, 0).replace(
-            "ks_kn = [0.1, 1.0]\n",
-            if targets.contains("ks_kn") {
-                ""
-            } else {
-                "ks_kn = [0.1, 1.0]\n"
-            },
-        );
+        let text =
+            calibration_case(targets, 0).replace("ks_kn = [0.1, 1.0]", &format!("ks_kn = {ks_kn}"));
         let (code, err, _) = run_text("calibration-bad", &text);
         assert_eq!(code, 2, "{targets}: {err}");
-        assert!(err.contains(key), "{targets}: {err}");
+        assert!(err.contains(said), "{targets}: {err}");
     }
 }
 
