@@ -1271,3 +1271,18 @@ velocity = [-0.05, 0.0]
     let lost = e["dissipated_damping"].as_f64().unwrap();
     assert!((lost / (0.75 * before) - 1.0).abs() < 5e-3, "{lost}");
 }
+
+/// `[output] vtu = false` keeps the tables, pictures and summary and writes no VTU, the
+/// averaged stress included (its table stays).
+#[test]
+fn output_without_vtu_writes_the_tables_only() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let text = std::fs::read_to_string(root.join("examples/block_compression_2d.toml"))
+        .unwrap()
+        .replace("[output]", "[output]\nvtu = false");
+    assert!(text.contains("vtu = false") && text.contains("[averaging]"));
+    let (code, err, out) = run_text("no-vtu", &text);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.join("averaged_stress.csv").is_file() && out.join("history.csv").is_file());
+    assert!(!out.join("vtk").exists() && !out.join("particles.pvd").exists());
+}

@@ -617,6 +617,10 @@ impl Output {
             ]);
         }
         atomic_write(&self.dir.join("averaged_stress.csv"), csv.as_bytes())?;
+        // (`[output] vtu = false`: the table only, as for the snapshots)
+        if !self.vtu {
+            return Ok(());
+        }
         let n = plan.points.len();
         let conn: Vec<i64> = (0..n as i64).collect();
         let offs: Vec<i64> = (1..=n as i64).collect();
