@@ -282,12 +282,17 @@ pub(super) fn run_calibration<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Resul
             .into());
     }
     let ts = cf.case.test.clone().unwrap_or_default();
-    if ts.platen_velocity.is_some() || ts.max_strain.is_some() || ts.confining_stress.is_some() {
+    if ts.platen_velocity.is_some()
+        || ts.max_strain.is_some()
+        || ts.confining_stress.is_some()
+        || ts.jaw_radius.is_some()
+    {
         return Err(cf
             .err(
                 "test",
-                "a calibration sets the platens' speed and the elastic runs' strain itself: \
-                 remove platen_velocity, max_strain and confining_stress",
+                "a calibration sets the platens' speed and the elastic runs' strain itself and \
+                 loads both tests between flat platens, unconfined: remove platen_velocity, \
+                 max_strain, confining_stress and jaw_radius",
             )
             .into());
     }
@@ -303,6 +308,9 @@ pub(super) fn run_calibration<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Resul
     }
     if let Some(v) = ts.mass_scaling {
         test_lines.push(format!("mass_scaling = {:?}", v.get()));
+    }
+    if let Some(v) = ts.rve_radius {
+        test_lines.push(format!("rve_radius = {:?}", v.get()));
     }
     let base = Base {
         friction,
