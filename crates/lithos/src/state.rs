@@ -27,6 +27,7 @@ pub struct WorldState<D: Dim> {
     pub pairs: Pairs<D>,
     pub bonds: Vec<Bond<D>>,
     pub walls: Vec<Wall<D>>,
+    pub tools: Vec<crate::dem::tool::ToolState<D>>,
     pub fem: Option<FeState<D>>,
     pub coupling: Option<CouplingState<D>>,
     pub time: f64,
@@ -79,6 +80,7 @@ impl<D: Dim> World<D> {
             pairs: self.pairs.clone(),
             bonds: self.bonds.clone(),
             walls: self.walls.clone(),
+            tools: self.tools.iter().map(|t| t.state.clone()).collect(),
             fem: self.fem.as_ref().map(|fe| fe.state()),
             coupling: self.coupling.as_ref().map(|c| c.state()),
             time: self.time,
@@ -110,6 +112,7 @@ impl<D: Dim> World<D> {
         };
         count("particles", s.particles.len(), self.particles.len())?;
         count("walls", s.walls.len(), self.walls.len())?;
+        count("tools", s.tools.len(), self.tools.len())?;
         if s.fem.is_some() != self.fem.is_some() || s.coupling.is_some() != self.coupling.is_some()
         {
             return Err(StateError::Subdomain {
@@ -130,6 +133,9 @@ impl<D: Dim> World<D> {
         self.pairs.ensure_scratch();
         self.bonds = s.bonds;
         self.walls = s.walls;
+        for (t, ts) in self.tools.iter_mut().zip(s.tools) {
+            t.state = ts;
+        }
         self.time = s.time;
         self.steps = s.steps;
         self.dt = s.dt;

@@ -3,7 +3,7 @@
 //! State on entry: positions x^n, half-step velocities v^(n-1/2) (the nodes' u^n and
 //! v^(n-1/2) likewise). One step, `World::step`, calls in this order:
 //! 1. `compute_contact_forces`: contact and bond forces at x^n in per-pair slots, gathered
-//!    per particle (eqs. 19-24); walls add theirs;
+//!    per particle (eqs. 19-24); walls and tools add theirs;
 //! 2. `process_breaks`: bonds that exceeded their strength are broken and logged
 //!    (eqs. 22-23);
 //! 3. `exchange_coupling_forces`: the coupling's forces between constrained particles and
@@ -14,7 +14,7 @@
 //! 5. `step_finite_elements`: the subdomain's internal forces at u^n, v^(n+1/2), u^(n+1)
 //!    (eqs. 29-33); the coupled particles follow the nodes (eqs. 72-74);
 //! 6. `book_level`: the energy ledger at level n, and the divergence check;
-//! 7. `move_walls`; the time advances;
+//! 7. `move_walls` (and the tools); the time advances;
 //! 8. `update_neighbours`: the neighbour list is rebuilt if anything moved more than half
 //!    the skin, and the critical step re-evaluated on the new network.
 //!
@@ -191,6 +191,24 @@ impl<D: Dim> World<D> {
             wall_minus += half * fw.dot(w.velocity_at(self.time - half));
             wall_plus += half * fw.dot(w.velocity_at(self.time + half));
         }
+        // the tools' work: their forces on the particles at level n times the surface's
+        // velocity at the half steps either side, as the walls'
+        let (mut tool_minus, mut tool_plus) = (0.0, 0.0);
+        for tl in self.tools.iter_mut() {
+            let (a, b) = (
+                half * tl.power_at(self.time - half),
+                half * tl.power_at(self.time + half),
+            );
+            // the tool's own sum in the ledger's order: through level n, the half after it
+            // held back
+            if !first {
+                tl.state.work += tl.state.work_pending;
+                tl.state.work += a;
+                tool_minus += a;
+            }
+            tl.state.work_pending = b;
+            tool_plus += b;
+        }
         let dashpot_plus = self.dashpot_half();
         let r = &mut self.running;
         if !first {
@@ -198,6 +216,7 @@ impl<D: Dim> World<D> {
             r.dissipated_damping += s.dissipated_damping[0] + t.pairs.dashpot_dissipated;
             r.work_prescribed += s.work_prescribed[0];
             r.work_walls += wall_minus;
+            r.work_tools += tool_minus;
         }
         r.dissipated_friction += t.pairs.friction_dissipated + t.walls.1;
         r.released_breakage += t.released;
@@ -235,6 +254,7 @@ impl<D: Dim> World<D> {
         r.dissipated_damping += s.dissipated_damping[1] + dashpot_plus;
         r.work_prescribed += s.work_prescribed[1];
         r.work_walls += wall_plus;
+        r.work_tools += tool_plus;
         Ok(())
     }
 
@@ -282,13 +302,16 @@ impl<D: Dim> World<D> {
         -0.5 * self.dt * s
     }
 
-    /// The walls move by their velocity at the half step.
+    /// The walls and tools move by their velocity at the half step.
     fn move_walls(&mut self) {
         let half = 0.5 * self.dt;
         for w in self.walls.iter_mut() {
             let dx = w.velocity_at(self.time + half) * self.dt;
             w.point += dx;
             w.displacement += dx;
+        }
+        for tl in self.tools.iter_mut() {
+            tl.advance(self.time + half, self.dt);
         }
     }
 
@@ -300,11 +323,18 @@ impl<D: Dim> World<D> {
             .iter()
             .zip(&self.wall_disp_at_build)
             .map(|(w, d0)| (w.displacement - *d0).norm())
-            .fold(0.0, f64::max);
+            .fold(0.0, f64::max)
+            .max(
+                self.tools
+                    .iter()
+                    .map(|t| t.move_since_build())
+                    .fold(0.0, f64::max),
+            );
         // a pair's gap closes by at most twice the largest displacement plus twice the largest
         // radius growth: half the skin each keeps every pair within reach listed
         if max_disp2.sqrt() + wall_move + self.radius_growth_since_build > 0.5 * self.model.skin {
             self.rebuild_neighbours();
+            self.check_tool_breach()?;
             // The bound moves with the geometry; a step chosen at the bound itself (factor
             // 1) must not trip on round-off-sized changes of it.
             if self.dt > self.critical_time_step * (1.0 + 1e-3) && !self.model.force_time_step {
@@ -369,6 +399,13 @@ impl<D: Dim> World<D> {
         for w in self.walls.iter_mut() {
             let vw = w.velocity_at(v_half);
             let e = w.compute_forces(&p.x, &p.v, &p.w, &p.radius, vw, self.dt, &mut p.f, &mut p.t);
+            we.0 += e.elastic;
+            we.1 += e.friction_dissipated;
+        }
+        for tl in self.tools.iter_mut() {
+            let e = tl.compute_forces(
+                &p.x, &p.v, &p.w, &p.radius, v_half, self.dt, &mut p.f, &mut p.t,
+            );
             we.0 += e.elastic;
             we.1 += e.friction_dissipated;
         }

@@ -9,6 +9,7 @@ use crate::dem::pairs::{Pairs, CHUNK};
 use crate::dem::particles::{ramp_factor, Motion, Particles};
 use crate::dem::species::ContactTable;
 use crate::dem::timestep::critical_time_step;
+use crate::dem::tool::Tool;
 use crate::dem::walls::Wall;
 use crate::math::{Dim, Vector};
 use std::time::Duration;
@@ -135,6 +136,8 @@ pub struct World<D: Dim> {
     pub pairs: Pairs<D>,
     pub bonds: Vec<Bond<D>>,
     pub walls: Vec<Wall<D>>,
+    /// Rigid tools with a prescribed motion (`dem::tool`).
+    pub tools: Vec<Tool<D>>,
     /// The parameters: laws, domain, body forces, damping, neighbour-list and time-step
     /// settings. Built from the case; not part of the state (a checkpoint does not hold it).
     pub model: Model<D>,
@@ -158,6 +161,9 @@ pub struct World<D: Dim> {
     /// Largest growth of any radius since the neighbour list was built (radius expansion in
     /// specimen generation): it closes gaps like a displacement and counts against the skin.
     pub(crate) radius_growth_since_build: f64,
+    /// A particle found inside a tool beyond the reach of its surface at the last rebuild
+    /// (tool name, particle id): it went through the tool, and the run stops.
+    pub(crate) tool_breach: Option<(String, u64)>,
     /// Running sums of works and dissipations (trapezoidal, see dem::energy).
     pub(crate) running: crate::dem::energy::Energy,
     pub(crate) initialized: bool,
@@ -172,6 +178,7 @@ impl<D: Dim> World<D> {
             pairs: Pairs::default(),
             bonds: vec![],
             walls: vec![],
+            tools: vec![],
             model: Model {
                 contacts: ContactTable::single(contact_law),
                 domain: Domain::default(),
@@ -196,6 +203,7 @@ impl<D: Dim> World<D> {
             x_at_build: vec![],
             wall_disp_at_build: vec![],
             radius_growth_since_build: 0.0,
+            tool_breach: None,
             running: Default::default(),
             initialized: false,
         }
@@ -345,6 +353,9 @@ impl<D: Dim> World<D> {
         for w in self.walls.iter_mut() {
             w.renumber(&new_of);
         }
+        for t in self.tools.iter_mut() {
+            t.renumber(&new_of);
+        }
         if let Some(c) = self.coupling.as_mut() {
             c.renumber(&new_of);
         }
@@ -387,6 +398,11 @@ impl<D: Dim> World<D> {
         for w in self.walls.iter_mut() {
             w.rebuild(p, self.model.skin);
         }
+        for t in self.tools.iter_mut() {
+            if let Some(g) = t.rebuild(p, &self.scratch.cells, self.model.skin) {
+                self.tool_breach.get_or_insert((t.name.clone(), g));
+            }
+        }
         self.x_at_build.clear();
         self.x_at_build.extend_from_slice(&p.x);
         self.wall_disp_at_build = self.walls.iter().map(|w| w.displacement).collect();
@@ -410,6 +426,7 @@ impl<D: Dim> World<D> {
             &self.bonds,
             &self.model.contacts,
             &self.walls,
+            &self.tools,
             &self.model.domain,
         );
         self.critical_time_step_min = self.critical_time_step_min.min(self.critical_time_step);
@@ -423,6 +440,23 @@ impl<D: Dim> World<D> {
         self.dt = 0.0;
         self.compute_contact_forces();
         self.dt = dt;
+    }
+
+    /// A particle inside a tool beyond the reach of its surface (`tool_breach`).
+    pub(crate) fn check_tool_breach(&self) -> Result<(), SimError> {
+        match &self.tool_breach {
+            None => Ok(()),
+            Some((tool, gid)) => Err(SimError::Unstable {
+                step: self.steps,
+                time: self.time,
+                what: format!(
+                    "particle {gid} lies inside tool \"{tool}\", deeper than its radius plus \
+                     the skin: the tool started inside the particles or went through them in \
+                     a step (move the tool's start clear of the particles, or lower its speed \
+                     or the time step)"
+                ),
+            }),
+        }
     }
 
     /// Two particles whose centres coincide (to a billionth of their radii) have no contact
@@ -476,6 +510,7 @@ impl<D: Dim> World<D> {
         self.model.track_orientation |= !self.bonds.is_empty();
         self.reorder_spatially();
         self.check_coincident()?;
+        self.check_tool_breach()?;
         // the run's step: the smallest of the subdomains' limits
         let mut crit = match &self.fem {
             Some(fe) => self.critical_time_step.min(fe.time_step_limit()),
@@ -491,6 +526,7 @@ impl<D: Dim> World<D> {
                 &self.bonds,
                 &self.model.contacts,
                 &self.walls,
+                &self.tools,
                 &self.model.domain,
             );
             if lam > 0.0 {

@@ -19,4 +19,5 @@ mod verification {
     mod pair_dynamics;
     mod species;
     mod specimen;
+    mod tools;
 }

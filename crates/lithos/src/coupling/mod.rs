@@ -467,6 +467,7 @@ impl<D: Dim> Coupling<D> {
         bonds: &[crate::dem::contact::Bond<D>],
         contacts: &crate::dem::species::ContactTable,
         walls: &[crate::dem::walls::Wall<D>],
+        tools: &[crate::dem::tool::Tool<D>],
         domain: &crate::dem::grid::Domain,
     ) -> f64 {
         use crate::dem::timestep::{BlockVisitor, ExtraDofs, Translation};
@@ -491,6 +492,7 @@ impl<D: Dim> Coupling<D> {
             bonds,
             contacts,
             walls,
+            tools,
             domain,
             Some(&dofs),
         )

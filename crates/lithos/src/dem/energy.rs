@@ -17,6 +17,8 @@ pub struct Energy {
     /// Work of gravity and other body forces on free particles.
     pub work_body_forces: f64,
     pub work_walls: f64,
+    /// Work of the rigid tools on the particles.
+    pub work_tools: f64,
     /// Work of particles with prescribed motion on the rest of the system.
     pub work_prescribed: f64,
     pub dissipated_damping: f64,
@@ -43,7 +45,11 @@ impl Energy {
         self.kinetic() + self.elastic()
     }
     pub fn external_work(&self) -> f64 {
-        self.work_body_forces + self.work_walls + self.work_prescribed + self.fe_work
+        self.work_body_forces
+            + self.work_walls
+            + self.work_tools
+            + self.work_prescribed
+            + self.fe_work
     }
     pub fn dissipated(&self) -> f64 {
         self.dissipated_damping

@@ -70,6 +70,10 @@ pub struct CellList {
     cell_start: Vec<u32>,
     items: Vec<u32>,
     scratch: Vec<u32>,
+    /// The grid of the last build: its corner, cell sizes and counts per direction.
+    lo: [f64; 3],
+    size: [f64; 3],
+    ncell: [usize; 3],
 }
 
 impl CellList {
@@ -134,6 +138,7 @@ impl CellList {
             csk[k] = extent / ncell[k] as f64;
         }
         let total = ncell[0] * ncell[1] * ncell[2];
+        (self.lo, self.size, self.ncell) = (lo, csk, ncell);
         let coord = |p: [f64; 3], k: usize| -> usize {
             let c = ((p[k] - lo[k]) / csk[k]).floor();
             if c < 0.0 {
@@ -230,6 +235,43 @@ impl CellList {
             for &j in &self.scratch {
                 out_i.push(i as u32);
                 out_j.push(j);
+            }
+        }
+    }
+}
+
+impl CellList {
+    /// Calls `visit(k)` for every particle of the last build (`build_pairs`) whose cell
+    /// overlaps the box `[lo, hi]` (components padded to three): the particles near a body
+    /// without a scan of them all. Each particle once, in cell order; those outside the box
+    /// but in its cells too (the caller tests them). Non-periodic directions only (a point
+    /// beyond the grid belongs to its edge cell, as in the build).
+    pub fn visit_box(&self, lo: [f64; 3], hi: [f64; 3], mut visit: impl FnMut(usize)) {
+        if self.cell_start.len() < 2 {
+            return;
+        }
+        let range = |k: usize| -> (usize, usize) {
+            let c = |x: f64| {
+                let q = ((x - self.lo[k]) / self.size[k]).floor();
+                if q.is_nan() || q < 0.0 {
+                    0
+                } else {
+                    (q.min(1e9) as usize).min(self.ncell[k] - 1)
+                }
+            };
+            (c(lo[k]), c(hi[k]))
+        };
+        let ((a0, b0), (a1, b1), (a2, b2)) = (range(0), range(1), range(2));
+        for cz in a2..=b2 {
+            for cy in a1..=b1 {
+                let row = self.ncell[0] * (cy + self.ncell[1] * cz);
+                let (s, e) = (
+                    self.cell_start[row + a0] as usize,
+                    self.cell_start[row + b0 + 1] as usize,
+                );
+                for &k in &self.items[s..e] {
+                    visit(k as usize);
+                }
             }
         }
     }

@@ -8,4 +8,5 @@ pub mod pairs;
 pub mod particles;
 pub mod species;
 pub mod timestep;
+pub mod tool;
 pub mod walls;

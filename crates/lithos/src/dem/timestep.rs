@@ -17,13 +17,14 @@
 //!
 //! Every listed pair counts, touching or not (any of them may touch before the next rebuild),
 //! intact bonds with the bond's stiffness, the rest with the contact law's; walls add diagonal
-//! terms. Prescribed and fixed particles are not degrees of freedom: their off-diagonal blocks
+//! terms, and so do tools. Prescribed and fixed particles are not degrees of freedom: their off-diagonal blocks
 //! drop out.
 
 use super::contact::{effective_radius, Bond};
 use super::pairs::{Pairs, NO_BOND};
 use super::particles::{Motion, Particles};
 use super::species::ContactTable;
+use super::tool::Tool;
 use super::walls::Wall;
 use crate::math::{Dim, Vector};
 
@@ -105,14 +106,15 @@ pub fn omega_max_squared<D: Dim>(
     bonds: &[Bond<D>],
     laws: &ContactTable,
     walls: &[Wall<D>],
+    tools: &[Tool<D>],
     domain: &super::grid::Domain,
     coupled: Option<&ExtraDofs>,
 ) -> f64 {
-    let lam = bound(p, pairs, bonds, laws, walls, domain, false, coupled);
+    let lam = bound(p, pairs, bonds, laws, walls, tools, domain, false, coupled);
     if lam > 0.0 || coupled.is_some() {
         lam
     } else {
-        bound(p, pairs, bonds, laws, walls, domain, true, None)
+        bound(p, pairs, bonds, laws, walls, tools, domain, true, None)
     }
 }
 
@@ -123,6 +125,7 @@ fn bound<D: Dim>(
     bonds: &[Bond<D>],
     laws: &ContactTable,
     walls: &[Wall<D>],
+    tools: &[Tool<D>],
     domain: &super::grid::Domain,
     all_free: bool,
     coupled: Option<&ExtraDofs>,
@@ -234,14 +237,27 @@ fn bound<D: Dim>(
             }
         }
     }
-    for w in walls {
-        for &c in &w.contacts {
-            let a = c as usize;
-            // a jaw's normal depends on where the particle is
-            let (dist, nv) = w.gap_normal(p.x[a]);
+    // the rigid bodies' contacts: walls (a jaw's normal depends on where the particle is)
+    // and tools (the nearest point of their surface)
+    let rigid = walls
+        .iter()
+        .flat_map(|w| {
+            w.contacts.iter().map(move |&c| {
+                let (dist, nv) = w.gap_normal(p.x[c as usize]);
+                (c as usize, dist, nv, &w.law)
+            })
+        })
+        .chain(tools.iter().flat_map(|tl| {
+            tl.state.contacts.iter().filter_map(move |&c| {
+                let (dist, nv) = tl.gap_normal(p.x[c as usize])?;
+                Some((c as usize, dist, nv, &tl.law))
+            })
+        }));
+    {
+        for (a, dist, nv, law) in rigid {
             let nv = nv.to3();
             let s = p.radius[a];
-            let (w_kn, w_kt) = w.law.bound_stiffness((s - dist).max(0.0), s);
+            let (w_kn, w_kt) = law.bound_stiffness((s - dist).max(0.0), s);
             translation(a, &mut ta);
             let ra = rotation(a);
             for &(x, wx) in &ta {
@@ -333,9 +349,10 @@ pub fn critical_time_step<D: Dim>(
     bonds: &[Bond<D>],
     laws: &ContactTable,
     walls: &[Wall<D>],
+    tools: &[Tool<D>],
     domain: &super::grid::Domain,
 ) -> f64 {
-    let lam = omega_max_squared(p, pairs, bonds, laws, walls, domain, None);
+    let lam = omega_max_squared(p, pairs, bonds, laws, walls, tools, domain, None);
     if lam > 0.0 {
         2.0 / lam.sqrt() * laws.step_factor()
     } else {

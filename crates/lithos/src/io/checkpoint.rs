@@ -14,7 +14,7 @@ use thiserror::Error;
 /// Bumped whenever the body's layout changes: an older checkpoint is then refused.
 // 2: particles carry their species; 3: contact laws of parts (walls hold theirs); 4: bonds
 // hold a registered bond part, contact laws a damping part.
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 5;
 const MAGIC: &[u8; 8] = b"LITHOSCK";
 /// How many checkpoints a run keeps.
 pub const KEEP: usize = 2;

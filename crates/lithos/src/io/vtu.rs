@@ -11,6 +11,8 @@ use std::path::Path;
 /// VTK cell types used by lithos.
 pub const VTK_VERTEX: u8 = 1;
 pub const VTK_LINE: u8 = 3;
+pub const VTK_TRIANGLE: u8 = 5;
+pub const VTK_POLYGON: u8 = 7;
 
 /// One data array attached to points or cells.
 pub struct DataArray<'a> {

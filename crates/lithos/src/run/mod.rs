@@ -688,6 +688,25 @@ fn summary<D: Dim>(
             })
         })
         .collect();
+    let tools: Vec<Value> = w
+        .tools
+        .iter()
+        .map(|t| {
+            let f = -t.state.force_on_particles;
+            let c = t.force_components(f);
+            json!({
+                "name": t.name,
+                "force_n": f.to3()[..D::D].to_vec(),
+                "cutting_force_n": c[0],
+                "normal_force_n": c[1],
+                "work_j": t.state.work,
+                "travel_m": t.state.travel,
+                "tip_m": t.tip_position().to3()[..D::D].to_vec(),
+                "angle_rad": t.state.angle,
+                "facets": t.shape.facets.len(),
+            })
+        })
+        .collect();
     let n = w.particles.len();
     let finite = |x: f64| if x.is_finite() { json!(x) } else { Value::Null };
     let mut s = json!({
@@ -721,6 +740,10 @@ fn summary<D: Dim>(
             "finite_elements": w.timers.fem.as_secs_f64(),
         },
     });
+    if !tools.is_empty() {
+        s["tools"] = json!(tools);
+        s["energy_j"]["work_tools"] = json!(e.work_tools);
+    }
     if let Some(fe) = &w.fem {
         let ne = fe.solid.mesh.elements();
         s["elements"] = json!(ne);

@@ -4,7 +4,8 @@
 use crate::dem::contact::{bond_state, PairEvent, PairGeometry};
 use crate::dem::particles::Motion;
 use crate::io::vtu::{
-    write_pvd, write_pvd_parts, write_vtu, ArrayValues, DataArray, Grid, VTK_LINE, VTK_VERTEX,
+    write_pvd, write_pvd_parts, write_vtu, ArrayValues, DataArray, Grid, VTK_LINE, VTK_POLYGON,
+    VTK_TRIANGLE, VTK_VERTEX,
 };
 use crate::io::{atomic_write, write_csv};
 use crate::math::{Dim, Vector};
@@ -23,6 +24,17 @@ pub struct OutputState {
     snapshot: usize,
     mesh_pvd: Vec<(f64, String)>,
     all_pvd: Vec<(f64, u32, String)>,
+    tools_pvd: Vec<(f64, String)>,
+    tool_marks: Vec<ToolMark>,
+}
+
+/// A tool's running integrals at the last history row: the next row's force is their
+/// change over the interval (the interval's mean, what a load cell averaging over it reads).
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
+struct ToolMark {
+    time: f64,
+    impulse: [f64; 3],
+    angular_impulse: [f64; 3],
 }
 
 pub struct Output {
@@ -36,8 +48,11 @@ pub struct Output {
     pub history: Vec<Vec<f64>>,
     snapshot: usize,
     mesh_pvd: Vec<(f64, String)>,
-    /// Everything, as parts of one series: particles 0, bonds 1, mesh 2.
+    /// Everything, as parts of one series: particles 0, bonds 1, mesh 2, averaged stress
+    /// 3, tools 4.
     all_pvd: Vec<(f64, u32, String)>,
+    tools_pvd: Vec<(f64, String)>,
+    tool_marks: Vec<ToolMark>,
 }
 
 impl Output {
@@ -108,6 +123,29 @@ impl Output {
             }
             h.push(format!("wall_{}_position", w.name));
         }
+        for t in &world.tools {
+            // the force the particles exert on the tool, its interval mean
+            for c in comps.iter().take(D::D) {
+                h.push(format!("tool_{}_force_{c}", t.name));
+            }
+            h.push(format!("tool_{}_cutting_force", t.name));
+            h.push(format!("tool_{}_normal_force", t.name));
+            if D::D == 3 {
+                h.push(format!("tool_{}_side_force", t.name));
+            }
+            for c in comps.iter().skip(3 - D::DR) {
+                h.push(format!("tool_{}_moment_{c}", t.name));
+            }
+            h.push(format!("tool_{}_work", t.name));
+            h.push(format!("tool_{}_travel", t.name));
+            for c in comps.iter().take(D::D) {
+                h.push(format!("tool_{}_tip_{c}", t.name));
+            }
+            h.push(format!("tool_{}_angle", t.name));
+        }
+        if !world.tools.is_empty() {
+            h.push("work_tools".into());
+        }
         Ok(Self {
             dir: dir.to_path_buf(),
             write_bonds: write_bonds && !world.bonds.is_empty(),
@@ -119,6 +157,16 @@ impl Output {
             snapshot: 0,
             mesh_pvd: vec![],
             all_pvd: vec![],
+            tools_pvd: vec![],
+            tool_marks: world
+                .tools
+                .iter()
+                .map(|t| ToolMark {
+                    time: world.time,
+                    impulse: t.state.impulse.to3(),
+                    angular_impulse: t.state.angular_impulse.to3(),
+                })
+                .collect(),
         })
     }
 
@@ -131,6 +179,8 @@ impl Output {
             snapshot: self.snapshot,
             mesh_pvd: self.mesh_pvd.clone(),
             all_pvd: self.all_pvd.clone(),
+            tools_pvd: self.tools_pvd.clone(),
+            tool_marks: self.tool_marks.clone(),
         }
     }
 
@@ -143,6 +193,8 @@ impl Output {
         self.snapshot = s.snapshot;
         self.mesh_pvd = s.mesh_pvd;
         self.all_pvd = s.all_pvd;
+        self.tools_pvd = s.tools_pvd;
+        self.tool_marks = s.tool_marks;
     }
 
     /// A history row for the energy level just completed (time t^n = time - dt).
@@ -190,6 +242,37 @@ impl Output {
             // signed distance of the plane from the origin along its normal
             row.push(wall.point.dot(wall.normal));
         }
+        // the tools' impulse is summed at the end of each step, through level n = steps - 1
+        for (t, mark) in w.tools.iter().zip(self.tool_marks.iter_mut()) {
+            let s = &t.state;
+            let (imp, ang) = (s.impulse.to3(), s.angular_impulse.to3());
+            let span = w.time - mark.time;
+            let mean = |now: [f64; 3], then: [f64; 3], fallback: [f64; 3]| -> [f64; 3] {
+                if span > 0.0 {
+                    [0, 1, 2].map(|k| (now[k] - then[k]) / span)
+                } else {
+                    fallback
+                }
+            };
+            let force = mean(imp, mark.impulse, (-s.force_on_particles).to3());
+            let moment = mean(ang, mark.angular_impulse, (-s.moment_on_particles).to3());
+            row.extend_from_slice(&force[..D::D]);
+            let comps = t.force_components(D::v_from(&force[..D::D]));
+            row.extend_from_slice(&comps[..D::D]);
+            row.extend_from_slice(&moment[3 - D::DR..]);
+            row.push(s.work);
+            row.push(s.travel);
+            row.extend_from_slice(&t.tip_position().to3()[..D::D]);
+            row.push(s.angle);
+            *mark = ToolMark {
+                time: w.time,
+                impulse: imp,
+                angular_impulse: ang,
+            };
+        }
+        if !w.tools.is_empty() {
+            row.push(e.work_tools);
+        }
         self.history.push(row);
     }
 
@@ -220,6 +303,7 @@ impl Output {
                 points: sum(&[
                     "work_body_forces",
                     "work_walls",
+                    "work_tools",
                     "work_prescribed",
                     "fe_work",
                 ]),
@@ -339,6 +423,12 @@ impl Output {
                 std::fs::remove_file(self.dir.join(name))?;
             }
         }
+        for (t, name) in &self.tools_pvd {
+            if gone(t) {
+                std::fs::remove_file(self.dir.join(name))?;
+            }
+        }
+        self.tools_pvd.retain(|(t, _)| !gone(t));
         self.particles_pvd.retain(|(t, _)| !gone(t));
         self.bonds_pvd.retain(|(t, _)| !gone(t));
         self.mesh_pvd.retain(|(t, _)| !gone(t));
@@ -347,6 +437,7 @@ impl Output {
             ("particles.pvd", &self.particles_pvd),
             ("bonds.pvd", &self.bonds_pvd),
             ("mesh.pvd", &self.mesh_pvd),
+            ("tools.pvd", &self.tools_pvd),
         ] {
             if !list.is_empty() {
                 write_pvd(&self.dir.join(file), list)?;
@@ -365,8 +456,59 @@ impl Output {
         if !w.particles.is_empty() {
             self.particle_snapshot(w)?;
         }
+        if !w.tools.is_empty() {
+            self.tool_snapshot(w)?;
+        }
         self.snapshot += 1;
         write_pvd_parts(&self.dir.join("simulation.pvd"), &self.all_pvd)
+    }
+
+    /// The tools' surfaces where they are now (2D: the outline as a polygon in z = 0; 3D:
+    /// triangles), with the tool's index and the force on it per cell.
+    fn tool_snapshot<D: Dim>(&mut self, w: &World<D>) -> io::Result<()> {
+        let (mut points, mut conn, mut offs, mut types) = (vec![], vec![], vec![], vec![]);
+        let (mut id, mut force) = (vec![], vec![]);
+        for (k, t) in w.tools.iter().enumerate() {
+            let base = (points.len() / 3) as i64;
+            for v in t.world_vertices() {
+                points.extend_from_slice(&v.to3());
+            }
+            let f = (-t.state.force_on_particles).to3();
+            if D::D == 2 {
+                // the outline's edges in order: one polygon
+                for fc in &t.shape.facets {
+                    conn.push(base + fc[0] as i64);
+                }
+                offs.push(conn.len() as i64);
+                types.push(VTK_POLYGON);
+                id.push(k as i64);
+                force.extend_from_slice(&f);
+            } else {
+                for fc in &t.shape.facets {
+                    conn.extend(fc.iter().map(|&a| base + a as i64));
+                    offs.push(conn.len() as i64);
+                    types.push(VTK_TRIANGLE);
+                    id.push(k as i64);
+                    force.extend_from_slice(&f);
+                }
+            }
+        }
+        let name = format!("vtk/tools_{:06}.vtu", self.snapshot);
+        let grid = Grid {
+            points: &points,
+            connectivity: &conn,
+            offsets: &offs,
+            types: &types,
+            point_data: vec![],
+            cell_data: vec![
+                arr("tool", 1, ArrayValues::I64(&id)),
+                arr("force", 3, ArrayValues::F64(&force)),
+            ],
+        };
+        write_vtu(&self.dir.join(&name), &grid)?;
+        self.all_pvd.push((w.time, 4, name.clone()));
+        self.tools_pvd.push((w.time, name));
+        write_pvd(&self.dir.join("tools.pvd"), &self.tools_pvd)
     }
 
     fn particle_snapshot<D: Dim>(&mut self, w: &World<D>) -> io::Result<()> {

@@ -15,7 +15,7 @@ use std::path::Path;
 mod values;
 pub use values::{
     or, Components, Finite, Fraction, Lever, NonNegative, OpenFraction, PerAxis, PoissonRatio,
-    Positive, Restitution, Spin,
+    Positive, Restitution, Spin, TimeFunction,
 };
 
 /// An error in a case file: where, and what is wrong.
@@ -226,6 +226,9 @@ pub struct Case {
     pub domain: Option<DomainSection>,
     #[serde(default)]
     pub walls: Vec<WallSection>,
+    /// Rigid tools with a prescribed motion (`dem::tool`).
+    #[serde(default)]
+    pub tools: Vec<ToolSection>,
     pub initial: Option<InitialSection>,
     #[serde(default)]
     pub stop: StopSection,
@@ -773,6 +776,80 @@ pub struct WallSection {
     pub kn: Option<Positive>,
     pub kt: Option<NonNegative>,
     pub friction: Option<NonNegative>,
+}
+
+/// `[[tools]]`: a rigid tool, its surface at t = 0, its motion and its contact law.
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct ToolSection {
+    pub name: Option<String>,
+    /// 2D: the outline's corners (m) at t = 0, in order (either sense).
+    pub vertices: Option<Vec<Components>>,
+    /// 3D: a closed triangle mesh, an STL file (binary or ASCII; relative to the case file).
+    pub stl: Option<String>,
+    /// Multiplies the STL file's coordinates (default 1: metres; 1e-3 for a file in mm).
+    pub stl_scale: Option<Positive>,
+    /// 3D: a conical pick instead of a mesh file.
+    pub cone: Option<ConeSection>,
+    /// The point the tool turns about, m (default: its tip, the vertex deepest along
+    /// `normal_direction`).
+    pub centre: Option<Components>,
+    /// 3D: the rotation axis (default z).
+    pub axis: Option<Components>,
+    /// The centre's velocity, m/s: per axis a number or an expression of t.
+    pub velocity: Option<Vec<TimeFunction>>,
+    /// The rate of rotation about the axis, 1/s: a number or an expression of t.
+    pub angular_velocity: Option<TimeFunction>,
+    /// A cutter head's motion (the paper's Sec. 8), instead of `velocity`, `angular_velocity`
+    /// and `centre`.
+    pub cutter_head: Option<CutterHeadSection>,
+    /// Smooth start of the motion, s (default 0).
+    pub ramp_time: Option<NonNegative>,
+    /// The tool-rock contact: normal and tangential stiffness (2D Pa, 3D N/m; default
+    /// k_n = 5e10 as the paper's, k_t = k_n times the particles' k_t/k_n) and friction
+    /// (default 0.4, the paper's).
+    pub kn: Option<Positive>,
+    pub kt: Option<NonNegative>,
+    pub friction: Option<NonNegative>,
+    /// The direction the tool cuts in (default +x): the cutting force is the force against
+    /// it.
+    pub cutting_direction: Option<Components>,
+    /// The rock surface's outward normal (default +y): the normal force pushes the tool
+    /// along it.
+    pub normal_direction: Option<Components>,
+}
+
+/// `[tools.cone]`: a conical pick (3D).
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct ConeSection {
+    /// The tip, m.
+    pub tip: Components,
+    /// From the tip into the cone (the pick's axis).
+    pub axis: Components,
+    /// The cone's half angle, degrees.
+    pub half_angle: Positive,
+    /// Length from the tip to the base, m.
+    pub length: Positive,
+    /// Sides of the base polygon (default 32).
+    pub segments: Option<u32>,
+}
+
+/// `[tools.cutter_head]`: the tool on a cutter head that turns about its axis while the
+/// boom swings it (the paper's Sec. 8: 1.6204 1/s, the tip 0.7 m from the axis, 0.2 m/s).
+/// The axis stands `radius` above the tip along `normal_direction`; the head turns so that
+/// the tip moves along `cutting_direction`.
+#[derive(Debug, Deserialize, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct CutterHeadSection {
+    /// Distance of the tip from the axis, m (default 0.7).
+    pub radius: Option<Positive>,
+    /// Rate of rotation, 1/s (default 1.6204).
+    pub angular_velocity: Option<Positive>,
+    /// The axis's (swing) speed, m/s (default 0.2).
+    pub swing_velocity: Option<NonNegative>,
+    /// The direction of the swing (default `cutting_direction`).
+    pub swing_direction: Option<Components>,
 }
 
 #[derive(Debug, Deserialize, Clone, Default)]

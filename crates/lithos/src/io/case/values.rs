@@ -350,3 +350,40 @@ impl<'de> Deserialize<'de> for Lever {
         d.deserialize_any(LeverVisitor)
     }
 }
+
+/// A function of time in a case file: a number (a constant) or an expression of `t` and the
+/// case's constants (`"0.2 * sin(2 * PI * 50 * t)"`), parsed when the case is built.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TimeFunction {
+    Constant(f64),
+    Expression(String),
+}
+
+impl<'de> Deserialize<'de> for TimeFunction {
+    fn deserialize<De: Deserializer<'de>>(d: De) -> Result<Self, De::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = TimeFunction;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number or an expression of t (a string)")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<TimeFunction, E> {
+                if v.is_finite() {
+                    Ok(TimeFunction::Constant(v))
+                } else {
+                    Err(E::custom(format!("{v} is not finite")))
+                }
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<TimeFunction, E> {
+                self.visit_f64(v as f64)
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<TimeFunction, E> {
+                self.visit_f64(v as f64)
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<TimeFunction, E> {
+                Ok(TimeFunction::Expression(v.to_string()))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}

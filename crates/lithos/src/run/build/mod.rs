@@ -9,6 +9,7 @@ mod fem;
 mod fields;
 mod particles;
 mod specimen;
+mod tools;
 mod walls;
 
 pub(crate) use particles::check_memory;
@@ -331,6 +332,7 @@ pub fn build_world_as<D: Dim>(
         bonds::add_bonds(cf, &mut w, b)?;
     }
     walls::add_walls(cf, &mut w, &contact)?;
+    tools::add_tools(cf, &mut w, &contact)?;
     if let (Some(cs), Some(region)) = (coupling, region) {
         let options = coupling::coupling_options(cs);
         if w.fem.is_none() {

@@ -1,0 +1,157 @@
+//! Rigid tools from case files: a short cut of the reduced cutting example, its histories
+//! and energy, the same bits on any number of threads, and bad input.
+
+mod common;
+use common::*;
+use std::path::Path;
+
+/// The reduced cutting example with its duration shortened and damping `alpha`.
+fn short_cut(alpha: f64, duration: f64) -> String {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    std::fs::read_to_string(root.join("cutting_2d.toml"))
+        .unwrap()
+        .replace("duration = 0.026", &format!("duration = {duration}"))
+        .replace("alpha_t = 0.0", &format!("alpha_t = {alpha}"))
+        .replace("alpha_r = 0.0", &format!("alpha_r = {alpha}"))
+        .replace(
+            "specimens/cutting_block_2d.xyzr",
+            root.join("specimens/cutting_block_2d.xyzr")
+                .to_str()
+                .unwrap(),
+        )
+        .replace("snapshots = 40", "snapshots = 4")
+}
+
+/// The tool's work from its history (interval-mean force times the constant velocity over
+/// each interval) equals the ledger's work within 0.5 %, and the ledger closes within 2 % of
+/// it, with and without damping; the damping's share is reported by the ledger.
+#[test]
+fn a_cut_books_the_tools_work_with_and_without_damping() {
+    let mut shares = vec![];
+    for alpha in [0.0, 0.1] {
+        let out = run_text_with(&format!("cut-{alpha}"), &short_cut(alpha, 0.004), &[]);
+        let s = summary(&out);
+        let tool = &s["tools"][0];
+        let work = tool["work_j"].as_f64().unwrap();
+        assert_eq!(work, s["energy_j"]["work_tools"].as_f64().unwrap());
+        assert!(work > 0.0);
+        let rows = csv_rows(&out.join("history.csv"));
+        let mut from_history = 0.0;
+        for k in 1..rows.len() {
+            let dt = rows[k]["time"] - rows[k - 1]["time"];
+            from_history -= rows[k]["tool_pick_force_x"] * 1.134 * dt;
+        }
+        assert!(
+            (from_history / work - 1.0).abs() < 5e-3,
+            "alpha {alpha}: {from_history} from the history, {work} booked"
+        );
+        let residual = s["energy_balance_residual_j"].as_f64().unwrap();
+        assert!(
+            residual.abs() < 0.02 * work,
+            "alpha {alpha}: residual {residual} of {work}"
+        );
+        assert!(
+            s["bonds_broken"].as_u64().unwrap() > 10,
+            "{}",
+            s["bonds_broken"]
+        );
+        // the cutting force is the x force against the motion
+        let last = rows.last().unwrap();
+        assert_eq!(last["tool_pick_cutting_force"], -last["tool_pick_force_x"]);
+        assert!(out.join("tools.pvd").exists() && out.join("vtk/tools_000000.vtu").exists());
+        shares.push(s["energy_j"]["dissipated_damping"].as_f64().unwrap() / work);
+    }
+    assert_eq!(shares[0], 0.0);
+    assert!(
+        shares[1] > 0.05,
+        "damping took {} of the tool's work",
+        shares[1]
+    );
+}
+
+#[test]
+fn a_cut_gives_the_same_bits_on_one_and_two_threads() {
+    let text = short_cut(0.0, 0.0015);
+    let a = run_text_with("cut-t1", &text, &["--threads", "1"]);
+    let b = run_text_with("cut-t2", &text, &["--threads", "2"]);
+    assert_eq!(summary_without_timing(&a), summary_without_timing(&b));
+    for f in [
+        "history.csv",
+        "vtk/tools_000004.vtu",
+        "vtk/particles_000004.vtu",
+    ] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+}
+
+fn refused(name: &str, text: &str, key: &str, says: &str) {
+    let (code, err, _) = run_text(name, text);
+    assert_eq!(code, 2, "{name}: {err}");
+    assert!(err.contains(&format!("`{key}`")), "{name}: {err}");
+    assert!(err.contains(says), "{name}: {err}");
+}
+
+#[test]
+fn bad_tools_are_refused_with_their_key() {
+    let base = short_cut(0.0, 0.001);
+    refused(
+        "tool-velocity",
+        &base.replace("velocity = [1.134, 0.0]", "velocity = [\"1.134 * q\", 0.0]"),
+        "tools[0].velocity",
+        "unknown name",
+    );
+    refused(
+        "tool-crossing",
+        &base.replace(
+            "[-0.001, 0.0098], [-0.00241, 0.0178]",
+            "[-0.00241, 0.0178], [-0.001, 0.0098]",
+        ),
+        "tools[0]",
+        "crosses itself",
+    );
+    refused(
+        "tool-normal",
+        &base.replace(
+            "friction = 0.4",
+            "friction = 0.4\nnormal_direction = [1.0, 0.0]",
+        ),
+        "tools[0].normal_direction",
+        "perpendicular",
+    );
+    // 3D: an open mesh, and an outline
+    let d = tmp("tool-stl");
+    let stl = d.join("open.stl");
+    let mut text = String::from("solid open\n");
+    for t in [
+        [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        [[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+    ] {
+        text.push_str("facet normal 0 0 0\nouter loop\n");
+        for v in t {
+            text.push_str(&format!("vertex {} {} {}\n", v[0], v[1], v[2]));
+        }
+        text.push_str("endloop\nendfacet\n");
+    }
+    text.push_str("endsolid open\n");
+    std::fs::write(&stl, text).unwrap();
+    let case3 = format!(
+        "dimension = 3\n[time]\nsteps = 10\n[contact]\nkn = 1e6\nkt = 1e6\nfriction = 0.5\n\
+         [[particles]]\nkind = \"lattice\"\nlattice = \"cubic\"\ndensity = 2600.0\nradius = 1e-3\n\
+         min = [0.0, 0.0, 0.0]\nmax = [0.004, 0.004, 0.004]\n[[tools]]\nstl = \"{}\"\n",
+        stl.display()
+    );
+    refused("tool-open-stl", &case3, "tools[0]", "not a closed surface");
+    refused(
+        "tool-3d-outline",
+        &case3.replace(
+            &format!("stl = \"{}\"", stl.display()),
+            "vertices = [[0.0, 0.0, 0.0]]",
+        ),
+        "tools[0].vertices",
+        "2D case",
+    );
+}
