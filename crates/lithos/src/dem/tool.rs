@@ -379,6 +379,27 @@ impl ToolShape {
     }
 }
 
+/// A closed box (a block tool) from its corners `lo`, `hi`: 8 vertices, 12 triangles.
+pub fn box_mesh(lo: [f64; 3], hi: [f64; 3]) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
+    let v = (0..8)
+        .map(|k| [0, 1, 2].map(|a| if (k >> a) & 1 == 1 { hi[a] } else { lo[a] }))
+        .collect();
+    // the faces as quads, counter-clockwise seen from outside
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let tris = quads
+        .iter()
+        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+        .collect();
+    (v, tris)
+}
+
 /// A closed cone (a conical pick): its tip at `tip`, opening along the unit `axis` with
 /// `half_angle` over `length`, its base a `segments`-gon (vertices and triangles, outward).
 pub fn cone_mesh(
@@ -912,15 +933,7 @@ impl<D: Dim> Tool<D> {
     /// Renumbers the particles (`new_of[old]`), keeping the contacts in increasing order.
     pub fn renumber(&mut self, new_of: &[usize]) {
         let s = &mut self.state;
-        let mut rows: Vec<(u32, D::V)> = s
-            .contacts
-            .iter()
-            .zip(&s.shear)
-            .map(|(&c, &sh)| (new_of[c as usize] as u32, sh))
-            .collect();
-        rows.sort_unstable_by_key(|r| r.0);
-        s.contacts = rows.iter().map(|r| r.0).collect();
-        s.shear = rows.iter().map(|r| r.1).collect();
+        super::walls::renumber_contacts::<D>(&mut s.contacts, &mut s.shear, new_of);
     }
 
     /// Adds the tool's contact forces at x^n to `f`, `t` and returns their energies. The
@@ -1037,21 +1050,7 @@ mod tests {
     /// A cube as 12 triangles: distances inside, outside, at an edge and a corner.
     #[test]
     fn mesh_distance_sign_and_closedness() {
-        let v: Vec<[f64; 3]> = (0..8)
-            .map(|k| [(k & 1) as f64, ((k >> 1) & 1) as f64, ((k >> 2) & 1) as f64])
-            .collect();
-        let quads = [
-            [0, 2, 3, 1],
-            [4, 5, 7, 6],
-            [0, 1, 5, 4],
-            [2, 6, 7, 3],
-            [0, 4, 6, 2],
-            [1, 3, 7, 5],
-        ];
-        let tris: Vec<[u32; 3]> = quads
-            .iter()
-            .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
-            .collect();
+        let (v, tris) = box_mesh([0.0; 3], [1.0; 3]);
         let s = ToolShape::mesh(&v, &tris).unwrap();
         assert!((s.volume - 1.0).abs() < 1e-14);
         let (d, _) = s.signed_distance_brute([0.5, 0.5, 0.8]);

@@ -88,15 +88,7 @@ impl<D: Dim> Wall<D> {
 
     /// Renumbers the particles (`new_of[old]`), keeping the contacts in increasing order.
     pub fn renumber(&mut self, new_of: &[usize]) {
-        let mut rows: Vec<(u32, D::V)> = self
-            .contacts
-            .iter()
-            .zip(&self.shear)
-            .map(|(&c, &s)| (new_of[c as usize] as u32, s))
-            .collect();
-        rows.sort_unstable_by_key(|r| r.0);
-        self.contacts = rows.iter().map(|r| r.0).collect();
-        self.shear = rows.iter().map(|r| r.1).collect();
+        renumber_contacts::<D>(&mut self.contacts, &mut self.shear, new_of);
     }
 
     /// Calls `visit(particle, force on it, lever)` for every contact in overlap, its force
@@ -187,6 +179,23 @@ impl<D: Dim> Wall<D> {
         self.force_on_particles = total;
         e
     }
+}
+
+/// Renumbers a rigid body's contact list (`new_of[old]`) with its springs, kept in
+/// increasing order (walls and tools).
+pub(crate) fn renumber_contacts<D: Dim>(
+    contacts: &mut Vec<u32>,
+    shear: &mut Vec<D::V>,
+    new_of: &[usize],
+) {
+    let mut rows: Vec<(u32, D::V)> = contacts
+        .iter()
+        .zip(shear.iter())
+        .map(|(&c, &s)| (new_of[c as usize] as u32, s))
+        .collect();
+    rows.sort_unstable_by_key(|r| r.0);
+    *contacts = rows.iter().map(|r| r.0).collect();
+    *shear = rows.iter().map(|r| r.1).collect();
 }
 
 /// Distance and normal of `Wall::gap_normal`.

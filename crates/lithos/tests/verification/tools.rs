@@ -4,7 +4,7 @@
 
 use lithos::dem::contact::ContactLaw;
 use lithos::dem::particles::Motion;
-use lithos::dem::tool::{cone_mesh, Tool, ToolMotion, ToolShape};
+use lithos::dem::tool::{box_mesh, cone_mesh, Tool, ToolMotion, ToolShape};
 use lithos::{Dim, Vector, World, D2, D3};
 use rand::{RngExt, SeedableRng};
 
@@ -266,30 +266,10 @@ fn block_2d() -> ToolShape {
     ToolShape::polygon(&[[-0.01, -0.01], [0.01, -0.01], [0.01, 0.0], [-0.01, 0.0]]).unwrap()
 }
 
-/// A box, its top face at z = 0... laid in x-y with its top face at y = 0 (as the 2D block).
+/// A box with its top face at y = 0, as the 2D block.
 fn block_3d() -> ToolShape {
-    let v: Vec<[f64; 3]> = (0..8)
-        .map(|k| {
-            [
-                if k & 1 == 1 { 0.01 } else { -0.01 },
-                if k & 2 == 2 { 0.0 } else { -0.01 },
-                if k & 4 == 4 { 0.01 } else { -0.01 },
-            ]
-        })
-        .collect();
-    let quads = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
-    let tris: Vec<[u32; 3]> = quads
-        .iter()
-        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
-        .collect();
-    ToolShape::mesh(&v, &tris).unwrap()
+    let (v, t) = box_mesh([-0.01, -0.01, -0.01], [0.01, 0.0, 0.01]);
+    ToolShape::mesh(&v, &t).unwrap()
 }
 
 #[test]
