@@ -28,8 +28,8 @@ fn short_cut(alpha: f64, duration: f64) -> String {
 #[test]
 fn a_cut_books_the_tools_work_with_and_without_damping() {
     let mut shares = vec![];
-    for alpha in [0.0, 0.1] {
-        let out = run_text_with(&format!("cut-{alpha}"), &short_cut(alpha, 0.004), &[]);
+    for (alpha, duration) in [(0.0, 0.0075), (0.1, 0.004)] {
+        let out = run_text_with(&format!("cut-{alpha}"), &short_cut(alpha, duration), &[]);
         let s = summary(&out);
         let tool = &s["tools"][0];
         let work = tool["work_j"].as_f64().unwrap();
@@ -60,6 +60,27 @@ fn a_cut_books_the_tools_work_with_and_without_damping() {
         assert_eq!(last["tool_pick_cutting_force"], -last["tool_pick_force_x"]);
         assert!(out.join("tools.pvd").exists() && out.join("vtk/tools_000000.vtu").exists());
         shares.push(s["energy_j"]["dissipated_damping"].as_f64().unwrap() / work);
+        if alpha == 0.0 {
+            // the cutting measures over the window (2 depths in to the end of this cut): the
+            // mean of the history and the work over the travel agree (a pure translation
+            // along the cutting direction: the same integral)
+            let mean = s["mean_cutting_force_n_per_m"].as_f64().unwrap();
+            let from_work = s["mean_cutting_force_from_work_n_per_m"].as_f64().unwrap();
+            assert!(
+                mean > 0.0 && (from_work / mean - 1.0).abs() < 0.01,
+                "{mean} {from_work}"
+            );
+            let d = 2.2e-3;
+            assert_eq!(s["specific_energy_pa"].as_f64().unwrap(), mean / d);
+            assert!(s["mean_cutting_force_ci95_n_per_m"].as_f64().unwrap() > 0.0);
+            assert!(s["batches"].as_u64().unwrap() >= 8);
+            // Evans at 10 degrees rake: theta = 40 degrees
+            let th = 40f64.to_radians();
+            let evans = 2.0 * 17.7e6 * d * th.sin() / (1.0 - th.sin());
+            let got = s["evans_peak_force_n_per_m"].as_f64().unwrap();
+            assert!((got / evans - 1.0).abs() < 1e-12, "{got} {evans}");
+            assert!(out.join("cutting_force.png").exists());
+        }
     }
     assert_eq!(shares[0], 0.0);
     assert!(

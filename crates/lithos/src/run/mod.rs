@@ -4,6 +4,7 @@ pub mod build;
 mod calibrate;
 pub(crate) mod checkpoint;
 pub mod cracks;
+pub mod cutting;
 pub mod lab;
 pub mod output;
 pub mod wave;
@@ -270,6 +271,9 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         }
     };
     let o = &cf.case.output;
+    if let Some(c) = &cf.case.cutting {
+        check_cutting(cf, c, &world)?;
+    }
     let checkpoints = checkpoint::Checkpoints::new(cf, opts, D::D)?;
     prepare_out_dir(opts)?;
     let out = Output::new(&opts.out_dir, &world, o.bonds, o.vtu)?;
@@ -354,6 +358,27 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         cf,
     );
     waves.summary(&world, &mut summary);
+    if let (Some(c), None) = (&cf.case.cutting, &failure) {
+        match cutting::measures(cf, c, &world, &out.history_header, &out.history) {
+            Ok(m) => {
+                for (k, v) in m.as_object().into_iter().flatten() {
+                    summary[k] = v.clone();
+                }
+                if summary.get("elements").is_none() {
+                    summary["elements"] = json!(0);
+                }
+            }
+            Err(e) => cf.note(format!("the cutting measures are not computed: {e}")),
+        }
+        let name = c
+            .tool
+            .clone()
+            .unwrap_or_else(|| world.tools[0].name.clone());
+        if let Err(e) = cutting::plot::<D>(&opts.out_dir, &name, &out.history_header, &out.history)
+        {
+            cf.note(format!("cutting_force.png not written: {e}"));
+        }
+    }
     checkpoint_summary(&checkpoints, &mut summary);
     if !message.is_empty() {
         summary["message"] = json!(message);
@@ -363,6 +388,37 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         Some(e) => Err(RunError::Sim(e)),
         None => Ok(summary),
     }
+}
+
+/// `[cutting]` names a tool the case has, and a width in 3D.
+fn check_cutting<D: Dim>(
+    cf: &CaseFile,
+    c: &crate::io::case::CuttingSection,
+    world: &World<D>,
+) -> Result<(), RunError> {
+    match &c.tool {
+        Some(n) if !world.tools.iter().any(|t| &t.name == n) => {
+            let names: Vec<&str> = world.tools.iter().map(|t| t.name.as_str()).collect();
+            return Err(cf
+                .err(
+                    "cutting.tool",
+                    format!("is \"{n}\"; the tools are {names:?}"),
+                )
+                .into());
+        }
+        None if world.tools.is_empty() => {
+            return Err(cf
+                .err("cutting", "reads a tool's forces: add a [[tools]]")
+                .into())
+        }
+        _ => {}
+    }
+    if D::D == 3 && c.width.is_none() {
+        return Err(cf
+            .err("cutting.width", "is needed in 3D: the width of the cut (m)")
+            .into());
+    }
+    Ok(())
 }
 
 /// job = "simulation" as the driver's hooks: the wave measurements, the signs of wrong

@@ -229,6 +229,8 @@ pub struct Case {
     /// Rigid tools with a prescribed motion (`dem::tool`).
     #[serde(default)]
     pub tools: Vec<ToolSection>,
+    /// The cutting measures of a tool's force history (`run::cutting`).
+    pub cutting: Option<CuttingSection>,
     pub initial: Option<InitialSection>,
     #[serde(default)]
     pub stop: StopSection,
@@ -817,6 +819,43 @@ pub struct ToolSection {
     /// The rock surface's outward normal (default +y): the normal force pushes the tool
     /// along it.
     pub normal_direction: Option<Components>,
+}
+
+/// `[cutting]`: what the cut's force history is read for (a steady window, the mean cutting
+/// force with its confidence interval, the chip frequency, the specific energy, the peak
+/// force against Evans' and Nishimatsu's).
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct CuttingSection {
+    /// The tool (its name; default the first).
+    pub tool: Option<String>,
+    /// The depth of cut d, m.
+    pub depth: Positive,
+    /// The width of cut w, m (2D: default 1, per unit thickness; 3D: required).
+    pub width: Option<Positive>,
+    /// The steady window starts once the tip has cut this many depths into the block (default
+    /// 2) and ends this many depths before the block's far end (default 5).
+    pub start_depths: Option<NonNegative>,
+    pub end_depths: Option<NonNegative>,
+    /// The tool's rake angle, degrees (2D chisel: Evans' and Nishimatsu's forces).
+    pub rake_angle: Option<Finite>,
+    /// 3D conical pick: the tip's full cone angle, degrees (Evans' point-attack force).
+    pub cone_angle: Option<Positive>,
+    /// The rock's strength, for the reference forces and the specific energy's bound.
+    pub rock: Option<RockSection>,
+}
+
+/// `[cutting.rock]`: the block's strength (its own UCS, sigma_t and friction angle, e.g. from
+/// virtual tests of a specimen of its discs).
+#[derive(Debug, Deserialize, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct RockSection {
+    /// Uniaxial compressive strength, Pa.
+    pub ucs: Positive,
+    /// Tensile strength, Pa.
+    pub tensile_strength: Positive,
+    /// Internal friction angle, degrees (from biaxial tests).
+    pub friction_angle: Positive,
 }
 
 /// `[tools.cone]`: a conical pick (3D).
