@@ -176,3 +176,61 @@ fn bad_tools_are_refused_with_their_key() {
         "2D case",
     );
 }
+
+/// Eq. (59) at work: the UCS example's specimen scaled by 2 (positions and radii) with
+/// `strength_reference_radius` at the original's mean radius (R_n, R_s doubled) gives the
+/// original's UCS and modulus (to 1e-9: the scaled test is the same in scaled time), and
+/// without it half the UCS.
+#[test]
+fn bond_strengths_scale_with_the_radius() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let text = std::fs::read_to_string(root.join("specimens/ucs_10x20_2d.xyzr")).unwrap();
+    let (mut scaled, mut radii) = (String::new(), vec![]);
+    for line in text.lines() {
+        if line.starts_with('#') || line.trim().is_empty() {
+            continue;
+        }
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .map(|x| x.parse().unwrap())
+            .collect();
+        radii.push(v[3]);
+        scaled.push_str(&format!(
+            "{:e} {:e} {:e} {:e}\n",
+            2.0 * v[0],
+            2.0 * v[1],
+            2.0 * v[2],
+            2.0 * v[3]
+        ));
+    }
+    let mean = radii.iter().sum::<f64>() / radii.len() as f64;
+    let d = tmp("ucs-x2");
+    std::fs::write(d.join("x2.xyzr"), scaled).unwrap();
+    let case = std::fs::read_to_string(root.join("ucs_2d.toml"))
+        .unwrap()
+        .replace("snapshots = 20", "snapshots = 0");
+    let original = case.replace("specimens/", &format!("{}/specimens/", root.display()));
+    let x2 = case.replace(
+        "specimens/ucs_10x20_2d.xyzr",
+        d.join("x2.xyzr").to_str().unwrap(),
+    );
+    let with_scaling = x2.replace(
+        "strength_tangential = 2.9e4",
+        &format!("strength_tangential = 2.9e4\nstrength_reference_radius = {mean:e}"),
+    );
+    let ucs = |name: &str, text: &str| {
+        let s = lab_run(name, text);
+        (
+            s["peak_stress_pa"].as_f64().unwrap(),
+            s["youngs_modulus_pa"].as_f64().unwrap(),
+        )
+    };
+    let (u0, e0) = ucs("ucs-orig", &original);
+    let (u1, e1) = ucs("ucs-x2-scaled", &with_scaling);
+    let (u2, _) = ucs("ucs-x2-unscaled", &x2);
+    assert!(
+        (u1 / u0 - 1.0).abs() < 1e-9 && (e1 / e0 - 1.0).abs() < 1e-9,
+        "{u0} {u1} {e0} {e1}"
+    );
+    assert!((u2 / u0 - 0.5).abs() < 0.03, "unscaled: {u2} against {u0}");
+}

@@ -747,6 +747,11 @@ pub struct BondSection {
     pub weibull_modulus: Option<Positive>,
     /// Bond list `i j rest_length` a line (0-based particle indices), instead of the gap rule.
     pub file: Option<String>,
+    /// The mean particle radius the strengths were calibrated on (m): they are scaled to
+    /// this case's particles by (mean radius / this)^(dimension - 1), which keeps the
+    /// dimensionless strength of eq. (59), sigma_c r / R_n (3D: r^2), and so the rock's
+    /// strength, on discs of another size.
+    pub strength_reference_radius: Option<Positive>,
 }
 
 #[derive(Debug, Deserialize, Clone, Default)]

@@ -54,13 +54,38 @@ pub(super) fn add_bonds<D: Dim>(
     w: &mut World<D>,
     b: &crate::io::case::BondSection,
 ) -> Result<(), CaseError> {
+    // eq. (59): sigma_c r^(D-1) / R_n is a property of the packing, so the strengths found
+    // on particles of mean radius r_ref give the same rock on particles of mean radius r when
+    // scaled by (r / r_ref)^(D-1)
+    let scale = match b.strength_reference_radius {
+        None => 1.0,
+        Some(r_ref) => {
+            let p = &w.particles;
+            if p.is_empty() {
+                return Err(cf.err(
+                    "bonds.strength_reference_radius",
+                    "scales the strengths to the particles' mean radius, but the case has none",
+                ));
+            }
+            let mean = p.radius.iter().sum::<f64>() / p.len() as f64;
+            let s = (mean / r_ref.get()).powi(D::D as i32 - 1);
+            cf.note(format!(
+                "[bonds] strengths scaled by {s:.6} (mean radius {mean:.6e} m against the \
+                 reference {:.6e} m): strength_normal {:.6e}, strength_tangential {:.6e}",
+                r_ref.get(),
+                b.strength_normal.get() * s,
+                b.strength_tangential.get() * s
+            ));
+            s
+        }
+    };
     let law = BondLaw {
         unbreakable: b.unbreakable,
         ..BondLaw::brittle(
             b.kn.get(),
             b.kt.get(),
-            b.strength_normal.get(),
-            b.strength_tangential.get(),
+            b.strength_normal.get() * scale,
+            b.strength_tangential.get() * scale,
             or(b.shear_friction, 0.0),
         )
     };
