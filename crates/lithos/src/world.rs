@@ -161,9 +161,9 @@ pub struct World<D: Dim> {
     /// Largest growth of any radius since the neighbour list was built (radius expansion in
     /// specimen generation): it closes gaps like a displacement and counts against the skin.
     pub(crate) radius_growth_since_build: f64,
-    /// A particle found inside a tool beyond the reach of its surface at the last rebuild
-    /// (tool name, particle id): it went through the tool, and the run stops.
-    pub(crate) tool_breach: Option<(String, u64)>,
+    /// A particle found inside a tool beyond the reach of its surface at the last rebuild, or
+    /// a finite element node the tool reached (tool name, what): the run stops.
+    pub(crate) tool_breach: Option<(String, String)>,
     /// Running sums of works and dissipations (trapezoidal, see dem::energy).
     pub(crate) running: crate::dem::energy::Energy,
     pub(crate) initialized: bool,
@@ -400,7 +400,22 @@ impl<D: Dim> World<D> {
         }
         for t in self.tools.iter_mut() {
             if let Some(g) = t.rebuild(p, &self.scratch.cells, self.model.skin) {
-                self.tool_breach.get_or_insert((t.name.clone(), g));
+                self.tool_breach
+                    .get_or_insert((t.name.clone(), format!("particle {g}")));
+            }
+        }
+        // tools touch particles only: one that reaches the finite elements stops the run
+        if let Some(fe) = &self.fem {
+            for t in &self.tools {
+                let m = &fe.solid.mesh;
+                let hit = (0..m.nodes.len()).find(|&a| {
+                    let x = D::v_from(&m.nodes[a][..D::D]) + fe.solid.u[a];
+                    t.reaches(x, self.model.skin)
+                });
+                if let Some(a) = hit {
+                    self.tool_breach
+                        .get_or_insert((t.name.clone(), format!("finite element node {a}")));
+                }
             }
         }
         self.x_at_build.clear();
@@ -446,13 +461,22 @@ impl<D: Dim> World<D> {
     pub(crate) fn check_tool_breach(&self) -> Result<(), SimError> {
         match &self.tool_breach {
             None => Ok(()),
-            Some((tool, gid)) => Err(SimError::Unstable {
+            Some((tool, what)) if what.starts_with("finite") => Err(SimError::Unstable {
                 step: self.steps,
                 time: self.time,
                 what: format!(
-                    "particle {gid} lies inside tool \"{tool}\", deeper than its radius plus \
-                     the skin: the tool started inside the particles or went through them in \
-                     a step (move the tool's start clear of the particles, or lower its speed \
+                    "tool \"{tool}\" reached {what}: tools touch particles only (no contact \
+                     with finite element surfaces); give the particles the whole zone the \
+                     tool cuts ([coupling] particle_region, the mesh below it)"
+                ),
+            }),
+            Some((tool, what)) => Err(SimError::Unstable {
+                step: self.steps,
+                time: self.time,
+                what: format!(
+                    "{what} lies inside tool \"{tool}\", deeper than its radius plus the \
+                     skin: the tool started inside the particles or went through them in a \
+                     step (move the tool's start clear of the particles, or lower its speed \
                      or the time step)"
                 ),
             }),

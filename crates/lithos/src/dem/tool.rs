@@ -865,6 +865,16 @@ impl<D: Dim> Tool<D> {
         }
     }
 
+    /// Whether a world point lies inside the tool or within `gap` of its surface.
+    pub fn reaches(&self, x: D::V, gap: f64) -> bool {
+        let q = self.orientation();
+        match self.index.near(&self.shape, self.to_body(q, x)) {
+            Near::Surface(d, _) => d < gap,
+            Near::Deep => true,
+            Near::Far => false,
+        }
+    }
+
     /// The largest distance any point of the surface has moved since the last rebuild.
     pub fn move_since_build(&self) -> f64 {
         let s = &self.state;

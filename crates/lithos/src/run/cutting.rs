@@ -313,6 +313,59 @@ pub fn measures<D: Dim>(
     Ok(out)
 }
 
+/// `failure.png` (2D): the block at the end, each disc coloured by its displacement (mm), a
+/// cross at each broken bond (the paper's Figs. 22-23). Only what lies within the block's
+/// reference box, widened by a tenth of its size, is drawn: chips thrown far would shrink
+/// the block to a corner of the picture.
+pub fn failure_picture<D: Dim>(
+    dir: &std::path::Path,
+    world: &World<D>,
+) -> Result<(), crate::io::plot::PlotError> {
+    if D::D != 2 {
+        return Ok(());
+    }
+    let p = &world.particles;
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for x in &p.x_ref {
+        let c = x.to3();
+        for k in 0..2 {
+            lo[k] = lo[k].min(c[k]);
+            hi[k] = hi[k].max(c[k]);
+        }
+    }
+    let margin = 0.1 * (hi[0] - lo[0]).max(hi[1] - lo[1]);
+    let inside = |c: [f64; 3]| (0..2).all(|k| c[k] >= lo[k] - margin && c[k] <= hi[k] + margin);
+    let shown: Vec<usize> = (0..p.len()).filter(|&k| inside(p.x[k].to3())).collect();
+    let centres: Vec<[f64; 2]> = shown
+        .iter()
+        .map(|&k| [p.x[k].to3()[0], p.x[k].to3()[1]])
+        .collect();
+    let radii: Vec<f64> = shown.iter().map(|&k| p.radius[k]).collect();
+    let values: Vec<f64> = shown
+        .iter()
+        .map(|&k| 1e3 * (p.x[k] - p.x_ref[k]).norm())
+        .collect();
+    let marks: Vec<[f64; 2]> = world
+        .breaks
+        .iter()
+        .map(|b| [b.position.to3()[0], b.position.to3()[1]])
+        .filter(|m| inside([m[0], m[1], 0.0]))
+        .collect();
+    crate::io::plot::specimen_image(
+        &dir.join("failure.png"),
+        &format!(
+            "displacement and {} broken bonds at t = {:.3} ms",
+            world.breaks.len(),
+            1e3 * world.time
+        ),
+        &centres,
+        &radii,
+        &values,
+        "mm",
+        &marks,
+    )
+}
+
 /// `cutting_force.png`: the tool's cutting and normal force against the tip's travel (the
 /// paper's Fig. 25).
 pub fn plot<D: Dim>(

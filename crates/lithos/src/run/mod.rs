@@ -378,6 +378,9 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         {
             cf.note(format!("cutting_force.png not written: {e}"));
         }
+        if let Err(e) = cutting::failure_picture(&opts.out_dir, &world) {
+            cf.note(format!("failure.png not written: {e}"));
+        }
     }
     checkpoint_summary(&checkpoints, &mut summary);
     if !message.is_empty() {

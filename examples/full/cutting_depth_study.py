@@ -1,0 +1,141 @@
+#!/usr/bin/env python3
+"""Cutting physics of the pick of examples/cutting_2d.toml: depths of 3 and 5 mean particle
+diameters on 3 seeds each, and the similarity check (block, tool and depth scaled by 2 with
+R_n, R_s x 2 at the same speed: F_c / w should double).
+
+Each block is 27 depths long (2 to enter, at least 20 of steady window, 5 before the end)
+and 3 depths plus 6 mm deep, of the lab sample's disc sizes (the lab parameters apply
+unchanged), held at its base and far end; the pick's rake face is 3 depths high, rake and
+clearance 10 degrees; alpha = 0 (docs/theory.md, "Cutting measures").
+
+    python3 examples/full/cutting_depth_study.py [LITHOS] [OUT] [--quick]
+
+Measured wall time: see docs/verification.md ("Cutting") for the runs and their times.
+"""
+import json, math, os, statistics, subprocess, sys, time
+
+args = [a for a in sys.argv[1:] if not a.startswith("--")]
+LITHOS = args[0] if args else "target/release/lithos"
+OUT = args[1] if len(args) > 1 else "out/cutting_depth"
+D_MEAN = 2 * 3.5509641284162493e-4  # the lab sample's mean diameter (m)
+SPEED = 1.134
+
+
+def run(text, name, threads=1):
+    d = os.path.join(OUT, name)
+    os.makedirs(d, exist_ok=True)
+    path = os.path.join(d, "case.toml")
+    with open(path, "w") as f:
+        f.write(text)
+    t0 = time.time()
+    subprocess.run([LITHOS, "--threads", str(threads), "run", path, "--out", os.path.join(d, "out"), "--quiet"], check=True)
+    with open(os.path.join(d, "out", "summary.json")) as f:
+        s = json.load(f)
+    s["_wall"] = time.time() - t0
+    return s
+
+
+def block(seed, length, height, scale):
+    lo, hi = 2.62e-4 * scale, 6.53e-4 * scale
+    text = f"""job = "specimen"
+dimension = 2
+seed = {seed}
+[specimen]
+min = [0.0, 0.0]
+max = [{length}, {height}]
+sizes = {{ distribution = "power_law", min = {lo}, max = {hi}, exponent = -3.5 }}
+target_porosity = 0.13
+density = 2600.0
+"""
+    run(text, f"block_{seed}_{length:.4f}_{scale}")
+    path = os.path.abspath(os.path.join(OUT, f"block_{seed}_{length:.4f}_{scale}", "out", "specimen.xyzr"))
+    top = max(float(l.split()[1]) + float(l.split()[3]) for l in open(path) if not l.startswith("#"))
+    return path, top
+
+
+def cut(seed, k, scale=1.0):
+    d = k * D_MEAN * scale
+    length, height = 27 * d + 2e-3 * scale, 3 * d + 6e-3 * scale
+    path, top = block(seed, length, height, scale)
+    tip = (-1e-3 * scale, top - d)
+    h = 3 * d
+    t10 = math.tan(math.radians(10))
+    verts = [tip, (tip[0] - h * t10, tip[1] + h), (tip[0] - h * t10 - 4 * d, tip[1] + h), (tip[0] - 4 * d, tip[1] + 4 * d * t10)]
+    duration = (length - 4 * d + 1e-3 * scale) / SPEED
+    ref = f"strength_reference_radius = {3.5509641284162493e-4}" if scale != 1.0 else ""
+    text = f"""dimension = 2
+[time]
+duration = {duration}
+time_step_factor = 0.8
+[output]
+snapshots = 10
+history_rows = 6000
+vtu = false
+[contact]
+kn = 1.61129e10
+kt = 0.3222e10
+friction = 0.839
+[bonds]
+gap = 0.05
+kn = 1.61129e10
+kt = 0.3222e10
+strength_normal = 2.9e4
+strength_tangential = 2.9e4
+{ref}
+[damping]
+alpha_t = 0.0
+alpha_r = 0.0
+[[particles]]
+kind = "file"
+path = "{path}"
+density = 2600.0
+[[prescribed]]
+min = [-1.0, -1.0]
+max = [1.0, {1.5e-3 * scale}]
+motion = "fixed"
+[[prescribed]]
+min = [{length - 1.5e-3 * scale}, -1.0]
+max = [1.0, 1.0]
+motion = "fixed"
+[[tools]]
+name = "pick"
+vertices = {[list(v) for v in verts]}
+velocity = [{SPEED}, 0.0]
+kn = 5.0e10
+friction = 0.4
+[cutting]
+depth = {d}
+rake_angle = 10.0
+rock = {{ ucs = 69.0e6, tensile_strength = 17.7e6, friction_angle = 31.4 }}
+"""
+    return run(text, f"cut_{k}d_seed{seed}_x{scale}")
+
+
+KEYS = ["mean_cutting_force_n_per_m", "mean_cutting_force_from_work_n_per_m", "mean_cutting_force_ci95_n_per_m",
+        "batches", "batches_valid", "mean_normal_force_n_per_m", "cutting_force_std_n_per_m", "peak_cutting_force_n_per_m",
+        "evans_peak_force_n_per_m", "nishimatsu_peak_force_n_per_m", "specific_energy_pa", "specific_energy_over_ucs",
+        "dominant_frequency_hz", "chip_spacing_m", "steady_travel_m", "particles", "steps", "bonds_broken",
+        "energy_balance_error", "_wall"]
+results = {}
+plan = [(k, s, 1.0) for k in (3, 5) for s in (1, 2, 3)] + [(3, s, 2.0) for s in (1, 2, 3)]
+if "--quick" in sys.argv:
+    plan = [(3, 1, 1.0)]
+for k, seed, scale in plan:
+    s = cut(seed, k, scale)
+    results[f"{k}d seed {seed} x{scale}"] = {key: s.get(key) for key in KEYS}
+    print(f"{k}d seed {seed} x{scale}:", json.dumps(results[f"{k}d seed {seed} x{scale}"]), flush=True)
+with open(os.path.join(OUT, "results.json"), "w") as f:
+    json.dump(results, f, indent=1)
+for k, scale in [(3, 1.0), (5, 1.0), (3, 2.0)]:
+    rows = [v for n, v in results.items() if n.startswith(f"{k}d") and n.endswith(f"x{scale}")]
+    if not rows:
+        continue
+    fc = [r["mean_cutting_force_n_per_m"] for r in rows]
+    ci = [r["mean_cutting_force_ci95_n_per_m"] for r in rows]
+    m = statistics.mean(fc)
+    # the seeds' mean and the interval of that mean from the runs' own intervals
+    half = math.sqrt(sum(c * c for c in ci)) / len(ci)
+    print(f"{k}d x{scale}: F_c {m:.4g} +- {half:.3g} N/m (seeds {[round(x) for x in fc]}), "
+          f"specific energy / UCS {statistics.mean(r['specific_energy_over_ucs'] for r in rows):.4f}, "
+          f"peak {statistics.mean(r['peak_cutting_force_n_per_m'] for r in rows):.4g} "
+          f"(Nishimatsu {rows[0]['nishimatsu_peak_force_n_per_m']:.4g}, Evans {rows[0]['evans_peak_force_n_per_m']:.4g})")

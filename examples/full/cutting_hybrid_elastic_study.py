@@ -1,0 +1,105 @@
+#!/usr/bin/env python3
+"""The hybrid model's elastic check: the pick of examples/cutting_2d.toml pressed 0.05 d into
+the block (bonds unbreakable) and held, all-particle against hybrid (particles above 5 mm,
+Q4 elements from 1.5 to 7 mm, a 2 mm overlap with Lagrange coupling; both held at the same
+base and far end). The elements take the
+particles' calibrated constants in the plane-strain reading of the 2D in-plane E2, nu2
+(E = E2 (1 + 2 nu2) / (1 + nu2)^2, nu = nu2 / (1 + nu2)); the wrong reading (E2, nu2 as
+plane-strain constants) is run beside it.
+
+    python3 examples/full/cutting_hybrid_elastic_study.py [LITHOS] [OUT]
+"""
+import json, os, subprocess, sys
+
+LITHOS = sys.argv[1] if len(sys.argv) > 1 else "target/release/lithos"
+OUT = sys.argv[2] if len(sys.argv) > 2 else "out/cutting_hybrid_elastic"
+ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
+XYZR = os.path.join(ROOT, "specimens", "cutting_block_2d.xyzr")
+E2, NU2 = 10708335743.161583, 0.31869517433148375  # examples/ucs_2d.toml, in-plane
+D = 2.2e-3
+# the block's bulk density: the discs' 2600 kg/m^3 times their area fraction
+pts = [list(map(float, l.split())) for l in open(XYZR) if not l.startswith("#") and l.strip()]
+area = sum(3.141592653589793 * p[3] ** 2 for p in pts)
+RHO = 2600.0 * area / (0.04 * 0.012)
+X0 = 0.02
+top = max(p[1] + p[3] for p in pts if abs(p[0] - X0) < 2e-3)
+
+# the pick above the surface at x = 20 mm, lowered 0.05 d below the first touch and held
+tip = (X0, top + 0.2e-3)
+verts = [tip, (tip[0] - 1.16e-3, tip[1] + 6.6e-3), (tip[0] - 10e-3, tip[1] + 6.6e-3), (tip[0] - 8.8e-3, tip[1] + 1.8e-3)]
+SPEED, T_DOWN = 0.05, (0.2e-3 + 0.05 * D) / 0.05
+
+BASE = f"""dimension = 2
+[time]
+duration = {T_DOWN + 3e-3}
+time_step_factor = 0.8
+[output]
+snapshots = 5
+history_rows = 500
+[contact]
+kn = 1.61129e10
+kt = 0.3222e10
+friction = 0.839
+[bonds]
+gap = 0.05
+kn = 1.61129e10
+kt = 0.3222e10
+strength_normal = 2.9e4
+strength_tangential = 2.9e4
+unbreakable = true
+[damping]
+alpha_t = 0.1
+alpha_r = 0.1
+[[particles]]
+kind = "file"
+path = "{XYZR}"
+density = 2600.0
+[[tools]]
+name = "pick"
+vertices = {[list(v) for v in verts]}
+velocity = [0.0, "-{SPEED} * (1 - signum(t - {T_DOWN})) / 2"]
+kn = 5.0e10
+friction = 0.4
+"""
+DEM = BASE + """[[prescribed]]
+min = [-1.0, -1.0]
+max = [1.0, 0.0015]
+motion = "fixed"
+[[prescribed]]
+min = [0.0385, -1.0]
+max = [1.0, 1.0]
+motion = "fixed"
+"""
+
+
+def hybrid(e, nu):
+    return BASE + f"""[[prescribed]]
+min = [0.0385, -1.0]
+max = [1.0, 1.0]
+motion = "fixed"
+[fem]
+mesh = {{ kind = "rectangle", element = "Q4", min = [0.0, 0.0015], max = [0.0385, 0.007], cells = [55, 8] }}
+material = {{ youngs_modulus = {e}, poisson_ratio = {nu}, density = {RHO}, plane = "strain" }}
+damping = 2000.0
+constraints = [{{ set = "bottom", components = ["x", "y"] }}, {{ set = "right", components = ["x", "y"] }}]
+[coupling]
+particle_region = {{ min = [-0.001, 0.005], max = [0.041, 0.02] }}
+"""
+
+
+def run(text, name):
+    d = os.path.join(OUT, name)
+    os.makedirs(d, exist_ok=True)
+    with open(os.path.join(d, "case.toml"), "w") as f:
+        f.write(text)
+    subprocess.run([LITHOS, "run", os.path.join(d, "case.toml"), "--out", os.path.join(d, "out"), "--quiet"], check=True)
+    return json.load(open(os.path.join(d, "out", "summary.json")))
+
+
+E = E2 * (1 + 2 * NU2) / (1 + NU2) ** 2
+NU = NU2 / (1 + NU2)
+res = {"all-DEM": run(DEM, "dem"), "hybrid": run(hybrid(E, NU), "hybrid"), "hybrid, wrong reading": run(hybrid(E2, NU2), "hybrid_wrong")}
+f0 = res["all-DEM"]["tools"][0]["normal_force_n"]
+for k, s in res.items():
+    fn = s["tools"][0]["normal_force_n"]
+    print(f"{k:24s} normal force {fn:10.2f} N/m  ({100 * (fn / f0 - 1):+.2f} %)  particles {s['particles']}  elements {s.get('elements', 0)}  wall {s['wall_time_s']:.1f} s")
