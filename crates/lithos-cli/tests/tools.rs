@@ -234,3 +234,34 @@ fn bond_strengths_scale_with_the_radius() {
     );
     assert!((u2 / u0 - 0.5).abs() < 0.03, "unscaled: {u2} against {u0}");
 }
+
+/// The 3D example's conical pick over 2.5 ms: the work from the history (interval-mean force
+/// times 1.134 m/s) equals the booked work within 0.5 %, the ledger closes within 2 % of it,
+/// the side force is written, and the cone is in the VTU series.
+#[test]
+fn a_conical_pick_books_its_work_in_3d() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let text = std::fs::read_to_string(root.join("cutting_3d.toml"))
+        .unwrap()
+        .replace("duration = 0.010", "duration = 0.0025")
+        .replace("snapshots = 10", "snapshots = 2")
+        .replace(
+            "specimens/cutting_block_3d.xyzr",
+            root.join("specimens/cutting_block_3d.xyzr").to_str().unwrap(),
+        );
+    let out = run_text_with("cut-3d", &text, &[]);
+    let s = summary(&out);
+    let work = s["tools"][0]["work_j"].as_f64().unwrap();
+    assert!(work > 0.0);
+    let rows = csv_rows(&out.join("history.csv"));
+    let mut from_history = 0.0;
+    for k in 1..rows.len() {
+        from_history -= rows[k]["tool_pick_force_x"] * 1.134 * (rows[k]["time"] - rows[k - 1]["time"]);
+    }
+    assert!((from_history / work - 1.0).abs() < 5e-3, "{from_history} {work}");
+    let residual = s["energy_balance_residual_j"].as_f64().unwrap();
+    assert!(residual.abs() < 0.02 * work, "residual {residual} of {work}");
+    assert!(rows[1].contains_key("tool_pick_side_force") && rows[1].contains_key("tool_pick_moment_z"));
+    assert!(out.join("vtk/tools_000000.vtu").exists());
+    assert_eq!(s["tools"][0]["facets"].as_u64().unwrap(), 64);
+}

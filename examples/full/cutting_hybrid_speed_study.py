@@ -1,0 +1,115 @@
+#!/usr/bin/env python3
+"""Speed of the hybrid model against all-particle, for three block depths with the same
+particle zone (the top 7 mm of a 40 mm long block, where the pick of examples/cutting_2d.toml
+cuts): all-particle blocks 12, 24 and 48 mm deep, against hybrid blocks whose lower part is
+Q4 elements of 1 mm (1.4 mean particle diameters), a 2 mm overlap. Same case otherwise, the
+same threads, run back to back, median of 3 of each; 20,000 steps of the cut.
+
+    python3 examples/full/cutting_hybrid_speed_study.py [LITHOS] [OUT] [THREADS]
+"""
+import json, os, statistics, subprocess, sys
+
+LITHOS = sys.argv[1] if len(sys.argv) > 1 else "target/release/lithos"
+OUT = sys.argv[2] if len(sys.argv) > 2 else "out/cutting_hybrid_speed"
+THREADS = sys.argv[3] if len(sys.argv) > 3 else "2"
+LENGTH, ZONE, OVERLAP, H_EL = 0.04, 0.007, 0.002, 1e-3
+
+
+def run(text, name):
+    d = os.path.join(OUT, name)
+    os.makedirs(d, exist_ok=True)
+    with open(os.path.join(d, "case.toml"), "w") as f:
+        f.write(text)
+    subprocess.run([LITHOS, "--threads", THREADS, "run", os.path.join(d, "case.toml"), "--out", os.path.join(d, "out"), "--quiet"],
+                   check=True, stderr=subprocess.DEVNULL)
+    return json.load(open(os.path.join(d, "out", "summary.json")))
+
+
+def block(height):
+    text = f"""job = "specimen"
+dimension = 2
+seed = 21
+[specimen]
+min = [0.0, 0.0]
+max = [{LENGTH}, {height}]
+sizes = {{ distribution = "power_law", min = 2.62e-4, max = 6.53e-4, exponent = -3.5 }}
+target_porosity = 0.13
+density = 2600.0
+"""
+    run(text, f"block_{height}")
+    path = os.path.abspath(os.path.join(OUT, f"block_{height}", "out", "specimen.xyzr"))
+    pts = [list(map(float, l.split())) for l in open(path) if not l.startswith("#") and l.strip()]
+    area = sum(3.141592653589793 * p[3] ** 2 for p in pts)
+    return path, max(p[1] + p[3] for p in pts), 2600.0 * area / (LENGTH * height)
+
+
+def case(path, top, rho, height, hybrid):
+    tip = (-0.001, top - 2.2e-3)
+    verts = [tip, (tip[0] - 1.41e-3, tip[1] + 8e-3), (tip[0] - 12e-3, tip[1] + 8e-3), (tip[0] - 10e-3, tip[1] + 1.8e-3)]
+    text = f"""dimension = 2
+[time]
+duration = 1.8e-3
+time_step_factor = 0.8
+[output]
+snapshots = 0
+history_rows = 100
+vtu = false
+[contact]
+kn = 1.61129e10
+kt = 0.3222e10
+friction = 0.839
+[bonds]
+gap = 0.05
+kn = 1.61129e10
+kt = 0.3222e10
+strength_normal = 2.9e4
+strength_tangential = 2.9e4
+[[particles]]
+kind = "file"
+path = "{path}"
+density = 2600.0
+[[tools]]
+name = "pick"
+vertices = {[list(v) for v in verts]}
+velocity = [1.134, 0.0]
+"""
+    base = height - ZONE
+    if not hybrid:
+        return text + f"""[[prescribed]]
+min = [-1.0, -1.0]
+max = [1.0, 0.0015]
+motion = "fixed"
+[[prescribed]]
+min = [0.0385, -1.0]
+max = [1.0, 1.0]
+motion = "fixed"
+"""
+    top_fe = base + OVERLAP
+    ny = max(1, round((top_fe - 0.0015) / H_EL))
+    nx = round(0.0385 / H_EL)
+    return text + f"""[[prescribed]]
+min = [0.0385, -1.0]
+max = [1.0, 1.0]
+motion = "fixed"
+[fem]
+mesh = {{ kind = "rectangle", element = "Q4", min = [0.0, 0.0015], max = [0.0385, {top_fe}], cells = [{nx}, {ny}] }}
+material = {{ youngs_modulus = 1.008e10, poisson_ratio = 0.2417, density = {rho}, plane = "strain" }}
+constraints = [{{ set = "bottom", components = ["x", "y"] }}, {{ set = "right", components = ["x", "y"] }}]
+[coupling]
+particle_region = {{ min = [-0.001, {base}], max = [0.041, {height + 0.01}] }}
+"""
+
+
+print(f"threads {THREADS}")
+for height in (0.012, 0.024, 0.048):
+    path, top, rho = block(height)
+    rows = {}
+    for rep in range(3):
+        for hybrid in (False, True):
+            s = run(case(path, top, rho, height, hybrid), f"h{height}_{'hyb' if hybrid else 'dem'}_{rep}")
+            rows.setdefault(hybrid, []).append(s)
+    t = {h: statistics.median(r["loop_time_s"] for r in rows[h]) for h in rows}
+    d, h = rows[False][0], rows[True][0]
+    print(f"block {1e3 * height:4.0f} mm: all-particle {d['particles']:5d} particles {t[False]:6.2f} s | "
+          f"hybrid {h['particles']:5d} particles {h.get('elements', 0):5d} elements {t[True]:6.2f} s | "
+          f"speed-up {t[False] / t[True]:.2f} ({d['steps']} steps, dt {d['time_step_s']:.2e} s)", flush=True)
