@@ -247,7 +247,9 @@ fn a_conical_pick_books_its_work_in_3d() {
         .replace("snapshots = 10", "snapshots = 2")
         .replace(
             "specimens/cutting_block_3d.xyzr",
-            root.join("specimens/cutting_block_3d.xyzr").to_str().unwrap(),
+            root.join("specimens/cutting_block_3d.xyzr")
+                .to_str()
+                .unwrap(),
         );
     let out = run_text_with("cut-3d", &text, &[]);
     let s = summary(&out);
@@ -256,12 +258,21 @@ fn a_conical_pick_books_its_work_in_3d() {
     let rows = csv_rows(&out.join("history.csv"));
     let mut from_history = 0.0;
     for k in 1..rows.len() {
-        from_history -= rows[k]["tool_pick_force_x"] * 1.134 * (rows[k]["time"] - rows[k - 1]["time"]);
+        from_history -=
+            rows[k]["tool_pick_force_x"] * 1.134 * (rows[k]["time"] - rows[k - 1]["time"]);
     }
-    assert!((from_history / work - 1.0).abs() < 5e-3, "{from_history} {work}");
+    assert!(
+        (from_history / work - 1.0).abs() < 5e-3,
+        "{from_history} {work}"
+    );
     let residual = s["energy_balance_residual_j"].as_f64().unwrap();
-    assert!(residual.abs() < 0.02 * work, "residual {residual} of {work}");
-    assert!(rows[1].contains_key("tool_pick_side_force") && rows[1].contains_key("tool_pick_moment_z"));
+    assert!(
+        residual.abs() < 0.02 * work,
+        "residual {residual} of {work}"
+    );
+    assert!(
+        rows[1].contains_key("tool_pick_side_force") && rows[1].contains_key("tool_pick_moment_z")
+    );
     assert!(out.join("vtk/tools_000000.vtu").exists());
     assert_eq!(s["tools"][0]["facets"].as_u64().unwrap(), 64);
 }

@@ -8,6 +8,25 @@ use crate::math::{Dim, Vector};
 use crate::world::World;
 use serde_json::{json, Value};
 
+/// Why the measures of a cut cannot be read.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CuttingError {
+    #[error("[cutting] tool = \"{0}\" names no [[tools]]")]
+    NoSuchTool(String),
+    #[error("[cutting] needs a [[tools]]")]
+    NoTool,
+    #[error("[cutting] width (m) is needed in 3D")]
+    NoWidth,
+    #[error("history has no column {0}")]
+    NoColumn(String),
+    #[error(
+        "the steady window (tip from {a:.4e} to {b:.4e} m along the cutting direction) holds \
+         {rows} history rows; at least 32 are needed: cut longer or give more [output] \
+         history_rows"
+    )]
+    ShortWindow { a: f64, b: f64, rows: usize },
+}
+
 /// Two-sided 95 % quantile of Student's t with `df` degrees of freedom.
 pub fn t95(df: usize) -> f64 {
     const T: [f64; 30] = [
@@ -130,26 +149,26 @@ pub fn measures<D: Dim>(
     world: &World<D>,
     header: &[String],
     rows: &[Vec<f64>],
-) -> Result<Value, String> {
+) -> Result<Value, CuttingError> {
     let tool = match &c.tool {
         Some(n) => world
             .tools
             .iter()
             .find(|t| &t.name == n)
-            .ok_or_else(|| format!("[cutting] tool = \"{n}\" names no [[tools]]"))?,
-        None => world.tools.first().ok_or("[cutting] needs a [[tools]]")?,
+            .ok_or_else(|| CuttingError::NoSuchTool(n.clone()))?,
+        None => world.tools.first().ok_or(CuttingError::NoTool)?,
     };
     let d = c.depth.get();
     let w = match (D::D, c.width) {
         (_, Some(w)) => w.get(),
         (2, None) => 1.0,
-        _ => return Err("[cutting] width (m) is needed in 3D".into()),
+        _ => return Err(CuttingError::NoWidth),
     };
-    let col = |name: &str| -> Result<usize, String> {
+    let col = |name: &str| -> Result<usize, CuttingError> {
         header
             .iter()
             .position(|h| h == name)
-            .ok_or_else(|| format!("history has no column {name}"))
+            .ok_or_else(|| CuttingError::NoColumn(name.to_string()))
     };
     let name = &tool.name;
     let comps = ["x", "y", "z"];
@@ -185,12 +204,11 @@ pub fn measures<D: Dim>(
         .filter(|&k| (a..=b).contains(&along(&rows[k])))
         .collect();
     if idx.len() < 32 {
-        return Err(format!(
-            "the steady window (tip from {a:.4e} to {b:.4e} m along the cutting direction: 2 \
-             depths into the block, 5 before its end) holds {} history rows; at least 32 are \
-             needed: cut longer or give more [output] history_rows",
-            idx.len()
-        ));
+        return Err(CuttingError::ShortWindow {
+            a,
+            b,
+            rows: idx.len(),
+        });
     }
     let dts: Vec<f64> = idx.iter().map(|&k| rows[k][ct] - rows[k - 1][ct]).collect();
     let fc: Vec<f64> = idx.iter().map(|&k| rows[k][cfc]).collect();

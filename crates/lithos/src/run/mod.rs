@@ -164,6 +164,12 @@ fn note_unused_sections(cf: &CaseFile, lab: bool) {
                 "only job = \"simulation\" measures wave speeds",
             ));
         }
+        if !c.tools.is_empty() || c.cutting.is_some() {
+            unused.push((
+                "[[tools]] / [cutting]",
+                "tools move in job = \"simulation\" only; a laboratory test loads by its platens",
+            ));
+        }
     } else if job == Job::Simulation && c.test.is_some() {
         unused.push((
             "[test]",
@@ -176,6 +182,7 @@ fn note_unused_sections(cf: &CaseFile, lab: bool) {
             (c.test.is_some(), "[test]"),
             (!c.walls.is_empty(), "[[walls]]"),
             (c.bonds.is_some(), "[bonds]"),
+            (!c.tools.is_empty(), "[[tools]]"),
         ] {
             if present {
                 unused.push((name, "the specimen job packs particles only (bonds and tests belong to the cases that read specimen.xyzr)"));

@@ -332,7 +332,10 @@ pub fn build_world_as<D: Dim>(
         bonds::add_bonds(cf, &mut w, b)?;
     }
     walls::add_walls(cf, &mut w, &contact)?;
-    tools::add_tools(cf, &mut w, &contact)?;
+    // the tools move in a particle run; a laboratory test loads by its platens only
+    if c.job == crate::io::case::Job::Simulation {
+        tools::add_tools(cf, &mut w, &contact)?;
+    }
     if let (Some(cs), Some(region)) = (coupling, region) {
         let options = coupling::coupling_options(cs);
         if w.fem.is_none() {
