@@ -13,41 +13,18 @@ the means with their spread.
 
 Measured wall time: 26 s on 2 cores (AMD EPYC).
 """
-import json, os, statistics, subprocess, sys
+import os, statistics, sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from cutting_common import LAB_MEAN_RADIUS, run as run_case, sandstone  # noqa: E402
 
 LITHOS = sys.argv[1] if len(sys.argv) > 1 else "target/release/lithos"
 OUT = sys.argv[2] if len(sys.argv) > 2 else "out/cutting_block_strength"
-LAB_MEAN_RADIUS = 3.5509641284162493e-4  # examples/specimens/ucs_10x20_2d.xyzr
 
-PARAMS = """
-[contact]
-kn = 1.61129e10
-kt = 0.3222e10
-friction = 0.839
-
-[bonds]
-gap = 0.05
-kn = 1.61129e10
-kt = 0.3222e10
-strength_normal = 2.9e4
-strength_tangential = 2.9e4
-{scaling}
-
-[damping]
-alpha_t = 0.1
-alpha_r = 0.1
-"""
 
 
 def run(case_text, name):
-    d = os.path.join(OUT, name)
-    os.makedirs(d, exist_ok=True)
-    path = os.path.join(d, "case.toml")
-    with open(path, "w") as f:
-        f.write(case_text)
-    subprocess.run([LITHOS, "run", path, "--out", os.path.join(d, "out"), "--quiet"], check=True)
-    with open(os.path.join(d, "out", "summary.json")) as f:
-        return json.load(f)
+    return run_case(LITHOS, OUT, case_text, name)
 
 
 def specimen(name, seed, size, shape, sizes):
@@ -67,7 +44,7 @@ density = 2600.0
 
 
 def test(job, xyzr, scaling, name):
-    text = f'job = "{job}"\ndimension = 2\n[output]\nvtu = false\n' + PARAMS.format(scaling=scaling)
+    text = f'job = "{job}"\ndimension = 2\n[output]\nvtu = false\n' + sandstone(scaling, alpha=0.1)
     text += f'[[particles]]\nkind = "file"\npath = "{xyzr}"\ndensity = 2600.0\n'
     text += "[test]\nstop_fraction = %s\n" % ("0.7" if job == "ucs" else "0.5")
     s = run(text, name)

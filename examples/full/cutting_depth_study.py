@@ -12,27 +12,20 @@ clearance 10 degrees; alpha = 0 (docs/theory.md, "Cutting measures").
 
 Measured wall time: see docs/verification.md ("Cutting") for the runs and their times.
 """
-import json, math, os, statistics, subprocess, sys, time
+import json, math, os, statistics, sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from cutting_common import LAB_MEAN_RADIUS, run as run_case, sandstone  # noqa: E402
 
 args = [a for a in sys.argv[1:] if not a.startswith("--")]
 LITHOS = args[0] if args else "target/release/lithos"
 OUT = args[1] if len(args) > 1 else "out/cutting_depth"
-D_MEAN = 2 * 3.5509641284162493e-4  # the lab sample's mean diameter (m)
+D_MEAN = 2 * LAB_MEAN_RADIUS  # the lab sample's mean diameter (m)
 SPEED = 1.134
 
 
 def run(text, name, threads=1):
-    d = os.path.join(OUT, name)
-    os.makedirs(d, exist_ok=True)
-    path = os.path.join(d, "case.toml")
-    with open(path, "w") as f:
-        f.write(text)
-    t0 = time.time()
-    subprocess.run([LITHOS, "--threads", str(threads), "run", path, "--out", os.path.join(d, "out"), "--quiet"], check=True)
-    with open(os.path.join(d, "out", "summary.json")) as f:
-        s = json.load(f)
-    s["_wall"] = time.time() - t0
-    return s
+    return run_case(LITHOS, OUT, text, name, threads)
 
 
 def block(seed, length, height, scale):
@@ -62,7 +55,7 @@ def cut(seed, k, scale=1.0):
     t10 = math.tan(math.radians(10))
     verts = [tip, (tip[0] - h * t10, tip[1] + h), (tip[0] - h * t10 - 4 * d, tip[1] + h), (tip[0] - 4 * d, tip[1] + 4 * d * t10)]
     duration = (length - 4 * d + 1e-3 * scale) / SPEED
-    ref = f"strength_reference_radius = {3.5509641284162493e-4}" if scale != 1.0 else ""
+    ref = f"strength_reference_radius = {LAB_MEAN_RADIUS}" if scale != 1.0 else ""
     text = f"""dimension = 2
 [time]
 duration = {duration}
@@ -71,21 +64,7 @@ time_step_factor = 0.8
 snapshots = 10
 history_rows = 6000
 vtu = false
-[contact]
-kn = 1.61129e10
-kt = 0.3222e10
-friction = 0.839
-[bonds]
-gap = 0.05
-kn = 1.61129e10
-kt = 0.3222e10
-strength_normal = 2.9e4
-strength_tangential = 2.9e4
-{ref}
-[damping]
-alpha_t = 0.0
-alpha_r = 0.0
-[[particles]]
+{sandstone(ref)}[[particles]]
 kind = "file"
 path = "{path}"
 density = 2600.0

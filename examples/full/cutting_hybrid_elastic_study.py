@@ -9,7 +9,10 @@ plane-strain constants) is run beside it.
 
     python3 examples/full/cutting_hybrid_elastic_study.py [LITHOS] [OUT]
 """
-import json, os, subprocess, sys
+import os, sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from cutting_common import run as run_case, sandstone  # noqa: E402
 
 LITHOS = sys.argv[1] if len(sys.argv) > 1 else "target/release/lithos"
 OUT = sys.argv[2] if len(sys.argv) > 2 else "out/cutting_hybrid_elastic"
@@ -36,21 +39,7 @@ time_step_factor = 0.8
 [output]
 snapshots = 5
 history_rows = 500
-[contact]
-kn = 1.61129e10
-kt = 0.3222e10
-friction = 0.839
-[bonds]
-gap = 0.05
-kn = 1.61129e10
-kt = 0.3222e10
-strength_normal = 2.9e4
-strength_tangential = 2.9e4
-unbreakable = true
-[damping]
-alpha_t = 0.1
-alpha_r = 0.1
-[[particles]]
+{sandstone("unbreakable = true", alpha=0.1)}[[particles]]
 kind = "file"
 path = "{XYZR}"
 density = 2600.0
@@ -88,12 +77,7 @@ particle_region = {{ min = [-0.001, 0.005], max = [0.041, 0.02] }}
 
 
 def run(text, name):
-    d = os.path.join(OUT, name)
-    os.makedirs(d, exist_ok=True)
-    with open(os.path.join(d, "case.toml"), "w") as f:
-        f.write(text)
-    subprocess.run([LITHOS, "run", os.path.join(d, "case.toml"), "--out", os.path.join(d, "out"), "--quiet"], check=True)
-    return json.load(open(os.path.join(d, "out", "summary.json")))
+    return run_case(LITHOS, OUT, text, name)
 
 
 E = E2 * (1 + 2 * NU2) / (1 + NU2) ** 2

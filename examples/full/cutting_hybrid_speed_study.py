@@ -7,7 +7,10 @@ same threads, run back to back, median of 3 of each; 20,000 steps of the cut.
 
     python3 examples/full/cutting_hybrid_speed_study.py [LITHOS] [OUT] [THREADS]
 """
-import json, os, statistics, subprocess, sys
+import os, statistics, sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from cutting_common import run as run_case, sandstone  # noqa: E402
 
 LITHOS = sys.argv[1] if len(sys.argv) > 1 else "target/release/lithos"
 OUT = sys.argv[2] if len(sys.argv) > 2 else "out/cutting_hybrid_speed"
@@ -16,13 +19,7 @@ LENGTH, ZONE, OVERLAP, H_EL = 0.04, 0.007, 0.002, 1e-3
 
 
 def run(text, name):
-    d = os.path.join(OUT, name)
-    os.makedirs(d, exist_ok=True)
-    with open(os.path.join(d, "case.toml"), "w") as f:
-        f.write(text)
-    subprocess.run([LITHOS, "--threads", THREADS, "run", os.path.join(d, "case.toml"), "--out", os.path.join(d, "out"), "--quiet"],
-                   check=True, stderr=subprocess.DEVNULL)
-    return json.load(open(os.path.join(d, "out", "summary.json")))
+    return run_case(LITHOS, OUT, text, name, THREADS)
 
 
 def block(height):
@@ -54,17 +51,7 @@ time_step_factor = 0.8
 snapshots = 0
 history_rows = 100
 vtu = false
-[contact]
-kn = 1.61129e10
-kt = 0.3222e10
-friction = 0.839
-[bonds]
-gap = 0.05
-kn = 1.61129e10
-kt = 0.3222e10
-strength_normal = 2.9e4
-strength_tangential = 2.9e4
-[[particles]]
+{sandstone()}[[particles]]
 kind = "file"
 path = "{path}"
 density = 2600.0

@@ -22,6 +22,14 @@ fn short_cut(alpha: f64, duration: f64) -> String {
         .replace("snapshots = 40", "snapshots = 4")
 }
 
+/// The pick's work on the particles from its history: minus the interval-mean force on it
+/// along x times its speed, 1.134 m/s, over each row's interval.
+fn work_from_history(rows: &[std::collections::HashMap<String, f64>]) -> f64 {
+    (1..rows.len())
+        .map(|k| -rows[k]["tool_pick_force_x"] * 1.134 * (rows[k]["time"] - rows[k - 1]["time"]))
+        .sum()
+}
+
 /// The tool's work from its history (interval-mean force times the constant velocity over
 /// each interval) equals the ledger's work within 0.5 %, and the ledger closes within 2 % of
 /// it, with and without damping; the damping's share is reported by the ledger.
@@ -36,11 +44,7 @@ fn a_cut_books_the_tools_work_with_and_without_damping() {
         assert_eq!(work, s["energy_j"]["work_tools"].as_f64().unwrap());
         assert!(work > 0.0);
         let rows = csv_rows(&out.join("history.csv"));
-        let mut from_history = 0.0;
-        for k in 1..rows.len() {
-            let dt = rows[k]["time"] - rows[k - 1]["time"];
-            from_history -= rows[k]["tool_pick_force_x"] * 1.134 * dt;
-        }
+        let from_history = work_from_history(&rows);
         assert!(
             (from_history / work - 1.0).abs() < 5e-3,
             "alpha {alpha}: {from_history} from the history, {work} booked"
@@ -256,11 +260,7 @@ fn a_conical_pick_books_its_work_in_3d() {
     let work = s["tools"][0]["work_j"].as_f64().unwrap();
     assert!(work > 0.0);
     let rows = csv_rows(&out.join("history.csv"));
-    let mut from_history = 0.0;
-    for k in 1..rows.len() {
-        from_history -=
-            rows[k]["tool_pick_force_x"] * 1.134 * (rows[k]["time"] - rows[k - 1]["time"]);
-    }
+    let from_history = work_from_history(&rows);
     assert!(
         (from_history / work - 1.0).abs() < 5e-3,
         "{from_history} {work}"
