@@ -134,6 +134,23 @@ fn a_killed_dem_run_with_breaking_bonds_resumes_to_the_same_bytes() {
     );
 }
 
+/// A pick cutting the reduced block, killed part-way: the tool's state (where it is, its
+/// contacts' springs, its impulse and work) and the histories' interval means continue to the
+/// same bytes.
+#[test]
+fn a_killed_cut_resumes_to_the_same_bytes() {
+    let text = with_output(
+        &example("cutting_2d.toml")
+            .replace("duration = 0.026", "duration = 0.004")
+            .replace("snapshots = 40", "snapshots = 4"),
+        "checkpoint_every_steps = 10000",
+    );
+    let (whole, from) = kill_and_resume("restart-cut", &text);
+    let s = summary(&whole);
+    assert!(from < s["steps"].as_u64().unwrap());
+    assert!(s["tools"][0]["work_j"].as_f64().unwrap() > 0.0);
+}
+
 /// The coupled particle / finite element wave (Lagrange multipliers, the all-particle
 /// reference stepped beside it), killed part-way.
 #[test]
