@@ -371,8 +371,11 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
                 for (k, v) in m.as_object().into_iter().flatten() {
                     summary[k] = v.clone();
                 }
+                // an all-particle cut: no elements (the key the hybrid's comparison reads)
                 if summary.get("elements").is_none() {
                     summary["elements"] = json!(0);
+                    summary["nodes"] = json!(0);
+                    summary["element_steps_per_s"] = json!(0.0);
                 }
             }
             Err(e) => cf.note(format!("the cutting measures are not computed: {e}")),
