@@ -10,7 +10,8 @@ clearance 10 degrees; alpha = 0 (docs/theory.md, "Cutting measures").
 
     python3 examples/full/cutting_depth_study.py [LITHOS] [OUT] [--quick]
 
-Measured wall time: see docs/verification.md ("Cutting") for the runs and their times.
+Measured wall time: 52 minutes on 2 cores (AMD EPYC; two runs side by side, one thread
+each): 3 d about 2 minutes a seed, 5 d 7-17 minutes, the doubled 3 d about 2 minutes.
 """
 import json, math, os, statistics, sys
 

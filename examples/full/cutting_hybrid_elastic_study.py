@@ -8,6 +8,8 @@ particles' calibrated constants in the plane-strain reading of the 2D in-plane E
 plane-strain constants) is run beside it.
 
     python3 examples/full/cutting_hybrid_elastic_study.py [LITHOS] [OUT]
+
+Measured wall time: about 35 s on 2 cores (AMD EPYC).
 """
 import os, sys
 

@@ -3,9 +3,12 @@
 particle zone (the top 7 mm of a 40 mm long block, where the pick of examples/cutting_2d.toml
 cuts): all-particle blocks 12, 24 and 48 mm deep, against hybrid blocks whose lower part is
 Q4 elements of 1 mm (1.4 mean particle diameters), a 2 mm overlap. Same case otherwise, the
-same threads, run back to back, median of 3 of each; 20,000 steps of the cut.
+same threads, run back to back, median of 3 of each; 1.8 ms of the cut, each model at 0.8
+of its own critical step.
 
     python3 examples/full/cutting_hybrid_speed_study.py [LITHOS] [OUT] [THREADS]
+
+Measured wall time: about 2 minutes on 2 cores (AMD EPYC), one thread a run.
 """
 import os, statistics, sys
 
