@@ -84,8 +84,22 @@ def run(text, name):
 
 E = E2 * (1 + 2 * NU2) / (1 + NU2) ** 2
 NU = NU2 / (1 + NU2)
-res = {"all-DEM": run(DEM, "dem"), "hybrid": run(hybrid(E, NU), "hybrid"), "hybrid, wrong reading": run(hybrid(E2, NU2), "hybrid_wrong")}
-f0 = res["all-DEM"]["tools"][0]["normal_force_n"]
-for k, s in res.items():
-    fn = s["tools"][0]["normal_force_n"]
-    print(f"{k:24s} normal force {fn:10.2f} N/m  ({100 * (fn / f0 - 1):+.2f} %)  particles {s['particles']}  elements {s.get('elements', 0)}  wall {s['wall_time_s']:.1f} s")
+
+def compare(tag, dem, hyb):
+    res = {"all-DEM": run(dem, f"{tag}dem"), "hybrid": run(hyb(E, NU), f"{tag}hybrid"),
+           "hybrid, wrong reading": run(hyb(E2, NU2), f"{tag}hybrid_wrong")}
+    f0 = res["all-DEM"]["tools"][0]["normal_force_n"]
+    for k, s in res.items():
+        fn = s["tools"][0]["normal_force_n"]
+        print(f"{tag or 'pick '}{k:24s} normal force {fn:10.2f} N/m  ({100 * (fn / f0 - 1):+.2f} %)  "
+              f"particles {s['particles']}  elements {s.get('elements', 0)}  wall {s['wall_time_s']:.1f} s")
+
+
+compare("", DEM, hybrid)
+# a flat punch 16 mm wide, pressed 0.05 d below its first touch: the load spread over many
+# discs, so that the substrate's compliance shows
+top16 = max(p[1] + p[3] for p in pts if abs(p[0] - X0) < 8e-3)
+punch = [(X0 - 8e-3, top16 + 0.2e-3), (X0 + 8e-3, top16 + 0.2e-3), (X0 + 8e-3, top16 + 5e-3), (X0 - 8e-3, top16 + 5e-3)]
+old = f"vertices = {[list(v) for v in verts]}"
+new = f"vertices = {[list(v) for v in punch]}"
+compare("punch ", DEM.replace(old, new), lambda e, nu: hybrid(e, nu).replace(old, new))
