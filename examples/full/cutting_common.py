@@ -41,3 +41,36 @@ def run(lithos, out, text, name, threads=None):
         s = json.load(f)
     s["_wall"] = time.time() - t0
     return s
+
+
+# the reduced example's block, and the particles' in-plane constants of examples/ucs_2d.toml
+EXAMPLES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
+BLOCK_2D = os.path.join(EXAMPLES, "specimens", "cutting_block_2d.xyzr")
+E2, NU2 = 10708335743.161583, 0.31869517433148375
+
+
+def discs(path):
+    """The x y z r rows of a specimen file."""
+    return [list(map(float, l.split())) for l in open(path) if not l.startswith("#") and l.strip()]
+
+
+def bulk_density(pts, area):
+    """The discs' 2600 kg/m^3 times their area fraction of `area`."""
+    return 2600.0 * sum(3.141592653589793 * p[3] ** 2 for p in pts) / area
+
+
+def plane_strain(e2, nu2):
+    """The plane-strain E, nu whose in-plane moduli are the 2D E2, nu2."""
+    return e2 * (1 + 2 * nu2) / (1 + nu2) ** 2, nu2 / (1 + nu2)
+
+
+def lower_elements(e, nu, rho, top, cells, region_bottom, region_top, right=0.0385, bottom=0.0015):
+    """[fem] and [coupling] of a hybrid block: Q4 elements from `bottom` to `top` held at their
+    bottom and right sides, the particles above `region_bottom`."""
+    return f"""[fem]
+mesh = {{ kind = "rectangle", element = "Q4", min = [0.0, {bottom}], max = [{right}, {top}], cells = [{cells[0]}, {cells[1]}] }}
+material = {{ youngs_modulus = {e}, poisson_ratio = {nu}, density = {rho}, plane = "strain" }}
+constraints = [{{ set = "bottom", components = ["x", "y"] }}, {{ set = "right", components = ["x", "y"] }}]
+[coupling]
+particle_region = {{ min = [-0.001, {region_bottom}], max = [0.041, {region_top}] }}
+"""

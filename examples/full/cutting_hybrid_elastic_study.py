@@ -14,18 +14,14 @@ Measured wall time: about 35 s on 2 cores (AMD EPYC).
 import os, sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from cutting_common import run as run_case, sandstone  # noqa: E402
+from cutting_common import (  # noqa: E402
+    BLOCK_2D as XYZR, E2, NU2, bulk_density, discs, lower_elements, plane_strain, run as run_case, sandstone)
 
 LITHOS = sys.argv[1] if len(sys.argv) > 1 else "target/release/lithos"
 OUT = sys.argv[2] if len(sys.argv) > 2 else "out/cutting_hybrid_elastic"
-ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
-XYZR = os.path.join(ROOT, "specimens", "cutting_block_2d.xyzr")
-E2, NU2 = 10708335743.161583, 0.31869517433148375  # examples/ucs_2d.toml, in-plane
 D = 2.2e-3
-# the block's bulk density: the discs' 2600 kg/m^3 times their area fraction
-pts = [list(map(float, l.split())) for l in open(XYZR) if not l.startswith("#") and l.strip()]
-area = sum(3.141592653589793 * p[3] ** 2 for p in pts)
-RHO = 2600.0 * area / (0.04 * 0.012)
+pts = discs(XYZR)
+RHO = bulk_density(pts, 0.04 * 0.012)
 X0 = 0.02
 top = max(p[1] + p[3] for p in pts if abs(p[0] - X0) < 2e-3)
 
@@ -64,26 +60,18 @@ motion = "fixed"
 
 
 def hybrid(e, nu):
-    return BASE + f"""[[prescribed]]
+    return BASE + """[[prescribed]]
 min = [0.0385, -1.0]
 max = [1.0, 1.0]
 motion = "fixed"
-[fem]
-mesh = {{ kind = "rectangle", element = "Q4", min = [0.0, 0.0015], max = [0.0385, 0.007], cells = [55, 8] }}
-material = {{ youngs_modulus = {e}, poisson_ratio = {nu}, density = {RHO}, plane = "strain" }}
-damping = 2000.0
-constraints = [{{ set = "bottom", components = ["x", "y"] }}, {{ set = "right", components = ["x", "y"] }}]
-[coupling]
-particle_region = {{ min = [-0.001, 0.005], max = [0.041, 0.02] }}
-"""
+""" + lower_elements(e, nu, RHO, 0.007, (55, 8), 0.005, 0.02)
 
 
 def run(text, name):
     return run_case(LITHOS, OUT, text, name)
 
 
-E = E2 * (1 + 2 * NU2) / (1 + NU2) ** 2
-NU = NU2 / (1 + NU2)
+E, NU = plane_strain(E2, NU2)
 
 def compare(tag, dem, hyb):
     res = {"all-DEM": run(dem, f"{tag}dem"), "hybrid": run(hyb(E, NU), f"{tag}hybrid"),

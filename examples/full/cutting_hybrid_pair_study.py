@@ -11,30 +11,19 @@ Measured wall time: about 2 minutes on 2 cores (AMD EPYC).
 import os, sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from cutting_common import run as run_case  # noqa: E402
+from cutting_common import (  # noqa: E402
+    BLOCK_2D, E2, EXAMPLES as ROOT, NU2, bulk_density, discs, lower_elements, plane_strain, run as run_case)
 
 LITHOS = sys.argv[1] if len(sys.argv) > 1 else "target/release/lithos"
 OUT = sys.argv[2] if len(sys.argv) > 2 else "out/cutting_hybrid_pair"
-ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
-XYZR = os.path.join(ROOT, "specimens", "cutting_block_2d.xyzr")
-E2, NU2 = 10708335743.161583, 0.31869517433148375  # examples/ucs_2d.toml, in-plane
-pts = [list(map(float, l.split())) for l in open(XYZR) if not l.startswith("#") and l.strip()]
-RHO = 2600.0 * sum(3.141592653589793 * p[3] ** 2 for p in pts) / (0.04 * 0.012)
+RHO = bulk_density(discs(BLOCK_2D), 0.04 * 0.012)
 
 dem = open(os.path.join(ROOT, "cutting_2d.toml")).read().replace("specimens/", ROOT + "/specimens/")
 hyb = dem.replace("""[[prescribed]]
 min = [-1.0, -1.0]
 max = [1.0, 0.0015]
 motion = "fixed"
-""", "") + f"""
-[fem]
-mesh = {{ kind = "rectangle", element = "Q4", min = [0.0, 0.0015], max = [0.0385, 0.007], cells = [55, 8] }}
-material = {{ youngs_modulus = {E2 * (1 + 2 * NU2) / (1 + NU2) ** 2}, poisson_ratio = {NU2 / (1 + NU2)}, density = {RHO}, plane = "strain" }}
-constraints = [{{ set = "bottom", components = ["x", "y"] }}, {{ set = "right", components = ["x", "y"] }}]
-
-[coupling]
-particle_region = {{ min = [-0.001, 0.005], max = [0.041, 0.02] }}
-"""
+""", "") + "\n" + lower_elements(*plane_strain(E2, NU2), RHO, 0.007, (55, 8), 0.005, 0.02)
 KEYS = ["mean_cutting_force_n_per_m", "mean_cutting_force_ci95_n_per_m", "batches_valid", "cutting_force_std_n_per_m",
         "dominant_frequency_hz", "frequency_resolution_hz", "chip_spacing_m", "mean_normal_force_n_per_m",
         "specific_energy_pa", "bonds_broken", "particles", "elements", "steps", "energy_balance_error", "wall_time_s"]

@@ -13,7 +13,7 @@ Measured wall time: about 2 minutes on 2 cores (AMD EPYC), one thread a run.
 import os, statistics, sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from cutting_common import run as run_case, sandstone  # noqa: E402
+from cutting_common import lower_elements, run as run_case, sandstone  # noqa: E402
 
 LITHOS = sys.argv[1] if len(sys.argv) > 1 else "target/release/lithos"
 OUT = sys.argv[2] if len(sys.argv) > 2 else "out/cutting_hybrid_speed"
@@ -81,13 +81,7 @@ motion = "fixed"
 min = [0.0385, -1.0]
 max = [1.0, 1.0]
 motion = "fixed"
-[fem]
-mesh = {{ kind = "rectangle", element = "Q4", min = [0.0, 0.0015], max = [0.0385, {top_fe}], cells = [{nx}, {ny}] }}
-material = {{ youngs_modulus = 1.008e10, poisson_ratio = 0.2417, density = {rho}, plane = "strain" }}
-constraints = [{{ set = "bottom", components = ["x", "y"] }}, {{ set = "right", components = ["x", "y"] }}]
-[coupling]
-particle_region = {{ min = [-0.001, {base}], max = [0.041, {height + 0.01}] }}
-"""
+""" + lower_elements(1.008e10, 0.2417, rho, top_fe, (nx, ny), base, height + 0.01)
 
 
 print(f"threads {THREADS}")
