@@ -74,3 +74,10 @@ constraints = [{{ set = "bottom", components = ["x", "y"] }}, {{ set = "right", 
 [coupling]
 particle_region = {{ min = [-0.001, {region_bottom}], max = [0.041, {region_top}] }}
 """
+
+# the block's far end held (its last 1.5 mm), as in examples/cutting_2d.toml
+HELD_END = """[[prescribed]]
+min = [0.0385, -1.0]
+max = [1.0, 1.0]
+motion = "fixed"
+"""

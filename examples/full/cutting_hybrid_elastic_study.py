@@ -15,7 +15,7 @@ import os, sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from cutting_common import (  # noqa: E402
-    BLOCK_2D as XYZR, E2, NU2, bulk_density, discs, lower_elements, plane_strain, run as run_case, sandstone)
+    BLOCK_2D as XYZR, HELD_END, E2, NU2, bulk_density, discs, lower_elements, plane_strain, run as run_case, sandstone)
 
 LITHOS = sys.argv[1] if len(sys.argv) > 1 else "target/release/lithos"
 OUT = sys.argv[2] if len(sys.argv) > 2 else "out/cutting_hybrid_elastic"
@@ -60,11 +60,7 @@ motion = "fixed"
 
 
 def hybrid(e, nu):
-    return BASE + """[[prescribed]]
-min = [0.0385, -1.0]
-max = [1.0, 1.0]
-motion = "fixed"
-""" + lower_elements(e, nu, RHO, 0.007, (55, 8), 0.005, 0.02)
+    return BASE + HELD_END + lower_elements(e, nu, RHO, 0.007, (55, 8), 0.005, 0.02)
 
 
 def run(text, name):
