@@ -64,6 +64,14 @@ pub struct BreakEvent<D: Dim> {
     pub released: f64,
 }
 
+/// A tool that went where it must not: through a particle (its id: found inside it, deeper
+/// than its radius plus the skin), or to a finite element node (tools touch particles only).
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum ToolBreach {
+    Particle { tool: String, gid: u64 },
+    Node { tool: String, node: usize },
+}
+
 /// Wall time spent in each stage of the step.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Timers {
@@ -161,9 +169,8 @@ pub struct World<D: Dim> {
     /// Largest growth of any radius since the neighbour list was built (radius expansion in
     /// specimen generation): it closes gaps like a displacement and counts against the skin.
     pub(crate) radius_growth_since_build: f64,
-    /// A particle found inside a tool beyond the reach of its surface at the last rebuild, or
-    /// a finite element node the tool reached (tool name, what): the run stops.
-    pub(crate) tool_breach: Option<(String, String)>,
+    /// What a tool went through at the last rebuild: the run stops.
+    pub(crate) tool_breach: Option<ToolBreach>,
     /// Running sums of works and dissipations (trapezoidal, see dem::energy).
     pub(crate) running: crate::dem::energy::Energy,
     pub(crate) initialized: bool,
@@ -399,22 +406,24 @@ impl<D: Dim> World<D> {
             w.rebuild(p, self.model.skin);
         }
         for t in self.tools.iter_mut() {
-            if let Some(g) = t.rebuild(p, &self.scratch.cells, self.model.skin) {
-                self.tool_breach
-                    .get_or_insert((t.name.clone(), format!("particle {g}")));
+            if let Some(gid) = t.rebuild(p, &self.scratch.cells, self.model.skin) {
+                self.tool_breach.get_or_insert(ToolBreach::Particle {
+                    tool: t.name.clone(),
+                    gid,
+                });
             }
         }
         // tools touch particles only: one that reaches the finite elements stops the run
         if let Some(fe) = &self.fem {
+            let s = &fe.solid;
+            let nodes =
+                || (0..s.mesh.nodes.len()).map(|a| D::v_from(&s.mesh.nodes[a][..D::D]) + s.u[a]);
             for t in &self.tools {
-                let m = &fe.solid.mesh;
-                let hit = (0..m.nodes.len()).find(|&a| {
-                    let x = D::v_from(&m.nodes[a][..D::D]) + fe.solid.u[a];
-                    t.reaches(x, self.model.skin)
-                });
-                if let Some(a) = hit {
-                    self.tool_breach
-                        .get_or_insert((t.name.clone(), format!("finite element node {a}")));
+                if let Some(node) = t.first_reached(nodes(), self.model.skin) {
+                    self.tool_breach.get_or_insert(ToolBreach::Node {
+                        tool: t.name.clone(),
+                        node,
+                    });
                 }
             }
         }
@@ -457,30 +466,27 @@ impl<D: Dim> World<D> {
         self.dt = dt;
     }
 
-    /// A particle inside a tool beyond the reach of its surface (`tool_breach`).
+    /// A tool that went through a particle or reached the elements (`tool_breach`).
     pub(crate) fn check_tool_breach(&self) -> Result<(), SimError> {
-        match &self.tool_breach {
-            None => Ok(()),
-            Some((tool, what)) if what.starts_with("finite") => Err(SimError::Unstable {
-                step: self.steps,
-                time: self.time,
-                what: format!(
-                    "tool \"{tool}\" reached {what}: tools touch particles only (no contact \
-                     with finite element surfaces); give the particles the whole zone the \
-                     tool cuts ([coupling] particle_region, the mesh below it)"
-                ),
-            }),
-            Some((tool, what)) => Err(SimError::Unstable {
-                step: self.steps,
-                time: self.time,
-                what: format!(
-                    "{what} lies inside tool \"{tool}\", deeper than its radius plus the \
-                     skin: the tool started inside the particles or went through them in a \
-                     step (move the tool's start clear of the particles, or lower its speed \
-                     or the time step)"
-                ),
-            }),
-        }
+        let what = match &self.tool_breach {
+            None => return Ok(()),
+            Some(ToolBreach::Node { tool, node }) => format!(
+                "tool \"{tool}\" reached finite element node {node}: tools touch particles \
+                 only (no contact with finite element surfaces); give the particles the whole \
+                 zone the tool cuts ([coupling] particle_region, the mesh below it)"
+            ),
+            Some(ToolBreach::Particle { tool, gid }) => format!(
+                "particle {gid} lies inside tool \"{tool}\", deeper than its radius plus the \
+                 skin: the tool started inside the particles or went through them in a step \
+                 (move the tool's start clear of the particles, or lower its speed or the time \
+                 step)"
+            ),
+        };
+        Err(SimError::Unstable {
+            step: self.steps,
+            time: self.time,
+            what,
+        })
     }
 
     /// Two particles whose centres coincide (to a billionth of their radii) have no contact

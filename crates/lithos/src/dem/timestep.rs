@@ -16,9 +16,9 @@
 //!   `k_t s_i s_j` (theta-theta).
 //!
 //! Every listed pair counts, touching or not (any of them may touch before the next rebuild),
-//! intact bonds with the bond's stiffness, the rest with the contact law's; walls add diagonal
-//! terms, and so do tools. Prescribed and fixed particles are not degrees of freedom: their off-diagonal blocks
-//! drop out.
+//! intact bonds with the bond's stiffness, the rest with the contact law's; walls and tools
+//! add diagonal terms. Prescribed and fixed particles are not degrees of freedom: their
+//! off-diagonal blocks drop out.
 
 use super::contact::{effective_radius, Bond};
 use super::pairs::{Pairs, NO_BOND};
@@ -253,44 +253,42 @@ fn bound<D: Dim>(
                 Some((c as usize, dist, nv, &tl.law))
             })
         }));
-    {
-        for (a, dist, nv, law) in rigid {
-            let nv = nv.to3();
-            let s = p.radius[a];
-            let (w_kn, w_kt) = law.bound_stiffness((s - dist).max(0.0), s);
-            translation(a, &mut ta);
-            let ra = rotation(a);
-            for &(x, wx) in &ta {
-                for &(y, wy) in &ta {
-                    if x == y {
-                        add_sym(
-                            &mut rows[x].diag,
-                            wx * wy * w_kt,
-                            wx * wy * (w_kn - w_kt),
-                            nv,
-                        );
-                    } else {
-                        rows[x].off += wx * wy * w_kn.max(w_kt) / (mass(x) * mass(y)).sqrt();
-                    }
+    for (a, dist, nv, law) in rigid {
+        let nv = nv.to3();
+        let s = p.radius[a];
+        let (w_kn, w_kt) = law.bound_stiffness((s - dist).max(0.0), s);
+        translation(a, &mut ta);
+        let ra = rotation(a);
+        for &(x, wx) in &ta {
+            for &(y, wy) in &ta {
+                if x == y {
+                    add_sym(
+                        &mut rows[x].diag,
+                        wx * wy * w_kt,
+                        wx * wy * (w_kn - w_kt),
+                        nv,
+                    );
+                } else {
+                    rows[x].off += wx * wy * w_kn.max(w_kt) / (mass(x) * mass(y)).sqrt();
                 }
             }
-            if let Some(r) = ra {
-                if D::DR == 1 {
-                    rows[r].diag[0] += w_kt * s * s;
-                } else {
-                    add_sym(&mut rows[r].diag, w_kt * s * s, -w_kt * s * s, nv);
-                }
-                for &(x, wx) in &ta {
-                    // lever from the centre to the contact point is -s n (pairs: +s_i n for i)
-                    if x == a {
-                        for (cv, nq) in rows[a].coupling.iter_mut().zip(nv) {
-                            *cv -= w_kt * s * nq;
-                        }
-                    } else {
-                        let t = wx * w_kt * s / (mass(x) * mass(r)).sqrt();
-                        rows[x].off += t;
-                        rows[r].off += t;
+        }
+        if let Some(r) = ra {
+            if D::DR == 1 {
+                rows[r].diag[0] += w_kt * s * s;
+            } else {
+                add_sym(&mut rows[r].diag, w_kt * s * s, -w_kt * s * s, nv);
+            }
+            for &(x, wx) in &ta {
+                // lever from the centre to the contact point is -s n (pairs: +s_i n for i)
+                if x == a {
+                    for (cv, nq) in rows[a].coupling.iter_mut().zip(nv) {
+                        *cv -= w_kt * s * nq;
                     }
+                } else {
+                    let t = wx * w_kt * s / (mass(x) * mass(r)).sqrt();
+                    rows[x].off += t;
+                    rows[r].off += t;
                 }
             }
         }

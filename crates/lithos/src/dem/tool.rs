@@ -182,7 +182,7 @@ impl ToolShape {
             facets.push(w);
         }
         // closed first (a missing facet is named as such, not as a flat body)
-        closed(&facets)?;
+        let mut directed = closed(&facets)?;
         let volume6: f64 = facets
             .iter()
             .map(|f| {
@@ -198,8 +198,8 @@ impl ToolShape {
             for f in facets.iter_mut() {
                 f.swap(1, 2);
             }
+            directed = closed(&facets)?;
         }
-        let directed = closed(&facets)?;
         let mut facet_normal = Vec::with_capacity(facets.len());
         for (fi, f) in facets.iter().enumerate() {
             let (a, b, c) = (v[f[0] as usize], v[f[1] as usize], v[f[2] as usize]);
@@ -377,6 +377,15 @@ impl ToolShape {
         }
         inside
     }
+}
+
+/// The index of the vertex deepest along `-normal` (the first of equals): a tool's tip.
+pub fn deepest_vertex(vertices: impl Iterator<Item = [f64; 3]>, normal: &[f64; 3]) -> usize {
+    let depth = |v: &[f64; 3]| v[0] * normal[0] + v[1] * normal[1] + v[2] * normal[2];
+    vertices
+        .enumerate()
+        .min_by(|a, b| depth(&a.1).total_cmp(&depth(&b.1)))
+        .map_or(0, |(k, _)| k)
 }
 
 /// A closed box (a block tool) from its corners `lo`, `hi`: 8 vertices, 12 triangles.
@@ -629,10 +638,8 @@ impl FacetIndex {
     #[inline(always)]
     fn cell(&self, x: DVec3) -> Option<usize> {
         let mut c = [0usize; 3];
+        // (2D: z is 0, in the single layer of cells from lo[2] = 0)
         for k in 0..3 {
-            if self.n[k] == 1 && k == 2 {
-                continue;
-            }
             let q = ((x[k] - self.lo[k]) / self.h).floor();
             if !(q >= 0.0 && q < self.n[k] as f64) {
                 return None;
@@ -785,12 +792,10 @@ impl<D: Dim> Tool<D> {
     pub fn set_directions(&mut self, cutting: D::V, normal: D::V) {
         self.cutting = cutting;
         self.normal = normal;
-        let depth = |v: &DVec3| D::v_from(&v.to_array()[..D::D]).dot(normal);
-        self.tip = (0..self.shape.vertices.len())
-            .min_by(|&a, &b| {
-                depth(&self.shape.vertices[a]).total_cmp(&depth(&self.shape.vertices[b]))
-            })
-            .unwrap_or(0);
+        self.tip = deepest_vertex(
+            self.shape.vertices.iter().map(|v| v.to_array()),
+            &normal.to3(),
+        );
     }
 
     /// The force the particles exert on the tool, read as (cutting, normal, side): the
@@ -865,14 +870,15 @@ impl<D: Dim> Tool<D> {
         }
     }
 
-    /// Whether a world point lies inside the tool or within `gap` of its surface.
-    pub fn reaches(&self, x: D::V, gap: f64) -> bool {
+    /// The first of `points` (world frame) that lies inside the tool or within `gap` of its
+    /// surface.
+    pub fn first_reached(&self, mut points: impl Iterator<Item = D::V>, gap: f64) -> Option<usize> {
         let q = self.orientation();
-        match self.index.near(&self.shape, self.to_body(q, x)) {
+        points.position(|x| match self.index.near(&self.shape, self.to_body(q, x)) {
             Near::Surface(d, _) => d < gap,
             Near::Deep => true,
             Near::Far => false,
-        }
+        })
     }
 
     /// The largest distance any point of the surface has moved since the last rebuild.
@@ -920,21 +926,7 @@ impl<D: Dim> Tool<D> {
             }
         });
         found.sort_unstable();
-        let old_c = std::mem::take(&mut self.state.contacts);
-        let old_s = std::mem::take(&mut self.state.shear);
-        let mut o = 0;
-        for k in found {
-            while o < old_c.len() && old_c[o] < k {
-                o += 1;
-            }
-            let sh = if o < old_c.len() && old_c[o] == k {
-                old_s[o]
-            } else {
-                D::V::zero()
-            };
-            self.state.contacts.push(k);
-            self.state.shear.push(sh);
-        }
+        super::walls::keep_springs::<D>(&mut self.state.contacts, &mut self.state.shear, &found);
         self.state.centre_at_build = self.state.centre;
         self.state.angle_at_build = self.state.angle;
         deep

@@ -113,26 +113,12 @@ impl<D: Dim> Wall<D> {
 
     /// Lists the particles within `radius + skin` of the wall, keeping surviving histories.
     pub fn rebuild(&mut self, p: &Particles<D>, skin: f64) {
-        let old_c = std::mem::take(&mut self.contacts);
-        let old_s = std::mem::take(&mut self.shear);
-        let mut o = 0;
-        for k in 0..p.len() {
-            if p.motion[k] == super::particles::Motion::Fixed {
-                continue;
-            }
-            if self.distance(p.x[k]) < p.radius[k] + skin {
-                while o < old_c.len() && (old_c[o] as usize) < k {
-                    o += 1;
-                }
-                let sh = if o < old_c.len() && old_c[o] as usize == k {
-                    old_s[o]
-                } else {
-                    D::V::zero()
-                };
-                self.contacts.push(k as u32);
-                self.shear.push(sh);
-            }
-        }
+        let near = (0..p.len()).filter(|&k| {
+            p.motion[k] != super::particles::Motion::Fixed
+                && self.distance(p.x[k]) < p.radius[k] + skin
+        });
+        let near: Vec<u32> = near.map(|k| k as u32).collect();
+        keep_springs::<D>(&mut self.contacts, &mut self.shear, &near);
     }
 
     /// Adds the wall's contact forces at x^n to `f`, `t` (in contact order) and returns its
@@ -178,6 +164,26 @@ impl<D: Dim> Wall<D> {
         }
         self.force_on_particles = total;
         e
+    }
+}
+
+/// Replaces a rigid body's contact list by `found` (increasing), each listed particle keeping
+/// the tangential spring it had, a new one starting from none (walls and tools).
+pub(crate) fn keep_springs<D: Dim>(contacts: &mut Vec<u32>, shear: &mut Vec<D::V>, found: &[u32]) {
+    let old_c = std::mem::take(contacts);
+    let old_s = std::mem::take(shear);
+    let mut o = 0;
+    for &k in found {
+        while o < old_c.len() && old_c[o] < k {
+            o += 1;
+        }
+        let sh = if o < old_c.len() && old_c[o] == k {
+            old_s[o]
+        } else {
+            D::V::zero()
+        };
+        contacts.push(k);
+        shear.push(sh);
     }
 }
 

@@ -27,6 +27,21 @@ pub enum CuttingError {
     ShortWindow { a: f64, b: f64, rows: usize },
 }
 
+/// The tool `[cutting]` reads: the one it names, or the first.
+pub fn tool_of<'a, D: Dim>(
+    c: &CuttingSection,
+    world: &'a World<D>,
+) -> Result<&'a crate::dem::tool::Tool<D>, CuttingError> {
+    match &c.tool {
+        Some(n) => world
+            .tools
+            .iter()
+            .find(|t| &t.name == n)
+            .ok_or_else(|| CuttingError::NoSuchTool(n.clone())),
+        None => world.tools.first().ok_or(CuttingError::NoTool),
+    }
+}
+
 /// Two-sided 95 % quantile of Student's t with `df` degrees of freedom.
 pub fn t95(df: usize) -> f64 {
     const T: [f64; 30] = [
@@ -150,14 +165,7 @@ pub fn measures<D: Dim>(
     header: &[String],
     rows: &[Vec<f64>],
 ) -> Result<Value, CuttingError> {
-    let tool = match &c.tool {
-        Some(n) => world
-            .tools
-            .iter()
-            .find(|t| &t.name == n)
-            .ok_or_else(|| CuttingError::NoSuchTool(n.clone()))?,
-        None => world.tools.first().ok_or(CuttingError::NoTool)?,
-    };
+    let tool = tool_of(c, world)?;
     let d = c.depth.get();
     let w = match (D::D, c.width) {
         (_, Some(w)) => w.get(),
@@ -452,15 +460,31 @@ mod tests {
         assert!((t95(10) - 2.228).abs() < 1e-12 && t95(1000) == 1.96);
     }
 
-    /// Evans' chisel force at zero rake: theta = 45 degrees, 2 sin / (1 - sin) = 4.828.
+    /// The reference forces against values worked by hand: Evans at zero rake, theta = 45
+    /// degrees, 2 sin / (1 - sin) = 2 + 2 sqrt(2); Nishimatsu at zero rake and friction with
+    /// phi = 30 degrees, 2 c d cos(phi) = UCS d (1 - sin phi) = 30 kN/m over
+    /// 12.3 (1 - sin phi) = 6.15; and pinned values at a rake of 10 degrees, mu = 0.4
+    /// (n = 9.5), and for the 3D example's cone (80 degrees, d = 1.5 mm).
     #[test]
     fn reference_forces() {
-        let f = evans_chisel(1e6, 1e-3, 1.0, 0.0);
-        assert!((f / 1e3 - 2.0 * 0.5f64.sqrt() / (1.0 - 0.5f64.sqrt())).abs() < 1e-12);
-        // Nishimatsu at zero rake and friction: 2 c d cos(phi) / (12.3 (1 - sin phi))
+        let close = |a: f64, b: f64| (a / b - 1.0).abs() < 1e-12;
+        assert!(close(
+            evans_chisel(1e6, 1e-3, 1.0, 0.0),
+            1e3 * (2.0 + 2.0 * 2f64.sqrt())
+        ));
         let phi = 30f64.to_radians();
-        let c = 60e6 * (1.0 - phi.sin()) / (2.0 * phi.cos());
-        let g = nishimatsu(60e6, phi, 1e-3, 1.0, 0.0, 0.0);
-        assert!((g - 2.0 * c * 1e-3 * phi.cos() / (12.3 * (1.0 - phi.sin()))).abs() < 1e-6);
+        assert!(close(
+            nishimatsu(60e6, phi, 1e-3, 1.0, 0.0, 0.0),
+            30e3 / 6.15
+        ));
+        let (rake, psi) = (10f64.to_radians(), 0.4f64.atan());
+        assert!(close(
+            nishimatsu(60e6, phi, 1e-3, 1.0, rake, psi),
+            8387.333567904188
+        ));
+        assert!(close(
+            evans_point_attack(3.56e6, 10.8e6, 1.5e-3, 80f64.to_radians()),
+            226.16254406372192
+        ));
     }
 }

@@ -380,13 +380,12 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
             }
             Err(e) => cf.note(format!("the cutting measures are not computed: {e}")),
         }
-        let name = c
-            .tool
-            .clone()
-            .unwrap_or_else(|| world.tools[0].name.clone());
-        if let Err(e) = cutting::plot::<D>(&opts.out_dir, &name, &out.history_header, &out.history)
-        {
-            cf.note(format!("cutting_force.png not written: {e}"));
+        // (the tool is there: `check_cutting` before the run)
+        if let Ok(tool) = cutting::tool_of(c, &world) {
+            let (h, rows) = (&out.history_header, &out.history);
+            if let Err(e) = cutting::plot::<D>(&opts.out_dir, &tool.name, h, rows) {
+                cf.note(format!("cutting_force.png not written: {e}"));
+            }
         }
         if let Err(e) = cutting::failure_picture(&opts.out_dir, &world) {
             cf.note(format!("failure.png not written: {e}"));
@@ -409,8 +408,8 @@ fn check_cutting<D: Dim>(
     c: &crate::io::case::CuttingSection,
     world: &World<D>,
 ) -> Result<(), RunError> {
-    match &c.tool {
-        Some(n) if !world.tools.iter().any(|t| &t.name == n) => {
+    match cutting::tool_of(c, world) {
+        Err(cutting::CuttingError::NoSuchTool(n)) => {
             let names: Vec<&str> = world.tools.iter().map(|t| t.name.as_str()).collect();
             return Err(cf
                 .err(
@@ -419,12 +418,12 @@ fn check_cutting<D: Dim>(
                 )
                 .into());
         }
-        None if world.tools.is_empty() => {
+        Err(_) => {
             return Err(cf
                 .err("cutting", "reads a tool's forces: add a [[tools]]")
                 .into())
         }
-        _ => {}
+        Ok(_) => {}
     }
     if D::D == 3 && c.width.is_none() {
         return Err(cf

@@ -418,12 +418,8 @@ impl Output {
             .iter()
             .chain(&self.bonds_pvd)
             .chain(&self.mesh_pvd)
+            .chain(&self.tools_pvd)
         {
-            if gone(t) {
-                std::fs::remove_file(self.dir.join(name))?;
-            }
-        }
-        for (t, name) in &self.tools_pvd {
             if gone(t) {
                 std::fs::remove_file(self.dir.join(name))?;
             }

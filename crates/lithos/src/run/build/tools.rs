@@ -2,7 +2,7 @@
 //! their motion (constants, expressions of t, or the cutter head preset) and contact law.
 
 use crate::dem::contact::ContactLaw;
-use crate::dem::tool::{cone_mesh, Tool, ToolMotion, ToolShape};
+use crate::dem::tool::{cone_mesh, deepest_vertex, Tool, ToolMotion, ToolShape};
 use crate::io::case::{or, CaseError, CaseFile, TimeFunction, ToolSection};
 use crate::io::expr::Expr;
 use crate::math::{Dim, Vector};
@@ -182,12 +182,12 @@ pub(super) fn add_tools<D: Dim>(
             ));
         }
         let (vertices, facets) = surface::<D>(cf, &key, ts)?;
-        // the tip: the vertex deepest along the normal (the first of equals)
-        let tip = vertices
-            .iter()
-            .map(|p| D::v_from(&p[..D::D]))
-            .min_by(|a, b| a.dot(normal).total_cmp(&b.dot(normal)))
-            .ok_or_else(|| cf.err(&key, "has no vertices"))?;
+        if vertices.is_empty() {
+            return Err(cf.err(&key, "has no vertices"));
+        }
+        // the tip: the vertex deepest along the normal (the tool's own rule)
+        let tip =
+            D::v_from(&vertices[deepest_vertex(vertices.iter().copied(), &normal.to3())][..D::D]);
         // the motion and the centre
         let (centre, motion, axis) = match &ts.cutter_head {
             Some(h) => {
