@@ -81,3 +81,10 @@ min = [0.0385, -1.0]
 max = [1.0, 1.0]
 motion = "fixed"
 """
+
+# the all-particle block held at its base (its lowest 1.5 mm) and its far end
+HELD_BASE_AND_END = """[[prescribed]]
+min = [-1.0, -1.0]
+max = [1.0, 0.0015]
+motion = "fixed"
+""" + HELD_END

@@ -15,7 +15,7 @@ import os, sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from cutting_common import (  # noqa: E402
-    BLOCK_2D as XYZR, HELD_END, E2, NU2, bulk_density, discs, lower_elements, plane_strain, run as run_case, sandstone)
+    BLOCK_2D as XYZR, HELD_BASE_AND_END, HELD_END, E2, NU2, bulk_density, discs, lower_elements, plane_strain, run as run_case, sandstone)
 
 LITHOS = sys.argv[1] if len(sys.argv) > 1 else "target/release/lithos"
 OUT = sys.argv[2] if len(sys.argv) > 2 else "out/cutting_hybrid_elastic"
@@ -48,15 +48,7 @@ velocity = [0.0, "-{SPEED} * (1 - signum(t - {T_DOWN})) / 2"]
 kn = 5.0e10
 friction = 0.4
 """
-DEM = BASE + """[[prescribed]]
-min = [-1.0, -1.0]
-max = [1.0, 0.0015]
-motion = "fixed"
-[[prescribed]]
-min = [0.0385, -1.0]
-max = [1.0, 1.0]
-motion = "fixed"
-"""
+DEM = BASE + HELD_BASE_AND_END
 
 
 def hybrid(e, nu):

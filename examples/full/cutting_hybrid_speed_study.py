@@ -13,7 +13,7 @@ Measured wall time: about 2 minutes on 2 cores (AMD EPYC), one thread a run.
 import os, statistics, sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from cutting_common import HELD_END, lower_elements, run as run_case, sandstone  # noqa: E402
+from cutting_common import HELD_BASE_AND_END, HELD_END, lower_elements, run as run_case, sandstone  # noqa: E402
 
 LITHOS = sys.argv[1] if len(sys.argv) > 1 else "target/release/lithos"
 OUT = sys.argv[2] if len(sys.argv) > 2 else "out/cutting_hybrid_speed"
@@ -65,15 +65,7 @@ velocity = [1.134, 0.0]
 """
     base = height - ZONE
     if not hybrid:
-        return text + f"""[[prescribed]]
-min = [-1.0, -1.0]
-max = [1.0, 0.0015]
-motion = "fixed"
-[[prescribed]]
-min = [0.0385, -1.0]
-max = [1.0, 1.0]
-motion = "fixed"
-"""
+        return text + HELD_BASE_AND_END
     top_fe = base + OVERLAP
     ny = max(1, round((top_fe - 0.0015) / H_EL))
     nx = round(0.0385 / H_EL)
