@@ -64,15 +64,44 @@ def plane_strain(e2, nu2):
     return e2 * (1 + 2 * nu2) / (1 + nu2) ** 2, nu2 / (1 + nu2)
 
 
-def lower_elements(e, nu, rho, top, cells, region_bottom, region_top, right=0.0385, bottom=0.0015):
+def graded_mesh(path, top, fine, coarse, growth, right=0.0385, bottom=0.0015):
+    """Writes a Gmsh 4.1 mesh of Q4 elements on [0, right] x [bottom, top] to `path`: elements
+    of size `fine` at the top (the overlap), growing by `growth` per metre of depth to
+    `coarse`, with physical curves bottom, right, top, left. Needs gmsh on the PATH."""
+    geo = path[:-4] + ".geo"
+    with open(geo, "w") as f:
+        f.write(f"""// graded block for the hybrid cut: gmsh {os.path.basename(geo)} -2 -format msh41
+Point(1) = {{0, {bottom}, 0}}; Point(2) = {{{right}, {bottom}, 0}};
+Point(3) = {{{right}, {top}, 0}}; Point(4) = {{0, {top}, 0}};
+Line(1) = {{1, 2}}; Line(2) = {{2, 3}}; Line(3) = {{3, 4}}; Line(4) = {{4, 1}};
+Curve Loop(1) = {{1, 2, 3, 4}}; Plane Surface(1) = {{1}};
+Field[1] = MathEval; Field[1].F = "min({coarse}, {fine} + {growth}*({top} - y))";
+Background Field = 1;
+Mesh.MeshSizeExtendFromBoundary = 0; Mesh.MeshSizeFromPoints = 0; Mesh.MeshSizeFromCurvature = 0;
+Mesh.Algorithm = 6; Recombine Surface{{1}}; Mesh.RecombinationAlgorithm = 1;
+Physical Curve("bottom") = {{1}}; Physical Curve("right") = {{2}};
+Physical Curve("top") = {{3}}; Physical Curve("left") = {{4}}; Physical Surface("block") = {{1}};
+""")
+    subprocess.run(["gmsh", geo, "-2", "-format", "msh41", "-o", path], check=True,
+                   stdout=subprocess.DEVNULL)
+    return path
+
+
+def lower_elements(e, nu, rho, top, cells, region_bottom, region_top, right=0.0385, bottom=0.0015,
+                   mesh=None, slave_threshold=None):
     """[fem] and [coupling] of a hybrid block: Q4 elements from `bottom` to `top` held at their
-    bottom and right sides, the particles above `region_bottom`."""
+    bottom and right sides (`cells` of a rectangle, or the Gmsh file `mesh` with those curves),
+    the particles above `region_bottom` (`slave_threshold`: [coupling]'s, default 1e-3)."""
+    slave = f"slave_threshold = {slave_threshold}\n" if slave_threshold else ""
+    grid = (f'{{ kind = "gmsh", path = "{mesh}" }}' if mesh else
+            f'{{ kind = "rectangle", element = "Q4", min = [0.0, {bottom}], max = [{right}, {top}], '
+            f'cells = [{cells[0]}, {cells[1]}] }}')
     return f"""[fem]
-mesh = {{ kind = "rectangle", element = "Q4", min = [0.0, {bottom}], max = [{right}, {top}], cells = [{cells[0]}, {cells[1]}] }}
+mesh = {grid}
 material = {{ youngs_modulus = {e}, poisson_ratio = {nu}, density = {rho}, plane = "strain" }}
 constraints = [{{ set = "bottom", components = ["x", "y"] }}, {{ set = "right", components = ["x", "y"] }}]
 [coupling]
-particle_region = {{ min = [-0.001, {region_bottom}], max = [0.041, {region_top}] }}
+{slave}particle_region = {{ min = [-0.001, {region_bottom}], max = [0.041, {region_top}] }}
 """
 
 # the block's far end held (its last 1.5 mm), as in examples/cutting_2d.toml
@@ -88,3 +117,18 @@ min = [-1.0, -1.0]
 max = [1.0, 0.0015]
 motion = "fixed"
 """ + HELD_END
+
+
+def reduced_cuts():
+    """The case texts of the reduced cut all-particle (examples/cutting_2d.toml) and hybrid
+    (examples/cutting_hybrid_2d.toml), paired: the same discs and bonds above 5 mm and the
+    same tool path; the hybrid's lower part is Q4 elements (1.5 to 7 mm, a 2 mm overlap)."""
+    def text(name):
+        return open(os.path.join(EXAMPLES, name)).read().replace(
+            '"specimens/', '"' + os.path.abspath(EXAMPLES) + "/specimens/")
+    return text("cutting_2d.toml"), text("cutting_hybrid_2d.toml")
+
+
+def in_plane_mises(sxx, syy, sxy):
+    """The in-plane von Mises stress (what a disc model and a plane element share)."""
+    return (sxx * sxx - sxx * syy + syy * syy + 3 * sxy * sxy) ** 0.5

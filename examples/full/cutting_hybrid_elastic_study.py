@@ -71,11 +71,19 @@ def compare(tag, dem, hyb):
               f"particles {s['particles']}  elements {s.get('elements', 0)}  wall {s['wall_time_s']:.1f} s")
 
 
-compare("", DEM, hybrid)
 # a flat punch 16 mm wide, pressed 0.05 d below its first touch: the load spread over many
 # discs, so that the substrate's compliance shows
 top16 = max(p[1] + p[3] for p in pts if abs(p[0] - X0) < 8e-3)
 punch = [(X0 - 8e-3, top16 + 0.2e-3), (X0 + 8e-3, top16 + 0.2e-3), (X0 + 8e-3, top16 + 5e-3), (X0 - 8e-3, top16 + 5e-3)]
 old = f"vertices = {[list(v) for v in verts]}"
 new = f"vertices = {[list(v) for v in punch]}"
-compare("punch ", DEM.replace(old, new), lambda e, nu: hybrid(e, nu).replace(old, new))
+PUNCH_DEM = DEM.replace(old, new)
+
+
+def punch_hybrid(e, nu):
+    return hybrid(e, nu).replace(old, new)
+
+
+if __name__ == "__main__":
+    compare("", DEM, hybrid)
+    compare("punch ", PUNCH_DEM, punch_hybrid)

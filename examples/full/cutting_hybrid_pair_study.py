@@ -11,19 +11,11 @@ Measured wall time: about 2 minutes on 2 cores (AMD EPYC).
 import os, sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from cutting_common import (  # noqa: E402
-    BLOCK_2D, E2, EXAMPLES as ROOT, NU2, bulk_density, discs, lower_elements, plane_strain, run as run_case)
+from cutting_common import reduced_cuts, run as run_case  # noqa: E402
 
 LITHOS = sys.argv[1] if len(sys.argv) > 1 else "target/release/lithos"
 OUT = sys.argv[2] if len(sys.argv) > 2 else "out/cutting_hybrid_pair"
-RHO = bulk_density(discs(BLOCK_2D), 0.04 * 0.012)
-
-dem = open(os.path.join(ROOT, "cutting_2d.toml")).read().replace("specimens/", ROOT + "/specimens/")
-hyb = dem.replace("""[[prescribed]]
-min = [-1.0, -1.0]
-max = [1.0, 0.0015]
-motion = "fixed"
-""", "") + "\n" + lower_elements(*plane_strain(E2, NU2), RHO, 0.007, (55, 8), 0.005, 0.02)
+dem, hyb = reduced_cuts()
 KEYS = ["mean_cutting_force_n_per_m", "mean_cutting_force_ci95_n_per_m", "batches_valid", "cutting_force_std_n_per_m",
         "dominant_frequency_hz", "frequency_resolution_hz", "chip_spacing_m", "mean_normal_force_n_per_m",
         "specific_energy_pa", "bonds_broken", "particles", "elements", "steps", "energy_balance_error", "wall_time_s"]

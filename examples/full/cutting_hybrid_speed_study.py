@@ -2,8 +2,9 @@
 """Speed of the hybrid model against all-particle, for three block depths with the same
 particle zone (the top 7 mm of a 40 mm long block, where the pick of examples/cutting_2d.toml
 cuts): all-particle blocks 12, 24 and 48 mm deep, against hybrid blocks whose lower part is
-Q4 elements of 1 mm (1.4 mean particle diameters), a 2 mm overlap. Same case otherwise, the
-same threads, run back to back, median of 3 of each; 1.8 ms of the cut, each model at 0.8
+Q4 elements, either uniform of 1 mm (1.4 mean particle diameters) or graded (a Gmsh mesh, 1 mm
+at the overlap growing to 5 mm; needs gmsh on the PATH), a 2 mm overlap. Same case otherwise,
+the same threads, run back to back, median of 3 of each; 1.8 ms of the cut, each model at 0.8
 of its own critical step.
 
     python3 examples/full/cutting_hybrid_speed_study.py [LITHOS] [OUT] [THREADS]
@@ -13,12 +14,17 @@ Measured wall time: about 2 minutes on 2 cores (AMD EPYC), one thread a run.
 import os, statistics, sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from cutting_common import HELD_BASE_AND_END, HELD_END, lower_elements, run as run_case, sandstone  # noqa: E402
+from cutting_common import (  # noqa: E402
+    HELD_BASE_AND_END, HELD_END, graded_mesh, lower_elements, run as run_case, sandstone)
 
 LITHOS = sys.argv[1] if len(sys.argv) > 1 else "target/release/lithos"
 OUT = sys.argv[2] if len(sys.argv) > 2 else "out/cutting_hybrid_speed"
 THREADS = sys.argv[3] if len(sys.argv) > 3 else "2"
 LENGTH, ZONE, OVERLAP, H_EL = 0.04, 0.007, 0.002, 1e-3
+H_COARSE, GROWTH = 5e-3, 0.25  # the graded mesh: 1 mm at the overlap, +0.25 mm per mm of depth, to 5 mm
+# constrained particles of mass weight below 5 % follow the elements' rotation: lighter ones
+# set a coupled step half the particles' own on some meshes (docs/verification.md)
+SLAVE = 0.05
 
 
 def run(text, name):
@@ -69,19 +75,30 @@ velocity = [1.134, 0.0]
     top_fe = base + OVERLAP
     ny = max(1, round((top_fe - 0.0015) / H_EL))
     nx = round(0.0385 / H_EL)
-    return text + HELD_END + lower_elements(1.008e10, 0.2417, rho, top_fe, (nx, ny), base, height + 0.01)
+    mesh = None
+    if hybrid == "graded":
+        os.makedirs(OUT, exist_ok=True)
+        mesh = graded_mesh(os.path.abspath(os.path.join(OUT, f"graded_{height}.msh")), top_fe,
+                           H_EL, H_COARSE, GROWTH)
+    return text + HELD_END + lower_elements(1.008e10, 0.2417, rho, top_fe, (nx, ny), base,
+                                            height + 0.01, mesh=mesh, slave_threshold=SLAVE)
 
 
+MODELS = (False, "uniform", "graded")
+NAMES = {False: "dem", "uniform": "hyb", "graded": "graded"}
 print(f"threads {THREADS}")
 for height in (0.012, 0.024, 0.048):
     path, top, rho = block(height)
     rows = {}
     for rep in range(3):
-        for hybrid in (False, True):
-            s = run(case(path, top, rho, height, hybrid), f"h{height}_{'hyb' if hybrid else 'dem'}_{rep}")
-            rows.setdefault(hybrid, []).append(s)
-    t = {h: statistics.median(r["loop_time_s"] for r in rows[h]) for h in rows}
-    d, h = rows[False][0], rows[True][0]
-    print(f"block {1e3 * height:4.0f} mm: all-particle {d['particles']:5d} particles {t[False]:6.2f} s | "
-          f"hybrid {h['particles']:5d} particles {h.get('elements', 0):5d} elements {t[True]:6.2f} s | "
-          f"speed-up {t[False] / t[True]:.2f} ({d['steps']} steps, dt {d['time_step_s']:.2e} s)", flush=True)
+        for model in MODELS:
+            s = run(case(path, top, rho, height, model), f"h{height}_{NAMES[model]}_{rep}")
+            rows.setdefault(model, []).append(s)
+    t = {m: statistics.median(r["loop_time_s"] for r in rows[m]) for m in rows}
+    d = rows[False][0]
+    line = f"block {1e3 * height:4.0f} mm: all-particle {d['particles']:5d} particles {t[False]:6.2f} s"
+    for m in MODELS[1:]:
+        h = rows[m][0]
+        line += (f" | {m} {h['particles']:5d} particles {h.get('elements', 0):5d} elements "
+                 f"{t[m]:6.2f} s, speed-up {t[False] / t[m]:.2f} ({h['steps']} steps)")
+    print(line + f" | {d['steps']} steps, dt {d['time_step_s']:.2e} s", flush=True)

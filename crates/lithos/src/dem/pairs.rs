@@ -292,6 +292,9 @@ impl<D: Dim> Pairs<D> {
     /// Calls `visit(i, j, force on j, contact point)` for every pair with a non-zero force at
     /// the current positions, evaluated as at rest (no tangential increment, histories left
     /// as they are). The contact point lies on the branch line, shared by both partners.
+    /// The forces are the material's, unweighted: in a coupling's overlap zone a pair's share
+    /// `1 - alpha` of the virtual work is not a property of the particles' material, and the
+    /// averaged stress there is compared with the elements' full stress.
     pub fn for_each_force(
         &self,
         kin: &Kinematics<D>,
@@ -305,9 +308,8 @@ impl<D: Dim> Pairs<D> {
             let (i, j, b) = (self.i[k], self.j[k], self.bond[k]);
             let mut sh = self.shear[k];
             let mut ev = PairEvent::None;
-            let wgt = self.weight.get(k).copied().unwrap_or(1.0);
             let o = pair_force(
-                kin, bonds, laws, domain, 0.0, i, j, b, &mut sh, &mut ev, wgt, &mut e,
+                kin, bonds, laws, domain, 0.0, i, j, b, &mut sh, &mut ev, 1.0, &mut e,
             );
             if o.f == D::V::zero() {
                 continue;

@@ -158,6 +158,28 @@ impl<D: Dim, M: Material> Solid<D, M> {
         out
     }
 
+    /// Volume average of the stress over a ball (a disc in 2D), the finite element side of an
+    /// RVE comparison (eq. 36 applied to the continuum): `sum sigma_ip dV_ip / sum dV_ip` over
+    /// the integration points inside the ball, with their full `dV` (the coupling weight
+    /// alpha scales the element's share of the virtual work, not the material's stress).
+    /// `None` where no integration point lies inside.
+    pub fn ball_mean_stress(&self, centre: [f64; 3], radius: f64) -> Option<Voigt> {
+        let d = D::D;
+        let (mut sum, mut vol) = ([0.0; 6], 0.0);
+        for (k, x) in self.ip_positions().iter().enumerate() {
+            let r2: f64 = (0..d).map(|i| (x[i] - centre[i]).powi(2)).sum();
+            if r2 > radius * radius {
+                continue;
+            }
+            let dv = self.ips.dvol[k];
+            for (s, c) in sum.iter_mut().zip(&self.stress[k]) {
+                *s += c * dv;
+            }
+            vol += dv;
+        }
+        (vol > 0.0).then(|| sum.map(|s| s / vol))
+    }
+
     /// Lumped (diagonal) mass: the row sums of the consistent mass of eq. (28),
     /// `m_a = sum_ip w rho N_a dV`.
     pub fn lumped_mass(&self) -> Vec<f64> {

@@ -207,17 +207,40 @@ pub fn specimen_image(
     unit: &str,
     marks: &[[f64; 2]],
 ) -> Result<(), PlotError> {
+    field_image(path, title, &[], centres, radii, values, unit, marks)
+}
+
+/// `specimen_image` over filled polygons (finite elements, each with its value, drawn first
+/// on the same colour scale): the particles and the elements of a coupled body on one
+/// picture.
+#[allow(clippy::too_many_arguments)]
+pub fn field_image(
+    path: &Path,
+    title: &str,
+    polygons: &[(Vec<[f64; 2]>, f64)],
+    centres: &[[f64; 2]],
+    radii: &[f64],
+    values: &[f64],
+    unit: &str,
+    marks: &[[f64; 2]],
+) -> Result<(), PlotError> {
     use plotters::prelude::*;
     let corners = centres
         .iter()
         .zip(radii)
-        .flat_map(|(c, r)| [(c[0] - r, c[1] - r), (c[0] + r, c[1] + r)]);
+        .flat_map(|(c, r)| [(c[0] - r, c[1] - r), (c[0] + r, c[1] + r)])
+        .chain(
+            polygons
+                .iter()
+                .flat_map(|(v, _)| v.iter().map(|p| (p[0], p[1]))),
+        );
     let [x0, x1, y0, y1] = bounds(corners);
     if !(x1 > x0 && y1 > y0) {
         return Err(PlotError::Empty);
     }
     let (vmin, vmax) = values
         .iter()
+        .chain(polygons.iter().map(|(_, v)| v))
         .filter(|v| v.is_finite())
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
             (a.min(v), b.max(v))
@@ -275,6 +298,14 @@ pub fn specimen_image(
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(draw_err)?;
         let scale = (px_w as f64 - 20.0) / (x1 - x0);
+        chart
+            .draw_series(polygons.iter().map(|(v, value)| {
+                Polygon::new(
+                    v.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>(),
+                    colour(*value).filled(),
+                )
+            }))
+            .map_err(draw_err)?;
         chart
             .draw_series(centres.iter().zip(radii).zip(values).map(|((c, r), v)| {
                 let px = ((r * scale) as i32).max(1);

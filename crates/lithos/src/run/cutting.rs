@@ -351,16 +351,7 @@ pub fn failure_picture<D: Dim>(
         return Ok(());
     }
     let p = &world.particles;
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for x in &p.x_ref {
-        let c = x.to3();
-        for k in 0..2 {
-            lo[k] = lo[k].min(c[k]);
-            hi[k] = hi[k].max(c[k]);
-        }
-    }
-    let margin = 0.1 * (hi[0] - lo[0]).max(hi[1] - lo[1]);
-    let inside = |c: [f64; 3]| (0..2).all(|k| c[k] >= lo[k] - margin && c[k] <= hi[k] + margin);
+    let inside = window(world);
     let shown: Vec<usize> = (0..p.len()).filter(|&k| inside(p.x[k].to3())).collect();
     let centres: Vec<[f64; 2]> = shown
         .iter()
@@ -388,6 +379,144 @@ pub fn failure_picture<D: Dim>(
         &radii,
         &values,
         "mm",
+        &marks,
+    )
+}
+
+/// What a picture of the block shows: the particles' reference extent and a tenth of its size
+/// around it (fragments thrown further are left out).
+fn window<D: Dim>(world: &World<D>) -> impl Fn([f64; 3]) -> bool {
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for x in &world.particles.x_ref {
+        let c = x.to3();
+        for k in 0..2 {
+            lo[k] = lo[k].min(c[k]);
+            hi[k] = hi[k].max(c[k]);
+        }
+    }
+    let margin = 0.1 * (hi[0] - lo[0]).max(hi[1] - lo[1]);
+    move |c: [f64; 3]| (0..2).all(|k| c[k] >= lo[k] - margin && c[k] <= hi[k] + margin)
+}
+
+/// The in-plane von Mises stress `sqrt(s_xx^2 - s_xx s_yy + s_yy^2 + 3 s_xy^2)`: what a 2D
+/// particle model and a plane element share (a disc model has no `s_zz`).
+pub fn in_plane_mises(sxx: f64, syy: f64, sxy: f64) -> f64 {
+    (sxx * sxx - sxx * syy + syy * syy + 3.0 * sxy * sxy).sqrt()
+}
+
+/// `equivalent_stress.png` of a 2D coupled run (the paper's Fig. 24): the in-plane von Mises
+/// stress over both subdomains on one scale, the elements (deformed; in an overlap those where
+/// alpha >= 1/2) by the mean stress of their integration points, the particles by their stress of eq. (50) times the particles'
+/// solid fraction (the continuum stress their material carries; eq. 50 is the stress in the
+/// solid), unweighted in the overlap; broken bonds as crosses.
+pub fn stress_picture<D: Dim>(
+    dir: &std::path::Path,
+    world: &World<D>,
+) -> Result<(), crate::io::plot::PlotError> {
+    let Some(fe) = world.fem.as_ref().filter(|_| D::D == 2) else {
+        return Ok(());
+    };
+    let p = &world.particles;
+    let (mut lo, mut hi, mut solid) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2], 0.0);
+    for (x, &r) in p.x_ref.iter().zip(&p.radius) {
+        let c = x.to3();
+        for k in 0..2 {
+            lo[k] = lo[k].min(c[k] - r);
+            hi[k] = hi[k].max(c[k] + r);
+        }
+        solid += D::particle_volume(r);
+    }
+    let fraction = solid / ((hi[0] - lo[0]) * (hi[1] - lo[1]));
+    let s = &fe.solid;
+    let nel = s.mesh.elements();
+    let nip = s.stress.len() / nel.max(1);
+    // in the overlap the particles stand for the material where alpha < 1/2: the elements
+    // there, whose strain the particles' motion sets at a small weight, are left out
+    let shown_element = |e: usize| {
+        let nodes = s.mesh.element_nodes(e);
+        let mut c = [0.0; 3];
+        for &a in nodes {
+            for (ck, xk) in c.iter_mut().zip(s.mesh.nodes[a as usize]) {
+                *ck += xk / nodes.len() as f64;
+            }
+        }
+        world
+            .coupling
+            .as_ref()
+            .is_none_or(|cp| cp.alpha(fe, D::v_from(&c[..2])) >= 0.5)
+    };
+    let mut polygons: Vec<(Vec<[f64; 2]>, f64)> = (0..nel)
+        .filter(|&e| shown_element(e))
+        .map(|e| {
+            let corners = s
+                .mesh
+                .element_nodes(e)
+                .iter()
+                .map(|&a| {
+                    let (x, u) = (s.mesh.nodes[a as usize], s.u[a as usize].to3());
+                    [x[0] + u[0], x[1] + u[1]]
+                })
+                .collect();
+            let mut m = [0.0; 6];
+            for q in &s.stress[e * nip..(e + 1) * nip] {
+                for (mk, qk) in m.iter_mut().zip(q) {
+                    *mk += qk / nip as f64;
+                }
+            }
+            (corners, 1e-6 * in_plane_mises(m[0], m[1], m[5]))
+        })
+        .collect();
+    let stress = crate::averaging::particle_stresses(world);
+    let inside = window(world);
+    let shown: Vec<usize> = (0..p.len()).filter(|&k| inside(p.x[k].to3())).collect();
+    let centres: Vec<[f64; 2]> = shown
+        .iter()
+        .map(|&k| [p.x[k].to3()[0], p.x[k].to3()[1]])
+        .collect();
+    let radii: Vec<f64> = shown.iter().map(|&k| p.radius[k]).collect();
+    let mut values: Vec<f64> = shown
+        .iter()
+        .map(|&k| {
+            let t = &stress[k];
+            let sym = 0.5 * (t[0][1] + t[1][0]);
+            1e-6 * fraction * in_plane_mises(t[0][0], t[1][1], sym)
+        })
+        .collect();
+    // the scale ends at the 98th percentile of both subdomains' values: a few particles in
+    // the crushed zone under the tip would otherwise leave the rest of the picture one colour
+    let mut sorted: Vec<f64> = values
+        .iter()
+        .chain(polygons.iter().map(|(_, v)| v))
+        .copied()
+        .collect();
+    sorted.sort_by(f64::total_cmp);
+    let cap = sorted
+        .get((sorted.len() * 98) / 100)
+        .copied()
+        .unwrap_or(f64::INFINITY);
+    for v in values.iter_mut() {
+        *v = v.min(cap);
+    }
+    for (_, v) in polygons.iter_mut() {
+        *v = v.min(cap);
+    }
+    let marks: Vec<[f64; 2]> = world
+        .breaks
+        .iter()
+        .map(|b| [b.position.to3()[0], b.position.to3()[1]])
+        .filter(|m| inside([m[0], m[1], 0.0]))
+        .collect();
+    crate::io::plot::field_image(
+        &dir.join("equivalent_stress.png"),
+        &format!(
+            "in-plane von Mises stress (scale to its 98th percentile), t = {:.3} ms",
+            1e3 * world.time
+        ),
+        &polygons,
+        &centres,
+        &radii,
+        &values,
+        "MPa",
         &marks,
     )
 }

@@ -390,6 +390,9 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         if let Err(e) = cutting::failure_picture(&opts.out_dir, &world) {
             cf.note(format!("failure.png not written: {e}"));
         }
+        if let Err(e) = cutting::stress_picture(&opts.out_dir, &world) {
+            cf.note(format!("equivalent_stress.png not written: {e}"));
+        }
     }
     checkpoint_summary(&checkpoints, &mut summary);
     if !message.is_empty() {
@@ -555,7 +558,7 @@ fn initialize<D: Dim>(
     world: &mut World<D>,
     choice: TimeStepChoice,
 ) -> Result<(), RunError> {
-    world.initialize(choice).map_err(|e| {
+    world.initialize(choice).map_err(|e| -> RunError {
         if let SimError::CoincidentParticles { .. } = e {
             return cf.err("particles", e.to_string()).into();
         }
@@ -564,7 +567,18 @@ fn initialize<D: Dim>(
             TimeStepChoice::Factor(_) => "time.time_step_factor",
         };
         cf.err(key, e.to_string()).into()
-    })
+    })?;
+    // a coupled bound well below the subdomains' own is most often the rotation of a light
+    // constrained particle (docs/verification.md, "The coupled step and light rotations")
+    let ratio = world.critical_time_step / world.uncoupled_critical_time_step;
+    if world.coupling.is_some() && ratio < 0.6 {
+        cf.note(format!(
+            "the coupled time step is {ratio:.2} of the subdomains' own: constrained particles \
+             with a small mass weight often set it by their rotation; a larger [coupling] \
+             slave_threshold (e.g. 0.05) slaves them to the elements' rotation"
+        ));
+    }
+    Ok(())
 }
 
 /// The run's checkpoints as the generator writes them.

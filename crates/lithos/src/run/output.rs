@@ -730,8 +730,18 @@ impl Output {
         for (_, _, n) in comps {
             csv.push_str(&format!(",{n}"));
         }
+        // with finite elements, their stress averaged over the same ball (the comparison of
+        // the paper's Fig. 24 in an overlap zone), empty where the ball holds no element point
+        let fe = w.fem.as_ref().map(|fe| &fe.solid);
+        if fe.is_some() {
+            for (_, _, n) in comps {
+                csv.push_str(&format!(",fe_{n}"));
+            }
+        }
         csv.push('\n');
-        let (mut pts, mut tens) = (vec![], vec![]);
+        // (Voigt order xx, yy, zz, yz, xz, xy of a tensor component)
+        let voigt = |i: usize, j: usize| if i == j { i } else { 6 - i - j };
+        let (mut pts, mut tens, mut fe_tens) = (vec![], vec![], vec![]);
         for (name, x) in &plan.points {
             let s = crate::averaging::rve_stress(w, &m, *x, plan.rve_radius, plan.body.as_ref());
             csv.push_str(if name.is_empty() { "grid" } else { name });
@@ -740,6 +750,18 @@ impl Output {
             }
             for (i, j, _) in comps {
                 csv.push_str(&format!(",{:.10e}", s[*i][*j]));
+            }
+            if let Some(solid) = fe {
+                let f = solid.ball_mean_stress(x.to3(), plan.rve_radius);
+                for (i, j, _) in comps {
+                    match f {
+                        Some(f) => csv.push_str(&format!(",{:.10e}", f[voigt(*i, *j)])),
+                        None => csv.push(','),
+                    }
+                }
+                // ParaView's order xx, yy, zz, xy, yz, xz; NaN where no element point is near
+                let f = f.unwrap_or([f64::NAN; 6]);
+                fe_tens.extend([f[0], f[1], f[2], f[5], f[3], f[4]]);
             }
             csv.push('\n');
             pts.extend_from_slice(&x.to3());
@@ -772,7 +794,14 @@ impl Output {
             connectivity: &conn,
             offsets: &offs,
             types: &types,
-            point_data: vec![arr("averaged_stress", 6, ArrayValues::F64(&tens))],
+            point_data: if fe.is_some() {
+                vec![
+                    arr("averaged_stress", 6, ArrayValues::F64(&tens)),
+                    arr("fe_stress", 6, ArrayValues::F64(&fe_tens)),
+                ]
+            } else {
+                vec![arr("averaged_stress", 6, ArrayValues::F64(&tens))]
+            },
             cell_data: vec![],
         };
         write_vtu(&self.dir.join(&name), &grid)?;

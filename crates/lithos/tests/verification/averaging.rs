@@ -597,3 +597,19 @@ fn window_strain_is_exact_for_affine_fields() {
     let worst = e.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
     assert!(worst < 1e-12 * 3e-3, "rotation gives {worst}");
 }
+
+/// In a coupling's overlap zone every pair carries a weight `1 - alpha` of the virtual work;
+/// the averaged stress is the particles' material stress, compared there with the elements'
+/// full stress: the moments of the strained lattice with weights 0.3 on every pair equal
+/// those without weights, bit for bit (and still C : eps on the lattice's cell).
+#[test]
+fn coupling_weights_do_not_scale_the_averaged_stress() {
+    let r = 1e-3;
+    let (mut w, m, want) = strained_lattice(12, 12);
+    w.pairs.weight = vec![0.3; w.pairs.len()];
+    let weighted = particle_moments(&w);
+    assert_eq!(weighted, m);
+    let k = interior_disc(&w, r);
+    let area = 3f64.sqrt() / 2.0 * (2.0 * r) * (2.0 * r);
+    assert!((weighted[k][1][1] / area - want[1][1]).abs() < 1e-5 * want[0][0].abs());
+}

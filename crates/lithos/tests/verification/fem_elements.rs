@@ -261,3 +261,86 @@ fn inverted_elements_are_refused_by_name() {
     );
     assert!(e.to_string().contains("element 0"), "{e}");
 }
+
+/// The elements' stress averaged over a ball (the finite element side of the overlap zone's
+/// stress comparison): over a ball holding the whole of a distorted mesh under random nodal
+/// displacements it equals `C : (1/A) sum_edges sym((u_a + u_b)/2 (x) n) L`, the mean strain
+/// by the divergence theorem (exact: the strain of Q4 and T3 is integrated exactly by their
+/// quadrature); a small ball inside a uniform-strain patch reads that patch's stress; a ball
+/// off the mesh reads nothing.
+#[test]
+fn ball_mean_stress_is_the_divergence_theorem_mean() {
+    let mat = steel(Some(Kinematics2D::PlaneStrain));
+    for kind in [ElementKind::Quad4, ElementKind::Tri3] {
+        let (lx, ly, nx, ny) = (0.3, 0.2, 6, 4);
+        let mut mesh = rectangle([0.0, 0.0], [lx, ly], nx, ny, kind).unwrap();
+        distort(&mut mesh, 0.05, 0.3, 7);
+        let mut s = Solid::<D2, LinearElastic>::new(mesh, mat).unwrap();
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        for u in s.u.iter_mut() {
+            *u = D2::v_from(&[
+                1e-6 * rng.random_range(-1.0..1.0),
+                1e-6 * rng.random_range(-1.0..1.0),
+            ]);
+        }
+        s.internal_forces();
+        // the boundary, counter-clockwise: bottom, right, top, left edges of the grid
+        let id = |i: usize, j: usize| j * (nx + 1) + i;
+        let mut ring: Vec<usize> = (0..nx).map(|i| id(i, 0)).collect();
+        ring.extend((0..ny).map(|j| id(nx, j)));
+        ring.extend((1..=nx).rev().map(|i| id(i, ny)));
+        ring.extend((1..=ny).rev().map(|j| id(0, j)));
+        let mut h = [[0.0; 2]; 2];
+        for k in 0..ring.len() {
+            let (a, b) = (ring[k], ring[(k + 1) % ring.len()]);
+            let (pa, pb) = (s.mesh.nodes[a], s.mesh.nodes[b]);
+            // outward normal times length of a counter-clockwise edge: (dy, -dx)
+            let nl = [pb[1] - pa[1], -(pb[0] - pa[0])];
+            let um = [
+                0.5 * (s.u[a].to3()[0] + s.u[b].to3()[0]),
+                0.5 * (s.u[a].to3()[1] + s.u[b].to3()[1]),
+            ];
+            for i in 0..2 {
+                for j in 0..2 {
+                    h[i][j] += um[i] * nl[j] / (lx * ly);
+                }
+            }
+        }
+        let mut eps = [h[0][0], h[1][1], 0.0, 0.0, 0.0, h[0][1] + h[1][0]];
+        let exact = mat.stress(&mut eps, &mut ());
+        let got = s.ball_mean_stress([0.15, 0.1, 0.0], 1.0).unwrap();
+        let scale = exact.iter().map(|x| x.abs()).fold(0.0, f64::max);
+        for c in 0..6 {
+            assert!(
+                (got[c] - exact[c]).abs() < 1e-12 * scale,
+                "{}: {got:?} vs {exact:?}",
+                kind.name()
+            );
+        }
+        assert!(s.ball_mean_stress([1.0, 1.0, 0.0], 0.05).is_none());
+    }
+    // a uniform strain: a small ball anywhere reads C : eps
+    let mut mesh = rectangle([0.0, 0.0], [0.3, 0.2], 6, 4, ElementKind::Quad4).unwrap();
+    distort(&mut mesh, 0.05, 0.3, 3);
+    let mut s = Solid::<D2, LinearElastic>::new(mesh, mat).unwrap();
+    for (a, p) in s.mesh.nodes.clone().iter().enumerate() {
+        s.u[a] = D2::v_from(&[
+            GRAD[0][0] * p[0] + GRAD[0][1] * p[1],
+            GRAD[1][0] * p[0] + GRAD[1][1] * p[1],
+        ]);
+    }
+    s.internal_forces();
+    let mut eps = [
+        GRAD[0][0],
+        GRAD[1][1],
+        0.0,
+        0.0,
+        0.0,
+        GRAD[0][1] + GRAD[1][0],
+    ];
+    let exact = mat.stress(&mut eps, &mut ());
+    let got = s.ball_mean_stress([0.1, 0.07, 0.0], 0.04).unwrap();
+    for c in 0..6 {
+        assert!((got[c] - exact[c]).abs() < 1e-12 * exact[0].abs().max(exact[1].abs()));
+    }
+}
