@@ -7,9 +7,9 @@ local in-plane von Mises stress of the elements.
 
 Two loadings of the same hybrid block:
 - "punch": the elastic check's 16 mm flat punch (cutting_hybrid_elastic_study.py) pressed
-  0.05 d into the block, bonds unbreakable, damping 0.1, held; points x = 11.5 to 28.5 mm
+  0.05 d into the block, bonds unbreakable, damping 0.1, held; points x = 12.4 to 27.7 mm
   (under the punch), at 1.7 and 3.0 ms of the hold;
-- "cut": the reduced hybrid cut (undamped), points x = 2 to 38 mm, the tip about 7 and 14 mm
+- "cut": the reduced hybrid cut (undamped), points x = 2 to 38 mm, the tip about 14 and 21 mm
   into the block.
 Each run writes its equivalent_stress.png (the cut's) beside its outputs.
 

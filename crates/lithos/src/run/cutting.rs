@@ -351,22 +351,11 @@ pub fn failure_picture<D: Dim>(
         return Ok(());
     }
     let p = &world.particles;
-    let inside = window(world);
-    let shown: Vec<usize> = (0..p.len()).filter(|&k| inside(p.x[k].to3())).collect();
-    let centres: Vec<[f64; 2]> = shown
-        .iter()
-        .map(|&k| [p.x[k].to3()[0], p.x[k].to3()[1]])
-        .collect();
-    let radii: Vec<f64> = shown.iter().map(|&k| p.radius[k]).collect();
-    let values: Vec<f64> = shown
+    let view = BlockView::of(world);
+    let values: Vec<f64> = view
+        .shown
         .iter()
         .map(|&k| 1e3 * (p.x[k] - p.x_ref[k]).norm())
-        .collect();
-    let marks: Vec<[f64; 2]> = world
-        .breaks
-        .iter()
-        .map(|b| [b.position.to3()[0], b.position.to3()[1]])
-        .filter(|m| inside([m[0], m[1], 0.0]))
         .collect();
     crate::io::plot::specimen_image(
         &dir.join("failure.png"),
@@ -375,27 +364,52 @@ pub fn failure_picture<D: Dim>(
             world.breaks.len(),
             1e3 * world.time
         ),
-        &centres,
-        &radii,
+        &view.centres,
+        &view.radii,
         &values,
         "mm",
-        &marks,
+        &view.marks,
     )
 }
 
-/// What a picture of the block shows: the particles' reference extent and a tenth of its size
-/// around it (fragments thrown further are left out).
-fn window<D: Dim>(world: &World<D>) -> impl Fn([f64; 3]) -> bool {
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for x in &world.particles.x_ref {
-        let c = x.to3();
-        for k in 0..2 {
-            lo[k] = lo[k].min(c[k]);
-            hi[k] = hi[k].max(c[k]);
+/// What a picture of the block shows: the particles within its reference extent and a tenth
+/// of its size around it (fragments thrown further are left out), and the broken bonds there.
+struct BlockView {
+    shown: Vec<usize>,
+    centres: Vec<[f64; 2]>,
+    radii: Vec<f64>,
+    marks: Vec<[f64; 2]>,
+}
+
+impl BlockView {
+    fn of<D: Dim>(world: &World<D>) -> Self {
+        let p = &world.particles;
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for x in &p.x_ref {
+            let c = x.to3();
+            for k in 0..2 {
+                lo[k] = lo[k].min(c[k]);
+                hi[k] = hi[k].max(c[k]);
+            }
+        }
+        let margin = 0.1 * (hi[0] - lo[0]).max(hi[1] - lo[1]);
+        let inside = |c: [f64; 3]| (0..2).all(|k| c[k] >= lo[k] - margin && c[k] <= hi[k] + margin);
+        let shown: Vec<usize> = (0..p.len()).filter(|&k| inside(p.x[k].to3())).collect();
+        Self {
+            centres: shown
+                .iter()
+                .map(|&k| [p.x[k].to3()[0], p.x[k].to3()[1]])
+                .collect(),
+            radii: shown.iter().map(|&k| p.radius[k]).collect(),
+            marks: world
+                .breaks
+                .iter()
+                .map(|b| [b.position.to3()[0], b.position.to3()[1]])
+                .filter(|m| inside([m[0], m[1], 0.0]))
+                .collect(),
+            shown,
         }
     }
-    let margin = 0.1 * (hi[0] - lo[0]).max(hi[1] - lo[1]);
-    move |c: [f64; 3]| (0..2).all(|k| c[k] >= lo[k] - margin && c[k] <= hi[k] + margin)
 }
 
 /// The in-plane von Mises stress `sqrt(s_xx^2 - s_xx s_yy + s_yy^2 + 3 s_xy^2)`: what a 2D
@@ -467,14 +481,9 @@ pub fn stress_picture<D: Dim>(
         })
         .collect();
     let stress = crate::averaging::particle_stresses(world);
-    let inside = window(world);
-    let shown: Vec<usize> = (0..p.len()).filter(|&k| inside(p.x[k].to3())).collect();
-    let centres: Vec<[f64; 2]> = shown
-        .iter()
-        .map(|&k| [p.x[k].to3()[0], p.x[k].to3()[1]])
-        .collect();
-    let radii: Vec<f64> = shown.iter().map(|&k| p.radius[k]).collect();
-    let mut values: Vec<f64> = shown
+    let view = BlockView::of(world);
+    let mut values: Vec<f64> = view
+        .shown
         .iter()
         .map(|&k| {
             let t = &stress[k];
@@ -500,12 +509,6 @@ pub fn stress_picture<D: Dim>(
     for (_, v) in polygons.iter_mut() {
         *v = v.min(cap);
     }
-    let marks: Vec<[f64; 2]> = world
-        .breaks
-        .iter()
-        .map(|b| [b.position.to3()[0], b.position.to3()[1]])
-        .filter(|m| inside([m[0], m[1], 0.0]))
-        .collect();
     crate::io::plot::field_image(
         &dir.join("equivalent_stress.png"),
         &format!(
@@ -513,11 +516,11 @@ pub fn stress_picture<D: Dim>(
             1e3 * world.time
         ),
         &polygons,
-        &centres,
-        &radii,
+        &view.centres,
+        &view.radii,
         &values,
         "MPa",
-        &marks,
+        &view.marks,
     )
 }
 
