@@ -7,7 +7,8 @@ Each pair has the same discs and bonds above 5 mm and the same tool path (the ti
 below the block's top). Prints each model's cut measures, the paired differences of the mean
 cutting force with their 90 % interval (Student t, 2 degrees of freedom) against +-15 % of
 the all-particle mean (an equivalence test), the standard deviations' ratio and the dominant
-frequencies.
+frequencies, and draws both models' cutting force on one picture per seed (the paper's Fig.
+25, OUT/cutting_forces_seed*.png, by `lithos compare-cuts`).
 
     python3 examples/full/cutting_hybrid_equivalence_study.py [LITHOS] [OUT] [--deep]
 
@@ -16,7 +17,7 @@ to 12 mm, the overlap 10-12 mm).
 
 Measured wall time: 5.6 minutes on 2 cores (AMD EPYC; two runs side by side, one thread each).
 """
-import concurrent.futures, csv, math, os, re, statistics, sys, time
+import concurrent.futures, csv, math, os, re, statistics, subprocess, sys, time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from cutting_common import bulk_density, discs, reduced_cuts, run as run_case  # noqa: E402
@@ -124,4 +125,9 @@ for s in SEEDS:
         base = 0.012 if DEEP else 0.007
         print(f"seed {s} {m}: {len(ys)} bonds broken, {sum(y < base for y in ys)} below the overlap's top "
               f"({1e3 * base:.0f} mm), the deepest at {1e3 * min(ys):.2f} mm")
+    # the paper's Fig. 25: both models' cutting force on one picture
+    tag = "_deep" if DEEP else ""
+    subprocess.run([LITHOS, "compare-cuts", f"all-particle={os.path.join(OUT, f'dem_seed{s}{tag}', 'out')}",
+                    f"hybrid={os.path.join(OUT, f'hybrid_seed{s}{tag}', 'out')}", "--out",
+                    os.path.join(OUT, f"cutting_forces_seed{s}{tag}.png")], check=True, stdout=subprocess.DEVNULL)
 print(f"wall time {time.time() - t0:.0f} s")

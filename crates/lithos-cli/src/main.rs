@@ -56,6 +56,22 @@ enum Command {
     /// Calibrate the particle parameters to a rock's E, nu, UCS and sigma_t: `lithos run` of
     /// a case with job = "calibrate" (exit code 4: a target out of reach).
     Calibrate(RunArgs),
+    /// Draw the cutting force of several cuts on one PNG (the paper's Fig. 25): each RUN is an
+    /// output folder with its history.csv, given as DIR or LABEL=DIR.
+    CompareCuts {
+        /// Output folders of the runs, DIR or LABEL=DIR (at least one).
+        #[arg(required = true)]
+        runs: Vec<String>,
+        /// The tool's name (`[[tools]] name`).
+        #[arg(long, default_value = "pick")]
+        tool: String,
+        /// The picture to write.
+        #[arg(long, default_value = "cutting_forces.png")]
+        out: PathBuf,
+        /// The force's unit for the axis: N/m in 2D, N in 3D.
+        #[arg(long, default_value = "N/m")]
+        unit: String,
+    },
     /// Measure microseconds per particle-step on the shared benchmark workloads.
     Bench {
         /// The shared benchmark folder (its gen/*.xyzr, gen/*.bonds); default: the states
@@ -108,6 +124,12 @@ fn main() {
                 2
             }
         }
+        Command::CompareCuts {
+            runs,
+            tool,
+            out,
+            unit,
+        } => compare_cuts(&runs, &tool, &out, &unit),
         Command::Bench {
             data,
             workloads,
@@ -332,4 +354,26 @@ fn bench(data: Option<&Path>, workloads: &str, steps: Option<u64>, repeat: usize
         }
     }
     code
+}
+
+/// `lithos compare-cuts`: the runs' cutting forces on one picture.
+fn compare_cuts(runs: &[String], tool: &str, out: &Path, unit: &str) -> i32 {
+    let runs: Vec<(String, PathBuf)> = runs
+        .iter()
+        .map(|r| match r.split_once('=') {
+            Some((label, dir)) => (label.to_string(), PathBuf::from(dir)),
+            None => (r.clone(), PathBuf::from(r)),
+        })
+        .collect();
+    let unit = format!("cutting force ({unit})");
+    match lithos::run::cutting::compare_plot(&runs, tool, &unit, out) {
+        Ok(()) => {
+            println!("wrote {}", out.display());
+            0
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            2
+        }
+    }
 }

@@ -276,3 +276,35 @@ fn a_conical_pick_books_its_work_in_3d() {
     assert!(out.join("vtk/tools_000000.vtu").exists());
     assert_eq!(s["tools"][0]["facets"].as_u64().unwrap(), 64);
 }
+
+/// `lithos compare-cuts` draws two runs' cutting forces on one PNG (the paper's Fig. 25) and
+/// refuses a tool the histories do not have, naming the column, with exit code 2.
+#[test]
+fn compare_cuts_draws_two_runs_and_names_a_missing_column() {
+    let out = run_text_with("compare-cut", &short_cut(0.0, 0.002), &[]);
+    let png = tmp("compare-cuts").join("forces.png");
+    std::fs::create_dir_all(png.parent().unwrap()).unwrap();
+    let a = format!("a={}", out.display());
+    let b = format!("b={}", out.display());
+    let o = lithos()
+        .args(["compare-cuts", &a, &b, "--out"])
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    let o = lithos()
+        .args(["compare-cuts", &a, "--tool", "knife", "--out"])
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("tool_knife_travel"), "{err}");
+}

@@ -620,3 +620,99 @@ mod tests {
         ));
     }
 }
+
+/// Why two runs' force histories cannot be drawn together.
+#[derive(Debug, thiserror::Error)]
+pub enum CompareError {
+    #[error("{path}: cannot read: {source}")]
+    Read {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error(
+        "{path}: no column {column} (is the tool named {tool:?}? its columns start tool_<name>_)"
+    )]
+    Column {
+        path: String,
+        column: String,
+        tool: String,
+    },
+    #[error("{path}: line {line}: {value:?} is not a number")]
+    Number {
+        path: String,
+        line: usize,
+        value: String,
+    },
+    #[error(transparent)]
+    Plot(#[from] crate::io::plot::PlotError),
+}
+
+/// The cutting force of tool `tool` against its tip's travel, from a run's `history.csv`.
+fn cutting_history(path: &std::path::Path, tool: &str) -> Result<Vec<(f64, f64)>, CompareError> {
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| CompareError::Read {
+        path: name.clone(),
+        source,
+    })?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let col = |c: String| {
+        header
+            .iter()
+            .position(|h| *h == c)
+            .ok_or_else(|| CompareError::Column {
+                path: name.clone(),
+                column: c,
+                tool: tool.to_string(),
+            })
+    };
+    let (tr, fc) = (
+        col(format!("tool_{tool}_travel"))?,
+        col(format!("tool_{tool}_cutting_force"))?,
+    );
+    let mut out = vec![];
+    // (the first row is the start: interval means begin with the second)
+    for (k, line) in lines.enumerate().skip(1) {
+        let cells: Vec<&str> = line.split(',').collect();
+        let num = |c: usize| {
+            let v = cells.get(c).copied().unwrap_or("");
+            v.trim().parse::<f64>().map_err(|_| CompareError::Number {
+                path: name.clone(),
+                line: k + 2,
+                value: v.to_string(),
+            })
+        };
+        out.push((1e3 * num(tr)?, num(fc)?));
+    }
+    Ok(out)
+}
+
+/// The paper's Fig. 25: the cutting force of the same tool in several runs (all-particle and
+/// hybrid) against the tip's travel, one curve each, labelled with the run's label, into the
+/// PNG `out`.
+pub fn compare_plot(
+    runs: &[(String, std::path::PathBuf)],
+    tool: &str,
+    unit: &str,
+    out: &std::path::Path,
+) -> Result<(), CompareError> {
+    let histories = runs
+        .iter()
+        .map(|(_, dir)| cutting_history(&dir.join("history.csv"), tool))
+        .collect::<Result<Vec<_>, _>>()?;
+    let curves: Vec<crate::io::plot::Curve> = runs
+        .iter()
+        .zip(histories)
+        .map(|((label, _), points)| crate::io::plot::Curve {
+            label: label.as_str(),
+            points,
+        })
+        .collect();
+    Ok(crate::io::plot::line_plot(
+        out,
+        &format!("cutting force of tool {tool}"),
+        "travel of the tip (mm)",
+        unit,
+        &curves,
+    )?)
+}
