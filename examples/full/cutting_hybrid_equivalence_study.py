@@ -15,7 +15,8 @@ frequencies, and draws both models' cutting force on one picture per seed (the p
 With --deep the blocks are 24 mm deep and the hybrid's particle zone 14 mm (elements from 1.5
 to 12 mm, the overlap 10-12 mm).
 
-Measured wall time: 5.6 minutes on 2 cores (AMD EPYC; two runs side by side, one thread each).
+Measured wall time: 5.6 minutes on 2 cores (AMD EPYC; two runs side by side, one thread each),
+14 minutes with --deep.
 """
 import concurrent.futures, csv, math, os, re, statistics, subprocess, sys, time
 
