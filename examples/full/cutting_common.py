@@ -132,3 +132,18 @@ def reduced_cuts():
 def in_plane_mises(sxx, syy, sxy):
     """The in-plane von Mises stress (what a disc model and a plane element share)."""
     return (sxx * sxx - sxx * syy + syy * syy + 3 * sxy * sxy) ** 0.5
+
+
+def block_specimen(seed, length, height, scale=1.0):
+    """The case text of a block of the lab sample's disc sizes (radii 0.262-0.653 mm times
+    `scale`, power law -3.5), `length` x `height` m, jammed at porosity 0.13."""
+    return f"""job = "specimen"
+dimension = 2
+seed = {seed}
+[specimen]
+min = [0.0, 0.0]
+max = [{length}, {height}]
+sizes = {{ distribution = "power_law", min = {2.62e-4 * scale}, max = {6.53e-4 * scale}, exponent = -3.5 }}
+target_porosity = 0.13
+density = 2600.0
+"""

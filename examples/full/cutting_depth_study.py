@@ -16,7 +16,7 @@ each): 3 d about 2 minutes a seed, 5 d 7-17 minutes, the doubled 3 d about 2 min
 import json, math, os, statistics, sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from cutting_common import LAB_MEAN_RADIUS, run as run_case, sandstone  # noqa: E402
+from cutting_common import LAB_MEAN_RADIUS, block_specimen, run as run_case, sandstone  # noqa: E402
 
 args = [a for a in sys.argv[1:] if not a.startswith("--")]
 LITHOS = args[0] if args else "target/release/lithos"
@@ -30,17 +30,7 @@ def run(text, name, threads=1):
 
 
 def block(seed, length, height, scale):
-    lo, hi = 2.62e-4 * scale, 6.53e-4 * scale
-    text = f"""job = "specimen"
-dimension = 2
-seed = {seed}
-[specimen]
-min = [0.0, 0.0]
-max = [{length}, {height}]
-sizes = {{ distribution = "power_law", min = {lo}, max = {hi}, exponent = -3.5 }}
-target_porosity = 0.13
-density = 2600.0
-"""
+    text = block_specimen(seed, length, height, scale)
     run(text, f"block_{seed}_{length:.4f}_{scale}")
     path = os.path.abspath(os.path.join(OUT, f"block_{seed}_{length:.4f}_{scale}", "out", "specimen.xyzr"))
     top = max(float(l.split()[1]) + float(l.split()[3]) for l in open(path) if not l.startswith("#"))

@@ -21,7 +21,7 @@ Measured wall time: 5.6 minutes on 2 cores (AMD EPYC; two runs side by side, one
 import concurrent.futures, csv, math, os, re, statistics, subprocess, sys, time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from cutting_common import bulk_density, discs, reduced_cuts, run as run_case  # noqa: E402
+from cutting_common import block_specimen, bulk_density, discs, reduced_cuts, run as run_case  # noqa: E402
 
 args = [a for a in sys.argv[1:] if not a.startswith("--")]
 LITHOS = args[0] if args else "target/release/lithos"
@@ -37,16 +37,7 @@ T90 = 2.919986  # Student t, 0.95 quantile, 2 degrees of freedom
 
 
 def block(seed):
-    text = f"""job = "specimen"
-dimension = 2
-seed = {seed}
-[specimen]
-min = [0.0, 0.0]
-max = [{LENGTH}, {HEIGHT}]
-sizes = {{ distribution = "power_law", min = 2.62e-4, max = 6.53e-4, exponent = -3.5 }}
-target_porosity = 0.13
-density = 2600.0
-"""
+    text = block_specimen(seed, LENGTH, HEIGHT)
     run_case(LITHOS, OUT, text, f"block_{seed}_{HEIGHT}")
     return os.path.abspath(os.path.join(OUT, f"block_{seed}_{HEIGHT}", "out", "specimen.xyzr"))
 

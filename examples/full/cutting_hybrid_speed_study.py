@@ -15,7 +15,7 @@ import os, statistics, sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from cutting_common import (  # noqa: E402
-    HELD_BASE_AND_END, HELD_END, graded_mesh, lower_elements, run as run_case, sandstone)
+    HELD_BASE_AND_END, HELD_END, block_specimen, graded_mesh, lower_elements, run as run_case, sandstone)
 
 LITHOS = sys.argv[1] if len(sys.argv) > 1 else "target/release/lithos"
 OUT = sys.argv[2] if len(sys.argv) > 2 else "out/cutting_hybrid_speed"
@@ -32,16 +32,7 @@ def run(text, name):
 
 
 def block(height):
-    text = f"""job = "specimen"
-dimension = 2
-seed = 21
-[specimen]
-min = [0.0, 0.0]
-max = [{LENGTH}, {height}]
-sizes = {{ distribution = "power_law", min = 2.62e-4, max = 6.53e-4, exponent = -3.5 }}
-target_porosity = 0.13
-density = 2600.0
-"""
+    text = block_specimen(21, LENGTH, height)
     run(text, f"block_{height}")
     path = os.path.abspath(os.path.join(OUT, f"block_{height}", "out", "specimen.xyzr"))
     pts = [list(map(float, l.split())) for l in open(path) if not l.startswith("#") and l.strip()]
