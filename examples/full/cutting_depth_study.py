@@ -8,7 +8,7 @@ and 3 depths plus 6 mm deep, of the lab sample's disc sizes (the lab parameters 
 unchanged), held at its base and far end; the pick's rake face is 3 depths high, rake and
 clearance 10 degrees; alpha = 0 (docs/theory.md, "Cutting measures").
 
-    python3 examples/full/cutting_depth_study.py [LITHOS] [OUT] [--quick]
+    python3 examples/full/cutting_depth_study.py [LITHOS] [OUT] [--quick | --eight]
 
 Measured wall time: 52 minutes on 2 cores (AMD EPYC; two runs side by side, one thread
 each): 3 d about 2 minutes a seed, 5 d 7-17 minutes, the doubled 3 d about 2 minutes.
@@ -25,7 +25,7 @@ D_MEAN = 2 * LAB_MEAN_RADIUS  # the lab sample's mean diameter (m)
 SPEED = 1.134
 
 
-def run(text, name, threads=1):
+def run(text, name, threads=2 if "--eight" in sys.argv else 1):
     return run_case(LITHOS, OUT, text, name, threads)
 
 
@@ -90,13 +90,15 @@ results = {}
 plan = [(k, s, 1.0) for k in (3, 5) for s in (1, 2, 3)] + [(3, s, 2.0) for s in (1, 2, 3)]
 if "--quick" in sys.argv:
     plan = [(3, 1, 1.0)]
+if "--eight" in sys.argv:  # the 8 d depth, one seed (about 15 minutes on 2 threads)
+    plan = [(8, 1, 1.0)]
 for k, seed, scale in plan:
     s = cut(seed, k, scale)
     results[f"{k}d seed {seed} x{scale}"] = {key: s.get(key) for key in KEYS}
     print(f"{k}d seed {seed} x{scale}:", json.dumps(results[f"{k}d seed {seed} x{scale}"]), flush=True)
 with open(os.path.join(OUT, "results.json"), "w") as f:
     json.dump(results, f, indent=1)
-for k, scale in [(3, 1.0), (5, 1.0), (3, 2.0)]:
+for k, scale in [(3, 1.0), (5, 1.0), (8, 1.0), (3, 2.0)]:
     rows = [v for n, v in results.items() if n.startswith(f"{k}d") and n.endswith(f"x{scale}")]
     if not rows:
         continue
