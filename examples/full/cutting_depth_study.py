@@ -11,7 +11,8 @@ clearance 10 degrees; alpha = 0 (docs/theory.md, "Cutting measures").
     python3 examples/full/cutting_depth_study.py [LITHOS] [OUT] [--quick | --eight]
 
 Measured wall time: 52 minutes on 2 cores (AMD EPYC; two runs side by side, one thread
-each): 3 d about 2 minutes a seed, 5 d 7-17 minutes, the doubled 3 d about 2 minutes.
+each): 3 d about 2 minutes a seed, 5 d 7-17 minutes, the doubled 3 d about 2 minutes;
+--eight (8 d, one seed, 2 threads): 23 minutes.
 """
 import json, math, os, statistics, sys
 
