@@ -8,7 +8,7 @@ and 3 depths plus 6 mm deep, of the lab sample's disc sizes (the lab parameters 
 unchanged), held at its base and far end; the pick's rake face is 3 depths high, rake and
 clearance 10 degrees; alpha = 0 (docs/theory.md, "Cutting measures").
 
-    python3 examples/full/cutting_depth_study.py [LITHOS] [OUT] [--quick | --eight]
+    python3 examples/full/cutting_depth_study.py [LITHOS] [OUT] [--quick | --eight [--seeds=1,2]]
 
 Measured wall time: 52 minutes on 2 cores (AMD EPYC; two runs side by side, one thread
 each): 3 d about 2 minutes a seed, 5 d 7-17 minutes, the doubled 3 d about 2 minutes;
@@ -91,8 +91,9 @@ results = {}
 plan = [(k, s, 1.0) for k in (3, 5) for s in (1, 2, 3)] + [(3, s, 2.0) for s in (1, 2, 3)]
 if "--quick" in sys.argv:
     plan = [(3, 1, 1.0)]
-if "--eight" in sys.argv:  # the 8 d depth, one seed (about 15 minutes on 2 threads)
-    plan = [(8, 1, 1.0)]
+if "--eight" in sys.argv:  # the 8 d depth (about 23 minutes a seed on 2 threads)
+    seeds = next((a.split("=")[1] for a in sys.argv if a.startswith("--seeds=")), "1")
+    plan = [(8, int(x), 1.0) for x in seeds.split(",")]
 for k, seed, scale in plan:
     s = cut(seed, k, scale)
     results[f"{k}d seed {seed} x{scale}"] = {key: s.get(key) for key in KEYS}
