@@ -158,26 +158,46 @@ impl<D: Dim, M: Material> Solid<D, M> {
         out
     }
 
-    /// Volume average of the stress over a ball (a disc in 2D), the finite element side of an
-    /// RVE comparison (eq. 36 applied to the continuum): `sum sigma_ip dV_ip / sum dV_ip` over
-    /// the integration points inside the ball, with their full `dV` (the coupling weight
-    /// alpha scales the element's share of the virtual work, not the material's stress).
-    /// `None` where no integration point lies inside.
-    pub fn ball_mean_stress(&self, centre: [f64; 3], radius: f64) -> Option<Voigt> {
-        let d = D::D;
-        let (mut sum, mut vol) = ([0.0; 6], 0.0);
-        for (k, x) in self.ip_positions().iter().enumerate() {
-            let r2: f64 = (0..d).map(|i| (x[i] - centre[i]).powi(2)).sum();
-            if r2 > radius * radius {
-                continue;
+    /// The mean of a per-integration-point field (`self.stress`, `self.strain`) over element
+    /// `e`'s points: what the element is drawn with.
+    pub fn element_mean(&self, field: &[Voigt], e: usize) -> Voigt {
+        let nip = self.ips_per_element;
+        let mut m = [0.0; 6];
+        for q in &field[e * nip..(e + 1) * nip] {
+            for (mc, qc) in m.iter_mut().zip(q) {
+                *mc += qc / nip as f64;
             }
-            let dv = self.ips.dvol[k];
-            for (s, c) in sum.iter_mut().zip(&self.stress[k]) {
-                *s += c * dv;
-            }
-            vol += dv;
         }
-        (vol > 0.0).then(|| sum.map(|s| s / vol))
+        m
+    }
+
+    /// Volume average of the stress over a ball (a disc in 2D) of `radius` at each of
+    /// `centres`, the finite element side of an RVE comparison (eq. 36 applied to the
+    /// continuum): `sum sigma_ip dV_ip / sum dV_ip` over the integration points inside the
+    /// ball, with their full `dV` (the coupling weight alpha scales the element's share of
+    /// the virtual work, not the material's stress). `None` where no integration point lies
+    /// inside.
+    pub fn ball_mean_stresses(&self, centres: &[[f64; 3]], radius: f64) -> Vec<Option<Voigt>> {
+        let d = D::D;
+        let ips = self.ip_positions();
+        centres
+            .iter()
+            .map(|centre| {
+                let (mut sum, mut vol) = ([0.0; 6], 0.0);
+                for (k, x) in ips.iter().enumerate() {
+                    let r2: f64 = (0..d).map(|i| (x[i] - centre[i]).powi(2)).sum();
+                    if r2 > radius * radius {
+                        continue;
+                    }
+                    let dv = self.ips.dvol[k];
+                    for (s, c) in sum.iter_mut().zip(&self.stress[k]) {
+                        *s += c * dv;
+                    }
+                    vol += dv;
+                }
+                (vol > 0.0).then(|| sum.map(|s| s / vol))
+            })
+            .collect()
     }
 
     /// Lumped (diagonal) mass: the row sums of the consistent mass of eq. (28),

@@ -443,15 +443,14 @@ pub fn stress_picture<D: Dim>(
     let fraction = solid / ((hi[0] - lo[0]) * (hi[1] - lo[1]));
     let s = &fe.solid;
     let nel = s.mesh.elements();
-    let nip = s.stress.len() / nel.max(1);
     // in the overlap the particles stand for the material where alpha < 1/2: the elements
     // there, whose strain the particles' motion sets at a small weight, are left out
     let shown_element = |e: usize| {
-        let nodes = s.mesh.element_nodes(e);
+        let corners = s.mesh.element_coords(e);
         let mut c = [0.0; 3];
-        for &a in nodes {
-            for (ck, xk) in c.iter_mut().zip(s.mesh.nodes[a as usize]) {
-                *ck += xk / nodes.len() as f64;
+        for x in &corners {
+            for (ck, xk) in c.iter_mut().zip(x) {
+                *ck += xk / corners.len() as f64;
             }
         }
         world
@@ -471,12 +470,7 @@ pub fn stress_picture<D: Dim>(
                     [x[0] + u[0], x[1] + u[1]]
                 })
                 .collect();
-            let mut m = [0.0; 6];
-            for q in &s.stress[e * nip..(e + 1) * nip] {
-                for (mk, qk) in m.iter_mut().zip(q) {
-                    *mk += qk / nip as f64;
-                }
-            }
+            let m = s.element_mean(&s.stress, e);
             (corners, 1e-6 * in_plane_mises(m[0], m[1], m[5]))
         })
         .collect();

@@ -741,8 +741,12 @@ impl Output {
         csv.push('\n');
         // (Voigt order xx, yy, zz, yz, xz, xy of a tensor component)
         let voigt = |i: usize, j: usize| if i == j { i } else { 6 - i - j };
+        let fe_means = fe.map(|solid| {
+            let centres: Vec<[f64; 3]> = plan.points.iter().map(|(_, x)| x.to3()).collect();
+            solid.ball_mean_stresses(&centres, plan.rve_radius)
+        });
         let (mut pts, mut tens, mut fe_tens) = (vec![], vec![], vec![]);
-        for (name, x) in &plan.points {
+        for (k, (name, x)) in plan.points.iter().enumerate() {
             let s = crate::averaging::rve_stress(w, &m, *x, plan.rve_radius, plan.body.as_ref());
             csv.push_str(if name.is_empty() { "grid" } else { name });
             for c in &x.to3()[..D::D] {
@@ -751,8 +755,8 @@ impl Output {
             for (i, j, _) in comps {
                 csv.push_str(&format!(",{:.10e}", s[*i][*j]));
             }
-            if let Some(solid) = fe {
-                let f = solid.ball_mean_stress(x.to3(), plan.rve_radius);
+            if let Some(means) = &fe_means {
+                let f = means[k];
                 for (i, j, _) in comps {
                     match f {
                         Some(f) => csv.push_str(&format!(",{:.10e}", f[voigt(*i, *j)])),
@@ -824,17 +828,9 @@ impl Output {
         let types = vec![m.kind.vtk_type(); ne];
         let disp: Vec<f64> = s.u.iter().flat_map(|u| u.to3()).collect();
         let vel: Vec<f64> = s.v.iter().flat_map(|v| v.to3()).collect();
-        let nip = s.stress.len() / ne.max(1);
         let (mut strain, mut stress, mut vm) = (vec![], vec![], vec![]);
         for e in 0..ne {
-            let mut se = [0.0; 6];
-            let mut ee = [0.0; 6];
-            for q in 0..nip {
-                for c in 0..6 {
-                    se[c] += s.stress[e * nip + q][c] / nip as f64;
-                    ee[c] += s.strain[e * nip + q][c] / nip as f64;
-                }
-            }
+            let (se, ee) = (s.element_mean(&s.stress, e), s.element_mean(&s.strain, e));
             // Voigt [xx, yy, zz, yz, xz, xy] to ParaView [xx, yy, zz, xy, yz, xz];
             // tensor strains (half the engineering shears)
             stress.extend([se[0], se[1], se[2], se[5], se[3], se[4]]);

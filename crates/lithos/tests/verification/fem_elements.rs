@@ -308,7 +308,7 @@ fn ball_mean_stress_is_the_divergence_theorem_mean() {
         }
         let mut eps = [h[0][0], h[1][1], 0.0, 0.0, 0.0, h[0][1] + h[1][0]];
         let exact = mat.stress(&mut eps, &mut ());
-        let got = s.ball_mean_stress([0.15, 0.1, 0.0], 1.0).unwrap();
+        let got = s.ball_mean_stresses(&[[0.15, 0.1, 0.0]], 1.0)[0].unwrap();
         let scale = exact.iter().map(|x| x.abs()).fold(0.0, f64::max);
         for c in 0..6 {
             assert!(
@@ -317,7 +317,7 @@ fn ball_mean_stress_is_the_divergence_theorem_mean() {
                 kind.name()
             );
         }
-        assert!(s.ball_mean_stress([1.0, 1.0, 0.0], 0.05).is_none());
+        assert!(s.ball_mean_stresses(&[[1.0, 1.0, 0.0]], 0.05)[0].is_none());
     }
     // a uniform strain: a small ball anywhere reads C : eps
     let mut mesh = rectangle([0.0, 0.0], [0.3, 0.2], 6, 4, ElementKind::Quad4).unwrap();
@@ -339,7 +339,7 @@ fn ball_mean_stress_is_the_divergence_theorem_mean() {
         GRAD[0][1] + GRAD[1][0],
     ];
     let exact = mat.stress(&mut eps, &mut ());
-    let got = s.ball_mean_stress([0.1, 0.07, 0.0], 0.04).unwrap();
+    let got = s.ball_mean_stresses(&[[0.1, 0.07, 0.0]], 0.04)[0].unwrap();
     for c in 0..6 {
         assert!((got[c] - exact[c]).abs() < 1e-12 * exact[0].abs().max(exact[1].abs()));
     }
