@@ -586,6 +586,29 @@ mod tests {
         assert!((t95(10) - 2.228).abs() < 1e-12 && t95(1000) == 1.96);
     }
 
+    /// A history read back for `compare-cuts`: the start row skipped, travel in mm, the
+    /// cutting force as written; a cell that is no number named by its line.
+    #[test]
+    fn cutting_history_reads_travel_and_force() {
+        let dir = std::env::temp_dir().join(format!("lithos-history-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("history.csv");
+        let head = "time,tool_p_cutting_force,tool_p_travel\n";
+        std::fs::write(
+            &path,
+            format!("{head}0,9,0\n1e-3,250.5,1.1e-3\n2e-3,-3,2.2e-3\n"),
+        )
+        .unwrap();
+        let got = cutting_history(&path, "p").unwrap();
+        assert_eq!(got, vec![(1e3 * 1.1e-3, 250.5), (1e3 * 2.2e-3, -3.0)]);
+        std::fs::write(&path, format!("{head}0,9,0\n1e-3,x,1e-3\n")).unwrap();
+        match cutting_history(&path, "p") {
+            Err(CompareError::Number { line: 3, value, .. }) => assert_eq!(value, "x"),
+            other => panic!("{other:?}"),
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
     /// The reference forces against values worked by hand: Evans at zero rake, theta = 45
     /// degrees, 2 sin / (1 - sin) = 2 + 2 sqrt(2); Nishimatsu at zero rake and friction with
     /// phi = 30 degrees, 2 c d cos(phi) = UCS d (1 - sin phi) = 30 kN/m over
