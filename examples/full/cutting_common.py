@@ -64,10 +64,12 @@ def plane_strain(e2, nu2):
     return e2 * (1 + 2 * nu2) / (1 + nu2) ** 2, nu2 / (1 + nu2)
 
 
-def graded_mesh(path, top, fine, coarse, growth, right=0.0385, bottom=0.0015):
+def graded_mesh(path, top, fine, coarse, growth, right=0.0385, bottom=0.0015, width=None):
     """Writes a Gmsh 4.1 mesh of Q4 elements on [0, right] x [bottom, top] to `path`: elements
     of size `fine` at the top (the overlap), growing by `growth` per metre of depth to
-    `coarse`, with physical curves bottom, right, top, left. Needs gmsh on the PATH."""
+    `coarse`, with physical curves bottom, right, top, left. With `width` the quadrilaterals
+    are extruded along z over [0, width] in layers of `fine` into H8 elements, with physical
+    surfaces of the same names. Needs gmsh on the PATH."""
     geo = path[:-4] + ".geo"
     with open(geo, "w") as f:
         f.write(f"""// graded block for the hybrid cut: gmsh {os.path.basename(geo)} -2 -format msh41
@@ -79,10 +81,17 @@ Field[1] = MathEval; Field[1].F = "min({coarse}, {fine} + {growth}*({top} - y))"
 Background Field = 1;
 Mesh.MeshSizeExtendFromBoundary = 0; Mesh.MeshSizeFromPoints = 0; Mesh.MeshSizeFromCurvature = 0;
 Mesh.Algorithm = 6; Recombine Surface{{1}}; Mesh.RecombinationAlgorithm = 1;
-Physical Curve("bottom") = {{1}}; Physical Curve("right") = {{2}};
-Physical Curve("top") = {{3}}; Physical Curve("left") = {{4}}; Physical Surface("block") = {{1}};
 """)
-    subprocess.run(["gmsh", geo, "-2", "-format", "msh41", "-o", path], check=True,
+        if width is None:
+            f.write("""Physical Curve("bottom") = {1}; Physical Curve("right") = {2};
+Physical Curve("top") = {3}; Physical Curve("left") = {4}; Physical Surface("block") = {1};
+""")
+        else:  # Extrude returns the far face, the volume, then the faces swept by lines 1-4
+            f.write(f"""s[] = Extrude {{0, 0, {width}}} {{ Surface{{1}}; Layers{{{max(1, round(width / fine))}}}; Recombine; }};
+Physical Surface("bottom") = {{s[2]}}; Physical Surface("right") = {{s[3]}};
+Physical Surface("top") = {{s[4]}}; Physical Surface("left") = {{s[5]}}; Physical Volume("block") = {{s[1]}};
+""")
+    subprocess.run(["gmsh", geo, "-3" if width else "-2", "-format", "msh41", "-o", path], check=True,
                    stdout=subprocess.DEVNULL)
     return path
 

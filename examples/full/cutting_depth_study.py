@@ -9,12 +9,21 @@ unchanged), held at its base and far end; the pick's rake face is 3 depths high,
 clearance 10 degrees; alpha = 0 (docs/theory.md, "Cutting measures").
 
     python3 examples/full/cutting_depth_study.py [LITHOS] [OUT] [--quick | --eight [--seeds=1,2]]
+    python3 examples/full/cutting_depth_study.py --anatomy OUT [OUT ...]
+
+--anatomy runs nothing: for every cut already in the OUT folders it prints how the force is
+made. Over the steady window: the share of the history's rows in which the pick touches rock
+(a cutting force above 1 % of the mean), the mean force while it does, and the share of the
+work done in the 10 % largest rows; from bond_breaks.csv: how far ahead of the tip and how
+deep below the block's top the bonds break, in depths of cut, and the share broken in tension.
+Then, by depth, F_c / sqrt(d) and F_c / d (a brittle, toughness-governed cut has F_c growing
+as sqrt(d); a strength-governed one as d) and the exponent of F_c = c d^n between the depths.
 
 Measured wall time: 52 minutes on 2 cores (AMD EPYC; two runs side by side, one thread
 each): 3 d about 2 minutes a seed, 5 d 7-17 minutes, the doubled 3 d about 2 minutes;
 --eight (8 d, one seed, 2 threads): 23 minutes.
 """
-import json, math, os, statistics, sys
+import csv, glob, json, math, os, re, statistics, sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from cutting_common import LAB_MEAN_RADIUS, block_specimen, run as run_case, sandstone  # noqa: E402
@@ -87,6 +96,60 @@ KEYS = ["mean_cutting_force_n_per_m", "mean_cutting_force_from_work_n_per_m", "m
         "evans_peak_force_n_per_m", "nishimatsu_peak_force_n_per_m", "specific_energy_pa", "specific_energy_over_ucs",
         "dominant_frequency_hz", "chip_spacing_m", "steady_travel_m", "particles", "steps", "bonds_broken",
         "energy_balance_error", "_wall"]
+
+
+def quantile(values, p):
+    v = sorted(values)
+    return v[int(p * (len(v) - 1))]
+
+
+def anatomy(outs):
+    """How each cut's force is made (see the module's text); prints and returns, by depth in
+    diameters, the seeds' mean cutting forces."""
+    by_depth = {}
+    for folder in outs:
+        for d in sorted(glob.glob(os.path.join(folder, "cut_*d_seed*_x1.0"))):
+            if not os.path.exists(os.path.join(d, "out", "summary.json")):
+                continue  # a run not finished
+            k = int(re.search(r"cut_(\d+)d_", d).group(1))
+            case = open(os.path.join(d, "case.toml")).read()
+            tip = re.search(r"vertices = \[\[([-0-9.e]+), ([-0-9.e]+)\]", case)
+            depth = float(re.search(r"^depth = ([0-9.e-]+)", case, re.M).group(1))
+            x0, top = float(tip.group(1)), float(tip.group(2)) + depth
+            s = json.load(open(os.path.join(d, "out", "summary.json")))
+            w0, w1 = s["steady_window_m"]
+            rows = [r for r in csv.DictReader(open(os.path.join(d, "out", "history.csv")))
+                    if w0 <= float(r["tool_pick_travel"]) <= w1]
+            f = [float(r["tool_pick_cutting_force"]) for r in rows]
+            mean = statistics.mean(f)
+            touching = [x for x in f if x > 0.01 * mean]
+            largest = sum(sorted(f)[int(0.9 * len(f)):]) / sum(f)
+            breaks = list(csv.DictReader(open(os.path.join(d, "out", "bond_breaks.csv"))))
+            ahead = [(float(b["x"]) - x0 - SPEED * float(b["time"])) / depth for b in breaks]
+            below = [(top - float(b["y"])) / depth for b in breaks]
+            tension = sum(b["mode"] == "tension" for b in breaks) / len(breaks)
+            print(f"{os.path.basename(d)}: F_c {s['mean_cutting_force_n_per_m']:.0f} N/m; touching in "
+                  f"{len(touching) / len(f):.1%} of {len(f)} rows, {statistics.mean(touching):.0f} N/m while touching, "
+                  f"{largest:.0%} of the work in the largest 10 % of rows; {len(breaks)} breaks, ahead of the tip "
+                  f"median {quantile(ahead, 0.5):.2f} d (90 %: {quantile(ahead, 0.9):.2f} d), below the top median "
+                  f"{quantile(below, 0.5):.2f} d (90 %: {quantile(below, 0.9):.2f} d), {tension:.0%} in tension")
+            by_depth.setdefault(k, []).append(s["mean_cutting_force_n_per_m"])
+    ks = sorted(by_depth)
+    for k in ks:
+        m = statistics.mean(by_depth[k])
+        print(f"{k} d ({len(by_depth[k])} seeds): F_c {m:.0f} N/m, F_c / sqrt(k) {m / math.sqrt(k):.0f}, F_c / k {m / k:.0f}")
+    for a, b in zip(ks, ks[1:]):
+        fa, fb = statistics.mean(by_depth[a]), statistics.mean(by_depth[b])
+        print(f"exponent n of F_c = c d^n from {a} d to {b} d: {math.log(fb / fa) / math.log(b / a):.2f}")
+    if len(ks) > 2:
+        fa, fb = statistics.mean(by_depth[ks[0]]), statistics.mean(by_depth[ks[-1]])
+        print(f"exponent n from {ks[0]} d to {ks[-1]} d: {math.log(fb / fa) / math.log(ks[-1] / ks[0]):.2f}")
+    return by_depth
+
+
+if "--anatomy" in sys.argv:
+    anatomy(sys.argv[sys.argv.index("--anatomy") + 1:])
+    sys.exit(0)
 results = {}
 plan = [(k, s, 1.0) for k in (3, 5) for s in (1, 2, 3)] + [(3, s, 2.0) for s in (1, 2, 3)]
 if "--quick" in sys.argv:

@@ -30,7 +30,10 @@ tip = (X0, top + 0.2e-3)
 verts = [tip, (tip[0] - 1.16e-3, tip[1] + 6.6e-3), (tip[0] - 10e-3, tip[1] + 6.6e-3), (tip[0] - 8.8e-3, tip[1] + 1.8e-3)]
 SPEED, T_DOWN = 0.05, (0.2e-3 + 0.05 * D) / 0.05
 
-BASE = f"""dimension = 2
+def case_text(xyzr, vertices):
+    """The case lowering the tool of `vertices` 0.2 mm + 0.05 d at SPEED and holding it 3 ms
+    on the block of `xyzr` (bonds unbreakable, damping 0.1), without supports."""
+    return f"""dimension = 2
 [time]
 duration = {T_DOWN + 3e-3}
 time_step_factor = 0.8
@@ -39,15 +42,18 @@ snapshots = 5
 history_rows = 500
 {sandstone("unbreakable = true", alpha=0.1)}[[particles]]
 kind = "file"
-path = "{XYZR}"
+path = "{xyzr}"
 density = 2600.0
 [[tools]]
 name = "pick"
-vertices = {[list(v) for v in verts]}
+vertices = {[list(v) for v in vertices]}
 velocity = [0.0, "-{SPEED} * (1 - signum(t - {T_DOWN})) / 2"]
 kn = 5.0e10
 friction = 0.4
 """
+
+
+BASE = case_text(XYZR, verts)
 DEM = BASE + HELD_BASE_AND_END
 
 
@@ -73,8 +79,14 @@ def compare(tag, dem, hyb):
 
 # a flat punch 16 mm wide, pressed 0.05 d below its first touch: the load spread over many
 # discs, so that the substrate's compliance shows
-top16 = max(p[1] + p[3] for p in pts if abs(p[0] - X0) < 8e-3)
-punch = [(X0 - 8e-3, top16 + 0.2e-3), (X0 + 8e-3, top16 + 0.2e-3), (X0 + 8e-3, top16 + 5e-3), (X0 - 8e-3, top16 + 5e-3)]
+def punch_over(points):
+    """The 16 mm flat punch 0.2 mm above the highest disc under it."""
+    top16 = max(p[1] + p[3] for p in points if abs(p[0] - X0) < 8e-3)
+    return [(X0 - 8e-3, top16 + 0.2e-3), (X0 + 8e-3, top16 + 0.2e-3), (X0 + 8e-3, top16 + 5e-3),
+            (X0 - 8e-3, top16 + 5e-3)]
+
+
+punch = punch_over(pts)
 old = f"vertices = {[list(v) for v in verts]}"
 new = f"vertices = {[list(v) for v in punch]}"
 PUNCH_DEM = DEM.replace(old, new)

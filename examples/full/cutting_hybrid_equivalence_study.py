@@ -10,13 +10,16 @@ the all-particle mean (an equivalence test), the standard deviations' ratio and 
 frequencies, and draws both models' cutting force on one picture per seed (the paper's Fig.
 25, OUT/cutting_forces_seed*.png, by `lithos compare-cuts`).
 
-    python3 examples/full/cutting_hybrid_equivalence_study.py [LITHOS] [OUT] [--deep]
+    python3 examples/full/cutting_hybrid_equivalence_study.py [LITHOS] [OUT] [--deep] [--seeds=1-12]
 
 With --deep the blocks are 24 mm deep and the hybrid's particle zone 14 mm (elements from 1.5
-to 12 mm, the overlap 10-12 mm).
+to 12 mm, the overlap 10-12 mm), and the hybrid slaves the rotations of particles whose mass
+weight is below 5 % (`slave_threshold = 0.05`: with the default a light rotation can halve the
+coupled step). --seeds=A-B runs the seeds A to B (default 1-3); the interval's t quantile has
+the seeds' count less one degrees of freedom.
 
 Measured wall time: 5.6 minutes on 2 cores (AMD EPYC; two runs side by side, one thread each),
-14 minutes with --deep.
+14 minutes with --deep, about 4.5 minutes a seed with --deep.
 """
 import concurrent.futures, csv, math, os, re, statistics, subprocess, sys, time
 
@@ -32,8 +35,14 @@ LENGTH, HEIGHT, DEPTH, SPEED = 0.052, 0.012, 2.2e-3, 1.134
 DEEP = "--deep" in sys.argv
 if DEEP:
     HEIGHT = 0.024
-SEEDS = (1, 2, 3)
-T90 = 2.919986  # Student t, 0.95 quantile, 2 degrees of freedom
+_span = next((a.split("=")[1] for a in sys.argv if a.startswith("--seeds=")), "1-3").split("-")
+SEEDS = tuple(range(int(_span[0]), int(_span[-1]) + 1))
+# Student t, 0.95 quantile, by degrees of freedom (a two-sided 90 % interval)
+T95 = {1: 6.313752, 2: 2.919986, 3: 2.353363, 4: 2.131847, 5: 2.015048, 6: 1.943180, 7: 1.894579,
+       8: 1.859548, 9: 1.833113, 10: 1.812461, 11: 1.795885, 12: 1.782288, 13: 1.770933, 14: 1.761310,
+       15: 1.753050, 16: 1.745884, 17: 1.739607, 18: 1.734064, 19: 1.729133}
+assert 2 <= len(SEEDS) <= 20, "between 2 and 20 seeds"
+T90 = T95[len(SEEDS) - 1]
 
 
 def block(seed):
@@ -63,6 +72,9 @@ def cases(path):
         if DEEP:
             text = text.replace("0.007], cells = [", "0.012], cells = [").replace(
                 ", 8] }", ", 15] }").replace("min = [-0.001, 0.005]", "min = [-0.001, 0.010]")
+            if "[coupling]" in text:
+                text = text.replace("[coupling]\n", "[coupling]\nslave_threshold = 0.05\n")
+                assert "slave_threshold = 0.05" in text
         text = re.sub(r"density = 2156\.[0-9]*,", f"density = {rho},", text)
         text = text.replace("snapshots = 40", "snapshots = 4").replace("history_rows = 2000",
                                                                         "history_rows = 3000")
@@ -101,6 +113,8 @@ print(f"mean cutting force: all-particle {[round(x) for x in fd]} (mean {ref:.0f
 print(f"paired difference {mean_d:+.0f} N/m, 90 % interval [{mean_d - half:+.0f}, {mean_d + half:+.0f}] N/m = "
       f"[{100 * (mean_d - half) / ref:+.1f} %, {100 * (mean_d + half) / ref:+.1f} %] of the all-particle mean; "
       f"equivalent within 15 %: {abs(mean_d) + half <= 0.15 * ref}")
+print(f"paired differences by seed {[round(x) for x in diff]}, standard deviation {sd:.0f} N/m; seeds for a "
+      f"half-width of 15 % at this spread: about {math.ceil((1.7 * sd / (0.15 * ref)) ** 2)}")
 sds = [res[(s, "hyb")]["cutting_force_std_n_per_m"] / res[(s, "dem")]["cutting_force_std_n_per_m"] for s in SEEDS]
 print(f"standard deviation ratio hybrid / all-particle: {[round(x, 3) for x in sds]}")
 for s in SEEDS:

@@ -79,7 +79,7 @@ enum Command {
         #[arg(long)]
         data: Option<PathBuf>,
         /// Workloads: B1_s, B1_l, B2, B3 (particles), F1_H8, F1_T4, F1_Q4, F1_T3 (finite
-        /// elements), comma separated.
+        /// elements; F1_H8_1pt, F1_Q4_1pt one-point with hourglass springs), comma separated.
         #[arg(long, default_value = "B1_s,B2,B3")]
         workloads: String,
         /// Steps per workload (default: the peers' counts).

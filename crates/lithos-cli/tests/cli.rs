@@ -145,25 +145,9 @@ fn the_bond_pull_example_breaks_its_bond_and_reports_it() {
     assert_eq!(u32::from_be_bytes(png[16..20].try_into().unwrap()), 900);
 }
 
-/// The finite element strip example: the pulse passes the probes at the dilatational wave
-/// speed, the energy balance is exact, and the summary has the element keys.
-#[test]
-fn the_fem_wave_example_carries_its_pulse_at_the_wave_speed() {
-    let out = run_ok("examples/wave_strip_fem_2d.toml", "fem-wave");
-    let s = summary(&out);
-    for key in [
-        "elements",
-        "nodes",
-        "time_step_s",
-        "critical_time_step_s",
-        "wall_time_s",
-        "element_steps_per_s",
-        "energy_balance_error",
-    ] {
-        assert!(s.get(key).is_some(), "summary lacks {key}");
-    }
-    assert_eq!(s["elements"], 3000);
-    assert!(s["energy_balance_error"].as_f64().unwrap() < 1e-12);
+/// The dilatational wave speed of the strip example and the speed its pulse's first peak
+/// takes between the probes at 50 and 150 mm.
+fn strip_pulse_speed(out: &std::path::Path) -> (f64, f64) {
     let text = std::fs::read_to_string(out.join("history.csv")).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
@@ -181,8 +165,67 @@ fn the_fem_wave_example_carries_its_pulse_at_the_wave_speed() {
     };
     let c = (2e11 * 0.7 / (7800.0 * 1.3 * 0.4f64)).sqrt();
     let (t50, t150) = (peak(c50, 0.1 / c), peak(c150, 0.2 / c));
-    let speed = 0.1 / (t150 - t50);
+    (0.1 / (t150 - t50), c)
+}
+
+/// The finite element strip example: the pulse passes the probes at the dilatational wave
+/// speed, the energy balance is exact, and the summary has the element keys; the same with
+/// one-point Q4 and hourglass springs, whose energy stays at round-off in this 1D wave.
+#[test]
+fn the_fem_wave_example_carries_its_pulse_at_the_wave_speed() {
+    let out = run_ok("examples/wave_strip_fem_2d.toml", "fem-wave");
+    let s = summary(&out);
+    for key in [
+        "elements",
+        "nodes",
+        "time_step_s",
+        "critical_time_step_s",
+        "wall_time_s",
+        "element_steps_per_s",
+        "energy_balance_error",
+    ] {
+        assert!(s.get(key).is_some(), "summary lacks {key}");
+    }
+    assert_eq!(s["elements"], 3000);
+    assert_eq!(s["element_integration"], "full");
+    assert!(s["energy_balance_error"].as_f64().unwrap() < 1e-12);
+    let (speed, c) = strip_pulse_speed(&out);
     assert!((speed / c - 1.0).abs() < 0.02, "{speed} vs {c}");
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let text = std::fs::read_to_string(root.join("examples/wave_strip_fem_2d.toml")).unwrap();
+    let reduced = text.replace("[fem]\n", "[fem]\nintegration = \"reduced\"\n");
+    assert_ne!(reduced, text);
+    let (code, err, out) = run_text("fem-wave-reduced", &reduced);
+    assert_eq!(code, 0, "{err}");
+    let s = summary(&out);
+    assert_eq!(s["element_integration"], "reduced");
+    assert_eq!(s["hourglass_coefficient"], 0.02);
+    assert!(s["energy_balance_error"].as_f64().unwrap() < 1e-12);
+    // the pulse stores about 3e-3 J per m of thickness; laterally restrained, it is uniform
+    // across the strip and makes no hourglass mode
+    let hourglass = s["hourglass_energy_j"].as_f64().unwrap();
+    assert!((0.0..1e-15).contains(&hourglass), "{hourglass}");
+    let (speed, c) = strip_pulse_speed(&out);
+    assert!((speed / c - 1.0).abs() < 0.02, "{speed} vs {c}");
+    // where it does not apply, refused by its key
+    for (name, case, key, want) in [
+        (
+            "t3",
+            reduced.replace("element = \"Q4\"", "element = \"T3\""),
+            "fem.integration",
+            "Q4 and H8",
+        ),
+        (
+            "full",
+            text.replace("[fem]\n", "[fem]\nhourglass = 0.05\n"),
+            "fem.hourglass",
+            "integrated in full",
+        ),
+    ] {
+        let (code, err, _) = run_text(&format!("fem-integration-{name}"), &case);
+        assert_eq!(code, 2, "{name}: {err}");
+        assert!(err.contains(key) && err.contains(want), "{name}: {err}");
+    }
 }
 
 /// job = "specimen" runs through `lithos run` and leaves a reusable packing file; the

@@ -30,7 +30,7 @@ pub enum BenchError {
         line: usize,
         what: &'static str,
     },
-    #[error("unknown workload {name}; known: B1_s, B1_l, B2, B3, F1_H8, F1_T4, F1_Q4, F1_T3")]
+    #[error("unknown workload {name}; known: B1_s, B1_l, B2, B3, F1_H8, F1_T4, F1_Q4, F1_T3, F1_H8_1pt, F1_Q4_1pt")]
     UnknownWorkload { name: String },
     #[error(transparent)]
     Mesh(#[from] MeshError),
@@ -225,13 +225,23 @@ fn time_run<D: Dim>(
 }
 
 /// F1: explicit linear-elastic steel block on a structured grid (the shared CalculiX deck),
-/// bottom fixed, every other node starting at 1 m/s towards it.
-fn time_fem<D: Dim>(name: &str, steps: Option<u64>) -> Result<Value, BenchError> {
+/// bottom fixed, every other node starting at 1 m/s towards it. `_1pt`: the same Q4 or H8
+/// block with one-point integration and hourglass springs (the default coefficient).
+fn time_fem<D: Dim>(workload: &str, steps: Option<u64>) -> Result<Value, BenchError> {
     use crate::fem::element::ElementKind;
     use crate::fem::explicit::Explicit;
     use crate::fem::material::{Kinematics2D, LinearElastic};
     use crate::fem::mesh::{cuboid, rectangle};
-    use crate::fem::solid::Solid;
+    use crate::fem::solid::{Integration, Solid, DEFAULT_HOURGLASS};
+    let (name, integration) = match workload.strip_suffix("_1pt") {
+        Some(base) => (
+            base,
+            Integration::Reduced {
+                hourglass: DEFAULT_HOURGLASS,
+            },
+        ),
+        None => (workload, Integration::Full),
+    };
     let (mesh, dt, fixed) = match name {
         "F1_H8" => (
             cuboid(
@@ -263,7 +273,11 @@ fn time_fem<D: Dim>(name: &str, steps: Option<u64>) -> Result<Value, BenchError>
             4e-8,
             "bottom",
         ),
-        _ => return Err(BenchError::UnknownWorkload { name: name.into() }),
+        _ => {
+            return Err(BenchError::UnknownWorkload {
+                name: workload.into(),
+            })
+        }
     };
     let plane = (D::D == 2).then_some(Kinematics2D::PlaneStrain);
     let mat = LinearElastic {
@@ -273,7 +287,7 @@ fn time_fem<D: Dim>(name: &str, steps: Option<u64>) -> Result<Value, BenchError>
         plane,
     };
     let ne = mesh.elements();
-    let mut s = Solid::<D, LinearElastic>::new(mesh, mat)?;
+    let mut s = Solid::<D, LinearElastic>::with_integration(mesh, mat, integration)?;
     let down = D::v_with(D::V::zero(), D::D - 1, -1.0);
     for v in s.v.iter_mut() {
         *v = down;
@@ -294,7 +308,7 @@ fn time_fem<D: Dim>(name: &str, steps: Option<u64>) -> Result<Value, BenchError>
     }
     let secs = t0.elapsed().as_secs_f64();
     Ok(json!({
-        "workload": name,
+        "workload": workload,
         "elements": ne,
         "nodes": s.u.len(),
         "steps": n,
@@ -317,8 +331,8 @@ pub fn run_workload(
 ) -> Result<Value, BenchError> {
     let once = || match name {
         "B3" => time_run::<D2>(data, name, steps),
-        "F1_H8" | "F1_T4" => time_fem::<D3>(name, steps),
-        "F1_Q4" | "F1_T3" => time_fem::<D2>(name, steps),
+        "F1_H8" | "F1_T4" | "F1_H8_1pt" => time_fem::<D3>(name, steps),
+        "F1_Q4" | "F1_T3" | "F1_Q4_1pt" => time_fem::<D2>(name, steps),
         _ => time_run::<D3>(data, name, steps),
     };
     let key = |v: &Value| {

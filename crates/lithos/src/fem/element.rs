@@ -1,8 +1,9 @@
 //! Isoparametric elements: shape functions, their natural derivatives, and quadrature.
 //!
-//! Full integration throughout (1 point for the constant-strain T3/T4, 2x2 for Q4, 2x2x2 for
+//! Full integration by default (1 point for the constant-strain T3/T4, 2x2 for Q4, 2x2x2 for
 //! H8): isoparametric elements so integrated pass the patch test on distorted meshes and need
-//! no hourglass control. Node orders are Gmsh's (and VTK's).
+//! no hourglass control; Q4 and H8 can take one point with hourglass control instead
+//! (`hourglass.rs`). Node orders are Gmsh's (and VTK's).
 
 /// The element types lithos knows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -37,7 +38,31 @@ const HEX_NODES: [[f64; 3]; 8] = [
     [-1.0, 1.0, 1.0],
 ];
 
+const TRI_CORNERS: [[f64; 3]; 3] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+const TET_CORNERS: [[f64; 3]; 4] = [
+    [0.0, 0.0, 0.0],
+    [1.0, 0.0, 0.0],
+    [0.0, 1.0, 0.0],
+    [0.0, 0.0, 1.0],
+];
+const QUAD_CORNERS: [[f64; 3]; 4] = [
+    [-1.0, -1.0, 0.0],
+    [1.0, -1.0, 0.0],
+    [1.0, 1.0, 0.0],
+    [-1.0, 1.0, 0.0],
+];
+
 impl ElementKind {
+    /// Natural coordinates of the nodes, in node order.
+    pub fn corners(self) -> &'static [[f64; 3]] {
+        match self {
+            ElementKind::Tri3 => &TRI_CORNERS,
+            ElementKind::Quad4 => &QUAD_CORNERS,
+            ElementKind::Tet4 => &TET_CORNERS,
+            ElementKind::Hex8 => &HEX_NODES,
+        }
+    }
+
     /// Every element type, for the readers that look one up by name or Gmsh code.
     pub const ALL: [ElementKind; 4] = [
         ElementKind::Tri3,

@@ -3,6 +3,7 @@
 
 pub mod element;
 pub mod explicit;
+pub mod hourglass;
 pub mod material;
 pub mod mesh;
 pub mod solid;

@@ -8,6 +8,7 @@
 //! forces without another element code path.
 
 use super::element::{point_gradients, ElementKind};
+use super::hourglass::Hourglass;
 use super::material::{Material, Voigt};
 use super::mesh::{Mesh, MeshError};
 use crate::math::{Dim, Vector};
@@ -44,6 +45,20 @@ impl IpTable {
     }
 }
 
+/// The hourglass coefficient kappa of reduced integration when the case gives none
+/// (docs/theory.md, "Reduced integration").
+pub const DEFAULT_HOURGLASS: f64 = 0.02;
+
+/// How the element integrals are evaluated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Integration {
+    /// The element's full Gauss rule (`ElementKind::quadrature`).
+    Full,
+    /// Q4 and H8: one point with the uniform strain and stiffness hourglass control of
+    /// coefficient `hourglass` (`hourglass.rs`); T3 and T4 are one-point already.
+    Reduced { hourglass: f64 },
+}
+
 pub struct Solid<D: Dim, M: Material> {
     pub mesh: Mesh,
     pub material: M,
@@ -60,6 +75,9 @@ pub struct Solid<D: Dim, M: Material> {
     pub state: Vec<M::State>,
     ips: IpTable,
     ips_per_element: usize,
+    pub integration: Integration,
+    /// Hourglass springs (reduced integration of Q4 and H8), else empty.
+    hourglass: Option<Hourglass>,
     /// Per-element nodal force slots (parallel path) and, per node, the slots that feed it
     /// in increasing element order (CSR).
     slots: Vec<[f64; 3]>,
@@ -78,6 +96,16 @@ impl<D: Dim, M: Material> Solid<D, M> {
     /// Builds the subdomain; refuses a mesh of the wrong dimension or with an inverted or
     /// degenerate element.
     pub fn new(mesh: Mesh, material: M) -> Result<Self, MeshError> {
+        Self::with_integration(mesh, material, Integration::Full)
+    }
+
+    /// Builds the subdomain with the given integration (`Reduced` on T3 or T4 is their own
+    /// one-point rule, with no hourglass).
+    pub fn with_integration(
+        mesh: Mesh,
+        material: M,
+        integration: Integration,
+    ) -> Result<Self, MeshError> {
         if mesh.kind.dimension() != D::D {
             return Err(MeshError::Dimension {
                 kind: mesh.kind.name(),
@@ -90,15 +118,58 @@ impl<D: Dim, M: Material> Solid<D, M> {
             npe: mesh.kind.nodes(),
             ..Default::default()
         };
+        let one_point = match integration {
+            Integration::Reduced { .. } => {
+                matches!(mesh.kind, ElementKind::Quad4 | ElementKind::Hex8)
+            }
+            Integration::Full => false,
+        };
+        let mut coords = vec![];
         for e in 0..mesh.elements() {
             let x = mesh.element_coords(e);
-            for q in &quad {
-                let g = point_gradients(mesh.kind, &x, q).ok_or_else(|| mesh.degenerate(e))?;
-                ips.grad.extend_from_slice(&g.grad);
-                ips.n.extend_from_slice(&g.n);
-                ips.dvol.push(g.dvol);
+            if one_point {
+                // the uniform gradient b_a / V, b_a = int dN_a/dx dV by the full rule (exact)
+                let npe = mesh.kind.nodes();
+                let (mut b, mut v) = ([[0.0; 3]; 8], 0.0);
+                for q in &quad {
+                    let g = point_gradients(mesh.kind, &x, q).ok_or_else(|| mesh.degenerate(e))?;
+                    for (ba, ga) in b.iter_mut().zip(&g.grad) {
+                        for i in 0..3 {
+                            ba[i] += ga[i] * g.dvol;
+                        }
+                    }
+                    v += g.dvol;
+                }
+                for ba in b.iter_mut().take(npe) {
+                    ips.grad.push([ba[0] / v, ba[1] / v, ba[2] / v]);
+                }
+                let mut n = [0.0; 8];
+                mesh.kind.shape(mesh.kind.centre(), &mut n);
+                ips.n.extend_from_slice(&n[..npe]);
+                ips.dvol.push(v);
+                coords.push(x);
+            } else {
+                for q in &quad {
+                    let g = point_gradients(mesh.kind, &x, q).ok_or_else(|| mesh.degenerate(e))?;
+                    ips.grad.extend_from_slice(&g.grad);
+                    ips.n.extend_from_slice(&g.n);
+                    ips.dvol.push(g.dvol);
+                }
             }
         }
+        let hourglass = match integration {
+            Integration::Reduced { hourglass } if one_point => Some(Hourglass::new(
+                mesh.kind,
+                &coords,
+                &ips.grad,
+                &ips.dvol,
+                material.density() * material.wave_speed().powi(2),
+                hourglass,
+                D::D,
+            )),
+            _ => None,
+        };
+        let ips_per_element = if one_point { 1 } else { quad.len() };
         let nn = mesh.nodes.len();
         let nip = ips.dvol.len();
         let npe = mesh.kind.nodes();
@@ -131,7 +202,9 @@ impl<D: Dim, M: Material> Solid<D, M> {
             stress: vec![[0.0; 6]; nip],
             state: vec![M::State::default(); nip],
             ips,
-            ips_per_element: quad.len(),
+            ips_per_element,
+            integration,
+            hourglass,
         })
     }
 
@@ -226,12 +299,13 @@ impl<D: Dim, M: Material> Solid<D, M> {
         let d = D::D;
         let npe = self.mesh.kind.nodes();
         let nip = self.ips_per_element;
-        let (material, ips, w, conn, u) = (
+        let (material, ips, w, conn, u, hourglass) = (
             &self.material,
             &self.ips,
             &self.ip_weight,
             &self.mesh.connectivity,
             &self.u,
+            &self.hourglass,
         );
         // One element: its nodal forces into `fe`, strains and stresses of its points;
         // returns its strain energy.
@@ -255,6 +329,9 @@ impl<D: Dim, M: Material> Solid<D, M> {
                 energy += en;
                 strain[q] = eps;
                 stress[q] = s;
+            }
+            if let Some(hg) = hourglass {
+                energy += hg.add_forces(e, &ue[..npe], d, w[e], fe);
             }
             energy
         };
@@ -322,13 +399,34 @@ impl<D: Dim, M: Material> Solid<D, M> {
         self.chunk_energy.iter().sum()
     }
 
+    /// The energy in the hourglass springs at the current displacement (weighted like the
+    /// strain energy; 0 without reduced integration): part of `internal_forces`' strain
+    /// energy, reported beside it.
+    pub fn hourglass_energy(&self) -> f64 {
+        let Some(hg) = &self.hourglass else {
+            return 0.0;
+        };
+        let (d, npe) = (D::D, self.mesh.kind.nodes());
+        let mut energy = 0.0;
+        let mut f = [[0.0; 3]; 8];
+        for e in 0..self.mesh.elements() {
+            let mut ue = [[0.0; 3]; 8];
+            for (a, &node) in self.mesh.element_nodes(e).iter().enumerate() {
+                ue[a] = self.u[node as usize].to3();
+            }
+            energy += hg.add_forces(e, &ue[..npe], d, self.ip_weight[e], &mut f[..npe]);
+        }
+        energy
+    }
+
     /// The stable time step lithos uses, before the safety factor: the characteristic-length
     /// estimate `min L_e / c` for T3, Q4 and T4 (measured at 0.65-1.05 of the exact critical
     /// step on structured and distorted meshes), and the element-frequency bound for H8, whose
     /// full integration stiffens the element's highest modes beyond `c / L_e` (on a bar one
-    /// element thick `L_e / c` exceeds the exact critical step by 40 %).
+    /// element thick `L_e / c` exceeds the exact critical step by 40 %), and for elements
+    /// with hourglass springs (whose stiffness the estimate does not see).
     pub fn stable_time_step(&self) -> f64 {
-        if self.mesh.kind.needs_frequency_bound() {
+        if self.mesh.kind.needs_frequency_bound() || self.hourglass.is_some() {
             self.critical_time_step()
         } else {
             self.time_step_estimate()
@@ -377,6 +475,9 @@ impl<D: Dim, M: Material> Solid<D, M> {
                         1.0,
                         &mut f[..npe],
                     );
+                }
+                if let Some(hg) = &self.hourglass {
+                    hg.add_forces(e, &x[..npe], d, 1.0, &mut f[..npe]);
                 }
                 let (mut xkx, mut xmx, mut ymy) = (0.0, 0.0, 0.0);
                 let mut y = [[0.0; 3]; 8];
@@ -436,6 +537,9 @@ impl<D: Dim, M: Material> Solid<D, M> {
                             self.ip_weight[kq],
                             &mut f[..npe],
                         );
+                    }
+                    if let Some(hg) = &self.hourglass {
+                        hg.add_forces(e, &ue[..npe], d, self.ip_weight[e], &mut f[..npe]);
                     }
                     for a in 0..npe {
                         for i in 0..d {

@@ -831,6 +831,14 @@ fn summary<D: Dim>(
         s["elements"] = json!(ne);
         s["nodes"] = json!(fe.solid.mesh.nodes.len());
         s["element_type"] = json!(fe.solid.mesh.kind.name());
+        if let crate::fem::solid::Integration::Reduced { hourglass } = fe.solid.integration {
+            // the springs' energy at the end, against the elements' strain energy
+            s["element_integration"] = json!("reduced");
+            s["hourglass_coefficient"] = json!(hourglass);
+            s["hourglass_energy_j"] = json!(fe.solid.hourglass_energy());
+        } else {
+            s["element_integration"] = json!("full");
+        }
         s["element_steps_per_s"] = json!(if loop_time > 0.0 {
             ne as f64 * w.steps as f64 / loop_time
         } else {

@@ -7,7 +7,7 @@
 use lithos::fem::element::ElementKind;
 use lithos::fem::material::{Kinematics2D, LinearElastic};
 use lithos::fem::mesh::{cuboid, rectangle, Mesh};
-use lithos::fem::solid::Solid;
+use lithos::fem::solid::{Integration, Solid};
 use lithos::{Dim, Vector, D2, D3};
 
 const E: f64 = 2e11;
@@ -33,6 +33,12 @@ fn tip_exact(nu: f64) -> f64 {
 /// Solves K u = f with the nodes in `held` prescribed, by conjugate gradients on the
 /// internal-force operator; returns the tip deflection u_y(L, 0) (3D: mean over z).
 fn solve<D: Dim>(mesh: Mesh, nu: f64) -> f64 {
+    solve_with::<D>(mesh, nu, Integration::Full).0
+}
+
+/// `solve` with the given integration; also returns the strain energy and the hourglass
+/// springs' share of it at the solution.
+fn solve_with<D: Dim>(mesh: Mesh, nu: f64, integration: Integration) -> (f64, f64, f64) {
     let plane = (D::D == 2).then_some(Kinematics2D::PlaneStress);
     let mat = LinearElastic {
         youngs_modulus: E,
@@ -40,7 +46,7 @@ fn solve<D: Dim>(mesh: Mesh, nu: f64) -> f64 {
         density: 7800.0,
         plane,
     };
-    let mut s = Solid::<D, _>::new(mesh, mat).unwrap();
+    let mut s = Solid::<D, _>::with_integration(mesh, mat, integration).unwrap();
     let n = s.u.len();
     let nodes = s.mesh.nodes.clone();
     let held: Vec<bool> = nodes.iter().map(|p| p[0].abs() < 1e-12).collect();
@@ -128,7 +134,12 @@ fn solve<D: Dim>(mesh: Mesh, nu: f64) -> f64 {
         .filter(|&a| (nodes[a][0] - L).abs() < 1e-12 && nodes[a][1].abs() < 1e-12)
         .map(|a| D::v_comp(x[a] + up[a], 1))
         .collect();
-    tips.iter().sum::<f64>() / tips.len() as f64
+    for a in 0..n {
+        s.u[a] = x[a] + up[a];
+    }
+    let energy = s.internal_forces();
+    let tip = tips.iter().sum::<f64>() / tips.len() as f64;
+    (tip, energy, s.hourglass_energy())
 }
 
 /// Relative tip-deflection errors of plane-stress meshes with `ny` elements through the depth
@@ -175,4 +186,51 @@ fn cantilever_with_t3_and_h8() {
     let err = (tip / tip_exact(0.0) - 1.0).abs();
     println!("H8 cantilever (nu = 0), 8 x 80: tip deflection error {err:.3e}");
     assert!(err < 0.02, "{err}");
+}
+
+/// One-point Q4 (plane stress, nu = 0.3) and H8 (nu = 0, one element thick) with the
+/// default hourglass coefficient: 8 elements through the depth within 2 % of the exact tip
+/// deflection with the hourglass springs holding below 1 % of the strain energy, and the
+/// error falling at second order to 16 elements.
+#[test]
+fn cantilever_with_one_point_q4_and_h8() {
+    let reduced = Integration::Reduced {
+        hourglass: lithos::fem::solid::DEFAULT_HOURGLASS,
+    };
+    for kind in [ElementKind::Quad4, ElementKind::Hex8] {
+        let mut errs = vec![];
+        for ny in [8usize, 16] {
+            let (tip, energy, hourglass) = if kind == ElementKind::Quad4 {
+                let m =
+                    rectangle([0.0, -DEPTH / 2.0], [L, DEPTH / 2.0], 10 * ny, ny, kind).unwrap();
+                let (t, e, h) = solve_with::<D2>(m, 0.3, reduced);
+                (t / tip_exact(0.3), e, h)
+            } else {
+                let m = cuboid(
+                    [0.0, -DEPTH / 2.0, 0.0],
+                    [L, DEPTH / 2.0, 0.0125],
+                    [10 * ny, ny, 1],
+                    kind,
+                )
+                .unwrap();
+                let (t, e, h) = solve_with::<D3>(m, 0.0, reduced);
+                (t / tip_exact(0.0), e, h)
+            };
+            println!(
+                "{} one-point, {ny} through the depth: tip deflection error {:+.3e}, hourglass energy / strain energy {:.3e}",
+                kind.name(),
+                tip - 1.0,
+                hourglass / energy
+            );
+            assert!((tip - 1.0).abs() < 0.02, "{} {ny}: {tip}", kind.name());
+            assert!(
+                hourglass / energy < 0.01,
+                "{} {ny}: {hourglass} of {energy}",
+                kind.name()
+            );
+            errs.push((tip - 1.0).abs());
+        }
+        let order = (errs[0] / errs[1]).log2();
+        assert!(order > 1.6 && order < 2.4, "{} order {order}", kind.name());
+    }
 }

@@ -3,7 +3,7 @@
 use lithos::fem::element::ElementKind;
 use lithos::fem::material::{Kinematics2D, LinearElastic, Material};
 use lithos::fem::mesh::{cuboid, rectangle, Mesh};
-use lithos::fem::solid::Solid;
+use lithos::fem::solid::{Integration, Solid};
 use lithos::{Dim, Vector, D2, D3};
 use rand::{RngExt, SeedableRng};
 
@@ -53,9 +53,13 @@ pub const GRAD: [[f64; 3]; 3] = [
 
 /// All nodes on u = A x + b: interior forces vanish, every point's stress is C : sym(A).
 fn patch<D: Dim>(mesh: Mesh, mat: LinearElastic) {
+    patch_with::<D>(mesh, mat, Integration::Full)
+}
+
+fn patch_with<D: Dim>(mesh: Mesh, mat: LinearElastic, integration: Integration) {
     let kind = mesh.kind;
     let is_boundary = boundary(&mesh);
-    let mut s = Solid::<D, LinearElastic>::new(mesh, mat).unwrap();
+    let mut s = Solid::<D, LinearElastic>::with_integration(mesh, mat, integration).unwrap();
     let d = D::D;
     for (a, p) in s.mesh.nodes.clone().iter().enumerate() {
         let mut u = [0.0; 3];
@@ -126,6 +130,69 @@ fn patch_test_on_distorted_meshes_for_every_element_type() {
         distort(&mut m, h, 0.2, 2);
         patch::<D3>(m, steel(None));
     }
+}
+
+/// One-point Q4 and H8 with hourglass springs (`fem/hourglass.rs`): the patch test on the
+/// distorted meshes of full integration (interior forces below 1e-12 of the boundary's, the
+/// stress exact to 1e-12, no hourglass energy), a pure hourglass field resisted by the
+/// springs alone, and a stable step between half and one exact critical step (hourglass
+/// springs included; structured, distorted, a bar one element thick).
+#[test]
+fn reduced_integration_passes_the_patch_test_with_a_stable_step() {
+    let reduced = Integration::Reduced { hourglass: 0.02 };
+    for plane in [Kinematics2D::PlaneStrain, Kinematics2D::PlaneStress] {
+        let mut m = rectangle([0.0, 0.0], [0.5, 0.4], 5, 4, ElementKind::Quad4).unwrap();
+        distort(&mut m, 0.1, 0.2, 1);
+        patch_with::<D2>(m, steel(Some(plane)), reduced);
+    }
+    let mut m = cuboid([0.0; 3], [0.4, 0.3, 0.3], [4, 3, 3], ElementKind::Hex8).unwrap();
+    distort(&mut m, 0.1, 0.2, 2);
+    patch_with::<D3>(m.clone(), steel(None), reduced);
+    // a pure hourglass mode on one element: no strain, all the energy in the springs
+    let one = rectangle([0.0, 0.0], [0.1, 0.1], 1, 1, ElementKind::Quad4).unwrap();
+    let mut s =
+        Solid::<D2, _>::with_integration(one, steel(Some(Kinematics2D::PlaneStrain)), reduced)
+            .unwrap();
+    for (a, p) in s.mesh.nodes.clone().iter().enumerate() {
+        // u_x = xi eta (x, y the corners of the square)
+        let (xi, eta) = (p[0] / 0.05 - 1.0, p[1] / 0.05 - 1.0);
+        s.u[a] = D2::v_from(&[1e-6 * xi * eta, 0.0]);
+    }
+    let energy = s.internal_forces();
+    assert!(
+        s.stress[0].iter().all(|c| c.abs() < 1e-6),
+        "{:?}",
+        s.stress[0]
+    );
+    let hourglass = s.hourglass_energy();
+    assert!(hourglass > 0.0 && (energy - hourglass).abs() < 1e-12 * energy);
+    // k = kappa M V sum |g|^2 / 2 with |g_a|^2 = 2 / (4 h^2) on a square of side h, and
+    // q = sum_a gamma_a u_a = 4e-6 (gamma = h on a square, h . h = 4)
+    let mat = steel(Some(Kinematics2D::PlaneStrain));
+    let m_p = mat.density * mat.wave_speed().powi(2);
+    let k = 0.02 * m_p * 0.01 * 4.0 * (2.0 / (4.0 * 0.01)) / 2.0;
+    assert!(
+        (hourglass - 0.5 * k * 16e-12).abs() < 1e-12 * hourglass,
+        "{hourglass} vs {}",
+        0.5 * k * 16e-12
+    );
+    for distorted in [false, true] {
+        let label = if distorted {
+            "distorted, reduced"
+        } else {
+            "structured, reduced"
+        };
+        let mut q = rectangle([0.0, 0.0], [0.5, 0.4], 5, 4, ElementKind::Quad4).unwrap();
+        let mut h = cuboid([0.0; 3], [0.4, 0.3, 0.3], [4, 3, 3], ElementKind::Hex8).unwrap();
+        if distorted {
+            distort(&mut q, 0.1, 0.2, 5);
+            distort(&mut h, 0.1, 0.2, 6);
+        }
+        used_over_exact_with::<D2>(q, steel(Some(Kinematics2D::PlaneStrain)), label, reduced);
+        used_over_exact_with::<D3>(h, steel(None), label, reduced);
+    }
+    let bar = cuboid([0.0; 3], [0.05, 1e-3, 1e-3], [50, 1, 1], ElementKind::Hex8).unwrap();
+    used_over_exact_with::<D3>(bar, steel(None), "bar, reduced", reduced);
 }
 
 #[test]
@@ -199,8 +266,17 @@ fn omega_max_squared<D: Dim>(s: &mut Solid<D, LinearElastic>) -> f64 {
 /// The step lithos uses (0.9 x its stable step) over the exact critical step of the mesh;
 /// asserted to lie in (0.5, 1].
 fn used_over_exact<D: Dim>(mesh: Mesh, mat: LinearElastic, label: &str) -> f64 {
+    used_over_exact_with::<D>(mesh, mat, label, Integration::Full)
+}
+
+fn used_over_exact_with<D: Dim>(
+    mesh: Mesh,
+    mat: LinearElastic,
+    label: &str,
+    integration: Integration,
+) -> f64 {
     let kind = mesh.kind;
-    let mut s = Solid::<D, _>::new(mesh, mat).unwrap();
+    let mut s = Solid::<D, _>::with_integration(mesh, mat, integration).unwrap();
     let used = 0.9 * s.stable_time_step();
     let r = used / (2.0 / omega_max_squared(&mut s).sqrt());
     println!(

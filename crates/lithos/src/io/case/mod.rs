@@ -155,6 +155,12 @@ choice! {
 }
 
 choice! {
+    /// `[fem] integration`: the element's full Gauss rule, or one point with hourglass
+    /// control (Q4, H8).
+    IntegrationName { Full = "full", Reduced = "reduced", }
+}
+
+choice! {
     /// `[[particles]] kind`.
     SourceKind {
         List = "list",
@@ -472,6 +478,10 @@ pub struct FemSection {
     pub damping: NonNegative,
     /// Fraction of the stable element step (default 0.9, at most 0.9).
     pub safety_factor: Option<f64>,
+    /// "full" (default) or "reduced": one point with hourglass control (Q4, H8).
+    pub integration: Option<IntegrationName>,
+    /// The hourglass coefficient kappa of reduced integration (default 0.02).
+    pub hourglass: Option<Positive>,
     #[serde(default)]
     pub constraints: Vec<ConstraintSection>,
     #[serde(default)]

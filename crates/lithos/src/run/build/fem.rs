@@ -13,10 +13,10 @@ pub(super) fn build_fem<D: Dim>(
     use crate::fem::explicit::Explicit;
     use crate::fem::material::{Kinematics2D, LinearElastic};
     use crate::fem::mesh::{cuboid, rectangle};
-    use crate::fem::solid::Solid;
+    use crate::fem::solid::{Integration, Solid, DEFAULT_HOURGLASS};
     let d = D::D;
     let m = &fs.mesh;
-    use crate::io::case::{MeshKindName, Plane};
+    use crate::io::case::{IntegrationName, MeshKindName, Plane};
     let mesh = if m.kind == MeshKindName::Gmsh {
         let p = m
             .path
@@ -115,8 +115,33 @@ pub(super) fn build_fem<D: Dim>(
         quality.min_relative_jacobian,
         quality.worst_aspect_ratio
     ));
-    let mut solid =
-        Solid::<D, LinearElastic>::new(mesh, material).map_err(|e| cf.err("fem.mesh", e))?;
+    let integration = match fs.integration.unwrap_or(IntegrationName::Full) {
+        IntegrationName::Full => {
+            if fs.hourglass.is_some() {
+                return Err(cf.err(
+                    "fem.hourglass",
+                    "is the coefficient of integration = \"reduced\"; this mesh is integrated in full",
+                ));
+            }
+            Integration::Full
+        }
+        IntegrationName::Reduced => {
+            if !matches!(kind, ElementKind::Quad4 | ElementKind::Hex8) {
+                return Err(cf.err(
+                    "fem.integration",
+                    format!(
+                        "is \"reduced\", which Q4 and H8 elements have; {} elements are one-point already (use \"full\")",
+                        kind.name()
+                    ),
+                ));
+            }
+            Integration::Reduced {
+                hourglass: fs.hourglass.map_or(DEFAULT_HOURGLASS, |h| h.get()),
+            }
+        }
+    };
+    let mut solid = Solid::<D, LinearElastic>::with_integration(mesh, material, integration)
+        .map_err(|e| cf.err("fem.mesh", e))?;
     let mut driver = Explicit::new(&solid, 0.0);
     driver.damping = fs.damping.get();
     let set = |key: &str, name: &str| -> Result<Vec<u32>, CaseError> {
