@@ -1,6 +1,6 @@
 """What the cutting studies share: the paper's calibrated sandstone (examples/ucs_2d.toml)
 as case-file text, and running a case the way a user would."""
-import json, os, subprocess, time
+import json, os, statistics, subprocess, time
 
 LAB_MEAN_RADIUS = 3.5509641284162493e-4  # examples/specimens/ucs_10x20_2d.xyzr, m
 
@@ -156,3 +156,27 @@ sizes = {{ distribution = "power_law", min = {2.62e-4 * scale}, max = {6.53e-4 *
 target_porosity = 0.13
 density = 2600.0
 """
+
+
+def speed_table(run, block, case, heights, models):
+    """The hybrid speed studies' loop: for each block height, every model of `models` (a
+    name for each, the first the all-particle one, whose case `case(path, top, rho, height,
+    None)` gives) run 3 times back to back; prints the median `loop_time_s` of each and the
+    speed-ups over the all-particle one, with particle, element and step counts."""
+    names = list(models)
+    for height in heights:
+        path, top, rho = block(height)
+        rows = {}
+        for rep in range(3):
+            for name in names:
+                s = run(case(path, top, rho, height, models[name]), f"h{height}_{name}_{rep}")
+                rows.setdefault(name, []).append(s)
+        t = {m: statistics.median(r["loop_time_s"] for r in rows[m]) for m in rows}
+        base = names[0]
+        d = rows[base][0]
+        line = f"block {1e3 * height:4.0f} mm: all-particle {d['particles']:5d} particles {t[base]:6.2f} s"
+        for m in names[1:]:
+            h = rows[m][0]
+            line += (f" | {m} {h['particles']:5d} particles {h.get('elements', 0):5d} elements "
+                     f"{t[m]:6.2f} s, speed-up {t[base] / t[m]:.2f} ({h['steps']} steps)")
+        print(line + f" | {d['steps']} steps, dt {d['time_step_s']:.2e} s", flush=True)

@@ -17,10 +17,10 @@ of each; 0.8 ms of the cut, each model at 0.8 of its own critical step.
 Measured wall time: about 6 minutes on 2 cores (AMD EPYC), one thread a run, the blocks'
 packings included.
 """
-import os, statistics, sys
+import os, sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from cutting_common import graded_mesh, run as run_case  # noqa: E402
+from cutting_common import graded_mesh, run as run_case, speed_table  # noqa: E402
 
 LITHOS = sys.argv[1] if len(sys.argv) > 1 else "target/release/lithos"
 OUT = sys.argv[2] if len(sys.argv) > 2 else "out/cutting_hybrid_speed_3d"
@@ -123,21 +123,6 @@ particle_region = {{ min = [-0.001, {base}, -0.001], max = [{LENGTH + 0.001}, {h
 """
 
 
-MODELS = (False, "uniform", "graded", "graded_1pt")
-NAMES = {False: "dem", "uniform": "hyb", "graded": "graded", "graded_1pt": "graded_1pt"}
 print(f"threads {THREADS}")
-for height in (0.008, 0.016, 0.032):
-    path, top, rho = block(height)
-    rows = {}
-    for rep in range(3):
-        for model in MODELS:
-            s = run(case(path, top, rho, height, model), f"h{height}_{NAMES[model]}_{rep}")
-            rows.setdefault(model, []).append(s)
-    t = {m: statistics.median(r["loop_time_s"] for r in rows[m]) for m in rows}
-    d = rows[False][0]
-    line = f"block {1e3 * height:4.0f} mm: all-particle {d['particles']:5d} particles {t[False]:6.2f} s"
-    for m in MODELS[1:]:
-        h = rows[m][0]
-        line += (f" | {m} {h['particles']:5d} particles {h.get('elements', 0):5d} elements "
-                 f"{t[m]:6.2f} s, speed-up {t[False] / t[m]:.2f} ({h['steps']} steps)")
-    print(line + f" | {d['steps']} steps, dt {d['time_step_s']:.2e} s", flush=True)
+# run names (as before: dem, hyb, graded) and each model's `hybrid` argument of case()
+speed_table(run, block, case, (0.008, 0.016, 0.032), {"dem": False, "hyb": "uniform", "graded": "graded", "graded_1pt": "graded_1pt"})
