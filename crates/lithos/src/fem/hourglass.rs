@@ -106,21 +106,37 @@ impl Hourglass {
         weight: f64,
         fe: &mut [[f64; 3]],
     ) -> f64 {
+        // the dimension as a constant, so that the component loops unroll
+        if d == 2 {
+            self.add_forces_in::<2>(e, ue, weight, fe)
+        } else {
+            self.add_forces_in::<3>(e, ue, weight, fe)
+        }
+    }
+
+    #[inline(always)]
+    fn add_forces_in<const N: usize>(
+        &self,
+        e: usize,
+        ue: &[[f64; 3]],
+        weight: f64,
+        fe: &mut [[f64; 3]],
+    ) -> f64 {
         let k = weight * self.k[e];
         let mut energy = 0.0;
         for gm in &self.gamma[e * self.modes..(e + 1) * self.modes] {
-            let mut q = [0.0; 3];
+            let mut q = [0.0; N];
             for (ua, ga) in ue.iter().zip(gm) {
-                for i in 0..d {
+                for i in 0..N {
                     q[i] += ga * ua[i];
                 }
             }
             for (fa, ga) in fe.iter_mut().zip(gm) {
-                for i in 0..d {
+                for i in 0..N {
                     fa[i] += k * q[i] * ga;
                 }
             }
-            energy += 0.5 * k * (0..d).map(|i| q[i] * q[i]).sum::<f64>();
+            energy += 0.5 * k * q.iter().map(|qi| qi * qi).sum::<f64>();
         }
         energy
     }

@@ -591,6 +591,24 @@ fn point_forces<M: Material>(
     weight: f64,
     fe: &mut [[f64; 3]],
 ) -> (Voigt, Voigt, f64) {
+    // the dimension as a constant, so that the component loops unroll
+    if d == 2 {
+        point_forces_in::<M, 2>(material, ip, ue, state, weight, fe)
+    } else {
+        point_forces_in::<M, 3>(material, ip, ue, state, weight, fe)
+    }
+}
+
+#[inline(always)]
+fn point_forces_in<M: Material, const N: usize>(
+    material: &M,
+    ip: &IpData,
+    ue: &[[f64; 3]],
+    state: &mut M::State,
+    weight: f64,
+    fe: &mut [[f64; 3]],
+) -> (Voigt, Voigt, f64) {
+    let d = N;
     let mut h = [[0.0; 3]; 3];
     for (ua, g) in ue.iter().zip(ip.grad) {
         for (hi, ui) in h.iter_mut().zip(ua).take(d) {
