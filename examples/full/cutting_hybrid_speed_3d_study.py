@@ -3,10 +3,12 @@
 particle zone: the conical pick of examples/cutting_3d.toml cutting 1.5 mm deep into the top
 of a block of spheres 20 mm long and 8 mm wide (radii 0.4-0.6 mm, the 3D lab examples' rock).
 All-particle blocks are 8, 16 and 32 mm deep, held at their base (the lowest 1 mm) and far end
-(the last 1 mm); the hybrid keeps the particles of the top 4 mm and replaces the rest by H8
+(the last 1 mm); the hybrid keeps the particles of the top 6 mm and replaces the rest by H8
 elements, either uniform of 1 mm (about one sphere diameter) or graded (a Gmsh mesh of the
 block's x-y section, 1 mm at the overlap growing to 4 mm, extruded along z in 1 mm layers;
-needs gmsh on the PATH), a 2 mm overlap, the elements held at their base and far end; the
+needs gmsh on the PATH), a 2 mm overlap whose top lies 2.5 mm below the cut (its bonds are
+unbreakable: a thinner free layer lets the pick plough into it), the elements held at their
+base and far end; the
 graded mesh also with one-point H8 and hourglass springs (`integration = "reduced"`). The
 elements take the spheres' E = 5.8 GPa and nu = 0.28 (docs/verification.md, the 3D UCS test)
 and their bulk density. Same case otherwise, the same threads, run back to back, median of 3
@@ -25,7 +27,7 @@ from cutting_common import graded_mesh, run as run_case, speed_table  # noqa: E4
 LITHOS = sys.argv[1] if len(sys.argv) > 1 else "target/release/lithos"
 OUT = sys.argv[2] if len(sys.argv) > 2 else "out/cutting_hybrid_speed_3d"
 THREADS = sys.argv[3] if len(sys.argv) > 3 else "2"
-LENGTH, WIDTH, ZONE, OVERLAP = 0.02, 0.008, 0.004, 0.002
+LENGTH, WIDTH, ZONE, OVERLAP = 0.02, 0.008, 0.006, 0.002
 HELD = 1e-3  # the held base and far end (m)
 H_EL, H_COARSE, GROWTH = 1e-3, 4e-3, 0.25  # the graded mesh: 1 mm at the overlap, +0.25 mm per mm of depth
 E, NU = 5.8e9, 0.28

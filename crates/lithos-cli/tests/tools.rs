@@ -277,6 +277,43 @@ fn a_conical_pick_books_its_work_in_3d() {
     assert_eq!(s["tools"][0]["facets"].as_u64().unwrap(), 64);
 }
 
+/// The hybrid 3D cut (examples/cutting_hybrid_3d.toml, spheres over one-point H8 with
+/// hourglass springs), shortened to 2.5 ms: the tool's work from its history equals the
+/// ledger's within 0.5 %, the ledger closes within 2 % of it, the springs hold a small share,
+/// and the elements are in the VTU series.
+#[test]
+fn a_hybrid_3d_cut_on_one_point_elements_books_its_work() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let text = std::fs::read_to_string(root.join("cutting_hybrid_3d.toml"))
+        .unwrap()
+        .replace("duration = 0.010", "duration = 0.0025")
+        .replace("snapshots = 10", "snapshots = 2")
+        .replace("\"specimens/", &format!("\"{}/specimens/", root.display()));
+    let out = run_text_with("cut-hybrid-3d", &text, &[]);
+    let s = summary(&out);
+    assert_eq!(s["element_integration"], "reduced");
+    assert!(s["coupling"]["constrained_particles"].as_u64().unwrap() > 100);
+    let work = s["tools"][0]["work_j"].as_f64().unwrap();
+    assert!(work > 0.0);
+    let rows = csv_rows(&out.join("history.csv"));
+    let from_history = work_from_history(&rows);
+    assert!(
+        (from_history / work - 1.0).abs() < 5e-3,
+        "{from_history} {work}"
+    );
+    let residual = s["energy_balance_residual_j"].as_f64().unwrap();
+    assert!(
+        residual.abs() < 0.02 * work,
+        "residual {residual} of {work}"
+    );
+    let hourglass = s["hourglass_energy_j"].as_f64().unwrap();
+    assert!(
+        (0.0..0.01 * work).contains(&hourglass),
+        "hourglass {hourglass} of {work}"
+    );
+    assert!(out.join("vtk/mesh_000000.vtu").exists());
+}
+
 /// `lithos compare-cuts` draws two runs' cutting forces on one PNG (the paper's Fig. 25) and
 /// refuses a tool the histories do not have, naming the column, with exit code 2.
 #[test]
