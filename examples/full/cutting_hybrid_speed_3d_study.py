@@ -14,7 +14,9 @@ elements take the spheres' E = 5.8 GPa and nu = 0.28 (docs/verification.md, the 
 and their bulk density. Same case otherwise, the same threads, run back to back, median of 3
 of each; 0.8 ms of the cut, each model at 0.8 of its own critical step.
 
-    python3 examples/full/cutting_hybrid_speed_3d_study.py [LITHOS] [OUT] [THREADS]
+    python3 examples/full/cutting_hybrid_speed_3d_study.py [LITHOS] [OUT] [THREADS] [--zone=0.006]
+
+--zone sets the depth of the spheres' zone (m; the overlap is its lowest 2 mm).
 
 Measured wall time: about 6 minutes on 2 cores (AMD EPYC), one thread a run, the blocks'
 packings included.
@@ -24,10 +26,12 @@ import os, sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from cutting_common import graded_mesh, run as run_case, speed_table  # noqa: E402
 
-LITHOS = sys.argv[1] if len(sys.argv) > 1 else "target/release/lithos"
-OUT = sys.argv[2] if len(sys.argv) > 2 else "out/cutting_hybrid_speed_3d"
-THREADS = sys.argv[3] if len(sys.argv) > 3 else "2"
-LENGTH, WIDTH, ZONE, OVERLAP = 0.02, 0.008, 0.006, 0.002
+args = [a for a in sys.argv[1:] if not a.startswith("--")]
+LITHOS = args[0] if args else "target/release/lithos"
+OUT = args[1] if len(args) > 1 else "out/cutting_hybrid_speed_3d"
+THREADS = args[2] if len(args) > 2 else "2"
+ZONE = float(next((a.split("=")[1] for a in sys.argv if a.startswith("--zone=")), "0.006"))
+LENGTH, WIDTH, OVERLAP = 0.02, 0.008, 0.002
 HELD = 1e-3  # the held base and far end (m)
 H_EL, H_COARSE, GROWTH = 1e-3, 4e-3, 0.25  # the graded mesh: 1 mm at the overlap, +0.25 mm per mm of depth
 E, NU = 5.8e9, 0.28
