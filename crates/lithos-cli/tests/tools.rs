@@ -239,6 +239,33 @@ fn bond_strengths_scale_with_the_radius() {
     assert!((u2 / u0 - 0.5).abs() < 0.03, "unscaled: {u2} against {u0}");
 }
 
+/// The summary, the tool's booked work and the history rows of a cut in `out`, after
+/// checking that the work from the history (interval-mean force times the speed) equals the
+/// booked work within 0.5 % and that the ledger closes within 2 % of it.
+fn books_its_work(
+    out: &Path,
+) -> (
+    serde_json::Value,
+    f64,
+    Vec<std::collections::HashMap<String, f64>>,
+) {
+    let s = summary(out);
+    let work = s["tools"][0]["work_j"].as_f64().unwrap();
+    assert!(work > 0.0);
+    let rows = csv_rows(&out.join("history.csv"));
+    let from_history = work_from_history(&rows);
+    assert!(
+        (from_history / work - 1.0).abs() < 5e-3,
+        "{from_history} {work}"
+    );
+    let residual = s["energy_balance_residual_j"].as_f64().unwrap();
+    assert!(
+        residual.abs() < 0.02 * work,
+        "residual {residual} of {work}"
+    );
+    (s, work, rows)
+}
+
 /// The 3D example's conical pick over 2.5 ms: the work from the history (interval-mean force
 /// times 1.134 m/s) equals the booked work within 0.5 %, the ledger closes within 2 % of it,
 /// the side force is written, and the cone is in the VTU series.
@@ -256,20 +283,7 @@ fn a_conical_pick_books_its_work_in_3d() {
                 .unwrap(),
         );
     let out = run_text_with("cut-3d", &text, &[]);
-    let s = summary(&out);
-    let work = s["tools"][0]["work_j"].as_f64().unwrap();
-    assert!(work > 0.0);
-    let rows = csv_rows(&out.join("history.csv"));
-    let from_history = work_from_history(&rows);
-    assert!(
-        (from_history / work - 1.0).abs() < 5e-3,
-        "{from_history} {work}"
-    );
-    let residual = s["energy_balance_residual_j"].as_f64().unwrap();
-    assert!(
-        residual.abs() < 0.02 * work,
-        "residual {residual} of {work}"
-    );
+    let (s, _, rows) = books_its_work(&out);
     assert!(
         rows[1].contains_key("tool_pick_side_force") && rows[1].contains_key("tool_pick_moment_z")
     );
@@ -290,22 +304,9 @@ fn a_hybrid_3d_cut_on_one_point_elements_books_its_work() {
         .replace("snapshots = 10", "snapshots = 2")
         .replace("\"specimens/", &format!("\"{}/specimens/", root.display()));
     let out = run_text_with("cut-hybrid-3d", &text, &[]);
-    let s = summary(&out);
+    let (s, work, _) = books_its_work(&out);
     assert_eq!(s["element_integration"], "reduced");
     assert!(s["coupling"]["constrained_particles"].as_u64().unwrap() > 100);
-    let work = s["tools"][0]["work_j"].as_f64().unwrap();
-    assert!(work > 0.0);
-    let rows = csv_rows(&out.join("history.csv"));
-    let from_history = work_from_history(&rows);
-    assert!(
-        (from_history / work - 1.0).abs() < 5e-3,
-        "{from_history} {work}"
-    );
-    let residual = s["energy_balance_residual_j"].as_f64().unwrap();
-    assert!(
-        residual.abs() < 0.02 * work,
-        "residual {residual} of {work}"
-    );
     let hourglass = s["hourglass_energy_j"].as_f64().unwrap();
     assert!(
         (0.0..0.01 * work).contains(&hourglass),
