@@ -69,7 +69,8 @@ def graded_mesh(path, top, fine, coarse, growth, right=0.0385, bottom=0.0015, wi
     of size `fine` at the top (the overlap), growing by `growth` per metre of depth to
     `coarse`, with physical curves bottom, right, top, left. With `width` the quadrilaterals
     are extruded along z over [0, width] in layers of `fine` into H8 elements, with physical
-    surfaces of the same names. Needs gmsh on the PATH."""
+    surfaces of the same names (the section recombined full-quad, so that no triangle makes a
+    prism). Needs gmsh on the PATH."""
     geo = path[:-4] + ".geo"
     with open(geo, "w") as f:
         f.write(f"""// graded block for the hybrid cut: gmsh {os.path.basename(geo)} -2 -format msh41
@@ -80,7 +81,7 @@ Curve Loop(1) = {{1, 2, 3, 4}}; Plane Surface(1) = {{1}};
 Field[1] = MathEval; Field[1].F = "min({coarse}, {fine} + {growth}*({top} - y))";
 Background Field = 1;
 Mesh.MeshSizeExtendFromBoundary = 0; Mesh.MeshSizeFromPoints = 0; Mesh.MeshSizeFromCurvature = 0;
-Mesh.Algorithm = 6; Recombine Surface{{1}}; Mesh.RecombinationAlgorithm = 1;
+Mesh.Algorithm = 6; Recombine Surface{{1}}; Mesh.RecombinationAlgorithm = {3 if width else 1};
 """)
         if width is None:
             f.write("""Physical Curve("bottom") = {1}; Physical Curve("right") = {2};
