@@ -26,7 +26,12 @@ pub struct QuadPoint {
 }
 
 const G: f64 = 0.577_350_269_189_625_8; // 1/sqrt(3)
-const QUAD_NODES: [[f64; 2]; 4] = [[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]];
+const QUAD_NODES: [[f64; 3]; 4] = [
+    [-1.0, -1.0, 0.0],
+    [1.0, -1.0, 0.0],
+    [1.0, 1.0, 0.0],
+    [-1.0, 1.0, 0.0],
+];
 const HEX_NODES: [[f64; 3]; 8] = [
     [-1.0, -1.0, -1.0],
     [1.0, -1.0, -1.0],
@@ -45,19 +50,13 @@ const TET_CORNERS: [[f64; 3]; 4] = [
     [0.0, 1.0, 0.0],
     [0.0, 0.0, 1.0],
 ];
-const QUAD_CORNERS: [[f64; 3]; 4] = [
-    [-1.0, -1.0, 0.0],
-    [1.0, -1.0, 0.0],
-    [1.0, 1.0, 0.0],
-    [-1.0, 1.0, 0.0],
-];
 
 impl ElementKind {
     /// Natural coordinates of the nodes, in node order.
     pub fn corners(self) -> &'static [[f64; 3]] {
         match self {
             ElementKind::Tri3 => &TRI_CORNERS,
-            ElementKind::Quad4 => &QUAD_CORNERS,
+            ElementKind::Quad4 => &QUAD_NODES,
             ElementKind::Tet4 => &TET_CORNERS,
             ElementKind::Hex8 => &HEX_NODES,
         }

@@ -14,6 +14,7 @@
 //! energy, and it leaves rigid motions and constant strains untouched.
 
 use super::element::ElementKind;
+use super::mesh::Mesh;
 
 /// Hourglass base vectors over the element's nodes (natural-corner products).
 fn base_vectors(kind: ElementKind) -> Vec<[f64; 8]> {
@@ -38,7 +39,7 @@ fn base_vectors(kind: ElementKind) -> Vec<[f64; 8]> {
 }
 
 /// The hourglass vectors and stiffness of every element of a mesh.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct Hourglass {
     /// Modes per element (1 for Q4, 4 for H8).
     modes: usize,
@@ -49,28 +50,29 @@ pub struct Hourglass {
 }
 
 impl Hourglass {
-    /// From each element's node coordinates `x[e]`, mean gradients `g` (`b_a / V`, element-
-    /// major, `npe` per element) and volumes `v`; `p_modulus` = rho c^2, `kappa` the
-    /// coefficient, `d` the dimension.
+    /// For every element of `mesh`, from its mean gradients `g` (`b_a / V`, element-major,
+    /// `npe` per element) and volumes `v`; `p_modulus` = rho c^2, `kappa` the coefficient,
+    /// `d` the dimension.
     pub fn new(
-        kind: ElementKind,
-        x: &[Vec<[f64; 3]>],
+        mesh: &Mesh,
         g: &[[f64; 3]],
         v: &[f64],
         p_modulus: f64,
         kappa: f64,
         d: usize,
     ) -> Self {
-        let base = base_vectors(kind);
-        let npe = kind.nodes();
-        let mut gamma = Vec::with_capacity(x.len() * base.len());
-        let mut k = Vec::with_capacity(x.len());
-        for (e, xe) in x.iter().enumerate() {
+        let base = base_vectors(mesh.kind);
+        let npe = mesh.kind.nodes();
+        let ne = mesh.elements();
+        let mut gamma = Vec::with_capacity(ne * base.len());
+        let mut k = Vec::with_capacity(ne);
+        for e in 0..ne {
+            let xe = mesh.element_coords(e);
             let ge = &g[e * npe..(e + 1) * npe];
             for h in &base {
                 // sum_b h_b x_b
                 let mut hx = [0.0; 3];
-                for (hb, xb) in h.iter().zip(xe) {
+                for (hb, xb) in h.iter().zip(&xe) {
                     for i in 0..d {
                         hx[i] += hb * xb[i];
                     }
@@ -176,7 +178,13 @@ mod tests {
                 *c /= v;
             }
         }
-        let hg = Hourglass::new(kind, &[xe.clone()], &g, &[v], 1e10, 0.1, 3);
+        let mesh = Mesh {
+            kind,
+            nodes: xe.clone(),
+            connectivity: (0..8).collect(),
+            node_sets: Default::default(),
+        };
+        let hg = Hourglass::new(&mesh, &g, &[v], 1e10, 0.1, 3);
         // a linear field u = c + A x: no force, no energy
         let a = [[0.3, -0.2, 0.1], [0.05, 0.4, -0.3], [0.2, 0.1, -0.25]];
         let u: Vec<[f64; 3]> = xe

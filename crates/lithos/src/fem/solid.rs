@@ -124,7 +124,9 @@ impl<D: Dim, M: Material> Solid<D, M> {
             }
             Integration::Full => false,
         };
-        let mut coords = vec![];
+        // the shape functions at the centre: where the one point sits
+        let mut centre_n = [0.0; 8];
+        mesh.kind.shape(mesh.kind.centre(), &mut centre_n);
         for e in 0..mesh.elements() {
             let x = mesh.element_coords(e);
             if one_point {
@@ -143,11 +145,8 @@ impl<D: Dim, M: Material> Solid<D, M> {
                 for ba in b.iter_mut().take(npe) {
                     ips.grad.push([ba[0] / v, ba[1] / v, ba[2] / v]);
                 }
-                let mut n = [0.0; 8];
-                mesh.kind.shape(mesh.kind.centre(), &mut n);
-                ips.n.extend_from_slice(&n[..npe]);
+                ips.n.extend_from_slice(&centre_n[..npe]);
                 ips.dvol.push(v);
-                coords.push(x);
             } else {
                 for q in &quad {
                     let g = point_gradients(mesh.kind, &x, q).ok_or_else(|| mesh.degenerate(e))?;
@@ -159,8 +158,7 @@ impl<D: Dim, M: Material> Solid<D, M> {
         }
         let hourglass = match integration {
             Integration::Reduced { hourglass } if one_point => Some(Hourglass::new(
-                mesh.kind,
-                &coords,
+                &mesh,
                 &ips.grad,
                 &ips.dvol,
                 material.density() * material.wave_speed().powi(2),
