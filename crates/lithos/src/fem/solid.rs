@@ -443,11 +443,9 @@ impl<D: Dim, M: Material> Solid<D, M> {
         let rho = self.material.density();
         let mut omega2_max: f64 = 0.0;
         for e in 0..self.mesh.elements() {
-            let ips: Vec<IpData> = (e * self.ips_per_element..(e + 1) * self.ips_per_element)
-                .map(|k| self.ips.at(k))
-                .collect();
             let mut me = [0.0; 8];
-            for ip in &ips {
+            for k in e * self.ips_per_element..(e + 1) * self.ips_per_element {
+                let ip = self.ips.at(k);
                 for (a, m) in me.iter_mut().enumerate().take(npe) {
                     *m += rho * ip.n[a] * ip.dvol;
                 }
@@ -462,21 +460,7 @@ impl<D: Dim, M: Material> Solid<D, M> {
             let mut lam: f64 = 0.0;
             for _ in 0..200 {
                 let mut f = [[0.0; 3]; 8];
-                for ip in &ips {
-                    let mut st = M::State::default();
-                    point_forces(
-                        &self.material,
-                        ip,
-                        d,
-                        &x[..npe],
-                        &mut st,
-                        1.0,
-                        &mut f[..npe],
-                    );
-                }
-                if let Some(hg) = &self.hourglass {
-                    hg.add_forces(e, &x[..npe], d, 1.0, &mut f[..npe]);
-                }
+                self.elastic_forces(e, &x[..npe], false, &mut f[..npe]);
                 let (mut xkx, mut xmx, mut ymy) = (0.0, 0.0, 0.0);
                 let mut y = [[0.0; 3]; 8];
                 for a in 0..npe {
@@ -513,7 +497,6 @@ impl<D: Dim, M: Material> Solid<D, M> {
     pub fn for_each_stiffness_block(&self, visit: &mut BlockVisitor) {
         let d = D::D;
         let npe = self.mesh.kind.nodes();
-        let nip = self.ips_per_element;
         for e in 0..self.mesh.elements() {
             let nodes = self.mesh.element_nodes(e);
             // k[a][b][i][j] = force on (a, i) per unit displacement of (b, j)
@@ -523,22 +506,7 @@ impl<D: Dim, M: Material> Solid<D, M> {
                     let mut ue = [[0.0; 3]; 8];
                     ue[b][j] = 1.0;
                     let mut f = [[0.0; 3]; 8];
-                    for q in 0..nip {
-                        let kq = e * nip + q;
-                        let mut st = M::State::default();
-                        point_forces(
-                            &self.material,
-                            &self.ips.at(kq),
-                            d,
-                            &ue[..npe],
-                            &mut st,
-                            self.ip_weight[kq],
-                            &mut f[..npe],
-                        );
-                    }
-                    if let Some(hg) = &self.hourglass {
-                        hg.add_forces(e, &ue[..npe], d, self.ip_weight[e], &mut f[..npe]);
-                    }
+                    self.elastic_forces(e, &ue[..npe], true, &mut f[..npe]);
                     for a in 0..npe {
                         for i in 0..d {
                             k[a * npe + b][i][j] = f[a][i];
@@ -551,6 +519,32 @@ impl<D: Dim, M: Material> Solid<D, M> {
                     visit(nodes[a] as usize, nodes[b] as usize, &k[a * npe + b]);
                 }
             }
+        }
+    }
+
+    /// Element e's nodal forces for the nodal displacements `ue` added to `fe`, with the
+    /// elastic response (a fresh material state) and the hourglass springs; each point
+    /// weighted by its `ip_weight` when `weighted`, else by 1 (the element alone). What the
+    /// time-step bounds and the stiffness blocks apply; `internal_forces` does the same
+    /// with the points' states, inline.
+    fn elastic_forces(&self, e: usize, ue: &[[f64; 3]], weighted: bool, fe: &mut [[f64; 3]]) {
+        let (d, nip) = (D::D, self.ips_per_element);
+        let weight = |k: usize| if weighted { self.ip_weight[k] } else { 1.0 };
+        for k in e * nip..(e + 1) * nip {
+            let mut st = M::State::default();
+            point_forces(
+                &self.material,
+                &self.ips.at(k),
+                d,
+                ue,
+                &mut st,
+                weight(k),
+                fe,
+            );
+        }
+        if let Some(hg) = &self.hourglass {
+            // one point an element: its weight is the element's
+            hg.add_forces(e, ue, d, weight(e), fe);
         }
     }
 
