@@ -1069,6 +1069,40 @@ fn bench_runs_without_a_data_folder() {
     assert_eq!(counts[2], (100_465, 200_304));
 }
 
+/// `--data` reads a workload's state from DATA/gen (as bench/compare.py writes the tilings),
+/// and the contacts per mobile particle count the touching pairs' mobile ends: here a chain
+/// of three spheres (the last frozen) and a free one apart, 2 + 1 ends over 3 mobile spheres.
+#[test]
+fn bench_counts_contacts_per_mobile_particle_of_a_given_state() {
+    let d = tmp("bench_data");
+    std::fs::create_dir_all(d.join("gen")).unwrap();
+    std::fs::write(
+        d.join("gen").join("B1_t4.xyzr"),
+        "# box -0.01 0.02 -0.01 0.01 -0.01 0.01\n0 0 0 1e-3 0\n1.9e-3 0 0 1e-3 0\n\
+         3.8e-3 0 0 1e-3 1\n10e-3 0 0 1e-3 0\n",
+    )
+    .unwrap();
+    let o = lithos()
+        .args([
+            "--threads",
+            "1",
+            "bench",
+            "--workloads",
+            "B1_t4",
+            "--steps",
+            "2",
+        ])
+        .arg("--data")
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&o.stdout).trim()).unwrap();
+    assert_eq!(v["particles"], 4);
+    assert_eq!(v["contacts_per_mobile_particle"].as_f64(), Some(1.0));
+}
+
 /// A particle or bond file with a bad line is refused with the file, the line and what a
 /// line must hold.
 #[test]

@@ -20,8 +20,8 @@ pub enum BenchError {
         source: std::io::Error,
     },
     #[error(
-        "{name} is not shipped with lithos (B1_s, B2 and B3 are): give --data with the \
-         shared benchmark folder (its gen/{name})"
+        "{name} is not shipped with lithos (B1_s, B2 and B3 are): give --data with a folder \
+         whose gen/ holds it (the shared benchmark folder, or the one `bench/compare.py` writes)"
     )]
     NotShipped { name: String },
     #[error("{file}:{line}: {what}")]
@@ -30,7 +30,7 @@ pub enum BenchError {
         line: usize,
         what: &'static str,
     },
-    #[error("unknown workload {name}; known: B1_s, B1_l, B2, B3, F1_H8, F1_T4, F1_Q4, F1_T3, F1_H8_1pt, F1_Q4_1pt")]
+    #[error("unknown workload {name}; known: B1_s, B1_l, B1_t4, B2, B3, F1_H8, F1_T4, F1_Q4, F1_T3, F1_H8_1pt, F1_Q4_1pt")]
     UnknownWorkload { name: String },
     #[error(transparent)]
     Mesh(#[from] MeshError),
@@ -151,6 +151,8 @@ fn build<D: Dim>(data: Option<&Path>, name: &str) -> Result<(World<D>, u64), Ben
     let (file, steps) = match name {
         "B1_s" => ("B1_s", 2000),
         "B1_l" => ("B1_l", 500),
+        // the 4 x 4 x 4 tiling (778,688 spheres), written by bench/compare.py
+        "B1_t4" => ("B1_t4", 100),
         "B2" => ("B2", 1000),
         "B3" => ("B3", 1000),
         _ => return Err(BenchError::UnknownWorkload { name: name.into() }),
@@ -199,6 +201,27 @@ fn time_run<D: Dim>(
     crate::driver::advance(&mut w, n)?;
     let secs = t0.elapsed().as_secs_f64();
     let np = w.particles.len();
+    // touching pairs per mobile particle, as LAMMPS' `contact/atom` averaged over the mobile
+    // group counts them (pairs of two fixed spheres are not listed)
+    let mobile = w
+        .particles
+        .motion
+        .iter()
+        .filter(|m| **m == Motion::Free)
+        .count();
+    let touching = |k: usize| {
+        let (i, j) = (w.pairs.i[k] as usize, w.pairs.j[k] as usize);
+        let (x, r) = (&w.particles.x, &w.particles.radius);
+        let d = w.model.domain.delta::<D>(x[i], x[j]);
+        d.norm2() < (r[i] + r[j]) * (r[i] + r[j])
+    };
+    let ends_on_mobile: usize = (0..w.pairs.len())
+        .filter(|&k| touching(k))
+        .map(|k| {
+            let free = |p: u32| (w.particles.motion[p as usize] == Motion::Free) as usize;
+            free(w.pairs.i[k]) + free(w.pairs.j[k])
+        })
+        .sum();
     Ok(json!({
         "workload": name,
         "particles": np,
@@ -209,6 +232,7 @@ fn time_run<D: Dim>(
         "energy_bookkeeping": true,
         "bonds": w.bonds.len(),
         "listed_pairs": w.pairs.len(),
+        "contacts_per_mobile_particle": ends_on_mobile as f64 / mobile.max(1) as f64,
         "bonds_broken": w.breaks.len(),
         "neighbour_rebuilds": w.timers.rebuilds,
         "critical_time_step_s": w.critical_time_step_min,
