@@ -10,7 +10,7 @@ the all-particle mean (an equivalence test), the standard deviations' ratio and 
 frequencies, and draws both models' cutting force on one picture per seed (the paper's Fig.
 25, OUT/cutting_forces_seed*.png, by `lithos compare-cuts`).
 
-    python3 examples/full/cutting_hybrid_equivalence_study.py [LITHOS] [OUT] [--deep] [--seeds=1-12]
+    python3 examples/full/cutting_hybrid_equivalence_study.py [LITHOS] [OUT] [--deep] [--seeds=1-12] [--reuse]
 
 With --deep the blocks are 24 mm deep and the hybrid's particle zone 14 mm (elements from 1.5
 to 12 mm, the overlap 10-12 mm), and the hybrid slaves the rotations of particles whose mass
@@ -21,7 +21,7 @@ the seeds' count less one degrees of freedom.
 Measured wall time: 5.6 minutes on 2 cores (AMD EPYC; two runs side by side, one thread each),
 14 minutes with --deep, about 4.5 minutes a seed with --deep.
 """
-import concurrent.futures, csv, math, os, re, statistics, subprocess, sys, time
+import concurrent.futures, csv, json, math, os, re, statistics, subprocess, sys, time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from cutting_common import block_specimen, bulk_density, discs, reduced_cuts, run as run_case  # noqa: E402
@@ -40,14 +40,29 @@ SEEDS = tuple(range(int(_span[0]), int(_span[-1]) + 1))
 # Student t, 0.95 quantile, by degrees of freedom (a two-sided 90 % interval)
 T95 = {1: 6.313752, 2: 2.919986, 3: 2.353363, 4: 2.131847, 5: 2.015048, 6: 1.943180, 7: 1.894579,
        8: 1.859548, 9: 1.833113, 10: 1.812461, 11: 1.795885, 12: 1.782288, 13: 1.770933, 14: 1.761310,
-       15: 1.753050, 16: 1.745884, 17: 1.739607, 18: 1.734064, 19: 1.729133}
-assert 2 <= len(SEEDS) <= 20, "between 2 and 20 seeds"
+       15: 1.753050, 16: 1.745884, 17: 1.739607, 18: 1.734064, 19: 1.729133, 20: 1.724718,
+       21: 1.720743, 22: 1.717144, 23: 1.713872, 24: 1.710882, 25: 1.708141, 26: 1.705618,
+       27: 1.703288, 28: 1.701131, 29: 1.699127, 30: 1.697261, 31: 1.695519}
+assert 2 <= len(SEEDS) <= 32, "between 2 and 32 seeds"
 T90 = T95[len(SEEDS) - 1]
+
+
+# --reuse: a run whose summary.json is already in OUT is read, not run again (to add seeds
+# to an earlier study with the same binary)
+REUSE = "--reuse" in sys.argv
+
+
+def run_or_reuse(lithos, out, text, name, threads=None):
+    path = os.path.join(out, name, "out", "summary.json")
+    if REUSE and os.path.exists(path):
+        with open(path) as f:
+            return json.load(f)
+    return run_case(lithos, out, text, name, threads)
 
 
 def block(seed):
     text = block_specimen(seed, LENGTH, HEIGHT)
-    run_case(LITHOS, OUT, text, f"block_{seed}_{HEIGHT}")
+    run_or_reuse(LITHOS, OUT, text, f"block_{seed}_{HEIGHT}")
     return os.path.abspath(os.path.join(OUT, f"block_{seed}_{HEIGHT}", "out", "specimen.xyzr"))
 
 
@@ -92,8 +107,8 @@ with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
     for s in SEEDS:
         dem, hyb = cases(paths[s])
         tag = "_deep" if DEEP else ""
-        jobs[(s, "dem")] = pool.submit(run_case, LITHOS, OUT, dem, f"dem_seed{s}{tag}", 1)
-        jobs[(s, "hyb")] = pool.submit(run_case, LITHOS, OUT, hyb, f"hybrid_seed{s}{tag}", 1)
+        jobs[(s, "dem")] = pool.submit(run_or_reuse, LITHOS, OUT, dem, f"dem_seed{s}{tag}", 1)
+        jobs[(s, "hyb")] = pool.submit(run_or_reuse, LITHOS, OUT, hyb, f"hybrid_seed{s}{tag}", 1)
     res = {k: f.result() for k, f in jobs.items()}
 
 KEYS = ["mean_cutting_force_n_per_m", "mean_cutting_force_ci95_n_per_m", "batches_valid",

@@ -387,11 +387,11 @@ impl<D: Dim> World<D> {
                 .compute_forces_serial(&kin, bonds, law, domain, dt, f, t);
             self.timers.pairs += t0.elapsed();
         } else {
-            self.pairs.compute_forces(&kin, bonds, law, domain, dt);
-            let t1 = Instant::now();
-            self.pairs.gather(f, t);
-            self.timers.pairs += t1 - t0;
-            self.timers.gather += t1.elapsed();
+            let gather = self
+                .pairs
+                .compute_forces(&kin, bonds, law, domain, dt, f, t);
+            self.timers.pairs += t0.elapsed() - gather;
+            self.timers.gather += gather;
         }
         let p = &mut self.particles;
         let mut we = (0.0, 0.0);
@@ -424,14 +424,12 @@ impl<D: Dim> World<D> {
     /// the break books `w (E_b - E_c) - 1/2 (F_c - F_b) . dx` (docs/theory.md, "Energy"):
     /// the elastic energy the bond held beyond the contact's, less half the work of the jump
     /// over the last step, which vanishes as dt -> 0. Both forces are rebuilt here from the
-    /// pair's state (the one-thread path fills no per-pair slots), weighted as the force stage
+    /// pair's state (the force pass keeps no slot for most pairs), weighted as the force stage
     /// weighted them.
     fn process_breaks(&mut self) -> f64 {
         let mut released = 0.0;
-        if self.bonds.is_empty() {
-            return released; // nothing can break: spare the scan of every pair
-        }
-        for k in 0..self.pairs.len() {
+        // the force pass counted the breaks per chunk: only chunks with some are looked at
+        for k in self.pairs.chunks_with_breaks().into_iter().flatten() {
             let ev = self.pairs.event[k];
             if ev == PairEvent::None {
                 continue;

@@ -22,6 +22,7 @@ use crate::dem::particles::{Motion, Particles};
 use crate::fem::FeBody;
 use crate::math::{Dim, Vector};
 use geometry::{Blend, Locator, ParticleRegion, P3};
+use rayon::prelude::*;
 
 /// Why the particles and the mesh cannot be coupled.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -150,6 +151,47 @@ pub struct Coupling<D: Dim> {
     /// What the set-up found.
     pub report: CouplingReport,
     v_prev: Vec<D::V>,
+    /// Scratch of the parallel exchange (`exchange`, `follow_nodes`).
+    scratch: ExchangeScratch<D>,
+}
+
+/// The exchange's per-particle results, computed in parallel and then written to the
+/// particles and nodes in a fixed order; and which constrained particles act on each node.
+struct ExchangeScratch<D: Dim> {
+    /// Per constrained particle: the force it passes to its nodes (times the shape value),
+    /// its spring's energy, and its new contact force (penalty particles).
+    to_nodes: Vec<D::V>,
+    energy: Vec<f64>,
+    force: Vec<D::V>,
+    /// Per constrained particle: the motion it takes from the nodes, and its squared
+    /// displacement since the neighbour list's build.
+    follow: Vec<Follow<D>>,
+    /// For node a, `node_refs[node_offsets[a]..node_offsets[a + 1]]` are the indices
+    /// `c * npe + local` of its entries in `nodes`, in increasing c (the serial loop's order).
+    node_offsets: Vec<u32>,
+    node_refs: Vec<u32>,
+}
+
+impl<D: Dim> Default for ExchangeScratch<D> {
+    fn default() -> Self {
+        Self {
+            to_nodes: vec![],
+            energy: vec![],
+            force: vec![],
+            follow: vec![],
+            node_offsets: vec![],
+            node_refs: vec![],
+        }
+    }
+}
+
+#[derive(Clone, Copy)]
+struct Follow<D: Dim> {
+    x: D::V,
+    v: D::V,
+    w: D::A,
+    rot: D::R,
+    d2: f64,
 }
 
 /// What of a coupling evolves: the multipliers, the previous velocities of the constrained
@@ -262,39 +304,86 @@ impl<D: Dim> Coupling<D> {
     /// spring k (x_F - x_p), x_F = X + N u (eq. 89), and its reaction N^T on the nodes.
     /// Returns the springs' energy.
     pub fn exchange(&mut self, p: &mut Particles<D>, u: &[D::V], f_coupling: &mut [D::V]) -> f64 {
-        for f in f_coupling.iter_mut() {
-            *f = D::V::zero();
-        }
+        // per constrained particle in parallel: what it passes to its nodes, with the sign
+        // of the serial sum (x - y and x + (-y) are the same bits)
+        let nc = self.particle.len();
         let npe = self.npe;
-        let mut energy = 0.0;
-        for (c, &k) in self.particle.iter().enumerate() {
-            let k = k as usize;
-            let (nodes, shape) = (
-                &self.nodes[c * npe..(c + 1) * npe],
-                &self.shape[c * npe..(c + 1) * npe],
-            );
-            let kp = self.penalty[c];
-            if kp == 0.0 {
-                let f = p.f[k] * self.force_weight[c];
-                for (&a, &n) in nodes.iter().zip(shape) {
-                    f_coupling[a as usize] += f * n;
+        let sc = &mut self.scratch;
+        sc.to_nodes.resize(nc, D::V::zero());
+        sc.energy.resize(nc, 0.0);
+        sc.force.resize(nc, D::V::zero());
+        let (nodes, shape, x_ref) = (&self.nodes, &self.shape, &self.x_ref);
+        let (particle, penalty, weight) = (&self.particle, &self.penalty, &self.force_weight);
+        let pp: &Particles<D> = p;
+        sc.to_nodes
+            .par_iter_mut()
+            .zip(sc.energy.par_iter_mut())
+            .zip(sc.force.par_iter_mut())
+            .zip(self.lambda.par_iter_mut())
+            .enumerate()
+            .for_each(|(c, (((to_nodes, energy), force), lambda))| {
+                let k = particle[c] as usize;
+                let kp = penalty[c];
+                if kp == 0.0 {
+                    *to_nodes = pp.f[k] * weight[c];
+                    *energy = 0.0;
+                    return;
                 }
-                continue;
-            }
-            let mut x_f = self.x_ref[c];
-            for (&a, &n) in nodes.iter().zip(shape) {
-                x_f += u[a as usize] * n;
-            }
-            let gap = x_f - p.x[k];
-            let f = gap * kp;
-            energy += 0.5 * kp * gap.norm2();
-            // the contact resultant keeps its weight, the spring acts in full
-            p.f[k] = p.f[k] * self.force_weight[c] + f;
-            self.lambda[c] = f;
-            for (&a, &n) in nodes.iter().zip(shape) {
-                f_coupling[a as usize] -= f * n;
+                let mut x_f = x_ref[c];
+                for (&a, &n) in nodes[c * npe..(c + 1) * npe]
+                    .iter()
+                    .zip(&shape[c * npe..(c + 1) * npe])
+                {
+                    x_f += u[a as usize] * n;
+                }
+                let gap = x_f - pp.x[k];
+                let f = gap * kp;
+                *energy = 0.5 * kp * gap.norm2();
+                // the contact resultant keeps its weight, the spring acts in full
+                *force = pp.f[k] * weight[c] + f;
+                *lambda = f;
+                *to_nodes = -f;
+            });
+        let mut energy = 0.0;
+        for c in 0..nc {
+            if self.penalty[c] != 0.0 {
+                energy += sc.energy[c];
+                p.f[self.particle[c] as usize] = sc.force[c];
             }
         }
+        // per node in parallel, its particles' shares in increasing particle order (that of
+        // the serial loop over the particles): the same bits on any number of threads
+        if sc.node_offsets.len() != f_coupling.len() + 1 || sc.node_refs.len() != nodes.len() {
+            sc.node_offsets.clear();
+            sc.node_offsets.resize(f_coupling.len() + 1, 0);
+            for &a in nodes.iter() {
+                sc.node_offsets[a as usize + 1] += 1;
+            }
+            for a in 0..f_coupling.len() {
+                sc.node_offsets[a + 1] += sc.node_offsets[a];
+            }
+            let mut fill = sc.node_offsets[..f_coupling.len()].to_vec();
+            sc.node_refs.clear();
+            sc.node_refs.resize(nodes.len(), 0);
+            for (q, &a) in nodes.iter().enumerate() {
+                sc.node_refs[fill[a as usize] as usize] = q as u32;
+                fill[a as usize] += 1;
+            }
+        }
+        let (offsets, refs, to_nodes) = (&sc.node_offsets, &sc.node_refs, &sc.to_nodes);
+        f_coupling
+            .par_chunks_mut(1024)
+            .enumerate()
+            .for_each(|(chunk, fs)| {
+                for (q, f) in fs.iter_mut().enumerate() {
+                    let a = chunk * 1024 + q;
+                    let mut sum = D::V::zero();
+                    for &r in &refs[offsets[a] as usize..offsets[a + 1] as usize] {
+                        sum += to_nodes[r as usize / npe] * shape[r as usize];
+                    }
+                    *f = sum;
+                }
+            });
         self.spring_energy = energy;
         energy
     }
@@ -374,49 +463,83 @@ impl<D: Dim> Coupling<D> {
         dt: f64,
         x_at_build: &[D::V],
     ) -> f64 {
-        let mut d2max: f64 = 0.0;
+        // per constrained particle in parallel into the scratch, then written to the
+        // particles in order
         let npe = self.npe;
+        let sc = &mut self.scratch;
+        let nc = self.particle.len();
+        sc.follow.resize(
+            nc,
+            Follow {
+                x: D::V::zero(),
+                v: D::V::zero(),
+                w: D::A::zero(),
+                rot: D::rot_identity(),
+                d2: 0.0,
+            },
+        );
+        let (nodes, shape, grad, x_ref) = (&self.nodes, &self.shape, &self.grad, &self.x_ref);
+        let (particle, weight) = (&self.particle, &self.force_weight);
+        let pp: &Particles<D> = p;
+        sc.follow
+            .par_iter_mut()
+            .zip(self.lambda.par_iter_mut())
+            .zip(self.v_prev.par_iter_mut())
+            .enumerate()
+            .for_each(|(c, ((out, lambda), v_prev))| {
+                let k = particle[c] as usize;
+                if !pp.motion[k].is_constrained() {
+                    return; // a penalty particle moves on its own
+                }
+                let mut uc = D::V::zero();
+                let mut vc = D::V::zero();
+                let mut curl = [0.0; 3];
+                let all = pp.motion[k] == Motion::ConstrainedAll;
+                for a in 0..npe {
+                    let node = nodes[c * npe + a] as usize;
+                    let n = shape[c * npe + a];
+                    uc += u[node] * n;
+                    vc += v[node] * n;
+                    if all {
+                        // curl v = grad N_a x v_a
+                        let g = grad[c * npe + a];
+                        let va = v[node].to3();
+                        curl[0] += g[1] * va[2] - g[2] * va[1];
+                        curl[1] += g[2] * va[0] - g[0] * va[2];
+                        curl[2] += g[0] * va[1] - g[1] * va[0];
+                    }
+                }
+                // multiplier from the half-step velocities on either side of level n
+                let a_c = (vc - *v_prev) * (1.0 / dt);
+                let f_dc = pp.f[k] * weight[c] + gravity * pp.mass[k];
+                *lambda = f_dc - a_c * pp.mass[k];
+                *v_prev = vc;
+                out.x = x_ref[c] + uc;
+                out.v = vc;
+                if all {
+                    out.w = if D::DR == 1 {
+                        D::a_from(&[0.5 * curl[2]])
+                    } else {
+                        D::a_from(&[0.5 * curl[0], 0.5 * curl[1], 0.5 * curl[2]])
+                    };
+                    out.rot = D::rot_integrate(pp.rot[k], out.w * dt);
+                }
+                out.d2 = x_at_build.get(k).map_or(0.0, |xb| (out.x - *xb).norm2());
+            });
+        let mut d2max: f64 = 0.0;
         for (c, &k) in self.particle.iter().enumerate() {
             let k = k as usize;
             if !p.motion[k].is_constrained() {
-                continue; // a penalty particle moves on its own
+                continue;
             }
-            let mut uc = D::V::zero();
-            let mut vc = D::V::zero();
-            let mut curl = [0.0; 3];
-            for a in 0..npe {
-                let node = self.nodes[c * npe + a] as usize;
-                let n = self.shape[c * npe + a];
-                uc += u[node] * n;
-                vc += v[node] * n;
-                if p.motion[k] == Motion::ConstrainedAll {
-                    // curl v = grad N_a x v_a
-                    let g = self.grad[c * npe + a];
-                    let va = v[node].to3();
-                    curl[0] += g[1] * va[2] - g[2] * va[1];
-                    curl[1] += g[2] * va[0] - g[0] * va[2];
-                    curl[2] += g[0] * va[1] - g[1] * va[0];
-                }
-            }
-            // multiplier from the half-step velocities on either side of level n
-            let a_c = (vc - self.v_prev[c]) * (1.0 / dt);
-            let f_dc = p.f[k] * self.force_weight[c] + gravity * p.mass[k];
-            self.lambda[c] = f_dc - a_c * p.mass[k];
-            self.v_prev[c] = vc;
-            p.x[k] = self.x_ref[c] + uc;
-            p.v[k] = vc;
+            let o = &sc.follow[c];
+            p.x[k] = o.x;
+            p.v[k] = o.v;
             if p.motion[k] == Motion::ConstrainedAll {
-                let w = if D::DR == 1 {
-                    D::a_from(&[0.5 * curl[2]])
-                } else {
-                    D::a_from(&[0.5 * curl[0], 0.5 * curl[1], 0.5 * curl[2]])
-                };
-                p.w[k] = w;
-                p.rot[k] = D::rot_integrate(p.rot[k], w * dt);
+                p.w[k] = o.w;
+                p.rot[k] = o.rot;
             }
-            if let Some(xb) = x_at_build.get(k) {
-                d2max = d2max.max((p.x[k] - *xb).norm2());
-            }
+            d2max = d2max.max(o.d2);
         }
         d2max
     }
@@ -559,6 +682,7 @@ pub(crate) fn build<D: Dim>(
         spring_energy: 0.0,
         report: CouplingReport::default(),
         v_prev: vec![],
+        scratch: ExchangeScratch::default(),
     };
     for k in 0..p.len() {
         if p.motion[k] != Motion::Free {

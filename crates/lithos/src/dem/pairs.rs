@@ -1,9 +1,13 @@
 //! The persistent pair store: every listed neighbour pair with its history (tangential spring,
-//! bond), the per-pair force slots of the current step, and the fixed-order gather.
+//! bond), and the force pass that sums the pairs' forces per particle.
 //!
-//! Determinism: pairs are evaluated in fixed-size chunks (independent of the thread count),
-//! each pair writes its own slot, and each particle sums its slots in the fixed order of its
-//! adjacency list. No float reduction depends on how threads were scheduled.
+//! Determinism: every particle sums its pairs' contributions in increasing pair order from
+//! zero, whatever the number of threads. On one thread the pass adds them straight into the
+//! sums; on several it splits the list into one run of whole chunks a thread, each run adds
+//! the pairs of the particles it alone touches straight into sums of its own, and only the
+//! pairs of particles shared by two runs write per-pair slots, which each such particle sums
+//! in the order of its adjacency list (`ParallelPlan`). Energies are summed per fixed-size
+//! chunk and added in chunk order. No float reduction depends on how threads were scheduled.
 
 use super::contact::{
     bond_state, capped_shear, effective_radius, frictional_contact, opening_dissipation, Bond,
@@ -20,7 +24,7 @@ pub const NO_BOND: u32 = u32::MAX;
 /// Work unit of the parallel loops; fixed so that results do not depend on the thread count.
 pub const CHUNK: usize = 1024;
 
-/// Energies summed over the pairs of one chunk.
+/// Energies summed over the pairs of one chunk, and its bonds that broke.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PairEnergy {
     pub bond: f64,
@@ -28,6 +32,9 @@ pub struct PairEnergy {
     pub friction_dissipated: f64,
     /// The dashpots' dissipation over [n-1/2, n] (`World` books it; the kernel leaves it 0).
     pub dashpot_dissipated: f64,
+    /// Pairs of the chunk flagged in `event` this step: the break stage visits only the
+    /// chunks that have some, not every pair.
+    pub breaks: u32,
 }
 
 /// The pair list with its history: state (checkpointed), except the per-step force slots
@@ -41,9 +48,6 @@ pub struct Pairs<D: Dim> {
     pub bond: Vec<u32>,
     /// Incremental tangential spring of an unbonded contact.
     pub shear: Vec<D::V>,
-    /// Force slots of the current step.
-    #[serde(skip)]
-    pub out: Vec<PairForce<D>>,
     pub event: Vec<PairEvent>,
     /// Weight of each pair's force, torques and energies (the coupling's 1 - alpha at the
     /// contact point); empty: every pair counts fully.
@@ -54,6 +58,60 @@ pub struct Pairs<D: Dim> {
     /// (side 0: p is i, side 1: p is j), in increasing pair order.
     pub offsets: Vec<u32>,
     pub refs: Vec<u32>,
+    /// How the parallel force pass shares the list among threads (rebuilt with the list).
+    #[serde(skip)]
+    plan: ParallelPlan<D>,
+}
+
+/// No run owns this particle: its pairs fall in more than one run (`SHARED`) or it has none.
+const SHARED: u32 = u32::MAX;
+const NO_PAIRS: u32 = u32::MAX - 1;
+
+/// The parallel force pass's split of the pair list: `runs` contiguous runs of whole chunks,
+/// one a thread. A particle whose pairs all fall in one run is that run's own: the run adds
+/// its pairs' forces straight into a sum of its own, in pair order from zero, as the serial
+/// pass does. Only the pairs of a particle shared by two runs write a slot, which `gather`
+/// sums in the same order. With particles renumbered in cell order a particle's partners
+/// have nearby indices, so few particles are shared (those near a run's ends); the result is
+/// the same bits for any number of runs.
+#[derive(Clone, Debug)]
+struct ParallelPlan<D: Dim> {
+    /// Built for this many threads and this list (`valid` cleared when the list changes).
+    threads: usize,
+    valid: bool,
+    /// Pairs per run, a multiple of `CHUNK`.
+    run_len: usize,
+    /// Per pair: bit 0 set if i is shared, bit 1 if j is.
+    side: Vec<u8>,
+    /// Per pair with a shared side: its slot in its run's `slots`.
+    slot: Vec<u32>,
+    /// Per particle: the run that owns it, `SHARED` or `NO_PAIRS`.
+    owner: Vec<u32>,
+    runs: Vec<Run<D>>,
+}
+
+/// One run's sums over the span of particle indices it owns (from `first`), and the slots
+/// of its pairs with a shared side.
+#[derive(Clone, Debug, Default)]
+struct Run<D: Dim> {
+    first: usize,
+    f: Vec<D::V>,
+    t: Vec<D::A>,
+    slots: Vec<PairForce<D>>,
+}
+
+impl<D: Dim> Default for ParallelPlan<D> {
+    fn default() -> Self {
+        Self {
+            threads: 0,
+            valid: false,
+            run_len: CHUNK,
+            side: vec![],
+            slot: vec![],
+            owner: vec![],
+            runs: vec![],
+        }
+    }
 }
 
 impl<D: Dim> Default for Pairs<D> {
@@ -63,12 +121,12 @@ impl<D: Dim> Default for Pairs<D> {
             j: vec![],
             bond: vec![],
             shear: vec![],
-            out: vec![],
             event: vec![],
             weight: vec![],
             chunk_energy: vec![],
             offsets: vec![0],
             refs: vec![],
+            plan: ParallelPlan::default(),
         }
     }
 }
@@ -85,9 +143,9 @@ impl<D: Dim> Pairs<D> {
     /// comes without it.
     pub fn ensure_scratch(&mut self) {
         let n = self.i.len();
-        self.out.resize(n, PairForce::default());
         self.chunk_energy
             .resize(n.div_ceil(CHUNK), PairEnergy::default());
+        self.plan.valid = false;
     }
 
     /// Replaces the list by the neighbour pairs `(new_i, new_j)` (sorted) plus every intact
@@ -156,9 +214,8 @@ impl<D: Dim> Pairs<D> {
         self.bond = nb;
         self.shear = ns;
         self.weight.clear(); // the owner of the weights fills them for the new list
+        self.plan.valid = false;
         let n = self.i.len();
-        self.out.clear();
-        self.out.resize(n, PairForce::default());
         self.event.clear();
         self.event.resize(n, PairEvent::None);
         self.chunk_energy.clear();
@@ -204,15 +261,84 @@ impl<D: Dim> Pairs<D> {
             .collect();
         rows.sort_unstable_by_key(|r| (r.0, r.1));
         self.weight.clear();
+        self.plan.valid = false;
         self.i = rows.iter().map(|r| r.0).collect();
         self.j = rows.iter().map(|r| r.1).collect();
         self.bond = rows.iter().map(|r| r.2).collect();
         self.shear = rows.iter().map(|r| r.3).collect();
     }
 
-    /// Evaluates every pair at x^n (eqs. 19-24) into its slot, in parallel chunks; bonds that
-    /// exceed their strength (eqs. 22-23) are flagged in `event` and already act as contacts
-    /// this step. `gather` then sums the slots per particle.
+    /// Splits the list into one run of whole chunks a thread and finds which particles each
+    /// run owns (`ParallelPlan`); O(particles + pairs), once a list.
+    fn plan_runs(&mut self, threads: usize) {
+        let n = self.len();
+        let np = self.offsets.len() - 1;
+        let plan = &mut self.plan;
+        plan.threads = threads;
+        plan.valid = true;
+        plan.run_len = n.div_ceil(CHUNK).div_ceil(threads).max(1) * CHUNK;
+        let runs = n.div_ceil(plan.run_len);
+        plan.owner.clear();
+        plan.owner.extend((0..np).map(|p| {
+            let r = &self.refs[self.offsets[p] as usize..self.offsets[p + 1] as usize];
+            match (r.first(), r.last()) {
+                (Some(&a), Some(&b)) => {
+                    // refs are in increasing pair order: the first and last pair bound the rest
+                    let (ra, rb) = (
+                        (a >> 1) as usize / plan.run_len,
+                        (b >> 1) as usize / plan.run_len,
+                    );
+                    if ra == rb {
+                        ra as u32
+                    } else {
+                        SHARED
+                    }
+                }
+                _ => NO_PAIRS,
+            }
+        }));
+        let owner = &plan.owner;
+        plan.side.clear();
+        plan.side.extend(self.i.iter().zip(&self.j).map(|(&i, &j)| {
+            (owner[i as usize] == SHARED) as u8 | ((owner[j as usize] == SHARED) as u8) << 1
+        }));
+        // each run's span of particle indices (the sums it adds into) and its slots
+        plan.runs.resize_with(runs, Default::default);
+        plan.runs.truncate(runs);
+        let mut span = vec![(usize::MAX, 0usize); runs];
+        for (p, &o) in owner.iter().enumerate() {
+            if o < NO_PAIRS {
+                let s = &mut span[o as usize];
+                *s = (s.0.min(p), s.1.max(p + 1));
+            }
+        }
+        let mut slots = vec![0u32; runs];
+        plan.slot.clear();
+        plan.slot
+            .extend(plan.side.iter().enumerate().map(|(k, &side)| {
+                let n = &mut slots[k / plan.run_len];
+                *n += (side != 0) as u32;
+                n.wrapping_sub(1)
+            }));
+        for ((run, (lo, hi)), &n) in plan.runs.iter_mut().zip(span).zip(&slots) {
+            let len = hi.saturating_sub(lo);
+            run.first = if len == 0 { 0 } else { lo };
+            run.f.clear();
+            run.f.resize(len, D::V::zero());
+            run.t.clear();
+            run.t.resize(len, D::A::zero());
+            run.slots.clear();
+            run.slots.resize(n as usize, PairForce::default());
+        }
+    }
+
+    /// Evaluates every pair at x^n (eqs. 19-24) in parallel runs of chunks (`ParallelPlan`)
+    /// and sums the forces and torques per particle into `f`, `t` (overwritten): each
+    /// particle receives its pairs' contributions in increasing pair order from zero, the
+    /// same bits as `compute_forces_serial` on any number of threads. Bonds that exceed their
+    /// strength (eqs. 22-23) are flagged in `event` and already act as contacts this step.
+    /// Returns the time spent summing the shared particles' slots.
+    #[allow(clippy::too_many_arguments)]
     pub fn compute_forces(
         &mut self,
         kin: &Kinematics<D>,
@@ -220,30 +346,99 @@ impl<D: Dim> Pairs<D> {
         laws: &ContactTable,
         domain: &Domain,
         dt: f64,
-    ) {
+        f: &mut [D::V],
+        t: &mut [D::A],
+    ) -> std::time::Duration {
+        let threads = rayon::current_num_threads();
+        if !self.plan.valid || self.plan.threads != threads || self.plan.side.len() != self.len() {
+            self.plan_runs(threads);
+        }
         let (pi_all, pj_all, pb_all, weights) = (&self.i, &self.j, &self.bond, &self.weight);
-        self.out
-            .par_chunks_mut(CHUNK)
-            .zip(self.shear.par_chunks_mut(CHUNK))
-            .zip(self.event.par_chunks_mut(CHUNK))
-            .zip(self.chunk_energy.par_iter_mut())
+        let plan = &mut self.plan;
+        let (run_len, side_all, slot_all) = (plan.run_len, &plan.side, &plan.slot);
+        self.shear
+            .par_chunks_mut(run_len)
+            .zip(self.event.par_chunks_mut(run_len))
+            .zip(self.chunk_energy.par_chunks_mut(run_len / CHUNK))
+            .zip(plan.runs.par_iter_mut())
             .enumerate()
-            .for_each(|(c, (((out, shear), event), energy))| {
-                let range = c * CHUNK..c * CHUNK + out.len();
-                let mut e = PairEnergy::default();
-                for (k, ((o, sh), ev)) in out
-                    .iter_mut()
-                    .zip(shear.iter_mut())
-                    .zip(event.iter_mut())
-                    .enumerate()
-                {
-                    let g = range.start + k;
-                    let (i, j, b) = (pi_all[g], pj_all[g], pb_all[g]);
-                    let wgt = weights.get(g).copied().unwrap_or(1.0);
-                    *o = pair_force(kin, bonds, laws, domain, dt, i, j, b, sh, ev, wgt, &mut e);
+            .for_each(|(r, (((shear, event), energy), run))| {
+                run.f.fill(D::V::zero());
+                run.t.fill(D::A::zero());
+                let lo = run.first;
+                for (c, e_out) in energy.iter_mut().enumerate() {
+                    let local = c * CHUNK..(c * CHUNK + CHUNK).min(shear.len());
+                    let start = r * run_len + local.start;
+                    let mut e = PairEnergy::default();
+                    for (k, (sh, ev)) in shear[local.clone()]
+                        .iter_mut()
+                        .zip(event[local].iter_mut())
+                        .enumerate()
+                    {
+                        let g = start + k;
+                        let (i, j, b) = (pi_all[g], pj_all[g], pb_all[g]);
+                        let wgt = weights.get(g).copied().unwrap_or(1.0);
+                        let o =
+                            pair_force(kin, bonds, laws, domain, dt, i, j, b, sh, ev, wgt, &mut e);
+                        let side = side_all[g];
+                        if side & 1 == 0 {
+                            let q = i as usize - lo;
+                            run.f[q] -= o.f;
+                            run.t[q] += o.ti;
+                        }
+                        if side & 2 == 0 {
+                            let q = j as usize - lo;
+                            run.f[q] += o.f;
+                            run.t[q] += o.tj;
+                        }
+                        if side != 0 {
+                            run.slots[slot_all[g] as usize] = o;
+                        }
+                    }
+                    *e_out = e;
                 }
-                *energy = e;
             });
+        let t0 = std::time::Instant::now();
+        let (offsets, refs, plan) = (&self.offsets, &self.refs, &self.plan);
+        f.par_chunks_mut(CHUNK)
+            .zip(t.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, (fc, tc))| {
+                let base = c * CHUNK;
+                for (k, (fp, tp)) in fc.iter_mut().zip(tc.iter_mut()).enumerate() {
+                    let p = base + k;
+                    match plan.owner[p] {
+                        NO_PAIRS => {
+                            *fp = D::V::zero();
+                            *tp = D::A::zero();
+                        }
+                        SHARED => {
+                            // the slots, in adjacency (= pair) order
+                            let mut fs = D::V::zero();
+                            let mut ts = D::A::zero();
+                            for &r in &refs[offsets[p] as usize..offsets[p + 1] as usize] {
+                                let g = (r >> 1) as usize;
+                                let o = &plan.runs[g / plan.run_len].slots[plan.slot[g] as usize];
+                                if r & 1 == 0 {
+                                    fs -= o.f;
+                                    ts += o.ti;
+                                } else {
+                                    fs += o.f;
+                                    ts += o.tj;
+                                }
+                            }
+                            *fp = fs;
+                            *tp = ts;
+                        }
+                        run => {
+                            let run = &plan.runs[run as usize];
+                            *fp = run.f[p - run.first];
+                            *tp = run.t[p - run.first];
+                        }
+                    }
+                }
+            });
+        t0.elapsed()
     }
 
     /// The same evaluation on one thread, each pair's force added straight into the
@@ -386,33 +581,14 @@ impl<D: Dim> Pairs<D> {
             });
     }
 
-    /// Sums the pair slots into the particles' contact force and torque, per particle in
-    /// adjacency order.
-    pub fn gather(&self, f: &mut [D::V], t: &mut [D::A]) {
-        let (offsets, refs, out) = (&self.offsets, &self.refs, &self.out);
-        f.par_chunks_mut(CHUNK)
-            .zip(t.par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each(|(c, (fc, tc))| {
-                let base = c * CHUNK;
-                for (k, (fp, tp)) in fc.iter_mut().zip(tc.iter_mut()).enumerate() {
-                    let p = base + k;
-                    let mut fs = D::V::zero();
-                    let mut ts = D::A::zero();
-                    for &r in &refs[offsets[p] as usize..offsets[p + 1] as usize] {
-                        let o = &out[(r >> 1) as usize];
-                        if r & 1 == 0 {
-                            fs -= o.f;
-                            ts += o.ti;
-                        } else {
-                            fs += o.f;
-                            ts += o.tj;
-                        }
-                    }
-                    *fp = fs;
-                    *tp = ts;
-                }
-            });
+    /// The pair ranges of the chunks in which the last evaluation flagged a break: the break
+    /// stage looks only at these, not at every pair (and allocates nothing in a step without
+    /// a break).
+    pub fn chunks_with_breaks(&self) -> Vec<std::ops::Range<usize>> {
+        (0..self.chunk_energy.len())
+            .filter(|&c| self.chunk_energy[c].breaks > 0)
+            .map(|c| c * CHUNK..(c * CHUNK + CHUNK).min(self.len()))
+            .collect()
     }
 
     /// Energies of the last evaluation, summed in chunk order.
@@ -531,6 +707,7 @@ fn pair_force<D: Dim>(
                 };
             }
             *ev = event;
+            e.breaks += 1;
             // The broken pair is an ordinary contact from this step on; its tangential
             // spring starts from the bond's, capped by friction.
             let r_star = effective_radius(p.radius[i], p.radius[j]);
@@ -565,5 +742,50 @@ fn pair_force<D: Dim>(
         f: r.f * wgt,
         ti: ti * wgt,
         tj: tj * wgt,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::D2;
+
+    /// A chain of particles, pair k joining k and k + 1, split into two runs: only the
+    /// particle at the runs' seam has pairs in both, so it alone is shared; the others are
+    /// their run's own, in spans that cover them.
+    #[test]
+    fn the_runs_share_only_the_particles_at_their_seams() {
+        let n = 3 * CHUNK; // pairs: three chunks, runs of two chunks
+        let (i, j): (Vec<u32>, Vec<u32>) = (0..n as u32).map(|k| (k, k + 1)).unzip();
+        let mut p = Pairs::<D2>::default();
+        p.rebuild(&i, &j, &[], n + 1);
+        p.plan_runs(2);
+        let seam = 2 * CHUNK; // pair 2 CHUNK - 1 ends at it, pair 2 CHUNK starts at it
+        assert_eq!(p.plan.run_len, 2 * CHUNK);
+        for (q, &o) in p.plan.owner.iter().enumerate() {
+            let want = match q {
+                _ if q == seam => SHARED,
+                _ if q < seam => 0,
+                _ => 1,
+            };
+            assert_eq!(o, want, "particle {q}");
+        }
+        let flagged: Vec<(usize, u8)> = (0..n)
+            .filter(|&k| p.plan.side[k] != 0)
+            .map(|k| (k, p.plan.side[k]))
+            .collect();
+        assert_eq!(flagged, vec![(seam - 1, 2), (seam, 1)]);
+        let runs = &p.plan.runs;
+        assert_eq!((runs[0].first, runs[0].f.len()), (0, seam));
+        assert_eq!(
+            (runs[1].first, runs[1].f.len()),
+            (seam + 1, n + 1 - (seam + 1))
+        );
+        // the seam's two pairs hold the only slots, one in each run
+        assert_eq!((runs[0].slots.len(), runs[1].slots.len()), (1, 1));
+        assert_eq!((p.plan.slot[seam - 1], p.plan.slot[seam]), (0, 0));
+        // one run: nothing shared
+        p.plan_runs(1);
+        assert!(p.plan.owner.iter().all(|&o| o == 0) && p.plan.side.iter().all(|&s| s == 0));
     }
 }

@@ -9,6 +9,11 @@
 use super::material::Material;
 use super::solid::Solid;
 use crate::math::{Dim, Vector};
+use rayon::prelude::*;
+
+/// Nodes per work unit of the node update: fixed, so that its sums do not depend on the
+/// number of threads.
+const NODE_CHUNK: usize = 1024;
 
 /// A constrained component of a node: its velocity is prescribed (zero for a fixed one).
 #[derive(Clone, Copy, Debug)]
@@ -60,6 +65,8 @@ pub struct Explicit<D: Dim> {
     /// Reaction forces of the constrained components at the last step.
     pub reactions: Vec<f64>,
     constrained: Vec<[bool; 3]>,
+    /// The node update's sums per chunk of nodes (scratch, summed in chunk order).
+    chunk_sums: Vec<[f64; 5]>,
 }
 
 impl<D: Dim> Explicit<D> {
@@ -76,6 +83,7 @@ impl<D: Dim> Explicit<D> {
             energy: FeEnergy::default(),
             reactions: vec![],
             constrained: vec![[false; 3]; n],
+            chunk_sums: vec![[0.0; 5]; n.div_ceil(NODE_CHUNK)],
         }
     }
 
@@ -138,29 +146,51 @@ impl<D: Dim> Explicit<D> {
         let half = 0.5 * dt;
         let strain = solid.internal_forces();
         let first = self.steps == 0;
+        // v^(n+1/2) per node, in parallel chunks of nodes; the chunks' sums (kinetic energy,
+        // the external and damping works' halves) added in chunk order: the same bits on any
+        // number of threads
+        let (mass, f_ext, f_coupling) = (&self.mass, &self.f_ext, &self.f_coupling);
+        let (constrained, damping, f_int) = (&self.constrained, self.damping, &solid.f_int);
+        solid
+            .v
+            .par_chunks_mut(NODE_CHUNK)
+            .zip(self.chunk_sums.par_iter_mut())
+            .enumerate()
+            .for_each(|(c, (vs, sums))| {
+                let mut s = [0.0; 5];
+                for (q, v) in vs.iter_mut().enumerate() {
+                    let a = c * NODE_CHUNK + q;
+                    let m = mass[a];
+                    let v0 = *v;
+                    let mut f_damp = v0 * (-damping * m);
+                    for (k, fixed) in constrained[a].iter().enumerate().take(D::D) {
+                        if *fixed {
+                            f_damp = D::v_with(f_damp, k, 0.0);
+                        }
+                    }
+                    let f_c = f_coupling.get(a).copied().unwrap_or(D::V::zero());
+                    let mut v1 = v0 + (f_ext[a] - f_int[a] + f_c + f_damp) * (dt / m);
+                    for (k, fixed) in constrained[a].iter().enumerate().take(D::D) {
+                        if *fixed {
+                            v1 = D::v_with(v1, k, D::v_comp(v0, k));
+                        }
+                    }
+                    s[0] += 0.5 * m * v0.dot(v1);
+                    s[1] += half * f_ext[a].dot(v0);
+                    s[2] += half * f_ext[a].dot(v1);
+                    s[3] -= half * f_damp.dot(v0);
+                    s[4] -= half * f_damp.dot(v1);
+                    *v = v1;
+                }
+                *sums = s;
+            });
         let (mut ke, mut w_ext_m, mut w_ext_p, mut d_m, mut d_p) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        for a in 0..solid.u.len() {
-            let m = self.mass[a];
-            let v0 = solid.v[a];
-            let mut f_damp = v0 * (-self.damping * m);
-            for (k, fixed) in self.constrained[a].iter().enumerate().take(D::D) {
-                if *fixed {
-                    f_damp = D::v_with(f_damp, k, 0.0);
-                }
-            }
-            let mut v1 =
-                v0 + (self.f_ext[a] - solid.f_int[a] + self.coupling_force(a) + f_damp) * (dt / m);
-            for (k, fixed) in self.constrained[a].iter().enumerate().take(D::D) {
-                if *fixed {
-                    v1 = D::v_with(v1, k, D::v_comp(v0, k));
-                }
-            }
-            ke += 0.5 * m * v0.dot(v1);
-            w_ext_m += half * self.f_ext[a].dot(v0);
-            w_ext_p += half * self.f_ext[a].dot(v1);
-            d_m -= half * f_damp.dot(v0);
-            d_p -= half * f_damp.dot(v1);
-            solid.v[a] = v1;
+        for s in &self.chunk_sums {
+            ke += s[0];
+            w_ext_m += s[1];
+            w_ext_p += s[2];
+            d_m += s[3];
+            d_p += s[4];
         }
         // reactions: what the constraint must supply to hold the prescribed motion,
         // R = m a_prescribed - (f_ext - f_int + f_damp) = f_int - f_ext (a = 0 at constant
@@ -188,10 +218,15 @@ impl<D: Dim> Explicit<D> {
         e.work_external += w_ext_p;
         e.dissipated_damping += d_p;
         e.work_constraints += w_c_p;
-        for a in 0..solid.u.len() {
-            let v = solid.v[a];
-            solid.u[a] += v * dt;
-        }
+        solid
+            .u
+            .par_chunks_mut(NODE_CHUNK)
+            .zip(solid.v.par_chunks(NODE_CHUNK))
+            .for_each(|(us, vs)| {
+                for (u, &v) in us.iter_mut().zip(vs) {
+                    *u += v * dt;
+                }
+            });
         self.steps += 1;
         level
     }

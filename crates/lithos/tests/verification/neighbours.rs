@@ -108,6 +108,11 @@ fn same_bits_on_one_and_two_threads() {
     let a = final_state(1);
     let b = final_state(2);
     assert!(a == b, "results differ between 1 and 2 threads");
+    // three runs: other particles shared, other seams
+    assert!(
+        a == final_state(3),
+        "results differ between 1 and 3 threads"
+    );
 }
 
 /// Renumbering the particles in the middle of a run carries every history along: tangential
