@@ -19,7 +19,8 @@ Workloads: B1_s (12,167 spheres, 2000 steps), B1_l (97,336, 500), B1_t4 (778,688
 B2 (bonded 3D, 10,636, 1000), B3 (bonded 2D, 100,465, 1000), F1_H8 (100,000 hexahedra;
 lithos 200 steps, CalculiX C3D8 timed by the difference of 20 and 60 increments, its set-up
 excluded), F1_H8_1pt (lithos' one-point hexahedra; no peer). Peers: LAMMPS (`lmp`, B1 and
-the B2/B3 proxies: central springs that never break), LIGGGHTS (B1), Yade (B1, B2), CalculiX
+the B2/B3 proxies: central springs that never break), LIGGGHTS (B1), Yade (B1_s, B1_l, B2;
+at 5-10 times lithos' time per particle-step B1_t4 would take it several minutes), CalculiX
 (`ccx`, F1_H8). With more than one thread LAMMPS and LIGGGHTS run as MPI ranks, Yade and
 CalculiX with OpenMP threads, lithos with its own threads.
 
@@ -37,7 +38,7 @@ STEPS = {"B1_s": 2000, "B1_l": 500, "B1_t4": 100, "B2": 1000, "B3": 1000, "F1_H8
 TILES = {"B1_s": 1, "B1_l": 2, "B1_t4": 4}
 # which peer runs which workload
 PEER_WORKLOADS = {"lammps": {"B1_s", "B1_l", "B1_t4", "B2", "B3"}, "liggghts": {"B1_s", "B1_l", "B1_t4"},
-                  "yade": {"B1_s", "B1_l", "B1_t4", "B2"}, "calculix": {"F1_H8"}}
+                  "yade": {"B1_s", "B1_l", "B2"}, "calculix": {"F1_H8"}}  # Yade: B1_t4 left out (slow)
 PEER_BINARY = {"lammps": "lmp", "liggghts": "liggghts", "yade": "yade", "calculix": "ccx"}
 PEER_PACKAGE = {"lammps": "lammps", "liggghts": "liggghts", "yade": "yade", "calculix": "calculix-ccx"}
 FROZEN_SHELL = 2.2e-3  # the shared rule: spheres whose centre is this close to a face are frozen

@@ -16,10 +16,13 @@ With --deep the blocks are 24 mm deep and the hybrid's particle zone 14 mm (elem
 to 12 mm, the overlap 10-12 mm), and the hybrid slaves the rotations of particles whose mass
 weight is below 5 % (`slave_threshold = 0.05`: with the default a light rotation can halve the
 coupled step). --seeds=A-B runs the seeds A to B (default 1-3); the interval's t quantile has
-the seeds' count less one degrees of freedom.
+the seeds' count less one degrees of freedom. --reuse reads the runs already in OUT (their
+summary.json) instead of running them again, to add seeds to an earlier study made with the
+same binary.
 
 Measured wall time: 5.6 minutes on 2 cores (AMD EPYC; two runs side by side, one thread each),
-14 minutes with --deep, about 4.5 minutes a seed with --deep.
+14 minutes with --deep, about 4.5 minutes a seed with --deep (--seeds=1-24: 49 minutes for
+the first 12, 72 for the next 12 beside other work).
 """
 import concurrent.futures, csv, json, math, os, re, statistics, subprocess, sys, time
 
