@@ -1031,28 +1031,26 @@ fn lab_results_are_pinned() {
     }
 }
 
+/// `lithos --threads 1 bench ARGS --steps 2` in `dir`: its JSON lines, one a workload.
+fn bench_lines(args: &[&str], dir: &Path) -> Vec<serde_json::Value> {
+    let o = lithos()
+        .args(["--threads", "1", "bench", "--steps", "2"])
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
 /// `lithos bench` runs from a clone with no data folder: the default workloads' states ship
 /// with the program (the same particles and bonds as the shared benchmark folder's).
 #[test]
 fn bench_runs_without_a_data_folder() {
-    let o = lithos()
-        .args([
-            "--threads",
-            "1",
-            "bench",
-            "--workloads",
-            "B1_s,B2,B3",
-            "--steps",
-            "2",
-        ])
-        .current_dir(std::env::temp_dir())
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&o.stdout)
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let lines = bench_lines(&["--workloads", "B1_s,B2,B3"], &std::env::temp_dir());
     let counts: Vec<(u64, u64)> = lines
         .iter()
         .map(|v| {
@@ -1082,23 +1080,8 @@ fn bench_counts_contacts_per_mobile_particle_of_a_given_state() {
          3.8e-3 0 0 1e-3 1\n10e-3 0 0 1e-3 0\n",
     )
     .unwrap();
-    let o = lithos()
-        .args([
-            "--threads",
-            "1",
-            "bench",
-            "--workloads",
-            "B1_t4",
-            "--steps",
-            "2",
-        ])
-        .arg("--data")
-        .arg(&d)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v: serde_json::Value =
-        serde_json::from_str(String::from_utf8_lossy(&o.stdout).trim()).unwrap();
+    let data = ["--workloads", "B1_t4", "--data", d.to_str().unwrap()];
+    let v = &bench_lines(&data, &d)[0];
     assert_eq!(v["particles"], 4);
     assert_eq!(v["contacts_per_mobile_particle"].as_f64(), Some(1.0));
 }

@@ -38,22 +38,8 @@ fn a_cut_books_the_tools_work_with_and_without_damping() {
     let mut shares = vec![];
     for (alpha, duration) in [(0.0, 0.0075), (0.1, 0.004)] {
         let out = run_text_with(&format!("cut-{alpha}"), &short_cut(alpha, duration), &[]);
-        let s = summary(&out);
-        let tool = &s["tools"][0];
-        let work = tool["work_j"].as_f64().unwrap();
+        let (s, work, rows) = books_its_work(&out);
         assert_eq!(work, s["energy_j"]["work_tools"].as_f64().unwrap());
-        assert!(work > 0.0);
-        let rows = csv_rows(&out.join("history.csv"));
-        let from_history = work_from_history(&rows);
-        assert!(
-            (from_history / work - 1.0).abs() < 5e-3,
-            "alpha {alpha}: {from_history} from the history, {work} booked"
-        );
-        let residual = s["energy_balance_residual_j"].as_f64().unwrap();
-        assert!(
-            residual.abs() < 0.02 * work,
-            "alpha {alpha}: residual {residual} of {work}"
-        );
         assert!(
             s["bonds_broken"].as_u64().unwrap() > 10,
             "{}",

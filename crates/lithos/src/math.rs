@@ -297,6 +297,27 @@ impl Dim for D3 {
     }
 }
 
+/// The positions of a list of keys grouped by key (a compressed-row index): for each key
+/// `a < n`, `refs[offsets[a]..offsets[a + 1]]` are the positions q with `keys[q] == a`, in
+/// increasing q. It lets a parallel loop over the keys (nodes) sum what the list's entries
+/// (elements, coupled particles) give them in the list's own order.
+pub fn positions_by_key(keys: &[u32], n: usize) -> (Vec<u32>, Vec<u32>) {
+    let mut offsets = vec![0u32; n + 1];
+    for &a in keys {
+        offsets[a as usize + 1] += 1;
+    }
+    for a in 0..n {
+        offsets[a + 1] += offsets[a];
+    }
+    let mut fill = offsets[..n].to_vec();
+    let mut refs = vec![0u32; keys.len()];
+    for (q, &a) in keys.iter().enumerate() {
+        refs[fill[a as usize] as usize] = q as u32;
+        fill[a as usize] += 1;
+    }
+    (offsets, refs)
+}
+
 /// SplitMix64 finaliser: a well-mixed, portable 64-bit hash (seeded choices that depend on
 /// ids, not on order or threads).
 pub fn splitmix64(mut z: u64) -> u64 {
@@ -400,6 +421,15 @@ pub fn principal_axis(m: &[[f64; 3]; 3], d: usize) -> [f64; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Keys 2 0 2 1 0 over 4 keys: key 0 at positions 1, 4; key 1 at 3; key 2 at 0, 2;
+    /// key 3 nowhere.
+    #[test]
+    fn positions_grouped_by_key_keep_the_list_order() {
+        let (offsets, refs) = positions_by_key(&[2, 0, 2, 1, 0], 4);
+        assert_eq!(offsets, vec![0, 2, 3, 5, 5]);
+        assert_eq!(refs, vec![1, 4, 3, 0, 2]);
+    }
 
     /// The principal axis of R diag(3, 2, 1) R^T is R e_1, for a general rotation R, and
     /// of a 2D matrix with its eigenvector at 30 degrees.

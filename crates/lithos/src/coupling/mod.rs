@@ -157,6 +157,7 @@ pub struct Coupling<D: Dim> {
 
 /// The exchange's per-particle results, computed in parallel and then written to the
 /// particles and nodes in a fixed order; and which constrained particles act on each node.
+#[derive(Default)]
 struct ExchangeScratch<D: Dim> {
     /// Per constrained particle: the force it passes to its nodes (times the shape value),
     /// its spring's energy, and its new contact force (penalty particles).
@@ -170,19 +171,6 @@ struct ExchangeScratch<D: Dim> {
     /// `c * npe + local` of its entries in `nodes`, in increasing c (the serial loop's order).
     node_offsets: Vec<u32>,
     node_refs: Vec<u32>,
-}
-
-impl<D: Dim> Default for ExchangeScratch<D> {
-    fn default() -> Self {
-        Self {
-            to_nodes: vec![],
-            energy: vec![],
-            force: vec![],
-            follow: vec![],
-            node_offsets: vec![],
-            node_refs: vec![],
-        }
-    }
 }
 
 #[derive(Clone, Copy)]
@@ -354,21 +342,8 @@ impl<D: Dim> Coupling<D> {
         // per node in parallel, its particles' shares in increasing particle order (that of
         // the serial loop over the particles): the same bits on any number of threads
         if sc.node_offsets.len() != f_coupling.len() + 1 || sc.node_refs.len() != nodes.len() {
-            sc.node_offsets.clear();
-            sc.node_offsets.resize(f_coupling.len() + 1, 0);
-            for &a in nodes.iter() {
-                sc.node_offsets[a as usize + 1] += 1;
-            }
-            for a in 0..f_coupling.len() {
-                sc.node_offsets[a + 1] += sc.node_offsets[a];
-            }
-            let mut fill = sc.node_offsets[..f_coupling.len()].to_vec();
-            sc.node_refs.clear();
-            sc.node_refs.resize(nodes.len(), 0);
-            for (q, &a) in nodes.iter().enumerate() {
-                sc.node_refs[fill[a as usize] as usize] = q as u32;
-                fill[a as usize] += 1;
-            }
+            (sc.node_offsets, sc.node_refs) =
+                crate::math::positions_by_key(nodes, f_coupling.len());
         }
         let (offsets, refs, to_nodes) = (&sc.node_offsets, &sc.node_refs, &sc.to_nodes);
         f_coupling

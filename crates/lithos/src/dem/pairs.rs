@@ -70,11 +70,11 @@ const NO_PAIRS: u32 = u32::MAX - 1;
 /// The parallel force pass's split of the pair list: `runs` contiguous runs of whole chunks,
 /// one a thread. A particle whose pairs all fall in one run is that run's own: the run adds
 /// its pairs' forces straight into a sum of its own, in pair order from zero, as the serial
-/// pass does. Only the pairs of a particle shared by two runs write a slot, which `gather`
-/// sums in the same order. With particles renumbered in cell order a particle's partners
+/// pass does. Only the pairs of a particle shared by two runs write a slot, which the
+/// pass then sums per particle in the same order. With particles renumbered in cell order a particle's partners
 /// have nearby indices, so few particles are shared (those near a run's ends); the result is
 /// the same bits for any number of runs.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 struct ParallelPlan<D: Dim> {
     /// Built for this many threads and this list (`valid` cleared when the list changes).
     threads: usize,
@@ -98,20 +98,6 @@ struct Run<D: Dim> {
     f: Vec<D::V>,
     t: Vec<D::A>,
     slots: Vec<PairForce<D>>,
-}
-
-impl<D: Dim> Default for ParallelPlan<D> {
-    fn default() -> Self {
-        Self {
-            threads: 0,
-            valid: false,
-            run_len: CHUNK,
-            side: vec![],
-            slot: vec![],
-            owner: vec![],
-            runs: vec![],
-        }
-    }
 }
 
 impl<D: Dim> Default for Pairs<D> {
@@ -312,13 +298,17 @@ impl<D: Dim> Pairs<D> {
                 *s = (s.0.min(p), s.1.max(p + 1));
             }
         }
+        // slots numbered in pair order within each run (none for a pair with no shared side)
         let mut slots = vec![0u32; runs];
         plan.slot.clear();
         plan.slot
             .extend(plan.side.iter().enumerate().map(|(k, &side)| {
+                if side == 0 {
+                    return u32::MAX;
+                }
                 let n = &mut slots[k / plan.run_len];
-                *n += (side != 0) as u32;
-                n.wrapping_sub(1)
+                *n += 1;
+                *n - 1
             }));
         for ((run, (lo, hi)), &n) in plan.runs.iter_mut().zip(span).zip(&slots) {
             let len = hi.saturating_sub(lo);
@@ -350,12 +340,12 @@ impl<D: Dim> Pairs<D> {
         t: &mut [D::A],
     ) -> std::time::Duration {
         let threads = rayon::current_num_threads();
-        if !self.plan.valid || self.plan.threads != threads || self.plan.side.len() != self.len() {
+        if !self.plan.valid || self.plan.threads != threads {
             self.plan_runs(threads);
         }
-        let (pi_all, pj_all, pb_all, weights) = (&self.i, &self.j, &self.bond, &self.weight);
+        let (pi, pj, pb, weights) = (&self.i, &self.j, &self.bond, &self.weight);
         let plan = &mut self.plan;
-        let (run_len, side_all, slot_all) = (plan.run_len, &plan.side, &plan.slot);
+        let (run_len, side, slot) = (plan.run_len, &plan.side, &plan.slot);
         self.shear
             .par_chunks_mut(run_len)
             .zip(self.event.par_chunks_mut(run_len))
@@ -365,38 +355,25 @@ impl<D: Dim> Pairs<D> {
             .for_each(|(r, (((shear, event), energy), run))| {
                 run.f.fill(D::V::zero());
                 run.t.fill(D::A::zero());
-                let lo = run.first;
-                for (c, e_out) in energy.iter_mut().enumerate() {
-                    let local = c * CHUNK..(c * CHUNK + CHUNK).min(shear.len());
-                    let start = r * run_len + local.start;
-                    let mut e = PairEnergy::default();
-                    for (k, (sh, ev)) in shear[local.clone()]
-                        .iter_mut()
-                        .zip(event[local].iter_mut())
-                        .enumerate()
-                    {
-                        let g = start + k;
-                        let (i, j, b) = (pi_all[g], pj_all[g], pb_all[g]);
-                        let wgt = weights.get(g).copied().unwrap_or(1.0);
-                        let o =
-                            pair_force(kin, bonds, laws, domain, dt, i, j, b, sh, ev, wgt, &mut e);
-                        let side = side_all[g];
-                        if side & 1 == 0 {
-                            let q = i as usize - lo;
-                            run.f[q] -= o.f;
-                            run.t[q] += o.ti;
-                        }
-                        if side & 2 == 0 {
-                            let q = j as usize - lo;
-                            run.f[q] += o.f;
-                            run.t[q] += o.tj;
-                        }
-                        if side != 0 {
-                            run.slots[slot_all[g] as usize] = o;
-                        }
-                    }
-                    *e_out = e;
-                }
+                let sums = RunSums {
+                    f: &mut run.f,
+                    t: &mut run.t,
+                    first: run.first,
+                    side,
+                    slot,
+                    slots: &mut run.slots,
+                };
+                let cut = PairsCut {
+                    start: r * run_len,
+                    i: pi,
+                    j: pj,
+                    bond: pb,
+                    weight: weights,
+                    shear,
+                    event,
+                    energy,
+                };
+                sum_pairs(kin, bonds, laws, domain, dt, cut, sums);
             });
         let t0 = std::time::Instant::now();
         let (offsets, refs, plan) = (&self.offsets, &self.refs, &self.plan);
@@ -441,13 +418,8 @@ impl<D: Dim> Pairs<D> {
         t0.elapsed()
     }
 
-    /// The same evaluation on one thread, each pair's force added straight into the
-    /// particles' sums (`f`, `t` are overwritten). Every particle receives its pairs'
-    /// contributions in increasing pair order starting from zero, exactly as `gather` sums
-    /// them, and energies are summed per chunk: the same bits as the parallel path, without
-    /// the slots and the second pass.
-    // The kernel's inputs stay separate arguments: bundled in a struct they cost 7 % (the
-    // compiler then reloads them in the loop).
+    /// The same evaluation on one thread: the whole list one run whose sums are `f`, `t`
+    /// (overwritten), with no slots and no second pass; the same bits as `compute_forces`.
     #[allow(clippy::too_many_arguments)]
     pub fn compute_forces_serial(
         &mut self,
@@ -461,27 +433,25 @@ impl<D: Dim> Pairs<D> {
     ) {
         f.fill(D::V::zero());
         t.fill(D::A::zero());
-        for (c, energy) in self.chunk_energy.iter_mut().enumerate() {
-            let range = c * CHUNK..(c * CHUNK + CHUNK).min(self.i.len());
-            let mut e = PairEnergy::default();
-            let start = range.start;
-            for (k, (((sh, ev), &i), (&j, &b))) in self.shear[range.clone()]
-                .iter_mut()
-                .zip(self.event[range.clone()].iter_mut())
-                .zip(&self.i[range.clone()])
-                .zip(self.j[range.clone()].iter().zip(&self.bond[range]))
-                .enumerate()
-            {
-                let wgt = self.weight.get(start + k).copied().unwrap_or(1.0);
-                let o = pair_force(kin, bonds, laws, domain, dt, i, j, b, sh, ev, wgt, &mut e);
-                let (i, j) = (i as usize, j as usize);
-                f[i] -= o.f;
-                t[i] += o.ti;
-                f[j] += o.f;
-                t[j] += o.tj;
-            }
-            *energy = e;
-        }
+        let sums = RunSums {
+            f,
+            t,
+            first: 0,
+            side: &[],
+            slot: &[],
+            slots: &mut [],
+        };
+        let cut = PairsCut {
+            start: 0,
+            i: &self.i,
+            j: &self.j,
+            bond: &self.bond,
+            weight: &self.weight,
+            shear: &mut self.shear,
+            event: &mut self.event,
+            energy: &mut self.chunk_energy,
+        };
+        sum_pairs(kin, bonds, laws, domain, dt, cut, sums);
     }
 
     /// Calls `visit(i, j, force on j, contact point)` for every pair with a non-zero force at
@@ -624,6 +594,98 @@ impl<'a, D: Dim> Kinematics<'a, D> {
             radius: &p.radius,
             species: &p.species,
         }
+    }
+}
+
+/// A stretch of the pair list, `start..start + shear.len()` in whole chunks (`energy` their
+/// sums), with the list's index arrays whole.
+struct PairsCut<'a, D: Dim> {
+    start: usize,
+    i: &'a [u32],
+    j: &'a [u32],
+    bond: &'a [u32],
+    weight: &'a [f64],
+    shear: &'a mut [D::V],
+    event: &'a mut [PairEvent],
+    energy: &'a mut [PairEnergy],
+}
+
+/// Where a stretch's forces go: the sums `f`, `t` of particles `first..`, except a side
+/// flagged in `side` (bit 0: i, bit 1: j; `side` empty: none), whose pair writes its force
+/// to `slots[slot[k]]` instead (`ParallelPlan`).
+struct RunSums<'a, D: Dim> {
+    f: &'a mut [D::V],
+    t: &'a mut [D::A],
+    first: usize,
+    side: &'a [u8],
+    slot: &'a [u32],
+    slots: &'a mut [PairForce<D>],
+}
+
+/// Evaluates the pairs of `cut` in order (eqs. 19-24) and adds each force into `sums`: a
+/// particle's contributions arrive in increasing pair order, the one order in which lithos
+/// sums them on any number of threads. Energies are summed per chunk.
+// The kernel's loop state is unpacked into locals before the loop: read through a struct in
+// the loop the kernel's inputs cost 7 % (the compiler then reloads them).
+#[inline(always)]
+fn sum_pairs<D: Dim>(
+    kin: &Kinematics<D>,
+    bonds: &[Bond<D>],
+    laws: &ContactTable,
+    domain: &Domain,
+    dt: f64,
+    cut: PairsCut<D>,
+    sums: RunSums<D>,
+) {
+    let PairsCut {
+        start,
+        i: pi,
+        j: pj,
+        bond: pb,
+        weight,
+        shear,
+        event,
+        energy,
+    } = cut;
+    let RunSums {
+        f,
+        t,
+        first,
+        side,
+        slot,
+        slots,
+    } = sums;
+    for (c, e_out) in energy.iter_mut().enumerate() {
+        let local = c * CHUNK..(c * CHUNK + CHUNK).min(shear.len());
+        let g0 = start + local.start;
+        let g = g0..g0 + local.len();
+        let mut e = PairEnergy::default();
+        for (k, (((sh, ev), &i), (&j, &b))) in shear[local.clone()]
+            .iter_mut()
+            .zip(event[local].iter_mut())
+            .zip(&pi[g.clone()])
+            .zip(pj[g.clone()].iter().zip(&pb[g]))
+            .enumerate()
+        {
+            let q = g0 + k;
+            let wgt = weight.get(q).copied().unwrap_or(1.0);
+            let o = pair_force(kin, bonds, laws, domain, dt, i, j, b, sh, ev, wgt, &mut e);
+            let flags = side.get(q).copied().unwrap_or(0);
+            if flags & 1 == 0 {
+                let p = i as usize - first;
+                f[p] -= o.f;
+                t[p] += o.ti;
+            }
+            if flags & 2 == 0 {
+                let p = j as usize - first;
+                f[p] += o.f;
+                t[p] += o.tj;
+            }
+            if flags != 0 {
+                slots[slot[q] as usize] = o;
+            }
+        }
+        *e_out = e;
     }
 }
 

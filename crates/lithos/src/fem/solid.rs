@@ -172,19 +172,7 @@ impl<D: Dim, M: Material> Solid<D, M> {
         let nip = ips.dvol.len();
         let npe = mesh.kind.nodes();
         let ne = mesh.elements();
-        let mut node_offsets = vec![0u32; nn + 1];
-        for &a in &mesh.connectivity {
-            node_offsets[a as usize + 1] += 1;
-        }
-        for a in 0..nn {
-            node_offsets[a + 1] += node_offsets[a];
-        }
-        let mut fill = node_offsets.clone();
-        let mut node_slots = vec![0u32; mesh.connectivity.len()];
-        for (slot, &a) in mesh.connectivity.iter().enumerate() {
-            node_slots[fill[a as usize] as usize] = slot as u32;
-            fill[a as usize] += 1;
-        }
+        let (node_offsets, node_slots) = crate::math::positions_by_key(&mesh.connectivity, nn);
         Ok(Self {
             slots: vec![[0.0; 3]; ne * npe],
             node_offsets,
