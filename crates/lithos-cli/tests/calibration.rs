@@ -139,18 +139,19 @@ fn a_reduced_calibration_recovers_known_parameters() {
 /// cohesion over it). Targets made with E_c = 1.7e10 Pa, ratio 0.35, sigma_c = 4.3e7 Pa
 /// (cohesion equal) are calibrated back from the reference point E_c = 1.5e10 Pa, sigma_c =
 /// 3.5e7 Pa: E_c within 2 %, the ratio within 0.03, sigma_c within 8 %. And with flat joints
-/// (each element's strengths; four elements and their friction held).
+/// (each element's strengths; four elements and their friction held), refined once: the
+/// verification's full test then lands on E, nu and UCS.
 #[test]
 fn a_reduced_calibration_recovers_known_parallel_bond_parameters() {
-    cemented_recovery("parallel", "");
+    cemented_recovery("parallel", "", 0);
 }
 
 #[test]
 fn a_reduced_calibration_recovers_known_flat_joint_parameters() {
-    cemented_recovery("flat_joint", "elements = 4\njoint_friction = 0.8\n");
+    cemented_recovery("flat_joint", "elements = 4\njoint_friction = 0.8\n", 1);
 }
 
-fn cemented_recovery(model: &str, held: &str) {
+fn cemented_recovery(model: &str, held: &str, refine: u32) {
     let (e_c, ratio, sigma_c) = (1.7e10, 0.35, 4.3e7);
     let text = format!(
         "job = \"ucs\"\ndimension = 2\n[output]\nsnapshots = 0\nvtu = false\n\
@@ -176,6 +177,10 @@ fn cemented_recovery(model: &str, held: &str) {
     .replace(
         "[bonds]\nkn = 1.5e10\nkt = 0.3e10\nstrength_normal = 2.5e4\nstrength_tangential = 2.5e4\n",
         &format!("[bonds]\nmodel = \"{model}\"\ncement_modulus = 1.5e10\ntensile_strength = 3.5e7\ncohesion = 3.5e7\n{held}"),
+    )
+    .replace(
+        "verification_seeds = 1\n",
+        &format!("verification_seeds = 1\nrefine = {refine}\n"),
     );
     assert!(case.contains(&format!("model = \"{model}\"")));
     let out = run_text_with(&format!("calibration-recover-{model}"), &case, &[]);
@@ -192,6 +197,25 @@ fn cemented_recovery(model: &str, held: &str) {
         100.0 * (ec / e_c - 1.0),
         100.0 * (sc / sigma_c - 1.0)
     );
+    let dev = |k: &str| s["deviation"][k].as_f64().unwrap();
+    println!(
+        "{model} refine {refine}: deviations E {:+.3e} nu {:+.3e} UCS {:+.3e}",
+        dev("youngs_modulus_pa"),
+        dev("poisson_ratio"),
+        dev("peak_stress_pa")
+    );
+    assert_eq!(
+        s["refinement"].as_array().map(|a| a.len()),
+        Some(refine as usize)
+    );
+    if refine > 0 {
+        // the verification runs the refined parameters on the same packing the refinement
+        // measured: the full test lands on the targets (without it the parallel bond's UCS
+        // misses by 6 %, what the elastic shortcut and the strength pair's fit leave)
+        assert!(dev("youngs_modulus_pa").abs() < 2e-3, "{s}");
+        assert!(dev("poisson_ratio").abs() < 2e-3, "{s}");
+        assert!(dev("peak_stress_pa").abs() < 1e-2, "{s}");
+    }
     assert_eq!(s["status"], "completed");
     assert_eq!(s["bond_model"], model);
     assert!((ec / e_c - 1.0).abs() < 0.02, "E_c {ec:.4e}");
@@ -266,6 +290,25 @@ fn bad_calibration_input_names_the_key() {
             base.replace(paper, parallel)
                 .replace("dimension = 2", "dimension = 3"),
             "`bonds.model`: the calibration of a cemented bond (\"parallel\") is two-dimensional",
+        ),
+        (
+            base.replace("rs_rn = 1.0", "rs_rn = 1.0\nradius_multiplier = [1.0, 2.0]"),
+            "`calibration.radius_multiplier`: is a lever of cemented (\"parallel\", \"flat_joint\") bonds; [bonds] model is \"paper\"",
+        ),
+        (
+            base.replace(paper, parallel)
+                .replace("rs_rn = 1.0", "rs_rn = 1.0\nelements = [2, 8]"),
+            "`calibration.elements`: is a lever of flat-joint (\"flat_joint\") bonds; [bonds] model is \"parallel\"",
+        ),
+        (
+            base.replace(paper, &parallel.replace("parallel", "flat_joint"))
+                .replace("rs_rn = 1.0", "rs_rn = 1.0\nunbonded_fraction = [0.0, 1.0]"),
+            "`calibration.unbonded_fraction`: reaches 1; the unbonded fraction must be < 1",
+        ),
+        (
+            base.replace(paper, &parallel.replace("parallel", "flat_joint"))
+                .replace("rs_rn = 1.0", "rs_rn = 1.0\nelements = [2.0, 2.2]"),
+            "`calibration.elements`: is [2, 2.2]; a flat joint has 1 to 64 elements",
         ),
     ] {
         let (code, err, _) = run_text("calibration-bad-parallel", &text);
@@ -388,4 +431,62 @@ fn an_interrupted_calibration_resumes_to_the_same_result() {
     );
     assert_eq!(summary(&whole)["kn_pa"], summary(&out)["kn_pa"]);
     assert_eq!(summary(&whole)["rn_n_per_m"], summary(&out)["rn_n_per_m"]);
+}
+
+/// A flat joint's sigma_t / UCS falls as its interface widens (broken grains interlock more:
+/// docs/verification.md). The rock: the flat-joint examples' UCS and Brazilian tests at lambda
+/// = 1.5 (their contacts at the section's stiffness, E_c lambda, as a calibration maps them).
+/// A calibration of UCS and sigma_t over the radius multiplier in [1, 2] finds lambda back
+/// from the ratio, with the other levers held at the rock's.
+#[test]
+fn a_flat_joint_calibration_finds_the_interface_width_from_the_ratio() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let (e_c, lambda) = (1.61129e10, 1.5);
+    let rock = |example: &str, key: &str| {
+        let text = lab_case(example, "").replace(
+            "kn = 1.61129e10            # Pa\nkt = 0.3222e10",
+            &format!("kn = {:e}\nkt = {:e}", e_c * lambda, 0.2 * e_c * lambda),
+        );
+        assert!(text.contains(&format!("kn = {:e}", e_c * lambda)));
+        lab_run(&format!("calibration-width-{key}"), &text)[key]
+            .as_f64()
+            .unwrap()
+    };
+    let ucs = rock("ucs_flat_joint_2d.toml", "peak_stress_pa");
+    let sigma_t = rock("brazilian_flat_joint_2d.toml", "tensile_strength_pa");
+    let text = format!(
+        "title = \"width\"\njob = \"calibrate\"\ndimension = 2\n\
+         [calibration]\npeak_stress = {ucs:e}\ntensile_strength = {sigma_t:e}\n\
+         ks_kn = 0.2\nrs_rn = 3.0\nradius_multiplier = [1.0, 2.0]\nbond_gap = 0.05\n\
+         points = 3\nseeds = 1\nverification_seeds = 0\n\
+         [calibration.ucs_specimen]\nfile = \"{r}/specimens/ucs_10x20_2d.xyzr\"\ndensity = 2600.0\n\
+         [calibration.brazilian_specimen]\nfile = \"{r}/specimens/disc_20_2d.xyzr\"\ndensity = 2600.0\n\
+         [contact]\nfriction = 0.839\n\
+         [bonds]\nmodel = \"flat_joint\"\ncement_modulus = {e_c:e}\nradius_multiplier = {lambda}\n\
+         elements = 4\ntensile_strength = 4.1e7\ncohesion = 1.23e8\nshear_friction = 0.7\n\
+         joint_friction = 0.8\n\
+         [damping]\nalpha_t = 0.1\nalpha_r = 0.1\n",
+        r = root.display()
+    );
+    let out = run_text_with("calibration-width", &text, &[]);
+    let s = summary(&out);
+    let lever = &s["levers"][0];
+    assert_eq!(lever["lever"], "radius_multiplier", "{s}");
+    assert_eq!(lever["result"], "value", "{s}");
+    let found = lever["value"].as_f64().unwrap();
+    println!("rock ratio {:.4}; lambda found {found:.4}", sigma_t / ucs);
+    assert!((found - lambda).abs() < 0.1, "lambda {found}");
+    assert_eq!(s["radius_multiplier"].as_f64(), Some(found));
+    // the ratio falls with the width; its middle point is the rock's own tests
+    let curve = csv_rows(&out.join("curve_ratio_radius_multiplier.csv"));
+    let mean: Vec<f64> = curve.iter().map(|r| r["mean"]).collect();
+    assert_eq!(curve.len(), 3);
+    assert!(mean[0] > mean[1] && mean[1] > mean[2], "{mean:?}");
+    assert!((mean[1] / (sigma_t / ucs) - 1.0).abs() < 0.02, "{mean:?}");
+    let cal = std::fs::read_to_string(out.join("calibrated_ucs.toml")).unwrap();
+    assert!(
+        cal.contains(&format!("radius_multiplier = {found:?}"))
+            && cal.contains(&format!("cement_modulus = {:?}", e_c * lambda / found)),
+        "{cal}"
+    );
 }

@@ -280,12 +280,24 @@ pub struct CalibrationSection {
     /// The bonding gap, a fraction of r_i + r_j: held (default `[bonds] gap`) or calibrated in
     /// a range.
     pub bond_gap: Option<Lever>,
+    /// A cemented bond's radius multiplier: held (default `[bonds] radius_multiplier`) or
+    /// calibrated in a range (for sigma_t / UCS).
+    pub radius_multiplier: Option<Lever>,
+    /// A flat joint's elements, a whole number: held (default `[bonds] elements`) or
+    /// calibrated in a range.
+    pub elements: Option<Lever>,
+    /// A flat joint's unbonded fraction: held (default `[bonds] unbonded_fraction`) or
+    /// calibrated in a range.
+    pub unbonded_fraction: Option<Lever>,
     /// Sweep points over each calibrated lever (default 5).
     pub points: Option<u32>,
     /// Seeds (specimens) of each sweep point (default 3).
     pub seeds: Option<u32>,
     /// Fresh seeds the parameters found are verified on (default 8; 0: none).
     pub verification_seeds: Option<u32>,
+    /// Refinement passes (default 0): the full tests at the parameters found, on the sweep
+    /// seeds, and each matched lever moved by the miss they show.
+    pub refine: Option<u32>,
     /// Largest platen strain of the elastic-only runs that give E and nu (default the target
     /// UCS / E, else 3e-3).
     pub elastic_strain: Option<Positive>,

@@ -15,12 +15,15 @@
 //!    k_s/k_n, then E's gives k_n;
 //! 4. **strength**: a probe at the reference R_n, then two points about the value eq. (59)'s
 //!    proportionality predicts; UCS's target (or sigma_t's) gives R_n;
-//! 5. **verification**: UCS and Brazilian tests of the parameters found, on fresh seeds.
+//! 5. **refine** (`refine = N`): the full tests at the parameters found on the sweep seeds,
+//!    and each matched lever moved by their miss (`refine`);
+//! 6. **verification**: UCS and Brazilian tests of the parameters found, on fresh seeds.
 //!
 //! What it writes: the curves (`curve_*.csv`, `curve_*.png`), `runs.csv`,
 //! `calibration_report.md` / `.json`, `calibrated_ucs.toml` / `calibrated_brazilian.toml`
 //! (ready to run) and summary.json.
 
+mod refine;
 mod report;
 mod runs;
 mod specimens;
@@ -33,6 +36,7 @@ use crate::io::case::{
 };
 use crate::math::Dim;
 use rayon::prelude::*;
+use refine::{refine_levers, FullTests, Refinement};
 use report::{lever_report, LeverReport};
 use serde_json::{json, Value};
 use specimens::{specimen_sections, specimen_source};
@@ -62,7 +66,9 @@ impl Test {
 }
 
 /// The micro parameters of one run: the bonds' (and the contacts', the paper's one k_n, k_s
-/// for both) stiffnesses and strengths, and the bonding gap.
+/// for both) stiffnesses and strengths, the bonding gap, and a cemented bond's shape: its
+/// radius multiplier (1 for the paper's bond) and a flat joint's elements and unbonded
+/// fraction when the calibration moves them (NaN: the case's held value).
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Micro {
     kn: f64,
@@ -70,6 +76,9 @@ struct Micro {
     rn: f64,
     rs_rn: f64,
     gap: f64,
+    lambda: f64,
+    elements: f64,
+    unbonded: f64,
 }
 
 /// A micro parameter a sweep moves.
@@ -79,6 +88,11 @@ enum Knob {
     RsRn,
     Gap,
     Rn,
+    /// A cemented bond's radius multiplier, at a fixed section stiffness `k_n = E_c lambda`.
+    Lambda,
+    /// A flat joint's elements (an integer: set rounded).
+    Elements,
+    Unbonded,
 }
 
 impl Knob {
@@ -89,6 +103,9 @@ impl Knob {
             Knob::RsRn => "rs_rn",
             Knob::Gap => "bond_gap",
             Knob::Rn => "rn",
+            Knob::Lambda => "radius_multiplier",
+            Knob::Elements => "elements",
+            Knob::Unbonded => "unbonded_fraction",
         }
     }
 
@@ -98,6 +115,9 @@ impl Knob {
             Knob::RsRn => m.rs_rn = x,
             Knob::Gap => m.gap = x,
             Knob::Rn => m.rn = x,
+            Knob::Lambda => m.lambda = x,
+            Knob::Elements => m.elements = x.round(),
+            Knob::Unbonded => m.unbonded = x,
         }
     }
 
@@ -107,6 +127,9 @@ impl Knob {
             Knob::RsRn => m.rs_rn,
             Knob::Gap => m.gap,
             Knob::Rn => m.rn,
+            Knob::Lambda => m.lambda,
+            Knob::Elements => m.elements,
+            Knob::Unbonded => m.unbonded,
         }
     }
 }
@@ -157,11 +180,35 @@ struct Base {
 #[derive(Clone, Debug)]
 struct Cemented {
     model: crate::io::case::BondModelName,
-    /// The radius multiplier lambda.
-    lambda: f64,
     /// A flat joint's held keys and values as the case gave them (elements, joint
-    /// friction, unbonded fraction, installation gap).
+    /// friction, unbonded fraction, installation gap; the elements and the unbonded fraction
+    /// yield to `Micro`'s where the calibration moves them).
     held: Vec<(&'static str, f64)>,
+}
+
+impl Cemented {
+    /// A held key's value in a run of `m`: the calibration's where it moves the key.
+    fn value(&self, key: &str, held: f64, m: &Micro) -> f64 {
+        let moved = match key {
+            "elements" => m.elements,
+            "unbonded_fraction" => m.unbonded,
+            _ => f64::NAN,
+        };
+        if moved.is_finite() {
+            moved
+        } else {
+            held
+        }
+    }
+}
+
+/// A cemented bond's shape levers: the radius multiplier (held at `[bonds]`'s by default),
+/// a flat joint's elements and unbonded fraction (none: the case's `[bonds]` value).
+#[derive(Clone, Copy, Debug)]
+struct Shape {
+    lambda: Lever,
+    elements: Option<Lever>,
+    unbonded: Option<Lever>,
 }
 
 /// Why the job's stages end early: an error, or a stop from outside (Ctrl-C, SIGTERM) that
@@ -324,6 +371,82 @@ pub(super) fn run_calibration<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Resul
             .into());
     }
     let ks_kn = c.ks_kn.unwrap_or(Lever::Free { lo: 0.1, hi: 1.0 });
+    // a cemented bond's shape levers (radius multiplier; a flat joint's elements and unbonded
+    // fraction), refused where the model has no such key
+    let model = bonds.model;
+    for (key, given, allowed) in [
+        ("radius_multiplier", c.radius_multiplier.is_some(), cemented),
+        (
+            "elements",
+            c.elements.is_some(),
+            model == crate::io::case::BondModelName::FlatJoint,
+        ),
+        (
+            "unbonded_fraction",
+            c.unbonded_fraction.is_some(),
+            model == crate::io::case::BondModelName::FlatJoint,
+        ),
+    ] {
+        if given && !allowed {
+            return Err(cf
+                .err(
+                    &format!("calibration.{key}"),
+                    format!(
+                        "is a lever of {} bonds; [bonds] model is \"{}\"",
+                        if key == "radius_multiplier" {
+                            "cemented (\"parallel\", \"flat_joint\")"
+                        } else {
+                            "flat-joint (\"flat_joint\")"
+                        },
+                        model.name()
+                    ),
+                )
+                .into());
+        }
+    }
+    if let Some(Lever::Free { lo, .. }) = c.radius_multiplier {
+        if lo <= 0.0 {
+            return Err(cf
+                .err(
+                    "calibration.radius_multiplier",
+                    format!("starts at {lo}; a radius multiplier must be > 0"),
+                )
+                .into());
+        }
+    }
+    if let Some(l) = c.unbonded_fraction {
+        let hi = match l {
+            Lever::Fixed(v) => v,
+            Lever::Free { hi, .. } => hi,
+        };
+        if hi >= 1.0 {
+            return Err(cf
+                .err(
+                    "calibration.unbonded_fraction",
+                    format!("reaches {hi}; the unbonded fraction must be < 1"),
+                )
+                .into());
+        }
+    }
+    if let Some(l) = c.elements {
+        let (lo, hi) = match l {
+            Lever::Fixed(v) => (v, v),
+            Lever::Free { lo, hi } => (lo, hi),
+        };
+        if lo.round() < 1.0 || hi.round() > 64.0 || (l.is_free() && hi.round() <= lo.round()) {
+            return Err(cf
+                .err(
+                    "calibration.elements",
+                    format!(
+                        "is [{lo}, {hi}]; a flat joint has 1 to 64 elements, and a range must \
+                         span at least two whole numbers"
+                    ),
+                )
+                .into());
+        }
+    }
+    let lambda_ref = bonds.radius_multiplier.map_or(1.0, |v| v.get());
+    let lambda = c.radius_multiplier.unwrap_or(Lever::Fixed(lambda_ref));
     let rs_rn = c.rs_rn.unwrap_or(Lever::Fixed(1.0));
     let gap = c.bond_gap.unwrap_or(Lever::Fixed(or(bonds.gap, 0.0)));
     if bonds.gap_absolute.is_some() {
@@ -375,13 +498,21 @@ pub(super) fn run_calibration<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Resul
         sphere_inertia_2d: cf.case.sphere_inertia_2d,
         cemented: cemented.then(|| Cemented {
             model: bonds.model,
-            lambda: bonds.radius_multiplier.map_or(1.0, |v| v.get()),
             held: [
-                ("elements", bonds.elements.map(f64::from)),
+                (
+                    "elements",
+                    bonds
+                        .elements
+                        .map(f64::from)
+                        .or(c.elements.map(|l| l.middle().round())),
+                ),
                 ("joint_friction", bonds.joint_friction.map(|v| v.get())),
                 (
                     "unbonded_fraction",
-                    bonds.unbonded_fraction.map(|v| v.get()),
+                    bonds
+                        .unbonded_fraction
+                        .map(|v| v.get())
+                        .or(c.unbonded_fraction.map(|l| l.middle())),
                 ),
                 ("installation_gap", bonds.installation_gap.map(|v| v.get())),
             ]
@@ -410,7 +541,12 @@ pub(super) fn run_calibration<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Resul
         stage: Mutex::new("specimens"),
         runs: Mutex::new(vec![]),
     };
-    let result = cal.run::<D>(targets, ks_kn, rs_rn, gap, kn, rn);
+    let shape = Shape {
+        lambda,
+        elements: c.elements,
+        unbonded: c.unbonded_fraction,
+    };
+    let result = cal.run::<D>(targets, ks_kn, rs_rn, gap, shape, kn, rn);
     match result {
         Ok(s) => Ok(s),
         Err(Halt::Run(e)) => Err(e),
@@ -504,6 +640,7 @@ impl Calibration<'_> {
         ks_kn: Lever,
         rs_rn: Lever,
         gap: Lever,
+        shape: Shape,
         kn_ref: f64,
         rn_ref: f64,
     ) -> Result<Value, Halt> {
@@ -518,10 +655,16 @@ impl Calibration<'_> {
 
         // the runs planned, for the progress display: specimens, the ratio's sweeps, the
         // elastic sweep, the strength probe and pair, the verification
-        let free_shape: Vec<(Knob, Lever)> = [(Knob::RsRn, rs_rn), (Knob::Gap, gap)]
-            .into_iter()
-            .filter(|l| l.1.is_free())
-            .collect();
+        let free_shape: Vec<(Knob, Lever)> = [
+            (Knob::RsRn, Some(rs_rn)),
+            (Knob::Gap, Some(gap)),
+            (Knob::Lambda, Some(shape.lambda)),
+            (Knob::Elements, shape.elements),
+            (Knob::Unbonded, shape.unbonded),
+        ]
+        .into_iter()
+        .filter_map(|(k, l)| l.filter(|l| l.is_free()).map(|l| (k, l)))
+        .collect();
         let ratio_target = match (target(Property::SigmaT), target(Property::Ucs)) {
             (Some(t), Some(u)) => Some(t / u),
             _ => None,
@@ -544,11 +687,13 @@ impl Calibration<'_> {
             } else {
                 0
             };
+        let refine_runs = ntests * ns * self.c.refine.unwrap_or(0) as u64;
         self.total.store(
             ntests * (ns + fresh.len() as u64)
                 + ratio_runs
                 + elastic_runs
                 + strength_runs
+                + refine_runs
                 + ntests * fresh.len() as u64,
             Ordering::Relaxed,
         );
@@ -574,6 +719,9 @@ impl Calibration<'_> {
             rn: rn_ref,
             rs_rn: rs_rn.middle(),
             gap: gap.middle(),
+            lambda: shape.lambda.middle(),
+            elements: shape.elements.map_or(f64::NAN, |l| l.middle().round()),
+            unbonded: shape.unbonded.map_or(f64::NAN, |l| l.middle()),
         };
         let mut priority: Vec<Property> = self.c.priority.clone().unwrap_or_else(|| {
             targets
@@ -588,6 +736,8 @@ impl Calibration<'_> {
         // 2. the reach of sigma_t / UCS over the free strength levers (each in turn, the
         // others at their middle), and the lever that gives the target's ratio
         let mut ratio_reach: Option<(f64, f64)> = None;
+        // the lever the ratio set, its sweep of the ratio and of UCS (for the refinement)
+        let mut ratio_fit: Option<(Knob, Sweep, Sweep)> = None;
         if ratio_target.is_some() && !free_shape.is_empty() {
             self.set_stage("ratio");
             let mut found = false;
@@ -596,7 +746,12 @@ impl Calibration<'_> {
             let mut nearest: Option<(f64, Knob, f64)> = None;
             for &(knob, lever) in &free_shape {
                 let name = knob.name();
-                let xs = grid(lever, points_of(self.c));
+                let mut xs = grid(lever, points_of(self.c));
+                if knob == Knob::Elements {
+                    // whole numbers of elements, each once
+                    xs.iter_mut().for_each(|x| *x = x.round());
+                    xs.dedup();
+                }
                 let tests = [Test::Ucs, Test::Brazilian];
                 let pts = self.sweep_points(
                     knob,
@@ -612,6 +767,13 @@ impl Calibration<'_> {
                     .chunks(2 * seeds.len())
                     .map(|c| c.chunks(2).map(|p| p[1].sigma_t / p[0].ucs).collect())
                     .collect();
+                let ucs_sweep = Sweep {
+                    x: xs.clone(),
+                    per_seed: ms
+                        .chunks(2 * seeds.len())
+                        .map(|c| c.chunks(2).map(|p| p[0].ucs).collect())
+                        .collect(),
+                };
                 let sweep = Sweep { x: xs, per_seed };
                 let (a, b) = sweep.reach();
                 ratio_reach = Some(match ratio_reach {
@@ -630,6 +792,7 @@ impl Calibration<'_> {
                 if let (false, Answer::Value { x, .. }) = (found, &ans) {
                     knob.set(&mut micro, *x);
                     found = true;
+                    ratio_fit = Some((knob, sweep.clone(), ucs_sweep));
                 } else if let (false, Answer::NotIdentifiable { lo, hi }) = (found, &ans) {
                     // held at the middle of what gives the target; said so in the report
                     knob.set(&mut micro, 0.5 * (lo + hi));
@@ -639,6 +802,7 @@ impl Calibration<'_> {
                         0.5 * (lo + hi)
                     ));
                     found = true;
+                    ratio_fit = Some((knob, sweep.clone(), ucs_sweep));
                 }
                 levers.push(rep);
                 curves.push((format!("ratio_{name}"), name, "sigma_t/UCS", sweep));
@@ -760,11 +924,12 @@ impl Calibration<'_> {
             }
         }
         knob.set(&mut micro, x_nu);
-        let phi = phi_e.value_at(x_nu)?;
-        let phi_sd = phi_e.spread_at(x_nu);
+        let mut phi = phi_e.value_at(x_nu)?;
+        let mut phi_sd = phi_e.spread_at(x_nu);
         if let (Some(e), true) = (target(Property::E), priority.contains(&Property::E)) {
             micro.kn = e / phi;
         }
+        let (phi_e_curve, nu_curve) = (phi_e.clone(), nu.clone());
         curves.push(("phi_e".into(), lever_name, "Phi_E = E / k_n", phi_e));
         curves.push(("nu".into(), lever_name, "nu", nu));
         if self.d == 2 {
@@ -903,6 +1068,42 @@ impl Calibration<'_> {
         }
         times.insert("sweeps".into(), json!(t_sweeps.elapsed().as_secs_f64()));
 
+        // 4b. refinement: the full tests at the parameters found, and each matched lever
+        // moved by the miss they show
+        let t_refine = Instant::now();
+        let mut refinement: Vec<Value> = vec![];
+        for pass in 1..=self.c.refine.unwrap_or(0) {
+            self.set_stage("refine");
+            let ms = self.run_points(&self.full_tests(&format!("refine{pass}"), &seeds, micro))?;
+            let full = FullTests::of(&ms, nt, |nu2| self.nu_reading(nu2));
+            let before = micro;
+            let moved_notes = refine_levers(
+                &mut micro,
+                &full,
+                Refinement {
+                    targets: &|p| target(p).filter(|_| priority.contains(&p)),
+                    ratio: ratio_fit.as_ref().map(|(k, r, u)| (*k, r, u)),
+                    nu: nu_lever.map(|(k, _)| (k, &nu_curve)),
+                    phi_e: &phi_e_curve,
+                    phi_lever: knob,
+                    strength,
+                },
+            )?;
+            for n in moved_notes {
+                notes.push(format!("refinement {pass}: {n}"));
+            }
+            refinement.push(json!({
+                "pass": pass,
+                "measured": full.json(),
+                "kn_pa": before.kn, "ks_kn": before.ks_kn, "rn": before.rn, "rs_rn": before.rs_rn,
+            }));
+        }
+        if !refinement.is_empty() {
+            phi = phi_e_curve.value_at(knob.get(&micro))?;
+            phi_sd = phi_e_curve.spread_at(knob.get(&micro));
+            times.insert("refine".into(), json!(t_refine.elapsed().as_secs_f64()));
+        }
+
         // 5. verification on fresh seeds, with the case files written for the user
         let t_ver = Instant::now();
         let mut achieved = serde_json::Map::new();
@@ -991,6 +1192,7 @@ impl Calibration<'_> {
             "tensile_to_ucs_reach": ratio_reach.map(|r| json!([r.0, r.1])).unwrap_or(Value::Null),
             "tensile_to_ucs_target": ratio_target,
             "levers": levers,
+            "refinement": refinement,
             "seeds": seeds,
             "verification_seeds": fresh,
             "runs": self.runs.lock().unwrap_or_else(|e| e.into_inner()).len(),
@@ -1000,9 +1202,9 @@ impl Calibration<'_> {
         });
         if let Some(c) = &self.base.cemented {
             // the levers in the cement's terms (`Cemented`)
-            let lambda = c.lambda;
+            let lambda = micro.lambda;
             for &(k, v) in &c.held {
-                s[k] = json!(v);
+                s[k] = json!(c.value(k, v, &micro));
             }
             s["cement_modulus_pa"] = json!(micro.kn / lambda);
             s["cement_shear_ratio"] = json!(micro.ks_kn);

@@ -110,12 +110,35 @@ impl Calibration<'_> {
                 self.cf.note(format!("curve_{name}.png not drawn: {e}"));
             }
         }
-        let mut csv = String::from("run,kn,ks_kn,rn,rs_rn,bond_gap,seed,youngs_modulus_pa,poisson_ratio_in_plane,peak_stress_pa,tensile_strength_pa\n");
+        // (a cemented bond's shape after the measurements: the radius multiplier, a flat
+        // joint's elements and unbonded fraction as each run had them)
+        let cemented = self.base.cemented.as_ref();
+        let mut csv = String::from("run,kn,ks_kn,rn,rs_rn,bond_gap,seed,youngs_modulus_pa,poisson_ratio_in_plane,peak_stress_pa,tensile_strength_pa");
+        csv.push_str(if cemented.is_some() {
+            ",radius_multiplier,elements,unbonded_fraction\n"
+        } else {
+            "\n"
+        });
         for (name, m, seed, r) in self.runs.lock().unwrap_or_else(|e| e.into_inner()).iter() {
             csv.push_str(&format!(
-                "{name},{:.9e},{:.6},{:.9e},{:.6},{:.6},{seed},{:.9e},{:.6},{:.9e},{:.9e}\n",
+                "{name},{:.9e},{:.6},{:.9e},{:.6},{:.6},{seed},{:.9e},{:.6},{:.9e},{:.9e}",
                 m.kn, m.ks_kn, m.rn, m.rs_rn, m.gap, r.e, r.nu2, r.ucs, r.sigma_t
             ));
+            if let Some(c) = cemented {
+                let held = |k: &str| {
+                    c.held
+                        .iter()
+                        .find(|h| h.0 == k)
+                        .map_or(String::new(), |h| format!("{}", c.value(k, h.1, m)))
+                };
+                csv.push_str(&format!(
+                    ",{},{},{}",
+                    m.lambda,
+                    held("elements"),
+                    held("unbonded_fraction")
+                ));
+            }
+            csv.push('\n');
         }
         crate::io::atomic_write(&self.out.join("runs.csv"), csv.as_bytes())?;
         // each fit's largest residual at its points against the smallest seed spread there
@@ -196,12 +219,16 @@ pub(super) fn markdown(s: &Value, levers: &[LeverReport]) -> String {
             "cemented bond: k_s / k_n of the cement",
         ),
         ("tensile_strength_pa", "cemented bond: sigma_c (Pa)"),
-        ("elements", "flat joint: elements (held)"),
+        (
+            "radius_multiplier",
+            "cemented bond: radius multiplier lambda",
+        ),
+        ("elements", "flat joint: elements"),
         (
             "joint_friction",
             "flat joint: mu of unbonded elements (held)",
         ),
-        ("unbonded_fraction", "flat joint: unbonded fraction (held)"),
+        ("unbonded_fraction", "flat joint: unbonded fraction"),
         ("installation_gap", "flat joint: installation gap, m (held)"),
         ("cohesion_pa", "cemented bond: c (Pa)"),
     ] {
@@ -255,6 +282,26 @@ pub(super) fn markdown(s: &Value, levers: &[LeverReport]) -> String {
             "| {} | {} | {text} | {:.5e} | [{:.5e}, {:.5e}] | [{:.4e}, {:.4e}] |\n",
             l.lever, l.property, l.value, l.band[0], l.band[1], l.reach[0], l.reach[1]
         ));
+    }
+    if let Some(passes) = s["refinement"].as_array().filter(|p| !p.is_empty()) {
+        t.push_str(
+            "\n## Refinement (the full tests on the sweep seeds, mean, before each pass moved the levers)\n\n| pass | k_n | k_s / k_n | R_n | R_s / R_n | E | nu | UCS | sigma_t |\n|---|---|---|---|---|---|---|---|---|\n",
+        );
+        for p in passes {
+            let m = &p["measured"];
+            t.push_str(&format!(
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                p["pass"],
+                f(&p["kn_pa"]),
+                f(&p["ks_kn"]),
+                f(&p["rn"]),
+                f(&p["rs_rn"]),
+                f(&m["youngs_modulus_pa"]),
+                f(&m["poisson_ratio"]),
+                f(&m["peak_stress_pa"]),
+                f(&m["tensile_strength_pa"])
+            ));
+        }
     }
     t.push_str(&format!(
         "\n## Wall time\n\n{}\n\nThe curves: curve_*.csv and curve_*.png; every run: runs.csv and runs/.\n",

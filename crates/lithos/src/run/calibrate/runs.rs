@@ -45,13 +45,14 @@ impl Calibration<'_> {
                      radius_multiplier = {:?}\ntensile_strength = {:?}\ncohesion = {:?}\n",
                     c.model.name(),
                     m.gap,
-                    m.kn / c.lambda,
+                    m.kn / m.lambda,
                     m.ks_kn,
-                    c.lambda,
+                    m.lambda,
                     m.rn,
                     rt
                 ));
                 for &(k, v) in &c.held {
+                    let v = c.value(k, v, m);
                     // (the element count is an integer key)
                     if k == "elements" {
                         t.push_str(&format!("{k} = {}\n", v as u16));
