@@ -325,11 +325,11 @@ fn rs_rn_on_its_plateau_is_not_identifiable() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
     // the rock: the example tests with R_t = 3 R_n
     let rock = |example: &str, key: &str| {
-        let text = lab_case(example, "")
-            .replace("strength_tangential = 2.9e4", "strength_tangential = 8.7e4");
-        lab_run(&format!("calibration-plateau-{key}"), &text)[key]
-            .as_f64()
-            .unwrap()
+        let edit = (
+            "strength_tangential = 2.9e4",
+            "strength_tangential = 8.7e4".into(),
+        );
+        example_rock("calibration-plateau", example, key, edit)
     };
     let ucs = rock("ucs_2d.toml", "peak_stress_pa");
     let sigma_t = rock("brazilian_2d.toml", "tensile_strength_pa");
@@ -443,14 +443,9 @@ fn a_flat_joint_calibration_finds_the_interface_width_from_the_ratio() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
     let (e_c, lambda) = (1.61129e10, 1.5);
     let rock = |example: &str, key: &str| {
-        let text = lab_case(example, "").replace(
-            "kn = 1.61129e10            # Pa\nkt = 0.3222e10",
-            &format!("kn = {:e}\nkt = {:e}", e_c * lambda, 0.2 * e_c * lambda),
-        );
-        assert!(text.contains(&format!("kn = {:e}", e_c * lambda)));
-        lab_run(&format!("calibration-width-{key}"), &text)[key]
-            .as_f64()
-            .unwrap()
+        let contacts = format!("kn = {:e}\nkt = {:e}", e_c * lambda, 0.2 * e_c * lambda);
+        let edit = ("kn = 1.61129e10            # Pa\nkt = 0.3222e10", contacts);
+        example_rock("calibration-width", example, key, edit)
     };
     let ucs = rock("ucs_flat_joint_2d.toml", "peak_stress_pa");
     let sigma_t = rock("brazilian_flat_joint_2d.toml", "tensile_strength_pa");
@@ -489,4 +484,13 @@ fn a_flat_joint_calibration_finds_the_interface_width_from_the_ratio() {
             && cal.contains(&format!("cement_modulus = {:?}", e_c * lambda / found)),
         "{cal}"
     );
+}
+
+/// `key` of an example's lab test with one edit `(old, new)` of its text (`old` must be there).
+fn example_rock(name: &str, example: &str, key: &str, (old, new): (&str, String)) -> f64 {
+    let text = lab_case(example, "");
+    assert!(text.contains(old), "{example}: {old}");
+    lab_run(&format!("{name}-{key}"), &text.replace(old, &new))[key]
+        .as_f64()
+        .unwrap()
 }

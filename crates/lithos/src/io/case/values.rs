@@ -299,6 +299,14 @@ impl Lever {
         matches!(self, Lever::Free { .. })
     }
 
+    /// The range's ends, or the value held twice.
+    pub fn bounds(self) -> (f64, f64) {
+        match self {
+            Lever::Fixed(v) => (v, v),
+            Lever::Free { lo, hi } => (lo, hi),
+        }
+    }
+
     /// The value held, or the middle of the range.
     pub fn middle(self) -> f64 {
         match self {

@@ -404,45 +404,28 @@ pub(super) fn run_calibration<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Resul
                 .into());
         }
     }
-    if let Some(Lever::Free { lo, .. }) = c.radius_multiplier {
+    let refuse =
+        |key: &str, why: String| -> RunError { cf.err(&format!("calibration.{key}"), why).into() };
+    if let Some((lo, _)) = c.radius_multiplier.map(Lever::bounds) {
         if lo <= 0.0 {
-            return Err(cf
-                .err(
-                    "calibration.radius_multiplier",
-                    format!("starts at {lo}; a radius multiplier must be > 0"),
-                )
-                .into());
+            let why = format!("starts at {lo}; a radius multiplier must be > 0");
+            return Err(refuse("radius_multiplier", why));
         }
     }
-    if let Some(l) = c.unbonded_fraction {
-        let hi = match l {
-            Lever::Fixed(v) => v,
-            Lever::Free { hi, .. } => hi,
-        };
+    if let Some((_, hi)) = c.unbonded_fraction.map(Lever::bounds) {
         if hi >= 1.0 {
-            return Err(cf
-                .err(
-                    "calibration.unbonded_fraction",
-                    format!("reaches {hi}; the unbonded fraction must be < 1"),
-                )
-                .into());
+            let why = format!("reaches {hi}; the unbonded fraction must be < 1");
+            return Err(refuse("unbonded_fraction", why));
         }
     }
     if let Some(l) = c.elements {
-        let (lo, hi) = match l {
-            Lever::Fixed(v) => (v, v),
-            Lever::Free { lo, hi } => (lo, hi),
-        };
+        let (lo, hi) = l.bounds();
         if lo.round() < 1.0 || hi.round() > 64.0 || (l.is_free() && hi.round() <= lo.round()) {
-            return Err(cf
-                .err(
-                    "calibration.elements",
-                    format!(
-                        "is [{lo}, {hi}]; a flat joint has 1 to 64 elements, and a range must \
-                         span at least two whole numbers"
-                    ),
-                )
-                .into());
+            let why = format!(
+                "is [{lo}, {hi}]; a flat joint has 1 to 64 elements, and a range must span at \
+                 least two whole numbers"
+            );
+            return Err(refuse("elements", why));
         }
     }
     let lambda_ref = bonds.radius_multiplier.map_or(1.0, |v| v.get());
