@@ -277,7 +277,7 @@ fn bad_calibration_input_names_the_key() {
         assert_eq!(code, 2, "{targets}: {err}");
         assert!(err.contains(said), "{targets}: {err}");
     }
-    // a parallel bond's reference point, and its calibration (a cemented bond's) in 2D only
+    // a parallel bond's reference point; shape levers of models that have none
     let paper = "kn = 1.5e10\nkt = 0.3e10\nstrength_normal = 2.5e4\nstrength_tangential = 2.5e4\n";
     let parallel = "model = \"parallel\"\ncement_modulus = 1.5e10\ntensile_strength = 3.5e7\ncohesion = 3.5e7\n";
     let base = calibration_case("poisson_ratio = 0.2", 0);
@@ -285,11 +285,6 @@ fn bad_calibration_input_names_the_key() {
         (
             base.replace(paper, &parallel.replace("tensile_strength = 3.5e7\n", "")),
             "`bonds.tensile_strength`: required",
-        ),
-        (
-            base.replace(paper, parallel)
-                .replace("dimension = 2", "dimension = 3"),
-            "`bonds.model`: the calibration of a cemented bond (\"parallel\") is two-dimensional",
         ),
         (
             base.replace("rs_rn = 1.0", "rs_rn = 1.0\nradius_multiplier = [1.0, 2.0]"),
@@ -404,6 +399,80 @@ fn a_reduced_3d_calibration_recovers_known_parameters() {
     assert!((g("kn_pa") / kn - 1.0).abs() < 0.02);
     assert!((g("ks_pa") / g("kn_pa") - ks_kn).abs() < 0.03);
     assert!((g("rn_n_per_m") / rn - 1.0).abs() < 0.08);
+}
+
+/// A cemented bond in 3D: parallel bonds on the 429-sphere cylinder, E_c = 1.5e10 Pa, ratio
+/// 0.35, sigma_c = c = 8e6 Pa, the contacts at the section's stiffness on two spheres of the
+/// mean radius (`E_c pi lambda^2 r / 2`, the mapping the calibration uses), calibrated back on
+/// E, nu and UCS from the parallel-bond example's reference point: the 2D bounds.
+#[test]
+fn a_reduced_3d_calibration_recovers_known_parallel_bond_parameters() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let specimen = format!("{}/specimens/ucs_cylinder_3d.xyzr", root.display());
+    let radii: Vec<f64> = std::fs::read_to_string(&specimen)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .map(|l| l.split_whitespace().last().unwrap().parse().unwrap())
+        .collect();
+    let r = radii.iter().sum::<f64>() / radii.len() as f64;
+    let (e_c, ratio, sigma_c) = (1.5e10, 0.35, 8e6);
+    let kn = e_c * std::f64::consts::PI * r / 2.0;
+    let bonds = |e: f64, s: f64| {
+        format!(
+            "[bonds]\nmodel = \"parallel\"\ngap = 0.05\ncement_modulus = {e:e}\n\
+             tensile_strength = {s:e}\ncohesion = {s:e}\n"
+        )
+    };
+    let rock = lab_run(
+        "calibration-rock-parallel-3d",
+        &format!(
+            "job = \"ucs\"\ndimension = 3\n\
+             [output]\nsnapshots = 0\nvtu = false\n\
+             [contact]\nkn = {kn:e}\nkt = {kt:e}\nfriction = 0.5\n\
+             {}cement_shear_ratio = {ratio}\n\
+             [damping]\nalpha_t = 0.1\nalpha_r = 0.1\n\
+             [[particles]]\nkind = \"file\"\npath = \"{specimen}\"\ndensity = 2600.0\n[test]\n",
+            bonds(e_c, sigma_c),
+            kt = ratio * kn,
+        ),
+    );
+    let f = |k: &str| rock[k].as_f64().unwrap();
+    let text = format!(
+        "title = \"recovery 3D, parallel bonds\"\njob = \"calibrate\"\ndimension = 3\n\
+         [calibration]\nyoungs_modulus = {:e}\npoisson_ratio = {}\npeak_stress = {:e}\n\
+         ks_kn = [0.1, 1.0]\nrs_rn = 1.0\nbond_gap = 0.05\npoints = 5\nseeds = 1\nverification_seeds = 0\n\
+         [calibration.ucs_specimen]\nfile = \"{specimen}\"\ndensity = 2600.0\n\
+         [contact]\nfriction = 0.5\n{}\
+         [damping]\nalpha_t = 0.1\nalpha_r = 0.1\n",
+        f("youngs_modulus_pa"),
+        f("poisson_ratio"),
+        f("peak_stress_pa"),
+        bonds(1.3153e10, 6.7941e6),
+    );
+    let out = run_text_with("calibration-recover-parallel-3d", &text, &[]);
+    let s = summary(&out);
+    let g = |k: &str| s[k].as_f64().unwrap_or_else(|| panic!("no {k} in {s}"));
+    let (ec, ks, sc) = (
+        g("cement_modulus_pa"),
+        g("cement_shear_ratio"),
+        g("tensile_strength_pa"),
+    );
+    println!(
+        "3D parallel rock E {:.4e} nu {:.4} UCS {:.4e}; found E_c {ec:.4e} ({:+.2} %), ratio \
+         {ks:.4}, sigma_c {sc:.4e} ({:+.2} %)",
+        f("youngs_modulus_pa"),
+        f("poisson_ratio"),
+        f("peak_stress_pa"),
+        100.0 * (ec / e_c - 1.0),
+        100.0 * (sc / sigma_c - 1.0)
+    );
+    assert_eq!(s["bond_model"], "parallel");
+    assert!((ec / e_c - 1.0).abs() < 0.02, "E_c {ec:.4e}");
+    assert!((ks - ratio).abs() < 0.03, "ratio {ks}");
+    assert!((sc / sigma_c - 1.0).abs() < 0.08, "sigma_c {sc:.4e}");
+    // the contacts' stiffness is the section's, k_n (N/m)
+    assert!((g("kn_pa") / (ec * std::f64::consts::PI * r / 2.0) - 1.0).abs() < 1e-12);
 }
 
 /// A calibration stopped by Ctrl-C in its elastic stage ends with status "interrupted" (exit

@@ -173,13 +173,18 @@ struct Base {
     cemented: Option<Cemented>,
 }
 
-/// A cemented bond model and the levers the calibration holds. With one (2D) the levers map
-/// onto the cement: `kn` is the section's normal stiffness on equal discs, `E_c lambda` (Pa,
-/// the contacts' k_n too), `ks_kn` the cement's shear ratio, `rn` its tensile strength (Pa)
-/// and `rs_rn` its cohesion over it (for a flat joint, each element's).
+/// A cemented bond model and the levers the calibration holds. With one the levers map onto
+/// the cement: `kn` is the section's normal stiffness on two equal particles of the
+/// specimen's mean radius r (and the contacts' k_n): in 2D `E_c lambda` (Pa, per unit
+/// thickness, whatever r), in 3D `E_c pi lambda^2 r / 2` (N/m; `Calibration::cement_modulus`
+/// inverts both); `ks_kn` is the cement's shear ratio, `rn` its tensile strength (Pa) and
+/// `rs_rn` its cohesion over it (for a flat joint, each element's). The macro properties are
+/// linear in the cement's modulus and strengths as in the paper's bond's k_n and R_n.
 #[derive(Clone, Debug)]
 struct Cemented {
     model: crate::io::case::BondModelName,
+    /// `[bonds] radius_multiplier`: the reference point's.
+    lambda_ref: f64,
     /// A flat joint's held keys and values as the case gave them (elements, joint
     /// friction, unbonded fraction, installation gap; the elements and the unbonded fraction
     /// yield to `Micro`'s where the calibration moves them).
@@ -245,6 +250,8 @@ struct Calibration<'a> {
     stage: Mutex<&'static str>,
     /// Every run, in the order of its stage's list.
     runs: Mutex<Vec<(String, Micro, u64, Measured)>>,
+    /// The mean radius of the first sweep seed's UCS specimen (3D cemented bonds' mapping).
+    mean_radius: std::sync::OnceLock<f64>,
 }
 
 pub(super) fn run_calibration<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunError> {
@@ -264,19 +271,6 @@ pub(super) fn run_calibration<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Resul
         )
     })?;
     let cemented = bonds.model != crate::io::case::BondModelName::Paper;
-    if cemented && d != 2 {
-        return Err(cf
-            .err(
-                "bonds.model",
-                format!(
-                    "the calibration of a cemented bond (\"{}\") is two-dimensional for now (its \
-                     levers map onto the cement through the section of equal discs); in 3D \
-                     calibrate the paper's bond, or run its lab tests with `lithos run`",
-                    bonds.model.name()
-                ),
-            )
-            .into());
-    }
     // the reference point of the sweeps: the stiffness and tensile strength of the bond law
     let required = |key: &str, v: Option<f64>| -> Result<f64, RunError> {
         v.ok_or_else(|| {
@@ -288,7 +282,8 @@ pub(super) fn run_calibration<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Resul
         })
     };
     let (kn, rn) = if cemented {
-        // (`Cemented`: k_n is the section's stiffness on equal discs, E_c lambda)
+        // (`Cemented`: k_n is the section's stiffness on equal discs, E_c lambda; in 3D the
+        // run converts it once the specimens' mean radius is known)
         let lambda = bonds.radius_multiplier.map_or(1.0, |v| v.get());
         (
             required("cement_modulus", bonds.cement_modulus.map(|v| v.get()))? * lambda,
@@ -481,6 +476,7 @@ pub(super) fn run_calibration<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Resul
         sphere_inertia_2d: cf.case.sphere_inertia_2d,
         cemented: cemented.then(|| Cemented {
             model: bonds.model,
+            lambda_ref,
             held: [
                 (
                     "elements",
@@ -523,6 +519,7 @@ pub(super) fn run_calibration<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Resul
         total: AtomicU64::new(0),
         stage: Mutex::new("specimens"),
         runs: Mutex::new(vec![]),
+        mean_radius: Default::default(),
     };
     let shape = Shape {
         lambda,
@@ -557,6 +554,17 @@ impl Calibration<'_> {
         (1..=self.verification_seeds())
             .map(|k| self.cf.case.seed + n + k)
             .collect()
+    }
+
+    /// A cemented bond's modulus E_c in a run of `m` (`Cemented`: in 2D `k_n / lambda`, in 3D
+    /// `2 k_n / (pi lambda^2 r)`).
+    fn cement_modulus(&self, m: &Micro) -> f64 {
+        if self.d == 2 {
+            m.kn / m.lambda
+        } else {
+            let r = self.mean_radius.get().copied().unwrap_or(f64::NAN);
+            2.0 * m.kn / (std::f64::consts::PI * m.lambda * m.lambda * r)
+        }
     }
 
     fn tests(&self) -> Vec<Test> {
@@ -686,6 +694,16 @@ impl Calibration<'_> {
         self.set_stage("specimens");
         self.make_specimens::<D>(&seeds)?;
         self.make_specimens::<D>(&fresh)?;
+        let mut kn_ref = kn_ref;
+        if let (Some(c), 3) = (&self.base.cemented, self.d) {
+            // (`Cemented`: the 3D section's stiffness at the specimen's mean radius)
+            let (path, _) = self
+                .specimen(Test::Ucs, seeds[0])
+                .ok_or_else(|| RunError::Output("no UCS specimen".into()))?;
+            let r = specimens::mean_radius(&path)?;
+            let _ = self.mean_radius.set(r);
+            kn_ref *= std::f64::consts::PI * c.lambda_ref * r / 2.0;
+        }
         if self.c.ucs_specimen.file.is_some() && seeds.len() + fresh.len() > 1 {
             notes.push(
                 "the UCS specimen is one file: every seed runs the same packing (the seeds \
@@ -1189,7 +1207,7 @@ impl Calibration<'_> {
             for &(k, v) in &c.held {
                 s[k] = json!(c.value(k, v, &micro));
             }
-            s["cement_modulus_pa"] = json!(micro.kn / lambda);
+            s["cement_modulus_pa"] = json!(self.cement_modulus(&micro));
             s["cement_shear_ratio"] = json!(micro.ks_kn);
             s["radius_multiplier"] = json!(lambda);
             s["tensile_strength_pa"] = json!(micro.rn);

@@ -45,7 +45,7 @@ impl Calibration<'_> {
                      radius_multiplier = {:?}\ntensile_strength = {:?}\ncohesion = {:?}\n",
                     c.model.name(),
                     m.gap,
-                    m.kn / m.lambda,
+                    self.cement_modulus(m),
                     m.ks_kn,
                     m.lambda,
                     m.rn,

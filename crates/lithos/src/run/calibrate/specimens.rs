@@ -210,3 +210,35 @@ impl Calibration<'_> {
         Ok(crate::run::build::build_world::<D>(&cf)?.0)
     }
 }
+
+/// The mean radius of an `x y [z] r` particle file (its last column; `#` lines skipped).
+pub(super) fn mean_radius(path: &std::path::Path) -> Result<f64, RunError> {
+    let text = std::fs::read_to_string(path)?;
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let r: f64 = line
+            .split_whitespace()
+            .last()
+            .and_then(|v| v.parse().ok())
+            .ok_or_else(|| {
+                RunError::Output(format!(
+                    "{}:{}: no radius in \"{line}\"",
+                    path.display(),
+                    i + 1
+                ))
+            })?;
+        sum += r;
+        n += 1;
+    }
+    if n == 0 {
+        return Err(RunError::Output(format!(
+            "{}: no particles",
+            path.display()
+        )));
+    }
+    Ok(sum / n as f64)
+}
