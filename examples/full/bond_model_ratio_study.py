@@ -104,6 +104,8 @@ if "--floor" in sys.argv:
         ("flat_joint", "c/sigma_c=3,lambda=3", flat_joint(3.0, 3.0)),
         ("flat_joint", "c/sigma_c=3,lambda=3,unbonded=0.5,gap=2e-6",
          flat_joint(3.0, 3.0, unbonded=0.5, gap=2e-6)),
+        ("flat_joint", "c/sigma_c=6,lambda=2,mu=1", flat_joint(2.0, 6.0, mu=1.0)),
+        ("flat_joint", "c/sigma_c=6,lambda=3,mu=1", flat_joint(3.0, 6.0, mu=1.0)),
     ]
 if ONLY:
     points = [p for p in points if p[0] in ONLY]
