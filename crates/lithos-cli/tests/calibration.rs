@@ -186,17 +186,7 @@ fn cemented_recovery(model: &str, held: &str, refine: u32) {
     let out = run_text_with(&format!("calibration-recover-{model}"), &case, &[]);
     let s = summary(&out);
     let g = |k: &str| s[k].as_f64().unwrap_or_else(|| panic!("no {k} in {s}"));
-    let (ec, ks, sc) = (
-        g("cement_modulus_pa"),
-        g("cement_shear_ratio"),
-        g("tensile_strength_pa"),
-    );
-    println!(
-        "{model} rock E {e:.4e} nu {nu:.4} UCS {ucs:.4e}; found E_c {ec:.4e} ({:+.2} %), \
-         ratio {ks:.4}, sigma_c {sc:.4e} ({:+.2} %)",
-        100.0 * (ec / e_c - 1.0),
-        100.0 * (sc / sigma_c - 1.0)
-    );
+    let (ec, sc) = assert_cement_found(&s, model, (e, nu, ucs), (e_c, ratio, sigma_c));
     let dev = |k: &str| s["deviation"][k].as_f64().unwrap();
     println!(
         "{model} refine {refine}: deviations E {:+.3e} nu {:+.3e} UCS {:+.3e}",
@@ -218,9 +208,6 @@ fn cemented_recovery(model: &str, held: &str, refine: u32) {
     }
     assert_eq!(s["status"], "completed");
     assert_eq!(s["bond_model"], model);
-    assert!((ec / e_c - 1.0).abs() < 0.02, "E_c {ec:.4e}");
-    assert!((ks - ratio).abs() < 0.03, "ratio {ks}");
-    assert!((sc / sigma_c - 1.0).abs() < 0.08, "sigma_c {sc:.4e}");
     assert_eq!(g("cohesion_pa"), sc, "c / sigma_c held at 1");
     assert!(s["rn_n_per_m"].is_null());
     let cal = std::fs::read_to_string(out.join("calibrated_ucs.toml")).unwrap();
@@ -452,27 +439,16 @@ fn a_reduced_3d_calibration_recovers_known_parallel_bond_parameters() {
     );
     let out = run_text_with("calibration-recover-parallel-3d", &text, &[]);
     let s = summary(&out);
-    let g = |k: &str| s[k].as_f64().unwrap_or_else(|| panic!("no {k} in {s}"));
-    let (ec, ks, sc) = (
-        g("cement_modulus_pa"),
-        g("cement_shear_ratio"),
-        g("tensile_strength_pa"),
-    );
-    println!(
-        "3D parallel rock E {:.4e} nu {:.4} UCS {:.4e}; found E_c {ec:.4e} ({:+.2} %), ratio \
-         {ks:.4}, sigma_c {sc:.4e} ({:+.2} %)",
+    let macro_ = (
         f("youngs_modulus_pa"),
         f("poisson_ratio"),
         f("peak_stress_pa"),
-        100.0 * (ec / e_c - 1.0),
-        100.0 * (sc / sigma_c - 1.0)
     );
+    let (ec, _) = assert_cement_found(&s, "3D parallel", macro_, (e_c, ratio, sigma_c));
     assert_eq!(s["bond_model"], "parallel");
-    assert!((ec / e_c - 1.0).abs() < 0.02, "E_c {ec:.4e}");
-    assert!((ks - ratio).abs() < 0.03, "ratio {ks}");
-    assert!((sc / sigma_c - 1.0).abs() < 0.08, "sigma_c {sc:.4e}");
-    // the contacts' stiffness is the section's, k_n (N/m)
-    assert!((g("kn_pa") / (ec * std::f64::consts::PI * r / 2.0) - 1.0).abs() < 1e-12);
+    // the contacts' stiffness is the section's at the mean radius the test reads itself
+    let kn_found = s["kn_pa"].as_f64().unwrap();
+    assert!((kn_found / (ec * std::f64::consts::PI * r / 2.0) - 1.0).abs() < 1e-12);
 }
 
 /// A calibration stopped by Ctrl-C in its elastic stage ends with status "interrupted" (exit
@@ -562,4 +538,31 @@ fn example_rock(name: &str, example: &str, key: &str, (old, new): (&str, String)
     lab_run(&format!("{name}-{key}"), &text.replace(old, &new))[key]
         .as_f64()
         .unwrap()
+}
+
+/// The cement a calibration found (`s`, its summary) against the rock's `(E_c, k_s / k_n,
+/// sigma_c)`, printed with the rock's `(E, nu, UCS)` and asserted within 2 %, 0.03 and 8 %;
+/// returns the E_c and sigma_c found.
+fn assert_cement_found(
+    s: &serde_json::Value,
+    label: &str,
+    (e, nu, ucs): (f64, f64, f64),
+    (e_c, ratio, sigma_c): (f64, f64, f64),
+) -> (f64, f64) {
+    let g = |k: &str| s[k].as_f64().unwrap_or_else(|| panic!("no {k} in {s}"));
+    let (ec, ks, sc) = (
+        g("cement_modulus_pa"),
+        g("cement_shear_ratio"),
+        g("tensile_strength_pa"),
+    );
+    println!(
+        "{label} rock E {e:.4e} nu {nu:.4} UCS {ucs:.4e}; found E_c {ec:.4e} ({:+.2} %), \
+         ratio {ks:.4}, sigma_c {sc:.4e} ({:+.2} %)",
+        100.0 * (ec / e_c - 1.0),
+        100.0 * (sc / sigma_c - 1.0)
+    );
+    assert!((ec / e_c - 1.0).abs() < 0.02, "E_c {ec:.4e}");
+    assert!((ks - ratio).abs() < 0.03, "ratio {ks}");
+    assert!((sc / sigma_c - 1.0).abs() < 0.08, "sigma_c {sc:.4e}");
+    (ec, sc)
 }

@@ -40,6 +40,23 @@ pub fn write_csv(path: &Path, header: &[String], rows: &[Vec<f64>]) -> io::Resul
     atomic_write(path, s.as_bytes())
 }
 
+/// The rows of an `x y z r [fixed]` particle file (the `kind = "file"` source; blank and `#`
+/// lines skipped), each with its line's index: `[x, y, z, r, fixed]` (`fixed` 0 when
+/// absent), or the line itself where it is not four or five numbers.
+pub fn xyzr_rows(text: &str) -> impl Iterator<Item = (usize, Result<[f64; 5], &str>)> {
+    text.lines()
+        .enumerate()
+        .map(|(ln, line)| (ln, line.trim()))
+        .filter(|(_, line)| !line.is_empty() && !line.starts_with('#'))
+        .map(|(ln, line)| {
+            let nums: Option<Vec<f64>> = line.split_whitespace().map(|s| s.parse().ok()).collect();
+            let row = nums
+                .filter(|v| v.len() >= 4)
+                .map(|v| [v[0], v[1], v[2], v[3], v.get(4).copied().unwrap_or(0.0)]);
+            (ln, row.ok_or(line))
+        })
+}
+
 /// Writes a packing as `x y z r` lines (the `kind = "file"` particle source).
 pub fn write_xyzr<D: crate::math::Dim>(w: &crate::world::World<D>, path: &Path) -> io::Result<()> {
     use crate::math::Vector;

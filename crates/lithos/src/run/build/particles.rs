@@ -305,14 +305,8 @@ pub(super) fn add_source<D: Dim>(
             let full = cf.resolve(path);
             let text = std::fs::read_to_string(&full)
                 .map_err(|e| cf.err(&k("path"), format!("cannot read {}: {e}", full.display())))?;
-            for (ln, line) in text.lines().enumerate() {
-                let line = line.trim();
-                if line.is_empty() || line.starts_with('#') {
-                    continue;
-                }
-                let nums: Result<Vec<f64>, _> =
-                    line.split_whitespace().map(|s| s.parse::<f64>()).collect();
-                let nums = nums.ok().filter(|v| v.len() >= 4).ok_or_else(|| {
+            for (ln, row) in crate::io::xyzr_rows(&text) {
+                let nums = row.map_err(|line| {
                     cf.err(
                         &k("path"),
                         format!(
@@ -335,7 +329,7 @@ pub(super) fn add_source<D: Dim>(
                 if keep(&nums[..d]) {
                     w.particles
                         .push(D::v_from(&nums[..d]), nums[3], rho, sphere);
-                    fixed_flags.push(nums.get(4).is_some_and(|f| *f != 0.0));
+                    fixed_flags.push(nums[4] != 0.0);
                 }
             }
         }

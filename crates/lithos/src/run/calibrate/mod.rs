@@ -271,6 +271,7 @@ pub(super) fn run_calibration<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Resul
         )
     })?;
     let cemented = bonds.model != crate::io::case::BondModelName::Paper;
+    let lambda_ref = bonds.radius_multiplier.map_or(1.0, |v| v.get());
     // the reference point of the sweeps: the stiffness and tensile strength of the bond law
     let required = |key: &str, v: Option<f64>| -> Result<f64, RunError> {
         v.ok_or_else(|| {
@@ -281,12 +282,11 @@ pub(super) fn run_calibration<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Resul
             .into()
         })
     };
+    // (a cemented bond's reference: its modulus E_c, which `run` maps onto the section's
+    // stiffness once the specimens are made, `Cemented`)
     let (kn, rn) = if cemented {
-        // (`Cemented`: k_n is the section's stiffness on equal discs, E_c lambda; in 3D the
-        // run converts it once the specimens' mean radius is known)
-        let lambda = bonds.radius_multiplier.map_or(1.0, |v| v.get());
         (
-            required("cement_modulus", bonds.cement_modulus.map(|v| v.get()))? * lambda,
+            required("cement_modulus", bonds.cement_modulus.map(|v| v.get()))?,
             required("tensile_strength", bonds.tensile_strength.map(|v| v.get()))?,
         )
     } else {
@@ -423,7 +423,6 @@ pub(super) fn run_calibration<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Resul
             return Err(refuse("elements", why));
         }
     }
-    let lambda_ref = bonds.radius_multiplier.map_or(1.0, |v| v.get());
     let lambda = c.radius_multiplier.unwrap_or(Lever::Fixed(lambda_ref));
     let rs_rn = c.rs_rn.unwrap_or(Lever::Fixed(1.0));
     let gap = c.bond_gap.unwrap_or(Lever::Fixed(or(bonds.gap, 0.0)));
@@ -556,14 +555,26 @@ impl Calibration<'_> {
             .collect()
     }
 
-    /// A cemented bond's modulus E_c in a run of `m` (`Cemented`: in 2D `k_n / lambda`, in 3D
-    /// `2 k_n / (pi lambda^2 r)`).
+    /// A cemented bond's section stiffness k_n for modulus `e_c` and radius multiplier
+    /// `lambda` (`Cemented`: in 2D `E_c lambda`, in 3D `E_c pi lambda^2 r / 2`, r the mean
+    /// radius); `cement_modulus` inverts it.
+    fn section_stiffness(&self, e_c: f64, lambda: f64) -> f64 {
+        e_c * lambda * self.section_factor(lambda)
+    }
+
+    /// A cemented bond's modulus E_c in a run of `m`: `k_n / (lambda f)`, the inverse of
+    /// `section_stiffness`.
     fn cement_modulus(&self, m: &Micro) -> f64 {
+        m.kn / (m.lambda * self.section_factor(m.lambda))
+    }
+
+    /// The section's stiffness over `E_c lambda`: 1 in 2D, `pi lambda r / 2` in 3D.
+    fn section_factor(&self, lambda: f64) -> f64 {
         if self.d == 2 {
-            m.kn / m.lambda
+            1.0
         } else {
             let r = self.mean_radius.get().copied().unwrap_or(f64::NAN);
-            2.0 * m.kn / (std::f64::consts::PI * m.lambda * m.lambda * r)
+            std::f64::consts::PI * lambda * r / 2.0
         }
     }
 
@@ -694,16 +705,19 @@ impl Calibration<'_> {
         self.set_stage("specimens");
         self.make_specimens::<D>(&seeds)?;
         self.make_specimens::<D>(&fresh)?;
-        let mut kn_ref = kn_ref;
-        if let (Some(c), 3) = (&self.base.cemented, self.d) {
-            // (`Cemented`: the 3D section's stiffness at the specimen's mean radius)
-            let (path, _) = self
-                .specimen(Test::Ucs, seeds[0])
-                .ok_or_else(|| RunError::Output("no UCS specimen".into()))?;
-            let r = specimens::mean_radius(&path)?;
-            let _ = self.mean_radius.set(r);
-            kn_ref *= std::f64::consts::PI * c.lambda_ref * r / 2.0;
-        }
+        // a cemented bond's reference k_n: the section's stiffness of its E_c (`Cemented`)
+        let kn_ref = match &self.base.cemented {
+            Some(c) => {
+                if self.d == 3 {
+                    let (path, _) = self
+                        .specimen(Test::Ucs, seeds[0])
+                        .ok_or_else(|| RunError::Output("no UCS specimen".into()))?;
+                    let _ = self.mean_radius.set(specimens::mean_radius(&path)?);
+                }
+                self.section_stiffness(kn_ref, c.lambda_ref)
+            }
+            None => kn_ref,
+        };
         if self.c.ucs_specimen.file.is_some() && seeds.len() + fresh.len() > 1 {
             notes.push(
                 "the UCS specimen is one file: every seed runs the same packing (the seeds \
@@ -764,18 +778,16 @@ impl Calibration<'_> {
                     |i, t, s| format!("ratio_{name}{i}_{}_seed{s}", t.job()),
                 );
                 let ms = self.run_points(&pts)?;
-                let per_seed: Vec<Vec<f64>> = ms
-                    .chunks(2 * seeds.len())
-                    .map(|c| c.chunks(2).map(|p| p[1].sigma_t / p[0].ucs).collect())
-                    .collect();
-                let ucs_sweep = Sweep {
+                // (each point's runs seed by seed, a UCS and a Brazilian test each)
+                let of = |f: &dyn Fn(&[Measured]) -> f64| Sweep {
                     x: xs.clone(),
                     per_seed: ms
                         .chunks(2 * seeds.len())
-                        .map(|c| c.chunks(2).map(|p| p[0].ucs).collect())
+                        .map(|c| c.chunks(2).map(f).collect())
                         .collect(),
                 };
-                let sweep = Sweep { x: xs, per_seed };
+                let ucs_sweep = of(&|p| p[0].ucs);
+                let sweep = of(&|p| p[1].sigma_t / p[0].ucs);
                 let (a, b) = sweep.reach();
                 ratio_reach = Some(match ratio_reach {
                     Some((lo, hi)) => (lo.min(a), hi.max(b)),
@@ -925,10 +937,8 @@ impl Calibration<'_> {
             }
         }
         knob.set(&mut micro, x_nu);
-        let mut phi = phi_e.value_at(x_nu)?;
-        let mut phi_sd = phi_e.spread_at(x_nu);
         if let (Some(e), true) = (target(Property::E), priority.contains(&Property::E)) {
-            micro.kn = e / phi;
+            micro.kn = e / phi_e.value_at(x_nu)?;
         }
         let (phi_e_curve, nu_curve) = (phi_e.clone(), nu.clone());
         curves.push(("phi_e".into(), lever_name, "Phi_E = E / k_n", phi_e));
@@ -1100,10 +1110,13 @@ impl Calibration<'_> {
             }));
         }
         if !refinement.is_empty() {
-            phi = phi_e_curve.value_at(knob.get(&micro))?;
-            phi_sd = phi_e_curve.spread_at(knob.get(&micro));
             times.insert("refine".into(), json!(t_refine.elapsed().as_secs_f64()));
         }
+        // Phi_E at the lever found (after the refinement, where it moved it)
+        let (phi, phi_sd) = (
+            phi_e_curve.value_at(knob.get(&micro))?,
+            phi_e_curve.spread_at(knob.get(&micro)),
+        );
 
         // 5. verification on fresh seeds, with the case files written for the user
         let t_ver = Instant::now();
@@ -1113,9 +1126,7 @@ impl Calibration<'_> {
             self.set_stage("verification");
             let ms = self.run_points(&self.full_tests("verify", &fresh, micro))?;
             let nt = self.tests().len();
-            let col = |f: &dyn Fn(&Measured) -> f64, k: usize| -> Spread {
-                Spread::of(&ms.chunks(nt).map(|c| f(&c[k])).collect::<Vec<_>>())
-            };
+            let col = |f: &dyn Fn(&Measured) -> f64, k: usize| column(&ms, nt, k, f);
             let e = col(&|m| m.e, 0);
             let nu_r = col(&|m| self.nu_reading(m.nu2), 0);
             let nu2 = col(&|m| m.nu2, 0);
@@ -1203,13 +1214,12 @@ impl Calibration<'_> {
         });
         if let Some(c) = &self.base.cemented {
             // the levers in the cement's terms (`Cemented`)
-            let lambda = micro.lambda;
             for &(k, v) in &c.held {
                 s[k] = json!(c.value(k, v, &micro));
             }
             s["cement_modulus_pa"] = json!(self.cement_modulus(&micro));
             s["cement_shear_ratio"] = json!(micro.ks_kn);
-            s["radius_multiplier"] = json!(lambda);
+            s["radius_multiplier"] = json!(micro.lambda);
             s["tensile_strength_pa"] = json!(micro.rn);
             s["cohesion_pa"] = json!(micro.rs_rn * micro.rn);
         }
@@ -1261,6 +1271,12 @@ impl Calibration<'_> {
         write_summary(self.cf, &self.out, &mut s)?;
         Ok(s)
     }
+}
+
+/// The spread over seeds of `f` of test `k` of runs `ms` listed seed by seed, `nt` tests each
+/// (UCS, then the Brazilian).
+fn column(ms: &[Measured], nt: usize, k: usize, f: impl Fn(&Measured) -> f64) -> Spread {
+    Spread::of(&ms.chunks(nt).map(|c| f(&c[k])).collect::<Vec<_>>())
 }
 
 fn points_of(c: &CalibrationSection) -> usize {

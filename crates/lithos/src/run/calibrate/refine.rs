@@ -21,8 +21,8 @@
 //! With offsets that do not depend on the levers one pass lands on every target (the unit
 //! test); with real ones each pass removes most of the miss.
 
-use super::{Knob, Measured, Micro};
-use crate::calibration::{fit::FitError, Answer, Spread, Sweep};
+use super::{column, Knob, Measured, Micro};
+use crate::calibration::{fit::FitError, Answer, Sweep};
 use crate::io::case::Property;
 use serde_json::{json, Value};
 
@@ -41,15 +41,12 @@ impl FullTests {
     /// `ms` seed by seed, `nt` tests each (UCS, then the Brazilian); `reading` gives nu in the
     /// reading matched from a run's in-plane nu.
     pub fn of(ms: &[Measured], nt: usize, reading: impl Fn(f64) -> f64) -> Self {
-        let mean = |f: &dyn Fn(&[Measured]) -> f64| {
-            Spread::of(&ms.chunks(nt).map(f).collect::<Vec<_>>()).mean
-        };
         Self {
-            e: mean(&|c| c[0].e),
-            nu: mean(&|c| reading(c[0].nu2)),
-            ucs: mean(&|c| c[0].ucs),
+            e: column(ms, nt, 0, |m| m.e).mean,
+            nu: column(ms, nt, 0, |m| reading(m.nu2)).mean,
+            ucs: column(ms, nt, 0, |m| m.ucs).mean,
             sigma_t: if nt > 1 {
-                mean(&|c| c[1].sigma_t)
+                column(ms, nt, 1, |m| m.sigma_t).mean
             } else {
                 f64::NAN
             },
@@ -142,18 +139,13 @@ pub(super) fn refine_levers(
         let rho = full.e / (phi0 * m.kn);
         m.kn = e / (r.phi_e.value_at(r.phi_lever.get(m))? * rho);
     }
-    match r.strength {
-        Some(Property::Ucs) => {
-            if let Some(t) = target(Property::Ucs) {
-                m.rn *= t / (full.ucs * ucs_factor);
-            }
-        }
-        Some(Property::SigmaT) => {
-            if let Some(t) = target(Property::SigmaT) {
-                m.rn *= t / (full.sigma_t * st_factor);
-            }
-        }
-        _ => {}
+    if let Some((p, t)) = r.strength.and_then(|p| Some((p, target(p)?))) {
+        let (measured, factor) = if p == Property::Ucs {
+            (full.ucs, ucs_factor)
+        } else {
+            (full.sigma_t, st_factor)
+        };
+        m.rn *= t / (measured * factor);
     }
     Ok(notes)
 }

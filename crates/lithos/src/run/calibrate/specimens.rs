@@ -211,27 +211,19 @@ impl Calibration<'_> {
     }
 }
 
-/// The mean radius of an `x y [z] r` particle file (its last column; `#` lines skipped).
+/// The mean radius of an `x y z r [fixed]` particle file (`io::xyzr_rows`).
 pub(super) fn mean_radius(path: &std::path::Path) -> Result<f64, RunError> {
     let text = std::fs::read_to_string(path)?;
     let (mut sum, mut n) = (0.0, 0usize);
-    for (i, line) in text.lines().enumerate() {
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
-        let r: f64 = line
-            .split_whitespace()
-            .last()
-            .and_then(|v| v.parse().ok())
-            .ok_or_else(|| {
-                RunError::Output(format!(
-                    "{}:{}: no radius in \"{line}\"",
-                    path.display(),
-                    i + 1
-                ))
-            })?;
-        sum += r;
+    for (ln, row) in crate::io::xyzr_rows(&text) {
+        let row = row.map_err(|line| {
+            RunError::Output(format!(
+                "{}:{}: expected `x y z r [fixed]`, found \"{line}\"",
+                path.display(),
+                ln + 1
+            ))
+        })?;
+        sum += row[3];
         n += 1;
     }
     if n == 0 {
