@@ -1010,16 +1010,20 @@ max_strain = 0.1
 /// figures and Z_bond (a last-bit difference stays one), 1e-6 for strengths (a last-bit
 /// difference of the platform's libm, amplified by the breaks before the peak), bonds broken
 /// within 1 %. A change that moves one of them changes results: it says so and updates the
-/// table with the reason.
+/// table with the reason. Last moved by the orientations' integration (a step's turn by the
+/// increment's own (cos, sin) and a Newton step to unit length, round-off against the
+/// previous form): most figures by 1e-11, the biaxial test's peak by 0.8 % and its breaks
+/// from 149 to 136, the 3D Brazilian strength by 5e-5 (how far the breaks amplify round-off
+/// in those two).
 #[test]
 fn lab_results_are_pinned() {
     // (example, E Pa, nu, peak or tensile strength Pa, Z_bond, bonds broken)
     let pinned: [(&str, f64, f64, f64, f64, f64); 6] = [
         (
             "ucs_2d",
-            10708335743.161583,
-            0.31869517433148375,
-            69038201.6035804,
+            10708335743.066717,
+            0.31869517432832517,
+            69038201.60339169,
             4.129198966408269,
             71.0,
         ),
@@ -1027,23 +1031,23 @@ fn lab_results_are_pinned() {
             "brazilian_2d",
             f64::NAN,
             f64::NAN,
-            17653114.079033595,
+            17653114.079020005,
             4.332258064516129,
             100.0,
         ),
         (
             "biaxial_2d",
-            10991230290.632633,
-            0.17591651565472421,
-            100729544.0953387,
+            10993352946.287355,
+            0.17589814685347704,
+            99936509.10503776,
             4.129198966408269,
-            149.0,
+            136.0,
         ),
         (
             "ucs_3d",
-            5779785572.841298,
-            0.2812540665532424,
-            10767699.877667706,
+            5779785572.828042,
+            0.2812540665538395,
+            10767699.87765763,
             6.149532710280374,
             282.0,
         ),
@@ -1051,15 +1055,15 @@ fn lab_results_are_pinned() {
             "brazilian_3d",
             f64::NAN,
             f64::NAN,
-            3562525.179070564,
+            3562695.6403239355,
             5.944162436548224,
             117.0,
         ),
         (
             "triaxial_3d",
-            6318736925.239197,
-            0.03779752428736657,
-            17433216.641627584,
+            6318736925.268741,
+            0.037797524290183175,
+            17433216.641627703,
             6.134387351778656,
             653.0,
         ),

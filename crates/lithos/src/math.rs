@@ -137,9 +137,10 @@ pub trait Dim: Copy + Clone + Debug + Default + Send + Sync + 'static {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct D2;
 
-/// A 2D orientation: the total angle and its (cos, sin), computed once when the angle
-/// changes. Bonds rotate their body-frame vectors by it twice per bond and step; the cached
-/// pair spares those sin/cos (the same bits as rotating by `from_angle(angle)`).
+/// A 2D orientation: the total angle and its (cos, sin). Bonds rotate their body-frame
+/// vectors by it twice per bond and step; the cached pair spares those sin/cos. A step's
+/// increment turns the pair by its own (cos, sin) (`D2::rot_integrate`), so that the pair
+/// agrees with `from_angle(angle)` to round-off, not bit for bit.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Rot2 {
     pub angle: f64,
@@ -196,7 +197,32 @@ impl Dim for D2 {
     }
     #[inline(always)]
     fn rot_integrate(q: Rot2, dtheta: f64) -> Rot2 {
-        Rot2::new(q.angle + dtheta)
+        // The pair is turned by the increment's (cos, sin), as the 3D quaternion is by its
+        // increment: a sin/cos of the total angle per particle and step took 13 % of the
+        // paper's UCS test. For the small increments of a time step the series is exact to
+        // round-off (error a^6/720 in the cosine, a^7/5040 in the sine).
+        let a2 = dtheta * dtheta;
+        let (sd, cd) = if a2 < 1e-6 {
+            // products with the reciprocals, not divisions (a division is not turned into
+            // a product by the compiler, and costs as much as the rest of the pass)
+            (
+                dtheta * (1.0 - a2 * (1.0 / 6.0) + a2 * a2 * (1.0 / 120.0)),
+                1.0 - 0.5 * a2 + a2 * a2 * (1.0 / 24.0),
+            )
+        } else {
+            dtheta.sin_cos()
+        };
+        let (c, s) = (q.cos_sin.x, q.cos_sin.y);
+        let cos_sin = DVec2::new(c * cd - s * sd, s * cd + c * sd);
+        // Both factors are unit to round-off; one Newton step towards unit length,
+        // (3 - |q|^2) / 2, keeps the drift at round-off every step without a sqrt or a
+        // division (a conditional renormalisation by sqrt was evaluated every step by the
+        // compiler's branchless select, and cost more than the sin/cos it replaced).
+        let n2 = cos_sin.length_squared();
+        Rot2 {
+            angle: q.angle + dtheta,
+            cos_sin: cos_sin * (1.5 - 0.5 * n2),
+        }
     }
     #[inline(always)]
     fn rot_apply(q: Rot2, v: DVec2) -> DVec2 {
@@ -283,8 +309,8 @@ impl Dim for D3 {
         // increments of a time step the series is exact to round-off (error a^6/46080)
         let (w, s) = if a2 < 1e-6 {
             (
-                1.0 - a2 / 8.0 + a2 * a2 / 384.0,
-                0.5 - a2 / 48.0 + a2 * a2 / 3840.0,
+                1.0 - a2 * 0.125 + a2 * a2 * (1.0 / 384.0),
+                0.5 - a2 * (1.0 / 48.0) + a2 * a2 * (1.0 / 3840.0),
             )
         } else {
             let a = a2.sqrt();
@@ -293,12 +319,10 @@ impl Dim for D3 {
         };
         let dq = DQuat::from_xyzw(s * dtheta.x, s * dtheta.y, s * dtheta.z, w);
         let q1 = dq * q;
-        // both factors are unit to round-off: renormalise only once the drift shows
-        if (q1.length_squared() - 1.0).abs() > 1e-13 {
-            q1.normalize()
-        } else {
-            q1
-        }
+        // both factors are unit to round-off: one Newton step towards unit length, as in 2D
+        // (`D2::rot_integrate`), in place of a renormalisation by sqrt that the compiler's
+        // branchless select evaluated every step
+        q1 * (1.5 - 0.5 * q1.length_squared())
     }
     #[inline(always)]
     fn rot_apply(q: DQuat, v: DVec3) -> DVec3 {
@@ -449,6 +473,49 @@ pub fn principal_axis(m: &[[f64; 3]; 3], d: usize) -> [f64; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The 2D orientation turned by 10^6 increments of a step's size (spins of either sign,
+    /// up to 1e-3 rad a step) and some large ones: its (cos, sin) stays the total angle's
+    /// within 1e-11 and unit within 1e-14. The 3D quaternion turned likewise about one axis
+    /// stays the turn by the increments' sum.
+    #[test]
+    fn orientations_follow_their_angle_over_a_million_steps() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        let mut q = D2::rot_identity();
+        let mut worst = 0.0f64;
+        for n in 0..1_000_000 {
+            let d = if n % 100_000 == 0 {
+                rng.random_range(-3.0..3.0)
+            } else {
+                rng.random_range(-1e-3..1e-3)
+            };
+            q = D2::rot_integrate(q, d);
+            let exact = DVec2::from_angle(q.angle);
+            worst = worst.max((q.cos_sin - exact).length());
+            assert!((q.cos_sin.length_squared() - 1.0).abs() <= 1e-14);
+        }
+        assert!(worst < 1e-11, "{worst:e}");
+        assert!(worst > 0.0, "the pair is integrated, not recomputed");
+        // 3D: turns about one fixed, oblique axis add up to one turn by their sum
+        let axis = DVec3::new(0.3, -0.5, 0.8).normalize();
+        let (mut q, mut total, mut worst) = (D3::rot_identity(), 0.0f64, 0.0f64);
+        for n in 0..1_000_000 {
+            let a = if n % 100_000 == 0 {
+                rng.random_range(-3.0..3.0)
+            } else {
+                rng.random_range(-1e-3..1e-3)
+            };
+            q = D3::rot_integrate(q, axis * a);
+            total += a;
+            let exact = DQuat::from_axis_angle(axis, total);
+            // q and -q are the same turn
+            let d = (q - exact).length().min((q + exact).length());
+            worst = worst.max(d);
+            assert!((q.length_squared() - 1.0).abs() <= 1e-14);
+        }
+        assert!(worst < 1e-11, "3D: {worst:e}");
+    }
 
     /// Keys 2 0 2 1 0 over 4 keys: key 0 at positions 1, 4; key 1 at 3; key 2 at 0, 2;
     /// key 3 nowhere.

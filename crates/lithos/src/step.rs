@@ -107,8 +107,10 @@ impl<D: Dim> World<D> {
         let released = self.process_breaks();
         // coupling: the forces between particles and nodes at level n (eqs. 86, 89)
         let coupling_spring = self.exchange_coupling_forces();
+        let th = Instant::now();
         after_forces(self);
         let t1 = Instant::now();
+        self.timers.hooks += t1 - th;
         self.timers.forces += t1 - t0;
         // 3.-4. velocities v^(n+1/2) and positions x^(n+1) in one pass
         let sums = self.integrate();

@@ -81,6 +81,9 @@ pub struct Timers {
     /// Gather of the slots per particle (part of `forces`).
     pub gather: Duration,
     pub forces: Duration,
+    /// The driver's after-forces hook (a job's controllers and measurements; part of
+    /// `forces`).
+    pub hooks: Duration,
     pub integrate: Duration,
     /// Finite element step (part of `integrate`).
     pub fem: Duration,

@@ -22,7 +22,10 @@ use rayon::prelude::*;
 /// Marks a pair that carries no bond.
 pub const NO_BOND: u32 = u32::MAX;
 /// Work unit of the parallel loops; fixed so that results do not depend on the thread count.
-pub const CHUNK: usize = 1024;
+/// Small enough that a lab specimen of a few thousand particles splits evenly over the
+/// threads (at 1024 the paper's 4996-disc UCS sample was 5 chunks, 3 : 2 on two threads, and
+/// ran slower there than on one); 128 measured no faster (docs/PERFORMANCE.md).
+pub const CHUNK: usize = 256;
 
 /// Energies summed over the pairs of one chunk, and its bonds that broke.
 #[derive(Clone, Copy, Debug, Default)]

@@ -541,6 +541,21 @@ struct ParticleRunCheckpoint<D: Dim> {
     run: ParticleRunLoop,
 }
 
+/// The step's stage times for `stage_time_s`: the three stages, and the parts of them that
+/// show where a run's time goes (the pair pass and its gather, the job's hooks, the finite
+/// elements).
+pub(crate) fn stage_times_json(t: &crate::world::Timers) -> Value {
+    json!({
+        "neighbours": t.neighbours.as_secs_f64(),
+        "forces": t.forces.as_secs_f64(),
+        "forces_pairs": t.pairs.as_secs_f64(),
+        "forces_gather": t.gather.as_secs_f64(),
+        "forces_hooks": t.hooks.as_secs_f64(),
+        "integrate": t.integrate.as_secs_f64(),
+        "finite_elements": t.fem.as_secs_f64(),
+    })
+}
+
 /// The cost of the checkpoints this process wrote, under `stage_time_s` (a timing key: a
 /// resumed run writes fewer than an uninterrupted one, its other outputs being the same).
 fn checkpoint_summary(c: &checkpoint::Checkpoints, s: &mut Value) {
@@ -817,12 +832,7 @@ fn summary<D: Dim>(
         "energy_balance_residual_j": w.energy.residual(),
         "energy_j": energy_json(e),
         "walls": walls,
-        "stage_time_s": {
-            "neighbours": w.timers.neighbours.as_secs_f64(),
-            "forces": w.timers.forces.as_secs_f64(),
-            "integrate": w.timers.integrate.as_secs_f64(),
-            "finite_elements": w.timers.fem.as_secs_f64(),
-        },
+        "stage_time_s": stage_times_json(&w.timers),
     });
     if !tools.is_empty() {
         s["tools"] = json!(tools);

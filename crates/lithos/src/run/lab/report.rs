@@ -93,11 +93,7 @@ pub(super) fn summary<D: Dim>(
         "particle_steps_per_s": world.particles.len() as f64 * world.steps as f64 / end.loop_time_s.max(1e-9),
         "threads": rayon::current_num_threads(),
         "neighbour_rebuilds": world.timers.rebuilds,
-        "stage_time_s": {
-            "neighbours": world.timers.neighbours.as_secs_f64(),
-            "forces": world.timers.forces.as_secs_f64(),
-            "integrate": world.timers.integrate.as_secs_f64(),
-        },
+        "stage_time_s": crate::run::stage_times_json(&world.timers),
     });
     s["rve_paper_to_platen_stress_deviation"] = json!(fit.rve_paper_deviation);
     s["energy_balance_residual_j"] = json!(world.energy.residual());
