@@ -367,12 +367,7 @@ fn time_fem<D: Dim>(workload: &str, steps: Option<u64>) -> Result<Value, BenchEr
         }
     };
     let plane = (D::D == 2).then_some(Kinematics2D::PlaneStrain);
-    let mat = LinearElastic {
-        youngs_modulus: 2e11,
-        poisson_ratio: 0.3,
-        density: 7800.0,
-        plane,
-    };
+    let mat = LinearElastic::new(2e11, 0.3, 7800.0, plane);
     let ne = mesh.elements();
     let mut s = Solid::<D, LinearElastic>::with_integration(mesh, mat, integration)?;
     let down = D::v_with(D::V::zero(), D::D - 1, -1.0);

@@ -20,6 +20,7 @@ use crate::math::Dim;
 use crate::world::{SimError, World};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
+use std::time::Instant;
 
 /// A request to stop a run from outside it (a signal handler stores into the counter), and
 /// why.
@@ -130,9 +131,16 @@ pub fn drive<D: Dim, J: Job<D>>(
         if let Some(status) = job.done(w) {
             return ended(status);
         }
+        let t0 = Instant::now();
         job.before_forces(w);
+        w.timers.hooks += t0.elapsed();
         let control = match w.step_with(|w| job.after_forces(w)) {
-            Ok(()) => job.end_of_step(w)?,
+            Ok(()) => {
+                let t0 = Instant::now();
+                let c = job.end_of_step(w);
+                w.timers.hooks += t0.elapsed();
+                c?
+            }
             Err(e) => Control::Unstable(e),
         };
         match control {
@@ -152,6 +160,8 @@ pub fn drive<D: Dim, J: Job<D>>(
         if job.checkpoint_due(w) {
             job.checkpoint(w, false)?;
         }
+        let t0 = Instant::now();
         job.progress(w);
+        w.timers.hooks += t0.elapsed();
     }
 }

@@ -81,8 +81,8 @@ pub struct Timers {
     /// Gather of the slots per particle (part of `forces`).
     pub gather: Duration,
     pub forces: Duration,
-    /// The driver's after-forces hook (a job's controllers and measurements; part of
-    /// `forces`).
+    /// The job's hooks (`driver::Job`: controllers, measurements, outputs); the after-forces
+    /// hook is also part of `forces`, the others lie outside the stages.
     pub hooks: Duration,
     pub integrate: Duration,
     /// Finite element step (part of `integrate`).

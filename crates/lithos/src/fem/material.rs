@@ -29,7 +29,8 @@ pub trait Material: Send + Sync {
     fn wave_speed(&self) -> f64;
 }
 
-/// Isotropic linear elasticity.
+/// Isotropic linear elasticity. Made by [`LinearElastic::new`], which computes Lamé's
+/// constants once (they were two divisions at every integration point).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LinearElastic {
     pub youngs_modulus: f64,
@@ -37,15 +38,35 @@ pub struct LinearElastic {
     pub density: f64,
     /// `None` for 3D solids.
     pub plane: Option<Kinematics2D>,
+    lambda: f64,
+    mu: f64,
+    /// Plane stress: `epsilon_zz / (epsilon_xx + epsilon_yy) = -lambda / (lambda + 2 mu)`.
+    zz_ratio: f64,
 }
 
 impl LinearElastic {
+    pub fn new(
+        youngs_modulus: f64,
+        poisson_ratio: f64,
+        density: f64,
+        plane: Option<Kinematics2D>,
+    ) -> Self {
+        let (e, nu) = (youngs_modulus, poisson_ratio);
+        let lambda = e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu));
+        let mu = e / (2.0 * (1.0 + nu));
+        Self {
+            youngs_modulus,
+            poisson_ratio,
+            density,
+            plane,
+            lambda,
+            mu,
+            zz_ratio: -lambda / (lambda + 2.0 * mu),
+        }
+    }
+
     pub fn lame(&self) -> (f64, f64) {
-        let (e, nu) = (self.youngs_modulus, self.poisson_ratio);
-        (
-            e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)),
-            e / (2.0 * (1.0 + nu)),
-        )
+        (self.lambda, self.mu)
     }
 }
 
@@ -55,10 +76,10 @@ impl Material for LinearElastic {
         self.density
     }
     fn stress(&self, eps: &mut Voigt, _state: &mut ()) -> Voigt {
-        let (lambda, mu) = self.lame();
+        let (lambda, mu) = (self.lambda, self.mu);
         if self.plane == Some(Kinematics2D::PlaneStress) {
             // sigma_zz = 0: epsilon_zz = -lambda/(lambda + 2 mu) (eps_xx + eps_yy)
-            eps[2] = -lambda / (lambda + 2.0 * mu) * (eps[0] + eps[1]);
+            eps[2] = self.zz_ratio * (eps[0] + eps[1]);
         }
         let tr = eps[0] + eps[1] + eps[2];
         let mut s = [0.0; 6];

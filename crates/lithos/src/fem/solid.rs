@@ -295,31 +295,29 @@ impl<D: Dim, M: Material> Solid<D, M> {
         );
         // One element: its nodal forces into `fe`, strains and stresses of its points;
         // returns its strain energy.
+        // The node count as a constant (one predictable branch an element), so that the
+        // loops over the nodes unroll: with Lamé's constants computed once (`LinearElastic`)
+        // measured 6-7 % off a T3 and a T4 element-step (docs/PERFORMANCE.md).
         let element = |e: usize,
                        fe: &mut [[f64; 3]],
                        strain: &mut [Voigt],
                        stress: &mut [Voigt],
                        state: &mut [M::State]|
          -> f64 {
-            let nodes = &conn[e * npe..(e + 1) * npe];
-            let mut ue = [[0.0; 3]; 8];
-            for (a, &node) in nodes.iter().enumerate() {
-                ue[a] = u[node as usize].to3();
-                fe[a] = [0.0; 3];
+            let k: ElementKernel<'_, D, M> = ElementKernel {
+                material,
+                ips,
+                w,
+                conn,
+                u,
+                hourglass: hourglass.as_ref(),
+                nip,
+            };
+            match npe {
+                3 => k.forces::<3>(e, fe, strain, stress, state),
+                4 => k.forces::<4>(e, fe, strain, stress, state),
+                _ => k.forces::<8>(e, fe, strain, stress, state),
             }
-            let mut energy = 0.0;
-            for q in 0..nip {
-                let k = e * nip + q;
-                let (eps, s, en) =
-                    point_forces(material, &ips.at(k), d, &ue[..npe], &mut state[q], w[k], fe);
-                energy += en;
-                strain[q] = eps;
-                stress[q] = s;
-            }
-            if let Some(hg) = hourglass {
-                energy += hg.add_forces(e, &ue[..npe], d, w[e], fe);
-            }
-            energy
         };
         if rayon::current_num_threads() == 1 {
             // Serial: each element's forces added straight into its nodes, in element order,
@@ -558,10 +556,79 @@ impl<D: Dim, M: Material> Solid<D, M> {
     }
 }
 
-/// Strain, stress and nodal forces of one integration point: `eps = sym(sum_a u_a (x)
-/// grad N_a)`, `f_a += w dV sigma . grad N_a` (eq. 29). Returns (strain, stress, w dV
-/// sigma:eps/2).
-#[inline]
+/// What one element's internal forces read (`Solid::internal_forces`).
+struct ElementKernel<'a, D: Dim, M: Material> {
+    material: &'a M,
+    ips: &'a IpTable,
+    w: &'a [f64],
+    conn: &'a [u32],
+    u: &'a [D::V],
+    hourglass: Option<&'a Hourglass>,
+    nip: usize,
+}
+
+impl<D: Dim, M: Material> ElementKernel<'_, D, M> {
+    /// Element `e` of `NPE` nodes: its nodal forces into `fe`, the strains and stresses of
+    /// its points; returns its strain energy (the hourglass springs' included).
+    #[inline(always)]
+    fn forces<const NPE: usize>(
+        &self,
+        e: usize,
+        fe: &mut [[f64; 3]],
+        strain: &mut [Voigt],
+        stress: &mut [Voigt],
+        state: &mut [M::State],
+    ) -> f64 {
+        let d = D::D;
+        // the lengths are the mesh's own (connectivity and tables built for NPE nodes)
+        let nodes: &[u32; NPE] = self.conn[e * NPE..(e + 1) * NPE]
+            .try_into()
+            .expect("connectivity of NPE nodes");
+        let fe: &mut [[f64; 3]; NPE] = (&mut fe[..NPE]).try_into().expect("NPE slots");
+        let mut ue = [[0.0; 3]; NPE];
+        for (ua, &node) in ue.iter_mut().zip(nodes) {
+            *ua = self.u[node as usize].to3();
+        }
+        *fe = [[0.0; 3]; NPE];
+        let mut energy = 0.0;
+        for q in 0..self.nip {
+            let k = e * self.nip + q;
+            let ip = self.ips.at(k);
+            let grad: &[[f64; 3]; NPE] = ip.grad.try_into().expect("NPE gradients");
+            let (eps, s, en) = if d == 2 {
+                point_forces_in::<M, 2, NPE>(
+                    self.material,
+                    grad,
+                    ip.dvol,
+                    &ue,
+                    &mut state[q],
+                    self.w[k],
+                    fe,
+                )
+            } else {
+                point_forces_in::<M, 3, NPE>(
+                    self.material,
+                    grad,
+                    ip.dvol,
+                    &ue,
+                    &mut state[q],
+                    self.w[k],
+                    fe,
+                )
+            };
+            energy += en;
+            strain[q] = eps;
+            stress[q] = s;
+        }
+        if let Some(hg) = self.hourglass {
+            energy += hg.add_forces(e, &ue, d, self.w[e], fe);
+        }
+        energy
+    }
+}
+
+/// `point_forces_in` for slices of the element's node count (the set-up's paths: the
+/// time-step bounds, the stiffness blocks).
 fn point_forces<M: Material>(
     material: &M,
     ip: &IpData,
@@ -571,26 +638,47 @@ fn point_forces<M: Material>(
     weight: f64,
     fe: &mut [[f64; 3]],
 ) -> (Voigt, Voigt, f64) {
-    // the dimension as a constant, so that the component loops unroll
-    if d == 2 {
-        point_forces_in::<M, 2>(material, ip, ue, state, weight, fe)
-    } else {
-        point_forces_in::<M, 3>(material, ip, ue, state, weight, fe)
+    fn of<M: Material, const NPE: usize>(
+        material: &M,
+        ip: &IpData,
+        d: usize,
+        ue: &[[f64; 3]],
+        state: &mut M::State,
+        weight: f64,
+        fe: &mut [[f64; 3]],
+    ) -> (Voigt, Voigt, f64) {
+        let grad = ip.grad.try_into().expect("NPE gradients");
+        let ue = ue.try_into().expect("NPE nodes");
+        let fe = (&mut fe[..NPE]).try_into().expect("NPE slots");
+        if d == 2 {
+            point_forces_in::<M, 2, NPE>(material, grad, ip.dvol, ue, state, weight, fe)
+        } else {
+            point_forces_in::<M, 3, NPE>(material, grad, ip.dvol, ue, state, weight, fe)
+        }
+    }
+    match ue.len() {
+        3 => of::<M, 3>(material, ip, d, ue, state, weight, fe),
+        4 => of::<M, 4>(material, ip, d, ue, state, weight, fe),
+        _ => of::<M, 8>(material, ip, d, ue, state, weight, fe),
     }
 }
 
+/// Strain, stress and nodal forces of one integration point: `eps = sym(sum_a u_a (x)
+/// grad N_a)`, `f_a += w dV sigma . grad N_a` (eq. 29). Returns (strain, stress, w dV
+/// sigma:eps/2). The dimension and the node count as constants, so that the loops unroll.
 #[inline(always)]
-fn point_forces_in<M: Material, const N: usize>(
+fn point_forces_in<M: Material, const N: usize, const NPE: usize>(
     material: &M,
-    ip: &IpData,
-    ue: &[[f64; 3]],
+    grad: &[[f64; 3]; NPE],
+    dvol: f64,
+    ue: &[[f64; 3]; NPE],
     state: &mut M::State,
     weight: f64,
-    fe: &mut [[f64; 3]],
+    fe: &mut [[f64; 3]; NPE],
 ) -> (Voigt, Voigt, f64) {
     let d = N;
     let mut h = [[0.0; 3]; 3];
-    for (ua, g) in ue.iter().zip(ip.grad) {
+    for (ua, g) in ue.iter().zip(grad) {
         for (hi, ui) in h.iter_mut().zip(ua).take(d) {
             for (hij, gj) in hi.iter_mut().zip(g).take(d) {
                 *hij += ui * gj;
@@ -606,10 +694,10 @@ fn point_forces_in<M: Material, const N: usize>(
         h[0][1] + h[1][0],
     ];
     let s = material.stress(&mut eps, state);
-    let wdv = weight * ip.dvol;
+    let wdv = weight * dvol;
     let energy = 0.5 * wdv * (0..6).map(|c| s[c] * eps[c]).sum::<f64>();
     let sig = [[s[0], s[5], s[4]], [s[5], s[1], s[3]], [s[4], s[3], s[2]]];
-    for (fa, g) in fe.iter_mut().zip(ip.grad) {
+    for (fa, g) in fe.iter_mut().zip(grad) {
         for (i, fi) in fa.iter_mut().enumerate().take(d) {
             for j in 0..d {
                 *fi += wdv * sig[i][j] * g[j];

@@ -541,16 +541,16 @@ struct ParticleRunCheckpoint<D: Dim> {
     run: ParticleRunLoop,
 }
 
-/// The step's stage times for `stage_time_s`: the three stages, and the parts of them that
-/// show where a run's time goes (the pair pass and its gather, the job's hooks, the finite
-/// elements).
+/// The step's stage times for `stage_time_s`: the three stages, the parts of them that show
+/// where a run's time goes (the pair pass and its gather, the finite elements), and the job's
+/// hooks (its measurements and outputs).
 pub(crate) fn stage_times_json(t: &crate::world::Timers) -> Value {
     json!({
         "neighbours": t.neighbours.as_secs_f64(),
         "forces": t.forces.as_secs_f64(),
         "forces_pairs": t.pairs.as_secs_f64(),
         "forces_gather": t.gather.as_secs_f64(),
-        "forces_hooks": t.hooks.as_secs_f64(),
+        "hooks": t.hooks.as_secs_f64(),
         "integrate": t.integrate.as_secs_f64(),
         "finite_elements": t.fem.as_secs_f64(),
     })

@@ -40,12 +40,7 @@ fn solve<D: Dim>(mesh: Mesh, nu: f64) -> f64 {
 /// springs' share of it at the solution.
 fn solve_with<D: Dim>(mesh: Mesh, nu: f64, integration: Integration) -> (f64, f64, f64) {
     let plane = (D::D == 2).then_some(Kinematics2D::PlaneStress);
-    let mat = LinearElastic {
-        youngs_modulus: E,
-        poisson_ratio: nu,
-        density: 7800.0,
-        plane,
-    };
+    let mat = LinearElastic::new(E, nu, 7800.0, plane);
     let mut s = Solid::<D, _>::with_integration(mesh, mat, integration).unwrap();
     let n = s.u.len();
     let nodes = s.mesh.nodes.clone();

@@ -189,12 +189,7 @@ fn strip<D: Dim>(spec: &Strip, coupled: bool) -> World<D> {
         let (x0, x1) = (s.x_interface().0, end);
         let h = 2.0 * R * s.h;
         let cells = ((x1 - x0) / h).round() as usize;
-        let mat = LinearElastic {
-            youngs_modulus: E,
-            poisson_ratio: NU,
-            density: RHO,
-            plane: (D::D == 2).then_some(Kinematics2D::PlaneStrain),
-        };
+        let mat = LinearElastic::new(E, NU, RHO, (D::D == 2).then_some(Kinematics2D::PlaneStrain));
         let ny = ((mesh_y[1] - mesh_y[0]) / h).round().max(1.0) as usize;
         let mesh = if D::D == 2 {
             rectangle(

@@ -107,12 +107,7 @@ fn patch_with<D: Dim>(mesh: Mesh, mat: LinearElastic, integration: Integration) 
 }
 
 pub fn steel(plane: Option<Kinematics2D>) -> LinearElastic {
-    LinearElastic {
-        youngs_modulus: 2e11,
-        poisson_ratio: 0.3,
-        density: 7800.0,
-        plane,
-    }
+    LinearElastic::new(2e11, 0.3, 7800.0, plane)
 }
 
 #[test]

@@ -100,12 +100,7 @@ pub(super) fn build_fem<D: Dim>(
     } else {
         None
     };
-    let material = LinearElastic {
-        youngs_modulus: mat.youngs_modulus.get(),
-        poisson_ratio: nu,
-        density: mat.density.get(),
-        plane,
-    };
+    let material = LinearElastic::new(mat.youngs_modulus.get(), nu, mat.density.get(), plane);
     let quality = mesh.check().map_err(|e| cf.err("fem.mesh", e))?;
     cf.note(format!(
         "mesh: {} {} elements, {} nodes; smallest relative Jacobian {:.3}, worst aspect ratio {:.2}",
