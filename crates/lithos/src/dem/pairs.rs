@@ -210,7 +210,19 @@ impl<D: Dim> Pairs<D> {
         self.chunk_energy.clear();
         self.chunk_energy
             .resize(n.div_ceil(CHUNK), PairEnergy::default());
-        // adjacency
+        self.rebuild_adjacency(n_particles);
+    }
+
+    /// Whether the adjacency (`offsets`, `refs`) is that of the list over `n_particles`.
+    pub fn adjacency_is_current(&self, n_particles: usize) -> bool {
+        self.offsets.len() == n_particles + 1
+            && self.refs.len() == 2 * self.len()
+            && self.offsets[n_particles] as usize == self.refs.len()
+    }
+
+    /// The adjacency (CSR) of the list: every particle's pairs in increasing pair order.
+    pub fn rebuild_adjacency(&mut self, n_particles: usize) {
+        let n = self.i.len();
         self.offsets.clear();
         self.offsets.resize(n_particles + 1, 0);
         for k in 0..n {
@@ -255,6 +267,7 @@ impl<D: Dim> Pairs<D> {
         self.j = rows.iter().map(|r| r.1).collect();
         self.bond = rows.iter().map(|r| r.2).collect();
         self.shear = rows.iter().map(|r| r.3).collect();
+        self.rebuild_adjacency(new_of.len());
     }
 
     /// Splits the list into one run of whole chunks a thread and finds which particles each

@@ -20,7 +20,7 @@
 //! add diagonal terms. Prescribed and fixed particles are not degrees of freedom: their
 //! off-diagonal blocks drop out.
 
-use super::contact::{effective_radius, Bonds};
+use super::contact::{effective_radius, Bonds, ContactLaw};
 use super::pairs::{Pairs, NO_BOND};
 use super::particles::{Motion, Particles};
 use super::species::ContactTable;
@@ -130,10 +130,25 @@ fn bound<D: Dim>(
     all_free: bool,
     coupled: Option<&ExtraDofs>,
 ) -> f64 {
+    // Rows are summed particle by particle, each from its own pairs (the list's adjacency)
+    // and rigid contacts, and taken into the maximum at once: only the nodes' rows are kept
+    // for the whole pass. (A row for every particle's translation and rotation, 160 B a
+    // particle, was the peak of a run's memory, at every rebuild.) Each row receives its
+    // terms in the order of the whole-list pass it replaced: pairs in list order, then walls,
+    // then tools.
     let n = p.len();
     let nn = coupled.map_or(0, |c| c.node_mass.len());
+    let mut local_adjacency;
+    let (offsets, refs) = if pairs.adjacency_is_current(n) {
+        (&pairs.offsets, &pairs.refs)
+    } else {
+        // a list changed without its adjacency (not by `rebuild` or `renumber`)
+        local_adjacency = pairs.clone();
+        local_adjacency.rebuild_adjacency(n);
+        (&local_adjacency.offsets, &local_adjacency.refs)
+    };
     // blocks: translations 0..n, rotations n..2n, nodes 2n..2n+nn
-    let mut rows = vec![Rows::default(); 2 * n + nn];
+    let mut node_rows = vec![Rows::default(); nn];
     let mass = |x: usize| -> f64 {
         if x < n {
             p.mass[x]
@@ -157,70 +172,113 @@ fn bound<D: Dim>(
     };
     // a particle's rotation: free and constrained (rotation not assigned) particles
     let rotation = |k: usize| (own(k) || p.motion[k] == Motion::Constrained).then_some(n + k);
+    // the rigid bodies' contacts, by particle (a jaw's normal depends on where the particle
+    // is; a tool's is that of the nearest point of its surface), walls before tools
+    let mut rigid: Vec<(usize, f64, [f64; 3], &ContactLaw)> = walls
+        .iter()
+        .flat_map(|w| {
+            w.contacts.iter().map(move |&c| {
+                let (dist, nv) = w.gap_normal(p.x[c as usize]);
+                (c as usize, dist, nv.to3(), &w.law)
+            })
+        })
+        .chain(tools.iter().flat_map(|tl| {
+            tl.state.contacts.iter().filter_map(move |&c| {
+                let (dist, nv) = tl.gap_normal(p.x[c as usize])?;
+                Some((c as usize, dist, nv.to3(), &tl.law))
+            })
+        }))
+        .collect();
+    // stable: a particle's contacts keep their order
+    rigid.sort_by_key(|r| r.0);
     let (mut ta, mut tb) = (vec![], vec![]);
-    for k in 0..pairs.len() {
-        let (i, j) = (pairs.i[k] as usize, pairs.j[k] as usize);
-        let branch = domain.delta::<D>(p.x[i], p.x[j]);
-        let d = branch.norm();
-        if d == 0.0 {
-            continue;
+    let mut next_rigid = 0;
+    let mut lam: f64 = 0.0;
+    for a in 0..n {
+        // a's two rows; `row(x)` is the one of block x that a's terms go to
+        let (mut t_row, mut r_row) = (Rows::default(), Rows::default());
+        let ra = rotation(a);
+        translation(a, &mut ta);
+        macro_rules! row {
+            ($x:expr) => {{
+                let x: usize = $x;
+                if x == a {
+                    &mut t_row
+                } else if x == n + a {
+                    &mut r_row
+                } else {
+                    &mut node_rows[x - 2 * n]
+                }
+            }};
         }
-        let (ri, rj) = (p.radius[i], p.radius[j]);
-        let (kn, kt, bend, twist) = match pairs.bond[k] {
-            b if b != NO_BOND && bonds[b as usize].intact => {
-                let s = bonds.model(&bonds[b as usize]).stiffness::<D>(ri, rj);
-                (s.kn, s.kt, s.bend, s.twist)
+        for &rf in &refs[offsets[a] as usize..offsets[a + 1] as usize] {
+            let k = (rf >> 1) as usize;
+            let (i, j) = (pairs.i[k] as usize, pairs.j[k] as usize);
+            let branch = domain.delta::<D>(p.x[i], p.x[j]);
+            let d = branch.norm();
+            if d == 0.0 {
+                continue;
             }
-            // the contact model's bound at the pair's overlap now (Hertz stiffens with it)
-            _ => {
-                let (kn, kt) = laws
-                    .for_pair(&p.species, i, j)
-                    .bound_stiffness((ri + rj - d).max(0.0), effective_radius(ri, rj));
-                (kn, kt, 0.0, 0.0)
-            }
-        };
-        // a coupling's weighted pair is that much softer
-        let wgt = pairs.weight.get(k).copied().unwrap_or(1.0);
-        let (kn, kt, bend, twist) = (kn * wgt, kt * wgt, bend * wgt, twist * wgt);
-        let nv = (branch * (1.0 / d)).to3();
-        let s_i = (0.5 * (d + p.radius[i] - p.radius[j])).max(p.radius[i]);
-        let s_j = (d - 0.5 * (d + p.radius[i] - p.radius[j])).max(p.radius[j]);
-        let kmax = kn.max(kt);
-        for (a, b, sa, sb, sign) in [(i, j, s_i, s_j, 1.0), (j, i, s_j, s_i, -1.0)] {
-            translation(a, &mut ta);
+            let (ri, rj) = (p.radius[i], p.radius[j]);
+            let (kn, kt, bend, twist) = match pairs.bond[k] {
+                b if b != NO_BOND && bonds[b as usize].intact => {
+                    let s = bonds.model(&bonds[b as usize]).stiffness::<D>(ri, rj);
+                    (s.kn, s.kt, s.bend, s.twist)
+                }
+                // the contact model's bound at the pair's overlap now (Hertz stiffens with it)
+                _ => {
+                    let (kn, kt) = laws
+                        .for_pair(&p.species, i, j)
+                        .bound_stiffness((ri + rj - d).max(0.0), effective_radius(ri, rj));
+                    (kn, kt, 0.0, 0.0)
+                }
+            };
+            // a coupling's weighted pair is that much softer
+            let wgt = pairs.weight.get(k).copied().unwrap_or(1.0);
+            let (kn, kt, bend, twist) = (kn * wgt, kt * wgt, bend * wgt, twist * wgt);
+            let nv = (branch * (1.0 / d)).to3();
+            let s_i = (0.5 * (d + p.radius[i] - p.radius[j])).max(p.radius[i]);
+            let s_j = (d - 0.5 * (d + p.radius[i] - p.radius[j])).max(p.radius[j]);
+            let kmax = kn.max(kt);
+            // a's side of the pair
+            let (b, sa, sb, sign) = if rf & 1 == 0 {
+                (j, s_i, s_j, 1.0)
+            } else {
+                (i, s_j, s_i, -1.0)
+            };
             translation(b, &mut tb);
-            let (ra, rb) = (rotation(a), rotation(b));
+            let rb = rotation(b);
             // rows of a's translation blocks
             for &(x, wx) in &ta {
                 // its own diagonal block D = kt I + (kn - kt) n n^T, mapped
                 for &(y, wy) in &ta {
                     if x == y {
-                        add_sym(&mut rows[x].diag, wx * wy * kt, wx * wy * (kn - kt), nv);
+                        add_sym(&mut row!(x).diag, wx * wy * kt, wx * wy * (kn - kt), nv);
                     } else {
-                        rows[x].off += wx * wy * kmax / (mass(x) * mass(y)).sqrt();
+                        row!(x).off += wx * wy * kmax / (mass(x) * mass(y)).sqrt();
                     }
                 }
                 // -D towards b
                 for &(y, wy) in &tb {
                     if x == y {
-                        add_sym(&mut rows[x].diag, -wx * wy * kt, -wx * wy * (kn - kt), nv);
+                        add_sym(&mut row!(x).diag, -wx * wy * kt, -wx * wy * (kn - kt), nv);
                     } else {
-                        rows[x].off += wx * wy * kmax / (mass(x) * mass(y)).sqrt();
+                        row!(x).off += wx * wy * kmax / (mass(x) * mass(y)).sqrt();
                     }
                 }
                 if let Some(r) = ra {
                     if x == a {
                         // a free particle's own translation-rotation coupling, summed as a
                         // vector (on a symmetric lattice the pairs cancel)
-                        for (c, nq) in rows[x].coupling.iter_mut().zip(nv) {
+                        for (c, nq) in t_row.coupling.iter_mut().zip(nv) {
                             *c += sign * kt * sa * nq;
                         }
                     } else {
-                        rows[x].off += wx * kt * sa / (mass(x) * mass(r)).sqrt();
+                        row!(x).off += wx * kt * sa / (mass(x) * mass(r)).sqrt();
                     }
                 }
                 if let Some(r) = rb {
-                    rows[x].off += wx * kt * sb / (mass(x) * mass(r)).sqrt();
+                    row!(x).off += wx * kt * sb / (mass(x) * mass(r)).sqrt();
                 }
             }
             // the row of a's rotation: the springs' lever, and a cemented bond's resistance
@@ -228,10 +286,10 @@ fn bound<D: Dim>(
             // `max(bend, twist)` towards b's rotation
             if let Some(r) = ra {
                 if D::DR == 1 {
-                    rows[r].diag[0] += kt * sa * sa + bend;
+                    r_row.diag[0] += kt * sa * sa + bend;
                 } else {
                     add_sym(
-                        &mut rows[r].diag,
+                        &mut r_row.diag,
                         kt * sa * sa + bend,
                         -kt * sa * sa + twist - bend,
                         nv,
@@ -239,78 +297,78 @@ fn bound<D: Dim>(
                 }
                 // (a free particle's own coupling is in its translation row's vector)
                 for &(y, wy) in ta.iter().filter(|(y, _)| *y != a) {
-                    rows[r].off += wy * kt * sa / (mass(r) * mass(y)).sqrt();
+                    r_row.off += wy * kt * sa / (mass(r) * mass(y)).sqrt();
                 }
                 for &(y, wy) in &tb {
-                    rows[r].off += wy * kt * sa / (mass(r) * mass(y)).sqrt();
+                    r_row.off += wy * kt * sa / (mass(r) * mass(y)).sqrt();
                 }
                 if let Some(q) = rb {
-                    rows[r].off += (kt * sa * sb + bend.max(twist)) / (mass(r) * mass(q)).sqrt();
+                    r_row.off += (kt * sa * sb + bend.max(twist)) / (mass(r) * mass(q)).sqrt();
                 }
             }
         }
-    }
-    // the rigid bodies' contacts: walls (a jaw's normal depends on where the particle is)
-    // and tools (the nearest point of their surface)
-    let rigid = walls
-        .iter()
-        .flat_map(|w| {
-            w.contacts.iter().map(move |&c| {
-                let (dist, nv) = w.gap_normal(p.x[c as usize]);
-                (c as usize, dist, nv, &w.law)
-            })
-        })
-        .chain(tools.iter().flat_map(|tl| {
-            tl.state.contacts.iter().filter_map(move |&c| {
-                let (dist, nv) = tl.gap_normal(p.x[c as usize])?;
-                Some((c as usize, dist, nv, &tl.law))
-            })
-        }));
-    for (a, dist, nv, law) in rigid {
-        let nv = nv.to3();
-        let s = p.radius[a];
-        let (w_kn, w_kt) = law.bound_stiffness((s - dist).max(0.0), s);
-        translation(a, &mut ta);
-        let ra = rotation(a);
-        for &(x, wx) in &ta {
-            for &(y, wy) in &ta {
-                if x == y {
-                    add_sym(
-                        &mut rows[x].diag,
-                        wx * wy * w_kt,
-                        wx * wy * (w_kn - w_kt),
-                        nv,
-                    );
-                } else {
-                    rows[x].off += wx * wy * w_kn.max(w_kt) / (mass(x) * mass(y)).sqrt();
-                }
-            }
-        }
-        if let Some(r) = ra {
-            if D::DR == 1 {
-                rows[r].diag[0] += w_kt * s * s;
-            } else {
-                add_sym(&mut rows[r].diag, w_kt * s * s, -w_kt * s * s, nv);
-            }
+        // a's contacts with walls and tools
+        while next_rigid < rigid.len() && rigid[next_rigid].0 == a {
+            let (_, dist, nv, law) = rigid[next_rigid];
+            next_rigid += 1;
+            let s = p.radius[a];
+            let (w_kn, w_kt) = law.bound_stiffness((s - dist).max(0.0), s);
             for &(x, wx) in &ta {
-                // lever from the centre to the contact point is -s n (pairs: +s_i n for i)
-                if x == a {
-                    for (cv, nq) in rows[a].coupling.iter_mut().zip(nv) {
-                        *cv -= w_kt * s * nq;
+                for &(y, wy) in &ta {
+                    if x == y {
+                        add_sym(
+                            &mut row!(x).diag,
+                            wx * wy * w_kt,
+                            wx * wy * (w_kn - w_kt),
+                            nv,
+                        );
+                    } else {
+                        row!(x).off += wx * wy * w_kn.max(w_kt) / (mass(x) * mass(y)).sqrt();
                     }
-                } else {
-                    let t = wx * w_kt * s / (mass(x) * mass(r)).sqrt();
-                    rows[x].off += t;
-                    rows[r].off += t;
                 }
             }
+            if let Some(r) = ra {
+                if D::DR == 1 {
+                    r_row.diag[0] += w_kt * s * s;
+                } else {
+                    add_sym(&mut r_row.diag, w_kt * s * s, -w_kt * s * s, nv);
+                }
+                for &(x, wx) in &ta {
+                    // lever from the centre to the contact point is -s n (pairs: +s_i n for i)
+                    if x == a {
+                        for (cv, nq) in t_row.coupling.iter_mut().zip(nv) {
+                            *cv -= w_kt * s * nq;
+                        }
+                    } else {
+                        let t = wx * w_kt * s / (mass(x) * mass(r)).sqrt();
+                        row!(x).off += t;
+                        r_row.off += t;
+                    }
+                }
+            }
+        }
+        // a's rows into the bound
+        let (m, jj) = (p.mass[a], p.inertia[a]);
+        let diag_r = if D::DR == 1 {
+            r_row.diag[0].abs()
+        } else {
+            sym_norm_bound(&r_row.diag, 3)
+        };
+        if own(a) {
+            let t = &t_row;
+            let c = (t.coupling[0].powi(2) + t.coupling[1].powi(2) + t.coupling[2].powi(2)).sqrt();
+            let row_t = sym_norm_bound(&t.diag, D::D) / m + c / (m * jj).sqrt() + t.off;
+            let row_r = diag_r / jj + c / (m * jj).sqrt() + r_row.off;
+            lam = lam.max(row_t).max(row_r);
+        } else if ra.is_some() {
+            lam = lam.max(diag_r / jj + r_row.off);
         }
     }
     if let Some(c) = coupled {
         (c.elements)(&mut |a: usize, b: usize, k: &[[f64; 3]; 3]| {
             let (x, y) = (2 * n + a, 2 * n + b);
             if a == b {
-                let m = &mut rows[x].diag;
+                let m = &mut node_rows[a].diag;
                 m[0] += k[0][0];
                 m[1] += k[1][1];
                 m[2] += k[2][2];
@@ -322,31 +380,12 @@ fn bound<D: Dim>(
                     .iter()
                     .map(|r| r.iter().map(|v| v.abs()).sum::<f64>())
                     .fold(0.0, f64::max);
-                rows[x].off += norm / (mass(x) * mass(y)).sqrt();
+                node_rows[a].off += norm / (mass(x) * mass(y)).sqrt();
             }
         });
     }
-    let mut lam: f64 = 0.0;
-    for k in 0..n {
-        let (t, r) = (&rows[k], &rows[n + k]);
-        let (m, jj) = (p.mass[k], p.inertia[k]);
-        let diag_r = if D::DR == 1 {
-            r.diag[0].abs()
-        } else {
-            sym_norm_bound(&r.diag, 3)
-        };
-        if own(k) {
-            let c = (t.coupling[0].powi(2) + t.coupling[1].powi(2) + t.coupling[2].powi(2)).sqrt();
-            let row_t = sym_norm_bound(&t.diag, D::D) / m + c / (m * jj).sqrt() + t.off;
-            let row_r = diag_r / jj + c / (m * jj).sqrt() + r.off;
-            lam = lam.max(row_t).max(row_r);
-        } else if rotation(k).is_some() {
-            lam = lam.max(diag_r / jj + r.off);
-        }
-    }
-    for a in 0..nn {
-        let x = 2 * n + a;
-        lam = lam.max(sym_norm_bound(&rows[x].diag, D::D) / mass(x) + rows[x].off);
+    for (a, r) in node_rows.iter().enumerate() {
+        lam = lam.max(sym_norm_bound(&r.diag, D::D) / mass(2 * n + a) + r.off);
     }
     lam
 }
