@@ -380,6 +380,28 @@ impl<D: Dim> World<D> {
                 std::mem::swap(&mut b.gid_i, &mut b.gid_j);
             }
         }
+        // The bonds in the order of their pairs in the renumbered list, so that the force
+        // pass reads them in sequence: made before the renumbering (from a specimen file, in
+        // its order), they would be read in the old order, a cache miss a bond.
+        let nb = self.bonds.len();
+        let mut by_pair: Vec<usize> = (0..nb).collect();
+        by_pair.sort_by_key(|&k| (self.bonds[k].i, self.bonds[k].j, k));
+        let mut new_bond = vec![0u32; nb];
+        for (new, &old) in by_pair.iter().enumerate() {
+            new_bond[old] = new as u32;
+        }
+        self.bonds.permute(&by_pair);
+        if let Some(c) = self.coupling.as_mut() {
+            c.permute_bonds(&by_pair);
+        }
+        for b in self
+            .pairs
+            .bond
+            .iter_mut()
+            .filter(|b| **b != crate::dem::pairs::NO_BOND)
+        {
+            *b = new_bond[*b as usize];
+        }
         self.pairs.renumber(&new_of);
         for w in self.walls.iter_mut() {
             w.renumber(&new_of);

@@ -550,6 +550,16 @@ impl<D: Dim> Coupling<D> {
         }
     }
 
+    /// Follows a reordering of the bonds (new slot `k` takes old slot `order[k]`).
+    pub fn permute_bonds(&mut self, order: &[usize]) {
+        if self.bond_weight.is_empty() {
+            return;
+        }
+        debug_assert_eq!(self.bond_weight.len(), order.len(), "a weight a bond");
+        let old = std::mem::take(&mut self.bond_weight);
+        self.bond_weight.extend(order.iter().map(|&k| old[k]));
+    }
+
     /// The coupled bound: a guaranteed upper bound on omega_max^2 of the system of free
     /// particles, the constrained particles' rotations and the nodes, the constrained
     /// particles' translations eliminated through the shape functions (eq. 86): the particle

@@ -594,28 +594,9 @@ impl<D: Dim, M: Material> ElementKernel<'_, D, M> {
         for q in 0..self.nip {
             let k = e * self.nip + q;
             let ip = self.ips.at(k);
-            let grad: &[[f64; 3]; NPE] = ip.grad.try_into().expect("NPE gradients");
-            let (eps, s, en) = if d == 2 {
-                point_forces_in::<M, 2, NPE>(
-                    self.material,
-                    grad,
-                    ip.dvol,
-                    &ue,
-                    &mut state[q],
-                    self.w[k],
-                    fe,
-                )
-            } else {
-                point_forces_in::<M, 3, NPE>(
-                    self.material,
-                    grad,
-                    ip.dvol,
-                    &ue,
-                    &mut state[q],
-                    self.w[k],
-                    fe,
-                )
-            };
+            // `d` and the node count are constants here: the dispatch folds away
+            let (eps, s, en) =
+                point_forces(self.material, &ip, d, &ue, &mut state[q], self.w[k], fe);
             energy += en;
             strain[q] = eps;
             stress[q] = s;
@@ -627,8 +608,10 @@ impl<D: Dim, M: Material> ElementKernel<'_, D, M> {
     }
 }
 
-/// `point_forces_in` for slices of the element's node count (the set-up's paths: the
-/// time-step bounds, the stiffness blocks).
+/// `point_forces_in` for slices of the element's node count and the dimension `d` (in the
+/// element pass both are constants once inlined; the set-up's paths, the time-step bounds
+/// and the stiffness blocks, dispatch at run time).
+#[inline(always)]
 fn point_forces<M: Material>(
     material: &M,
     ip: &IpData,
@@ -638,28 +621,16 @@ fn point_forces<M: Material>(
     weight: f64,
     fe: &mut [[f64; 3]],
 ) -> (Voigt, Voigt, f64) {
-    fn of<M: Material, const NPE: usize>(
-        material: &M,
-        ip: &IpData,
-        d: usize,
-        ue: &[[f64; 3]],
-        state: &mut M::State,
-        weight: f64,
-        fe: &mut [[f64; 3]],
-    ) -> (Voigt, Voigt, f64) {
-        let grad = ip.grad.try_into().expect("NPE gradients");
-        let ue = ue.try_into().expect("NPE nodes");
-        let fe = (&mut fe[..NPE]).try_into().expect("NPE slots");
-        if d == 2 {
-            point_forces_in::<M, 2, NPE>(material, grad, ip.dvol, ue, state, weight, fe)
-        } else {
-            point_forces_in::<M, 3, NPE>(material, grad, ip.dvol, ue, state, weight, fe)
-        }
+    macro_rules! of {
+        ($n:literal, $npe:literal) => {
+            point_forces_in::<M, $n, $npe>(material, ip.grad, ip.dvol, ue, state, weight, fe)
+        };
     }
-    match ue.len() {
-        3 => of::<M, 3>(material, ip, d, ue, state, weight, fe),
-        4 => of::<M, 4>(material, ip, d, ue, state, weight, fe),
-        _ => of::<M, 8>(material, ip, d, ue, state, weight, fe),
+    match (d, ue.len()) {
+        (2, 3) => of!(2, 3),
+        (2, _) => of!(2, 4),
+        (_, 4) => of!(3, 4),
+        _ => of!(3, 8),
     }
 }
 
@@ -669,13 +640,17 @@ fn point_forces<M: Material>(
 #[inline(always)]
 fn point_forces_in<M: Material, const N: usize, const NPE: usize>(
     material: &M,
-    grad: &[[f64; 3]; NPE],
+    grad: &[[f64; 3]],
     dvol: f64,
-    ue: &[[f64; 3]; NPE],
+    ue: &[[f64; 3]],
     state: &mut M::State,
     weight: f64,
-    fe: &mut [[f64; 3]; NPE],
+    fe: &mut [[f64; 3]],
 ) -> (Voigt, Voigt, f64) {
+    // the lengths are the element's (tables and connectivity built for NPE nodes)
+    let grad: &[[f64; 3]; NPE] = grad.try_into().expect("NPE gradients");
+    let ue: &[[f64; 3]; NPE] = ue.try_into().expect("NPE nodes");
+    let fe: &mut [[f64; 3]; NPE] = (&mut fe[..NPE]).try_into().expect("NPE slots");
     let d = N;
     let mut h = [[0.0; 3]; 3];
     for (ua, g) in ue.iter().zip(grad) {
