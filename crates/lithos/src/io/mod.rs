@@ -30,12 +30,35 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> io::Result<()> {
 
 /// A CSV table: header and rows of numbers, written atomically.
 pub fn write_csv(path: &Path, header: &[String], rows: &[Vec<f64>]) -> io::Result<()> {
+    let mut lines = String::new();
+    for r in rows {
+        push_csv_row(&mut lines, r);
+    }
+    write_csv_text(path, header, &[lines])
+}
+
+/// Appends one row of `values` to `s` as `write_csv` writes it (`{:.10e}`, comma separated,
+/// the newline included), formatted in place.
+pub fn push_csv_row(s: &mut String, values: &[f64]) {
+    use std::fmt::Write as _;
+    for (k, v) in values.iter().enumerate() {
+        if k > 0 {
+            s.push(',');
+        }
+        // writing into a String cannot fail
+        let _ = write!(s, "{v:.10e}");
+    }
+    s.push('\n');
+}
+
+/// A CSV file from its header and rows already formatted by `push_csv_row` (a run's
+/// history keeps its rows formatted: it is rewritten at every snapshot).
+pub fn write_csv_text(path: &Path, header: &[String], rows: &[String]) -> io::Result<()> {
     let mut s = header.join(",");
     s.push('\n');
+    s.reserve(rows.iter().map(String::len).sum());
     for r in rows {
-        let line: Vec<String> = r.iter().map(|v| format!("{v:.10e}")).collect();
-        s.push_str(&line.join(","));
-        s.push('\n');
+        s.push_str(r);
     }
     atomic_write(path, s.as_bytes())
 }

@@ -3,11 +3,11 @@
 
 use crate::dem::contact::{PairEvent, PairGeometry};
 use crate::dem::particles::Motion;
+use crate::io::atomic_write;
 use crate::io::vtu::{
     write_pvd, write_pvd_parts, write_vtu, ArrayValues, DataArray, Grid, VTK_LINE, VTK_POLYGON,
     VTK_TRIANGLE, VTK_VERTEX,
 };
-use crate::io::{atomic_write, write_csv};
 use crate::math::{Dim, Vector};
 use crate::specimen::metrics::Region;
 use crate::world::World;
@@ -46,6 +46,10 @@ pub struct Output {
     bonds_pvd: Vec<(f64, String)>,
     pub history_header: Vec<String>,
     pub history: Vec<Vec<f64>>,
+    /// `history`'s rows as history.csv writes them, formatted once when recorded (the file
+    /// is rewritten at every snapshot: formatting every row again each time was half of a
+    /// small laboratory test's instructions).
+    history_lines: Vec<String>,
     snapshot: usize,
     mesh_pvd: Vec<(f64, String)>,
     /// Everything, as parts of one series: particles 0, bonds 1, mesh 2, averaged stress
@@ -154,6 +158,7 @@ impl Output {
             bonds_pvd: vec![],
             history_header: h,
             history: vec![],
+            history_lines: vec![],
             snapshot: 0,
             mesh_pvd: vec![],
             all_pvd: vec![],
@@ -190,6 +195,15 @@ impl Output {
         self.particles_pvd = s.particles_pvd;
         self.bonds_pvd = s.bonds_pvd;
         self.history = s.history;
+        self.history_lines = self
+            .history
+            .iter()
+            .map(|r| {
+                let mut line = String::new();
+                crate::io::push_csv_row(&mut line, r);
+                line
+            })
+            .collect();
         self.snapshot = s.snapshot;
         self.mesh_pvd = s.mesh_pvd;
         self.all_pvd = s.all_pvd;
@@ -273,6 +287,9 @@ impl Output {
         if !w.tools.is_empty() {
             row.push(e.work_tools);
         }
+        let mut line = String::new();
+        crate::io::push_csv_row(&mut line, &row);
+        self.history_lines.push(line);
         self.history.push(row);
     }
 
@@ -331,21 +348,25 @@ impl Output {
     /// beforehand: it records at a fixed interval, and doubles the interval each time the
     /// rows reach twice the number asked for.
     pub fn thin_history(&mut self) {
-        let mut k = 0;
-        self.history.retain(|_| {
-            k += 1;
-            k % 2 == 1
-        });
+        fn every_other<T>(v: &mut Vec<T>) {
+            let mut k = 0;
+            v.retain(|_| {
+                k += 1;
+                k % 2 == 1
+            });
+        }
+        every_other(&mut self.history);
+        every_other(&mut self.history_lines);
     }
 
     pub fn write_history(&self) -> io::Result<()> {
         if self.history.is_empty() {
             return Ok(());
         }
-        write_csv(
+        crate::io::write_csv_text(
             &self.dir.join("history.csv"),
             &self.history_header,
-            &self.history,
+            &self.history_lines,
         )
     }
 
