@@ -134,6 +134,22 @@ pub trait Dim: Copy + Clone + Debug + Default + Send + Sync + 'static {
     fn particle_volume(r: f64) -> f64;
 }
 
+/// Reorders `v` so that new slot `k` holds old slot `order[k]` (particles, bonds and what
+/// follows them when the particles are renumbered).
+pub fn permute<T: Clone>(v: &mut Vec<T>, order: &[usize]) {
+    let old = std::mem::take(v);
+    v.extend(order.iter().map(|&k| old[k].clone()));
+}
+
+/// The inverse of a reordering: `new_of[old]` for `order[new] = old`.
+pub fn inverse_permutation(order: &[usize]) -> Vec<usize> {
+    let mut new_of = vec![0usize; order.len()];
+    for (new, &old) in order.iter().enumerate() {
+        new_of[old] = new;
+    }
+    new_of
+}
+
 #[derive(Clone, Copy, Debug, Default)]
 pub struct D2;
 

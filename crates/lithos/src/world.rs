@@ -365,10 +365,7 @@ impl<D: Dim> World<D> {
     /// The neighbour list must be rebuilt before the next step (`rebuild_neighbours`).
     pub fn renumber(&mut self, order: &[usize]) {
         let n = self.particles.len();
-        let mut new_of = vec![0usize; n];
-        for (new, &old) in order.iter().enumerate() {
-            new_of[old] = new;
-        }
+        let new_of = crate::math::inverse_permutation(order);
         self.particles.permute(order);
         for b in self.bonds.iter_mut() {
             let (a, c) = (new_of[b.i as usize] as u32, new_of[b.j as usize] as u32);
@@ -383,13 +380,9 @@ impl<D: Dim> World<D> {
         // The bonds in the order of their pairs in the renumbered list, so that the force
         // pass reads them in sequence: made before the renumbering (from a specimen file, in
         // its order), they would be read in the old order, a cache miss a bond.
-        let nb = self.bonds.len();
-        let mut by_pair: Vec<usize> = (0..nb).collect();
+        let mut by_pair: Vec<usize> = (0..self.bonds.len()).collect();
         by_pair.sort_by_key(|&k| (self.bonds[k].i, self.bonds[k].j, k));
-        let mut new_bond = vec![0u32; nb];
-        for (new, &old) in by_pair.iter().enumerate() {
-            new_bond[old] = new as u32;
-        }
+        let new_bond = crate::math::inverse_permutation(&by_pair);
         self.bonds.permute(&by_pair);
         if let Some(c) = self.coupling.as_mut() {
             c.permute_bonds(&by_pair);
@@ -400,7 +393,7 @@ impl<D: Dim> World<D> {
             .iter_mut()
             .filter(|b| **b != crate::dem::pairs::NO_BOND)
         {
-            *b = new_bond[*b as usize];
+            *b = new_bond[*b as usize] as u32;
         }
         self.pairs.renumber(&new_of);
         for w in self.walls.iter_mut() {
@@ -413,8 +406,7 @@ impl<D: Dim> World<D> {
             c.renumber(&new_of);
         }
         if self.x_at_build.len() == n {
-            let old = std::mem::take(&mut self.x_at_build);
-            self.x_at_build.extend(order.iter().map(|&k| old[k]));
+            crate::math::permute(&mut self.x_at_build, order);
         }
     }
 

@@ -556,8 +556,7 @@ impl<D: Dim> Coupling<D> {
             return;
         }
         debug_assert_eq!(self.bond_weight.len(), order.len(), "a weight a bond");
-        let old = std::mem::take(&mut self.bond_weight);
-        self.bond_weight.extend(order.iter().map(|&k| old[k]));
+        crate::math::permute(&mut self.bond_weight, order);
     }
 
     /// The coupled bound: a guaranteed upper bound on omega_max^2 of the system of free

@@ -220,28 +220,9 @@ impl<D: Dim> Pairs<D> {
             && self.offsets[n_particles] as usize == self.refs.len()
     }
 
-    /// The adjacency (CSR) of the list: every particle's pairs in increasing pair order.
-    pub fn rebuild_adjacency(&mut self, n_particles: usize) {
-        let n = self.i.len();
-        self.offsets.clear();
-        self.offsets.resize(n_particles + 1, 0);
-        for k in 0..n {
-            self.offsets[self.i[k] as usize + 1] += 1;
-            self.offsets[self.j[k] as usize + 1] += 1;
-        }
-        for p in 0..n_particles {
-            self.offsets[p + 1] += self.offsets[p];
-        }
-        self.refs.clear();
-        self.refs.resize(2 * n, 0);
-        let mut fill: Vec<u32> = self.offsets[..n_particles].to_vec();
-        for k in 0..n {
-            let (pi, pj) = (self.i[k] as usize, self.j[k] as usize);
-            self.refs[fill[pi] as usize] = 2 * k as u32;
-            fill[pi] += 1;
-            self.refs[fill[pj] as usize] = 2 * k as u32 + 1;
-            fill[pj] += 1;
-        }
+    /// Rebuilds the adjacency (`adjacency`) of the list.
+    fn rebuild_adjacency(&mut self, n_particles: usize) {
+        (self.offsets, self.refs) = adjacency(&self.i, &self.j, n_particles);
     }
 
     /// Renumbers the particles (`new_of[old]`), keeping `i < j` (a swapped pair's tangential
@@ -611,6 +592,31 @@ impl<'a, D: Dim> Kinematics<'a, D> {
             species: &p.species,
         }
     }
+}
+
+/// The adjacency (CSR) of the pairs `(i[k], j[k])` over `n_particles`: `(offsets, refs)`,
+/// particle p's pairs `refs[offsets[p]..offsets[p+1]]` as `2*pair + side` (side 0: p is i,
+/// side 1: p is j), in increasing pair order.
+pub fn adjacency(i: &[u32], j: &[u32], n_particles: usize) -> (Vec<u32>, Vec<u32>) {
+    let n = i.len();
+    let mut offsets = vec![0u32; n_particles + 1];
+    for k in 0..n {
+        offsets[i[k] as usize + 1] += 1;
+        offsets[j[k] as usize + 1] += 1;
+    }
+    for p in 0..n_particles {
+        offsets[p + 1] += offsets[p];
+    }
+    let mut refs = vec![0u32; 2 * n];
+    let mut fill: Vec<u32> = offsets[..n_particles].to_vec();
+    for k in 0..n {
+        let (pi, pj) = (i[k] as usize, j[k] as usize);
+        refs[fill[pi] as usize] = 2 * k as u32;
+        fill[pi] += 1;
+        refs[fill[pj] as usize] = 2 * k as u32 + 1;
+        fill[pj] += 1;
+    }
+    (offsets, refs)
 }
 
 /// A stretch of the pair list, `start..start + shear.len()` in whole chunks (`energy` their

@@ -29,12 +29,6 @@ impl Motion {
     }
 }
 
-/// Reorders `v` so that new slot `k` holds old slot `order[k]`.
-fn apply<T: Copy>(v: &mut Vec<T>, order: &[usize]) {
-    let old = std::mem::take(v);
-    v.extend(order.iter().map(|&k| old[k]));
-}
-
 /// The particle store and everything that must visit each of its per-particle arrays
 /// (`Default`, `permute`, the field list), from one declaration: a field added to the list
 /// below cannot be forgotten by the renumbering (and later by checkpoints and migration).
@@ -63,7 +57,7 @@ macro_rules! particle_store {
 
             /// Reorders every per-particle array: new slot `k` takes old slot `order[k]`.
             pub fn permute(&mut self, order: &[usize]) {
-                $(apply(&mut self.$name, order);)*
+                $(crate::math::permute(&mut self.$name, order);)*
             }
         }
     };

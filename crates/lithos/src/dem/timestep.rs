@@ -138,14 +138,13 @@ fn bound<D: Dim>(
     // then tools.
     let n = p.len();
     let nn = coupled.map_or(0, |c| c.node_mass.len());
-    let mut local_adjacency;
+    let local;
     let (offsets, refs) = if pairs.adjacency_is_current(n) {
         (&pairs.offsets, &pairs.refs)
     } else {
         // a list changed without its adjacency (not by `rebuild` or `renumber`)
-        local_adjacency = pairs.clone();
-        local_adjacency.rebuild_adjacency(n);
-        (&local_adjacency.offsets, &local_adjacency.refs)
+        local = super::pairs::adjacency(&pairs.i, &pairs.j, n);
+        (&local.0, &local.1)
     };
     // blocks: translations 0..n, rotations n..2n, nodes 2n..2n+nn
     let mut node_rows = vec![Rows::default(); nn];

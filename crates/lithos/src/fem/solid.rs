@@ -298,21 +298,21 @@ impl<D: Dim, M: Material> Solid<D, M> {
         // The node count as a constant (one predictable branch an element), so that the
         // loops over the nodes unroll: with Lamé's constants computed once (`LinearElastic`)
         // measured 6-7 % off a T3 and a T4 element-step (docs/PERFORMANCE.md).
+        let k: ElementKernel<'_, D, M> = ElementKernel {
+            material,
+            ips,
+            w,
+            conn,
+            u,
+            hourglass: hourglass.as_ref(),
+            nip,
+        };
         let element = |e: usize,
                        fe: &mut [[f64; 3]],
                        strain: &mut [Voigt],
                        stress: &mut [Voigt],
                        state: &mut [M::State]|
          -> f64 {
-            let k: ElementKernel<'_, D, M> = ElementKernel {
-                material,
-                ips,
-                w,
-                conn,
-                u,
-                hourglass: hourglass.as_ref(),
-                nip,
-            };
             match npe {
                 3 => k.forces::<3>(e, fe, strain, stress, state),
                 4 => k.forces::<4>(e, fe, strain, stress, state),

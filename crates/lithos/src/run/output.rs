@@ -59,6 +59,13 @@ pub struct Output {
     tool_marks: Vec<ToolMark>,
 }
 
+/// One history row as history.csv holds it.
+fn csv_line(row: &[f64]) -> String {
+    let mut line = String::new();
+    crate::io::push_csv_row(&mut line, row);
+    line
+}
+
 impl Output {
     pub fn new<D: Dim>(
         dir: &Path,
@@ -195,15 +202,7 @@ impl Output {
         self.particles_pvd = s.particles_pvd;
         self.bonds_pvd = s.bonds_pvd;
         self.history = s.history;
-        self.history_lines = self
-            .history
-            .iter()
-            .map(|r| {
-                let mut line = String::new();
-                crate::io::push_csv_row(&mut line, r);
-                line
-            })
-            .collect();
+        self.history_lines = self.history.iter().map(|r| csv_line(r)).collect();
         self.snapshot = s.snapshot;
         self.mesh_pvd = s.mesh_pvd;
         self.all_pvd = s.all_pvd;
@@ -287,9 +286,7 @@ impl Output {
         if !w.tools.is_empty() {
             row.push(e.work_tools);
         }
-        let mut line = String::new();
-        crate::io::push_csv_row(&mut line, &row);
-        self.history_lines.push(line);
+        self.history_lines.push(csv_line(&row));
         self.history.push(row);
     }
 

@@ -267,19 +267,14 @@ impl<D: Dim> Bonds<D> {
         }
     }
 
-    /// Adds `bond`, with its elements' words if its model is a flat joint (those left
-    /// unbonded at installation drawn by the model).
     /// Reorders the bonds: new slot `k` takes old slot `order[k]` (their flat-joint cells stay
     /// where they are, each bond keeping its index to them).
     pub fn permute(&mut self, order: &[usize]) {
-        let mut old: Vec<Option<Bond<D>>> = std::mem::take(&mut self.list)
-            .into_iter()
-            .map(Some)
-            .collect();
-        self.list
-            .extend(order.iter().filter_map(|&k| old[k].take()));
+        crate::math::permute(&mut self.list, order);
     }
 
+    /// Adds `bond`, with its elements' words if its model is a flat joint (those left
+    /// unbonded at installation drawn by the model).
     pub fn add(&mut self, mut bond: Bond<D>) {
         if let BondModel::FlatJoint(fj) = self.models[bond.model as usize] {
             let unbonded = fj.unbonded_at_installation::<D>(bond.gid_i, bond.gid_j);
