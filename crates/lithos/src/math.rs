@@ -136,9 +136,20 @@ pub trait Dim: Copy + Clone + Debug + Default + Send + Sync + 'static {
 
 /// Reorders `v` so that new slot `k` holds old slot `order[k]` (particles, bonds and what
 /// follows them when the particles are renumbered).
+///
+/// A reordering of all the slots is done in place: the array keeps its buffer, so that a view
+/// of it handed out between steps (the Python module's NumPy arrays) still shows it after a
+/// renumbering. A selection (`order` shorter than `v`) builds the array anew.
 pub fn permute<T: Clone>(v: &mut Vec<T>, order: &[usize]) {
-    let old = std::mem::take(v);
-    v.extend(order.iter().map(|&k| old[k].clone()));
+    if order.len() == v.len() {
+        let old = v.clone();
+        for (slot, &k) in v.iter_mut().zip(order) {
+            *slot = old[k].clone();
+        }
+    } else {
+        let old = std::mem::take(v);
+        v.extend(order.iter().map(|&k| old[k].clone()));
+    }
 }
 
 /// The inverse of a reordering: `new_of[old]` for `order[new] = old`.

@@ -7,6 +7,7 @@ pub mod cracks;
 pub mod cutting;
 pub mod lab;
 pub mod output;
+pub mod scripted;
 pub mod wave;
 
 use crate::io::case::{or, CaseError, CaseFile, Job};
@@ -242,7 +243,7 @@ pub fn run_case(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunError> {
 }
 
 /// The ledger's terms at the last level, as `summary.json` `energy_j` reports them.
-pub(crate) fn energy_json(e: &crate::dem::energy::Energy) -> Value {
+pub fn energy_json(e: &crate::dem::energy::Energy) -> Value {
     json!({
         "kinetic_translational": e.kinetic_translational,
         "kinetic_rotational": e.kinetic_rotational,
@@ -259,9 +260,8 @@ pub(crate) fn energy_json(e: &crate::dem::energy::Energy) -> Value {
 
 fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunError> {
     let wall_clock = Instant::now();
-    let (mut world, choice) = build::build_world::<D>(cf)?;
+    let mut world = scripted::build::<D>(cf)?;
     let bonds_initial = world.bonds.len();
-    initialize(cf, &mut world, choice)?;
     let t = &cf.case.time;
     let total_steps = match (t.steps, t.duration) {
         (Some(_), Some(_)) => {

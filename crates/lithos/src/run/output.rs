@@ -610,30 +610,14 @@ impl Output {
         write_pvd(&self.dir.join("particles.pvd"), &self.particles_pvd)?;
         if self.write_bonds {
             let nb = w.bonds.len();
-            let (mut c2, mut o2, mut state, mut fnv, mut ftv) =
-                (Vec::with_capacity(2 * nb), vec![], vec![], vec![], vec![]);
+            let (mut c2, mut o2, mut state) = (Vec::with_capacity(2 * nb), vec![], vec![]);
             for (k, b) in w.bonds.iter().enumerate() {
                 c2.push(b.i as i64);
                 c2.push(b.j as i64);
                 o2.push(2 * (k as i64 + 1));
                 state.push(b.intact as i64);
-                let (i, j) = (b.i as usize, b.j as usize);
-                if b.intact {
-                    let g = PairGeometry::<D>::new(
-                        w.model.domain.delta::<D>(p.x[i], p.x[j]),
-                        p.radius[i],
-                        p.radius[j],
-                    );
-                    let s = w
-                        .bonds
-                        .state(b, &g, p.rot[i], p.rot[j], p.radius[i], p.radius[j]);
-                    fnv.push(s.fn_tension);
-                    ftv.push(s.ft);
-                } else {
-                    fnv.push(0.0);
-                    ftv.push(0.0);
-                }
             }
+            let (fnv, ftv) = bond_forces(w);
             let t2 = vec![VTK_LINE; nb];
             let name = format!("vtk/bonds_{:06}.vtu", self.snapshot);
             let grid = Grid {
@@ -655,6 +639,30 @@ impl Output {
         }
         Ok(())
     }
+}
+
+/// Each bond's normal force (tension positive) and the magnitude of its tangential force, N
+/// (2D: per unit thickness), in the bond list's order; zero for a broken bond.
+pub fn bond_forces<D: Dim>(w: &World<D>) -> (Vec<f64>, Vec<f64>) {
+    let p = &w.particles;
+    w.bonds
+        .iter()
+        .map(|b| {
+            let (i, j) = (b.i as usize, b.j as usize);
+            if !b.intact {
+                return (0.0, 0.0);
+            }
+            let g = PairGeometry::<D>::new(
+                w.model.domain.delta::<D>(p.x[i], p.x[j]),
+                p.radius[i],
+                p.radius[j],
+            );
+            let s = w
+                .bonds
+                .state(b, &g, p.rot[i], p.rot[j], p.radius[i], p.radius[j]);
+            (s.fn_tension, s.ft)
+        })
+        .unzip()
 }
 
 /// Where and how the averaged stress is sampled.
