@@ -294,7 +294,10 @@ impl Case {
             return Err(e);
         }
         match result {
-            Ok(v) => json_to_py(py, &v),
+            Ok(v) => {
+                warn_notes(py, &v)?;
+                json_to_py(py, &v)
+            }
             Err(e) => Err(run_error(py, e)),
         }
     }
@@ -308,6 +311,19 @@ impl Case {
     ) -> PyResult<crate::simulation::Simulation> {
         crate::simulation::Simulation::build(py, self, threads)
     }
+}
+
+/// The run's notes for the user (a section the job ignores, a picture not drawn), as Python
+/// warnings: what the command line prints.
+fn warn_notes(py: Python<'_>, summary: &serde_json::Value) -> PyResult<()> {
+    let category = py.get_type::<pyo3::exceptions::PyUserWarning>();
+    for note in summary["notes"].as_array().into_iter().flatten() {
+        if let Some(n) = note.as_str() {
+            let text = std::ffi::CString::new(n.replace('\0', " ")).unwrap_or_default();
+            PyErr::warn(py, &category, &text, 1)?;
+        }
+    }
+    Ok(())
 }
 
 fn progress_dict<'py>(py: Python<'py>, p: &Progress) -> PyResult<Bound<'py, PyDict>> {
@@ -378,7 +394,10 @@ pub fn sweep<'py>(
     let mut summaries = vec![];
     for r in results {
         match r {
-            Ok(v) => summaries.push(json_to_py(py, &v)?),
+            Ok(v) => {
+                warn_notes(py, &v)?;
+                summaries.push(json_to_py(py, &v)?)
+            }
             Err(e) => return Err(run_error(py, e)),
         }
     }

@@ -67,12 +67,22 @@ def test_simulation_reaches_the_cli_run(tmp_path, cli):
     assert sim.time == expected["simulated_time_s"]
 
 
-def test_sweep_gives_each_cases_own_numbers(tmp_path):
+def test_sweep_gives_each_cases_own_numbers(tmp_path, cli):
     base = lithos.Case.from_file(EXAMPLES / "ucs_2d.toml")
     cases = [base.with_values({"bonds.strength_normal": s}) for s in (2.0e5, 4.0e5)]
     swept = lithos.sweep(cases, [tmp_path / "a", tmp_path / "b"], workers=2)
     alone = [c.run(tmp_path / f"alone{k}", threads=1) for k, c in enumerate(cases)]
     assert [physics(s) for s in swept] == [physics(s) for s in alone]
+    # and the command line's run of the first case's text
+    case_file = tmp_path / "case.toml"
+    case_file.write_text(cases[0].toml)
+    (tmp_path / "specimens").symlink_to(EXAMPLES / "specimens")
+    assert cli(case_file, tmp_path / "cli") == 0
+    cli_summary = json.loads((tmp_path / "cli" / "summary.json").read_text())
+    assert physics(cli_summary) == physics(swept[0])
+    assert (tmp_path / "cli" / "history.csv").read_bytes() == (
+        tmp_path / "a" / "history.csv"
+    ).read_bytes()
     # the stronger bonds carry a higher peak
     assert swept[1]["peak_stress_pa"] > 1.2 * swept[0]["peak_stress_pa"]
 
@@ -208,6 +218,44 @@ def test_finite_element_fields():
     assert np.allclose(u - u0, sim.dt * v, rtol=1e-12, atol=1e-12 * abs(u).max())
 
 
+def test_three_dimensions():
+    sim = lithos.Case.from_file(EXAMPLES / "settle_3d.toml").simulation()
+    n = len(sim)
+    z0 = sim.positions[np.argsort(sim.ids), 2]  # by id: a renumbering moves the rows
+    sim.step(300)
+    assert sim.positions.shape == sim.velocities.shape == sim.forces.shape == (n, 3)
+    assert sim.angular_velocities.shape == sim.torques.shape == (n, 3)
+    q = sim.orientations
+    assert q.shape == (n, 4)
+    assert np.allclose((q**2).sum(axis=1), 1.0, rtol=0, atol=1e-12)
+    # in free fall, before any sphere touches: the same drop for all, g t^2 / 2 less the
+    # non-viscous damping's alpha_t of the force (eq. 25); the first step, from v = 0, is
+    # undamped, which adds 2 alpha / ((1 - alpha) n) = 7e-4 at n = 300
+    d = sim.case.to_dict()
+    g, alpha = d["gravity"][2], d["damping"]["alpha_t"]
+    z = sim.positions[np.argsort(sim.ids), 2]
+    dz = z - z0
+    assert dz.max() - dz.min() <= 100 * np.finfo(float).eps * abs(z).max()  # round-off of z
+    assert dz.mean() == pytest.approx(0.5 * (1 - alpha) * g * sim.time**2, rel=2e-3)
+
+
+def test_progress_callback(tmp_path):
+    seen = []
+    case = lithos.Case.from_file(EXAMPLES / "block_compression_2d.toml").with_values(
+        {"stop": None}
+    )
+    case.run(tmp_path / "o", progress=seen.append)
+    assert seen and all(p["unit"] == "steps" for p in seen)
+    steps = [p["step"] for p in seen]
+    assert steps == sorted(steps) and all(0 < p["step"] < p["total_steps"] for p in seen)
+    with pytest.raises(RuntimeError, match="from the callback"):
+
+        def fail(p):
+            raise RuntimeError("from the callback")
+
+        case.run(tmp_path / "p", progress=fail)
+
+
 # --- checkpoints ---
 
 
@@ -267,6 +315,11 @@ def test_bad_input_raises_errors_that_name_the_key(tmp_path):
         block(**{"time.time_step_factor": None, "time.time_step": 1.0}).run(tmp_path / "o")
     assert e.value.key == "time.time_step"
     assert not (tmp_path / "o").exists()
+
+
+def test_notes_are_warnings(tmp_path):
+    with pytest.warns(UserWarning, match=r"\[test\] is ignored"):
+        block(**{"test.stop_fraction": 0.5}).run(tmp_path / "o")
 
 
 def test_lab_test_and_calibration_from_python(tmp_path):
