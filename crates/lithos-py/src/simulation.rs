@@ -12,7 +12,7 @@ use crate::errors::{run_error, unstable};
 use crate::{in_pool, pool};
 use glam::{DVec2, DVec3};
 use lithos::dem::particles::Motion;
-use lithos::driver::{self, Control, Job, StopRequest};
+use lithos::driver::{self, StopRequest};
 use lithos::run::scripted;
 use lithos::{Dim, World, D2, D3};
 use numpy::PyArrayDyn;
@@ -156,21 +156,6 @@ impl Drop for SigintGuard {
     }
 }
 
-/// `n` steps through the driver, or fewer when stopped from outside.
-struct ScriptSteps {
-    until: u64,
-}
-
-impl<D: Dim> Job<D> for ScriptSteps {
-    type Error = std::convert::Infallible;
-    fn done(&mut self, w: &World<D>) -> Option<&'static str> {
-        (w.steps >= self.until).then_some("completed")
-    }
-    fn end_of_step(&mut self, _w: &World<D>) -> Result<Control, Self::Error> {
-        Ok(Control::Continue)
-    }
-}
-
 /// The world of a job = "simulation" case, built as `lithos run` builds it and stepped by
 /// the script: `step(n)`, `run(steps, every, hook)`; its state read between steps.
 #[pyclass(module = "lithos")]
@@ -200,7 +185,7 @@ impl Simulation {
     }
 
     /// Advances by `n` steps with the interpreter released; a stop from Ctrl-C ends it early
-    /// (then KeyboardInterrupt). Returns whether all `n` were done.
+    /// (then KeyboardInterrupt).
     fn advance(&mut self, py: Python<'_>, n: u64) -> PyResult<()> {
         let stop = StopRequest::default();
         let guard = SigintGuard::new(&stop);
@@ -209,7 +194,7 @@ impl Simulation {
         let outcome = py.detach(|| {
             in_pool(&pool, || {
                 on_world!(world, w => {
-                    let mut job = ScriptSteps { until: w.steps + n };
+                    let mut job = driver::Steps::more(&**w, n);
                     let Ok(o) = driver::drive(&mut **w, &mut job, &stop);
                     o
                 })

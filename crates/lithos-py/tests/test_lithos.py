@@ -331,7 +331,9 @@ def test_lab_test_and_calibration_from_python(tmp_path):
     assert len(r.curve["strain"]) == len(r.curve["stress_pa"]) > 10
     with pytest.raises(lithos.CaseError, match="laboratory test"):
         lithos.lab_test(EXAMPLES / "bond_pull_2d.toml", tmp_path / "x")
-    c = lithos.calibrate(EXAMPLES / "calibrate_2d.toml", tmp_path / "cal")
+    # the example's sigma_t / UCS target is out of the paper's bond's reach: said as a note
+    with pytest.warns(UserWarning, match="out of reach"):
+        c = lithos.calibrate(EXAMPLES / "calibrate_2d.toml", tmp_path / "cal")
     assert c.summary["job"] == "calibrate"
     assert len(c.runs) > 0 and len(next(iter(c.runs.values()))) >= 2
 
