@@ -163,6 +163,8 @@ pub struct Simulation {
     world: Worlds,
     case: Case,
     pool: Option<Arc<rayon::ThreadPool>>,
+    /// The outputs `snapshot` writes, and their folder.
+    output: Option<(PathBuf, lithos::run::output::Output)>,
 }
 
 impl Simulation {
@@ -181,6 +183,7 @@ impl Simulation {
             world,
             case: case.clone(),
             pool,
+            output: None,
         })
     }
 
@@ -283,6 +286,7 @@ impl Simulation {
             world,
             case: case.clone(),
             pool,
+            output: None,
         })
     }
 
@@ -291,6 +295,23 @@ impl Simulation {
     fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<PathBuf> {
         let r = on_world!(&self.world, w => scripted::save(&**w, &path));
         r.map(|(p, _)| p).map_err(|e| run_error(py, e))
+    }
+
+    /// Writes the world's state into the folder `out` as `lithos run` writes a snapshot of the
+    /// same case: the particle (bond, mesh) VTU frames and their PVD series (ParaView opens
+    /// `simulation.pvd`), a row of history.csv, bond_breaks.csv and energy.png. The first call
+    /// for a folder prepares it as a run does; each later one adds a frame.
+    fn snapshot(&mut self, py: Python<'_>, out: PathBuf) -> PyResult<()> {
+        let cf = self.case.file(py)?;
+        if self.output.as_ref().is_none_or(|(dir, _)| *dir != out) {
+            let o = on_world!(&self.world, w => scripted::open_output(&cf, &**w, &out));
+            self.output = Some((out, o.map_err(|e| run_error(py, e))?));
+        }
+        let Some((_, o)) = &mut self.output else {
+            unreachable!("opened above")
+        };
+        let r = on_world!(&self.world, w => scripted::write_snapshot(o, &**w));
+        r.map_err(|e| run_error(py, e))
     }
 
     /// Advances the world by `n` steps (the interpreter released meanwhile).

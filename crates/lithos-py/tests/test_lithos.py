@@ -2,6 +2,7 @@
 the closed forms of a prescribed motion."""
 
 import json
+import math
 import os
 import signal
 import threading
@@ -65,6 +66,25 @@ def test_simulation_reaches_the_cli_run(tmp_path, cli):
         assert energy[k] == v, k
     assert sim.bonds_broken == expected["bonds_broken"] > 0
     assert sim.time == expected["simulated_time_s"]
+
+
+def test_snapshots_are_the_cli_files(tmp_path, cli):
+    case = block()
+    assert cli(write_case(case, tmp_path / "case.toml"), tmp_path / "cli") == 0
+    sim = case.simulation()
+    total = math.ceil(1.0e-3 / sim.dt)
+    every = total // case.to_dict()["output"]["snapshots"]
+    sim.snapshot(tmp_path / "py")
+    sim.step(every)
+    sim.snapshot(tmp_path / "py")
+    for f in ("vtk/particles_000001.vtu", "vtk/bonds_000001.vtu"):
+        assert (tmp_path / "py" / f).read_bytes() == (tmp_path / "cli" / f).read_bytes(), f
+    pvd = (tmp_path / "py" / "particles.pvd").read_text()
+    assert pvd.count("<DataSet") == 2
+    rows = lithos.read_table(tmp_path / "py" / "history.csv")
+    # a row is the energy level just completed: one step behind (as in the CLI's history.csv)
+    assert list(rows["step"]) == [0.0, float(every - 1)]
+    assert (tmp_path / "py" / "energy.png").exists()
 
 
 def test_sweep_gives_each_cases_own_numbers(tmp_path, cli):

@@ -203,7 +203,12 @@ pub(crate) fn prepare_out_dir(opts: &RunOptions) -> Result<(), RunError> {
     if opts.resume {
         return Ok(());
     }
-    crate::io::outdir::prepare(&opts.out_dir).map_err(|e| match e {
+    prepare_dir(&opts.out_dir)
+}
+
+/// `io::outdir::prepare` with its errors as a run's.
+pub(crate) fn prepare_dir(dir: &Path) -> Result<(), RunError> {
+    crate::io::outdir::prepare(dir).map_err(|e| match e {
         crate::io::outdir::OutDirError::Io(e) => RunError::Io(e),
         crate::io::outdir::OutDirError::Foreign(m) => RunError::Output(m),
     })

@@ -75,3 +75,32 @@ pub fn resume<D: Dim>(cf: &CaseFile, dir: &Path) -> Result<World<D>, RunError> {
     world.restore(saved.world)?;
     Ok(world)
 }
+
+/// A script's outputs in `dir`, as `lithos run` writes them for the same case (`[output]`
+/// bonds and vtu): the folder is prepared as a run prepares it (refused if it holds another
+/// program's files; a lithos run's earlier files removed).
+pub fn open_output<D: Dim>(
+    cf: &CaseFile,
+    w: &World<D>,
+    dir: &Path,
+) -> Result<super::output::Output, RunError> {
+    super::prepare_dir(dir)?;
+    let o = &cf.case.output;
+    Ok(super::output::Output::new(dir, w, o.bonds, o.vtu)?)
+}
+
+/// One snapshot of the world into a script's outputs: a history row, the VTU frames with
+/// their PVD series, history.csv, bond_breaks.csv and energy.png, each written whole (the
+/// files a run writes at its snapshots, by the same writers).
+pub fn write_snapshot<D: Dim>(
+    out: &mut super::output::Output,
+    w: &World<D>,
+) -> Result<(), RunError> {
+    out.record_history(w);
+    out.snapshot(w)?;
+    out.write_history()?;
+    out.write_breaks(w)?;
+    // a picture that cannot be drawn (no rows yet) is not a failure of the outputs
+    let _ = out.plot_energy();
+    Ok(())
+}
