@@ -5,6 +5,7 @@
 //! have closed the gap by at most a whole skin). Periodic directions use the minimum image.
 
 use crate::math::{Dim, Vector};
+use rayon::prelude::*;
 
 /// The simulation box: bounds and periodicity of each direction.
 #[derive(Clone, Debug)]
@@ -69,11 +70,27 @@ pub struct CellList {
     cell_of: Vec<u32>,
     cell_start: Vec<u32>,
     items: Vec<u32>,
-    scratch: Vec<u32>,
+    /// The pair search's blocks of particles, searched in parallel (`build_pairs`).
+    blocks: Vec<PairBlock>,
     /// The grid of the last build: its corner, cell sizes and counts per direction.
     lo: [f64; 3],
     size: [f64; 3],
     ncell: [usize; 3],
+}
+
+/// Particles per block of the parallel pair search: a few blocks per thread for a lab
+/// specimen of some thousand particles.
+const PAIR_BLOCK: usize = 1024;
+
+/// One block's found pairs and its buffers (kept from build to build).
+#[derive(Default, Clone, Debug)]
+struct PairBlock {
+    i: Vec<u32>,
+    j: Vec<u32>,
+    /// One particle's partners, sorted before they are listed.
+    near: Vec<u32>,
+    /// The cells around one particle's.
+    cells: Vec<usize>,
 }
 
 impl CellList {
@@ -172,6 +189,39 @@ impl CellList {
                 fill[c as usize] += 1;
             }
         }
+        // the search, particle by particle, in blocks of particles searched in parallel and
+        // joined in block order: the list of a serial scan, whatever the number of threads
+        let n_blocks = n.div_ceil(PAIR_BLOCK);
+        let mut blocks = std::mem::take(&mut self.blocks);
+        blocks.resize_with(n_blocks, Default::default);
+        let this = &*self;
+        blocks.par_iter_mut().enumerate().for_each(|(b, blk)| {
+            blk.i.clear();
+            blk.j.clear();
+            for i in b * PAIR_BLOCK..((b + 1) * PAIR_BLOCK).min(n) {
+                this.partners_of::<D>(i, x, radius, skip_both, domain, skin, blk);
+            }
+        });
+        for blk in &blocks {
+            out_i.extend_from_slice(&blk.i);
+            out_j.extend_from_slice(&blk.j);
+        }
+        self.blocks = blocks;
+    }
+
+    /// Appends the pairs `(i, j)`, `j > i`, of particle `i` to the block, in increasing `j`.
+    #[allow(clippy::too_many_arguments)]
+    fn partners_of<D: Dim>(
+        &self,
+        i: usize,
+        x: &[D::V],
+        radius: &[f64],
+        skip_both: &[bool],
+        domain: &Domain,
+        skin: f64,
+        blk: &mut PairBlock,
+    ) {
+        let ncell = self.ncell;
         let span = |k: usize| -> i64 {
             if k < D::D {
                 1
@@ -179,63 +229,61 @@ impl CellList {
                 0
             }
         };
-        let mut neigh: Vec<usize> = Vec::with_capacity(27);
-        for i in 0..n {
-            let c = self.cell_of[i] as usize;
-            let ci = [
-                c % ncell[0],
-                (c / ncell[0]) % ncell[1],
-                c / (ncell[0] * ncell[1]),
-            ];
-            neigh.clear();
-            for dz in -span(2)..=span(2) {
-                for dy in -span(1)..=span(1) {
-                    'dx: for dx in -span(0)..=span(0) {
-                        let d = [dx, dy, dz];
-                        let mut cc = [0usize; 3];
-                        for k in 0..3 {
-                            let v = ci[k] as i64 + d[k];
-                            let nk = ncell[k] as i64;
-                            cc[k] = if v < 0 || v >= nk {
-                                if domain.periodic[k] {
-                                    v.rem_euclid(nk) as usize
-                                } else {
-                                    continue 'dx;
-                                }
+        let c = self.cell_of[i] as usize;
+        let ci = [
+            c % ncell[0],
+            (c / ncell[0]) % ncell[1],
+            c / (ncell[0] * ncell[1]),
+        ];
+        let neigh = &mut blk.cells;
+        neigh.clear();
+        for dz in -span(2)..=span(2) {
+            for dy in -span(1)..=span(1) {
+                'dx: for dx in -span(0)..=span(0) {
+                    let d = [dx, dy, dz];
+                    let mut cc = [0usize; 3];
+                    for k in 0..3 {
+                        let v = ci[k] as i64 + d[k];
+                        let nk = ncell[k] as i64;
+                        cc[k] = if v < 0 || v >= nk {
+                            if domain.periodic[k] {
+                                v.rem_euclid(nk) as usize
                             } else {
-                                v as usize
-                            };
-                        }
-                        neigh.push(cc[0] + ncell[0] * (cc[1] + ncell[1] * cc[2]));
+                                continue 'dx;
+                            }
+                        } else {
+                            v as usize
+                        };
                     }
+                    neigh.push(cc[0] + ncell[0] * (cc[1] + ncell[1] * cc[2]));
                 }
             }
-            neigh.sort_unstable();
-            neigh.dedup();
-            self.scratch.clear();
-            let xi = x[i];
-            let ri = radius[i];
-            for &cn in &neigh {
-                let (a, b) = (
-                    self.cell_start[cn] as usize,
-                    self.cell_start[cn + 1] as usize,
-                );
-                for &j in &self.items[a..b] {
-                    let j = j as usize;
-                    if j <= i || (skip_both[i] && skip_both[j]) {
-                        continue;
-                    }
-                    let cut = ri + radius[j] + skin;
-                    if domain.delta::<D>(xi, x[j]).norm2() < cut * cut {
-                        self.scratch.push(j as u32);
-                    }
+        }
+        neigh.sort_unstable();
+        neigh.dedup();
+        blk.near.clear();
+        let xi = x[i];
+        let ri = radius[i];
+        for &cn in neigh.iter() {
+            let (a, b) = (
+                self.cell_start[cn] as usize,
+                self.cell_start[cn + 1] as usize,
+            );
+            for &j in &self.items[a..b] {
+                let j = j as usize;
+                if j <= i || (skip_both[i] && skip_both[j]) {
+                    continue;
+                }
+                let cut = ri + radius[j] + skin;
+                if domain.delta::<D>(xi, x[j]).norm2() < cut * cut {
+                    blk.near.push(j as u32);
                 }
             }
-            self.scratch.sort_unstable();
-            for &j in &self.scratch {
-                out_i.push(i as u32);
-                out_j.push(j);
-            }
+        }
+        blk.near.sort_unstable();
+        for &j in &blk.near {
+            blk.i.push(i as u32);
+            blk.j.push(j);
         }
     }
 }

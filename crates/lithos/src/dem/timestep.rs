@@ -27,6 +27,7 @@ use super::species::ContactTable;
 use super::tool::Tool;
 use super::walls::Wall;
 use crate::math::{Dim, Vector};
+use rayon::prelude::*;
 
 /// Row sums of one block (a particle's translation or rotation, or a node's translation).
 #[derive(Clone, Copy, Default)]
@@ -80,10 +81,10 @@ pub enum Translation<'a> {
 /// where each constrained particle's translation goes, and the nodes' stiffness blocks.
 pub struct ExtraDofs<'a> {
     pub node_mass: &'a [f64],
-    pub translation: &'a dyn Fn(usize) -> Translation<'a>,
+    pub translation: &'a (dyn Fn(usize) -> Translation<'a> + Sync),
     /// Calls `visit(a, b, block)` for every nodal stiffness block K_ab (d x d, row-major
     /// in a 3x3) of every element; `a == b` for the diagonal ones.
-    pub elements: &'a dyn Fn(&mut BlockVisitor),
+    pub elements: &'a (dyn Fn(&mut BlockVisitor) + Sync),
 }
 
 /// What `ExtraDofs::elements` calls per nodal block: `(a, b, K_ab)`. A plain closure type, so
@@ -190,14 +191,26 @@ fn bound<D: Dim>(
         .collect();
     // stable: a particle's contacts keep their order
     rigid.sort_by_key(|r| r.0);
-    let (mut ta, mut tb) = (vec![], vec![]);
-    let mut next_rigid = 0;
-    let mut lam: f64 = 0.0;
+    // where each particle's rigid contacts start in `rigid`
+    let mut rigid_start = vec![0usize; n + 1];
+    for r in &rigid {
+        rigid_start[r.0 + 1] += 1;
+    }
     for a in 0..n {
+        rigid_start[a + 1] += rigid_start[a];
+    }
+    // particle a's two rows, taken into the bound: its term of the maximum; the nodes' rows
+    // receive its terms towards them
+    let particle = |a: usize,
+                    ta: &mut Vec<(usize, f64)>,
+                    tb: &mut Vec<(usize, f64)>,
+                    node_rows: &mut [Rows]|
+     -> f64 {
+        let mut lam: f64 = 0.0;
         // a's two rows; `row(x)` is the one of block x that a's terms go to
         let (mut t_row, mut r_row) = (Rows::default(), Rows::default());
         let ra = rotation(a);
-        translation(a, &mut ta);
+        translation(a, ta);
         macro_rules! row {
             ($x:expr) => {{
                 let x: usize = $x;
@@ -245,12 +258,12 @@ fn bound<D: Dim>(
             } else {
                 (i, s_j, s_i, -1.0)
             };
-            translation(b, &mut tb);
+            translation(b, tb);
             let rb = rotation(b);
             // rows of a's translation blocks
-            for &(x, wx) in &ta {
+            for &(x, wx) in ta.iter() {
                 // its own diagonal block D = kt I + (kn - kt) n n^T, mapped
-                for &(y, wy) in &ta {
+                for &(y, wy) in ta.iter() {
                     if x == y {
                         add_sym(&mut row!(x).diag, wx * wy * kt, wx * wy * (kn - kt), nv);
                     } else {
@@ -258,7 +271,7 @@ fn bound<D: Dim>(
                     }
                 }
                 // -D towards b
-                for &(y, wy) in &tb {
+                for &(y, wy) in tb.iter() {
                     if x == y {
                         add_sym(&mut row!(x).diag, -wx * wy * kt, -wx * wy * (kn - kt), nv);
                     } else {
@@ -298,7 +311,7 @@ fn bound<D: Dim>(
                 for &(y, wy) in ta.iter().filter(|(y, _)| *y != a) {
                     r_row.off += wy * kt * sa / (mass(r) * mass(y)).sqrt();
                 }
-                for &(y, wy) in &tb {
+                for &(y, wy) in tb.iter() {
                     r_row.off += wy * kt * sa / (mass(r) * mass(y)).sqrt();
                 }
                 if let Some(q) = rb {
@@ -307,13 +320,11 @@ fn bound<D: Dim>(
             }
         }
         // a's contacts with walls and tools
-        while next_rigid < rigid.len() && rigid[next_rigid].0 == a {
-            let (_, dist, nv, law) = rigid[next_rigid];
-            next_rigid += 1;
+        for &(_, dist, nv, law) in &rigid[rigid_start[a]..rigid_start[a + 1]] {
             let s = p.radius[a];
             let (w_kn, w_kt) = law.bound_stiffness((s - dist).max(0.0), s);
-            for &(x, wx) in &ta {
-                for &(y, wy) in &ta {
+            for &(x, wx) in ta.iter() {
+                for &(y, wy) in ta.iter() {
                     if x == y {
                         add_sym(
                             &mut row!(x).diag,
@@ -332,7 +343,7 @@ fn bound<D: Dim>(
                 } else {
                     add_sym(&mut r_row.diag, w_kt * s * s, -w_kt * s * s, nv);
                 }
-                for &(x, wx) in &ta {
+                for &(x, wx) in ta.iter() {
                     // lever from the centre to the contact point is -s n (pairs: +s_i n for i)
                     if x == a {
                         for (cv, nq) in t_row.coupling.iter_mut().zip(nv) {
@@ -362,7 +373,26 @@ fn bound<D: Dim>(
         } else if ra.is_some() {
             lam = lam.max(diag_r / jj + r_row.off);
         }
-    }
+        lam
+    };
+    // Without nodes every particle's rows are its own: the particles in parallel (the
+    // maximum of the same terms in any order: the same bits). The nodes' rows gather terms
+    // from many particles, summed in particle order: serial then.
+    let mut lam: f64 = if nn == 0 {
+        (0..n)
+            .into_par_iter()
+            .with_min_len(256)
+            .map_init(
+                || (vec![], vec![]),
+                |(ta, tb), a| particle(a, ta, tb, &mut []),
+            )
+            .reduce(|| 0.0, f64::max)
+    } else {
+        let (mut ta, mut tb) = (vec![], vec![]);
+        (0..n).fold(0.0, |lam, a| {
+            lam.max(particle(a, &mut ta, &mut tb, &mut node_rows))
+        })
+    };
     if let Some(c) = coupled {
         (c.elements)(&mut |a: usize, b: usize, k: &[[f64; 3]; 3]| {
             let (x, y) = (2 * n + a, 2 * n + b);
