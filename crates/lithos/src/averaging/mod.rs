@@ -5,6 +5,7 @@
 //! point both partners share) and midway through the overlap for walls. This is the stress in
 //! the solid: on a lattice it is 1/(solid fraction) times the continuum stress.
 
+use crate::dem::grid::CellList;
 use crate::dem::pairs::Kinematics;
 use crate::math::{Dim, Vector};
 use crate::specimen::metrics::Region;
@@ -126,20 +127,73 @@ pub fn rve_stress<D: Dim>(
     radius: f64,
     body: Option<&Region>,
 ) -> Tensor {
+    rve_stress_near(w, moments, None, centre, radius, body)
+}
+
+/// The particles of a world sorted into cells, for RVEs taken many times at one state (a
+/// measurement's two RVEs, a picture's RVE at every particle, an averaging grid): an RVE then
+/// visits the particles near it only.
+pub struct RveCells {
+    cells: CellList,
+    r_max: f64,
+}
+
+impl RveCells {
+    /// None in a periodic domain (the cells' search does not wrap: a full scan then).
+    pub fn of<D: Dim>(w: &World<D>) -> Option<Self> {
+        let p = &w.particles;
+        if w.model.domain.any_periodic() || p.is_empty() {
+            return None;
+        }
+        let r_max = p.max_radius();
+        let mut cells = CellList::default();
+        cells.bin::<D>(&p.x, 2.0 * r_max, &w.model.domain);
+        Some(Self { cells, r_max })
+    }
+}
+
+/// `rve_stress`, the particles near the RVE found through `cells` (built at the world's
+/// current positions) where given. Every particle the ball touches has its centre within
+/// `radius + r_max` of the centre, so in the cells visited; their terms are summed in
+/// increasing index, as the full scan sums them: the same bits.
+pub fn rve_stress_near<D: Dim>(
+    w: &World<D>,
+    moments: &[Tensor],
+    cells: Option<&RveCells>,
+    centre: D::V,
+    radius: f64,
+    body: Option<&Region>,
+) -> Tensor {
     let p = &w.particles;
     let mut t = [[0.0; 3]; 3];
-    for (k, mk) in moments.iter().enumerate() {
+    let mut add = |k: usize| {
         let d = w.model.domain.delta::<D>(centre, p.x[k]).norm();
         let share = intersection_measure::<D>(p.radius[k], radius, d);
         if share == 0.0 {
-            continue;
+            return;
         }
         let f = share / D::particle_volume(p.radius[k]);
-        for (ti, mi) in t.iter_mut().zip(mk) {
+        for (ti, mi) in t.iter_mut().zip(&moments[k]) {
             for (tij, mij) in ti.iter_mut().zip(mi) {
                 *tij += f * mij;
             }
         }
+    };
+    match cells {
+        Some(c) => {
+            let (x, reach) = (centre.to3(), radius + c.r_max);
+            let mut near = vec![];
+            c.cells.visit_box(
+                [x[0] - reach, x[1] - reach, x[2] - reach],
+                [x[0] + reach, x[1] + reach, x[2] + reach],
+                |k| near.push(k),
+            );
+            near.sort_unstable();
+            for k in near {
+                add(k);
+            }
+        }
+        None => (0..moments.len()).for_each(add),
     }
     let inside = body.map_or(1.0, |b| {
         b.ball_fraction(&centre.to3(), radius, D::D, BODY_GRID[D::D - 2])

@@ -114,7 +114,33 @@ impl CellList {
             return;
         }
         let rmax = radius.iter().cloned().fold(0.0, f64::max);
-        let cs = 2.0 * rmax + skin;
+        self.bin::<D>(x, 2.0 * rmax + skin, domain);
+        // the search, particle by particle, in blocks of particles searched in parallel and
+        // joined in block order: the list of a serial scan, whatever the number of threads
+        let n_blocks = n.div_ceil(PAIR_BLOCK);
+        let mut blocks = std::mem::take(&mut self.blocks);
+        blocks.resize_with(n_blocks, Default::default);
+        let this = &*self;
+        blocks.par_iter_mut().enumerate().for_each(|(b, blk)| {
+            blk.i.clear();
+            blk.j.clear();
+            for i in b * PAIR_BLOCK..((b + 1) * PAIR_BLOCK).min(n) {
+                this.partners_of::<D>(i, x, radius, skip_both, domain, skin, blk);
+            }
+        });
+        for blk in &blocks {
+            out_i.extend_from_slice(&blk.i);
+            out_j.extend_from_slice(&blk.j);
+        }
+        self.blocks = blocks;
+    }
+
+    /// Sorts the particles into cells at least `cs` wide over their extent (the domain along
+    /// periodic directions), so that particles closer than `cs` are in the same or adjacent
+    /// cells: the grid of `build_pairs`, and of `visit_box` for a search near a point (the
+    /// averaging's RVEs).
+    pub fn bin<D: Dim>(&mut self, x: &[D::V], cs: f64, domain: &Domain) {
+        let n = x.len();
         // Box of the cells: the domain along periodic directions, the particles' extent otherwise.
         let mut lo = [0.0; 3];
         let mut ncell = [1usize; 3];
@@ -189,24 +215,6 @@ impl CellList {
                 fill[c as usize] += 1;
             }
         }
-        // the search, particle by particle, in blocks of particles searched in parallel and
-        // joined in block order: the list of a serial scan, whatever the number of threads
-        let n_blocks = n.div_ceil(PAIR_BLOCK);
-        let mut blocks = std::mem::take(&mut self.blocks);
-        blocks.resize_with(n_blocks, Default::default);
-        let this = &*self;
-        blocks.par_iter_mut().enumerate().for_each(|(b, blk)| {
-            blk.i.clear();
-            blk.j.clear();
-            for i in b * PAIR_BLOCK..((b + 1) * PAIR_BLOCK).min(n) {
-                this.partners_of::<D>(i, x, radius, skip_both, domain, skin, blk);
-            }
-        });
-        for blk in &blocks {
-            out_i.extend_from_slice(&blk.i);
-            out_j.extend_from_slice(&blk.j);
-        }
-        self.blocks = blocks;
     }
 
     /// Appends the pairs `(i, j)`, `j > i`, of particle `i` to the block, in increasing `j`.

@@ -774,8 +774,10 @@ impl Output {
             solid.ball_mean_stresses(&centres, plan.rve_radius)
         });
         let (mut pts, mut tens, mut fe_tens) = (vec![], vec![], vec![]);
+        let cells = crate::averaging::RveCells::of(w);
         for (k, (name, x)) in plan.points.iter().enumerate() {
-            let s = crate::averaging::rve_stress(w, &m, *x, plan.rve_radius, plan.body.as_ref());
+            let (r, body) = (plan.rve_radius, plan.body.as_ref());
+            let s = crate::averaging::rve_stress_near(w, &m, cells.as_ref(), *x, r, body);
             csv.push_str(if name.is_empty() { "grid" } else { name });
             for c in &x.to3()[..D::D] {
                 csv.push_str(&format!(",{c:.10e}"));

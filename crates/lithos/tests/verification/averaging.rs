@@ -5,7 +5,7 @@ use super::common::*;
 use lithos::averaging::{hexagonal_lattice_constants, particle_moments};
 use lithos::dem::contact::BondLaw;
 use lithos::dem::walls::Wall;
-use lithos::{Dim, Vector, World, D2};
+use lithos::{Dim, Vector, World, D2, D3};
 use rand::{RngExt, SeedableRng};
 
 fn hex(nx: usize, ny: usize, r: f64, kn: f64, kt: f64) -> World<D2> {
@@ -412,6 +412,56 @@ fn rve_average_of_the_strained_lattice() {
             radius / r
         );
         assert!(worst < tol, "R = {radius}: {worst}");
+    }
+}
+
+/// The RVE through the cells (the particles near it only) against the scan of them all: the
+/// same bits, for centres inside, at the edges and corners and outside the lattice, for small
+/// and large RVEs, in 2D and 3D.
+#[test]
+fn rve_search_through_cells_gives_the_full_scans_bits() {
+    use lithos::averaging::{rve_stress, rve_stress_near, RveCells};
+    let r = 1e-3;
+    let (w, m, _) = strained_lattice(30, 34);
+    let cells = RveCells::of(&w).expect("a non-periodic world has cells");
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+    let (lo, hi) = (-5.0 * r, 65.0 * r);
+    let mut touched = 0;
+    for k in 0..400 {
+        let c = D2::v_from(&[rng.random_range(lo..hi), rng.random_range(lo..hi)]);
+        let radius = [1.0, 2.5, 8.0, 40.0][k % 4] * r;
+        let full = rve_stress(&w, &m, c, radius, None);
+        let near = rve_stress_near(&w, &m, Some(&cells), c, radius, None);
+        assert_eq!(full, near, "centre {c:?}, radius {radius}");
+        touched += (full[0][0] != 0.0) as usize;
+    }
+    assert!(touched > 300, "{touched} of 400 RVEs touched the lattice");
+    // 3D: a cubic block of spheres
+    let mut w3 = World::<D3>::new(contact_law(1e10, 0.3e10, 0.5));
+    for i in 0..8 {
+        for j in 0..8 {
+            for k in 0..8 {
+                let x = D3::v_from(&[2.0 * r * i as f64, 2.0 * r * j as f64, 2.0 * r * k as f64]);
+                w3.particles.push(x, r, 2600.0, false);
+            }
+        }
+    }
+    w3.create_bonds(1e-6, false, bond_law(1e10, 0.3e10, 1e30, 1e30));
+    w3.initialize(lithos::TimeStepChoice::Factor(0.5)).unwrap();
+    let m3 = particle_moments(&w3);
+    let cells3 = RveCells::of(&w3).unwrap();
+    for k in 0..100 {
+        let c = D3::v_from(&[
+            rng.random_range(-3.0 * r..17.0 * r),
+            rng.random_range(-3.0 * r..17.0 * r),
+            rng.random_range(-3.0 * r..17.0 * r),
+        ]);
+        let radius = [2.5, 6.0][k % 2] * r;
+        let full = rve_stress(&w3, &m3, c, radius, None);
+        assert_eq!(
+            full,
+            rve_stress_near(&w3, &m3, Some(&cells3), c, radius, None)
+        );
     }
 }
 

@@ -2,7 +2,7 @@
 //! rows (platen and RVE stresses, internal strains, energies) and the peak.
 
 use super::{presets::extent, LabTest, Row};
-use crate::averaging::{particle_moments, rve_strain_2d, rve_stress};
+use crate::averaging::{particle_moments, rve_strain_2d, rve_stress_near, RveCells};
 use crate::math::{Dim, Vector};
 use crate::specimen::metrics::Region;
 use crate::world::World;
@@ -93,10 +93,12 @@ pub(super) fn record<D: Dim>(
         _ => std::f64::consts::PI * 0.25 * width * width,
     };
     let moments = particle_moments(w);
-    let rve = rve_stress(w, &moments, centre, rve_radius, Some(body));
-    let rve_paper = rve_stress(
+    let cells = RveCells::of(w);
+    let rve = rve_stress_near(w, &moments, cells.as_ref(), centre, rve_radius, Some(body));
+    let rve_paper = rve_stress_near(
         w,
         &moments,
+        cells.as_ref(),
         centre,
         2.5 * w.particles.max_radius(),
         Some(body),

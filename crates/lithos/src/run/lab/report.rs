@@ -4,7 +4,7 @@
 use super::analysis::analyse;
 use super::presets::Setup;
 use super::{LabLoop, LabTest, Row};
-use crate::averaging::{particle_moments, rve_stress};
+use crate::averaging::{particle_moments, rve_stress_near};
 use crate::io::case::CaseFile;
 use crate::io::plot::{line_plot, rose_plot, specimen_image, Curve};
 use crate::math::{Dim, Vector};
@@ -212,10 +212,14 @@ pub(super) fn image<D: Dim>(
     let d = D::D;
     let ax = d - 1;
     let moments = particle_moments(w);
+    let cells = crate::averaging::RveCells::of(w);
     let p = &w.particles;
     // MPa, compression positive
     let values: Vec<f64> = (0..p.len())
-        .map(|k| -1e-6 * rve_stress(w, &moments, p.x[k], rve_radius, Some(body))[ax][ax])
+        .map(|k| {
+            let s = rve_stress_near(w, &moments, cells.as_ref(), p.x[k], rve_radius, Some(body));
+            -1e-6 * s[ax][ax]
+        })
         .collect();
     let centres: Vec<[f64; 2]> =
         p.x.iter()
