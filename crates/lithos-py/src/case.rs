@@ -38,6 +38,18 @@ impl Case {
         own_lines: bool,
     ) -> PyResult<Self> {
         let cf = parse(py, &source, &origin, &dir, own_lines)?;
+        // (the command line refuses another dimension when the case runs; a script's case
+        // is refused when made)
+        if !matches!(cf.case.dimension, 2 | 3) {
+            let mut e = cf.err(
+                "dimension",
+                format!("is {}; allowed are 2 and 3", cf.case.dimension),
+            );
+            if !own_lines {
+                e.line = None;
+            }
+            return Err(case_error(py, &e));
+        }
         Ok(Self {
             job: cf.case.job.name().to_string(),
             dimension: cf.case.dimension,
@@ -55,6 +67,18 @@ impl Case {
 
     pub fn dimension(&self) -> u8 {
         self.dimension
+    }
+
+    /// A run's error as its exception; a case error of a text made from a dict names its key
+    /// only (the lines are those of the text made from it).
+    pub fn error(&self, py: Python<'_>, e: lithos::run::RunError) -> PyErr {
+        match e {
+            lithos::run::RunError::Case(mut c) if !self.own_lines => {
+                c.line = None;
+                case_error(py, &c)
+            }
+            e => run_error(py, e),
+        }
     }
 }
 
@@ -298,7 +322,7 @@ impl Case {
                 warn_notes(py, &v)?;
                 json_to_py(py, &v)
             }
-            Err(e) => Err(run_error(py, e)),
+            Err(e) => Err(self.error(py, e)),
         }
     }
 
@@ -392,13 +416,13 @@ pub fn sweep<'py>(
         })
     });
     let mut summaries = vec![];
-    for r in results {
+    for (r, c) in results.into_iter().zip(&cases) {
         match r {
             Ok(v) => {
                 warn_notes(py, &v)?;
                 summaries.push(json_to_py(py, &v)?)
             }
-            Err(e) => return Err(run_error(py, e)),
+            Err(e) => return Err(c.get().error(py, e)),
         }
     }
     Ok(summaries)

@@ -178,7 +178,7 @@ impl Simulation {
                     _ => scripted::build::<D3>(&cf).map(|w| Worlds::D3(Box::new(w))),
                 })
             })
-            .map_err(|e| run_error(py, e))?;
+            .map_err(|e| case.error(py, e))?;
         Ok(Self {
             world,
             case: case.clone(),
@@ -281,7 +281,7 @@ impl Simulation {
                     _ => scripted::resume::<D3>(&cf, &path).map(|w| Worlds::D3(Box::new(w))),
                 })
             })
-            .map_err(|e| run_error(py, e))?;
+            .map_err(|e| case.error(py, e))?;
         Ok(Self {
             world,
             case: case.clone(),
@@ -305,7 +305,7 @@ impl Simulation {
         let cf = self.case.file(py)?;
         if self.output.as_ref().is_none_or(|(dir, _)| *dir != out) {
             let o = on_world!(&self.world, w => scripted::open_output(&cf, &**w, &out));
-            self.output = Some((out, o.map_err(|e| run_error(py, e))?));
+            self.output = Some((out, o.map_err(|e| self.case.error(py, e))?));
         }
         let Some((_, o)) = &mut self.output else {
             unreachable!("opened above")

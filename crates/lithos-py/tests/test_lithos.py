@@ -318,6 +318,22 @@ def test_bad_input_raises_errors_that_name_the_key(tmp_path):
     with pytest.raises(lithos.CaseError) as e:
         lithos.Case.from_toml("dimension = 2\n[time]\nduration = \"long\"\n")
     assert e.value.key == "time.duration" and e.value.line == 3
+    with pytest.raises(lithos.CaseError) as e:
+        lithos.Case.from_dict({"dimension": 4})
+    assert e.value.key == "dimension" and "allowed are 2 and 3" in str(e.value)
+    # a dict's case has no lines of its own, also for errors found when it runs
+    with pytest.raises(lithos.CaseError) as e:
+        lithos.Case.from_dict(
+            {
+                "dimension": 2,
+                "time": {"duration": 1e-4},
+                "contact": {"kn": 1e9},
+                "particles": [
+                    {"kind": "list", "radius": 1e-3, "density": 2600.0, "positions": [[0, 0]]}
+                ],
+            }
+        ).simulation()
+    assert e.value.key == "contact.kt" and e.value.line is None
     with pytest.raises(lithos.CaseError, match="cannot read"):
         lithos.Case.from_file(tmp_path / "missing.toml")
     with pytest.raises(TypeError, match="`contact.kn`"):
