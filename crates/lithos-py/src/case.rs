@@ -293,7 +293,7 @@ impl Case {
         let cf = self.file(py)?;
         let pool = pool(threads)?;
         let stop = StopRequest::default();
-        let _sigint = crate::simulation::SigintGuard::new(&stop);
+        let _sigint = crate::SigintGuard::new(&stop);
         let failed: Mutex<Option<PyErr>> = Mutex::new(None);
         let cb = |p: &Progress| {
             let Some(f) = &progress else { return };
@@ -397,7 +397,7 @@ pub fn sweep<'py>(
         .collect::<PyResult<Vec<_>>>()?;
     let pool = pool(workers)?;
     let stop = StopRequest::default();
-    let _sigint = crate::simulation::SigintGuard::new(&stop);
+    let _sigint = crate::SigintGuard::new(&stop);
     let results: Vec<_> = py.detach(|| {
         in_pool(&pool, || {
             files

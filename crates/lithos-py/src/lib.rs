@@ -11,6 +11,7 @@ mod convert;
 mod errors;
 mod simulation;
 
+use lithos::driver::StopRequest;
 use pyo3::prelude::*;
 
 /// The worker threads of a call: a pool of `threads`, or rayon's global pool (every core).
@@ -41,6 +42,31 @@ pub(crate) fn in_pool<R: Send>(
     match pool {
         Some(p) => p.install(f),
         None => f(),
+    }
+}
+
+/// Ctrl-C while Rust computes: the signal sets the stop request (and still reaches Python's
+/// own handler, which raises KeyboardInterrupt once the call returns).
+pub struct SigintGuard(Option<signal_hook::SigId>);
+
+impl SigintGuard {
+    pub fn new(stop: &StopRequest) -> Self {
+        Self(
+            signal_hook::flag::register_usize(
+                signal_hook::consts::SIGINT,
+                stop.0.clone(),
+                StopRequest::INTERRUPT,
+            )
+            .ok(),
+        )
+    }
+}
+
+impl Drop for SigintGuard {
+    fn drop(&mut self) {
+        if let Some(id) = self.0.take() {
+            signal_hook::low_level::unregister(id);
+        }
     }
 }
 

@@ -9,7 +9,7 @@
 use crate::case::Case;
 use crate::convert::json_to_py;
 use crate::errors::{run_error, unstable};
-use crate::{in_pool, pool};
+use crate::{in_pool, pool, SigintGuard};
 use glam::{DVec2, DVec3};
 use lithos::dem::particles::Motion;
 use lithos::driver::{self, StopRequest};
@@ -129,31 +129,6 @@ macro_rules! on_world {
             }
         }
     };
-}
-
-/// Ctrl-C while Rust computes: the signal sets the stop request (and still reaches Python's
-/// own handler, which raises KeyboardInterrupt once the call returns).
-pub struct SigintGuard(Option<signal_hook::SigId>);
-
-impl SigintGuard {
-    pub fn new(stop: &StopRequest) -> Self {
-        Self(
-            signal_hook::flag::register_usize(
-                signal_hook::consts::SIGINT,
-                stop.0.clone(),
-                StopRequest::INTERRUPT,
-            )
-            .ok(),
-        )
-    }
-}
-
-impl Drop for SigintGuard {
-    fn drop(&mut self) {
-        if let Some(id) = self.0.take() {
-            signal_hook::low_level::unregister(id);
-        }
-    }
 }
 
 /// The world of a job = "simulation" case, built as `lithos run` builds it and stepped by

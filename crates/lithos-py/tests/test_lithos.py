@@ -195,9 +195,9 @@ def test_state_arrays_agree_with_each_other():
     e = sim.energy
     v = sim.velocities
     # the ledger's kinetic energy is at the level (time-centred), the view at the half step:
-    # the two agree to the step's change
+    # the two agree to the step's change (measured 0.7 %; a missing 1/2 is a factor 2)
     assert 0.5 * (sim.masses * (v**2).sum(axis=1)).sum() == pytest.approx(
-        e["kinetic_translational"], rel=0.05
+        e["kinetic_translational"], rel=0.02
     )
     bonds = sim.bonds
     assert bonds["intact"].sum() == len(bonds["i"]) - sim.bonds_broken
@@ -208,7 +208,7 @@ def test_state_arrays_agree_with_each_other():
     assert (stress[:, 2, :] == 0).all() and (stress[:, :, 2] == 0).all()  # 2D: in plane
     # the body's mean stress, sum V_p sigma_p over its box, against the platens' mean stress
     # (the wall law's forces): equal in equilibrium; the block is loaded fast, so the
-    # platens differ by 20 % and the two agree to 15 %
+    # platens differ by 20 % and the two agree to 15 % (measured 8.4 %)
     x, r = sim.positions, sim.radii
     width = (x[:, 0] + r).max() - (x[:, 0] - r).min()
     height = (x[:, 1] + r).max() - (x[:, 1] - r).min()
@@ -249,8 +249,9 @@ def test_three_dimensions():
     assert q.shape == (n, 4)
     assert np.allclose((q**2).sum(axis=1), 1.0, rtol=0, atol=1e-12)
     # in free fall, before any sphere touches: the same drop for all, g t^2 / 2 less the
-    # non-viscous damping's alpha_t of the force (eq. 25); the first step, from v = 0, is
-    # undamped, which adds 2 alpha / ((1 - alpha) n) = 7e-4 at n = 300
+    # non-viscous damping's alpha_t of the force (eq. 25). The scheme's start from v = 0
+    # puts the drop 1.1e-3 above that (measured); 2e-3 holds it, while the undamped drop
+    # (1 / (1 - alpha): 11 %) fails
     d = sim.case.to_dict()
     g, alpha = d["gravity"][2], d["damping"]["alpha_t"]
     z = sim.positions[np.argsort(sim.ids), 2]

@@ -71,11 +71,15 @@ def read_table(path) -> Dict[str, _np.ndarray]:
     return out
 
 
+def _as_case(case) -> Case:
+    """A Case as it is, or read from the path of a case file."""
+    return case if isinstance(case, Case) else Case.from_file(_os.fspath(case))
+
+
 def run(case, out, **kwargs) -> dict:
     """Runs a case (a Case, or the path of a case file) as `lithos run CASE --out OUT`;
     returns the summary. Keywords go to `Case.run` (threads, resume, progress)."""
-    if not isinstance(case, Case):
-        case = Case.from_file(_os.fspath(case))
+    case = _as_case(case)
     return case.run(out, **kwargs)
 
 
@@ -89,8 +93,7 @@ class LabResult(NamedTuple):
 
 def lab_test(case, out, **kwargs) -> LabResult:
     """Runs a laboratory test (job = "ucs", "brazilian", "biaxial" or "triaxial")."""
-    if not isinstance(case, Case):
-        case = Case.from_file(_os.fspath(case))
+    case = _as_case(case)
     if case.job not in _LAB_JOBS:
         raise CaseError(
             f"`job`: is \"{case.job}\"; a laboratory test is one of {', '.join(_LAB_JOBS)}"
@@ -110,8 +113,7 @@ class CalibrationResult(NamedTuple):
 
 def calibrate(case, out, **kwargs) -> CalibrationResult:
     """Runs a calibration (job = "calibrate") as `lithos calibrate`."""
-    if not isinstance(case, Case):
-        case = Case.from_file(_os.fspath(case))
+    case = _as_case(case)
     if case.job != "calibrate":
         raise CaseError(f"`job`: is \"{case.job}\"; a calibration is job = \"calibrate\"")
     summary = case.run(out, **kwargs)
