@@ -4,6 +4,7 @@
 pub mod contact;
 pub mod energy;
 pub mod grid;
+pub mod lanes;
 pub mod pairs;
 pub mod particles;
 pub mod species;

@@ -14,6 +14,7 @@ use super::contact::{
     ContactLaw, PairEvent, PairForce, PairGeometry,
 };
 use super::grid::Domain;
+use super::lanes::{Block, Level, BLOCK};
 use super::particles::Motion;
 use super::species::ContactTable;
 use crate::math::{Dim, Vector};
@@ -64,6 +65,20 @@ pub struct Pairs<D: Dim> {
     /// How the parallel force pass shares the list among threads (rebuilt with the list).
     #[serde(skip)]
     plan: ParallelPlan<D>,
+    /// The vectorised pass's instruction set (`lanes`), none: every pair by `pair_force`.
+    #[serde(skip)]
+    lanes: LaneChoice,
+}
+
+/// The CPU's widest level by default (`Pairs::use_lanes` sets another, for the tests and
+/// the benchmarks that compare them).
+#[derive(Clone, Copy, Debug)]
+struct LaneChoice(Option<Level>);
+
+impl Default for LaneChoice {
+    fn default() -> Self {
+        LaneChoice(Some(Level::detected()))
+    }
 }
 
 /// No run owns this particle: its pairs fall in more than one run (`SHARED`) or it has none.
@@ -116,6 +131,7 @@ impl<D: Dim> Default for Pairs<D> {
             offsets: vec![0],
             refs: vec![],
             plan: ParallelPlan::default(),
+            lanes: LaneChoice::default(),
         }
     }
 }
@@ -123,6 +139,12 @@ impl<D: Dim> Default for Pairs<D> {
 impl<D: Dim> Pairs<D> {
     pub fn len(&self) -> usize {
         self.i.len()
+    }
+
+    /// Evaluates plain contacts with the vectorised pass at `level` (none: one at a time);
+    /// the same bits either way.
+    pub fn use_lanes(&mut self, level: Option<Level>) {
+        self.lanes = LaneChoice(level);
     }
     pub fn is_empty(&self) -> bool {
         self.i.is_empty()
@@ -341,6 +363,7 @@ impl<D: Dim> Pairs<D> {
             self.plan_runs(threads);
         }
         let (pi, pj, pb, weights) = (&self.i, &self.j, &self.bond, &self.weight);
+        let lanes = self.lanes.0;
         let plan = &mut self.plan;
         let (run_len, side, slot) = (plan.run_len, &plan.side, &plan.slot);
         self.shear
@@ -370,7 +393,7 @@ impl<D: Dim> Pairs<D> {
                     event,
                     energy,
                 };
-                sum_pairs(kin, bonds, laws, domain, dt, cut, sums);
+                sum_pairs(kin, bonds, laws, domain, dt, lanes, cut, sums);
             });
         let t0 = std::time::Instant::now();
         let (offsets, refs, plan) = (&self.offsets, &self.refs, &self.plan);
@@ -448,7 +471,7 @@ impl<D: Dim> Pairs<D> {
             event: &mut self.event,
             energy: &mut self.chunk_energy,
         };
-        sum_pairs(kin, bonds, laws, domain, dt, cut, sums);
+        sum_pairs(kin, bonds, laws, domain, dt, self.lanes.0, cut, sums);
     }
 
     /// Calls `visit(i, j, force on j, contact point)` for every pair with a non-zero force at
@@ -646,68 +669,203 @@ struct RunSums<'a, D: Dim> {
 
 /// Evaluates the pairs of `cut` in order (eqs. 19-24) and adds each force into `sums`: a
 /// particle's contributions arrive in increasing pair order, the one order in which lithos
-/// sums them on any number of threads. Energies are summed per chunk.
-// The kernel's loop state is unpacked into locals before the loop: read through a struct in
-// the loop the kernel's inputs cost 7 % (the compiler then reloads them).
+/// sums them on any number of threads. Energies are summed per chunk, in pair order.
+///
+/// With one contact law the chunk goes in spans of `lanes::BLOCK` pairs: the span's plain
+/// contacts (unbonded, overlapping) are staged and evaluated together in SIMD registers
+/// (`lanes`), then every pair of the span is added in order, the others evaluated there by
+/// `pair_force`; the same bits as evaluating every pair by `pair_force`.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn sum_pairs<D: Dim>(
     kin: &Kinematics<D>,
     bonds: &Bonds<D>,
     laws: &ContactTable,
     domain: &Domain,
     dt: f64,
-    cut: PairsCut<D>,
-    sums: RunSums<D>,
+    level: Option<Level>,
+    mut cut: PairsCut<D>,
+    mut sums: RunSums<D>,
 ) {
-    let PairsCut {
-        start,
-        i: pi,
-        j: pj,
-        bond: pb,
-        weight,
-        shear,
-        event,
-        energy,
-    } = cut;
-    let RunSums {
-        f,
-        t,
-        first,
-        side,
-        slot,
-        slots,
-    } = sums;
-    for (c, e_out) in energy.iter_mut().enumerate() {
-        let local = c * CHUNK..(c * CHUNK + CHUNK).min(shear.len());
-        let g0 = start + local.start;
-        let g = g0..g0 + local.len();
-        let mut e = PairEnergy::default();
-        for (k, (((sh, ev), &i), (&j, &b))) in shear[local.clone()]
-            .iter_mut()
-            .zip(event[local].iter_mut())
-            .zip(&pi[g.clone()])
-            .zip(pj[g.clone()].iter().zip(&pb[g]))
-            .enumerate()
-        {
-            let q = g0 + k;
-            let wgt = weight.get(q).copied().unwrap_or(1.0);
-            let o = pair_force(kin, bonds, laws, domain, dt, i, j, b, sh, ev, wgt, &mut e);
-            let flags = side.get(q).copied().unwrap_or(0);
-            if flags & 1 == 0 {
-                let p = i as usize - first;
-                f[p] -= o.f;
-                t[p] += o.ti;
+    let lanes = laws.only_law().zip(level);
+    let mut block = Block::default();
+    for c in 0..cut.energy.len() {
+        let local = c * CHUNK..(c * CHUNK + CHUNK).min(cut.shear.len());
+        // a chunk of mostly bonded pairs has few plain contacts to stage
+        let g = cut.start + local.start..cut.start + local.end;
+        let bonded = cut.bond[g].iter().filter(|&&b| b != NO_BOND).count();
+        cut.energy[c] = match lanes.filter(|_| 4 * bonded < local.len()) {
+            Some((law, level)) => sum_chunk_in_lanes(
+                kin, bonds, laws, domain, dt, law, level, &mut cut, &mut sums, local, &mut block,
+            ),
+            None => sum_chunk(kin, bonds, laws, domain, dt, &mut cut, &mut sums, local),
+        };
+    }
+}
+
+/// The pairs `local` of `cut` one at a time, their energies summed.
+// The kernel's loop state is unpacked into locals before the loop: read through a struct in
+// the loop the kernel's inputs cost 7 % (the compiler then reloads them).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn sum_chunk<D: Dim>(
+    kin: &Kinematics<D>,
+    bonds: &Bonds<D>,
+    laws: &ContactTable,
+    domain: &Domain,
+    dt: f64,
+    cut: &mut PairsCut<D>,
+    sums: &mut RunSums<D>,
+    local: std::ops::Range<usize>,
+) -> PairEnergy {
+    let (pi, pj, pb, weight) = (cut.i, cut.j, cut.bond, cut.weight);
+    let (shear, event) = (&mut *cut.shear, &mut *cut.event);
+    let (f, t, first) = (&mut *sums.f, &mut *sums.t, sums.first);
+    let (side, slot, slots) = (sums.side, sums.slot, &mut *sums.slots);
+    let mut e = PairEnergy::default();
+    let g0 = cut.start + local.start;
+    let g = g0..g0 + local.len();
+    for (k, (((sh, ev), &i), (&j, &b))) in shear[local.clone()]
+        .iter_mut()
+        .zip(event[local].iter_mut())
+        .zip(&pi[g.clone()])
+        .zip(pj[g.clone()].iter().zip(&pb[g]))
+        .enumerate()
+    {
+        let q = g0 + k;
+        let wgt = weight.get(q).copied().unwrap_or(1.0);
+        let o = pair_force(kin, bonds, laws, domain, dt, i, j, b, sh, ev, wgt, &mut e);
+        let flags = side.get(q).copied().unwrap_or(0);
+        add_pair(q, i, j, flags, &o, f, t, first, slot, slots);
+    }
+    e
+}
+
+/// The same for a chunk of one law `law`, in spans of `BLOCK` pairs: the span's plain
+/// contacts staged in `block` and evaluated at `level`, then every pair added in order.
+/// Compiled on its own, so that the one-at-a-time loop of bonded chunks keeps its code.
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn sum_chunk_in_lanes<D: Dim>(
+    kin: &Kinematics<D>,
+    bonds: &Bonds<D>,
+    laws: &ContactTable,
+    domain: &Domain,
+    dt: f64,
+    law: &ContactLaw,
+    level: Level,
+    cut: &mut PairsCut<D>,
+    sums: &mut RunSums<D>,
+    local: std::ops::Range<usize>,
+    block: &mut Block,
+) -> PairEnergy {
+    let (start, pi, pj, pb, weight) = (cut.start, cut.i, cut.j, cut.bond, cut.weight);
+    let (shear, event) = (&mut *cut.shear, &mut *cut.event);
+    let (f, t, first) = (&mut *sums.f, &mut *sums.t, sums.first);
+    let (side, slot, slots) = (sums.side, sums.slot, &mut *sums.slots);
+    let mut e = PairEnergy::default();
+    let end = local.end;
+    for span in local.step_by(BLOCK) {
+        let span = span..(span + BLOCK).min(end);
+        // stage the span's plain contacts
+        let mut kind = [NOTHING; BLOCK];
+        block.len = 0;
+        for (k, kd) in span.clone().zip(kind.iter_mut()) {
+            let q = start + k;
+            // an intact bond is `pair_force`'s; a broken one's pair is a contact
+            let b = pb[q];
+            if b != NO_BOND && bonds[b as usize].intact {
+                *kd = SCALAR;
+                continue;
             }
-            if flags & 2 == 0 {
-                let p = j as usize - first;
-                f[p] += o.f;
-                t[p] += o.tj;
-            }
-            if flags != 0 {
-                slots[slot[q] as usize] = o;
+            let (i, j) = (pi[q] as usize, pj[q] as usize);
+            let branch = domain.delta::<D>(kin.x[i], kin.x[j]);
+            let touch = kin.radius[i] + kin.radius[j];
+            let d2 = branch.norm2();
+            if b != NO_BOND && d2 >= touch * touch {
+                // apart by the squares: `pair_force` decides by the rounded distance
+                *kd = SCALAR;
+            } else if d2 < touch * touch {
+                let wgt = weight.get(q).copied().unwrap_or(1.0);
+                *kd = block.push::<D>(
+                    branch,
+                    d2,
+                    touch,
+                    (kin.radius[i], kin.radius[j]),
+                    (kin.v[i], kin.v[j]),
+                    (kin.w[i], kin.w[j]),
+                    shear[k],
+                    wgt,
+                ) as u8;
+            } else if shear[k] != D::V::zero() {
+                *kd = SCALAR;
             }
         }
-        *e_out = e;
+        block.eval::<D>(law, dt, level);
+        // add the span's pairs in order
+        for (k, &kd) in span.zip(kind.iter()) {
+            let q = start + k;
+            let (i, j) = (pi[q], pj[q]);
+            let flags = side.get(q).copied().unwrap_or(0);
+            let m = kd as usize;
+            let o = if kd == NOTHING {
+                // apart, no spring: no force (adding a zero would not change a sum)
+                event[k] = PairEvent::None;
+                if flags == 0 {
+                    continue;
+                }
+                PairForce::default()
+            } else if m < BLOCK && block.ok[m] {
+                event[k] = PairEvent::None;
+                shear[k] = block.shear::<D>(m);
+                e.contact += block.energy[m];
+                e.friction_dissipated += block.dissipated[m];
+                block.force::<D>(m)
+            } else {
+                let wgt = weight.get(q).copied().unwrap_or(1.0);
+                let (sh, ev) = (&mut shear[k], &mut event[k]);
+                pair_force(
+                    kin, bonds, laws, domain, dt, i, j, pb[q], sh, ev, wgt, &mut e,
+                )
+            };
+            add_pair(q, i, j, flags, &o, f, t, first, slot, slots);
+        }
+    }
+    e
+}
+
+/// A span's pair with nothing to stage, and one `pair_force` evaluates (`sum_pairs`).
+const NOTHING: u8 = u8::MAX;
+const SCALAR: u8 = u8::MAX - 1;
+
+/// Adds pair `q`'s force `o` into the run's sums, or for a side flagged shared in `flags`
+/// writes it to the pair's slot (`ParallelPlan`).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn add_pair<D: Dim>(
+    q: usize,
+    i: u32,
+    j: u32,
+    flags: u8,
+    o: &PairForce<D>,
+    f: &mut [D::V],
+    t: &mut [D::A],
+    first: usize,
+    slot: &[u32],
+    slots: &mut [PairForce<D>],
+) {
+    if flags & 1 == 0 {
+        let p = i as usize - first;
+        f[p] -= o.f;
+        t[p] += o.ti;
+    }
+    if flags & 2 == 0 {
+        let p = j as usize - first;
+        f[p] += o.f;
+        t[p] += o.tj;
+    }
+    if flags != 0 {
+        slots[slot[q] as usize] = *o;
     }
 }
 
@@ -868,7 +1026,143 @@ fn pair_force<D: Dim>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::math::D2;
+    use crate::math::{D2, D3};
+    use rand::{RngExt, SeedableRng};
+
+    /// A cluster of particles with every pair closer than 2.3 radii listed: in contact or
+    /// apart, springs zero, small, tilted off the tangent plane or past friction, spins up
+    /// to twists beyond the series' range, a pair of coincident centres, and (with
+    /// `weighted`) coupling weights. The vectorised pass at every level this CPU has, on one
+    /// thread and on two, gives the bits of the pass that evaluates each pair alone.
+    fn lanes_match_the_scalar_pass<D: Dim>(law: ContactLaw, weighted: bool) {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        let n = 600;
+        let side = if D::D == 2 { 24.0 } else { 7.5 };
+        let mut x: Vec<D::V> = (0..n)
+            .map(|_| D::v_from(&[0.0; 3].map(|_: f64| rng.random::<f64>() * side)[..D::D]))
+            .collect();
+        x[1] = x[0]; // coincident centres
+        let radius: Vec<f64> = (0..n).map(|_| 0.5 + 0.05 * rng.random::<f64>()).collect();
+        let v: Vec<D::V> = (0..n)
+            .map(|_| D::v_from(&[0.0; 3].map(|_: f64| rng.random::<f64>() - 0.5)[..D::D]))
+            .collect();
+        // spins: most small, some large enough that twist dt passes the series' 1e-4
+        let w: Vec<D::A> = (0..n)
+            .map(|k| {
+                let s = if k % 7 == 0 { 3e3 } else { 1.0 };
+                D::a_from(&[0.0; 3].map(|_: f64| s * (rng.random::<f64>() - 0.5))[..D::DR])
+            })
+            .collect();
+        let (mut i, mut j) = (vec![], vec![]);
+        for a in 0..n {
+            for b in a + 1..n {
+                if (x[b] - x[a]).norm() < 2.3 * 0.5 {
+                    i.push(a as u32);
+                    j.push(b as u32);
+                }
+            }
+        }
+        let bonds = Bonds::<D>::default();
+        let mut pairs = Pairs::<D>::default();
+        pairs.rebuild(&i, &j, &bonds, n);
+        assert!(pairs.len() > 2 * CHUNK, "{} pairs", pairs.len());
+        // springs in the tangent plane but for a normal part of relative size `tilt`: most
+        // as a step leaves them (x = tilt^2 well below the series' 1e-6), some far off it
+        let mut kinds = [0usize; 4];
+        for (k, sh) in pairs.shear.iter_mut().enumerate() {
+            let scale = [0.0, 1e-6, 1e-4, 1e-2, 1e-5][k % 5];
+            let tilt = [1e-5, 1e-5, 3e-4, 0.3, 2.0][(k / 5) % 5];
+            let r = D::v_from(&[0.0; 3].map(|_: f64| rng.random::<f64>() - 0.5)[..D::D]);
+            let (a, b) = (x[pairs.i[k] as usize], x[pairs.j[k] as usize]);
+            let d = b - a;
+            let nrm = if d.norm2() > 0.0 {
+                d * (1.0 / d.norm())
+            } else {
+                d
+            };
+            let t = r - nrm * r.dot(nrm);
+            *sh = (t + nrm * (tilt * t.norm())) * scale;
+            let touching = d.norm() < radius[pairs.i[k] as usize] + radius[pairs.j[k] as usize];
+            kinds[match (touching, scale > 0.0, tilt < 1e-3) {
+                (false, true, _) => 0, // apart with a spring: booked as friction
+                (true, true, true) => 1,
+                (true, true, false) => 2,
+                _ => 3,
+            }] += 1;
+        }
+        assert!(kinds.iter().all(|&c| c > 10), "{kinds:?}");
+        if weighted {
+            pairs.weight = (0..pairs.len()).map(|_| rng.random::<f64>()).collect();
+        }
+        let rot = vec![D::rot_identity(); n];
+        let species = vec![0u8; n];
+        let kin = Kinematics::<D> {
+            x: &x,
+            v: &v,
+            w: &w,
+            rot: &rot,
+            radius: &radius,
+            species: &species,
+        };
+        let laws = ContactTable::single(law);
+        let domain = Domain::default();
+        let dt = 1e-7;
+        let run = |level: Option<Level>, threads: usize| {
+            let mut p = pairs.clone();
+            p.ensure_scratch();
+            p.use_lanes(level);
+            let (mut f, mut t) = (vec![D::V::zero(); n], vec![D::A::zero(); n]);
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                if threads == 1 {
+                    p.compute_forces_serial(&kin, &bonds, &laws, &domain, dt, &mut f, &mut t);
+                } else {
+                    p.compute_forces(&kin, &bonds, &laws, &domain, dt, &mut f, &mut t);
+                }
+            });
+            let e = p.energy();
+            let mut bits: Vec<u64> = vec![e.contact.to_bits(), e.friction_dissipated.to_bits()];
+            for q in 0..n {
+                bits.extend(f[q].to3().map(f64::to_bits));
+                bits.extend(t[q].to3().map(f64::to_bits));
+            }
+            for sh in &p.shear {
+                bits.extend(sh.to3().map(f64::to_bits));
+            }
+            (bits, e)
+        };
+        let (want, e) = run(None, 1);
+        // the cases the pass must hand back or select are there
+        assert!(e.contact > 0.0 && e.friction_dissipated > 0.0, "{e:?}");
+        for level in Level::available() {
+            for threads in [1, 2] {
+                let (got, _) = run(Some(level), threads);
+                let diff = want.iter().zip(&got).filter(|(a, b)| a != b).count();
+                assert_eq!(
+                    diff, 0,
+                    "{level:?}, {threads} threads: {diff} values differ"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn lanes_match_the_scalar_pass_2d_linear() {
+        lanes_match_the_scalar_pass::<D2>(ContactLaw::linear(1e6, 4e5, 0.5), false);
+    }
+
+    #[test]
+    fn lanes_match_the_scalar_pass_3d_linear_weighted() {
+        lanes_match_the_scalar_pass::<D3>(ContactLaw::linear(1e6, 4e5, 0.5), true);
+    }
+
+    #[test]
+    fn lanes_match_the_scalar_pass_3d_hertz() {
+        lanes_match_the_scalar_pass::<D3>(ContactLaw::hertz_mindlin(7e10, 0.25, 0.3, 0.01), false);
+    }
 
     /// A chain of particles, pair k joining k and k + 1, split into two runs: only the
     /// particle at the runs' seam has pairs in both, so it alone is shared; the others are

@@ -136,6 +136,11 @@ impl ContactTable {
         &self.laws[a as usize * self.names.len() + b as usize]
     }
 
+    /// The one law of a table of one species (the vectorised contact pass takes its pairs).
+    pub fn only_law(&self) -> Option<&ContactLaw> {
+        (self.laws.len() == 1).then(|| &self.laws[0])
+    }
+
     /// The law between particles `i` and `j` of species `species`: no lookup when there is
     /// one species (the common case costs the kernel nothing).
     #[inline(always)]

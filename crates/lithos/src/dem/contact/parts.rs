@@ -181,6 +181,10 @@ register! { $
     }
 }
 
+// The vectorised contact pass (`dem::lanes`) compiles its loop for the parts of the law.
+pub(crate) use each_normal;
+pub(crate) use each_tangential;
+
 register! { $
     /// The damping part of a law.
     Damping: DampingPart, each_damping {
