@@ -43,8 +43,12 @@ fn base_vectors(kind: ElementKind) -> Vec<[f64; 8]> {
 pub struct Hourglass {
     /// Modes per element (1 for Q4, 4 for H8).
     modes: usize,
-    /// `gamma` of mode m of element e at `e * modes + m`.
-    gamma: Vec<[f64; 8]>,
+    /// Nodes per element.
+    npe: usize,
+    /// `gamma` of mode m at node a of element e at `(e * npe + a) * modes + m`: node-major,
+    /// so that the force pass reads an element's vectors in one sweep over its nodes, all
+    /// modes at once.
+    gamma: Vec<f64>,
     /// Spring stiffness per element (N/m; 2D per unit thickness).
     k: Vec<f64>,
 }
@@ -64,12 +68,13 @@ impl Hourglass {
         let base = base_vectors(mesh.kind);
         let npe = mesh.kind.nodes();
         let ne = mesh.elements();
-        let mut gamma = Vec::with_capacity(ne * base.len());
+        let modes = base.len();
+        let mut gamma = vec![0.0; ne * npe * modes];
         let mut k = Vec::with_capacity(ne);
         for e in 0..ne {
             let xe = mesh.element_coords(e);
             let ge = &g[e * npe..(e + 1) * npe];
-            for h in &base {
+            for (m, h) in base.iter().enumerate() {
                 // sum_b h_b x_b
                 let mut hx = [0.0; 3];
                 for (hb, xb) in h.iter().zip(&xe) {
@@ -77,12 +82,10 @@ impl Hourglass {
                         hx[i] += hb * xb[i];
                     }
                 }
-                let mut gm = [0.0; 8];
                 for a in 0..npe {
                     let dot: f64 = (0..d).map(|i| ge[a][i] * hx[i]).sum();
-                    gm[a] = h[a] - dot;
+                    gamma[(e * npe + a) * modes + m] = h[a] - dot;
                 }
-                gamma.push(gm);
             }
             let g2: f64 = ge
                 .iter()
@@ -91,7 +94,8 @@ impl Hourglass {
             k.push(kappa * p_modulus * v[e] * g2 / d as f64);
         }
         Self {
-            modes: base.len(),
+            modes,
+            npe,
             gamma,
             k,
         }
@@ -108,16 +112,21 @@ impl Hourglass {
         weight: f64,
         fe: &mut [[f64; 3]],
     ) -> f64 {
-        // the dimension as a constant, so that the component loops unroll
+        // the dimension and the mode count as constants, so that the loops unroll (Q4 has
+        // one mode, H8 four)
+        debug_assert_eq!((self.modes, self.npe), if d == 2 { (1, 4) } else { (4, 8) });
         if d == 2 {
-            self.add_forces_in::<2>(e, ue, weight, fe)
+            self.add_forces_in::<2, 1>(e, ue, weight, fe)
         } else {
-            self.add_forces_in::<3>(e, ue, weight, fe)
+            self.add_forces_in::<3, 4>(e, ue, weight, fe)
         }
     }
 
+    /// Each sum in the order of one mode at a time (`q_m` over the nodes in order; a node's
+    /// force over the modes in order; the energy over the modes), written as one sweep over
+    /// the nodes with the modes innermost.
     #[inline(always)]
-    fn add_forces_in<const N: usize>(
+    fn add_forces_in<const N: usize, const MODES: usize>(
         &self,
         e: usize,
         ue: &[[f64; 3]],
@@ -125,20 +134,35 @@ impl Hourglass {
         fe: &mut [[f64; 3]],
     ) -> f64 {
         let k = weight * self.k[e];
+        // (the node count left to the slices: as a constant too, the unrolled H8 loops
+        // measured slower)
+        let span = e * self.npe * MODES..(e + 1) * self.npe * MODES;
+        let (g, _) = self.gamma[span].as_chunks::<MODES>();
+        let mut q = [[0.0; N]; MODES];
+        for (ua, ga) in ue.iter().zip(g) {
+            for (qm, gam) in q.iter_mut().zip(ga) {
+                for i in 0..N {
+                    qm[i] += gam * ua[i];
+                }
+            }
+        }
+        // (loops, not `map`: its closures were not inlined, 6 % of the one-point H8 step)
+        let mut kq = [[0.0; N]; MODES];
+        for (kqm, qm) in kq.iter_mut().zip(&q) {
+            for i in 0..N {
+                kqm[i] = k * qm[i];
+            }
+        }
+        for (fa, ga) in fe.iter_mut().zip(g) {
+            for (kqm, gam) in kq.iter().zip(ga) {
+                for i in 0..N {
+                    fa[i] += kqm[i] * gam;
+                }
+            }
+        }
         let mut energy = 0.0;
-        for gm in &self.gamma[e * self.modes..(e + 1) * self.modes] {
-            let mut q = [0.0; N];
-            for (ua, ga) in ue.iter().zip(gm) {
-                for i in 0..N {
-                    q[i] += ga * ua[i];
-                }
-            }
-            for (fa, ga) in fe.iter_mut().zip(gm) {
-                for i in 0..N {
-                    fa[i] += k * q[i] * ga;
-                }
-            }
-            energy += 0.5 * k * q.iter().map(|qi| qi * qi).sum::<f64>();
+        for qm in &q {
+            energy += 0.5 * k * qm.iter().map(|qi| qi * qi).sum::<f64>();
         }
         energy
     }
@@ -216,10 +240,10 @@ mod tests {
         let en = hg.add_forces(0, &u, 3, 1.0, &mut f);
         let q2: f64 = (0..4)
             .map(|m| {
-                hg.gamma[m]
-                    .iter()
+                hg.gamma[..32]
+                    .chunks_exact(4)
                     .zip(&h)
-                    .map(|(g, h)| g * h)
+                    .map(|(g, h)| g[m] * h)
                     .sum::<f64>()
                     .powi(2)
             })
