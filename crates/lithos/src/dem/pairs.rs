@@ -671,8 +671,8 @@ struct RunSums<'a, D: Dim> {
 /// particle's contributions arrive in increasing pair order, the one order in which lithos
 /// sums them on any number of threads. Energies are summed per chunk, in pair order.
 ///
-/// With one contact law the chunk goes in spans of `lanes::BLOCK` pairs: the span's plain
-/// contacts (unbonded, overlapping) are staged and evaluated together in SIMD registers
+/// A chunk goes in spans of `lanes::BLOCK` pairs: the span's plain contacts (unbonded,
+/// overlapping, of the law of its first) are staged and evaluated together in SIMD registers
 /// (`lanes`), then every pair of the span is added in order, the others evaluated there by
 /// `pair_force`; the same bits as evaluating every pair by `pair_force`.
 #[inline(always)]
@@ -687,16 +687,15 @@ fn sum_pairs<D: Dim>(
     mut cut: PairsCut<D>,
     mut sums: RunSums<D>,
 ) {
-    let lanes = laws.only_law().zip(level);
     let mut block = Block::default();
     for c in 0..cut.energy.len() {
         let local = c * CHUNK..(c * CHUNK + CHUNK).min(cut.shear.len());
         // a chunk of mostly bonded pairs has few plain contacts to stage
         let g = cut.start + local.start..cut.start + local.end;
         let bonded = cut.bond[g].iter().filter(|&&b| b != NO_BOND).count();
-        cut.energy[c] = match lanes.filter(|_| 4 * bonded < local.len()) {
-            Some((law, level)) => sum_chunk_in_lanes(
-                kin, bonds, laws, domain, dt, law, level, &mut cut, &mut sums, local, &mut block,
+        cut.energy[c] = match level.filter(|_| 4 * bonded < local.len()) {
+            Some(level) => sum_chunk_in_lanes(
+                kin, bonds, laws, domain, dt, level, &mut cut, &mut sums, local, &mut block,
             ),
             None => sum_chunk(kin, bonds, laws, domain, dt, &mut cut, &mut sums, local),
         };
@@ -741,8 +740,9 @@ fn sum_chunk<D: Dim>(
     e
 }
 
-/// The same for a chunk of one law `law`, in spans of `BLOCK` pairs: the span's plain
-/// contacts staged in `block` and evaluated at `level`, then every pair added in order.
+/// The same in spans of `BLOCK` pairs: the span's plain contacts of one law (that of its
+/// first, the others left to `pair_force`) staged in `block` and evaluated at `level`, then
+/// every pair added in order.
 /// Compiled on its own, so that the one-at-a-time loop of bonded chunks keeps its code.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
@@ -752,7 +752,6 @@ fn sum_chunk_in_lanes<D: Dim>(
     laws: &ContactTable,
     domain: &Domain,
     dt: f64,
-    law: &ContactLaw,
     level: Level,
     cut: &mut PairsCut<D>,
     sums: &mut RunSums<D>,
@@ -770,6 +769,9 @@ fn sum_chunk_in_lanes<D: Dim>(
         // stage the span's plain contacts
         let mut kind = [NOTHING; BLOCK];
         block.len = 0;
+        // the block's one law: the table's only one, or the span's first contact's
+        let mut law = laws.only_law();
+        let one_law = law.is_some();
         for (k, kd) in span.clone().zip(kind.iter_mut()) {
             let q = start + k;
             // an intact bond is `pair_force`'s; a broken one's pair is a contact
@@ -786,6 +788,13 @@ fn sum_chunk_in_lanes<D: Dim>(
                 // apart by the squares: `pair_force` decides by the rounded distance
                 *kd = SCALAR;
             } else if d2 < touch * touch {
+                if !one_law {
+                    let own = laws.for_pair(kin.species, i, j);
+                    if !std::ptr::eq(*law.get_or_insert(own), own) {
+                        *kd = SCALAR;
+                        continue;
+                    }
+                }
                 let wgt = weight.get(q).copied().unwrap_or(1.0);
                 *kd = block.push::<D>(
                     branch,
@@ -801,7 +810,9 @@ fn sum_chunk_in_lanes<D: Dim>(
                 *kd = SCALAR;
             }
         }
-        block.eval::<D>(law, dt, level);
+        if let Some(law) = law {
+            block.eval::<D>(law, dt, level);
+        }
         // add the span's pairs in order
         for (k, &kd) in span.zip(kind.iter()) {
             let q = start + k;
@@ -1032,9 +1043,10 @@ mod tests {
     /// A cluster of particles with every pair closer than 2.3 radii listed: in contact or
     /// apart, springs zero, small, tilted off the tangent plane or past friction, spins up
     /// to twists beyond the series' range, a pair of coincident centres, and (with
-    /// `weighted`) coupling weights. The vectorised pass at every level this CPU has, on one
-    /// thread and on two, gives the bits of the pass that evaluates each pair alone.
-    fn lanes_match_the_scalar_pass<D: Dim>(law: ContactLaw, weighted: bool) {
+    /// `weighted`) coupling weights, one species or two (of different laws, mixed, at
+    /// random). The vectorised pass at every level this CPU has, on one thread and on two,
+    /// gives the bits of the pass that evaluates each pair alone.
+    fn lanes_match_the_scalar_pass<D: Dim>(laws: ContactTable, weighted: bool) {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
         let n = 600;
         let side = if D::D == 2 { 24.0 } else { 7.5 };
@@ -1095,7 +1107,9 @@ mod tests {
             pairs.weight = (0..pairs.len()).map(|_| rng.random::<f64>()).collect();
         }
         let rot = vec![D::rot_identity(); n];
-        let species = vec![0u8; n];
+        let species: Vec<u8> = (0..n)
+            .map(|_| rng.random_range(0..laws.len() as u8))
+            .collect();
         let kin = Kinematics::<D> {
             x: &x,
             v: &v,
@@ -1104,7 +1118,6 @@ mod tests {
             radius: &radius,
             species: &species,
         };
-        let laws = ContactTable::single(law);
         let domain = Domain::default();
         let dt = 1e-7;
         let run = |level: Option<Level>, threads: usize| {
@@ -1151,17 +1164,30 @@ mod tests {
 
     #[test]
     fn lanes_match_the_scalar_pass_2d_linear() {
-        lanes_match_the_scalar_pass::<D2>(ContactLaw::linear(1e6, 4e5, 0.5), false);
+        let law = ContactLaw::linear(1e6, 4e5, 0.5);
+        lanes_match_the_scalar_pass::<D2>(ContactTable::single(law), false);
+    }
+
+    #[test]
+    fn lanes_match_the_scalar_pass_2d_two_species() {
+        let (a, b) = (
+            ContactLaw::linear(1e6, 4e5, 0.5),
+            ContactLaw::linear(3e6, 1e6, 0.3),
+        );
+        let laws = ContactTable::new(&[("a".into(), a), ("b".into(), b)], &[]).unwrap();
+        lanes_match_the_scalar_pass::<D2>(laws, true);
     }
 
     #[test]
     fn lanes_match_the_scalar_pass_3d_linear_weighted() {
-        lanes_match_the_scalar_pass::<D3>(ContactLaw::linear(1e6, 4e5, 0.5), true);
+        let law = ContactLaw::linear(1e6, 4e5, 0.5);
+        lanes_match_the_scalar_pass::<D3>(ContactTable::single(law), true);
     }
 
     #[test]
     fn lanes_match_the_scalar_pass_3d_hertz() {
-        lanes_match_the_scalar_pass::<D3>(ContactLaw::hertz_mindlin(7e10, 0.25, 0.3, 0.01), false);
+        let law = ContactLaw::hertz_mindlin(7e10, 0.25, 0.3, 0.01);
+        lanes_match_the_scalar_pass::<D3>(ContactTable::single(law), false);
     }
 
     /// A chain of particles, pair k joining k and k + 1, split into two runs: only the
