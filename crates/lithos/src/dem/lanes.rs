@@ -150,10 +150,6 @@ impl Default for Block {
 }
 
 impl Block {
-    pub fn is_full(&self) -> bool {
-        self.len == BLOCK
-    }
-
     /// Stages a contact (the caller keeps which pair it is): returns its lane.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
@@ -242,7 +238,7 @@ fn eval_avx2<D: Dim, N: NormalPart, T: TangentialPart>(
     eval_lanes::<D, N, T>(b, normal, tangential, friction, dt)
 }
 
-/// Four lanes of `f64`: each operation one loop over the lanes, which the compiler turns
+/// Four lanes of `f64`: each operation written out lane by lane, which the compiler turns
 /// into one vector instruction (or two at the SSE2 baseline). Written by hand as stable Rust
 /// has no portable SIMD type, and the crates that have one fix their width when compiled,
 /// not when run.

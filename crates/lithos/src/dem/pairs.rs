@@ -690,10 +690,11 @@ fn sum_pairs<D: Dim>(
     let mut block = Block::default();
     for c in 0..cut.energy.len() {
         let local = c * CHUNK..(c * CHUNK + CHUNK).min(cut.shear.len());
-        // a chunk of mostly bonded pairs has few plain contacts to stage
+        // a chunk of mostly bonded pairs has few plain contacts to stage (counted only when
+        // the lanes are on)
         let g = cut.start + local.start..cut.start + local.end;
-        let bonded = cut.bond[g].iter().filter(|&&b| b != NO_BOND).count();
-        cut.energy[c] = match level.filter(|_| 4 * bonded < local.len()) {
+        let few_bonds = || 4 * cut.bond[g].iter().filter(|&&b| b != NO_BOND).count() < local.len();
+        cut.energy[c] = match level.filter(|_| few_bonds()) {
             Some(level) => sum_chunk_in_lanes(
                 kin, bonds, laws, domain, dt, level, &mut cut, &mut sums, local, &mut block,
             ),
