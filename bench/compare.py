@@ -5,22 +5,26 @@
                              [--threads 1,2] [--repeat 3] [--peers lammps,liggghts,yade,calculix]
                              [--out out/compare]
 
-Every workload state is written from the states shipped in crates/lithos/bench-data (B1_l and
-B1_t4 are the 2 x 2 x 2 and 4 x 4 x 4 tilings of B1_s, made by the rule of the shared
+Every workload state is written from the states shipped in crates/lithos/bench-data (B1_l,
+B1_t4 and B1_t5 are the 2 x 2 x 2, 4 x 4 x 4 and 5 x 5 x 5 tilings of B1_s, made by the rule of the shared
 benchmark folder: spheres within 2.2 mm of the tiled box's faces frozen), so the script runs
 from a clone. It runs lithos and every installed peer in turn on each workload, interleaved
 (repeat k of every code before repeat k + 1 of any), and prints a table: code, version,
 workload, N, steps, threads, the fastest and all repeats in microseconds per particle-step
-(F1: nanoseconds per element-step), contacts per mobile particle at the end, peak memory
-(MiB and bytes per particle), each code's ratio to the fastest peer, with the CPU model and
-the load average before and after. A peer that is not installed is skipped with a note.
+(F1: nanoseconds per element-step), the fastest per mobile particle-step (the frozen shell
+left out: its share shrinks as the tiling grows), contacts per mobile particle at the end,
+peak memory (MiB and bytes per particle), each code's ratio to the fastest peer, with the CPU
+model and the load average before and after; then each code's spread of the cost per mobile
+particle-step over the B1 tilings that ran (the linear-cost goal). A peer that is not
+installed is skipped with a note.
 
 Workloads: B1_s (12,167 spheres, 2000 steps), B1_l (97,336, 500), B1_t4 (778,688, 100),
+B1_t5 (1,520,875, 50),
 B2 (bonded 3D, 10,636, 1000), B3 (bonded 2D, 100,465, 1000), F1_H8 (100,000 hexahedra;
 lithos 200 steps, CalculiX C3D8 timed by the difference of 20 and 60 increments, its set-up
 excluded), F1_H8_1pt (lithos' one-point hexahedra; no peer). Peers: LAMMPS (`lmp`, B1 and
 the B2/B3 proxies: central springs that never break), LIGGGHTS (B1), Yade (B1_s, B1_l, B2;
-at 5-10 times lithos' time per particle-step B1_t4 would take it several minutes), CalculiX
+at 5-10 times lithos' time per particle-step B1_t4 and B1_t5 would take it several minutes), CalculiX
 (`ccx`, F1_H8). With more than one thread LAMMPS and LIGGGHTS run as MPI ranks, Yade and
 CalculiX with OpenMP threads, lithos with its own threads.
 
@@ -34,11 +38,12 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 SHIPPED = os.path.join(ROOT, "crates", "lithos", "bench-data")
 PEERS = os.path.join(HERE, "peers")
-STEPS = {"B1_s": 2000, "B1_l": 500, "B1_t4": 100, "B2": 1000, "B3": 1000, "F1_H8": 200, "F1_H8_1pt": 200}
-TILES = {"B1_s": 1, "B1_l": 2, "B1_t4": 4}
+STEPS = {"B1_s": 2000, "B1_l": 500, "B1_t4": 100, "B1_t5": 50, "B2": 1000, "B3": 1000, "F1_H8": 200, "F1_H8_1pt": 200}
+TILES = {"B1_s": 1, "B1_l": 2, "B1_t4": 4, "B1_t5": 5}
 # which peer runs which workload
-PEER_WORKLOADS = {"lammps": {"B1_s", "B1_l", "B1_t4", "B2", "B3"}, "liggghts": {"B1_s", "B1_l", "B1_t4"},
-                  "yade": {"B1_s", "B1_l", "B2"}, "calculix": {"F1_H8"}}  # Yade: B1_t4 left out (slow)
+PEER_WORKLOADS = {"lammps": {"B1_s", "B1_l", "B1_t4", "B1_t5", "B2", "B3"},
+                  "liggghts": {"B1_s", "B1_l", "B1_t4", "B1_t5"},
+                  "yade": {"B1_s", "B1_l", "B2"}, "calculix": {"F1_H8"}}  # Yade: B1_t4, B1_t5 left out (slow)
 PEER_BINARY = {"lammps": "lmp", "liggghts": "liggghts", "yade": "yade", "calculix": "ccx"}
 PEER_PACKAGE = {"lammps": "lammps", "liggghts": "liggghts", "yade": "yade", "calculix": "calculix-ccx"}
 FROZEN_SHELL = 2.2e-3  # the shared rule: spheres whose centre is this close to a face are frozen
@@ -150,6 +155,14 @@ def write_f1(work, ninc):
                 "%g, %g, %g, %g\n*NODE PRINT, NSET=NPROBE, FREQUENCY=%d\nU\n*END STEP\n"
                 % (10 * ninc, dt, ninc * dt, dt, dt, ninc))
     return deck
+
+
+def mobile_count(gen, w):
+    """Spheres of a B1 state not in the frozen shell (its fifth column 0); None otherwise."""
+    if w not in TILES:
+        return None
+    with open(os.path.join(gen, w + ".xyzr")) as f:
+        return sum(1 for l in f if l.strip() and not l.startswith("#") and int(l.split()[4]) == 0)
 
 
 def run(cmd, cwd, log, env=None):
@@ -282,6 +295,7 @@ def main():
             write_b1(gen, w, TILES[w])
         elif w in ("B2", "B3") and not os.path.exists(os.path.join(gen, w + ".data")):
             write_bonded(gen, w)
+    mobile = {w: mobile_count(gen, w) for w in workloads}
     cpu = cpu_model()
     load0 = os.getloadavg()
     results = {}
@@ -308,8 +322,10 @@ def main():
         n = rs[0]["n"]
         rss = max((r["rss"] for r in rs if r["rss"]), default=None)
         z = [r["contacts"] for r in rs if r.get("contacts") is not None]
+        mob = mobile[w]
         rows.append(dict(workload=w, threads=t, code=code, version=version(code, a.lithos), n=n,
-                         steps=rs[0]["steps"], min=min(vals), all=vals, contacts=z[-1] if z else None,
+                         steps=rs[0]["steps"], min=min(vals), all=vals, mobile=mob,
+                         min_per_mobile=min(vals) * n / mob if mob else None, contacts=z[-1] if z else None,
                          peak_mib=rss / 2 ** 20 if rss else None, bytes_per=rss / n if rss else None,
                          unit="ns per element-step" if w.startswith("F1") else "us per particle-step"))
     for r in rows:
@@ -323,14 +339,15 @@ def main():
             % (cpu, os.cpu_count(), load0[0], load1[0]),
             "lithos %s; %d repeats, interleaved; %s" % (version("lithos", a.lithos), a.repeat,
                                                         time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))]
-    table = ["| code | version | workload | N | steps | threads | min | all repeats | unit | ratio to fastest peer | "
-             "speed-up over 1 thread | contacts per mobile particle | peak MiB | B per particle |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    table = ["| code | version | workload | N | steps | threads | min | all repeats | unit | per mobile particle | "
+             "ratio to fastest peer | speed-up over 1 thread | contacts per mobile particle | peak MiB | B per particle |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         f = lambda v, p="%.3f": (p % v) if v is not None else ""
-        table.append("| %s | %s | %s | %d | %d | %d | %.4g | %s | %s | %s | %s | %s | %s | %s |" % (
+        table.append("| %s | %s | %s | %d | %d | %d | %.4g | %s | %s | %s | %s | %s | %s | %s | %s |" % (
             r["code"], r["version"], r["workload"], r["n"], r["steps"], r["threads"], r["min"],
-            " / ".join("%.4g" % v for v in r["all"]), r["unit"], f(r["ratio_to_fastest_peer"], "%.2f"),
+            " / ".join("%.4g" % v for v in r["all"]), r["unit"], f(r["min_per_mobile"], "%.4g"),
+            f(r["ratio_to_fastest_peer"], "%.2f"),
             f(r["speedup_over_1_thread"], "%.2f"), f(r["contacts"], "%.2f"), f(r["peak_mib"], "%.0f"), f(r["bytes_per"], "%.0f")))
     # memory per particle without the fixed part (program, libraries): the growth of the peak
     # from the smallest to the largest B1 state that ran
@@ -343,6 +360,20 @@ def main():
                                                               b1[0][2], b1[-1][2]))
     if marg:
         table += ["", "Peak memory's growth per added particle, 1 thread: " + "; ".join(marg)]
+    # the linear-cost goal: the cost per mobile particle-step from the smallest B1 state to the
+    # largest, as the largest over the smallest of the tilings that ran
+    lin = []
+    for code in sorted({r["code"] for r in rows}):
+        for t in threads:
+            b1 = sorted((r["n"], r["min_per_mobile"], r["workload"]) for r in rows
+                        if r["code"] == code and r["threads"] == t and r["workload"] in TILES)
+            if len(b1) >= 2:
+                c = [v for _, v, _ in b1]
+                lin.append("%s %d thread%s: %s; largest / smallest %.3f" % (
+                    code, t, "s" if t > 1 else "", ", ".join("%s %.4g" % (w, v) for _, v, w in b1),
+                    max(c) / min(c)))
+    if lin:
+        table += ["", "Cost per mobile particle-step over the B1 tilings (us): " + "; ".join(lin)]
     text = "\n".join(head + [""] + table) + "\n"
     print("\n" + text)
     with open(os.path.join(a.out, "compare.md"), "w") as f:

@@ -1171,7 +1171,14 @@ fn bench_counts_contacts_per_mobile_particle_of_a_given_state() {
     let data = ["--workloads", "B1_t4", "--data", d.to_str().unwrap()];
     let v = &bench_lines(&data, &d)[0];
     assert_eq!(v["particles"], 4);
+    assert_eq!(v["mobile_particles"], 3);
     assert_eq!(v["contacts_per_mobile_particle"].as_f64(), Some(1.0));
+    // the same run's time over the mobile spheres only: 4/3 of the time per sphere
+    let (all, mobile) = (
+        v["us_per_particle_step"].as_f64().unwrap(),
+        v["us_per_mobile_particle_step"].as_f64().unwrap(),
+    );
+    assert!((mobile / all - 4.0 / 3.0).abs() < 1e-12, "{mobile} {all}");
 }
 
 /// A particle or bond file with a bad line is refused with the file, the line and what a

@@ -30,7 +30,7 @@ pub enum BenchError {
         line: usize,
         what: &'static str,
     },
-    #[error("unknown workload {name}; known: B1_s, B1_l, B1_t4, B2, B3, B2_parallel, B3_parallel, B2_flat_joint, B3_flat_joint, F1_H8, F1_T4, F1_Q4, F1_T3, F1_H8_1pt, F1_Q4_1pt")]
+    #[error("unknown workload {name}; known: B1_s, B1_l, B1_t4, B1_t5, B2, B3, B2_parallel, B3_parallel, B2_flat_joint, B3_flat_joint, F1_H8, F1_T4, F1_Q4, F1_T3, F1_H8_1pt, F1_Q4_1pt")]
     UnknownWorkload { name: String },
     #[error(transparent)]
     Mesh(#[from] MeshError),
@@ -210,6 +210,9 @@ fn build<D: Dim>(data: Option<&Path>, name: &str) -> Result<(World<D>, u64), Ben
         "B1_l" => ("B1_l", 500),
         // the 4 x 4 x 4 tiling (778,688 spheres), written by bench/compare.py
         "B1_t4" => ("B1_t4", 100),
+        // the 5 x 5 x 5 tiling (1,520,875 spheres): the top of the range for the cost
+        // per mobile particle-step
+        "B1_t5" => ("B1_t5", 50),
         "B2" => ("B2", 1000),
         "B3" => ("B3", 1000),
         // the bonded states with parallel bonds (the cost of the section)
@@ -291,6 +294,11 @@ fn time_run<D: Dim>(
         "threads": rayon::current_num_threads(),
         "seconds": secs,
         "us_per_particle_step": secs * 1e6 / (np as f64 * n as f64),
+        // the frozen shell's spheres move nothing and their pairs among themselves are not
+        // listed: a larger tiling has a smaller share of them, so the cost that should not
+        // grow with N is the one per mobile particle
+        "mobile_particles": mobile,
+        "us_per_mobile_particle_step": secs * 1e6 / (mobile.max(1) as f64 * n as f64),
         "energy_bookkeeping": true,
         "bonds": w.bonds.len(),
         "bond_model": w.bond_model(),

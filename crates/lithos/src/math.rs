@@ -107,6 +107,13 @@ pub trait Dim: Copy + Clone + Debug + Default + Send + Sync + 'static {
     fn rot_identity() -> Self::R;
     /// Orientation after the incremental rotation `dtheta` (eq. 15), applied in the spatial frame.
     fn rot_integrate(q: Self::R, dtheta: Self::A) -> Self::R;
+    /// Whether the increment `dtheta` is small enough for `rot_integrate_series`, the one
+    /// threshold both `rot_integrate` and `dem::orientation` read.
+    fn rot_series_holds(dtheta: Self::A) -> bool;
+    /// `rot_integrate` by the small-increment series (where `rot_series_holds`, the same
+    /// bits): no branch, so that a loop of them runs in vector registers
+    /// (`dem::orientation`).
+    fn rot_integrate_series(q: Self::R, dtheta: Self::A) -> Self::R;
     /// Rotate a body-frame vector into the spatial frame.
     fn rot_apply(q: Self::R, v: Self::V) -> Self::V;
     /// Rotate a spatial vector into the body frame.
@@ -185,6 +192,33 @@ impl Rot2 {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct D3;
 
+/// `q` turned by the increment `dtheta` of sine `sd` and cosine `cd` (`D2::rot_integrate`).
+#[inline(always)]
+fn turn_2d(q: Rot2, dtheta: f64, sd: f64, cd: f64) -> Rot2 {
+    let (c, s) = (q.cos_sin.x, q.cos_sin.y);
+    let cos_sin = DVec2::new(c * cd - s * sd, s * cd + c * sd);
+    // Both factors are unit to round-off; one Newton step towards unit length,
+    // (3 - |q|^2) / 2, keeps the drift at round-off every step without a sqrt or a
+    // division (a conditional renormalisation by sqrt was evaluated every step by the
+    // compiler's branchless select, and cost more than the sin/cos it replaced).
+    let n2 = cos_sin.length_squared();
+    Rot2 {
+        angle: q.angle + dtheta,
+        cos_sin: cos_sin * (1.5 - 0.5 * n2),
+    }
+}
+
+/// `q` turned by the increment `(w, s dtheta)` (`D3::rot_integrate`).
+#[inline(always)]
+fn turn_3d(q: DQuat, dtheta: DVec3, w: f64, s: f64) -> DQuat {
+    let dq = DQuat::from_xyzw(s * dtheta.x, s * dtheta.y, s * dtheta.z, w);
+    let q1 = dq * q;
+    // both factors are unit to round-off: one Newton step towards unit length, as in 2D,
+    // in place of a renormalisation by sqrt that the compiler's branchless select
+    // evaluated every step
+    q1 * (1.5 - 0.5 * q1.length_squared())
+}
+
 fn sphere_mass_inertia(rho: f64, r: f64) -> (f64, f64) {
     let m = 4.0 / 3.0 * std::f64::consts::PI * r * r * r * rho;
     (m, 0.4 * m * r * r)
@@ -228,28 +262,25 @@ impl Dim for D2 {
         // increment: a sin/cos of the total angle per particle and step took 13 % of the
         // paper's UCS test. For the small increments of a time step the series is exact to
         // round-off (error a^6/720 in the cosine, a^7/5040 in the sine).
-        let a2 = dtheta * dtheta;
-        let (sd, cd) = if a2 < 1e-6 {
-            // products with the reciprocals, not divisions (a division is not turned into
-            // a product by the compiler, and costs as much as the rest of the pass)
-            (
-                dtheta * (1.0 - a2 * (1.0 / 6.0) + a2 * a2 * (1.0 / 120.0)),
-                1.0 - 0.5 * a2 + a2 * a2 * (1.0 / 24.0),
-            )
+        if Self::rot_series_holds(dtheta) {
+            Self::rot_integrate_series(q, dtheta)
         } else {
-            dtheta.sin_cos()
-        };
-        let (c, s) = (q.cos_sin.x, q.cos_sin.y);
-        let cos_sin = DVec2::new(c * cd - s * sd, s * cd + c * sd);
-        // Both factors are unit to round-off; one Newton step towards unit length,
-        // (3 - |q|^2) / 2, keeps the drift at round-off every step without a sqrt or a
-        // division (a conditional renormalisation by sqrt was evaluated every step by the
-        // compiler's branchless select, and cost more than the sin/cos it replaced).
-        let n2 = cos_sin.length_squared();
-        Rot2 {
-            angle: q.angle + dtheta,
-            cos_sin: cos_sin * (1.5 - 0.5 * n2),
+            let (sd, cd) = dtheta.sin_cos();
+            turn_2d(q, dtheta, sd, cd)
         }
+    }
+    #[inline(always)]
+    fn rot_series_holds(dtheta: f64) -> bool {
+        dtheta * dtheta < 1e-6
+    }
+    #[inline(always)]
+    fn rot_integrate_series(q: Rot2, dtheta: f64) -> Rot2 {
+        let a2 = dtheta * dtheta;
+        // products with the reciprocals, not divisions (a division is not turned into a
+        // product by the compiler, and costs as much as the rest of the pass)
+        let sd = dtheta * (1.0 - a2 * (1.0 / 6.0) + a2 * a2 * (1.0 / 120.0));
+        let cd = 1.0 - 0.5 * a2 + a2 * a2 * (1.0 / 24.0);
+        turn_2d(q, dtheta, sd, cd)
     }
     #[inline(always)]
     fn rot_apply(q: Rot2, v: DVec2) -> DVec2 {
@@ -331,25 +362,27 @@ impl Dim for D3 {
     }
     #[inline(always)]
     fn rot_integrate(q: DQuat, dtheta: DVec3) -> DQuat {
-        let a2 = dtheta.length_squared();
-        // rotation by |dtheta| about dtheta: (cos(a/2), sin(a/2)/a * dtheta); for the small
-        // increments of a time step the series is exact to round-off (error a^6/46080)
-        let (w, s) = if a2 < 1e-6 {
-            (
-                1.0 - a2 * 0.125 + a2 * a2 * (1.0 / 384.0),
-                0.5 - a2 * (1.0 / 48.0) + a2 * a2 * (1.0 / 3840.0),
-            )
+        if Self::rot_series_holds(dtheta) {
+            Self::rot_integrate_series(q, dtheta)
         } else {
-            let a = a2.sqrt();
+            // rotation by |dtheta| about dtheta: (cos(a/2), sin(a/2)/a * dtheta)
+            let a = dtheta.length_squared().sqrt();
             let (sn, cs) = (0.5 * a).sin_cos();
-            (cs, sn / a)
-        };
-        let dq = DQuat::from_xyzw(s * dtheta.x, s * dtheta.y, s * dtheta.z, w);
-        let q1 = dq * q;
-        // both factors are unit to round-off: one Newton step towards unit length, as in 2D
-        // (`D2::rot_integrate`), in place of a renormalisation by sqrt that the compiler's
-        // branchless select evaluated every step
-        q1 * (1.5 - 0.5 * q1.length_squared())
+            turn_3d(q, dtheta, cs, sn / a)
+        }
+    }
+    #[inline(always)]
+    fn rot_series_holds(dtheta: DVec3) -> bool {
+        dtheta.length_squared() < 1e-6
+    }
+    #[inline(always)]
+    fn rot_integrate_series(q: DQuat, dtheta: DVec3) -> DQuat {
+        // for the small increments of a time step the series of (cos(a/2), sin(a/2)/a) is
+        // exact to round-off (error a^6/46080)
+        let a2 = dtheta.length_squared();
+        let w = 1.0 - a2 * 0.125 + a2 * a2 * (1.0 / 384.0);
+        let s = 0.5 - a2 * (1.0 / 48.0) + a2 * a2 * (1.0 / 3840.0);
+        turn_3d(q, dtheta, w, s)
     }
     #[inline(always)]
     fn rot_apply(q: DQuat, v: DVec3) -> DVec3 {

@@ -23,6 +23,7 @@
 use crate::dem::contact::flat_joint::FlatJoint;
 use crate::dem::contact::{contact_at_rest, effective_radius, BondModel, PairEvent, PairGeometry};
 use crate::dem::energy::Energy;
+use crate::dem::nonviscous::DampingNorms;
 use crate::dem::pairs::{Kinematics, CHUNK, NO_BOND};
 use crate::dem::particles::{ramp_factor, Motion, Particles};
 use crate::math::{Dim, Vector};
@@ -30,12 +31,12 @@ use crate::world::{BreakEvent, SimError, World};
 use rayon::prelude::*;
 use std::time::Instant;
 
-/// Unit vector of `v`, zero at zero (damping acts against the motion, none at rest).
+/// Unit vector of `v` of norm `n` and `inv = 1 / n` (`DampingNorms`), zero at zero (damping
+/// acts against the motion, none at rest).
 #[inline(always)]
-fn direction<V: Vector>(v: V) -> V {
-    let n = v.norm();
+fn direction<V: Vector>(v: V, n: f64, inv: f64) -> V {
     if n > 0.0 {
-        v * (1.0 / n)
+        v * inv
     } else {
         V::zero()
     }
@@ -594,6 +595,7 @@ impl<D: Dim> World<D> {
         let damp = self.model.damping;
         let damped = damp.alpha_t != 0.0 || damp.alpha_r != 0.0;
         let track_orientation = self.model.track_orientation;
+        let level = crate::dem::lanes::Level::detected();
         let p = &mut self.particles;
         let held_all = &p.held;
         let (f, t, m, im, jj, ij, motion, pv, pw, pr, xb) = (
@@ -639,11 +641,16 @@ impl<D: Dim> World<D> {
                     &pr[r.clone()],
                     &xb[r],
                 );
-                for (k, (((v, w), x), q)) in vc
+                // the damping's norms first, the chunk at once (`dem::nonviscous`)
+                let norms = damped.then(|| {
+                    let mut n = DampingNorms::default();
+                    n.fill::<D>(level, vc, wc, f, t, m, g);
+                    n
+                });
+                for (k, ((v, w), x)) in vc
                     .iter_mut()
                     .zip(wc.iter_mut())
                     .zip(xc.iter_mut())
-                    .zip(rc.iter_mut())
                     .enumerate()
                 {
                     let (v0, w0) = (*v, *w);
@@ -652,10 +659,12 @@ impl<D: Dim> World<D> {
                             let f_ext = g * m[k];
                             // eq. (25): against the motion, scaled by the unbalanced force;
                             // eq. (26) with ||T_ext + T_cont|| (as printed it is circular).
-                            let (f_damp, t_damp) = if damped {
+                            let (f_damp, t_damp) = if let Some(n) = &norms {
                                 (
-                                    direction(v0) * (-damp.alpha_t * (f_ext + f[k]).norm()),
-                                    direction(w0) * (-damp.alpha_r * t[k].norm()),
+                                    direction(v0, n.v[k], n.inv_v[k])
+                                        * (-damp.alpha_t * n.force[k]),
+                                    direction(w0, n.w[k], n.inv_w[k])
+                                        * (-damp.alpha_r * n.torque[k]),
                                 )
                             } else {
                                 (D::V::zero(), D::A::zero())
@@ -690,22 +699,22 @@ impl<D: Dim> World<D> {
                             let w1 = w0 + t[k] * (dt * ij[k]);
                             s[KE_R] += 0.5 * jj[k] * w0.dot(w1);
                             *w = w1;
-                            if track_orientation {
-                                *q = D::rot_integrate(*q, *w * dt);
-                            }
                             continue;
                         }
                         Motion::Fixed | Motion::ConstrainedAll => continue,
                     }
                     *x += *v * dt;
-                    if track_orientation {
-                        *q = D::rot_integrate(*q, *w * dt);
-                    }
                     let d2 = (*x - xb[k]).norm2();
                     if !d2.is_finite() {
                         s[NOT_FINITE] = 1.0;
                     }
                     s[MAX_D2] = s[MAX_D2].max(d2);
+                }
+                // The orientations in a loop of their own, from the new spins: the same
+                // operations, but off the velocities' chain and in vector registers
+                // (`dem::orientation`).
+                if track_orientation {
+                    crate::dem::orientation::advance::<D>(level, rc, wc, motion, dt);
                 }
                 *sums = IntegrationSums {
                     kinetic_translational: s[KE_T],

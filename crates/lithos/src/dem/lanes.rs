@@ -87,6 +87,35 @@ impl Level {
     }
 }
 
+/// Calls `$kernel::<generics>(args) [-> type]` compiled for `$level`: the macro writes a copy of the
+/// call with the level's `#[target_feature]` for each level (the kernel, `#[inline(always)]`,
+/// is compiled into each), and picks the one `$level` names. One list of levels for every
+/// vectorised loop (the pairs' lanes, `dem::nonviscous`).
+macro_rules! at_level {
+    ($level:expr, $kernel:ident::<$($g:ident: $bound:path),*>($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)?) => {{
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx512f")]
+        fn avx512<$($g: $bound),*>($($arg: $ty),*) $(-> $ret)? {
+            $kernel::<$($g),*>($($arg),*)
+        }
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        fn avx2<$($g: $bound),*>($($arg: $ty),*) $(-> $ret)? {
+            $kernel::<$($g),*>($($arg),*)
+        }
+        match $level {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Level::detected` found the CPU's features.
+            $crate::dem::lanes::Level::Avx512 => unsafe { avx512::<$($g),*>($($arg),*) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above.
+            $crate::dem::lanes::Level::Avx2 => unsafe { avx2::<$($g),*>($($arg),*) },
+            _ => $kernel::<$($g),*>($($arg),*),
+        }
+    }};
+}
+pub(crate) use at_level;
+
 #[inline(always)]
 fn get_v<D: Dim>(a: &Lanes3, m: usize) -> D::V {
     let c = [a[0][m], a[1][m], a[2][m]];
@@ -197,45 +226,35 @@ impl Block {
 
     /// Evaluates the staged lanes (eqs. 20, 21, 24) with `law` at `level`.
     pub fn eval<D: Dim>(&mut self, law: &ContactLaw, dt: f64, level: Level) {
-        let mu = law.friction;
-        super::contact::parts::each_normal!(&law.normal, np => {
-            super::contact::parts::each_tangential!(&law.tangential, tp => {
-                match level {
-                    #[cfg(target_arch = "x86_64")]
-                    // SAFETY: `Level::detected` found the CPU's features.
-                    Level::Avx512 => unsafe { eval_avx512::<D, _, _>(self, np, tp, mu, dt) },
-                    #[cfg(target_arch = "x86_64")]
-                    // SAFETY: as above.
-                    Level::Avx2 => unsafe { eval_avx2::<D, _, _>(self, np, tp, mu, dt) },
-                    _ => eval_lanes::<D, _, _>(self, np, tp, mu, dt),
-                }
+        let friction = law.friction;
+        super::contact::parts::each_normal!(&law.normal, normal => {
+            super::contact::parts::each_tangential!(&law.tangential, tangential => {
+                eval_at::<D, _, _>(level, self, normal, tangential, friction, dt)
             })
         })
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-fn eval_avx512<D: Dim, N: NormalPart, T: TangentialPart>(
+/// `eval_lanes` at `level`, for the law's parts `N`, `T`.
+#[inline(always)]
+fn eval_at<D: Dim, N: NormalPart, T: TangentialPart>(
+    level: Level,
     b: &mut Block,
     normal: &N,
     tangential: &T,
     friction: f64,
     dt: f64,
 ) {
-    eval_lanes::<D, N, T>(b, normal, tangential, friction, dt)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn eval_avx2<D: Dim, N: NormalPart, T: TangentialPart>(
-    b: &mut Block,
-    normal: &N,
-    tangential: &T,
-    friction: f64,
-    dt: f64,
-) {
-    eval_lanes::<D, N, T>(b, normal, tangential, friction, dt)
+    at_level!(
+        level,
+        eval_lanes::<D: Dim, N: NormalPart, T: TangentialPart>(
+            b: &mut Block,
+            normal: &N,
+            tangential: &T,
+            friction: f64,
+            dt: f64,
+        )
+    )
 }
 
 /// Four lanes of `f64`: each operation written out lane by lane, which the compiler turns

@@ -5,6 +5,8 @@ pub mod contact;
 pub mod energy;
 pub mod grid;
 pub mod lanes;
+pub mod nonviscous;
+pub mod orientation;
 pub mod pairs;
 pub mod particles;
 pub mod species;
