@@ -12,6 +12,7 @@ pub mod fem;
 pub mod io;
 pub mod math;
 pub mod run;
+pub mod simd;
 pub mod specimen;
 pub mod state;
 pub mod step;

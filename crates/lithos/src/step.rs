@@ -595,7 +595,7 @@ impl<D: Dim> World<D> {
         let damp = self.model.damping;
         let damped = damp.alpha_t != 0.0 || damp.alpha_r != 0.0;
         let track_orientation = self.model.track_orientation;
-        let level = crate::dem::lanes::Level::detected();
+        let level = crate::simd::Level::detected();
         let p = &mut self.particles;
         let held_all = &p.held;
         let (f, t, m, im, jj, ij, motion, pv, pw, pr, xb) = (

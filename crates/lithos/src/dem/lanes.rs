@@ -18,6 +18,8 @@
 use super::contact::parts::{Normal, NormalPart, Tangential, TangentialPart};
 use super::contact::{ContactLaw, PairForce};
 use crate::math::{Dim, Vector};
+use crate::simd::at_level;
+pub use crate::simd::Level;
 
 /// Pairs a block stages: small enough that its arrays (about 15 KiB) stay in the L1 cache.
 pub const BLOCK: usize = 64;
@@ -50,71 +52,6 @@ pub struct Block {
     pub energy: Lanes,
     pub dissipated: Lanes,
 }
-
-/// The instruction set the block's loop runs with.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Level {
-    Avx512,
-    Avx2,
-    Base,
-}
-
-impl Level {
-    /// The widest level this CPU has (detected once).
-    pub fn detected() -> Level {
-        static LEVEL: std::sync::OnceLock<Level> = std::sync::OnceLock::new();
-        *LEVEL.get_or_init(|| {
-            #[cfg(target_arch = "x86_64")]
-            {
-                if std::arch::is_x86_feature_detected!("avx512f") {
-                    return Level::Avx512;
-                }
-                if std::arch::is_x86_feature_detected!("avx2") {
-                    return Level::Avx2;
-                }
-            }
-            Level::Base
-        })
-    }
-
-    /// Every level this CPU can run (for the tests that compare them).
-    pub fn available() -> Vec<Level> {
-        match Level::detected() {
-            Level::Avx512 => vec![Level::Avx512, Level::Avx2, Level::Base],
-            Level::Avx2 => vec![Level::Avx2, Level::Base],
-            Level::Base => vec![Level::Base],
-        }
-    }
-}
-
-/// Calls `$kernel::<generics>(args) [-> type]` compiled for `$level`: the macro writes a copy of the
-/// call with the level's `#[target_feature]` for each level (the kernel, `#[inline(always)]`,
-/// is compiled into each), and picks the one `$level` names. One list of levels for every
-/// vectorised loop (the pairs' lanes, `dem::nonviscous`).
-macro_rules! at_level {
-    ($level:expr, $kernel:ident::<$($g:ident: $bound:path),*>($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)?) => {{
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx512f")]
-        fn avx512<$($g: $bound),*>($($arg: $ty),*) $(-> $ret)? {
-            $kernel::<$($g),*>($($arg),*)
-        }
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2")]
-        fn avx2<$($g: $bound),*>($($arg: $ty),*) $(-> $ret)? {
-            $kernel::<$($g),*>($($arg),*)
-        }
-        match $level {
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: `Level::detected` found the CPU's features.
-            $crate::dem::lanes::Level::Avx512 => unsafe { avx512::<$($g),*>($($arg),*) },
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: as above.
-            $crate::dem::lanes::Level::Avx2 => unsafe { avx2::<$($g),*>($($arg),*) },
-            _ => $kernel::<$($g),*>($($arg),*),
-        }
-    }};
-}
-pub(crate) use at_level;
 
 #[inline(always)]
 fn get_v<D: Dim>(a: &Lanes3, m: usize) -> D::V {

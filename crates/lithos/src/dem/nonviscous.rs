@@ -11,9 +11,9 @@
 //! `Vector::norm2`'s order, so the values are the same bits as `Vector::norm` and
 //! `1.0 / norm` (`the_chunk_norms_are_the_scalar_ones` below).
 
-use super::lanes::{at_level, Level};
 use super::pairs::CHUNK;
 use crate::math::{Dim, Vector};
+use crate::simd::{at_level, Level};
 
 type Lanes = [f64; CHUNK];
 

@@ -8,9 +8,9 @@
 //! untouched. Every orientation is the bits `rot_integrate` gives
 //! (`the_chunk_orientations_are_rot_integrate` below).
 
-use super::lanes::{at_level, Level};
 use super::particles::Motion;
 use crate::math::Dim;
+use crate::simd::{at_level, Level};
 
 /// Turns the orientations `q` of a chunk's particles by `w dt`, those that move (all but
 /// `Fixed` and `ConstrainedAll`), at `level`.

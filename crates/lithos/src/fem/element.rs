@@ -26,13 +26,13 @@ pub struct QuadPoint {
 }
 
 const G: f64 = 0.577_350_269_189_625_8; // 1/sqrt(3)
-const QUAD_NODES: [[f64; 3]; 4] = [
+pub(super) const QUAD_NODES: [[f64; 3]; 4] = [
     [-1.0, -1.0, 0.0],
     [1.0, -1.0, 0.0],
     [1.0, 1.0, 0.0],
     [-1.0, 1.0, 0.0],
 ];
-const HEX_NODES: [[f64; 3]; 8] = [
+pub(super) const HEX_NODES: [[f64; 3]; 8] = [
     [-1.0, -1.0, -1.0],
     [1.0, -1.0, -1.0],
     [1.0, 1.0, -1.0],

@@ -1,54 +1,70 @@
 //! One-point integration of Q4 and H8 with the hourglass control of Flanagan & Belytschko
 //! (1981), stiffness form.
 //!
-//! The element's strain is the uniform (mean) strain `eps = sym(sum_a u_a (x) b_a) / V`, with
-//! `b_a = int dN_a/dx dV` (integrated exactly by the full Gauss rule, so constant strain is
-//! reproduced and the forces of neighbouring elements cancel at interior nodes: the patch
-//! test holds on distorted meshes). One point leaves the element's bilinear modes (the
-//! hourglass modes, `h = xi eta` in Q4; `xi eta`, `eta zeta`, `zeta xi`, `xi eta zeta` in H8)
-//! without stiffness. Their vectors made orthogonal to every linear field,
-//! `gamma_a = h_a - b_a . (sum_b h_b x_b) / V`, measure the hourglass displacement
+//! The element's strain is the uniform (mean) strain `eps = sym(sum_a u_a (x) g_a)`, with
+//! `g_a = b_a / V`, `b_a = int dN_a/dx dV` (integrated exactly by the full Gauss rule, so
+//! constant strain is reproduced and the forces of neighbouring elements cancel at interior
+//! nodes: the patch test holds on distorted meshes). One point leaves the element's bilinear
+//! modes (the hourglass modes, `h = xi eta` in Q4; `xi eta`, `eta zeta`, `zeta xi`,
+//! `xi eta zeta` in H8) without stiffness. Their vectors made orthogonal to every linear
+//! field, `gamma_a = h_a - g_a . X`, `X = sum_b h_b x_b`, measure the hourglass displacement
 //! `q_i = sum_a gamma_a u_a,i`, and a spring `f_a,i = k q_i gamma_a` resists it, with
-//! `k = kappa M V sum_a |b_a / V|^2 / d` (M = rho c^2, the P-wave modulus; `kappa` the case's
+//! `k = kappa M V sum_a |g_a|^2 / d` (M = rho c^2, the P-wave modulus; `kappa` the case's
 //! `hourglass`). The spring is elastic: its energy `k |q|^2 / 2` is part of the strain
 //! energy, and it leaves rigid motions and constant strains untouched.
+//!
+//! The force pass never forms `gamma`: with the displacement gradient `H_ij = sum_a u_a,i
+//! g_a,j` that the strain already needs, `q_i = sum_a h_a u_a,i - X . H_i`, and the springs'
+//! forces are `f_a,i = sum_m h_a,m kq_m,i - sum_j P_ij g_a,j`, `P_ij = sum_m kq_m,i X_m,j`,
+//! whose second term joins the stress's `sum_j (w dV sigma_ij) g_a,j` (`fem::lanes`). The
+//! `h_a` are ±1, so the element keeps its X (3 numbers a mode) instead of 8 gammas a mode:
+//! the table the pass streams shrinks from 56 to 36 numbers an H8, and the sums over the
+//! nodes become additions.
 
 use super::element::ElementKind;
 use super::mesh::Mesh;
 
-/// Hourglass base vectors over the element's nodes (natural-corner products).
-fn base_vectors(kind: ElementKind) -> Vec<[f64; 8]> {
-    let corners = kind.corners();
-    let product = |f: &dyn Fn([f64; 3]) -> f64| {
-        let mut h = [0.0; 8];
-        for (ha, c) in h.iter_mut().zip(corners) {
-            *ha = f(*c);
+/// The hourglass base vectors `h_a,m` of an element of `NPE` nodes with `MODES` modes
+/// (natural-corner products at the element's own corners), node-major.
+const fn base<const NPE: usize, const MODES: usize>(corners: &[[f64; 3]]) -> [[f64; MODES]; NPE] {
+    let mut h = [[0.0; MODES]; NPE];
+    let mut a = 0;
+    while a < NPE {
+        let c = corners[a];
+        let products = [c[0] * c[1], c[1] * c[2], c[2] * c[0], c[0] * c[1] * c[2]];
+        let mut m = 0;
+        while m < MODES {
+            h[a][m] = products[m];
+            m += 1;
         }
-        h
-    };
-    match kind {
-        ElementKind::Quad4 => vec![product(&|c| c[0] * c[1])],
-        ElementKind::Hex8 => vec![
-            product(&|c| c[0] * c[1]),
-            product(&|c| c[1] * c[2]),
-            product(&|c| c[2] * c[0]),
-            product(&|c| c[0] * c[1] * c[2]),
-        ],
-        ElementKind::Tri3 | ElementKind::Tet4 => vec![],
+        a += 1;
+    }
+    h
+}
+
+/// `h_a,m` of the H8 (`xi eta`, `eta zeta`, `zeta xi`, `xi eta zeta`) and of the Q4 (`xi eta`).
+pub const H8_BASE: [[f64; 4]; 8] = base::<8, 4>(&super::element::HEX_NODES);
+pub const Q4_BASE: [[f64; 1]; 4] = base::<4, 1>(&super::element::QUAD_NODES);
+
+/// `h_a,m` of element type `kind` (`NPE` nodes, `MODES` modes); 0 for T3 and T4, which have
+/// no modes (their `MODES` is 0, so it is never read).
+#[inline(always)]
+pub fn base_vector(npe: usize, a: usize, m: usize) -> f64 {
+    match npe {
+        8 => H8_BASE[a][m],
+        4 => Q4_BASE[a][m],
+        _ => 0.0,
     }
 }
 
-/// The hourglass vectors and stiffness of every element of a mesh.
+/// The hourglass modes of every element of a mesh: `X_m = sum_b h_b,m x_b` and the spring
+/// stiffness.
 #[derive(Clone, Debug)]
 pub struct Hourglass {
     /// Modes per element (1 for Q4, 4 for H8).
     modes: usize,
-    /// Nodes per element.
-    npe: usize,
-    /// `gamma` of mode m at node a of element e at `(e * npe + a) * modes + m`: node-major,
-    /// so that the force pass reads an element's vectors in one sweep over its nodes, all
-    /// modes at once.
-    gamma: Vec<f64>,
+    /// `X_m` of element e at `e * modes + m`.
+    x: Vec<[f64; 3]>,
     /// Spring stiffness per element (N/m; 2D per unit thickness).
     k: Vec<f64>,
 }
@@ -65,118 +81,76 @@ impl Hourglass {
         kappa: f64,
         d: usize,
     ) -> Self {
-        let base = base_vectors(mesh.kind);
         let npe = mesh.kind.nodes();
+        let modes = match mesh.kind {
+            ElementKind::Hex8 => 4,
+            ElementKind::Quad4 => 1,
+            ElementKind::Tri3 | ElementKind::Tet4 => 0,
+        };
         let ne = mesh.elements();
-        let modes = base.len();
-        let mut gamma = vec![0.0; ne * npe * modes];
+        let mut x = Vec::with_capacity(ne * modes);
         let mut k = Vec::with_capacity(ne);
         for e in 0..ne {
             let xe = mesh.element_coords(e);
-            let ge = &g[e * npe..(e + 1) * npe];
-            for (m, h) in base.iter().enumerate() {
-                // sum_b h_b x_b
+            for m in 0..modes {
                 let mut hx = [0.0; 3];
-                for (hb, xb) in h.iter().zip(&xe) {
+                for (b, xb) in xe.iter().enumerate() {
                     for i in 0..d {
-                        hx[i] += hb * xb[i];
+                        hx[i] += base_vector(npe, b, m) * xb[i];
                     }
                 }
-                for a in 0..npe {
-                    let dot: f64 = (0..d).map(|i| ge[a][i] * hx[i]).sum();
-                    gamma[(e * npe + a) * modes + m] = h[a] - dot;
-                }
+                x.push(hx);
             }
-            let g2: f64 = ge
+            let g2: f64 = g[e * npe..(e + 1) * npe]
                 .iter()
                 .map(|ga| (0..d).map(|i| ga[i] * ga[i]).sum::<f64>())
                 .sum();
             k.push(kappa * p_modulus * v[e] * g2 / d as f64);
         }
-        Self {
-            modes,
-            npe,
-            gamma,
-            k,
-        }
+        Self { modes, x, k }
     }
 
-    /// Adds element e's hourglass forces `weight k q_i gamma_a` for the nodal displacements
-    /// `ue` to `fe`; returns their energy `weight k |q|^2 / 2`.
-    #[inline]
-    pub fn add_forces(
-        &self,
-        e: usize,
-        ue: &[[f64; 3]],
-        d: usize,
-        weight: f64,
-        fe: &mut [[f64; 3]],
-    ) -> f64 {
-        // the dimension and the mode count as constants, so that the loops unroll (Q4 has
-        // one mode, H8 four)
-        debug_assert_eq!((self.modes, self.npe), if d == 2 { (1, 4) } else { (4, 8) });
-        if d == 2 {
-            self.add_forces_in::<2, 1>(e, ue, weight, fe)
-        } else {
-            self.add_forces_in::<3, 4>(e, ue, weight, fe)
-        }
+    /// Modes per element (1 for Q4, 4 for H8).
+    pub fn modes(&self) -> usize {
+        self.modes
     }
 
-    /// Each sum in the order of one mode at a time (`q_m` over the nodes in order; a node's
-    /// force over the modes in order; the energy over the modes), written as one sweep over
-    /// the nodes with the modes innermost.
-    #[inline(always)]
-    fn add_forces_in<const N: usize, const MODES: usize>(
-        &self,
-        e: usize,
-        ue: &[[f64; 3]],
-        weight: f64,
-        fe: &mut [[f64; 3]],
-    ) -> f64 {
-        let k = weight * self.k[e];
-        // (the node count left to the slices: as a constant too, the unrolled H8 loops
-        // measured slower)
-        let span = e * self.npe * MODES..(e + 1) * self.npe * MODES;
-        let (g, _) = self.gamma[span].as_chunks::<MODES>();
-        let mut q = [[0.0; N]; MODES];
-        for (ua, ga) in ue.iter().zip(g) {
-            for (qm, gam) in q.iter_mut().zip(ga) {
-                for i in 0..N {
-                    qm[i] += gam * ua[i];
-                }
-            }
-        }
-        // (loops, not `map`: its closures were not inlined, 6 % of the one-point H8 step)
-        let mut kq = [[0.0; N]; MODES];
-        for (kqm, qm) in kq.iter_mut().zip(&q) {
-            for i in 0..N {
-                kqm[i] = k * qm[i];
-            }
-        }
-        for (fa, ga) in fe.iter_mut().zip(g) {
-            for (kqm, gam) in kq.iter().zip(ga) {
-                for i in 0..N {
-                    fa[i] += kqm[i] * gam;
-                }
-            }
-        }
-        let mut energy = 0.0;
-        for qm in &q {
-            energy += 0.5 * k * qm.iter().map(|qi| qi * qi).sum::<f64>();
-        }
-        energy
+    /// `X_m` of element e.
+    pub fn x(&self, e: usize, m: usize) -> [f64; 3] {
+        self.x[e * self.modes + m]
+    }
+
+    /// The spring stiffness of every element (N/m; 2D per unit thickness).
+    pub fn stiffness(&self) -> &[f64] {
+        &self.k
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fem::material::{LinearElastic, Material};
+    use crate::fem::solid::{Integration, Solid};
+    use crate::math::{Dim, Vector, D3};
 
-    /// The vectors are orthogonal to constants and to the coordinates of the element's own
-    /// nodes (so linear fields make no hourglass force), and the spring stores k |q|^2 / 2.
     #[test]
-    fn hourglass_vectors_leave_linear_fields_alone() {
-        // a distorted H8: the unit cube with its corners moved
+    fn the_base_tables_are_the_corner_products() {
+        for (kind, modes) in [(ElementKind::Hex8, 4), (ElementKind::Quad4, 1)] {
+            for (a, c) in kind.corners().iter().enumerate() {
+                let p = [c[0] * c[1], c[1] * c[2], c[2] * c[0], c[0] * c[1] * c[2]];
+                for (m, pm) in p.iter().enumerate().take(modes) {
+                    assert_eq!(base_vector(kind.nodes(), a, m), *pm);
+                }
+            }
+        }
+    }
+
+    /// On a distorted H8, through the element pass: a linear field makes no hourglass force
+    /// and no energy; a pure hourglass field stores `k sum_m q_m^2 / 2` with `q_m = gamma_m .
+    /// u` and `gamma_a = h_a - g_a . X` formed here independently (the pass never forms
+    /// them), and the forces are the energy's gradient (`f . u = 2 E`).
+    #[test]
+    fn the_springs_are_flanagan_belytschko_s() {
         let kind = ElementKind::Hex8;
         let mut xe: Vec<[f64; 3]> = kind
             .corners()
@@ -185,10 +159,10 @@ mod tests {
             .collect();
         xe[6] = [1.2, 1.1, 0.9];
         xe[1] = [0.9, -0.1, 0.05];
-        let quad = kind.quadrature();
-        let mut g = vec![[0.0; 3]; 8];
+        // the mean gradients and the volume by the full rule
+        let mut g = [[0.0; 3]; 8];
         let mut v = 0.0;
-        for q in &quad {
+        for q in &kind.quadrature() {
             let p = crate::fem::element::point_gradients(kind, &xe, q).unwrap();
             for (ga, pa) in g.iter_mut().zip(&p.grad) {
                 for (gi, pi) in ga.iter_mut().zip(pa) {
@@ -208,52 +182,70 @@ mod tests {
             connectivity: (0..8).collect(),
             node_sets: Default::default(),
         };
-        let hg = Hourglass::new(&mesh, &g, &[v], 1e10, 0.1, 3);
-        // a linear field u = c + A x: no force, no energy
+        let mat = LinearElastic::new(2e11, 0.25, 7800.0, None);
+        let solid = |kappa: f64| {
+            Solid::<D3, LinearElastic>::with_integration(
+                mesh.clone(),
+                mat,
+                Integration::Reduced { hourglass: kappa },
+            )
+            .unwrap()
+        };
+        let kappa = 0.1;
+        let p_modulus = mat.density * mat.wave_speed().powi(2);
+        let k = kappa * p_modulus * v * g.iter().flatten().map(|c| c * c).sum::<f64>() / 3.0;
+        let (mut s, mut s0) = (solid(kappa), solid(0.0));
+        // a linear field u = c + A x: the springs add nothing
         let a = [[0.3, -0.2, 0.1], [0.05, 0.4, -0.3], [0.2, 0.1, -0.25]];
-        let u: Vec<[f64; 3]> = xe
-            .iter()
-            .map(|x| {
-                let mut u = [0.7, -0.4, 0.2];
-                for i in 0..3 {
-                    for j in 0..3 {
-                        u[i] += a[i][j] * x[j];
-                    }
+        for (u, x) in s.u.iter_mut().zip(&xe) {
+            let mut c = [0.7e-3, -0.4e-3, 0.2e-3];
+            for i in 0..3 {
+                for j in 0..3 {
+                    c[i] += 1e-3 * a[i][j] * x[j];
                 }
-                u
-            })
-            .collect();
-        let mut f = [[0.0; 3]; 8];
-        let en = hg.add_forces(0, &u, 3, 1.0, &mut f);
-        let scale = 1e10 * 0.1;
-        assert!(en.abs() < 1e-12 * scale, "{en}");
-        for fa in f {
-            for c in fa {
-                assert!(c.abs() < 1e-12 * scale, "{c}");
             }
+            *u = D3::v_from(&c);
         }
-        // a pure hourglass field u_x = h_1: energy = k sum_m q_m^2 / 2 with q_m = gamma_m . h
-        // (on a distorted element the other modes' vectors see it too)
-        let h = base_vectors(kind)[0];
-        let u: Vec<[f64; 3]> = h.iter().map(|&ha| [ha, 0.0, 0.0]).collect();
-        let mut f = [[0.0; 3]; 8];
-        let en = hg.add_forces(0, &u, 3, 1.0, &mut f);
+        s0.u = s.u.clone();
+        let (e, e0) = (s.internal_forces(), s0.internal_forces());
+        assert!(
+            s.hourglass_energy().abs() < 1e-12 * e,
+            "{}",
+            s.hourglass_energy()
+        );
+        assert!((e - e0).abs() < 1e-12 * e);
+        let scale = s0.f_int.iter().map(|f| f.norm()).fold(0.0, f64::max);
+        for (f, f0) in s.f_int.iter().zip(&s0.f_int) {
+            assert!((*f - *f0).norm() < 1e-12 * scale);
+        }
+        // a pure hourglass field u_x = h_1 (xi eta): on a distorted element the other
+        // modes' vectors see it too
+        let h = |a: usize, m: usize| base_vector(8, a, m);
+        let u: Vec<f64> = (0..8).map(|a| 1e-3 * h(a, 0)).collect();
+        for (ua, &c) in s.u.iter_mut().zip(&u) {
+            *ua = D3::v_from(&[c, 0.0, 0.0]);
+        }
+        let e = s.internal_forces();
         let q2: f64 = (0..4)
             .map(|m| {
-                hg.gamma[..32]
-                    .chunks_exact(4)
-                    .zip(&h)
-                    .map(|(g, h)| g[m] * h)
-                    .sum::<f64>()
-                    .powi(2)
+                let mut x = [0.0; 3];
+                for (b, xb) in xe.iter().enumerate() {
+                    for i in 0..3 {
+                        x[i] += h(b, m) * xb[i];
+                    }
+                }
+                let gamma = |a: usize| h(a, m) - (0..3).map(|j| g[a][j] * x[j]).sum::<f64>();
+                (0..8).map(|a| gamma(a) * u[a]).sum::<f64>().powi(2)
             })
             .sum();
+        let hg = s.hourglass_energy();
         assert!(
-            en > 0.0 && (en - 0.5 * hg.k[0] * q2).abs() < 1e-12 * en,
-            "{en}"
+            hg > 0.0 && (hg - 0.5 * k * q2).abs() < 1e-12 * hg,
+            "{hg} {}",
+            0.5 * k * q2
         );
-        // the force is the energy's gradient: f . u = 2 energy
-        let fu: f64 = f.iter().zip(&u).map(|(f, u)| f[0] * u[0]).sum();
-        assert!((fu - 2.0 * en).abs() < 1e-12 * en);
+        // the force is the energy's gradient: f . u = 2 E (the mean strain's part included)
+        let fu: f64 = s.f_int.iter().zip(&u).map(|(f, u)| f.to3()[0] * u).sum();
+        assert!((fu - 2.0 * e).abs() < 1e-12 * e, "{fu} {e}");
     }
 }

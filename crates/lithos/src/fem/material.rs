@@ -25,6 +25,29 @@ pub trait Material: Send + Sync {
     /// epsilon_zz = 0 and no out-of-plane shears; the law fills in what its kinematics imply).
     /// Returns the stress and writes the completed strain back into `strain`.
     fn stress(&self, strain: &mut Voigt, state: &mut Self::State) -> Voigt;
+    /// `stress` of `W` points at once, component-major (`fem::lanes`); a
+    /// law may override it with a loop over the lanes that the compiler vectorises, doing
+    /// `stress`'s operations in its order (the same bits).
+    #[inline(always)]
+    fn stress_lanes<const W: usize>(
+        &self,
+        strain: &mut [[f64; W]; 6],
+        state: &mut [Self::State],
+    ) -> [[f64; W]; 6] {
+        let mut s = [[0.0; W]; 6];
+        for (l, st) in state.iter_mut().enumerate().take(W) {
+            let mut eps = [0.0; 6];
+            for c in 0..6 {
+                eps[c] = strain[c][l];
+            }
+            let sl = self.stress(&mut eps, st);
+            for c in 0..6 {
+                strain[c][l] = eps[c];
+                s[c][l] = sl[c];
+            }
+        }
+        s
+    }
     /// Dilatational wave speed, for the critical time step.
     fn wave_speed(&self) -> f64;
 }
@@ -89,6 +112,34 @@ impl Material for LinearElastic {
         }
         if self.plane == Some(Kinematics2D::PlaneStress) {
             s[2] = 0.0; // exactly, not to round-off
+        }
+        s
+    }
+    /// `stress` lane by lane: the same operations in the same order.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // one index over the components' lanes
+    fn stress_lanes<const W: usize>(
+        &self,
+        eps: &mut [[f64; W]; 6],
+        _state: &mut [()],
+    ) -> [[f64; W]; 6] {
+        let (lambda, mu) = (self.lambda, self.mu);
+        let stress_free_zz = self.plane == Some(Kinematics2D::PlaneStress);
+        if stress_free_zz {
+            for l in 0..W {
+                eps[2][l] = self.zz_ratio * (eps[0][l] + eps[1][l]);
+            }
+        }
+        let mut s = [[0.0; W]; 6];
+        for l in 0..W {
+            let tr = eps[0][l] + eps[1][l] + eps[2][l];
+            for k in 0..3 {
+                s[k][l] = lambda * tr + 2.0 * mu * eps[k][l];
+                s[k + 3][l] = mu * eps[k + 3][l];
+            }
+            if stress_free_zz {
+                s[2][l] = 0.0;
+            }
         }
         s
     }

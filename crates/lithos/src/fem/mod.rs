@@ -4,6 +4,7 @@
 pub mod element;
 pub mod explicit;
 pub mod hourglass;
+pub mod lanes;
 pub mod material;
 pub mod mesh;
 pub mod solid;

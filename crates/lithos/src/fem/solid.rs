@@ -9,9 +9,11 @@
 
 use super::element::{point_gradients, ElementKind};
 use super::hourglass::Hourglass;
+use super::lanes::{LaneKernel, OnePointLanes, PointsOut, Sink};
 use super::material::{Material, Voigt};
 use super::mesh::{Mesh, MeshError};
 use crate::math::{Dim, Vector};
+use crate::simd::Level;
 use rayon::prelude::*;
 
 /// Precomputed shape-function data of all integration points, flat and element-major
@@ -78,6 +80,10 @@ pub struct Solid<D: Dim, M: Material> {
     pub integration: Integration,
     /// Hourglass springs (reduced integration of Q4 and H8), else empty.
     hourglass: Option<Hourglass>,
+    /// One-point elements (T3, T4, one-point Q4 and H8): their tables lane-major, and the
+    /// level their block loop runs at (`None`: one element at a time, for the tests).
+    lanes: Option<OnePointLanes>,
+    lane_level: Option<Level>,
     /// Per-element nodal force slots (parallel path) and, per node, the slots that feed it
     /// in increasing element order (CSR).
     slots: Vec<[f64; 3]>,
@@ -173,7 +179,11 @@ impl<D: Dim, M: Material> Solid<D, M> {
         let npe = mesh.kind.nodes();
         let ne = mesh.elements();
         let (node_offsets, node_slots) = crate::math::positions_by_key(&mesh.connectivity, nn);
+        let lanes = (ips_per_element == 1)
+            .then(|| OnePointLanes::new(&ips.grad, npe, D::D, hourglass.as_ref()));
         Ok(Self {
+            lanes,
+            lane_level: Some(Level::detected()),
             slots: vec![[0.0; 3]; ne * npe],
             node_offsets,
             node_slots,
@@ -192,6 +202,12 @@ impl<D: Dim, M: Material> Solid<D, M> {
             integration,
             hourglass,
         })
+    }
+
+    /// The level the one-point elements' block loop runs at, or `None` for one element at
+    /// a time (the same bits: for the tests that compare them).
+    pub fn use_lanes(&mut self, level: Option<Level>) {
+        self.lane_level = level;
     }
 
     pub fn kind(&self) -> ElementKind {
@@ -304,9 +320,11 @@ impl<D: Dim, M: Material> Solid<D, M> {
             w,
             conn,
             u,
-            hourglass: hourglass.as_ref(),
             nip,
         };
+        let lanes =
+            one_point_kernel::<D, M>(&self.lanes, material, conn, u, w, &ips.dvol, hourglass);
+        let level = self.lane_level;
         let element = |e: usize,
                        fe: &mut [[f64; 3]],
                        strain: &mut [Voigt],
@@ -327,21 +345,39 @@ impl<D: Dim, M: Material> Solid<D, M> {
             }
             let mut fe = [[0.0; 3]; 8];
             for (c, ce) in self.chunk_energy.iter_mut().enumerate() {
-                let mut energy = 0.0;
-                for e in c * CHUNK..((c + 1) * CHUNK).min(self.mesh.elements()) {
-                    let r = e * nip..(e + 1) * nip;
-                    energy += element(
-                        e,
-                        &mut fe[..npe],
-                        &mut self.strain[r.clone()],
-                        &mut self.stress[r.clone()],
-                        &mut self.state[r],
-                    );
-                    for (a, &node) in conn[e * npe..(e + 1) * npe].iter().enumerate() {
-                        self.f_int[node as usize] += D::v_from(&fe[a][..d]);
+                let (start, end) = (c * CHUNK, ((c + 1) * CHUNK).min(self.mesh.elements()));
+                let r = start..end;
+                *ce = match &lanes {
+                    // one-point elements through the lanes
+                    Some(k) => k.run(
+                        level,
+                        start,
+                        PointsOut {
+                            strain: &mut self.strain[r.clone()],
+                            stress: &mut self.stress[r.clone()],
+                            state: &mut self.state[r],
+                        },
+                        Sink::Nodes(&mut self.f_int),
+                        0.0,
+                    ),
+                    None => {
+                        let mut energy = 0.0;
+                        for e in r {
+                            let r = e * nip..(e + 1) * nip;
+                            energy += element(
+                                e,
+                                &mut fe[..npe],
+                                &mut self.strain[r.clone()],
+                                &mut self.stress[r.clone()],
+                                &mut self.state[r],
+                            );
+                            for (a, &node) in conn[e * npe..(e + 1) * npe].iter().enumerate() {
+                                self.f_int[node as usize] += D::v_from(&fe[a][..d]);
+                            }
+                        }
+                        energy
                     }
-                }
-                *ce = energy;
+                };
             }
         } else {
             self.slots
@@ -352,18 +388,33 @@ impl<D: Dim, M: Material> Solid<D, M> {
                 .zip(self.chunk_energy.par_iter_mut())
                 .enumerate()
                 .for_each(|(c, ((((slots, strain), stress), state), ce))| {
-                    let mut energy = 0.0;
-                    for (k, fe) in slots.chunks_mut(npe).enumerate() {
-                        let r = k * nip..(k + 1) * nip;
-                        energy += element(
-                            c * CHUNK + k,
-                            fe,
-                            &mut strain[r.clone()],
-                            &mut stress[r.clone()],
-                            &mut state[r],
-                        );
-                    }
-                    *ce = energy;
+                    *ce = match &lanes {
+                        Some(k) => k.run(
+                            level,
+                            c * CHUNK,
+                            PointsOut {
+                                strain,
+                                stress,
+                                state,
+                            },
+                            Sink::Slots(slots),
+                            0.0,
+                        ),
+                        None => {
+                            let mut energy = 0.0;
+                            for (k, fe) in slots.chunks_mut(npe).enumerate() {
+                                let r = k * nip..(k + 1) * nip;
+                                energy += element(
+                                    c * CHUNK + k,
+                                    fe,
+                                    &mut strain[r.clone()],
+                                    &mut stress[r.clone()],
+                                    &mut state[r],
+                                );
+                            }
+                            energy
+                        }
+                    };
                 });
             let (slots, offsets, refs) = (&self.slots, &self.node_offsets, &self.node_slots);
             self.f_int
@@ -387,10 +438,9 @@ impl<D: Dim, M: Material> Solid<D, M> {
     /// strain energy; 0 without reduced integration): part of `internal_forces`' strain
     /// energy, reported beside it.
     pub fn hourglass_energy(&self) -> f64 {
-        let Some(hg) = &self.hourglass else {
+        let (Some(k), Some(_)) = (self.one_point(), &self.hourglass) else {
             return 0.0;
         };
-        let (d, npe) = (D::D, self.mesh.kind.nodes());
         let mut energy = 0.0;
         let mut f = [[0.0; 3]; 8];
         for e in 0..self.mesh.elements() {
@@ -398,9 +448,22 @@ impl<D: Dim, M: Material> Solid<D, M> {
             for (a, &node) in self.mesh.element_nodes(e).iter().enumerate() {
                 ue[a] = self.u[node as usize].to3();
             }
-            energy += hg.add_forces(e, &ue[..npe], d, self.ip_weight[e], &mut f[..npe]);
+            energy += k.element(e, &ue, self.ip_weight[e], &mut f).1;
         }
         energy
+    }
+
+    /// The one-point elements' kernel (T3, T4, one-point Q4 and H8), else `None`.
+    fn one_point(&self) -> Option<LaneKernel<'_, D, M>> {
+        one_point_kernel(
+            &self.lanes,
+            &self.material,
+            &self.mesh.connectivity,
+            &self.u,
+            &self.ip_weight,
+            &self.ips.dvol,
+            &self.hourglass,
+        )
     }
 
     /// The stable time step lithos uses, before the safety factor: the characteristic-length
@@ -516,6 +579,11 @@ impl<D: Dim, M: Material> Solid<D, M> {
     fn elastic_forces(&self, e: usize, ue: &[[f64; 3]], weighted: bool, fe: &mut [[f64; 3]]) {
         let (d, nip) = (D::D, self.ips_per_element);
         let weight = |k: usize| if weighted { self.ip_weight[k] } else { 1.0 };
+        if let Some(k) = self.one_point() {
+            // one point an element: its weight is the element's
+            k.element(e, ue, weight(e), fe);
+            return;
+        }
         for k in e * nip..(e + 1) * nip {
             let mut st = M::State::default();
             point_forces(
@@ -527,10 +595,6 @@ impl<D: Dim, M: Material> Solid<D, M> {
                 weight(k),
                 fe,
             );
-        }
-        if let Some(hg) = &self.hourglass {
-            // one point an element: its weight is the element's
-            hg.add_forces(e, ue, d, weight(e), fe);
         }
     }
 
@@ -557,19 +621,41 @@ impl<D: Dim, M: Material> Solid<D, M> {
 }
 
 /// What one element's internal forces read (`Solid::internal_forces`).
+/// The one-point elements' kernel over a subdomain's fields (borrowed one by one, so that
+/// the force pass can write the others).
+fn one_point_kernel<'a, D: Dim, M: Material>(
+    lanes: &'a Option<OnePointLanes>,
+    material: &'a M,
+    conn: &'a [u32],
+    u: &'a [D::V],
+    w: &'a [f64],
+    dvol: &'a [f64],
+    hourglass: &'a Option<Hourglass>,
+) -> Option<LaneKernel<'a, D, M>> {
+    lanes.as_ref().map(|t| LaneKernel {
+        t,
+        material,
+        conn,
+        u,
+        w,
+        dvol,
+        k: hourglass.as_ref().map_or(&[][..], |h| h.stiffness()),
+    })
+}
+
 struct ElementKernel<'a, D: Dim, M: Material> {
     material: &'a M,
     ips: &'a IpTable,
     w: &'a [f64],
     conn: &'a [u32],
     u: &'a [D::V],
-    hourglass: Option<&'a Hourglass>,
     nip: usize,
 }
 
 impl<D: Dim, M: Material> ElementKernel<'_, D, M> {
-    /// Element `e` of `NPE` nodes: its nodal forces into `fe`, the strains and stresses of
-    /// its points; returns its strain energy (the hourglass springs' included).
+    /// Element `e` of `NPE` nodes (full integration; one-point elements take `fem::lanes`):
+    /// its nodal forces into `fe`, the strains and stresses of its points; returns its
+    /// strain energy.
     #[inline(always)]
     fn forces<const NPE: usize>(
         &self,
@@ -600,9 +686,6 @@ impl<D: Dim, M: Material> ElementKernel<'_, D, M> {
             energy += en;
             strain[q] = eps;
             stress[q] = s;
-        }
-        if let Some(hg) = self.hourglass {
-            energy += hg.add_forces(e, &ue, d, self.w[e], fe);
         }
         energy
     }
