@@ -83,6 +83,11 @@ fn the_layers_import_only_what_they_may() {
         files(&["world.rs", "step.rs", "math.rs"]),
         &["io", "run", "bench"],
     );
+    // the instruction sets serve both cores and know neither
+    check(
+        files(&["simd.rs"]),
+        &["dem", "fem", "coupling", "io", "run", "bench"],
+    );
     assert!(checked >= 25, "{checked} files");
 }
 
