@@ -97,6 +97,8 @@ pub type BlockVisitor<'a> = dyn FnMut(usize, usize, &[[f64; 3]; 3]) + 'a;
 
 /// Elements per work chunk of the parallel loops (fixed: results do not depend on threads).
 const CHUNK: usize = 256;
+// the one-point elements' blocks never straddle a chunk
+const _: () = assert!(CHUNK.is_multiple_of(super::lanes::LANES));
 
 impl<D: Dim, M: Material> Solid<D, M> {
     /// Builds the subdomain; refuses a mesh of the wrong dimension or with an inverted or
