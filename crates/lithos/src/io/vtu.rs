@@ -195,8 +195,8 @@ mod tests {
         assert_eq!(first, 0.5);
         assert!(text.contains("NumberOfPoints=\"2\" NumberOfCells=\"1\""));
         write_pvd(&dir.join("t.pvd"), &[(0.0, "t.vtu".into())]).unwrap();
-        assert!(std::fs::read_to_string(dir.join("t.pvd"))
-            .unwrap()
-            .contains("file=\"t.vtu\""));
+        let pvd = std::fs::read_to_string(dir.join("t.pvd")).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert!(pvd.contains("file=\"t.vtu\""));
     }
 }

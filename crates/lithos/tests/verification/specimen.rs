@@ -116,6 +116,7 @@ fn radius_expansion_reaches_a_loose_porosity_and_jams_below_it() {
     let path = std::env::temp_dir().join(format!("lithos-specimen-{}.xyzr", std::process::id()));
     lithos::io::write_xyzr(&w, &path).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::remove_file(&path).unwrap();
     assert_eq!(
         text.lines().filter(|l| !l.starts_with('#')).count(),
         rep.particles
