@@ -8,8 +8,12 @@ pub fn lithos() -> Command {
     Command::new(env!("CARGO_BIN_EXE_lithos"))
 }
 
+/// A fresh folder for one test, inside the build's own folder for test data (cargo's
+/// `CARGO_TARGET_TMPDIR`), so that the runs' outputs stay with the build and `cargo clean`
+/// removes them, not in the system's temporary folder.
 pub fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lithos-cli-{}-{name}", std::process::id()));
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("lithos-cli-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
