@@ -46,8 +46,8 @@ const fn base<const NPE: usize, const MODES: usize>(corners: &[[f64; 3]]) -> [[f
 pub const H8_BASE: [[f64; 4]; 8] = base::<8, 4>(&super::element::HEX_NODES);
 pub const Q4_BASE: [[f64; 1]; 4] = base::<4, 1>(&super::element::QUAD_NODES);
 
-/// `h_a,m` of element type `kind` (`NPE` nodes, `MODES` modes); 0 for T3 and T4, which have
-/// no modes (their `MODES` is 0, so it is never read).
+/// `h_a,m` of a one-point element of `npe` nodes (8: H8, 4: Q4). T3 and T4 have no modes
+/// (their `MODES` is 0), so it is never asked of them.
 #[inline(always)]
 pub fn base_vector(npe: usize, a: usize, m: usize) -> f64 {
     match npe {

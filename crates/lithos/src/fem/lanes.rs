@@ -23,6 +23,20 @@ use super::material::{Material, Voigt};
 use crate::math::{Dim, Vector};
 use crate::simd::{at_level, Lane, Level};
 
+/// Calls `$f::<D, M, N, NPE, MODES>(args)` with the shape of the tables' elements as
+/// constants (dimension, nodes, hourglass modes), so that every loop unrolls over the
+/// nodes: the one list of the shapes the kernel takes.
+macro_rules! by_shape {
+    ($t:expr, $f:ident::<$d:ident, $m:ident>($($a:expr),* $(,)?)) => {
+        match ($t.d, $t.npe) {
+            (2, 3) => $f::<$d, $m, 2, 3, 0>($($a),*),
+            (2, _) => $f::<$d, $m, 2, 4, 1>($($a),*),
+            (_, 4) => $f::<$d, $m, 3, 4, 0>($($a),*),
+            _ => $f::<$d, $m, 3, 8, 4>($($a),*),
+        }
+    };
+}
+
 /// Elements a block evaluates at once: one AVX-512 register of f64 (two AVX2 ones).
 pub const LANES: usize = 8;
 
@@ -143,17 +157,7 @@ impl<D: Dim, M: Material> LaneKernel<'_, D, M> {
         weight: f64,
         fe: &mut [[f64; 3]],
     ) -> (f64, f64) {
-        macro_rules! of {
-            ($n:literal, $npe:literal, $modes:literal) => {
-                element_at::<D, M, $n, $npe, $modes>(self, e, ue, weight, fe)
-            };
-        }
-        match (self.t.d, self.t.npe) {
-            (2, 3) => of!(2, 3, 0),
-            (2, _) => of!(2, 4, 1),
-            (_, 4) => of!(3, 4, 0),
-            _ => of!(3, 8, 4),
-        }
+        by_shape!(self.t, element_at::<D, M>(self, e, ue, weight, fe))
     }
 }
 
@@ -199,18 +203,10 @@ fn run_shape<D: Dim, M: Material>(
     sink: Sink<'_, D::V>,
     energy: f64,
 ) -> f64 {
-    // the element's shape as constants, so that every loop unrolls over its nodes
-    macro_rules! of {
-        ($n:literal, $npe:literal, $modes:literal) => {
-            run_elements::<D, M, $n, $npe, $modes>(k, lanes, first, out, sink, energy)
-        };
-    }
-    match (k.t.d, k.t.npe) {
-        (2, 3) => of!(2, 3, 0),
-        (2, _) => of!(2, 4, 1),
-        (_, 4) => of!(3, 4, 0),
-        _ => of!(3, 8, 4),
-    }
+    by_shape!(
+        k.t,
+        run_elements::<D, M>(k, lanes, first, out, sink, energy)
+    )
 }
 
 #[inline(always)]
@@ -227,17 +223,17 @@ fn run_elements<D: Dim, M: Material, const N: usize, const NPE: usize, const MOD
     let count = out.strain.len();
     let full = if lanes { count / LANES * LANES } else { 0 };
     for c in (0..full).step_by(LANES) {
-        energy = run::<D, M, LANES, N, NPE, MODES>(k, first, c, &mut out, &mut sink, energy);
+        energy = run_group::<D, M, LANES, N, NPE, MODES>(k, first, c, &mut out, &mut sink, energy);
     }
     for c in full..count {
-        energy = run::<D, M, 1, N, NPE, MODES>(k, first, c, &mut out, &mut sink, energy);
+        energy = run_group::<D, M, 1, N, NPE, MODES>(k, first, c, &mut out, &mut sink, energy);
     }
     energy
 }
 
 /// `W` elements from `first + c`: gathered, evaluated, written out, summed onto `energy`.
 #[inline(always)]
-fn run<
+fn run_group<
     D: Dim,
     M: Material,
     const W: usize,

@@ -333,8 +333,8 @@ impl<D: Dim, M: Material> Solid<D, M> {
                        stress: &mut [Voigt],
                        state: &mut [M::State]|
          -> f64 {
+            // fully integrated Q4 and H8 (T3 and T4 are one-point elements: `fem::lanes`)
             match npe {
-                3 => k.forces::<3>(e, fe, strain, stress, state),
                 4 => k.forces::<4>(e, fe, strain, stress, state),
                 _ => k.forces::<8>(e, fe, strain, stress, state),
             }
@@ -622,7 +622,6 @@ impl<D: Dim, M: Material> Solid<D, M> {
     }
 }
 
-/// What one element's internal forces read (`Solid::internal_forces`).
 /// The one-point elements' kernel over a subdomain's fields (borrowed one by one, so that
 /// the force pass can write the others).
 fn one_point_kernel<'a, D: Dim, M: Material>(
@@ -645,6 +644,7 @@ fn one_point_kernel<'a, D: Dim, M: Material>(
     })
 }
 
+/// What one fully integrated element's internal forces read (`Solid::internal_forces`).
 struct ElementKernel<'a, D: Dim, M: Material> {
     material: &'a M,
     ips: &'a IpTable,
@@ -693,7 +693,7 @@ impl<D: Dim, M: Material> ElementKernel<'_, D, M> {
     }
 }
 
-/// `point_forces_in` for slices of the element's node count and the dimension `d` (in the
+/// `point_forces_in` of a fully integrated Q4 (`d` = 2) or H8 (`d` = 3) for slices (in the
 /// element pass both are constants once inlined; the set-up's paths, the time-step bounds
 /// and the stiffness blocks, dispatch at run time).
 #[inline(always)]
@@ -711,10 +711,9 @@ fn point_forces<M: Material>(
             point_forces_in::<M, $n, $npe>(material, ip.grad, ip.dvol, ue, state, weight, fe)
         };
     }
-    match (d, ue.len()) {
-        (2, 3) => of!(2, 3),
-        (2, _) => of!(2, 4),
-        (_, 4) => of!(3, 4),
+    // fully integrated Q4 and H8 only: the one-point elements take `fem::lanes`
+    match d {
+        2 => of!(2, 4),
         _ => of!(3, 8),
     }
 }
