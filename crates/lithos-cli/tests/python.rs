@@ -2,12 +2,24 @@
 //! so that the one test command covers them; here, beside the command-line program that they
 //! compare the module with.
 //!
-//! The module is built as a user builds it (maturin, release) into a virtual environment under
-//! `target/python`, with NumPy and pytest from PyPI. Set `LITHOS_SKIP_PYTHON=1` to leave them
-//! out on a machine without Python or without access to PyPI (CI never does).
+//! The module is built by cargo in this build's own profile (`cargo build -p lithos-py`, which
+//! reuses the `lithos` library the other tests were built with) and laid out as the package
+//! that `pip install ./crates/lithos-py` installs (`python/lithos` with the compiled
+//! `_lithos` beside it) under `target/python/site`; NumPy and pytest come from PyPI into a
+//! virtual environment under `target/python`. (A separate release build of the module, as
+//! maturin makes it, took 3 of CI's minutes for the same tests.) Set `LITHOS_SKIP_PYTHON=1`
+//! to leave them out on a machine without Python or without access to PyPI (CI never does).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+/// The name cargo gives the compiled module (a `cdylib` named `_lithos`).
+#[cfg(target_os = "windows")]
+const COMPILED: &str = "_lithos.dll";
+#[cfg(target_os = "macos")]
+const COMPILED: &str = "lib_lithos.dylib";
+#[cfg(not(any(target_os = "windows", target_os = "macos")))]
+const COMPILED: &str = "lib_lithos.so";
 
 fn run(what: &str, cmd: &mut Command) {
     eprintln!("python tests: {what}");
@@ -15,6 +27,17 @@ fn run(what: &str, cmd: &mut Command) {
         .status()
         .unwrap_or_else(|e| panic!("{what}: cannot start {:?}: {e}", cmd.get_program()));
     assert!(status.success(), "{what} failed ({status})");
+}
+
+fn output(what: &str, cmd: &mut Command) -> String {
+    let out = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("{what}: cannot start {:?}: {e}", cmd.get_program()));
+    assert!(out.status.success(), "{what} failed ({})", out.status);
+    String::from_utf8(out.stdout)
+        .expect("UTF-8")
+        .trim()
+        .to_string()
 }
 
 #[test]
@@ -28,7 +51,6 @@ fn python_module_tests() {
         .nth(2)
         .expect("the workspace root");
     let crate_dir = repo.join("crates").join("lithos-py");
-    // a target folder of its own: the release build does not wait on this test's lock
     let target = repo.join("target").join("python");
     let venv = target.join("venv");
     let python = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
@@ -40,31 +62,79 @@ fn python_module_tests() {
         );
     }
     run(
-        "installing maturin, numpy and pytest",
+        "installing numpy and pytest",
         Command::new(&py).args([
             "-m",
             "pip",
             "install",
             "--quiet",
             "--disable-pip-version-check",
-            "maturin>=1.9,<2",
-            "numpy",
+            "numpy>=1.21",
             "pytest",
         ]),
     );
+    // this test binary's folder is target/<profile>/deps: the module goes to target/<profile>
+    let exe = std::env::current_exe().expect("the test's path");
+    let profile_dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("target/<profile>/deps");
+    let profile = match profile_dir.file_name().and_then(|n| n.to_str()) {
+        Some("debug") => "test",
+        Some(other) => other,
+        None => panic!("no profile folder above {}", exe.display()),
+    };
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     run(
-        "building the module (maturin develop --release)",
-        Command::new(venv.join("bin").join("maturin"))
-            .args(["develop", "--release", "--quiet", "--manifest-path"])
-            .arg(crate_dir.join("Cargo.toml"))
-            .env("VIRTUAL_ENV", &venv)
-            .env("CARGO_TARGET_DIR", &target),
+        "building the module (cargo build -p lithos-py)",
+        Command::new(cargo)
+            .args([
+                "build",
+                "--quiet",
+                "-p",
+                "lithos-py",
+                "--lib",
+                "--profile",
+                profile,
+            ])
+            .env("PYO3_PYTHON", &py)
+            .current_dir(repo),
     );
+    // the package as pip lays it out: the Python sources, the compiled module beside them
+    let site = target.join("site");
+    let package = site.join("lithos");
+    let _ = std::fs::remove_dir_all(&package);
+    std::fs::create_dir_all(&package).expect("target/python/site/lithos");
+    let sources = crate_dir.join("python").join("lithos");
+    for entry in std::fs::read_dir(&sources).expect("python/lithos") {
+        let path = entry.expect("a package file").path();
+        let keep = matches!(
+            path.extension().and_then(|e| e.to_str()),
+            Some("py" | "pyi" | "typed")
+        );
+        if keep {
+            std::fs::copy(&path, package.join(path.file_name().expect("a name")))
+                .expect("copying the package");
+        }
+    }
+    let suffix = output(
+        "asking Python for its module suffix",
+        Command::new(&py).args([
+            "-c",
+            "import sysconfig; print(sysconfig.get_config_var('EXT_SUFFIX'))",
+        ]),
+    );
+    std::fs::copy(
+        profile_dir.join(COMPILED),
+        package.join(format!("_lithos{suffix}")),
+    )
+    .expect("the compiled module");
     run(
         "pytest",
         Command::new(&py)
             .args(["-m", "pytest", "-q", "-p", "no:cacheprovider"])
             .arg(crate_dir.join("tests"))
+            .env("PYTHONPATH", &site)
             .env("LITHOS_BIN", env!("CARGO_BIN_EXE_lithos"))
             .current_dir(repo),
     );
