@@ -2,13 +2,14 @@
 //! so that the one test command covers them; here, beside the command-line program that they
 //! compare the module with.
 //!
-//! The module is built by cargo in this build's own profile (`cargo build -p lithos-py`, which
-//! reuses the `lithos` library the other tests were built with) and laid out as the package
+//! The module is built by cargo with the other tests (it is this crate's dev-dependency, so
+//! that one resolution of features gives one `lithos` library for all) and laid out as the package
 //! that `pip install ./crates/lithos-py` installs (`python/lithos` with the compiled
 //! `_lithos` beside it) under `target/python/site`; NumPy and pytest come from PyPI into a
 //! virtual environment under `target/python`. (A separate release build of the module, as
 //! maturin makes it, took 3 of CI's minutes for the same tests.) Set `LITHOS_SKIP_PYTHON=1`
-//! to leave them out on a machine without Python or without access to PyPI (CI never does).
+//! to leave them out on a machine without pip or without access to PyPI (CI never does; the
+//! build itself needs a Python 3 interpreter, which PyO3 asks for its configuration).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -84,22 +85,25 @@ fn python_module_tests() {
         Some(other) => other,
         None => panic!("no profile folder above {}", exe.display()),
     };
+    // the tests' build made it already (a dev-dependency of this crate), for the `python3`
+    // on the path; this puts it at target/<profile>, or builds it for another `PYTHON`
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    run(
-        "building the module (cargo build -p lithos-py)",
-        Command::new(cargo)
-            .args([
-                "build",
-                "--quiet",
-                "-p",
-                "lithos-py",
-                "--lib",
-                "--profile",
-                profile,
-            ])
-            .env("PYO3_PYTHON", &py)
-            .current_dir(repo),
-    );
+    let mut build = Command::new(cargo);
+    build
+        .args([
+            "build",
+            "--quiet",
+            "-p",
+            "lithos-py",
+            "--lib",
+            "--profile",
+            profile,
+        ])
+        .current_dir(repo);
+    if let Ok(p) = std::env::var("PYTHON") {
+        build.env("PYO3_PYTHON", p);
+    }
+    run("building the module (cargo build -p lithos-py)", &mut build);
     // the package as pip lays it out: the Python sources, the compiled module beside them
     let site = target.join("site");
     let package = site.join("lithos");
