@@ -2,14 +2,17 @@
 //! so that the one test command covers them; here, beside the command-line program that they
 //! compare the module with.
 //!
-//! The module is built by cargo with the other tests (it is this crate's dev-dependency, so
-//! that one resolution of features gives one `lithos` library for all) and laid out as the package
-//! that `pip install ./crates/lithos-py` installs (`python/lithos` with the compiled
-//! `_lithos` beside it) under `target/python/site`; NumPy and pytest come from PyPI into a
-//! virtual environment under `target/python`. (A separate release build of the module, as
-//! maturin makes it, took 3 of CI's minutes for the same tests.) Set `LITHOS_SKIP_PYTHON=1`
-//! to leave them out on a machine without pip or without access to PyPI (CI never does; the
-//! build itself needs a Python 3 interpreter, which PyO3 asks for its configuration).
+//! The module is built by cargo with the other tests: it is this crate's dev-dependency, so
+//! that one resolution of features gives one `lithos` library for all (built on its own, the
+//! module resolved other features of the proc-macro crates and compiled `lithos` again: 3 of
+//! CI's minutes with maturin's release build, 2 with cargo's). Linked as an extension module
+//! without libpython (`.cargo/config.toml`), it is laid out here as the package that `pip
+//! install ./crates/lithos-py` installs (`python/lithos` with the compiled `_lithos` beside
+//! it) under `target/python/site`; NumPy and pytest come from PyPI into a virtual environment
+//! under `target/python`. Another interpreter than `python3`: set both `PYTHON` (the
+//! environment's) and `PYO3_PYTHON` (the module's). Set `LITHOS_SKIP_PYTHON=1` to leave the
+//! run out on a machine without pip or without access to PyPI (CI never does; the build
+//! itself needs a Python 3 interpreter, which PyO3 asks for its configuration).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -74,36 +77,10 @@ fn python_module_tests() {
             "pytest",
         ]),
     );
-    // this test binary's folder is target/<profile>/deps: the module goes to target/<profile>
+    // the compiled module: built with this test as its dev-dependency, beside it in
+    // target/<profile>/deps (for the `python3` on the path, or `PYO3_PYTHON`)
     let exe = std::env::current_exe().expect("the test's path");
-    let profile_dir = exe
-        .parent()
-        .and_then(Path::parent)
-        .expect("target/<profile>/deps");
-    let profile = match profile_dir.file_name().and_then(|n| n.to_str()) {
-        Some("debug") => "test",
-        Some(other) => other,
-        None => panic!("no profile folder above {}", exe.display()),
-    };
-    // the tests' build made it already (a dev-dependency of this crate), for the `python3`
-    // on the path; this puts it at target/<profile>, or builds it for another `PYTHON`
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let mut build = Command::new(cargo);
-    build
-        .args([
-            "build",
-            "--quiet",
-            "-p",
-            "lithos-py",
-            "--lib",
-            "--profile",
-            profile,
-        ])
-        .current_dir(repo);
-    if let Ok(p) = std::env::var("PYTHON") {
-        build.env("PYO3_PYTHON", p);
-    }
-    run("building the module (cargo build -p lithos-py)", &mut build);
+    let deps = exe.parent().expect("target/<profile>/deps");
     // the package as pip lays it out: the Python sources, the compiled module beside them
     let site = target.join("site");
     let package = site.join("lithos");
@@ -129,7 +106,7 @@ fn python_module_tests() {
         ]),
     );
     std::fs::copy(
-        profile_dir.join(COMPILED),
+        deps.join(COMPILED),
         package.join(format!("_lithos{suffix}")),
     )
     .expect("the compiled module");
