@@ -22,7 +22,8 @@ same binary.
 
 Measured wall time: 5.6 minutes on 2 cores (AMD EPYC; two runs side by side, one thread each),
 14 minutes with --deep, about 4.5 minutes a seed with --deep (--seeds=1-24: 49 minutes for
-the first 12, 72 for the next 12 beside other work).
+the first 12, 72 for the next 12 beside other work; --seeds=25-32 and --seeds=33-40 took 14
+minutes each on a later release, about 1.7 minutes a seed).
 """
 import concurrent.futures, csv, json, math, os, re, statistics, subprocess, sys, time
 
