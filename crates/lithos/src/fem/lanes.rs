@@ -98,6 +98,25 @@ pub enum Sink<'a, V> {
     Slots(&'a mut [[f64; 3]]),
 }
 
+impl<V: Vector> Sink<'_, V> {
+    /// The nodal forces `fe` of an element of nodes `nodes`, the run's `k`-th: added into
+    /// the nodes, or written to the element's slots.
+    #[inline(always)]
+    pub fn put<D: Dim<V = V>>(&mut self, k: usize, nodes: &[u32], fe: &[[f64; 3]]) {
+        match self {
+            Sink::Nodes(f) => {
+                for (fa, &node) in fe.iter().zip(nodes) {
+                    f[node as usize] += D::v_from(&fa[..D::D]);
+                }
+            }
+            Sink::Slots(slots) => {
+                let npe = nodes.len();
+                slots[k * npe..(k + 1) * npe].copy_from_slice(fe);
+            }
+        }
+    }
+}
+
 /// What the element pass reads: the tables and the state of the whole subdomain.
 pub struct LaneKernel<'a, D: Dim, M: Material> {
     pub t: &'a OnePointLanes,
@@ -111,7 +130,8 @@ pub struct LaneKernel<'a, D: Dim, M: Material> {
     pub k: &'a [f64],
 }
 
-/// The strains, stresses and states of a run of elements, by element.
+/// The strains, stresses and states of a run of elements, by integration point (one an
+/// element for the one-point elements).
 pub struct PointsOut<'a, S> {
     pub strain: &'a mut [Voigt],
     pub stress: &'a mut [Voigt],
@@ -285,28 +305,13 @@ fn run_group<
     for l in 0..W {
         energy += o.energy.0[l];
         let e = e0 + l;
-        let force = |a: usize| {
-            let mut c3 = [0.0; 3];
+        let mut fe = [[0.0; 3]; NPE];
+        for (fa, oa) in fe.iter_mut().zip(&o.f) {
             for i in 0..N {
-                c3[i] = o.f[a][i].0[l];
-            }
-            c3
-        };
-        match sink {
-            Sink::Nodes(f) => {
-                for (a, &node) in k.conn[e * NPE..(e + 1) * NPE].iter().enumerate() {
-                    f[node as usize] += D::v_from(&force(a)[..N]);
-                }
-            }
-            Sink::Slots(slots) => {
-                for (a, slot) in slots[(c + l) * NPE..(c + l + 1) * NPE]
-                    .iter_mut()
-                    .enumerate()
-                {
-                    *slot = force(a);
-                }
+                fa[i] = oa[i].0[l];
             }
         }
+        sink.put::<D>(c + l, &k.conn[e * NPE..(e + 1) * NPE], &fe);
     }
     energy
 }

@@ -311,11 +311,8 @@ impl<D: Dim, M: Material> Solid<D, M> {
             &self.u,
             &self.hourglass,
         );
-        // One element: its nodal forces into `fe`, strains and stresses of its points;
-        // returns its strain energy.
-        // The node count as a constant (one predictable branch an element), so that the
-        // loops over the nodes unroll: with Lamé's constants computed once (`LinearElastic`)
-        // measured 6-7 % off a T3 and a T4 element-step (docs/PERFORMANCE.md).
+        // Fully integrated Q4 and H8: the node count a constant (one predictable branch an
+        // element), so that the loops over the nodes unroll.
         let k: ElementKernel<'_, D, M> = ElementKernel {
             material,
             ips,
@@ -327,17 +324,30 @@ impl<D: Dim, M: Material> Solid<D, M> {
         let lanes =
             one_point_kernel::<D, M>(&self.lanes, material, conn, u, w, &ips.dvol, hourglass);
         let level = self.lane_level;
-        let element = |e: usize,
-                       fe: &mut [[f64; 3]],
-                       strain: &mut [Voigt],
-                       stress: &mut [Voigt],
-                       state: &mut [M::State]|
-         -> f64 {
-            // fully integrated Q4 and H8 (T3 and T4 are one-point elements: `fem::lanes`)
-            match npe {
-                4 => k.forces::<4>(e, fe, strain, stress, state),
-                _ => k.forces::<8>(e, fe, strain, stress, state),
+        // Work chunk c: its elements' forces into `sink`, their points into `out`; returns
+        // their strain energy.
+        let chunk = |c: usize, out: PointsOut<'_, M::State>, mut sink: Sink<'_, D::V>| -> f64 {
+            if let Some(k) = &lanes {
+                // one-point elements through the lanes
+                return k.run(level, c * CHUNK, out, sink, 0.0);
             }
+            let mut energy = 0.0;
+            let mut fe = [[0.0; 3]; 8];
+            for q in 0..out.state.len() / nip {
+                let e = c * CHUNK + q;
+                let r = q * nip..(q + 1) * nip;
+                let (strain, stress, state) = (
+                    &mut out.strain[r.clone()],
+                    &mut out.stress[r.clone()],
+                    &mut out.state[r],
+                );
+                energy += match npe {
+                    4 => k.forces::<4>(e, &mut fe, strain, stress, state),
+                    _ => k.forces::<8>(e, &mut fe, strain, stress, state),
+                };
+                sink.put::<D>(q, &conn[e * npe..(e + 1) * npe], &fe[..npe]);
+            }
+            energy
         };
         if rayon::current_num_threads() == 1 {
             // Serial: each element's forces added straight into its nodes, in element order,
@@ -345,41 +355,14 @@ impl<D: Dim, M: Material> Solid<D, M> {
             for f in self.f_int.iter_mut() {
                 *f = D::V::zero();
             }
-            let mut fe = [[0.0; 3]; 8];
             for (c, ce) in self.chunk_energy.iter_mut().enumerate() {
-                let (start, end) = (c * CHUNK, ((c + 1) * CHUNK).min(self.mesh.elements()));
-                let r = start..end;
-                *ce = match &lanes {
-                    // one-point elements through the lanes
-                    Some(k) => k.run(
-                        level,
-                        start,
-                        PointsOut {
-                            strain: &mut self.strain[r.clone()],
-                            stress: &mut self.stress[r.clone()],
-                            state: &mut self.state[r],
-                        },
-                        Sink::Nodes(&mut self.f_int),
-                        0.0,
-                    ),
-                    None => {
-                        let mut energy = 0.0;
-                        for e in r {
-                            let r = e * nip..(e + 1) * nip;
-                            energy += element(
-                                e,
-                                &mut fe[..npe],
-                                &mut self.strain[r.clone()],
-                                &mut self.stress[r.clone()],
-                                &mut self.state[r],
-                            );
-                            for (a, &node) in conn[e * npe..(e + 1) * npe].iter().enumerate() {
-                                self.f_int[node as usize] += D::v_from(&fe[a][..d]);
-                            }
-                        }
-                        energy
-                    }
+                let r = c * CHUNK * nip..((c + 1) * CHUNK).min(self.mesh.elements()) * nip;
+                let out = PointsOut {
+                    strain: &mut self.strain[r.clone()],
+                    stress: &mut self.stress[r.clone()],
+                    state: &mut self.state[r],
                 };
+                *ce = chunk(c, out, Sink::Nodes(&mut self.f_int));
             }
         } else {
             self.slots
@@ -390,33 +373,12 @@ impl<D: Dim, M: Material> Solid<D, M> {
                 .zip(self.chunk_energy.par_iter_mut())
                 .enumerate()
                 .for_each(|(c, ((((slots, strain), stress), state), ce))| {
-                    *ce = match &lanes {
-                        Some(k) => k.run(
-                            level,
-                            c * CHUNK,
-                            PointsOut {
-                                strain,
-                                stress,
-                                state,
-                            },
-                            Sink::Slots(slots),
-                            0.0,
-                        ),
-                        None => {
-                            let mut energy = 0.0;
-                            for (k, fe) in slots.chunks_mut(npe).enumerate() {
-                                let r = k * nip..(k + 1) * nip;
-                                energy += element(
-                                    c * CHUNK + k,
-                                    fe,
-                                    &mut strain[r.clone()],
-                                    &mut stress[r.clone()],
-                                    &mut state[r],
-                                );
-                            }
-                            energy
-                        }
+                    let out = PointsOut {
+                        strain,
+                        stress,
+                        state,
                     };
+                    *ce = chunk(c, out, Sink::Slots(slots));
                 });
             let (slots, offsets, refs) = (&self.slots, &self.node_offsets, &self.node_slots);
             self.f_int
