@@ -1010,11 +1010,14 @@ max_strain = 0.1
 /// figures and Z_bond (a last-bit difference stays one), 1e-6 for strengths (a last-bit
 /// difference of the platform's libm, amplified by the breaks before the peak), bonds broken
 /// within 1 %. A change that moves one of them changes results: it says so and updates the
-/// table with the reason. Last moved by the orientations' integration (a step's turn by the
-/// increment's own (cos, sin) and a Newton step to unit length, round-off against the
-/// previous form): most figures by 1e-11, the biaxial test's peak by 0.8 % and its breaks
-/// from 149 to 136, the 3D Brazilian strength by 5e-5 (how far the breaks amplify round-off
-/// in those two).
+/// table with the reason. Last moved by the exact sums of the walls' forces and the ledger's
+/// chunks (`reduce::ExactSum`, the last bit of a platen's force against the plain sum in
+/// contact order): the biaxial test, whose confining servo feeds its walls' forces back,
+/// by 6e-4 in E, 0.8 % in its peak and its breaks from 136 to 149; the others by 1e-15 or
+/// less. Before that by the orientations' integration (a step's turn by the increment's own
+/// (cos, sin) and a Newton step to unit length): most figures by 1e-11, the biaxial test's
+/// peak by 0.8 % and its breaks from 149 to 136, the 3D Brazilian strength by 5e-5 (how far
+/// the breaks amplify round-off in those two).
 #[test]
 fn lab_results_are_pinned() {
     // (example, E Pa, nu, peak or tensile strength Pa, Z_bond, bonds broken)
@@ -1037,11 +1040,11 @@ fn lab_results_are_pinned() {
         ),
         (
             "biaxial_2d",
-            10993352946.287355,
-            0.17589814685347704,
-            99936509.10503776,
+            10987283564.622477,
+            0.17780264785795238,
+            100754399.13626657,
             4.129198966408269,
-            136.0,
+            149.0,
         ),
         (
             "ucs_3d",

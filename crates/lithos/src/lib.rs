@@ -11,6 +11,7 @@ pub mod driver;
 pub mod fem;
 pub mod io;
 pub mod math;
+pub mod reduce;
 pub mod run;
 pub mod simd;
 pub mod specimen;

@@ -42,8 +42,9 @@ fn direction<V: Vector>(v: V, n: f64, inv: f64) -> V {
     }
 }
 
-/// What the integration pass sums over the particles (in chunk order, so that the sums do
-/// not depend on the threads): the ledger's particle terms at level n, each work and
+/// What the integration pass sums over the particles (per chunk in particle order, the
+/// chunks' sums then exactly: the totals depend neither on the threads nor on the chunks'
+/// grouping): the ledger's particle terms at level n, each work and
 /// dissipation as its two trapezoidal halves `[dt/2 f^n . v^(n-1/2), dt/2 f^n . v^(n+1/2)]`,
 /// and the neighbour list's and divergence checks' data.
 #[derive(Clone, Copy, Debug, Default)]
@@ -61,20 +62,33 @@ pub struct IntegrationSums {
 }
 
 impl IntegrationSums {
-    /// Adds a chunk's sums (maxima for the checks).
-    fn add(&mut self, o: &Self) {
-        self.kinetic_translational += o.kinetic_translational;
-        self.kinetic_rotational += o.kinetic_rotational;
-        for (a, b) in [
-            (&mut self.work_body_forces, o.work_body_forces),
-            (&mut self.dissipated_damping, o.dissipated_damping),
-            (&mut self.work_prescribed, o.work_prescribed),
-        ] {
-            a[0] += b[0];
-            a[1] += b[1];
+    /// The total of the chunks' sums: each energy term summed exactly and rounded once
+    /// (`reduce::ExactSum`), so that the total does not depend on how the chunks are
+    /// grouped or ordered; maxima for the checks.
+    fn total(chunks: &[Self]) -> Self {
+        let mut e = crate::reduce::ExactSums::<8>::default();
+        let mut tot = Self::default();
+        for o in chunks {
+            e.add([
+                o.kinetic_translational,
+                o.kinetic_rotational,
+                o.work_body_forces[0],
+                o.work_body_forces[1],
+                o.dissipated_damping[0],
+                o.dissipated_damping[1],
+                o.work_prescribed[0],
+                o.work_prescribed[1],
+            ]);
+            tot.max_disp2 = tot.max_disp2.max(o.max_disp2);
+            tot.not_finite |= o.not_finite;
         }
-        self.max_disp2 = self.max_disp2.max(o.max_disp2);
-        self.not_finite |= o.not_finite;
+        let v = e.values();
+        tot.kinetic_translational = v[0];
+        tot.kinetic_rotational = v[1];
+        tot.work_body_forces = [v[2], v[3]];
+        tot.dissipated_damping = [v[4], v[5]];
+        tot.work_prescribed = [v[6], v[7]];
+        tot
     }
 }
 
@@ -296,13 +310,14 @@ impl<D: Dim> World<D> {
             return 0.0;
         }
         let p = &self.particles;
-        let s: f64 = self
-            .scratch
-            .dashpot
-            .iter()
-            .zip(&p.v)
-            .map(|(f, v)| f.dot(*v))
-            .sum();
+        // per chunk in particle order, the chunks exactly (as `IntegrationSums`)
+        let s = crate::reduce::exact_sum(
+            self.scratch
+                .dashpot
+                .chunks(CHUNK)
+                .zip(p.v.chunks(CHUNK))
+                .map(|(f, v)| f.iter().zip(v).map(|(f, v)| f.dot(*v)).sum::<f64>()),
+        );
         -0.5 * self.dt * s
     }
 
@@ -726,10 +741,6 @@ impl<D: Dim> World<D> {
                     not_finite: s[NOT_FINITE] != 0.0,
                 };
             });
-        let mut tot = IntegrationSums::default();
-        for s in &self.scratch.chunk_sums {
-            tot.add(s);
-        }
-        tot
+        IntegrationSums::total(&self.scratch.chunk_sums)
     }
 }

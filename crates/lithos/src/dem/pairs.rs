@@ -6,8 +6,13 @@
 //! sums; on several it splits the list into one run of whole chunks a thread, each run adds
 //! the pairs of the particles it alone touches straight into sums of its own, and only the
 //! pairs of particles shared by two runs write per-pair slots, which each such particle sums
-//! in the order of its adjacency list (`ParallelPlan`). Energies are summed per fixed-size
-//! chunk and added in chunk order. No float reduction depends on how threads were scheduled.
+//! in the order of its adjacency list (`ParallelPlan`). Energies are summed per chunk of
+//! pairs, in pair order, and the chunks' sums exactly (`reduce::ExactSum`). A chunk holds at
+//! most `CHUNK` pairs whose first particles `i` lie in one chunk of particles, counted from
+//! that particle chunk's first pair (`Pairs::chunks`): its members depend on that particle
+//! chunk's pairs alone, not on the pairs listed before it, so that whoever holds a chunk of
+//! particles with its pairs sums their energies to the same bits. No float reduction depends
+//! on how threads were scheduled or how the particles are shared out.
 
 use super::contact::{
     capped_shear, effective_radius, frictional_contact, opening_dissipation, BondModel, Bonds,
@@ -28,7 +33,7 @@ pub const NO_BOND: u32 = u32::MAX;
 /// ran slower there than on one); 128 measured no faster (docs/PERFORMANCE.md).
 pub const CHUNK: usize = 256;
 
-/// Energies summed over the pairs of one chunk, and its bonds that broke.
+/// Energies summed over the pairs of one chunk (`Pairs::chunks`), and its bonds that broke.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PairEnergy {
     pub bond: f64,
@@ -56,6 +61,10 @@ pub struct Pairs<D: Dim> {
     /// Weight of each pair's force, torques and energies (the coupling's 1 - alpha at the
     /// contact point); empty: every pair counts fully.
     pub weight: Vec<f64>,
+    /// The chunks of the list: chunk c is pairs `chunks[c]..chunks[c + 1]`, at most `CHUNK`
+    /// pairs with their `i` in one chunk of particles (module doc).
+    #[serde(skip)]
+    chunks: Vec<u32>,
     #[serde(skip)]
     pub chunk_energy: Vec<PairEnergy>,
     /// Adjacency (CSR): for particle p, `refs[offsets[p]..offsets[p+1]]` are `2*pair + side`
@@ -97,8 +106,10 @@ struct ParallelPlan<D: Dim> {
     /// Built for this many threads and this list (`valid` cleared when the list changes).
     threads: usize,
     valid: bool,
-    /// Pairs per run, a multiple of `CHUNK`.
-    run_len: usize,
+    /// Run r is pairs `run_start[r]..run_start[r + 1]`, chunks
+    /// `run_chunks[r]..run_chunks[r + 1]`.
+    run_start: Vec<usize>,
+    run_chunks: Vec<usize>,
     /// Per pair: bit 0 set if i is shared, bit 1 if j is.
     side: Vec<u8>,
     /// Per pair with a shared side: its slot in its run's `slots`.
@@ -127,6 +138,7 @@ impl<D: Dim> Default for Pairs<D> {
             shear: vec![],
             event: vec![],
             weight: vec![],
+            chunks: vec![0],
             chunk_energy: vec![],
             offsets: vec![0],
             refs: vec![],
@@ -153,10 +165,34 @@ impl<D: Dim> Pairs<D> {
     /// Sizes the per-step scratch (force slots, chunk sums) for the list, as a restored list
     /// comes without it.
     pub fn ensure_scratch(&mut self) {
-        let n = self.i.len();
-        self.chunk_energy
-            .resize(n.div_ceil(CHUNK), PairEnergy::default());
+        self.cut_chunks();
         self.plan.valid = false;
+    }
+
+    /// Cuts the list into its chunks (`chunks`): a new one at each chunk of particles (by
+    /// `i`, the list being in `(i, j)` order) and after every `CHUNK` pairs of one; sizes the
+    /// chunks' sums.
+    fn cut_chunks(&mut self) {
+        self.chunks.clear();
+        let mut start = 0usize;
+        for (k, &i) in self.i.iter().enumerate() {
+            let new_chunk = k == 0
+                || i as usize / CHUNK != self.i[k - 1] as usize / CHUNK
+                || k - start == CHUNK;
+            if new_chunk {
+                self.chunks.push(k as u32);
+                start = k;
+            }
+        }
+        self.chunks.push(self.i.len() as u32);
+        self.chunk_energy.clear();
+        self.chunk_energy
+            .resize(self.chunks.len() - 1, PairEnergy::default());
+    }
+
+    /// The pairs of chunk `c`.
+    fn chunk_range(&self, c: usize) -> std::ops::Range<usize> {
+        self.chunks[c] as usize..self.chunks[c + 1] as usize
     }
 
     /// Replaces the list by the neighbour pairs `(new_i, new_j)` (sorted) plus every intact
@@ -229,9 +265,7 @@ impl<D: Dim> Pairs<D> {
         let n = self.i.len();
         self.event.clear();
         self.event.resize(n, PairEvent::None);
-        self.chunk_energy.clear();
-        self.chunk_energy
-            .resize(n.div_ceil(CHUNK), PairEnergy::default());
+        self.cut_chunks();
         self.rebuild_adjacency(n_particles);
     }
 
@@ -270,29 +304,35 @@ impl<D: Dim> Pairs<D> {
         self.j = rows.iter().map(|r| r.1).collect();
         self.bond = rows.iter().map(|r| r.2).collect();
         self.shear = rows.iter().map(|r| r.3).collect();
+        self.cut_chunks();
         self.rebuild_adjacency(new_of.len());
     }
 
     /// Splits the list into one run of whole chunks a thread and finds which particles each
     /// run owns (`ParallelPlan`); O(particles + pairs), once a list.
     fn plan_runs(&mut self, threads: usize) {
-        let n = self.len();
         let np = self.offsets.len() - 1;
+        let n_chunks = self.chunks.len() - 1;
         let plan = &mut self.plan;
         plan.threads = threads;
         plan.valid = true;
-        plan.run_len = n.div_ceil(CHUNK).div_ceil(threads).max(1) * CHUNK;
-        let runs = n.div_ceil(plan.run_len);
+        // as many chunks a run, the last run the rest
+        let per_run = n_chunks.div_ceil(threads).max(1);
+        let runs = n_chunks.div_ceil(per_run);
+        plan.run_chunks.clear();
+        plan.run_chunks
+            .extend((0..=runs).map(|r| (r * per_run).min(n_chunks)));
+        plan.run_start.clear();
+        plan.run_start
+            .extend(plan.run_chunks.iter().map(|&c| self.chunks[c] as usize));
         plan.owner.clear();
         plan.owner.extend((0..np).map(|p| {
             let r = &self.refs[self.offsets[p] as usize..self.offsets[p + 1] as usize];
             match (r.first(), r.last()) {
                 (Some(&a), Some(&b)) => {
                     // refs are in increasing pair order: the first and last pair bound the rest
-                    let (ra, rb) = (
-                        (a >> 1) as usize / plan.run_len,
-                        (b >> 1) as usize / plan.run_len,
-                    );
+                    let rs = &plan.run_start;
+                    let (ra, rb) = (run_of(rs, (a >> 1) as usize), run_of(rs, (b >> 1) as usize));
                     if ra == rb {
                         ra as u32
                     } else {
@@ -325,7 +365,7 @@ impl<D: Dim> Pairs<D> {
                 if side == 0 {
                     return u32::MAX;
                 }
-                let n = &mut slots[k / plan.run_len];
+                let n = &mut slots[run_of(&plan.run_start, k)];
                 *n += 1;
                 *n - 1
             }));
@@ -364,37 +404,43 @@ impl<D: Dim> Pairs<D> {
         }
         let (pi, pj, pb, weights) = (&self.i, &self.j, &self.bond, &self.weight);
         let lanes = self.lanes.0;
+        let chunks = &self.chunks;
         let plan = &mut self.plan;
-        let (run_len, side, slot) = (plan.run_len, &plan.side, &plan.slot);
-        self.shear
-            .par_chunks_mut(run_len)
-            .zip(self.event.par_chunks_mut(run_len))
-            .zip(self.chunk_energy.par_chunks_mut(run_len / CHUNK))
-            .zip(plan.runs.par_iter_mut())
-            .enumerate()
-            .for_each(|(r, (((shear, event), energy), run))| {
-                run.f.fill(D::V::zero());
-                run.t.fill(D::A::zero());
-                let sums = RunSums {
-                    f: &mut run.f,
-                    t: &mut run.t,
-                    first: run.first,
-                    side,
-                    slot,
-                    slots: &mut run.slots,
-                };
-                let cut = PairsCut {
-                    start: r * run_len,
-                    i: pi,
-                    j: pj,
-                    bond: pb,
-                    weight: weights,
-                    shear,
-                    event,
-                    energy,
-                };
-                sum_pairs(kin, bonds, laws, domain, dt, lanes, cut, sums);
-            });
+        let (side, slot) = (&plan.side, &plan.slot);
+        let bounds = RunBounds {
+            pairs: &plan.run_start,
+            chunks: &plan.run_chunks,
+        };
+        let work = RunWork {
+            shear: &mut self.shear,
+            event: &mut self.event,
+            energy: &mut self.chunk_energy,
+        };
+        for_each_run(bounds, 0, work, &mut plan.runs, &|r, work, run| {
+            run.f.fill(D::V::zero());
+            run.t.fill(D::A::zero());
+            let sums = RunSums {
+                f: &mut run.f,
+                t: &mut run.t,
+                first: run.first,
+                side,
+                slot,
+                slots: &mut run.slots,
+            };
+            let c = bounds.chunks[r]..=bounds.chunks[r + 1];
+            let cut = PairsCut {
+                start: bounds.pairs[r],
+                chunks: &chunks[c],
+                i: pi,
+                j: pj,
+                bond: pb,
+                weight: weights,
+                shear: work.shear,
+                event: work.event,
+                energy: work.energy,
+            };
+            sum_pairs(kin, bonds, laws, domain, dt, lanes, cut, sums);
+        });
         let t0 = std::time::Instant::now();
         let (offsets, refs, plan) = (&self.offsets, &self.refs, &self.plan);
         f.par_chunks_mut(CHUNK)
@@ -415,7 +461,8 @@ impl<D: Dim> Pairs<D> {
                             let mut ts = D::A::zero();
                             for &r in &refs[offsets[p] as usize..offsets[p + 1] as usize] {
                                 let g = (r >> 1) as usize;
-                                let o = &plan.runs[g / plan.run_len].slots[plan.slot[g] as usize];
+                                let run = &plan.runs[run_of(&plan.run_start, g)];
+                                let o = &run.slots[plan.slot[g] as usize];
                                 if r & 1 == 0 {
                                     fs -= o.f;
                                     ts += o.ti;
@@ -463,6 +510,7 @@ impl<D: Dim> Pairs<D> {
         };
         let cut = PairsCut {
             start: 0,
+            chunks: &self.chunks,
             i: &self.i,
             j: &self.j,
             bond: &self.bond,
@@ -577,19 +625,86 @@ impl<D: Dim> Pairs<D> {
     pub fn chunks_with_breaks(&self) -> Vec<std::ops::Range<usize>> {
         (0..self.chunk_energy.len())
             .filter(|&c| self.chunk_energy[c].breaks > 0)
-            .map(|c| c * CHUNK..(c * CHUNK + CHUNK).min(self.len()))
+            .map(|c| self.chunk_range(c))
             .collect()
     }
 
-    /// Energies of the last evaluation, summed in chunk order.
+    /// Energies of the last evaluation: per chunk in pair order, the chunks' sums exactly
+    /// (`reduce::ExactSum`).
     pub fn energy(&self) -> PairEnergy {
-        let mut e = PairEnergy::default();
+        let mut s = crate::reduce::ExactSums::<3>::default();
         for c in &self.chunk_energy {
-            e.bond += c.bond;
-            e.contact += c.contact;
-            e.friction_dissipated += c.friction_dissipated;
+            s.add([c.bond, c.contact, c.friction_dissipated]);
         }
-        e
+        let [bond, contact, friction_dissipated] = s.values();
+        PairEnergy {
+            bond,
+            contact,
+            friction_dissipated,
+            ..Default::default()
+        }
+    }
+}
+
+/// The run holding pair `k`, of runs starting at `run_start` (`ParallelPlan`).
+fn run_of(run_start: &[usize], k: usize) -> usize {
+    run_start.partition_point(|&s| s <= k) - 1
+}
+
+/// Where the runs `r..` of a parallel force pass begin and end (`ParallelPlan`).
+#[derive(Clone, Copy)]
+struct RunBounds<'a> {
+    pairs: &'a [usize],
+    chunks: &'a [usize],
+}
+
+/// The per-pair and per-chunk arrays a run writes, for its pairs and chunks.
+struct RunWork<'a, D: Dim> {
+    shear: &'a mut [D::V],
+    event: &'a mut [PairEvent],
+    energy: &'a mut [PairEnergy],
+}
+
+/// Calls `visit(r, work, run)` for the runs `first..first + runs.len()` in parallel, each with
+/// its own stretch of `work`: the runs are of unequal lengths (whole chunks), so the arrays
+/// are split at their bounds, in halves down to one run (no allocation).
+fn for_each_run<D: Dim, F>(
+    bounds: RunBounds,
+    first: usize,
+    work: RunWork<D>,
+    runs: &mut [Run<D>],
+    visit: &F,
+) where
+    F: Fn(usize, RunWork<D>, &mut Run<D>) + Sync,
+{
+    match runs.len() {
+        0 => {}
+        1 => visit(first, work, &mut runs[0]),
+        n => {
+            let mid = first + n / 2;
+            let pairs = bounds.pairs[mid] - bounds.pairs[first];
+            let chunks = bounds.chunks[mid] - bounds.chunks[first];
+            let (s0, s1) = work.shear.split_at_mut(pairs);
+            let (e0, e1) = work.event.split_at_mut(pairs);
+            let (g0, g1) = work.energy.split_at_mut(chunks);
+            let (r0, r1) = runs.split_at_mut(n / 2);
+            let (w0, w1) = (
+                RunWork {
+                    shear: s0,
+                    event: e0,
+                    energy: g0,
+                },
+                RunWork {
+                    shear: s1,
+                    event: e1,
+                    energy: g1,
+                },
+            );
+            rayon::join(
+                || for_each_run(bounds, first, w0, r0, visit),
+                || for_each_run(bounds, mid, w1, r1, visit),
+            );
+        }
     }
 }
 
@@ -642,10 +757,12 @@ pub fn adjacency(i: &[u32], j: &[u32], n_particles: usize) -> (Vec<u32>, Vec<u32
     (offsets, refs)
 }
 
-/// A stretch of the pair list, `start..start + shear.len()` in whole chunks (`energy` their
-/// sums), with the list's index arrays whole.
+/// A stretch of the pair list, `start..start + shear.len()` in whole chunks (`chunks` their
+/// bounds in the whole list, one more than `energy`, their sums), with the list's index
+/// arrays whole.
 struct PairsCut<'a, D: Dim> {
     start: usize,
+    chunks: &'a [u32],
     i: &'a [u32],
     j: &'a [u32],
     bond: &'a [u32],
@@ -689,7 +806,7 @@ fn sum_pairs<D: Dim>(
 ) {
     let mut block = Block::default();
     for c in 0..cut.energy.len() {
-        let local = c * CHUNK..(c * CHUNK + CHUNK).min(cut.shear.len());
+        let local = cut.chunks[c] as usize - cut.start..cut.chunks[c + 1] as usize - cut.start;
         // a chunk of mostly bonded pairs has few plain contacts to stage (counted only when
         // the lanes are on)
         let g = cut.start + local.start..cut.start + local.end;
@@ -1039,6 +1156,7 @@ fn pair_force<D: Dim>(
 mod tests {
     use super::*;
     use crate::math::{D2, D3};
+    use glam::DVec2;
     use rand::{RngExt, SeedableRng};
 
     /// A cluster of particles with every pair closer than 2.3 radii listed: in contact or
@@ -1152,7 +1270,7 @@ mod tests {
         // the cases the pass must hand back or select are there
         assert!(e.contact > 0.0 && e.friction_dissipated > 0.0, "{e:?}");
         for level in Level::available() {
-            for threads in [1, 2] {
+            for threads in [1, 2, 3] {
                 let (got, _) = run(Some(level), threads);
                 let diff = want.iter().zip(&got).filter(|(a, b)| a != b).count();
                 assert_eq!(
@@ -1191,6 +1309,105 @@ mod tests {
         lanes_match_the_scalar_pass::<D3>(ContactTable::single(law), false);
     }
 
+    /// A chunk of pairs holds pairs of one chunk of particles, counted from its first pair:
+    /// a list without the pairs of the first chunk of particles (as a process that does not
+    /// hold it lists them) gives every other chunk the same pairs and the same energies to the
+    /// bit, on one thread and on three.
+    #[test]
+    fn a_chunks_energies_depend_on_its_particle_chunks_pairs_alone() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        let n = 4 * CHUNK;
+        let x: Vec<DVec2> = (0..n)
+            .map(|_| DVec2::new(rng.random::<f64>() * 30.0, rng.random::<f64>() * 30.0))
+            .collect();
+        let radius = vec![0.5; n];
+        let v: Vec<DVec2> = (0..n)
+            .map(|_| DVec2::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5))
+            .collect();
+        let (w, rot, species) = (vec![0.0; n], vec![D2::rot_identity(); n], vec![0u8; n]);
+        let kin = Kinematics::<D2> {
+            x: &x,
+            v: &v,
+            w: &w,
+            rot: &rot,
+            radius: &radius,
+            species: &species,
+        };
+        let (mut i, mut j) = (vec![], vec![]);
+        for a in 0..n {
+            for b in a + 1..n {
+                if (x[b] - x[a]).length() < 1.5 {
+                    i.push(a as u32);
+                    j.push(b as u32);
+                }
+            }
+        }
+        let laws = ContactTable::single(ContactLaw::linear(1e6, 4e5, 0.5));
+        let (bonds, domain) = (Bonds::<D2>::default(), Domain::default());
+        // the chunks' energies, keyed by (particle chunk, ordinal within it)
+        let chunk_energies = |keep: &dyn Fn(u32) -> bool, threads: usize| {
+            let (si, sj): (Vec<u32>, Vec<u32>) = i
+                .iter()
+                .zip(&j)
+                .filter(|(a, _)| keep(**a))
+                .map(|(a, b)| (*a, *b))
+                .unzip();
+            let mut p = Pairs::<D2>::default();
+            p.rebuild(&si, &sj, &bonds, n);
+            // springs from the pair's own particles, whoever lists it
+            for k in 0..p.len() {
+                let (a, b) = (p.i[k] as usize, p.j[k] as usize);
+                p.shear[k] = (x[b] - x[a]).perp() * 1e-3;
+            }
+            let (mut f, mut t) = (vec![DVec2::ZERO; n], vec![0.0; n]);
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                if threads == 1 {
+                    p.compute_forces_serial(&kin, &bonds, &laws, &domain, 1e-6, &mut f, &mut t);
+                } else {
+                    p.compute_forces(&kin, &bonds, &laws, &domain, 1e-6, &mut f, &mut t);
+                }
+            });
+            let mut out = std::collections::BTreeMap::new();
+            for c in 0..p.chunk_energy.len() {
+                let r = p.chunk_range(c);
+                assert!(r.len() <= CHUNK && !r.is_empty());
+                let pc = p.i[r.start] as usize / CHUNK;
+                assert_eq!(p.i[r.end - 1] as usize / CHUNK, pc, "chunk {c} straddles");
+                let ordinal = out.keys().filter(|(q, _)| *q == pc).count();
+                let e = p.chunk_energy[c];
+                out.insert(
+                    (pc, ordinal),
+                    [e.contact, e.friction_dissipated].map(f64::to_bits),
+                );
+            }
+            out
+        };
+        let all = chunk_energies(&|_| true, 1);
+        let first = CHUNK as u32;
+        assert!(
+            all.keys().filter(|(pc, _)| *pc == 1).count() >= 2,
+            "{:?}",
+            all.keys()
+        );
+        // energies to compare: most chunks have contacts and opening springs (a chunk's last
+        // few pairs may have none)
+        let live = all.values().filter(|e| e[0] != 0 && e[1] != 0).count();
+        assert!(2 * live > all.len(), "{live} of {}", all.len());
+        for threads in [1, 3] {
+            let rest = chunk_energies(&|a| a >= first, threads);
+            let want: std::collections::BTreeMap<_, _> = all
+                .iter()
+                .filter(|(k, _)| k.0 >= 1)
+                .map(|(k, v)| (*k, *v))
+                .collect();
+            assert_eq!(rest, want, "{threads} threads");
+        }
+    }
+
     /// A chain of particles, pair k joining k and k + 1, split into two runs: only the
     /// particle at the runs' seam has pairs in both, so it alone is shared; the others are
     /// their run's own, in spans that cover them.
@@ -1202,7 +1419,7 @@ mod tests {
         p.rebuild(&i, &j, &Bonds::default(), n + 1);
         p.plan_runs(2);
         let seam = 2 * CHUNK; // pair 2 CHUNK - 1 ends at it, pair 2 CHUNK starts at it
-        assert_eq!(p.plan.run_len, 2 * CHUNK);
+        assert_eq!(p.plan.run_start, vec![0, 2 * CHUNK, n]);
         for (q, &o) in p.plan.owner.iter().enumerate() {
             let want = match q {
                 _ if q == seam => SHARED,

@@ -20,6 +20,7 @@ use super::grid::CellList;
 use super::particles::{ramp_factor, Motion, Particles};
 use super::walls::WallEnergy;
 use crate::math::{Dim, Vector};
+use crate::reduce::ExactSums;
 use glam::DVec3;
 use std::sync::Arc;
 
@@ -953,11 +954,12 @@ impl<D: Dim> Tool<D> {
         f: &mut [D::V],
         t: &mut [D::A],
     ) -> WallEnergy {
-        let mut e = WallEnergy::default();
         let (vc, omega) = self.velocity_at(t_half);
         let q = self.orientation();
         let centre = self.state.centre;
-        let (mut total, mut moment) = (D::V::zero(), D::A::zero());
+        // force, moment (three components each) and energies summed exactly
+        // (`reduce::ExactSum`), as a wall's
+        let mut sums = ExactSums::<8>::default();
         let (shape, index, law) = (&self.shape, &self.index, &self.law);
         let s = &mut self.state;
         for (c, sh) in s.contacts.iter().zip(s.shear.iter_mut()) {
@@ -977,13 +979,13 @@ impl<D: Dim> Tool<D> {
             };
             if overlap <= 0.0 {
                 if *sh != D::V::zero() {
-                    if n != D::V::zero() {
-                        e.friction_dissipated +=
-                            opening_dissipation::<D>(law, n, *sh, v_rel(lever), dt);
+                    let d = if n != D::V::zero() {
+                        opening_dissipation::<D>(law, n, *sh, v_rel(lever), dt)
                     } else {
                         // gone beyond reach in one step: the spring's energy is lost as friction
-                        e.friction_dissipated += 0.5 * law.opening_kt() * sh.norm2();
-                    }
+                        0.5 * law.opening_kt() * sh.norm2()
+                    };
+                    sums.add([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, d]);
                     *sh = D::V::zero();
                 }
                 continue;
@@ -993,14 +995,18 @@ impl<D: Dim> Tool<D> {
                 frictional_contact::<D>(law, n, overlap, radius[k], v_rel(lever), twist, dt, sh);
             f[k] += r.f;
             t[k] += D::cross(lever, r.f);
-            total += r.f;
-            moment += D::cross(x[k] + lever - centre, r.f);
-            e.elastic += r.energy;
-            e.friction_dissipated += r.dissipated;
+            let ([fx, fy, fz], [mx, my, mz]) =
+                (r.f.to3(), D::cross(x[k] + lever - centre, r.f).to3());
+            sums.add([fx, fy, fz, mx, my, mz, r.energy, r.dissipated]);
         }
-        s.force_on_particles = total;
-        s.moment_on_particles = moment;
-        e
+        let v = sums.values();
+        s.force_on_particles = D::v_from(&v[..D::D]);
+        // the moment's components as `to3` gave them: in 2D the one about z, the last
+        s.moment_on_particles = D::a_from(&v[6 - D::DR..6]);
+        WallEnergy {
+            elastic: v[6],
+            friction_dissipated: v[7],
+        }
     }
 
     /// The power of the tool's forces on the particles at level n with the tool's velocity

@@ -5,6 +5,7 @@
 use super::contact::{contact_at_rest, frictional_contact, opening_dissipation, ContactLaw};
 use super::particles::{ramp_factor, Particles};
 use crate::math::{Dim, Vector};
+use crate::reduce::ExactSums;
 
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 #[serde(bound = "")]
@@ -135,8 +136,9 @@ impl<D: Dim> Wall<D> {
         f: &mut [D::V],
         t: &mut [D::A],
     ) -> WallEnergy {
-        let mut e = WallEnergy::default();
-        let mut total = D::V::zero();
+        // the total force and the energies summed exactly (`reduce::ExactSum`): the same bits
+        // whichever process holds which contacts (a servo feeds the force back)
+        let mut sums = ExactSums::<5>::default();
         let (point, normal, jaw) = (self.point, self.normal, self.jaw);
         for (c, sh) in self.contacts.iter().zip(self.shear.iter_mut()) {
             let k = *c as usize;
@@ -147,8 +149,8 @@ impl<D: Dim> Wall<D> {
             if overlap <= 0.0 {
                 // a contact that opened this step (most candidates have no spring left)
                 if *sh != D::V::zero() {
-                    e.friction_dissipated +=
-                        opening_dissipation::<D>(&self.law, n, *sh, v_rel(lever), dt);
+                    let d = opening_dissipation::<D>(&self.law, n, *sh, v_rel(lever), dt);
+                    sums.add([0.0, 0.0, 0.0, 0.0, d]);
                     *sh = D::V::zero();
                 }
                 continue;
@@ -158,12 +160,15 @@ impl<D: Dim> Wall<D> {
             let r = frictional_contact::<D>(&self.law, n, overlap, radius[k], v_rel, twist, dt, sh);
             f[k] += r.f;
             t[k] += D::cross(lever, r.f);
-            total += r.f;
-            e.elastic += r.energy;
-            e.friction_dissipated += r.dissipated;
+            let [fx, fy, fz] = r.f.to3();
+            sums.add([fx, fy, fz, r.energy, r.dissipated]);
         }
-        self.force_on_particles = total;
-        e
+        let v = sums.values();
+        self.force_on_particles = D::v_from(&v[..D::D]);
+        WallEnergy {
+            elastic: v[3],
+            friction_dissipated: v[4],
+        }
     }
 }
 

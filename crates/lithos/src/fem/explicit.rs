@@ -65,7 +65,7 @@ pub struct Explicit<D: Dim> {
     /// Reaction forces of the constrained components at the last step.
     pub reactions: Vec<f64>,
     constrained: Vec<[bool; 3]>,
-    /// The node update's sums per chunk of nodes (scratch, summed in chunk order).
+    /// The node update's sums per chunk of nodes (scratch, the chunks summed exactly).
     chunk_sums: Vec<[f64; 5]>,
 }
 
@@ -147,7 +147,7 @@ impl<D: Dim> Explicit<D> {
         let strain = solid.internal_forces();
         let first = self.steps == 0;
         // v^(n+1/2) per node, in parallel chunks of nodes; the chunks' sums (kinetic energy,
-        // the external and damping works' halves) added in chunk order: the same bits on any
+        // the external and damping works' halves) summed exactly: the same bits on any
         // number of threads
         let (mass, f_ext, f_coupling) = (&self.mass, &self.f_ext, &self.f_coupling);
         let (constrained, damping, f_int) = (&self.constrained, self.damping, &solid.f_int);
@@ -184,14 +184,12 @@ impl<D: Dim> Explicit<D> {
                 }
                 *sums = s;
             });
-        let (mut ke, mut w_ext_m, mut w_ext_p, mut d_m, mut d_p) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        // the chunks' sums exactly (`reduce::ExactSum`): their grouping does not matter
+        let mut sums = crate::reduce::ExactSums::<5>::default();
         for s in &self.chunk_sums {
-            ke += s[0];
-            w_ext_m += s[1];
-            w_ext_p += s[2];
-            d_m += s[3];
-            d_p += s[4];
+            sums.add(*s);
         }
+        let [ke, w_ext_m, w_ext_p, d_m, d_p] = sums.values();
         // reactions: what the constraint must supply to hold the prescribed motion,
         // R = m a_prescribed - (f_ext - f_int + f_damp) = f_int - f_ext (a = 0 at constant
         // velocity; damping is not applied to constrained components)

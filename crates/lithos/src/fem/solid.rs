@@ -395,7 +395,8 @@ impl<D: Dim, M: Material> Solid<D, M> {
                     }
                 });
         }
-        self.chunk_energy.iter().sum()
+        // per chunk in element order, the chunks exactly (`reduce::ExactSum`)
+        crate::reduce::exact_sum(self.chunk_energy.iter().copied())
     }
 
     /// The energy in the hourglass springs at the current displacement (weighted like the
