@@ -5,8 +5,10 @@
 pub mod averaging;
 pub mod bench;
 pub mod calibration;
+pub mod chunks;
 pub mod coupling;
 pub mod dem;
+pub mod distributed;
 pub mod driver;
 pub mod fem;
 pub mod io;

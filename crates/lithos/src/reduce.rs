@@ -199,6 +199,30 @@ impl<const N: usize> ExactSums<N> {
         }
     }
 
+    /// The digits of the sums (carried), to send to another process (`from_digits`).
+    pub fn to_digits(&self) -> Vec<Vec<i64>> {
+        self.0
+            .iter()
+            .map(|s| {
+                let mut c = s.clone();
+                c.carry();
+                let mut d = c.digits.to_vec();
+                d.push(c.special.to_bits() as i64);
+                d
+            })
+            .collect()
+    }
+
+    /// The sums `to_digits` gave.
+    pub fn from_digits(d: &[Vec<i64>]) -> Self {
+        Self(std::array::from_fn(|k| {
+            let mut s = ExactSum::new();
+            s.digits.copy_from_slice(&d[k][..DIGITS]);
+            s.special = f64::from_bits(d[k][DIGITS] as u64);
+            s
+        }))
+    }
+
     /// Each total rounded once (`ExactSum::value`).
     pub fn values(&self) -> [f64; N] {
         std::array::from_fn(|k| self.0[k].value())

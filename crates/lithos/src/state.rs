@@ -150,10 +150,7 @@ impl<D: Dim> World<D> {
         self.wall_disp_at_build = s.wall_disp_at_build;
         self.radius_growth_since_build = s.radius_growth_since_build;
         self.timers.rebuilds = s.rebuilds;
-        self.scratch.chunk_sums.resize(
-            self.particles.len().div_ceil(crate::dem::pairs::CHUNK),
-            Default::default(),
-        );
+        self.cut_particle_chunks();
         Ok(())
     }
 }

@@ -31,6 +31,9 @@ use crate::world::{BreakEvent, SimError, World};
 use rayon::prelude::*;
 use std::time::Instant;
 
+/// Chunks of particles a parallel task of the integration takes (1024 particles).
+const CHUNKS_A_TASK: usize = 4;
+
 /// Unit vector of `v` of norm `n` and `inv = 1 / n` (`DampingNorms`), zero at zero (damping
 /// acts against the motion, none at rest).
 #[inline(always)]
@@ -65,7 +68,7 @@ impl IntegrationSums {
     /// The total of the chunks' sums: each energy term summed exactly and rounded once
     /// (`reduce::ExactSum`), so that the total does not depend on how the chunks are
     /// grouped or ordered; maxima for the checks.
-    fn total(chunks: &[Self]) -> Self {
+    fn total<D: Dim>(chunks: &[Self], world: &World<D>) -> Self {
         let mut e = crate::reduce::ExactSums::<8>::default();
         let mut tot = Self::default();
         for o in chunks {
@@ -82,6 +85,10 @@ impl IntegrationSums {
             tot.max_disp2 = tot.max_disp2.max(o.max_disp2);
             tot.not_finite |= o.not_finite;
         }
+        // every process's chunks (nothing to merge on one)
+        world.merge_over_ranks(&mut e);
+        tot.max_disp2 = world.max_over_ranks(tot.max_disp2);
+        tot.not_finite = world.any_over_ranks(tot.not_finite);
         let v = e.values();
         tot.kinetic_translational = v[0];
         tot.kinetic_rotational = v[1];
@@ -129,6 +136,8 @@ impl<D: Dim> World<D> {
         self.timers.forces += t1 - t0;
         // 3.-4. velocities v^(n+1/2) and positions x^(n+1) in one pass
         let sums = self.integrate();
+        // a split run's ghosts move with their owners
+        self.exchange_ghosts();
         // finite elements: forces at u^n, v^(n+1/2), u^(n+1) (eqs. 29-33); coupled, the
         // eliminated particles then follow the nodes (eqs. 72-74)
         let (fe, fe_disp2) = self.step_finite_elements();
@@ -309,15 +318,13 @@ impl<D: Dim> World<D> {
         if !self.model.contacts.damped() {
             return 0.0;
         }
-        let p = &self.particles;
+        let (p, b) = (&self.particles, &self.scratch.chunks);
         // per chunk in particle order, the chunks exactly (as `IntegrationSums`)
-        let s = crate::reduce::exact_sum(
-            self.scratch
-                .dashpot
-                .chunks(CHUNK)
-                .zip(p.v.chunks(CHUNK))
-                .map(|(f, v)| f.iter().zip(v).map(|(f, v)| f.dot(*v)).sum::<f64>()),
-        );
+        let s = crate::reduce::exact_sum(b.windows(2).map(|c| {
+            let r = c[0] as usize..c[1] as usize;
+            let (f, v) = (&self.scratch.dashpot[r.clone()], &p.v[r]);
+            f.iter().zip(v).map(|(f, v)| f.dot(*v)).sum::<f64>()
+        }));
         -0.5 * self.dt * s
     }
 
@@ -428,7 +435,10 @@ impl<D: Dim> World<D> {
             we.0 += e.elastic;
             we.1 += e.friction_dissipated;
         }
-        let mut pe = self.pairs.energy();
+        // the chunks this process counts (all of them on one), then every process's
+        let mut es = self.pairs.energy_sums(|i| self.owns(i));
+        self.merge_over_ranks(&mut es);
+        let mut pe = crate::dem::pairs::Pairs::<D>::energy_of(&es);
         pe.dashpot_dissipated = self.add_dashpot_forces();
         (pe, we)
     }
@@ -611,6 +621,7 @@ impl<D: Dim> World<D> {
         let damped = damp.alpha_t != 0.0 || damp.alpha_r != 0.0;
         let track_orientation = self.model.track_orientation;
         let level = crate::simd::Level::detected();
+        let owned = self.split.as_ref().map(|s| &s.owned[..]);
         let p = &mut self.particles;
         let held_all = &p.held;
         let (f, t, m, im, jj, ij, motion, pv, pw, pr, xb) = (
@@ -626,121 +637,179 @@ impl<D: Dim> World<D> {
             &p.presc_ramp,
             &self.x_at_build,
         );
-        p.v.par_chunks_mut(CHUNK)
-            .zip(p.w.par_chunks_mut(CHUNK))
-            .zip(p.x.par_chunks_mut(CHUNK))
-            .zip(p.rot.par_chunks_mut(CHUNK))
-            .zip(self.scratch.chunk_sums.par_iter_mut())
-            .enumerate()
-            .for_each(|(c, ((((vc, wc), xc), rc), sums))| {
-                let base = c * CHUNK;
-                // One local array, stored in the chunk's sums at the end (measured with
-                // cachegrind on B3: as separate named locals the pass takes a fifth more
-                // instructions).
-                let mut s = [0.0; 10];
-                // chunk-local views of exactly the chunk's length: no bounds checks below
-                let r = base..base + vc.len();
-                let (f, t, m, im, jj, ij) = (
-                    &f[r.clone()],
-                    &t[r.clone()],
-                    &m[r.clone()],
-                    &im[r.clone()],
-                    &jj[r.clone()],
-                    &ij[r.clone()],
-                );
-                let held = &held_all[r.clone()];
-                let (motion, pv, pw, pr, xb) = (
-                    &motion[r.clone()],
-                    &pv[r.clone()],
-                    &pw[r.clone()],
-                    &pr[r.clone()],
-                    &xb[r],
-                );
-                // the damping's norms first, the chunk at once (`dem::nonviscous`)
-                let norms = damped.then(|| {
-                    let mut n = DampingNorms::default();
-                    n.fill::<D>(level, vc, wc, f, t, m, g);
-                    n
-                });
-                for (k, ((v, w), x)) in vc
-                    .iter_mut()
-                    .zip(wc.iter_mut())
-                    .zip(xc.iter_mut())
-                    .enumerate()
-                {
-                    let (v0, w0) = (*v, *w);
-                    match motion[k] {
-                        Motion::Free => {
-                            let f_ext = g * m[k];
-                            // eq. (25): against the motion, scaled by the unbalanced force;
-                            // eq. (26) with ||T_ext + T_cont|| (as printed it is circular).
-                            let (f_damp, t_damp) = if let Some(n) = &norms {
-                                (
-                                    direction(v0, n.v[k], n.inv_v[k])
-                                        * (-damp.alpha_t * n.force[k]),
-                                    direction(w0, n.w[k], n.inv_w[k])
-                                        * (-damp.alpha_r * n.torque[k]),
-                                )
-                            } else {
-                                (D::V::zero(), D::A::zero())
-                            };
-                            let v1 = crate::dem::particles::release_held::<D>(
-                                v0 + (f[k] + f_ext + f_damp) * (dt * im[k]),
-                                held[k],
-                            );
-                            let w1 = w0 + (t[k] + t_damp) * (dt * ij[k]);
-                            s[KE_T] += 0.5 * m[k] * v0.dot(v1);
-                            s[KE_R] += 0.5 * jj[k] * w0.dot(w1);
-                            s[BODY] += half * f_ext.dot(v0);
-                            s[BODY + 1] += half * f_ext.dot(v1);
-                            s[DAMP] -= half * (f_damp.dot(v0) + t_damp.dot(w0));
-                            s[DAMP + 1] -= half * (f_damp.dot(v1) + t_damp.dot(w1));
-                            *v = v1;
-                            *w = w1;
-                        }
-                        Motion::Prescribed => {
-                            let r = ramp_factor(t_next, pr[k]);
-                            let v1 = pv[k] * r;
-                            let w1 = pw[k] * r;
-                            // work done on the rest of the system through this particle
-                            s[PRESC] -= half * (f[k].dot(v0) + t[k].dot(w0));
-                            s[PRESC + 1] -= half * (f[k].dot(v1) + t[k].dot(w1));
-                            *v = v1;
-                            *w = w1;
-                        }
-                        Motion::Constrained => {
-                            // translation follows the nodes (`Coupling::follow_nodes`); the
-                            // rotation is free, eq. (86) 3
-                            let w1 = w0 + t[k] * (dt * ij[k]);
-                            s[KE_R] += 0.5 * jj[k] * w0.dot(w1);
-                            *w = w1;
-                            continue;
-                        }
-                        Motion::Fixed | Motion::ConstrainedAll => continue,
-                    }
-                    *x += *v * dt;
-                    let d2 = (*x - xb[k]).norm2();
-                    if !d2.is_finite() {
-                        s[NOT_FINITE] = 1.0;
-                    }
-                    s[MAX_D2] = s[MAX_D2].max(d2);
-                }
-                // The orientations in a loop of their own, from the new spins: the same
-                // operations, but off the velocities' chain and in vector registers
-                // (`dem::orientation`).
-                if track_orientation {
-                    crate::dem::orientation::advance::<D>(level, rc, wc, motion, dt);
-                }
-                *sums = IntegrationSums {
-                    kinetic_translational: s[KE_T],
-                    kinetic_rotational: s[KE_R],
-                    work_body_forces: [s[BODY], s[BODY + 1]],
-                    dissipated_damping: [s[DAMP], s[DAMP + 1]],
-                    work_prescribed: [s[PRESC], s[PRESC + 1]],
-                    max_disp2: s[MAX_D2],
-                    not_finite: s[NOT_FINITE] != 0.0,
-                };
+        // one chunk of particles, `r` (`Scratch::chunks`), with its velocities, spins,
+        // positions and orientations
+        let pass = |base: usize,
+                    vc: &mut [D::V],
+                    wc: &mut [D::A],
+                    xc: &mut [D::V],
+                    rc: &mut [D::R],
+                    sums: &mut IntegrationSums| {
+            // One local array, stored in the chunk's sums at the end (measured with
+            // cachegrind on B3: as separate named locals the pass takes a fifth more
+            // instructions).
+            let mut s = [0.0; 10];
+            // chunk-local views of exactly the chunk's length: no bounds checks below (the
+            // range from the chunk's own length, which the compiler then knows they share)
+            let r = base..base + vc.len();
+            let (f, t, m, im, jj, ij) = (
+                &f[r.clone()],
+                &t[r.clone()],
+                &m[r.clone()],
+                &im[r.clone()],
+                &jj[r.clone()],
+                &ij[r.clone()],
+            );
+            let held = &held_all[r.clone()];
+            let (motion, pv, pw, pr, xb) = (
+                &motion[r.clone()],
+                &pv[r.clone()],
+                &pw[r.clone()],
+                &pr[r.clone()],
+                &xb[r],
+            );
+            // the damping's norms first, the chunk at once (`dem::nonviscous`)
+            let norms = damped.then(|| {
+                let mut n = DampingNorms::default();
+                n.fill::<D>(level, vc, wc, f, t, m, g);
+                n
             });
-        IntegrationSums::total(&self.scratch.chunk_sums)
+            for (k, ((v, w), x)) in vc
+                .iter_mut()
+                .zip(wc.iter_mut())
+                .zip(xc.iter_mut())
+                .enumerate()
+            {
+                let (v0, w0) = (*v, *w);
+                match motion[k] {
+                    Motion::Free => {
+                        let f_ext = g * m[k];
+                        // eq. (25): against the motion, scaled by the unbalanced force;
+                        // eq. (26) with ||T_ext + T_cont|| (as printed it is circular).
+                        let (f_damp, t_damp) = if let Some(n) = &norms {
+                            (
+                                direction(v0, n.v[k], n.inv_v[k]) * (-damp.alpha_t * n.force[k]),
+                                direction(w0, n.w[k], n.inv_w[k]) * (-damp.alpha_r * n.torque[k]),
+                            )
+                        } else {
+                            (D::V::zero(), D::A::zero())
+                        };
+                        let v1 = crate::dem::particles::release_held::<D>(
+                            v0 + (f[k] + f_ext + f_damp) * (dt * im[k]),
+                            held[k],
+                        );
+                        let w1 = w0 + (t[k] + t_damp) * (dt * ij[k]);
+                        s[KE_T] += 0.5 * m[k] * v0.dot(v1);
+                        s[KE_R] += 0.5 * jj[k] * w0.dot(w1);
+                        s[BODY] += half * f_ext.dot(v0);
+                        s[BODY + 1] += half * f_ext.dot(v1);
+                        s[DAMP] -= half * (f_damp.dot(v0) + t_damp.dot(w0));
+                        s[DAMP + 1] -= half * (f_damp.dot(v1) + t_damp.dot(w1));
+                        *v = v1;
+                        *w = w1;
+                    }
+                    Motion::Prescribed => {
+                        let r = ramp_factor(t_next, pr[k]);
+                        let v1 = pv[k] * r;
+                        let w1 = pw[k] * r;
+                        // work done on the rest of the system through this particle
+                        s[PRESC] -= half * (f[k].dot(v0) + t[k].dot(w0));
+                        s[PRESC + 1] -= half * (f[k].dot(v1) + t[k].dot(w1));
+                        *v = v1;
+                        *w = w1;
+                    }
+                    Motion::Constrained => {
+                        // translation follows the nodes (`Coupling::follow_nodes`); the
+                        // rotation is free, eq. (86) 3
+                        let w1 = w0 + t[k] * (dt * ij[k]);
+                        s[KE_R] += 0.5 * jj[k] * w0.dot(w1);
+                        *w = w1;
+                        continue;
+                    }
+                    Motion::Fixed | Motion::ConstrainedAll => continue,
+                }
+                *x += *v * dt;
+                let d2 = (*x - xb[k]).norm2();
+                if !d2.is_finite() {
+                    s[NOT_FINITE] = 1.0;
+                }
+                s[MAX_D2] = s[MAX_D2].max(d2);
+            }
+            // The orientations in a loop of their own, from the new spins: the same
+            // operations, but off the velocities' chain and in vector registers
+            // (`dem::orientation`).
+            if track_orientation {
+                crate::dem::orientation::advance::<D>(level, rc, wc, motion, dt);
+            }
+            *sums = IntegrationSums {
+                kinetic_translational: s[KE_T],
+                kinetic_rotational: s[KE_R],
+                work_body_forces: [s[BODY], s[BODY + 1]],
+                dissipated_damping: [s[DAMP], s[DAMP + 1]],
+                work_prescribed: [s[PRESC], s[PRESC + 1]],
+                max_disp2: s[MAX_D2],
+                not_finite: s[NOT_FINITE] != 0.0,
+            };
+        };
+        if owned.is_none() {
+            // every particle here: the chunks are the multiples of CHUNK, which rayon's own
+            // split cuts (measured: 2 % fewer instructions on B1_s than `split_join`)
+            p.v.par_chunks_mut(CHUNK)
+                .zip(p.w.par_chunks_mut(CHUNK))
+                .zip(p.x.par_chunks_mut(CHUNK))
+                .zip(p.rot.par_chunks_mut(CHUNK))
+                .zip(self.scratch.chunk_sums.par_iter_mut())
+                .enumerate()
+                .for_each(|(c, ((((v, w), x), rot), s))| pass(c * CHUNK, v, w, x, rot, s));
+            return IntegrationSums::total(&self.scratch.chunk_sums, self);
+        }
+        let bounds = &self.scratch.chunks;
+        let at = |c: usize| bounds[c] as usize;
+        let work = (
+            &mut p.v[..],
+            &mut p.w[..],
+            &mut p.x[..],
+            &mut p.rot[..],
+            &mut self.scratch.chunk_sums[..],
+        );
+        crate::chunks::split_join(
+            0..bounds.len() - 1,
+            CHUNKS_A_TASK,
+            work,
+            &|(v, w, x, rot, sums), lo, mid| {
+                let k = at(mid) - at(lo);
+                let (v, w, x, rot) = (
+                    v.split_at_mut(k),
+                    w.split_at_mut(k),
+                    x.split_at_mut(k),
+                    rot.split_at_mut(k),
+                );
+                let sums = sums.split_at_mut(mid - lo);
+                (
+                    (v.0, w.0, x.0, rot.0, sums.0),
+                    (v.1, w.1, x.1, rot.1, sums.1),
+                )
+            },
+            &|cs, (v, w, x, rot, sums)| {
+                let first = at(cs.start);
+                for (c, s) in cs.zip(sums.iter_mut()) {
+                    // a split run's ghosts are their owners' to move
+                    if owned.is_some_and(|o| !o[at(c)]) {
+                        *s = IntegrationSums::default();
+                        continue;
+                    }
+                    let l = at(c) - first..at(c + 1) - first;
+                    pass(
+                        at(c),
+                        &mut v[l.clone()],
+                        &mut w[l.clone()],
+                        &mut x[l.clone()],
+                        &mut rot[l],
+                        s,
+                    );
+                }
+            },
+        );
+        IntegrationSums::total(&self.scratch.chunk_sums, self)
     }
 }

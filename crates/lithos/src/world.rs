@@ -121,6 +121,9 @@ pub(crate) struct Scratch<D: Dim> {
     pub(crate) cells: CellList,
     pub(crate) new_i: Vec<u32>,
     pub(crate) new_j: Vec<u32>,
+    /// The chunks of particles: chunk c is particles `chunks[c]..chunks[c + 1]`, at most
+    /// `CHUNK` of one `slot / CHUNK` (`World::cut_particle_chunks`).
+    pub(crate) chunks: Vec<u32>,
     pub(crate) chunk_sums: Vec<crate::step::IntegrationSums>,
     /// Each particle's sum of contact dashpot forces of the step (empty without damping).
     pub(crate) dashpot: Vec<D::V>,
@@ -132,6 +135,7 @@ impl<D: Dim> Default for Scratch<D> {
             cells: CellList::default(),
             new_i: vec![],
             new_j: vec![],
+            chunks: vec![0],
             chunk_sums: vec![],
             dashpot: vec![],
         }
@@ -177,6 +181,9 @@ pub struct World<D: Dim> {
     /// Running sums of works and dissipations (trapezoidal, see dem::energy).
     pub(crate) running: crate::dem::energy::Energy,
     pub(crate) initialized: bool,
+    /// This process's share of a run split among processes (`distributed`); none: it holds
+    /// every particle.
+    pub(crate) split: Option<crate::distributed::Split>,
 }
 
 impl<D: Dim> World<D> {
@@ -216,6 +223,7 @@ impl<D: Dim> World<D> {
             tool_breach: None,
             running: Default::default(),
             initialized: false,
+            split: None,
         }
     }
 
@@ -367,6 +375,10 @@ impl<D: Dim> World<D> {
         let n = self.particles.len();
         let new_of = crate::math::inverse_permutation(order);
         self.particles.permute(order);
+        // the new order is the run's
+        for (k, s) in self.particles.slot.iter_mut().enumerate() {
+            *s = k as u32;
+        }
         for b in self.bonds.iter_mut() {
             let (a, c) = (new_of[b.i as usize] as u32, new_of[b.j as usize] as u32);
             if a < c {
@@ -414,6 +426,8 @@ impl<D: Dim> World<D> {
     /// time step on the new network.
     pub fn rebuild_neighbours(&mut self) {
         let t0 = std::time::Instant::now();
+        // a split run's ghosts first: the list is made over the owned particles and them
+        self.refresh_ghosts();
         let p = &mut self.particles;
         if self.model.domain.any_periodic() {
             for x in p.x.iter_mut() {
@@ -430,12 +444,17 @@ impl<D: Dim> World<D> {
             &mut self.scratch.new_i,
             &mut self.scratch.new_j,
         );
+        self.keep_held_pairs();
+        let p = &self.particles;
         self.pairs.rebuild(
             &self.scratch.new_i,
             &self.scratch.new_j,
             &self.bonds,
             p.len(),
         );
+        if self.split.is_some() {
+            self.pairs.cut_chunks_by_slot(&p.slot);
+        }
         if let (Some(c), Some(fe)) = (&self.coupling, &self.fem) {
             c.fill_pair_weights(fe, &mut self.pairs, &self.particles, &self.model.domain);
         }
@@ -472,16 +491,35 @@ impl<D: Dim> World<D> {
         if self.model.bound_on_rebuild {
             self.update_critical_time_step();
         }
-        self.scratch
-            .chunk_sums
-            .resize(self.particles.len().div_ceil(CHUNK), Default::default());
+        self.cut_particle_chunks();
         self.timers.rebuilds += 1;
         self.timers.neighbours += t0.elapsed();
+    }
+
+    /// Cuts the particles into their chunks (`Scratch::chunks`): a new one where
+    /// `slot / CHUNK` changes, so that a chunk's members are the run's chunk of particles
+    /// whoever holds them; sizes the chunks' sums. (With every particle held, as here, the
+    /// chunks are the multiples of `CHUNK`.)
+    pub(crate) fn cut_particle_chunks(&mut self) {
+        let slot = &self.particles.slot;
+        crate::chunks::cut(
+            slot.len(),
+            CHUNK,
+            |k| slot[k] as usize / CHUNK,
+            &mut self.scratch.chunks,
+        );
+        let n = self.scratch.chunks.len() - 1;
+        self.scratch.chunk_sums.resize(n, Default::default());
     }
 
     /// The critical step of the listed network (eqs. 16-18, a guaranteed bound), kept with
     /// the smallest one of the run.
     pub fn update_critical_time_step(&mut self) {
+        let all_max = |x: f64| self.max_over_ranks(x);
+        let rows = crate::dem::timestep::RowSelection {
+            held: self.split.as_ref().map(|s| &s.owned[..]),
+            all_max: &all_max,
+        };
         self.critical_time_step = critical_time_step(
             &self.particles,
             &self.pairs,
@@ -490,6 +528,7 @@ impl<D: Dim> World<D> {
             &self.walls,
             &self.tools,
             &self.model.domain,
+            &rows,
         );
         self.critical_time_step_min = self.critical_time_step_min.min(self.critical_time_step);
     }

@@ -9,6 +9,7 @@ mod verification {
     pub mod common;
     mod coupling;
     mod damping;
+    mod distributed;
     mod energy;
     mod fem_dynamics;
     pub mod fem_elements;

@@ -602,6 +602,7 @@ impl<D: Dim> Coupling<D> {
             tools,
             domain,
             Some(&dofs),
+            &crate::dem::timestep::RowSelection::ALL,
         )
     }
 

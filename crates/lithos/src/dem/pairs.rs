@@ -169,22 +169,13 @@ impl<D: Dim> Pairs<D> {
         self.plan.valid = false;
     }
 
-    /// Cuts the list into its chunks (`chunks`): a new one at each chunk of particles (by
-    /// `i`, the list being in `(i, j)` order) and after every `CHUNK` pairs of one; sizes the
-    /// chunks' sums.
+    /// Cuts the list into its chunks (`chunks`): a new one at each chunk of particles (of
+    /// `i`, the list being in `(i, j)` order; `i / CHUNK`, the particle's chunk when one
+    /// process holds every particle) and after every `CHUNK` pairs of one; sizes the chunks'
+    /// sums.
     fn cut_chunks(&mut self) {
-        self.chunks.clear();
-        let mut start = 0usize;
-        for (k, &i) in self.i.iter().enumerate() {
-            let new_chunk = k == 0
-                || i as usize / CHUNK != self.i[k - 1] as usize / CHUNK
-                || k - start == CHUNK;
-            if new_chunk {
-                self.chunks.push(k as u32);
-                start = k;
-            }
-        }
-        self.chunks.push(self.i.len() as u32);
+        let i = &self.i;
+        crate::chunks::cut(i.len(), CHUNK, |k| i[k] as usize / CHUNK, &mut self.chunks);
         self.chunk_energy.clear();
         self.chunk_energy
             .resize(self.chunks.len() - 1, PairEnergy::default());
@@ -308,6 +299,49 @@ impl<D: Dim> Pairs<D> {
         self.rebuild_adjacency(new_of.len());
     }
 
+    /// Keeps the pairs whose two particles `new_of` maps (`u32::MAX`: gone), renumbered;
+    /// `new_of` keeps the particles' order, so the list stays in `(i, j)` order. For the
+    /// histories a rebuild carries over (a split run's new local indices); the adjacency and
+    /// chunks are left to that rebuild.
+    pub fn keep_mapped(&mut self, new_of: &[u32]) {
+        let mut w = 0;
+        for k in 0..self.len() {
+            let (a, b) = (new_of[self.i[k] as usize], new_of[self.j[k] as usize]);
+            if a == u32::MAX || b == u32::MAX {
+                continue;
+            }
+            debug_assert!(a < b);
+            self.i[w] = a;
+            self.j[w] = b;
+            self.bond[w] = self.bond[k];
+            self.shear[w] = self.shear[k];
+            w += 1;
+        }
+        self.i.truncate(w);
+        self.j.truncate(w);
+        self.bond.truncate(w);
+        self.shear.truncate(w);
+        self.event.truncate(w);
+        self.weight.clear();
+        self.plan.valid = false;
+    }
+
+    /// Cuts the chunks by the particles' chunks in the run (`slot / CHUNK`), for a list
+    /// over a split run's local indices (`cut_chunks`).
+    pub fn cut_chunks_by_slot(&mut self, slot: &[u32]) {
+        let i = &self.i;
+        crate::chunks::cut(
+            i.len(),
+            CHUNK,
+            |k| slot[i[k] as usize] as usize / CHUNK,
+            &mut self.chunks,
+        );
+        self.chunk_energy.clear();
+        self.chunk_energy
+            .resize(self.chunks.len() - 1, PairEnergy::default());
+        self.plan.valid = false;
+    }
+
     /// Splits the list into one run of whole chunks a thread and finds which particles each
     /// run owns (`ParallelPlan`); O(particles + pairs), once a list.
     fn plan_runs(&mut self, threads: usize) {
@@ -416,7 +450,7 @@ impl<D: Dim> Pairs<D> {
             event: &mut self.event,
             energy: &mut self.chunk_energy,
         };
-        for_each_run(bounds, 0, work, &mut plan.runs, &|r, work, run| {
+        for_each_run(bounds, work, &mut plan.runs, &|r, work, run| {
             run.f.fill(D::V::zero());
             run.t.fill(D::A::zero());
             let sums = RunSums {
@@ -632,10 +666,24 @@ impl<D: Dim> Pairs<D> {
     /// Energies of the last evaluation: per chunk in pair order, the chunks' sums exactly
     /// (`reduce::ExactSum`).
     pub fn energy(&self) -> PairEnergy {
+        Self::energy_of(&self.energy_sums(|_| true))
+    }
+
+    /// The exact sums (bond, contact, friction) over the chunks whose first particle `i`
+    /// passes `counted` (a split run counts the chunks of the particles it owns).
+    pub fn energy_sums(&self, counted: impl Fn(usize) -> bool) -> crate::reduce::ExactSums<3> {
         let mut s = crate::reduce::ExactSums::<3>::default();
-        for c in &self.chunk_energy {
-            s.add([c.bond, c.contact, c.friction_dissipated]);
+        for (c, e) in self.chunk_energy.iter().enumerate() {
+            let first = self.chunks[c] as usize;
+            if counted(self.i[first] as usize) {
+                s.add([e.bond, e.contact, e.friction_dissipated]);
+            }
         }
+        s
+    }
+
+    /// The energies of `energy_sums`' totals.
+    pub fn energy_of(s: &crate::reduce::ExactSums<3>) -> PairEnergy {
         let [bond, contact, friction_dissipated] = s.values();
         PairEnergy {
             bond,
@@ -665,47 +713,33 @@ struct RunWork<'a, D: Dim> {
     energy: &'a mut [PairEnergy],
 }
 
-/// Calls `visit(r, work, run)` for the runs `first..first + runs.len()` in parallel, each with
-/// its own stretch of `work`: the runs are of unequal lengths (whole chunks), so the arrays
-/// are split at their bounds, in halves down to one run (no allocation).
-fn for_each_run<D: Dim, F>(
-    bounds: RunBounds,
-    first: usize,
-    work: RunWork<D>,
-    runs: &mut [Run<D>],
-    visit: &F,
-) where
+/// Calls `visit(r, work, run)` for every run in parallel, each with its own stretch of
+/// `work`: the runs are of unequal lengths (whole chunks), so the arrays are cut at their
+/// bounds (`chunks::split_join`).
+fn for_each_run<D: Dim, F>(bounds: RunBounds, work: RunWork<D>, runs: &mut [Run<D>], visit: &F)
+where
     F: Fn(usize, RunWork<D>, &mut Run<D>) + Sync,
 {
-    match runs.len() {
-        0 => {}
-        1 => visit(first, work, &mut runs[0]),
-        n => {
-            let mid = first + n / 2;
-            let pairs = bounds.pairs[mid] - bounds.pairs[first];
-            let chunks = bounds.chunks[mid] - bounds.chunks[first];
-            let (s0, s1) = work.shear.split_at_mut(pairs);
-            let (e0, e1) = work.event.split_at_mut(pairs);
-            let (g0, g1) = work.energy.split_at_mut(chunks);
-            let (r0, r1) = runs.split_at_mut(n / 2);
-            let (w0, w1) = (
-                RunWork {
-                    shear: s0,
-                    event: e0,
-                    energy: g0,
-                },
-                RunWork {
-                    shear: s1,
-                    event: e1,
-                    energy: g1,
-                },
-            );
-            rayon::join(
-                || for_each_run(bounds, first, w0, r0, visit),
-                || for_each_run(bounds, mid, w1, r1, visit),
-            );
-        }
-    }
+    crate::chunks::split_join(
+        0..runs.len(),
+        1,
+        (work, runs),
+        &|(w, runs): (RunWork<D>, &mut [Run<D>]), lo, mid| {
+            let pairs = bounds.pairs[mid] - bounds.pairs[lo];
+            let chunks = bounds.chunks[mid] - bounds.chunks[lo];
+            let (s0, s1) = w.shear.split_at_mut(pairs);
+            let (e0, e1) = w.event.split_at_mut(pairs);
+            let (g0, g1) = w.energy.split_at_mut(chunks);
+            let (r0, r1) = runs.split_at_mut(mid - lo);
+            let half = |shear, event, energy| RunWork {
+                shear,
+                event,
+                energy,
+            };
+            ((half(s0, e0, g0), r0), (half(s1, e1, g1), r1))
+        },
+        &|r, (w, runs)| visit(r.start, w, &mut runs[0]),
+    );
 }
 
 /// What the pair loop reads of the particles.

@@ -55,6 +55,11 @@ macro_rules! particle_store {
                 vec![$(self.$name.len()),*]
             }
 
+            /// Appends particle `k` of `o`, every array's entry (a split run's copies).
+            pub fn push_from(&mut self, o: &Self, k: usize) {
+                $(self.$name.push(o.$name[k].clone());)*
+            }
+
             /// Reorders every per-particle array: new slot `k` takes old slot `order[k]`.
             pub fn permute(&mut self, order: &[usize]) {
                 $(crate::math::permute(&mut self.$name, order);)*
@@ -65,6 +70,10 @@ macro_rules! particle_store {
 
 particle_store! {
     gid: u64,
+    /// The particle's index in the run's order (set by `World::initialize`: the order of
+    /// the cells), which one process holding every particle gives its local index: it
+    /// decides the particle's chunk (`slot / CHUNK`) and the order of its pairs.
+    slot: u32,
     /// Position x^n.
     x: D::V,
     /// Reference (undisplaced) position, for displacement output.
@@ -110,6 +119,7 @@ impl<D: Dim> Particles<D> {
         let (m, j) = D::mass_inertia(density, radius, sphere_2d);
         let k = self.len();
         self.gid.push(k as u64);
+        self.slot.push(k as u32);
         self.x.push(x);
         self.x_ref.push(x);
         self.v.push(D::V::zero());
@@ -220,6 +230,6 @@ mod store_tests {
     fn every_field_is_pushed_and_permuted() {
         push_and_permute::<D2>();
         push_and_permute::<D3>();
-        assert_eq!(Particles::<D2>::FIELDS.len(), 19);
+        assert_eq!(Particles::<D2>::FIELDS.len(), 20);
     }
 }

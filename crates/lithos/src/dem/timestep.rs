@@ -110,13 +110,34 @@ pub fn omega_max_squared<D: Dim>(
     tools: &[Tool<D>],
     domain: &super::grid::Domain,
     coupled: Option<&ExtraDofs>,
+    rows: &RowSelection,
 ) -> f64 {
-    let lam = bound(p, pairs, bonds, laws, walls, tools, domain, false, coupled);
+    let lam = (rows.all_max)(bound(
+        p, pairs, bonds, laws, walls, tools, domain, false, coupled, rows.held,
+    ));
     if lam > 0.0 || coupled.is_some() {
         lam
     } else {
-        bound(p, pairs, bonds, laws, walls, tools, domain, true, None)
+        (rows.all_max)(bound(
+            p, pairs, bonds, laws, walls, tools, domain, true, None, rows.held,
+        ))
     }
+}
+
+/// Whose rows the bound takes (`held`: a split run's own particles, not its ghosts, whose
+/// rows miss the pairs it does not hold; none: every particle), and how the ranks' maxima
+/// are merged (`all_max`; the identity on one process).
+pub struct RowSelection<'a> {
+    pub held: Option<&'a [bool]>,
+    pub all_max: &'a (dyn Fn(f64) -> f64 + Sync),
+}
+
+impl RowSelection<'static> {
+    /// Every particle's rows, on one process.
+    pub const ALL: RowSelection<'static> = RowSelection {
+        held: None,
+        all_max: &|x| x,
+    };
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -130,7 +151,9 @@ fn bound<D: Dim>(
     domain: &super::grid::Domain,
     all_free: bool,
     coupled: Option<&ExtraDofs>,
+    held: Option<&[bool]>,
 ) -> f64 {
+    let held = |a: usize| held.is_none_or(|h| h[a]);
     // Rows are summed particle by particle, each from its own pairs (the list's adjacency)
     // and rigid contacts, and taken into the maximum at once: only the nodes' rows are kept
     // for the whole pass. (A row for every particle's translation and rotation, 160 B a
@@ -384,7 +407,13 @@ fn bound<D: Dim>(
             .with_min_len(256)
             .map_init(
                 || (vec![], vec![]),
-                |(ta, tb), a| particle(a, ta, tb, &mut []),
+                |(ta, tb), a| {
+                    if held(a) {
+                        particle(a, ta, tb, &mut [])
+                    } else {
+                        0.0
+                    }
+                },
             )
             .reduce(|| 0.0, f64::max)
     } else {
@@ -422,6 +451,7 @@ fn bound<D: Dim>(
 /// Critical time step 2 / omega_max from the bound (infinite with nothing to integrate),
 /// times the dashpots' factor (`ContactTable::step_factor`: the single contact's exact rule
 /// for its largest damping ratio).
+#[allow(clippy::too_many_arguments)]
 pub fn critical_time_step<D: Dim>(
     p: &Particles<D>,
     pairs: &Pairs<D>,
@@ -430,8 +460,9 @@ pub fn critical_time_step<D: Dim>(
     walls: &[Wall<D>],
     tools: &[Tool<D>],
     domain: &super::grid::Domain,
+    rows: &RowSelection,
 ) -> f64 {
-    let lam = omega_max_squared(p, pairs, bonds, laws, walls, tools, domain, None);
+    let lam = omega_max_squared(p, pairs, bonds, laws, walls, tools, domain, None, rows);
     if lam > 0.0 {
         2.0 / lam.sqrt() * laws.step_factor()
     } else {

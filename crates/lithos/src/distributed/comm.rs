@@ -1,0 +1,133 @@
+//! How the processes of a split run talk: a small message interface (`Comm`) that MPI
+//! implements for runs on many machines (the `lithos-cli` crate's `mpi` feature), and
+//! `Threads`, the same interface between threads of one process, with which the tests run a
+//! split world on any number of ranks without MPI.
+
+use crate::reduce::ExactSums;
+use std::sync::{Arc, Barrier, Mutex};
+
+/// The collective operations a split world needs. Every rank calls each one in the same
+/// order (they are collective); each returns when every rank has called it.
+pub trait Comm: Send + Sync {
+    /// This process's rank, 0..size.
+    fn rank(&self) -> usize;
+    fn size(&self) -> usize;
+    /// Every rank's `mine`, in rank order.
+    fn all_gather(&self, mine: Vec<u8>) -> Vec<Vec<u8>>;
+    /// Sends `out[q]` to rank q; returns what each rank sent to this one, in rank order.
+    fn all_to_all(&self, out: Vec<Vec<u8>>) -> Vec<Vec<u8>>;
+}
+
+/// The exact sums of every rank merged (`ExactSum::merge`: the same bits whatever the ranks
+/// held), through `all_gather`.
+pub fn merge_exact_over<const N: usize>(comm: &dyn Comm, s: &mut ExactSums<N>) {
+    let mine = postcard::to_stdvec(&s.to_digits()).expect("digits encode");
+    let all = comm.all_gather(mine);
+    let mut total = ExactSums::<N>::default();
+    for b in &all {
+        let d: Vec<Vec<i64>> = postcard::from_bytes(b).expect("a rank's digits decode");
+        total.merge(&ExactSums::from_digits(&d));
+    }
+    *s = total;
+}
+
+/// The largest of every rank's `x`.
+pub fn all_max(comm: &dyn Comm, x: f64) -> f64 {
+    comm.all_gather(x.to_le_bytes().to_vec())
+        .iter()
+        .map(|b| f64::from_le_bytes(b[..8].try_into().expect("8 bytes")))
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// Whether any rank's `x` is true.
+pub fn all_any(comm: &dyn Comm, x: bool) -> bool {
+    comm.all_gather(vec![x as u8]).iter().any(|b| b[0] != 0)
+}
+
+/// Ranks as threads of one process: `Threads::new(n)` gives the n ranks' ends, one for each
+/// thread that steps a rank's world.
+pub struct Threads {
+    rank: usize,
+    shared: Arc<Shared>,
+}
+
+struct Shared {
+    size: usize,
+    barrier: Barrier,
+    /// `boxes[from][to]`, filled before the barrier, read after it.
+    boxes: Mutex<Vec<Vec<Vec<u8>>>>,
+}
+
+impl Threads {
+    pub fn new(size: usize) -> Vec<Threads> {
+        let shared = Arc::new(Shared {
+            size,
+            barrier: Barrier::new(size),
+            boxes: Mutex::new(vec![vec![vec![]; size]; size]),
+        });
+        (0..size)
+            .map(|rank| Threads {
+                rank,
+                shared: shared.clone(),
+            })
+            .collect()
+    }
+}
+
+impl Comm for Threads {
+    fn rank(&self) -> usize {
+        self.rank
+    }
+    fn size(&self) -> usize {
+        self.shared.size
+    }
+    fn all_gather(&self, mine: Vec<u8>) -> Vec<Vec<u8>> {
+        let out = vec![mine; self.size()];
+        self.all_to_all(out)
+    }
+    fn all_to_all(&self, out: Vec<Vec<u8>>) -> Vec<Vec<u8>> {
+        let s = &self.shared;
+        assert_eq!(out.len(), s.size, "one message a rank");
+        s.boxes.lock().expect("mailbox")[self.rank] = out;
+        s.barrier.wait();
+        let got = {
+            let boxes = s.boxes.lock().expect("mailbox");
+            (0..s.size)
+                .map(|from| boxes[from][self.rank].clone())
+                .collect()
+        };
+        // nobody writes the next round before everyone has read this one
+        s.barrier.wait();
+        got
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reduce::ExactSums;
+
+    #[test]
+    fn threads_exchange_and_reduce() {
+        let ends = Threads::new(3);
+        std::thread::scope(|sc| {
+            for c in &ends {
+                sc.spawn(move || {
+                    let r = c.rank();
+                    let got = c.all_to_all((0..3).map(|q| vec![r as u8, q as u8]).collect());
+                    assert_eq!(
+                        got,
+                        (0..3).map(|q| vec![q as u8, r as u8]).collect::<Vec<_>>()
+                    );
+                    assert_eq!(all_max(c, r as f64), 2.0);
+                    assert!(all_any(c, r == 1) && !all_any(c, false));
+                    // 0.1 + 1e20 + ... in three ranks' shares: the exact total
+                    let mut s = ExactSums::<1>::default();
+                    s.add([[0.1, 1e20, -1e20][r]]);
+                    merge_exact_over(c, &mut s);
+                    assert_eq!(s.values()[0], 0.1);
+                });
+            }
+        });
+    }
+}

@@ -1,0 +1,130 @@
+//! A run split among ranks (`lithos::distributed`) against the same run on one process: the
+//! particles' states and the ledger to the bit, on 2, 3 and 4 ranks (threads of this test,
+//! `comm::Threads`), with neighbour rebuilds (ghosts found again) along the way.
+
+use lithos::dem::contact::ContactLaw;
+use lithos::dem::particles::Motion;
+use lithos::distributed::comm::{Comm, Threads};
+use lithos::math::{Vector, D3};
+use lithos::{TimeStepChoice, World};
+use rand::{RngExt, SeedableRng};
+use std::sync::Arc;
+
+/// A granular column in 3D: spheres on a jittered lattice closer than touching (they push
+/// apart), a floor of fixed spheres, gravity, random start velocities and spins, friction.
+fn column() -> World<D3> {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+    let mut w = World::<D3>::new(ContactLaw::linear(1e5, 4e4, 0.4));
+    let (nx, ny, nz) = (8, 7, 20);
+    let r = 0.01;
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let jitter = |rng: &mut rand_pcg::Pcg64| 0.05 * r * (rng.random::<f64>() - 0.5);
+                let x = glam::DVec3::new(
+                    1.95 * r * i as f64 + jitter(&mut rng),
+                    1.95 * r * j as f64 + jitter(&mut rng),
+                    1.95 * r * k as f64 + jitter(&mut rng),
+                );
+                let radius = r * (0.9 + 0.1 * rng.random::<f64>());
+                let p = w.particles.push(x, radius, 2600.0, false);
+                if k == 0 {
+                    w.particles.motion[p] = Motion::Fixed;
+                } else {
+                    w.particles.v[p] = glam::DVec3::new(
+                        rng.random::<f64>() - 0.5,
+                        rng.random::<f64>() - 0.5,
+                        rng.random::<f64>() - 0.5,
+                    ) * 0.05;
+                    w.particles.w[p] = glam::DVec3::new(0.0, 0.0, 10.0 * rng.random::<f64>());
+                }
+            }
+        }
+    }
+    w.model.gravity = glam::DVec3::new(0.0, 0.0, -9.81);
+    w.model.skin = 0.2 * r;
+    w.model.track_orientation = true;
+    w.initialize(TimeStepChoice::Factor(0.5)).unwrap();
+    w
+}
+
+/// The bits of a world's owned particles by slot, and of its ledger.
+fn bits(w: &World<D3>) -> (Vec<(u32, [u64; 13])>, Vec<u64>) {
+    let p = &w.particles;
+    let rows = (0..p.len())
+        .filter(|&k| w.owns(k))
+        .map(|k| {
+            let mut b = [0u64; 13];
+            let q = p.rot[k];
+            let vals = p.x[k]
+                .to3()
+                .into_iter()
+                .chain(p.v[k].to3())
+                .chain(p.w[k].to3())
+                .chain(q.to_array());
+            for (o, v) in b.iter_mut().zip(vals) {
+                *o = v.to_bits();
+            }
+            (p.slot[k], b)
+        })
+        .collect();
+    let e = &w.energy.level;
+    let ledger = [
+        e.kinetic_translational,
+        e.kinetic_rotational,
+        e.contact_elastic,
+        e.dissipated_friction,
+        e.work_body_forces,
+        w.energy.balance_error(),
+        w.critical_time_step,
+    ]
+    .map(f64::to_bits)
+    .to_vec();
+    (rows, ledger)
+}
+
+const STEPS: u64 = 600;
+
+#[test]
+fn a_split_run_has_the_bits_of_one_process() {
+    let mut one = column();
+    let n = one.particles.len();
+    lithos::driver::advance(&mut one, STEPS).unwrap();
+    assert!(one.timers.rebuilds >= 3, "{} rebuilds", one.timers.rebuilds);
+    // contacts that slide and spheres that spin: every part of the ledger at work
+    let e = &one.energy.level;
+    assert!(e.contact_elastic > 0.0 && e.dissipated_friction > 0.0 && e.kinetic_rotational > 0.0);
+    let (want_rows, want_ledger) = bits(&one);
+    assert_eq!(want_rows.len(), n);
+    for ranks in [2, 3, 4] {
+        let ends = Threads::new(ranks);
+        let results: Vec<_> = std::thread::scope(|sc| {
+            let hs: Vec<_> = ends
+                .into_iter()
+                .map(|c| {
+                    sc.spawn(move || {
+                        let mut w = column();
+                        let comm: Arc<dyn Comm> = Arc::new(c);
+                        w.distribute(comm).unwrap();
+                        let held = w.particles.len();
+                        lithos::driver::advance(&mut w, STEPS).unwrap();
+                        (bits(&w), held, w.timers.rebuilds)
+                    })
+                })
+                .collect();
+            hs.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        let mut rows: Vec<(u32, [u64; 13])> = vec![];
+        for ((r, ledger), held, rebuilds) in &results {
+            assert_eq!(ledger, &want_ledger, "{ranks} ranks: the ledger");
+            assert_eq!(*rebuilds, one.timers.rebuilds, "{ranks} ranks: rebuilds");
+            // each rank held its share and some ghosts, not everything
+            assert!(*held < n && r.len() < *held, "{ranks} ranks: {held} held");
+            rows.extend(r.iter().copied());
+        }
+        rows.sort_by_key(|r| r.0);
+        assert_eq!(rows.len(), n, "{ranks} ranks: every particle owned once");
+        let diff = rows.iter().zip(&want_rows).filter(|(a, b)| a != b).count();
+        assert_eq!(diff, 0, "{ranks} ranks: {diff} particles differ");
+    }
+}
