@@ -1,4 +1,10 @@
 //! `lithos`: the command-line program.
+//!
+//! Built with the `mpi` feature, it starts MPI: under `mpirun -np N` (N > 1) the benchmark
+//! workloads run split among the N processes (`lithos::distributed`), rank 0 printing.
+
+#[cfg(feature = "mpi")]
+mod mpi_comm;
 
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -6,7 +12,7 @@ use lithos::run::{run_case_file, Progress, RunOptions, StopRequest};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 #[derive(Parser)]
@@ -91,8 +97,34 @@ enum Command {
     },
 }
 
+/// The processes this one runs with: MPI's world when built with the `mpi` feature and
+/// started by `mpirun` with more than one process; none otherwise.
+type Ranks = Option<Arc<dyn lithos::distributed::comm::Comm>>;
+
 fn main() {
     let cli = Cli::parse();
+    #[cfg(feature = "mpi")]
+    let (universe, ranks): (_, Ranks) = match mpi_comm::start() {
+        Some((u, c)) => {
+            let several = lithos::distributed::comm::Comm::size(&c) > 1;
+            let ranks: Ranks = if several { Some(Arc::new(c)) } else { None };
+            (Some(u), ranks)
+        }
+        None => {
+            eprintln!("error: MPI did not start with serialized threading");
+            std::process::exit(1);
+        }
+    };
+    #[cfg(not(feature = "mpi"))]
+    let ranks: Ranks = None;
+    let code = run_cli(cli, ranks);
+    // MPI is finalized before the exit, which skips destructors
+    #[cfg(feature = "mpi")]
+    drop(universe);
+    std::process::exit(code);
+}
+
+fn run_cli(cli: Cli, ranks: Ranks) -> i32 {
     if cli.threads == Some(0) {
         eprintln!("error: --threads must be at least 1");
         std::process::exit(2);
@@ -105,12 +137,24 @@ fn main() {
         Ok(p) => p,
         Err(e) => {
             eprintln!("error: cannot start the worker threads: {e}");
-            std::process::exit(1);
+            return 1;
         }
     };
+    if ranks.is_some() && !matches!(cli.command, Command::Bench { .. }) {
+        // every process would run the whole case and write the same files
+        let first = ranks.as_ref().is_none_or(|c| c.rank() == 0);
+        if !first {
+            return 2;
+        }
+        eprintln!(
+            "error: this command does not run split among processes yet; under mpirun only \
+             `lithos bench` (the particle workloads) does: run it with one process"
+        );
+        return 2;
+    }
     // The whole run executes on a pool thread, so that the step's parallel loops run inline
     // there instead of waking another thread several times a step.
-    let code = pool.install(|| match cli.command {
+    pool.install(|| match cli.command {
         Command::Run(args) => run(args),
         Command::Specimen(args) => run_job(args, "specimen"),
         Command::Calibrate(args) => run_job(args, "calibrate"),
@@ -135,9 +179,8 @@ fn main() {
             workloads,
             steps,
             repeat,
-        } => bench(data.as_deref(), &workloads, steps, repeat),
-    });
-    std::process::exit(code);
+        } => bench(data.as_deref(), &workloads, steps, repeat, ranks.as_ref()),
+    })
 }
 
 /// Runs a case after checking that its job is `job`.
@@ -338,17 +381,28 @@ fn run(args: RunArgs) -> i32 {
     }
 }
 
-fn bench(data: Option<&Path>, workloads: &str, steps: Option<u64>, repeat: usize) -> i32 {
+fn bench(
+    data: Option<&Path>,
+    workloads: &str,
+    steps: Option<u64>,
+    repeat: usize,
+    ranks: Option<&Arc<dyn lithos::distributed::comm::Comm>>,
+) -> i32 {
     let mut code = 0;
+    // rank 0 speaks for all (each has the same figures)
+    let speaks = ranks.is_none_or(|c| c.rank() == 0);
     for w in workloads
         .split(',')
         .map(|s| s.trim())
         .filter(|s| !s.is_empty())
     {
-        match lithos::bench::run_workload(data, w, steps, repeat.max(1)) {
-            Ok(r) => println!("{}", serde_json::to_string(&r).unwrap_or_default()),
+        match lithos::bench::run_workload_on(data, w, steps, repeat.max(1), ranks) {
+            Ok(r) if speaks => println!("{}", serde_json::to_string(&r).unwrap_or_default()),
+            Ok(_) => {}
             Err(e) => {
-                eprintln!("error: {w}: {e}");
+                if speaks {
+                    eprintln!("error: {w}: {e}");
+                }
                 code = 2;
             }
         }

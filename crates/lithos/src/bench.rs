@@ -4,11 +4,14 @@
 use crate::dem::contact::{BondLaw, ContactLaw};
 use crate::dem::particles::Motion;
 use crate::dem::walls::Wall;
+use crate::distributed::comm::Comm;
+use crate::distributed::DistributeError;
 use crate::fem::mesh::MeshError;
 use crate::math::{Dim, Vector, D2, D3};
 use crate::world::{SimError, TimeStepChoice, World};
 use serde_json::{json, Value};
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Why a workload could not be timed.
@@ -36,6 +39,46 @@ pub enum BenchError {
     Mesh(#[from] MeshError),
     #[error(transparent)]
     Sim(#[from] SimError),
+    #[error(transparent)]
+    Split(#[from] DistributeError),
+}
+
+/// A digest of the particles' state (slot, position, velocity, spin) in the run's order,
+/// over every rank's own particles: equal digests, equal bits (FNV-1a over the bits, written
+/// out here: a hash whose value is fixed, not the standard library's, which may change).
+fn state_digest<D: Dim>(w: &World<D>, comm: Option<&Arc<dyn Comm>>) -> u64 {
+    let p = &w.particles;
+    let mut rows: Vec<(u32, Vec<u64>)> = (0..p.len())
+        .filter(|&k| w.owns(k))
+        .map(|k| {
+            let bits = (p.x[k].to3().into_iter())
+                .chain(p.v[k].to3())
+                .chain(p.w[k].to3())
+                .map(f64::to_bits)
+                .collect();
+            (p.slot[k], bits)
+        })
+        .collect();
+    if let Some(c) = comm {
+        let all = c.all_gather(postcard::to_stdvec(&rows).expect("rows encode"));
+        rows = all
+            .iter()
+            .flat_map(|b| {
+                postcard::from_bytes::<Vec<(u32, Vec<u64>)>>(b).expect("a rank's rows decode")
+            })
+            .collect();
+    }
+    rows.sort_by_key(|r| r.0);
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for (slot, bits) in &rows {
+        for b in std::iter::once(*slot as u64).chain(bits.iter().copied()) {
+            for byte in b.to_le_bytes() {
+                h ^= byte as u64;
+                h = h.wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+    }
+    h
 }
 
 const DT: f64 = 2.5e-7;
@@ -259,34 +302,53 @@ fn time_run<D: Dim>(
     data: Option<&Path>,
     name: &str,
     steps: Option<u64>,
+    comm: Option<&Arc<dyn Comm>>,
 ) -> Result<Value, BenchError> {
     let (mut w, default_steps) = build::<D>(data, name)?;
+    let np = w.particles.len();
+    if let Some(c) = comm {
+        w.distribute(c.clone())?;
+    }
     let n = steps.unwrap_or(default_steps);
     let t0 = Instant::now();
     crate::driver::advance(&mut w, n)?;
     let secs = t0.elapsed().as_secs_f64();
-    let np = w.particles.len();
+    // counts over the particles and pairs each rank owns, summed over the ranks
+    let total = |x: u64| -> u64 {
+        match comm {
+            Some(c) => c
+                .all_gather(x.to_le_bytes().to_vec())
+                .iter()
+                .map(|b| u64::from_le_bytes(b[..8].try_into().expect("8 bytes")))
+                .sum(),
+            None => x,
+        }
+    };
     // touching pairs per mobile particle, as LAMMPS' `contact/atom` averaged over the mobile
     // group counts them (pairs of two fixed spheres are not listed)
-    let mobile = w
-        .particles
-        .motion
-        .iter()
-        .filter(|m| **m == Motion::Free)
-        .count();
+    let mobile = total(
+        (0..w.particles.len())
+            .filter(|&k| w.owns(k) && w.particles.motion[k] == Motion::Free)
+            .count() as u64,
+    ) as usize;
     let touching = |k: usize| {
         let (i, j) = (w.pairs.i[k] as usize, w.pairs.j[k] as usize);
         let (x, r) = (&w.particles.x, &w.particles.radius);
         let d = w.model.domain.delta::<D>(x[i], x[j]);
         d.norm2() < (r[i] + r[j]) * (r[i] + r[j])
     };
-    let ends_on_mobile: usize = (0..w.pairs.len())
-        .filter(|&k| touching(k))
-        .map(|k| {
-            let free = |p: u32| (w.particles.motion[p as usize] == Motion::Free) as usize;
-            free(w.pairs.i[k]) + free(w.pairs.j[k])
-        })
-        .sum();
+    let owned_pair = |k: usize| w.owns(w.pairs.i[k] as usize);
+    let ends_on_mobile = total(
+        (0..w.pairs.len())
+            .filter(|&k| owned_pair(k) && touching(k))
+            .map(|k| {
+                let free = |p: u32| (w.particles.motion[p as usize] == Motion::Free) as u64;
+                free(w.pairs.i[k]) + free(w.pairs.j[k])
+            })
+            .sum(),
+    ) as usize;
+    let listed_pairs = total((0..w.pairs.len()).filter(|&k| owned_pair(k)).count() as u64);
+    let digest = state_digest(&w, comm);
     Ok(json!({
         "workload": name,
         "particles": np,
@@ -302,7 +364,10 @@ fn time_run<D: Dim>(
         "energy_bookkeeping": true,
         "bonds": w.bonds.len(),
         "bond_model": w.bond_model(),
-        "listed_pairs": w.pairs.len(),
+        "listed_pairs": listed_pairs,
+        "ranks": comm.map_or(1, |c| c.size()),
+        // the final state's bits: the same on any number of threads and ranks
+        "state_digest": format!("{digest:016x}"),
         "contacts_per_mobile_particle": ends_on_mobile as f64 / mobile.max(1) as f64,
         "bonds_broken": w.breaks.len(),
         "neighbour_rebuilds": w.timers.rebuilds,
@@ -419,11 +484,29 @@ pub fn run_workload(
     steps: Option<u64>,
     repeat: usize,
 ) -> Result<Value, BenchError> {
+    run_workload_on(data, name, steps, repeat, None)
+}
+
+/// The same, the particle workloads split among the ranks of `comm` (`World::distribute`;
+/// none: one process). Every rank calls it; each returns the same figures.
+pub fn run_workload_on(
+    data: Option<&Path>,
+    name: &str,
+    steps: Option<u64>,
+    repeat: usize,
+    comm: Option<&Arc<dyn Comm>>,
+) -> Result<Value, BenchError> {
+    let fem = name.starts_with("F1_");
+    if fem && comm.is_some_and(|c| c.size() > 1) {
+        return Err(BenchError::Split(DistributeError::Unsupported {
+            what: "finite elements",
+        }));
+    }
     let once = || match name {
-        "B3" | "B3_parallel" | "B3_flat_joint" => time_run::<D2>(data, name, steps),
+        "B3" | "B3_parallel" | "B3_flat_joint" => time_run::<D2>(data, name, steps, comm),
         "F1_H8" | "F1_T4" | "F1_H8_1pt" => time_fem::<D3>(name, steps),
         "F1_Q4" | "F1_T3" | "F1_Q4_1pt" => time_fem::<D2>(name, steps),
-        _ => time_run::<D3>(data, name, steps),
+        _ => time_run::<D3>(data, name, steps, comm),
     };
     let key = |v: &Value| {
         v["us_per_particle_step"]

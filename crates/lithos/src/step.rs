@@ -424,7 +424,11 @@ impl<D: Dim> World<D> {
         let v_half = self.time - 0.5 * self.dt;
         for w in self.walls.iter_mut() {
             let vw = w.velocity_at(v_half);
-            let e = w.compute_forces(&p.x, &p.v, &p.w, &p.radius, vw, self.dt, &mut p.f, &mut p.t);
+            let mut s =
+                w.compute_forces(&p.x, &p.v, &p.w, &p.radius, vw, self.dt, &mut p.f, &mut p.t);
+            // every rank's contacts (nothing to merge on one process)
+            crate::distributed::merge(self.split.as_ref(), &mut s);
+            let e = w.finish(&s);
             we.0 += e.elastic;
             we.1 += e.friction_dissipated;
         }

@@ -460,7 +460,8 @@ impl<D: Dim> World<D> {
         }
         let p = &mut self.particles;
         for w in self.walls.iter_mut() {
-            w.rebuild(p, self.model.skin);
+            let held = self.split.as_ref().map(|s| &s.owned[..]);
+            w.rebuild(p, self.model.skin, |k| held.is_none_or(|h| h[k]));
         }
         for t in self.tools.iter_mut() {
             if let Some(gid) = t.rebuild(p, &self.scratch.cells, self.model.skin) {

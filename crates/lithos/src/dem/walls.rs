@@ -112,18 +112,22 @@ impl<D: Dim> Wall<D> {
         }
     }
 
-    /// Lists the particles within `radius + skin` of the wall, keeping surviving histories.
-    pub fn rebuild(&mut self, p: &Particles<D>, skin: f64) {
+    /// Lists the particles within `radius + skin` of the wall that pass `held` (a split run's
+    /// own particles, not its ghosts), keeping surviving histories.
+    pub fn rebuild(&mut self, p: &Particles<D>, skin: f64, held: impl Fn(usize) -> bool) {
         let near = (0..p.len()).filter(|&k| {
             p.motion[k] != super::particles::Motion::Fixed
+                && held(k)
                 && self.distance(p.x[k]) < p.radius[k] + skin
         });
         let near: Vec<u32> = near.map(|k| k as u32).collect();
         keep_springs::<D>(&mut self.contacts, &mut self.shear, &near);
     }
 
-    /// Adds the wall's contact forces at x^n to `f`, `t` (in contact order) and returns its
-    /// energies. `v_wall` is the wall's velocity at t^(n-1/2), like the particles' `v`.
+    /// Adds the wall's contact forces at x^n to `f`, `t` (in contact order) and returns the
+    /// exact sums of its force on the particles and its energies, which `finish` takes (a
+    /// split run merges them over the ranks between). `v_wall` is the wall's velocity at
+    /// t^(n-1/2), like the particles' `v`.
     #[allow(clippy::too_many_arguments)]
     pub fn compute_forces(
         &mut self,
@@ -135,7 +139,7 @@ impl<D: Dim> Wall<D> {
         dt: f64,
         f: &mut [D::V],
         t: &mut [D::A],
-    ) -> WallEnergy {
+    ) -> ExactSums<5> {
         // the total force and the energies summed exactly (`reduce::ExactSum`): the same bits
         // whichever process holds which contacts (a servo feeds the force back)
         let mut sums = ExactSums::<5>::default();
@@ -163,6 +167,11 @@ impl<D: Dim> Wall<D> {
             let [fx, fy, fz] = r.f.to3();
             sums.add([fx, fy, fz, r.energy, r.dissipated]);
         }
+        sums
+    }
+
+    /// The force on the particles and the energies from the sums of `compute_forces`.
+    pub fn finish(&mut self, sums: &ExactSums<5>) -> WallEnergy {
         let v = sums.values();
         self.force_on_particles = D::v_from(&v[..D::D]);
         WallEnergy {

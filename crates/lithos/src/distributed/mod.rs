@@ -23,8 +23,12 @@
 //! merged over the ranks they are the totals of one process. Maxima (the skin's displacement
 //! check) are maxima. Pairs whose two particles are ghosts here are not listed.
 //!
-//! **What it does not hold yet.** Bonds, walls, tools, finite elements and periodic
-//! directions are refused (`DistributeError`); the outputs are the caller's to gather.
+//! **Walls** are every rank's: each lists its own particles' contacts with them, and their
+//! force on the particles and energies are exact sums merged over the ranks.
+//!
+//! **What it does not hold yet.** Bonds, tools, finite elements, contact dashpots and
+//! periodic directions are refused (`DistributeError`); the outputs are the caller's to
+//! gather.
 
 pub mod comm;
 
@@ -72,6 +76,13 @@ impl Split {
 /// What a ghost receives of its owner every step: position, velocity, spin, orientation.
 type Moving<D> = (<D as Dim>::V, <D as Dim>::V, <D as Dim>::A, <D as Dim>::R);
 
+/// A rank's share of a total merged over the ranks of `split` (nothing on one process).
+pub(crate) fn merge<const N: usize>(split: Option<&Split>, s: &mut ExactSums<N>) {
+    if let Some(sp) = split {
+        comm::merge_exact_over(&*sp.comm, s);
+    }
+}
+
 /// The cell of a position for the ghosts' search: integer coordinates from the origin.
 fn cell_of(x: [f64; 3], width: f64, dims: usize) -> [i64; 3] {
     let mut c = [0i64; 3];
@@ -91,9 +102,6 @@ impl<D: Dim> World<D> {
         let refuse = |what| Err(DistributeError::Unsupported { what });
         if !self.bonds.is_empty() {
             return refuse("bonds");
-        }
-        if !self.walls.is_empty() {
-            return refuse("walls");
         }
         if !self.tools.is_empty() {
             return refuse("tools");
@@ -139,9 +147,7 @@ impl<D: Dim> World<D> {
 
     /// The rank's share of the run's totals merged over the ranks (nothing on one process).
     pub(crate) fn merge_over_ranks<const N: usize>(&self, s: &mut ExactSums<N>) {
-        if let Some(sp) = &self.split {
-            comm::merge_exact_over(&*sp.comm, s);
-        }
+        merge(self.split.as_ref(), s);
     }
 
     /// The largest of every rank's `x`.
@@ -301,6 +307,11 @@ impl<D: Dim> World<D> {
             .collect();
         sp.recv = recv;
         self.pairs.keep_mapped(&new_of);
+        // the walls touch owned particles only, which every rank keeps
+        let new_index: Vec<usize> = new_of.iter().map(|&k| k as usize).collect();
+        for w in self.walls.iter_mut() {
+            w.renumber(&new_index);
+        }
         self.particles = next;
     }
 

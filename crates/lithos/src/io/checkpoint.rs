@@ -13,8 +13,9 @@ use thiserror::Error;
 
 /// Bumped whenever the body's layout changes: an older checkpoint is then refused.
 // 2: particles carry their species; 3: contact laws of parts (walls hold theirs); 4: bonds
-// hold a registered bond part, contact laws a damping part.
-pub const FORMAT_VERSION: u32 = 5;
+// hold a registered bond part, contact laws a damping part; 6: particles carry their slot in
+// the run's order (a split run's chunks).
+pub const FORMAT_VERSION: u32 = 6;
 const MAGIC: &[u8; 8] = b"LITHOSCK";
 /// How many checkpoints a run keeps.
 pub const KEEP: usize = 2;

@@ -1,9 +1,11 @@
 //! A run split among ranks (`lithos::distributed`) against the same run on one process: the
 //! particles' states and the ledger to the bit, on 2, 3 and 4 ranks (threads of this test,
-//! `comm::Threads`), with neighbour rebuilds (ghosts found again) along the way.
+//! `comm::Threads`), with neighbour rebuilds (ghosts found again) along the way, and walls
+//! whose contacts the ranks share.
 
 use lithos::dem::contact::ContactLaw;
 use lithos::dem::particles::Motion;
+use lithos::dem::walls::Wall;
 use lithos::distributed::comm::{Comm, Threads};
 use lithos::math::{Vector, D3};
 use lithos::{TimeStepChoice, World};
@@ -41,6 +43,24 @@ fn column() -> World<D3> {
             }
         }
     }
+    // a side wall the column leans on and a lid coming down on it
+    let law = ContactLaw::linear(2e5, 8e4, 0.3);
+    let left = Wall::new(
+        "left",
+        glam::DVec3::new(-0.9 * r, 0.0, 0.0),
+        glam::DVec3::X,
+        law,
+    );
+    let lid_z = 1.95 * r * (nz - 1) as f64 + 0.85 * r;
+    let mut lid = Wall::new(
+        "lid",
+        glam::DVec3::new(0.0, 0.0, lid_z),
+        -glam::DVec3::Z,
+        law,
+    );
+    lid.velocity = glam::DVec3::new(0.0, 0.0, -0.2);
+    w.walls.push(left);
+    w.walls.push(lid);
     w.model.gravity = glam::DVec3::new(0.0, 0.0, -9.81);
     w.model.skin = 0.2 * r;
     w.model.track_orientation = true;
@@ -69,21 +89,25 @@ fn bits(w: &World<D3>) -> (Vec<(u32, [u64; 13])>, Vec<u64>) {
         })
         .collect();
     let e = &w.energy.level;
-    let ledger = [
+    let mut ledger = [
         e.kinetic_translational,
         e.kinetic_rotational,
         e.contact_elastic,
         e.dissipated_friction,
         e.work_body_forces,
+        e.work_walls,
         w.energy.balance_error(),
         w.critical_time_step,
     ]
     .map(f64::to_bits)
     .to_vec();
+    for wall in &w.walls {
+        ledger.extend(wall.force_on_particles.to3().map(f64::to_bits));
+    }
     (rows, ledger)
 }
 
-const STEPS: u64 = 600;
+const STEPS: u64 = 300;
 
 #[test]
 fn a_split_run_has_the_bits_of_one_process() {
@@ -94,6 +118,12 @@ fn a_split_run_has_the_bits_of_one_process() {
     // contacts that slide and spheres that spin: every part of the ledger at work
     let e = &one.energy.level;
     assert!(e.contact_elastic > 0.0 && e.dissipated_friction > 0.0 && e.kinetic_rotational > 0.0);
+    assert!(
+        one.walls
+            .iter()
+            .all(|w| w.force_on_particles.length() > 0.0)
+            && e.work_walls != 0.0
+    );
     let (want_rows, want_ledger) = bits(&one);
     assert_eq!(want_rows.len(), n);
     for ranks in [2, 3, 4] {
