@@ -2,6 +2,7 @@
 //! over MPI (rsmpi, on the system's MPI library), for `mpirun -np N lithos ...`.
 
 use lithos::distributed::comm::Comm;
+use mpi::collective::SystemOperation;
 use mpi::datatype::{Partition, PartitionMut};
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
@@ -77,6 +78,17 @@ impl Comm for MpiComm {
             self.world.all_gather_varcount_into(&mine[..], &mut into);
         }
         split(&flat, &counts)
+    }
+    fn all_sum_i64(&self, v: &mut [i64]) {
+        let mine = v.to_vec();
+        self.world
+            .all_reduce_into(&mine[..], v, SystemOperation::sum());
+    }
+    fn all_max_f64(&self, x: f64) -> f64 {
+        let mut m = x;
+        self.world
+            .all_reduce_into(&x, &mut m, SystemOperation::max());
+        m
     }
     fn all_to_all(&self, out: Vec<Vec<u8>>) -> Vec<Vec<u8>> {
         assert_eq!(out.len(), self.size(), "one message a rank");

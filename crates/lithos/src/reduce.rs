@@ -167,6 +167,33 @@ impl ExactSum {
     }
 }
 
+impl ExactSum {
+    /// The special terms as counts that add: (+inf, -inf, NaN) terms, the NaN count standing
+    /// for the sum's NaN however it came (a NaN term, or inf and -inf).
+    fn special_counts(&self) -> [i64; 3] {
+        let s = self.special;
+        if s.is_nan() {
+            [0, 0, 1]
+        } else if s == f64::INFINITY {
+            [1, 0, 0]
+        } else if s == f64::NEG_INFINITY {
+            [0, 1, 0]
+        } else {
+            [0, 0, 0]
+        }
+    }
+}
+
+/// The IEEE sum of special terms from their counts (`ExactSum::special_counts`).
+fn special_of([pos, neg, nan]: [i64; 3]) -> f64 {
+    match (pos > 0, neg > 0, nan > 0) {
+        (_, _, true) | (true, true, _) => f64::NAN,
+        (true, false, false) => f64::INFINITY,
+        (false, true, false) => f64::NEG_INFINITY,
+        _ => 0.0,
+    }
+}
+
 /// 2^e for e in the digits' range, as a product of two doubles in range (2^-1074 itself
 /// is subnormal: one factor would underflow).
 fn pow2(e: i32) -> f64 {
@@ -199,26 +226,29 @@ impl<const N: usize> ExactSums<N> {
         }
     }
 
-    /// The digits of the sums (carried), to send to another process (`from_digits`).
-    pub fn to_digits(&self) -> Vec<Vec<i64>> {
-        self.0
-            .iter()
-            .map(|s| {
-                let mut c = s.clone();
-                c.carry();
-                let mut d = c.digits.to_vec();
-                d.push(c.special.to_bits() as i64);
-                d
-            })
-            .collect()
+    /// The sums as integers that add (`from_digits` of the element-wise sum over processes
+    /// is the sum of every process's terms): each sum's digits, carried, then its counts of
+    /// +inf, -inf and NaN terms.
+    pub fn to_digits(&self) -> Vec<i64> {
+        let mut out = Vec::with_capacity(N * (DIGITS + 3));
+        for s in &self.0 {
+            let mut c = s.clone();
+            c.carry();
+            out.extend_from_slice(&c.digits);
+            out.extend_from_slice(&c.special_counts());
+        }
+        out
     }
 
-    /// The sums `to_digits` gave.
-    pub fn from_digits(d: &[Vec<i64>]) -> Self {
+    /// The sums of `to_digits`' integers (added over processes).
+    pub fn from_digits(d: &[i64]) -> Self {
         Self(std::array::from_fn(|k| {
+            let w = &d[k * (DIGITS + 3)..(k + 1) * (DIGITS + 3)];
             let mut s = ExactSum::new();
-            s.digits.copy_from_slice(&d[k][..DIGITS]);
-            s.special = f64::from_bits(d[k][DIGITS] as u64);
+            s.digits.copy_from_slice(&w[..DIGITS]);
+            s.special = special_of([w[DIGITS], w[DIGITS + 1], w[DIGITS + 2]]);
+            // the digits of many processes may each be near 2^32: carry before adding more
+            s.carry();
             s
         }))
     }

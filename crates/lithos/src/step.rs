@@ -460,19 +460,25 @@ impl<D: Dim> World<D> {
     /// pair's state (the force pass keeps no slot for most pairs), weighted as the force stage
     /// weighted them.
     fn process_breaks(&mut self) -> f64 {
-        let mut released = 0.0;
+        // the breaks' energies summed exactly, each counted (and logged) by the owner of the
+        // pair's first particle (every particle on one process), then over the ranks
+        let mut released = crate::reduce::ExactSums::<1>::default();
         // the force pass counted the breaks per chunk: only chunks with some are looked at
         for k in self.pairs.chunks_with_breaks().into_iter().flatten() {
             let ev = self.pairs.event[k];
             if ev == PairEvent::None {
                 continue;
             }
+            let own = self.owns(self.pairs.i[k] as usize);
             let b = self.pairs.bond[k];
             debug_assert!(b != NO_BOND);
             let bond = &self.bonds[b as usize];
             if let BondModel::FlatJoint(fj) = *self.bonds.model(bond) {
                 if ev != PairEvent::JointOpened {
-                    released += self.joint_breaks(k, fj);
+                    let e = self.joint_breaks(k, fj, own);
+                    if own {
+                        released.add([e]);
+                    }
                     self.pairs.event[k] = PairEvent::None;
                     continue;
                 }
@@ -506,17 +512,21 @@ impl<D: Dim> World<D> {
                 (e_c, f_c, ti_c, tj_c),
             );
             self.bonds[b as usize].intact = false;
-            released += e;
             // (a flat joint that opened is no crack: its elements' were logged as they broke)
-            if ev == PairEvent::JointOpened {
+            if ev == PairEvent::JointOpened || !own {
+                if own {
+                    released.add([e]);
+                }
                 self.pairs.event[k] = PairEvent::None;
                 continue;
             }
+            released.add([e]);
             self.breaks.push(BreakEvent {
                 time: self.time,
                 step: self.steps,
                 gid_i: p.gid[i],
                 gid_j: p.gid[j],
+                slots: (p.slot[i], p.slot[j]),
                 position: p.x[i] + g.n * g.s_i,
                 normal: g.n,
                 mode: ev,
@@ -526,7 +536,8 @@ impl<D: Dim> World<D> {
             });
             self.pairs.event[k] = PairEvent::None;
         }
-        released
+        self.merge_over_ranks(&mut released);
+        released.values()[0]
     }
 
     /// The energy a break of pair `(i, j)` of weight `wgt` releases, booked by the ledger
@@ -549,12 +560,13 @@ impl<D: Dim> World<D> {
     }
 
     /// The break stage for the flat joint of pair `k`: its elements broken at this step are
-    /// unbonded and logged, one crack each, sharing the joint's release equally (booked as
+    /// unbonded and logged (with `log`: by the rank that owns the pair's first particle in a
+    /// split run), one crack each, sharing the joint's release equally (booked as
     /// for a bond, `process_breaks`: the energy the elements held as bonded beyond what they
     /// hold as frictional, less half the work of the jump). A joint that opened
     /// (`PairEvent::JointOpened`) is booked as a broken bond by `process_breaks`, without a
     /// crack.
-    fn joint_breaks(&mut self, k: usize, fj: FlatJoint) -> f64 {
+    fn joint_breaks(&mut self, k: usize, fj: FlatJoint, log: bool) -> f64 {
         let b = self.pairs.bond[k] as usize;
         let p = &self.particles;
         let (i, j) = (self.pairs.i[k] as usize, self.pairs.j[k] as usize);
@@ -575,7 +587,7 @@ impl<D: Dim> World<D> {
             (after.energy, after.f, after.ti, after.tj),
         );
         let share = released / broken.count_ones().max(1) as f64;
-        let mut m = broken;
+        let mut m = if log { broken } else { 0 };
         while m != 0 {
             let e = m.trailing_zeros() as usize;
             m &= m - 1;
@@ -590,6 +602,7 @@ impl<D: Dim> World<D> {
                 step: self.steps,
                 gid_i: p.gid[i],
                 gid_j: p.gid[j],
+                slots: (p.slot[i], p.slot[j]),
                 position: p.x[i] + lever,
                 normal: g.n,
                 mode,

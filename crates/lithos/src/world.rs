@@ -62,6 +62,9 @@ pub struct BreakEvent<D: Dim> {
     pub fn_tension: f64,
     pub ft: f64,
     pub released: f64,
+    /// The pair's place in the run's order, the slots of i and j (`Particles::slot`): a
+    /// split run's logs merge in it (`World::breaks_in_run_order`).
+    pub slots: (u32, u32),
 }
 
 /// A tool that went where it must not: through a particle (its id: found inside it, deeper

@@ -16,32 +16,53 @@ pub trait Comm: Send + Sync {
     fn all_gather(&self, mine: Vec<u8>) -> Vec<Vec<u8>>;
     /// Sends `out[q]` to rank q; returns what each rank sent to this one, in rank order.
     fn all_to_all(&self, out: Vec<Vec<u8>>) -> Vec<Vec<u8>>;
+
+    /// Every rank's `v` added element by element (integers: the same in any order), into
+    /// `v`. By default through `all_gather`; MPI's reduction does it in log P steps.
+    fn all_sum_i64(&self, v: &mut [i64]) {
+        let mine = v.iter().flat_map(|x| x.to_le_bytes()).collect();
+        let all = self.all_gather(mine);
+        v.fill(0);
+        for b in &all {
+            for (x, c) in v.iter_mut().zip(b.chunks_exact(8)) {
+                *x += i64::from_le_bytes(c.try_into().expect("8 bytes"));
+            }
+        }
+    }
+
+    /// The largest of every rank's `x` (NaN if any is).
+    fn all_max_f64(&self, x: f64) -> f64 {
+        self.all_gather(x.to_le_bytes().to_vec())
+            .iter()
+            .map(|b| f64::from_le_bytes(b[..8].try_into().expect("8 bytes")))
+            .fold(f64::NEG_INFINITY, |a, b| {
+                if a.is_nan() || b.is_nan() {
+                    f64::NAN
+                } else {
+                    a.max(b)
+                }
+            })
+    }
 }
 
 /// The exact sums of every rank merged (`ExactSum::merge`: the same bits whatever the ranks
-/// held), through `all_gather`.
+/// held): their digits added as integers over the ranks (`Comm::all_sum_i64`).
 pub fn merge_exact_over<const N: usize>(comm: &dyn Comm, s: &mut ExactSums<N>) {
-    let mine = postcard::to_stdvec(&s.to_digits()).expect("digits encode");
-    let all = comm.all_gather(mine);
-    let mut total = ExactSums::<N>::default();
-    for b in &all {
-        let d: Vec<Vec<i64>> = postcard::from_bytes(b).expect("a rank's digits decode");
-        total.merge(&ExactSums::from_digits(&d));
-    }
-    *s = total;
+    let mut d = s.to_digits();
+    comm.all_sum_i64(&mut d);
+    *s = ExactSums::from_digits(&d);
 }
 
 /// The largest of every rank's `x`.
 pub fn all_max(comm: &dyn Comm, x: f64) -> f64 {
-    comm.all_gather(x.to_le_bytes().to_vec())
-        .iter()
-        .map(|b| f64::from_le_bytes(b[..8].try_into().expect("8 bytes")))
-        .fold(f64::NEG_INFINITY, f64::max)
+    comm.all_max_f64(x)
 }
 
 /// Whether any rank's `x` is true.
 pub fn all_any(comm: &dyn Comm, x: bool) -> bool {
-    comm.all_gather(vec![x as u8]).iter().any(|b| b[0] != 0)
+    let mut v = [x as i64];
+    comm.all_sum_i64(&mut v);
+    v[0] > 0
 }
 
 /// Ranks as threads of one process: `Threads::new(n)` gives the n ranks' ends, one for each

@@ -26,13 +26,17 @@
 //! **Walls** are every rank's: each lists its own particles' contacts with them, and their
 //! force on the particles and energies are exact sums merged over the ranks.
 //!
-//! **What it does not hold yet.** Bonds, tools, finite elements, contact dashpots and
-//! periodic directions are refused (`DistributeError`); the outputs are the caller's to
-//! gather.
+//! **Bonds** are held by every rank that holds both their particles and owns one; both
+//! evaluate them alike, and a break is logged, and its energy booked, by the owner of the
+//! pair's first particle (the break log is the ranks' logs merged in the order of their
+//! pairs: `breaks_in_run_order`).
+//!
+//! **What it does not hold yet.** Tools, finite elements, contact dashpots and periodic
+//! directions are refused (`DistributeError`); the outputs are the caller's to gather.
 
 pub mod comm;
 
-use crate::dem::pairs::CHUNK;
+use crate::dem::pairs::{CHUNK, NO_BOND};
 use crate::dem::particles::Particles;
 use crate::math::{Dim, Vector};
 use crate::reduce::ExactSums;
@@ -100,9 +104,6 @@ impl<D: Dim> World<D> {
             return Err(DistributeError::NotInitialized);
         }
         let refuse = |what| Err(DistributeError::Unsupported { what });
-        if !self.bonds.is_empty() {
-            return refuse("bonds");
-        }
         if !self.tools.is_empty() {
             return refuse("tools");
         }
@@ -164,6 +165,28 @@ impl<D: Dim> World<D> {
             Some(sp) => comm::all_any(&*sp.comm, x),
             None => x,
         }
+    }
+
+    /// The break log of the whole run: every rank's log, merged in the order one process
+    /// logs them (by step, then in pair order: the slots of the pair's particles). On one
+    /// process the log itself.
+    pub fn breaks_in_run_order(&self) -> Vec<crate::world::BreakEvent<D>> {
+        let Some(sp) = &self.split else {
+            return self.breaks.clone();
+        };
+        let all = sp
+            .comm
+            .all_gather(postcard::to_stdvec(&self.breaks).expect("breaks encode"));
+        let mut merged: Vec<crate::world::BreakEvent<D>> = all
+            .iter()
+            .flat_map(|b| {
+                postcard::from_bytes::<Vec<crate::world::BreakEvent<D>>>(b)
+                    .expect("a rank's breaks decode")
+            })
+            .collect();
+        // stable: a flat joint's elements keep their order
+        merged.sort_by_key(|e| (e.step, e.slots));
+        merged
     }
 
     /// The ghosts' positions, velocities, spins and orientations from their owners, after
@@ -306,6 +329,24 @@ impl<D: Dim> World<D> {
             .map(|l| l.into_iter().map(|k| new_of[k as usize]).collect())
             .collect();
         sp.recv = recv;
+        // the bonds with both ends here and one of them owned, renumbered (a bond's partner
+        // stays within reach while it holds; a broken one leaves the list at this rebuild)
+        let mut bond_new = vec![NO_BOND; self.bonds.len()];
+        let mut kept = vec![];
+        for (b, bond) in self.bonds.iter().enumerate() {
+            let (i, j) = (new_of[bond.i as usize], new_of[bond.j as usize]);
+            if i != u32::MAX && j != u32::MAX && (sp.owned[i as usize] || sp.owned[j as usize]) {
+                bond_new[b] = kept.len() as u32;
+                kept.push(b);
+            }
+        }
+        self.bonds.permute(&kept);
+        for b in self.bonds.iter_mut() {
+            (b.i, b.j) = (new_of[b.i as usize], new_of[b.j as usize]);
+        }
+        for b in self.pairs.bond.iter_mut().filter(|b| **b != NO_BOND) {
+            *b = bond_new[*b as usize];
+        }
         self.pairs.keep_mapped(&new_of);
         // the walls touch owned particles only, which every rank keeps
         let new_index: Vec<usize> = new_of.iter().map(|&k| k as usize).collect();

@@ -172,6 +172,7 @@ mod tests {
             fn_tension: 0.0,
             ft: 0.0,
             released: 0.0,
+            slots: (0, 1),
         }
     }
 

@@ -7,7 +7,7 @@ use lithos::dem::contact::ContactLaw;
 use lithos::dem::particles::Motion;
 use lithos::dem::walls::Wall;
 use lithos::distributed::comm::{Comm, Threads};
-use lithos::math::{Vector, D3};
+use lithos::math::{Vector, D2, D3};
 use lithos::{TimeStepChoice, World};
 use rand::{RngExt, SeedableRng};
 use std::sync::Arc;
@@ -156,5 +156,109 @@ fn a_split_run_has_the_bits_of_one_process() {
         assert_eq!(rows.len(), n, "{ranks} ranks: every particle owned once");
         let diff = rows.iter().zip(&want_rows).filter(|(a, b)| a != b).count();
         assert_eq!(diff, 0, "{ranks} ranks: {diff} particles differ");
+    }
+}
+
+/// A bonded block of discs (a jittered square lattice, the paper's brittle bonds between
+/// neighbours) crushed between two platens until bonds break.
+fn bonded_block() -> World<D2> {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(9);
+    let mut w = World::<D2>::new(ContactLaw::linear(1e6, 4e5, 0.5));
+    let (nx, ny, r) = (30, 40, 1e-3);
+    for j in 0..ny {
+        for i in 0..nx {
+            let x = glam::DVec2::new(2.0 * r * i as f64, 2.0 * r * j as f64);
+            let radius = r * (0.97 + 0.03 * rng.random::<f64>());
+            w.particles.push(x, radius, 2600.0, false);
+        }
+    }
+    let bond = lithos::dem::contact::BondLaw::brittle(1e6, 4e5, 5.0, 5.0, 0.0);
+    assert!(w.create_bonds(0.1, false, bond) > 2000);
+    let law = ContactLaw::linear(2e6, 8e5, 0.3);
+    let bottom = Wall::new("bottom", glam::DVec2::new(0.0, -r), glam::DVec2::Y, law);
+    let top_y = 2.0 * r * (ny - 1) as f64 + r;
+    let mut top = Wall::new("top", glam::DVec2::new(0.0, top_y), -glam::DVec2::Y, law);
+    top.velocity = glam::DVec2::new(0.0, -0.5);
+    w.walls.push(bottom);
+    w.walls.push(top);
+    w.model.skin = 0.2 * r;
+    w.initialize(TimeStepChoice::Factor(0.5)).unwrap();
+    w
+}
+
+/// The bonded block on 2 and 3 ranks: every disc's state, the ledger (bond and contact
+/// energies, the energy the breaks released) and the break log merged from the ranks are
+/// those of one process, bit for bit.
+#[test]
+fn a_split_bonded_run_breaks_the_bonds_of_one_process() {
+    const STEPS: u64 = 800;
+    let fingerprint = |w: &World<D2>, breaks: &[lithos::world::BreakEvent<D2>]| {
+        let p = &w.particles;
+        let mut rows: Vec<(u32, [u64; 6])> = (0..p.len())
+            .filter(|&k| w.owns(k))
+            .map(|k| {
+                let [x, y, _] = p.x[k].to3();
+                let [vx, vy, _] = p.v[k].to3();
+                (
+                    p.slot[k],
+                    [x, y, vx, vy, p.w[k], p.rot[k].angle].map(f64::to_bits),
+                )
+            })
+            .collect();
+        rows.sort_by_key(|r| r.0);
+        let e = &w.energy.level;
+        let ledger = [
+            e.bond_elastic,
+            e.contact_elastic,
+            e.released_breakage,
+            e.kinetic_translational,
+            e.work_walls,
+            w.energy.balance_error(),
+        ]
+        .map(f64::to_bits);
+        (rows, ledger, format!("{breaks:?}"))
+    };
+    let mut one = bonded_block();
+    lithos::driver::advance(&mut one, STEPS).unwrap();
+    let n = one.particles.len();
+    let broken = one.breaks.len();
+    assert!(
+        broken > 20 && broken < one.bonds.len() / 2,
+        "{broken} of {} broke",
+        one.bonds.len()
+    );
+    assert!(one.timers.rebuilds >= 2, "{} rebuilds", one.timers.rebuilds);
+    let (want_rows, want_ledger, want_breaks) = fingerprint(&one, &one.breaks);
+    for ranks in [2, 3] {
+        let ends = Threads::new(ranks);
+        let results: Vec<_> = std::thread::scope(|sc| {
+            let hs: Vec<_> = ends
+                .into_iter()
+                .map(|c| {
+                    sc.spawn(move || {
+                        let mut w = bonded_block();
+                        w.distribute(Arc::new(c)).unwrap();
+                        lithos::driver::advance(&mut w, STEPS).unwrap();
+                        let merged = w.breaks_in_run_order();
+                        (fingerprint(&w, &merged), w.breaks.len())
+                    })
+                })
+                .collect();
+            hs.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        let mut rows = vec![];
+        let mut logged = 0;
+        for ((r, ledger, breaks), own) in &results {
+            assert_eq!(ledger, &want_ledger, "{ranks} ranks: the ledger");
+            assert_eq!(breaks, &want_breaks, "{ranks} ranks: the break log");
+            rows.extend(r.iter().copied());
+            logged += own;
+        }
+        // each break logged by one rank
+        assert_eq!(logged, broken, "{ranks} ranks");
+        rows.sort_by_key(|r| r.0);
+        assert_eq!(rows.len(), n);
+        let diff = rows.iter().zip(&want_rows).filter(|(a, b)| a != b).count();
+        assert_eq!(diff, 0, "{ranks} ranks: {diff} discs differ");
     }
 }
