@@ -109,6 +109,32 @@ fn bits(w: &World<D3>) -> (Vec<(u32, [u64; 13])>, Vec<u64>) {
 
 const STEPS: u64 = 300;
 
+/// The world `build` makes, split among `ranks` ranks (threads of this test), `steps` steps
+/// on; `report` of each rank's world (a collective call may be in it), in rank order.
+fn on_ranks<D: lithos::Dim, T: Send>(
+    ranks: usize,
+    build: fn() -> World<D>,
+    steps: u64,
+    report: impl Fn(&World<D>) -> T + Sync,
+) -> Vec<T> {
+    let report = &report;
+    std::thread::scope(|sc| {
+        let hs: Vec<_> = Threads::new(ranks)
+            .into_iter()
+            .map(|c| {
+                sc.spawn(move || {
+                    let mut w = build();
+                    let comm: Arc<dyn Comm> = Arc::new(c);
+                    w.distribute(comm).unwrap();
+                    lithos::driver::advance(&mut w, steps).unwrap();
+                    report(&w)
+                })
+            })
+            .collect();
+        hs.into_iter().map(|h| h.join().unwrap()).collect()
+    })
+}
+
 #[test]
 fn a_split_run_has_the_bits_of_one_process() {
     let mut one = column();
@@ -127,22 +153,8 @@ fn a_split_run_has_the_bits_of_one_process() {
     let (want_rows, want_ledger) = bits(&one);
     assert_eq!(want_rows.len(), n);
     for ranks in [2, 3, 4] {
-        let ends = Threads::new(ranks);
-        let results: Vec<_> = std::thread::scope(|sc| {
-            let hs: Vec<_> = ends
-                .into_iter()
-                .map(|c| {
-                    sc.spawn(move || {
-                        let mut w = column();
-                        let comm: Arc<dyn Comm> = Arc::new(c);
-                        w.distribute(comm).unwrap();
-                        let held = w.particles.len();
-                        lithos::driver::advance(&mut w, STEPS).unwrap();
-                        (bits(&w), held, w.timers.rebuilds)
-                    })
-                })
-                .collect();
-            hs.into_iter().map(|h| h.join().unwrap()).collect()
+        let results = on_ranks(ranks, column, STEPS, |w| {
+            (bits(w), w.particles.len(), w.timers.rebuilds)
         });
         let mut rows: Vec<(u32, [u64; 13])> = vec![];
         for ((r, ledger), held, rebuilds) in &results {
@@ -230,21 +242,9 @@ fn a_split_bonded_run_breaks_the_bonds_of_one_process() {
     assert!(one.timers.rebuilds >= 2, "{} rebuilds", one.timers.rebuilds);
     let (want_rows, want_ledger, want_breaks) = fingerprint(&one, &one.breaks);
     for ranks in [2, 3] {
-        let ends = Threads::new(ranks);
-        let results: Vec<_> = std::thread::scope(|sc| {
-            let hs: Vec<_> = ends
-                .into_iter()
-                .map(|c| {
-                    sc.spawn(move || {
-                        let mut w = bonded_block();
-                        w.distribute(Arc::new(c)).unwrap();
-                        lithos::driver::advance(&mut w, STEPS).unwrap();
-                        let merged = w.breaks_in_run_order();
-                        (fingerprint(&w, &merged), w.breaks.len())
-                    })
-                })
-                .collect();
-            hs.into_iter().map(|h| h.join().unwrap()).collect()
+        let results = on_ranks(ranks, bonded_block, STEPS, |w| {
+            let merged = w.breaks_in_run_order();
+            (fingerprint(w, &merged), w.breaks.len())
         });
         let mut rows = vec![];
         let mut logged = 0;
