@@ -50,7 +50,7 @@ use std::sync::Arc;
 pub enum DistributeError {
     #[error("a split run does not hold {what} yet: run it on one process")]
     Unsupported { what: &'static str },
-    #[error("the world must be initialized before it is split")]
+    #[error("a world is split once, after `initialize` and before its first step")]
     NotInitialized,
 }
 
@@ -98,9 +98,12 @@ fn cell_of(x: [f64; 3], width: f64, dims: usize) -> [i64; 3] {
 
 impl<D: Dim> World<D> {
     /// Splits an initialized world among the ranks of `comm`: every rank calls it on the
-    /// same world (built from the same case), and keeps its own chunks and their ghosts.
+    /// same world (built from the same case), right after `initialize`, and keeps its own
+    /// chunks and their ghosts. (It lists the pairs again over the rank's share, at the
+    /// positions of `initialize`'s list: called later, that would be a rebuild one process
+    /// does not make.)
     pub fn distribute(&mut self, comm: Arc<dyn Comm>) -> Result<(), DistributeError> {
-        if !self.initialized {
+        if !self.initialized || self.steps > 0 || self.split.is_some() {
             return Err(DistributeError::NotInitialized);
         }
         let refuse = |what| Err(DistributeError::Unsupported { what });
