@@ -90,6 +90,28 @@ impl Comm for MpiComm {
             .all_reduce_into(&x, &mut m, SystemOperation::max());
         m
     }
+    fn exchange(&self, out: Vec<(usize, Vec<u8>)>, from: &[usize]) -> Vec<Vec<u8>> {
+        // the sends started, then the receives in `from`'s order (one message a source, so
+        // the order of arrival does not matter), then the sends completed
+        mpi::request::scope(|scope| {
+            let sends: Vec<_> = out
+                .iter()
+                .map(|(q, b)| {
+                    self.world
+                        .process_at_rank(*q as i32)
+                        .immediate_send(scope, &b[..])
+                })
+                .collect();
+            let got = from
+                .iter()
+                .map(|&q| self.world.process_at_rank(q as i32).receive_vec::<u8>().0)
+                .collect();
+            for s in sends {
+                s.wait();
+            }
+            got
+        })
+    }
     fn all_to_all(&self, out: Vec<Vec<u8>>) -> Vec<Vec<u8>> {
         assert_eq!(out.len(), self.size(), "one message a rank");
         let send_counts: Vec<Count> = out.iter().map(|b| count(b.len())).collect();

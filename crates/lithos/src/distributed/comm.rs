@@ -17,6 +17,18 @@ pub trait Comm: Send + Sync {
     /// Sends `out[q]` to rank q; returns what each rank sent to this one, in rank order.
     fn all_to_all(&self, out: Vec<Vec<u8>>) -> Vec<Vec<u8>>;
 
+    /// Sends each `(rank, bytes)` of `out` and returns what each rank of `from` sent this one,
+    /// in `from`'s order: the neighbours' messages only (the ranks must agree on who sends
+    /// to whom). By default through `all_to_all`; MPI sends them point to point.
+    fn exchange(&self, out: Vec<(usize, Vec<u8>)>, from: &[usize]) -> Vec<Vec<u8>> {
+        let mut all = vec![vec![]; self.size()];
+        for (q, b) in out {
+            all[q] = b;
+        }
+        let mut got = self.all_to_all(all);
+        from.iter().map(|&q| std::mem::take(&mut got[q])).collect()
+    }
+
     /// Every rank's `v` added element by element (integers: the same in any order), into
     /// `v`. By default through `all_gather`; MPI's reduction does it in log P steps.
     fn all_sum_i64(&self, v: &mut [i64]) {

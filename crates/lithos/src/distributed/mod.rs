@@ -199,10 +199,11 @@ impl<D: Dim> World<D> {
             return;
         };
         let p = &self.particles;
-        let out: Vec<Vec<u8>> = sp
-            .send
-            .iter()
-            .map(|list| {
+        // the neighbours only: a rank sends to those whose cells touch its own, which send
+        // back (the cells' adjacency is mutual)
+        let out: Vec<(usize, Vec<u8>)> = (sp.send.iter().enumerate())
+            .filter(|(_, list)| !list.is_empty())
+            .map(|(q, list)| {
                 let rows: Vec<Moving<D>> = list
                     .iter()
                     .map(|&k| {
@@ -210,12 +211,16 @@ impl<D: Dim> World<D> {
                         (p.x[k], p.v[k], p.w[k], p.rot[k])
                     })
                     .collect();
-                postcard::to_stdvec(&rows).expect("rows encode")
+                (q, postcard::to_stdvec(&rows).expect("rows encode"))
             })
             .collect();
-        let got = sp.comm.all_to_all(out);
+        let from: Vec<usize> = (0..sp.recv.len())
+            .filter(|&q| !sp.recv[q].is_empty())
+            .collect();
+        let got = sp.comm.exchange(out, &from);
         let p = &mut self.particles;
-        for (list, bytes) in sp.recv.iter().zip(&got) {
+        for (&q, bytes) in from.iter().zip(&got) {
+            let list = &sp.recv[q];
             let rows: Vec<Moving<D>> = postcard::from_bytes(bytes).expect("a rank's rows decode");
             for (&k, (x, v, w, rot)) in list.iter().zip(rows) {
                 let k = k as usize;
