@@ -127,7 +127,7 @@ fn main() {
 fn run_cli(cli: Cli, ranks: Ranks) -> i32 {
     if cli.threads == Some(0) {
         eprintln!("error: --threads must be at least 1");
-        std::process::exit(2);
+        return 2;
     }
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = cli.threads {
@@ -141,15 +141,13 @@ fn run_cli(cli: Cli, ranks: Ranks) -> i32 {
         }
     };
     if ranks.is_some() && !matches!(cli.command, Command::Bench { .. }) {
-        // every process would run the whole case and write the same files
-        let first = ranks.as_ref().is_none_or(|c| c.rank() == 0);
-        if !first {
-            return 2;
+        // every process would run the whole case and write the same files; rank 0 says so
+        if ranks.as_ref().is_some_and(|c| c.rank() == 0) {
+            eprintln!(
+                "error: this command does not run split among processes yet; under mpirun \
+                 only `lithos bench` (the particle workloads) does: run it with one process"
+            );
         }
-        eprintln!(
-            "error: this command does not run split among processes yet; under mpirun only \
-             `lithos bench` (the particle workloads) does: run it with one process"
-        );
         return 2;
     }
     // The whole run executes on a pool thread, so that the step's parallel loops run inline

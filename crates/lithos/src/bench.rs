@@ -315,14 +315,11 @@ fn time_run<D: Dim>(
     let secs = t0.elapsed().as_secs_f64();
     // counts over the particles and pairs each rank owns, summed over the ranks
     let total = |x: u64| -> u64 {
-        match comm {
-            Some(c) => c
-                .all_gather(x.to_le_bytes().to_vec())
-                .iter()
-                .map(|b| u64::from_le_bytes(b[..8].try_into().expect("8 bytes")))
-                .sum(),
-            None => x,
+        let mut v = [x as i64];
+        if let Some(c) = comm {
+            c.all_sum_i64(&mut v);
         }
+        v[0] as u64
     };
     // touching pairs per mobile particle, as LAMMPS' `contact/atom` averaged over the mobile
     // group counts them (pairs of two fixed spheres are not listed)

@@ -512,15 +512,14 @@ impl<D: Dim> World<D> {
                 (e_c, f_c, ti_c, tj_c),
             );
             self.bonds[b as usize].intact = false;
+            if own {
+                released.add([e]);
+            }
             // (a flat joint that opened is no crack: its elements' were logged as they broke)
             if ev == PairEvent::JointOpened || !own {
-                if own {
-                    released.add([e]);
-                }
                 self.pairs.event[k] = PairEvent::None;
                 continue;
             }
-            released.add([e]);
             self.breaks.push(BreakEvent {
                 time: self.time,
                 step: self.steps,
@@ -780,6 +779,7 @@ impl<D: Dim> World<D> {
                 .for_each(|(c, ((((v, w), x), rot), s))| pass(c * CHUNK, v, w, x, rot, s));
             return IntegrationSums::total(&self.scratch.chunk_sums, self);
         }
+        let owned = owned.expect("a split run");
         let bounds = &self.scratch.chunks;
         let at = |c: usize| bounds[c] as usize;
         let work = (
@@ -811,7 +811,7 @@ impl<D: Dim> World<D> {
                 let first = at(cs.start);
                 for (c, s) in cs.zip(sums.iter_mut()) {
                     // a split run's ghosts are their owners' to move
-                    if owned.is_some_and(|o| !o[at(c)]) {
+                    if !owned[at(c)] {
                         *s = IntegrationSums::default();
                         continue;
                     }

@@ -174,11 +174,22 @@ impl<D: Dim> Pairs<D> {
     /// process holds every particle) and after every `CHUNK` pairs of one; sizes the chunks'
     /// sums.
     fn cut_chunks(&mut self) {
+        self.cut_chunks_of(|i| i / CHUNK);
+    }
+
+    /// The same with the particle's chunk `chunk_of(i)` given.
+    fn cut_chunks_of(&mut self, chunk_of: impl Fn(usize) -> usize) {
         let i = &self.i;
-        crate::chunks::cut(i.len(), CHUNK, |k| i[k] as usize / CHUNK, &mut self.chunks);
+        crate::chunks::cut(
+            i.len(),
+            CHUNK,
+            |k| chunk_of(i[k] as usize),
+            &mut self.chunks,
+        );
         self.chunk_energy.clear();
         self.chunk_energy
             .resize(self.chunks.len() - 1, PairEnergy::default());
+        self.plan.valid = false;
     }
 
     /// The pairs of chunk `c`.
@@ -299,11 +310,12 @@ impl<D: Dim> Pairs<D> {
         self.rebuild_adjacency(new_of.len());
     }
 
-    /// Keeps the pairs whose two particles `new_of` maps (`u32::MAX`: gone), renumbered;
-    /// `new_of` keeps the particles' order, so the list stays in `(i, j)` order. For the
-    /// histories a rebuild carries over (a split run's new local indices); the adjacency and
-    /// chunks are left to that rebuild.
-    pub fn keep_mapped(&mut self, new_of: &[u32]) {
+    /// Keeps the tangential springs of the pairs whose two particles `new_of` maps
+    /// (`u32::MAX`: gone), under their new indices; `new_of` keeps the particles' order, so
+    /// the pairs stay in `(i, j)` order. What `rebuild` reads of the old list, and all the
+    /// list is good for until it runs (a split run's new local indices): bonds, events,
+    /// weights and adjacency are `rebuild`'s to make.
+    pub(crate) fn keep_mapped(&mut self, new_of: &[u32]) {
         let mut w = 0;
         for k in 0..self.len() {
             let (a, b) = (new_of[self.i[k] as usize], new_of[self.j[k] as usize]);
@@ -311,17 +323,14 @@ impl<D: Dim> Pairs<D> {
                 continue;
             }
             debug_assert!(a < b);
-            self.i[w] = a;
-            self.j[w] = b;
-            self.bond[w] = self.bond[k];
-            self.shear[w] = self.shear[k];
+            (self.i[w], self.j[w], self.shear[w]) = (a, b, self.shear[k]);
             w += 1;
         }
         self.i.truncate(w);
         self.j.truncate(w);
-        self.bond.truncate(w);
         self.shear.truncate(w);
-        self.event.truncate(w);
+        self.bond.clear();
+        self.event.clear();
         self.weight.clear();
         self.plan.valid = false;
     }
@@ -329,17 +338,7 @@ impl<D: Dim> Pairs<D> {
     /// Cuts the chunks by the particles' chunks in the run (`slot / CHUNK`), for a list
     /// over a split run's local indices (`cut_chunks`).
     pub fn cut_chunks_by_slot(&mut self, slot: &[u32]) {
-        let i = &self.i;
-        crate::chunks::cut(
-            i.len(),
-            CHUNK,
-            |k| slot[i[k] as usize] as usize / CHUNK,
-            &mut self.chunks,
-        );
-        self.chunk_energy.clear();
-        self.chunk_energy
-            .resize(self.chunks.len() - 1, PairEnergy::default());
-        self.plan.valid = false;
+        self.cut_chunks_of(|i| slot[i] as usize / CHUNK);
     }
 
     /// Splits the list into one run of whole chunks a thread and finds which particles each
@@ -1351,22 +1350,14 @@ mod tests {
     fn a_chunks_energies_depend_on_its_particle_chunks_pairs_alone() {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
         let n = 4 * CHUNK;
-        let x: Vec<DVec2> = (0..n)
-            .map(|_| DVec2::new(rng.random::<f64>() * 30.0, rng.random::<f64>() * 30.0))
-            .collect();
-        let radius = vec![0.5; n];
-        let v: Vec<DVec2> = (0..n)
-            .map(|_| DVec2::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5))
-            .collect();
-        let (w, rot, species) = (vec![0.0; n], vec![D2::rot_identity(); n], vec![0u8; n]);
-        let kin = Kinematics::<D2> {
-            x: &x,
-            v: &v,
-            w: &w,
-            rot: &rot,
-            radius: &radius,
-            species: &species,
-        };
+        let mut particles = crate::dem::particles::Particles::<D2>::default();
+        for _ in 0..n {
+            let x = DVec2::new(rng.random::<f64>() * 30.0, rng.random::<f64>() * 30.0);
+            let k = particles.push(x, 0.5, 2600.0, false);
+            particles.v[k] = DVec2::new(rng.random::<f64>() - 0.5, rng.random::<f64>() - 0.5);
+        }
+        let kin = Kinematics::of(&particles);
+        let x = &particles.x;
         let (mut i, mut j) = (vec![], vec![]);
         for a in 0..n {
             for b in a + 1..n {

@@ -36,7 +36,7 @@
 
 pub mod comm;
 
-use crate::dem::pairs::{CHUNK, NO_BOND};
+use crate::dem::pairs::CHUNK;
 use crate::dem::particles::Particles;
 use crate::math::{Dim, Vector};
 use crate::reduce::ExactSums;
@@ -292,38 +292,38 @@ impl<D: Dim> World<D> {
         let got = sp.comm.all_to_all(out);
         // the new local set: owned particles and the ghosts received, in slot order
         let mut next = Particles::<D>::default();
-        // (slot, the rank a ghost came from)
-        let mut from: Vec<(u32, Option<usize>)> = vec![];
+        // the rank each ghost came from (none: owned)
+        let mut from: Vec<Option<usize>> = vec![];
         for &k in &owned {
             next.push_from(p, k);
-            from.push((p.slot[k], None));
+            from.push(None);
         }
         for (q, b) in got.iter().enumerate() {
             let sub: Particles<D> = postcard::from_bytes(b).expect("a rank's particles decode");
             for row in 0..sub.len() {
                 next.push_from(&sub, row);
-                from.push((sub.slot[row], Some(q)));
+                from.push(Some(q));
             }
         }
         let mut order: Vec<usize> = (0..next.len()).collect();
-        order.sort_unstable_by_key(|&k| from[k].0);
+        order.sort_unstable_by_key(|&k| next.slot[k]);
         next.permute(&order);
-        // old local index -> new, for the owned particles and the ghosts kept
-        let slot_new: HashMap<u32, u32> = next
-            .slot
-            .iter()
-            .enumerate()
-            .map(|(k, &s)| (s, k as u32))
-            .collect();
-        let new_of: Vec<u32> = p
-            .slot
-            .iter()
-            .map(|s| slot_new.get(s).copied().unwrap_or(u32::MAX))
-            .collect();
         let mut recv: Vec<Vec<u32>> = vec![vec![]; size];
-        for &k in &order {
-            if let (s, Some(q)) = from[k] {
-                recv[q].push(slot_new[&s]);
+        for (new, &k) in order.iter().enumerate() {
+            if let Some(q) = from[k] {
+                recv[q].push(new as u32);
+            }
+        }
+        // old local index -> new, for the owned particles and the ghosts kept: both sets
+        // are in slot order, one walk maps them
+        let mut new_of = vec![u32::MAX; p.len()];
+        let mut at = 0;
+        for (k, &s) in p.slot.iter().enumerate() {
+            while at < next.len() && next.slot[at] < s {
+                at += 1;
+            }
+            if at < next.len() && next.slot[at] == s {
+                new_of[k] = at as u32;
             }
         }
         sp.owned = next
@@ -338,22 +338,20 @@ impl<D: Dim> World<D> {
             .collect();
         sp.recv = recv;
         // the bonds with both ends here and one of them owned, renumbered (a bond's partner
-        // stays within reach while it holds; a broken one leaves the list at this rebuild)
-        let mut bond_new = vec![NO_BOND; self.bonds.len()];
-        let mut kept = vec![];
-        for (b, bond) in self.bonds.iter().enumerate() {
-            let (i, j) = (new_of[bond.i as usize], new_of[bond.j as usize]);
-            if i != u32::MAX && j != u32::MAX && (sp.owned[i as usize] || sp.owned[j as usize]) {
-                bond_new[b] = kept.len() as u32;
-                kept.push(b);
-            }
-        }
+        // stays within reach while it holds; a broken one leaves the list at this rebuild);
+        // the pair list's indices to them are the rebuild's to make
+        let kept: Vec<usize> = (0..self.bonds.len())
+            .filter(|&b| {
+                let (i, j) = (
+                    new_of[self.bonds[b].i as usize],
+                    new_of[self.bonds[b].j as usize],
+                );
+                i != u32::MAX && j != u32::MAX && (sp.owned[i as usize] || sp.owned[j as usize])
+            })
+            .collect();
         self.bonds.permute(&kept);
         for b in self.bonds.iter_mut() {
             (b.i, b.j) = (new_of[b.i as usize], new_of[b.j as usize]);
-        }
-        for b in self.pairs.bond.iter_mut().filter(|b| **b != NO_BOND) {
-            *b = bond_new[*b as usize];
         }
         self.pairs.keep_mapped(&new_of);
         // the walls touch owned particles only, which every rank keeps
@@ -364,8 +362,8 @@ impl<D: Dim> World<D> {
         self.particles = next;
     }
 
-    /// Drops from the candidate pairs `(new_i, new_j)` those of two ghosts, and cuts the
-    /// pair list's chunks by slot (nothing on one process).
+    /// Drops from the candidate pairs `(new_i, new_j)` those of two ghosts (nothing on one
+    /// process).
     pub(crate) fn keep_held_pairs(&mut self) {
         let Some(sp) = &self.split else {
             return;
