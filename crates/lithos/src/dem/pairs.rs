@@ -1192,6 +1192,30 @@ mod tests {
     use glam::DVec2;
     use rand::{RngExt, SeedableRng};
 
+    /// The force pass on `threads` threads (one: the serial pass), unbounded domain.
+    fn force_pass<D: Dim>(
+        p: &mut Pairs<D>,
+        threads: usize,
+        kin: &Kinematics<D>,
+        bonds: &Bonds<D>,
+        laws: &ContactTable,
+        dt: f64,
+        (f, t): (&mut [D::V], &mut [D::A]),
+    ) {
+        let domain = Domain::default();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            if threads == 1 {
+                p.compute_forces_serial(kin, bonds, laws, &domain, dt, f, t);
+            } else {
+                p.compute_forces(kin, bonds, laws, &domain, dt, f, t);
+            }
+        });
+    }
+
     /// A cluster of particles with every pair closer than 2.3 radii listed: in contact or
     /// apart, springs zero, small, tilted off the tangent plane or past friction, spins up
     /// to twists beyond the series' range, a pair of coincident centres, and (with
@@ -1270,24 +1294,13 @@ mod tests {
             radius: &radius,
             species: &species,
         };
-        let domain = Domain::default();
         let dt = 1e-7;
         let run = |level: Option<Level>, threads: usize| {
             let mut p = pairs.clone();
             p.ensure_scratch();
             p.use_lanes(level);
             let (mut f, mut t) = (vec![D::V::zero(); n], vec![D::A::zero(); n]);
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            pool.install(|| {
-                if threads == 1 {
-                    p.compute_forces_serial(&kin, &bonds, &laws, &domain, dt, &mut f, &mut t);
-                } else {
-                    p.compute_forces(&kin, &bonds, &laws, &domain, dt, &mut f, &mut t);
-                }
-            });
+            force_pass(&mut p, threads, &kin, &bonds, &laws, dt, (&mut f, &mut t));
             let e = p.energy();
             let mut bits: Vec<u64> = vec![e.contact.to_bits(), e.friction_dissipated.to_bits()];
             for q in 0..n {
@@ -1368,7 +1381,7 @@ mod tests {
             }
         }
         let laws = ContactTable::single(ContactLaw::linear(1e6, 4e5, 0.5));
-        let (bonds, domain) = (Bonds::<D2>::default(), Domain::default());
+        let bonds = Bonds::<D2>::default();
         // the chunks' energies, keyed by (particle chunk, ordinal within it)
         let chunk_energies = |keep: &dyn Fn(u32) -> bool, threads: usize| {
             let (si, sj): (Vec<u32>, Vec<u32>) = i
@@ -1385,17 +1398,7 @@ mod tests {
                 p.shear[k] = (x[b] - x[a]).perp() * 1e-3;
             }
             let (mut f, mut t) = (vec![DVec2::ZERO; n], vec![0.0; n]);
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            pool.install(|| {
-                if threads == 1 {
-                    p.compute_forces_serial(&kin, &bonds, &laws, &domain, 1e-6, &mut f, &mut t);
-                } else {
-                    p.compute_forces(&kin, &bonds, &laws, &domain, 1e-6, &mut f, &mut t);
-                }
-            });
+            force_pass(&mut p, threads, &kin, &bonds, &laws, 1e-6, (&mut f, &mut t));
             let mut out = std::collections::BTreeMap::new();
             for c in 0..p.chunk_energy.len() {
                 let r = p.chunk_range(c);
