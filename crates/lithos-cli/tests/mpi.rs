@@ -75,6 +75,7 @@ fn b1_and_b2_split_among_processes_have_the_bits_of_one() {
                 "neighbour_rebuilds",
                 "critical_time_step_s",
                 "bonds_broken",
+                "bonds",
             ] {
                 assert_eq!(a[key], b[key], "{np} processes, {}: {key}", a["workload"]);
             }

@@ -387,7 +387,8 @@ fn time_run<D: Dim>(
         "mobile_particles": mobile,
         "us_per_mobile_particle_step": secs * 1e6 / (mobile.max(1) as f64 * n as f64),
         "energy_bookkeeping": true,
-        "bonds": w.bonds.len(),
+        // a bond is held by both ranks of a boundary, counted by the owner of its first
+        "bonds": total(w.bonds.iter().filter(|b| w.owns(b.i as usize)).count() as u64),
         "bond_model": w.bond_model(),
         "listed_pairs": listed_pairs,
         "ranks": comm.map_or(1, |c| c.size()),
