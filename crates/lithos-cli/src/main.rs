@@ -1,7 +1,8 @@
 //! `lithos`: the command-line program.
 //!
-//! Built with the `mpi` feature, it starts MPI: under `mpirun -np N` (N > 1) the benchmark
-//! workloads run split among the N processes (`lithos::distributed`), rank 0 printing.
+//! Built with the `mpi` feature, it starts MPI: under `mpirun -np N` (N > 1) a case's run
+//! (`lithos run`, the lab tests) and the benchmark workloads are split among the N processes
+//! (`lithos::distributed`), rank 0 printing and writing the files.
 
 #[cfg(feature = "mpi")]
 mod mpi_comm;
@@ -140,29 +141,27 @@ fn run_cli(cli: Cli, ranks: Ranks) -> i32 {
             return 1;
         }
     };
-    if ranks.is_some() && !matches!(cli.command, Command::Bench { .. }) {
-        // every process would run the whole case and write the same files; rank 0 says so
-        if ranks.as_ref().is_some_and(|c| c.rank() == 0) {
-            eprintln!(
-                "error: this command does not run split among processes yet; under mpirun \
-                 only `lithos bench` (the particle workloads) does: run it with one process"
-            );
-        }
-        return 2;
+    // Under mpirun every process runs the command alike; the first speaks and writes files.
+    let speaks = ranks.as_ref().is_none_or(|c| c.rank() == 0);
+    lithos::io::set_writes_files(speaks);
+    if !speaks && matches!(cli.command, Command::CompareCuts { .. }) {
+        return 0;
     }
     // The whole run executes on a pool thread, so that the step's parallel loops run inline
     // there instead of waking another thread several times a step.
     pool.install(|| match cli.command {
-        Command::Run(args) => run(args),
-        Command::Specimen(args) => run_job(args, "specimen"),
-        Command::Calibrate(args) => run_job(args, "calibrate"),
+        Command::Run(args) => run(args, ranks),
+        Command::Specimen(args) => run_job(args, "specimen", ranks),
+        Command::Calibrate(args) => run_job(args, "calibrate", ranks),
         Command::Test { test, args } => {
             if ["ucs", "brazilian", "biaxial", "triaxial"].contains(&test.as_str()) {
-                run_job(args, &test)
+                run_job(args, &test, ranks)
             } else {
-                eprintln!(
-                    "error: test \"{test}\" is not known; allowed are ucs, brazilian, biaxial, triaxial"
-                );
+                if speaks {
+                    eprintln!(
+                        "error: test \"{test}\" is not known; allowed are ucs, brazilian, biaxial, triaxial"
+                    );
+                }
                 2
             }
         }
@@ -182,9 +181,11 @@ fn run_cli(cli: Cli, ranks: Ranks) -> i32 {
 }
 
 /// Runs a case after checking that its job is `job`.
-fn run_job(args: RunArgs, job: &str) -> i32 {
+fn run_job(args: RunArgs, job: &str, ranks: Ranks) -> i32 {
+    let speaks = ranks.as_ref().is_none_or(|c| c.rank() == 0);
     match lithos::io::case::CaseFile::read(&args.case) {
-        Ok(cf) if cf.case.job.name() == job => run(args),
+        Ok(cf) if cf.case.job.name() == job => run(args, ranks),
+        _ if !speaks => 2,
         Ok(cf) => {
             eprintln!(
                 "error: {}: `job` is \"{}\", not \"{job}\"; run it with `lithos run`",
@@ -253,13 +254,17 @@ fn headline(s: &serde_json::Value) -> String {
     }
 }
 
-fn run(args: RunArgs) -> i32 {
+/// `lithos run` (and the commands over it), split among `ranks` if there are several; the
+/// first rank alone shows progress and messages.
+fn run(args: RunArgs, ranks: Ranks) -> i32 {
     let RunArgs {
         case,
         out,
         quiet,
         resume,
     } = args;
+    let speaks = ranks.as_ref().is_none_or(|c| c.rank() == 0);
+    let quiet = quiet || !speaks;
     let case = case.as_path();
     let out_dir = out.unwrap_or_else(|| {
         let stem = case
@@ -333,11 +338,15 @@ fn run(args: RunArgs) -> i32 {
             }
         }
     };
+    if let Some(c) = ranks.as_ref().filter(|_| !quiet) {
+        eprintln!("split among {} processes", c.size());
+    }
     let opts = RunOptions {
         out_dir: out_dir.clone(),
         progress: Some(&report),
         stop: stop.clone(),
         resume,
+        ranks,
     };
     if resume && !quiet {
         let dir = lithos::io::checkpoint::dir_of(&out_dir);
@@ -354,7 +363,12 @@ fn run(args: RunArgs) -> i32 {
     }
     match result {
         Ok(s) => {
-            for n in s["notes"].as_array().into_iter().flatten() {
+            for n in s["notes"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter(|_| speaks)
+            {
                 eprintln!("note: {}", n.as_str().unwrap_or_default());
             }
             if !quiet {
@@ -373,7 +387,9 @@ fn run(args: RunArgs) -> i32 {
             }
         }
         Err(e) => {
-            eprintln!("error: {e}");
+            if speaks {
+                eprintln!("error: {e}");
+            }
             e.exit_code()
         }
     }

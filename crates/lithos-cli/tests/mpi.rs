@@ -2,11 +2,13 @@
 //! of one process. Built and run by `.ci/run` with `--features mpi`, which installs Open MPI.
 #![cfg(feature = "mpi")]
 
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// `lithos --threads 1 bench ARGS` on `np` processes (none: without mpirun), its exit status
-/// and its JSON lines.
-fn bench(np: Option<usize>, args: &[&str]) -> (i32, Vec<serde_json::Value>, String) {
+/// `lithos --threads 1 ARGS` on `np` processes (none: without mpirun): its exit status,
+/// standard output and standard error.
+fn lithos(np: Option<usize>, args: &[&str]) -> (i32, String, String) {
     let exe = env!("CARGO_BIN_EXE_lithos");
     let mut c = match np {
         Some(n) => {
@@ -19,18 +21,25 @@ fn bench(np: Option<usize>, args: &[&str]) -> (i32, Vec<serde_json::Value>, Stri
     // root in containers: Open MPI asks for both to run as root
     c.env("OMPI_ALLOW_RUN_AS_ROOT", "1")
         .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-        .args(["--threads", "1", "bench"])
+        .args(["--threads", "1"])
         .args(args);
     let o = c.output().expect("mpirun runs (Open MPI installed)");
-    let lines = String::from_utf8_lossy(&o.stdout)
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// `lithos bench ARGS` on `np` processes: its exit status, JSON lines and standard error.
+fn bench(np: Option<usize>, args: &[&str]) -> (i32, Vec<serde_json::Value>, String) {
+    let all: Vec<&str> = ["bench"].iter().chain(args).copied().collect();
+    let (code, out, err) = lithos(np, &all);
+    let lines = out
         .lines()
         .filter_map(|l| serde_json::from_str(l).ok())
         .collect();
-    (
-        o.status.code().unwrap_or(-1),
-        lines,
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
+    (code, lines, err)
 }
 
 /// B1 (the granular box with its frozen shell) and B2 (a bonded specimen loaded between
@@ -83,7 +92,90 @@ fn b1_and_b2_split_among_processes_have_the_bits_of_one() {
     }
 }
 
-/// What a split run does not hold yet is refused with exit code 2 and a message, once.
+/// Every file under `dir` by its path there, with its bytes; summary.json without its
+/// timing keys (those the determinism check leaves out).
+fn outputs(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    fn walk(root: &Path, d: &Path, out: &mut Vec<PathBuf>) {
+        for e in std::fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                out.push(p.strip_prefix(root).unwrap().to_path_buf());
+            }
+        }
+    }
+    let mut files = vec![];
+    walk(dir, dir, &mut files);
+    files
+        .into_iter()
+        .map(|f| {
+            let bytes = std::fs::read(dir.join(&f)).unwrap();
+            let name = f.to_string_lossy().into_owned();
+            if name != "summary.json" {
+                return (name, bytes);
+            }
+            let mut s: serde_json::Map<String, serde_json::Value> =
+                serde_json::from_slice(&bytes).unwrap();
+            s.retain(|k, _| {
+                !(["wall_time_s", "loop_time_s", "stage_time_s", "threads"].contains(&k.as_str())
+                    || k.ends_with("_per_s"))
+            });
+            (name, serde_json::to_vec_pretty(&s).unwrap())
+        })
+        .collect()
+}
+
+/// `mpirun -np N lithos run CASE --out DIR` of a bonded UCS test that breaks its bonds, on
+/// 2 and 4 processes: the folder holds the files of one process's run, once (written by
+/// rank 0), byte for byte: history.csv, bond_breaks.csv, lab_curve.csv, every VTU frame and
+/// .pvd, the pictures, summary.json but for its timings.
+#[test]
+fn a_split_run_writes_the_files_of_one_process() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let case = root.join("examples/ucs_2d.toml");
+    let tmp = std::env::temp_dir().join(format!("lithos_mpi_run_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let run = |np: Option<usize>, name: &str| {
+        let out = tmp.join(name);
+        let args = [
+            "run",
+            case.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ];
+        let (code, _, err) = lithos(np, &args);
+        assert_eq!(code, 0, "{np:?} processes: {err}");
+        (outputs(&out), err)
+    };
+    let (want, _) = run(None, "one");
+    let summary: serde_json::Value = serde_json::from_slice(&want["summary.json"]).unwrap();
+    assert!(summary["bonds_broken"].as_u64().unwrap() > 20, "{summary}");
+    for f in ["history.csv", "bond_breaks.csv", "lab_curve.csv"] {
+        assert!(want.contains_key(f), "{f}: {:?}", want.keys());
+    }
+    for np in [2, 4] {
+        let (got, err) = run(Some(np), &format!("np{np}"));
+        let raw = std::fs::read(tmp.join(format!("np{np}/summary.json"))).unwrap();
+        let raw: serde_json::Value = serde_json::from_slice(&raw).unwrap();
+        assert_eq!(raw["stage_time_s"]["ranks"], np, "{raw}");
+        assert_eq!(
+            got.keys().collect::<Vec<_>>(),
+            want.keys().collect::<Vec<_>>(),
+            "{np} processes: the files"
+        );
+        for (name, bytes) in &got {
+            assert!(bytes == &want[name], "{np} processes: {name} differs");
+        }
+        // (--quiet: nothing but what went wrong, and nothing did)
+        assert!(err.trim().is_empty(), "{np} processes: {err}");
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
+/// What a split run does not hold yet is refused with exit code 2 and one message, before
+/// any output folder is made.
 #[test]
 fn what_cannot_be_split_is_refused() {
     let (code, lines, err) = bench(Some(2), &["--workloads", "F1_H8", "--steps", "2"]);
@@ -94,26 +186,23 @@ fn what_cannot_be_split_is_refused() {
         1,
         "{err}"
     );
-    let exe = env!("CARGO_BIN_EXE_lithos");
-    let o = Command::new("mpirun")
-        .args([
-            "--oversubscribe",
-            "-np",
-            "2",
-            exe,
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let tmp = std::env::temp_dir().join(format!("lithos_mpi_refused_{}", std::process::id()));
+    for (case, says) in [
+        ("cutting_2d.toml", "does not hold tools yet"),
+        ("specimen_2d.toml", "does not run split among processes yet"),
+    ] {
+        let case = root.join("examples").join(case);
+        let out = tmp.join("out");
+        let args = [
             "run",
-            "no_such_case.toml",
-        ])
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert_eq!(
-        err.matches("does not run split among processes yet")
-            .count(),
-        1,
-        "{err}"
-    );
+            case.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        let (code, _, err) = lithos(Some(2), &args);
+        assert_eq!(code, 2, "{err}");
+        assert_eq!(err.matches(says).count(), 1, "{err}");
+        assert!(!out.exists(), "{}", out.display());
+    }
 }

@@ -312,6 +312,7 @@ impl Case {
             progress: Some(&cb),
             stop: stop.clone(),
             resume,
+            ranks: None,
         };
         let result = py.detach(|| in_pool(&pool, || run::run_case(&cf, &opts)));
         if let Some(e) = failed.lock().unwrap_or_else(|e| e.into_inner()).take() {
@@ -409,6 +410,7 @@ pub fn sweep<'py>(
                         progress: None,
                         stop: stop.clone(),
                         resume: false,
+                        ranks: None,
                     };
                     run::run_case(cf, &opts)
                 })

@@ -55,6 +55,8 @@ pub fn run_error(py: Python<'_>, e: RunError) -> PyErr {
         }
         RunError::OutOfReach(_) => raise(py, "OutOfReachError", e.to_string(), code),
         RunError::Fit(_) => raise(py, "FitError", e.to_string(), code),
+        // (a module's runs are not split among processes)
+        RunError::Split(_) => raise(py, "CaseError", e.to_string(), code),
     }
 }
 

@@ -8,7 +8,8 @@
 //! 2. the step itself, `World::step_with` (forces, breaks, coupling, then `after_forces`,
 //!    then integration, finite elements, ledger, walls, neighbours: see `step.rs`);
 //! 3. `end_of_step`: measurements, records and outputs of the new level; it says whether
-//!    the job goes on, stops (with its status) or has gone unstable;
+//!    the job goes on, stops (with its status) or has gone unstable (in a split run it sees
+//!    the whole world where `reads_particles` says it reads it, and checkpoints always do);
 //! 4. a stop asked from outside (Ctrl-C, SIGTERM): a final `checkpoint`, then the stop;
 //! 5. `checkpoint`, when `checkpoint_due` says so;
 //! 6. `progress`.
@@ -65,6 +66,14 @@ pub trait Job<D: Dim> {
     /// The forces at x^n are complete and nothing has moved yet.
     fn after_forces(&mut self, _w: &mut World<D>) {}
     fn end_of_step(&mut self, w: &World<D>) -> Result<Control, Self::Error>;
+    /// Whether `end_of_step` after this step reads the particles, pairs or bonds (records,
+    /// frames, probes). In a split run the driver then hands it the whole world
+    /// (`World::whole`, a collective gather); at the other steps it gets the rank's share,
+    /// and reads only what every rank holds whole: time, steps, the ledger, the walls'
+    /// forces and motions, `bonds_broken`. Always, by default.
+    fn reads_particles(&self, _w: &World<D>) -> bool {
+        true
+    }
     fn checkpoint_due(&self, _w: &World<D>) -> bool {
         false
     }
@@ -93,6 +102,10 @@ impl<D: Dim> Job<D> for Steps {
 
     fn done(&mut self, w: &World<D>) -> Option<&'static str> {
         (w.steps >= self.until).then_some("completed")
+    }
+
+    fn reads_particles(&self, _w: &World<D>) -> bool {
+        false
     }
 
     fn end_of_step(&mut self, _w: &World<D>) -> Result<Control, Self::Error> {
@@ -137,13 +150,20 @@ pub fn drive<D: Dim, J: Job<D>>(
         let control = match w.step_with(|w| job.after_forces(w)) {
             Ok(()) => {
                 let t0 = Instant::now();
-                let c = job.end_of_step(w);
+                let c = if w.is_split() && job.reads_particles(w) {
+                    job.end_of_step(&w.whole())
+                } else {
+                    job.end_of_step(w)
+                };
                 w.timers.hooks += t0.elapsed();
-                c?
+                c
             }
-            Err(e) => Control::Unstable(e),
+            Err(e) => Ok(Control::Unstable(e)),
         };
-        match control {
+        // a split run's ranks agree on both: a hook failed on one, a stop asked of one
+        let (failed_elsewhere, asked) = agree(w, control.is_err(), stop);
+        match control? {
+            _ if failed_elsewhere => return ended(ELSEWHERE),
             Control::Continue => {}
             Control::Stop(status) => return ended(status),
             Control::Unstable(e) => {
@@ -153,15 +173,60 @@ pub fn drive<D: Dim, J: Job<D>>(
                 })
             }
         }
-        if let Some(why) = stop.status() {
-            job.checkpoint(w, true)?;
-            return ended(why);
+        if let Some(why) = asked {
+            let c = checkpoint(w, job, true);
+            let (failed_elsewhere, _) = agree(w, c.is_err(), &StopRequest::default());
+            c?;
+            return ended(if failed_elsewhere { ELSEWHERE } else { why });
         }
         if job.checkpoint_due(w) {
-            job.checkpoint(w, false)?;
+            let c = checkpoint(w, job, false);
+            let (failed_elsewhere, _) = agree(w, c.is_err(), &StopRequest::default());
+            c?;
+            if failed_elsewhere {
+                return ended(ELSEWHERE);
+            }
         }
         let t0 = Instant::now();
         job.progress(w);
         w.timers.hooks += t0.elapsed();
+    }
+}
+
+/// The status of a split run's rank whose job went on while another rank's failed (writing
+/// its outputs): every rank leaves the loop at the same step, the failed one with its error.
+pub const ELSEWHERE: &str = "failed_on_another_rank";
+
+/// Whether another rank's hook failed (this one's did if `failed`), and the stop asked
+/// from outside of any rank (a signal may reach one process first): one reduction, so that
+/// every rank leaves the loop at the same step. On one process: no, and this one's stop.
+fn agree<D: Dim>(w: &World<D>, failed: bool, stop: &StopRequest) -> (bool, Option<&'static str>) {
+    let asked = stop.0.load(Ordering::Relaxed);
+    if !w.is_split() {
+        return (false, stop.status());
+    }
+    let mut v = [
+        failed as i64,
+        (asked == StopRequest::INTERRUPT) as i64,
+        (asked == StopRequest::TERMINATE) as i64,
+    ];
+    w.sum_over_ranks(&mut v);
+    let why = if v[2] > 0 {
+        Some("terminated")
+    } else if v[1] > 0 {
+        Some("interrupted")
+    } else {
+        None
+    };
+    (v[0] > failed as i64, why)
+}
+
+/// The job's checkpoint of the world, whole (gathered, in a split run: written once, in the
+/// format of one process, it resumes on any number of ranks).
+fn checkpoint<D: Dim, J: Job<D>>(w: &World<D>, job: &mut J, last: bool) -> Result<(), J::Error> {
+    if w.is_split() {
+        job.checkpoint(&w.whole(), last)
+    } else {
+        job.checkpoint(w, last)
     }
 }

@@ -122,12 +122,20 @@ impl<D: Dim> World<D> {
         }
         // the subdomains report a mismatch as (saved, built) counts
         let mismatch = |what| move |(saved, built)| StateError::Count { what, saved, built };
-        if let (Some(fs), Some(fe)) = (s.fem, self.fem.as_mut()) {
+        let mut s = s;
+        if let (Some(fs), Some(fe)) = (s.fem.take(), self.fem.as_mut()) {
             fe.restore(fs).map_err(mismatch("nodes"))?;
         }
-        if let (Some(cs), Some(c)) = (s.coupling, self.coupling.as_mut()) {
+        if let (Some(cs), Some(c)) = (s.coupling.take(), self.coupling.as_mut()) {
             c.restore(cs).map_err(mismatch("coupled particles"))?;
         }
+        self.set_state(s);
+        Ok(())
+    }
+
+    /// Puts the state of everything but the subdomains in (`restore` puts theirs), without
+    /// checking counts, the scratch sized for it: also a split world made whole.
+    pub(crate) fn set_state(&mut self, s: WorldState<D>) {
         self.particles = s.particles;
         self.pairs = s.pairs;
         self.pairs.ensure_scratch();
@@ -151,6 +159,5 @@ impl<D: Dim> World<D> {
         self.radius_growth_since_build = s.radius_growth_since_build;
         self.timers.rebuilds = s.rebuilds;
         self.cut_particle_chunks();
-        Ok(())
     }
 }

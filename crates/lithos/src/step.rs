@@ -462,7 +462,9 @@ impl<D: Dim> World<D> {
     fn process_breaks(&mut self) -> f64 {
         // the breaks' energies summed exactly, each counted (and logged) by the owner of the
         // pair's first particle (every particle on one process), then over the ranks
-        let mut released = crate::reduce::ExactSums::<1>::default();
+        // (and the breaks logged, for the whole run's count)
+        let mut released = crate::reduce::ExactSums::<2>::default();
+        let logged_before = self.breaks.len();
         // the force pass counted the breaks per chunk: only chunks with some are looked at
         for k in self.pairs.chunks_with_breaks().into_iter().flatten() {
             let ev = self.pairs.event[k];
@@ -477,7 +479,7 @@ impl<D: Dim> World<D> {
                 if ev != PairEvent::JointOpened {
                     let e = self.joint_breaks(k, fj, own);
                     if own {
-                        released.add([e]);
+                        released.add([e, 0.0]);
                     }
                     self.pairs.event[k] = PairEvent::None;
                     continue;
@@ -513,7 +515,7 @@ impl<D: Dim> World<D> {
             );
             self.bonds[b as usize].intact = false;
             if own {
-                released.add([e]);
+                released.add([e, 0.0]);
             }
             // (a flat joint that opened is no crack: its elements' were logged as they broke)
             if ev == PairEvent::JointOpened || !own {
@@ -535,8 +537,13 @@ impl<D: Dim> World<D> {
             });
             self.pairs.event[k] = PairEvent::None;
         }
+        released.add([0.0, (self.breaks.len() - logged_before) as f64]);
         self.merge_over_ranks(&mut released);
-        released.values()[0]
+        let [energy, logged] = released.values();
+        if let Some(sp) = self.split.as_mut() {
+            sp.breaks_total += logged as usize;
+        }
+        energy
     }
 
     /// The energy a break of pair `(i, j)` of weight `wgt` releases, booked by the ledger

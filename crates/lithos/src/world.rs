@@ -94,6 +94,7 @@ pub struct Timers {
 }
 
 /// The parameters of a world, as the case gives them.
+#[derive(Clone)]
 pub struct Model<D: Dim> {
     /// The contact law of every pair of species (`dem::species`); one species by default.
     pub contacts: ContactTable,
@@ -186,7 +187,7 @@ pub struct World<D: Dim> {
     pub(crate) initialized: bool,
     /// This process's share of a run split among processes (`distributed`); none: it holds
     /// every particle.
-    pub(crate) split: Option<crate::distributed::Split>,
+    pub(crate) split: Option<crate::distributed::Split<D>>,
 }
 
 impl<D: Dim> World<D> {

@@ -335,6 +335,31 @@ impl<D: Dim> Pairs<D> {
         self.plan.valid = false;
     }
 
+    /// A list made of its columns (sorted by `(i, j)`), over `n_particles` particles, without
+    /// weights: a split run's share of a whole list, or the whole list gathered from the
+    /// shares (`distributed`).
+    pub(crate) fn from_parts(
+        i: Vec<u32>,
+        j: Vec<u32>,
+        bond: Vec<u32>,
+        shear: Vec<D::V>,
+        event: Vec<PairEvent>,
+        n_particles: usize,
+    ) -> Self {
+        debug_assert!((1..i.len()).all(|k| (i[k - 1], j[k - 1]) < (i[k], j[k])));
+        let mut p = Self {
+            i,
+            j,
+            bond,
+            shear,
+            event,
+            ..Self::default()
+        };
+        p.cut_chunks();
+        p.rebuild_adjacency(n_particles);
+        p
+    }
+
     /// Cuts the chunks by the particles' chunks in the run (`slot / CHUNK`), for a list
     /// over a split run's local indices (`cut_chunks`).
     pub fn cut_chunks_by_slot(&mut self, slot: &[u32]) {

@@ -92,6 +92,31 @@ impl<D: Dim> Wall<D> {
         renumber_contacts::<D>(&mut self.contacts, &mut self.shear, new_of);
     }
 
+    /// The listed particles in overlap with the wall.
+    pub fn contacts_in_overlap<'a>(
+        &'a self,
+        p: &'a Particles<D>,
+    ) -> impl Iterator<Item = usize> + 'a {
+        (self.contacts.iter())
+            .map(|&c| c as usize)
+            .filter(|&c| p.radius[c] > self.distance(p.x[c]))
+    }
+
+    /// Keeps the contacts of the particles that map (`new_of[k] != u32::MAX`; the map keeps
+    /// the order), renumbered, with their springs: a split run's share of them.
+    pub fn keep_mapped(&mut self, new_of: &[u32]) {
+        let mut w = 0;
+        for k in 0..self.contacts.len() {
+            let c = new_of[self.contacts[k] as usize];
+            if c != u32::MAX {
+                (self.contacts[w], self.shear[w]) = (c, self.shear[k]);
+                w += 1;
+            }
+        }
+        self.contacts.truncate(w);
+        self.shear.truncate(w);
+    }
+
     /// Calls `visit(particle, force on it, lever)` for every contact in overlap, its force
     /// as at rest (normal spring and the stored tangential spring), `lever` from the
     /// particle's centre to the contact point.

@@ -35,6 +35,7 @@
 //! directions are refused (`DistributeError`); the outputs are the caller's to gather.
 
 pub mod comm;
+mod gather;
 
 use crate::dem::pairs::CHUNK;
 use crate::dem::particles::Particles;
@@ -50,13 +51,13 @@ use std::sync::Arc;
 pub enum DistributeError {
     #[error("a split run does not hold {what} yet: run it on one process")]
     Unsupported { what: &'static str },
-    #[error("a world is split once, after `initialize` and before its first step")]
+    #[error("a world is split once it is initialized, and once")]
     NotInitialized,
 }
 
 /// A rank's share of a split world: its communicator, which particles it owns, and the
 /// ghosts' exchange lists.
-pub struct Split {
+pub struct Split<D: Dim> {
     pub comm: Arc<dyn Comm>,
     /// Per local particle: owned here (not a ghost).
     pub(crate) owned: Vec<bool>,
@@ -68,9 +69,32 @@ pub struct Split {
     recv: Vec<Vec<u32>>,
     /// Width of the ghosts' cells, `2 r_max + skin` of the whole run.
     cell: f64,
+    /// The broken bonds of owned first particles whose partners left this rank's reach, by
+    /// their particles' slots: no force acts through them, the whole world's list keeps
+    /// them (`gathered_state`).
+    pub(crate) detached: Vec<(u32, u32, crate::dem::contact::Bond<D>)>,
+    /// The breaks logged by every rank so far: the whole log's length.
+    pub(crate) breaks_total: usize,
 }
 
-impl Split {
+/// The chunks rank `r` of `size` owns among `n_chunks`: consecutive runs, in rank order.
+pub(crate) fn chunk_range(r: usize, size: usize, n_chunks: usize) -> std::ops::Range<usize> {
+    r * n_chunks / size..(r + 1) * n_chunks / size
+}
+
+/// Calls `visit` with the cell `c` and each of its neighbours (3^D cells).
+fn for_each_neighbour_cell(c: [i64; 3], dims: usize, mut visit: impl FnMut([i64; 3])) {
+    let span = |d: usize| if d < dims { -1..=1 } else { 0..=0 };
+    for dx in span(0) {
+        for dy in span(1) {
+            for dz in span(2) {
+                visit([c[0] + dx, c[1] + dy, c[2] + dz]);
+            }
+        }
+    }
+}
+
+impl<D: Dim> Split<D> {
     /// Whether run chunk `c` (a slot's `slot / CHUNK`) is this rank's.
     fn owns_chunk(&self, c: usize) -> bool {
         self.chunks.contains(&c)
@@ -81,7 +105,7 @@ impl Split {
 type Moving<D> = (<D as Dim>::V, <D as Dim>::V, <D as Dim>::A, <D as Dim>::R);
 
 /// A rank's share of a total merged over the ranks of `split` (nothing on one process).
-pub(crate) fn merge<const N: usize>(split: Option<&Split>, s: &mut ExactSums<N>) {
+pub(crate) fn merge<D: Dim, const N: usize>(split: Option<&Split<D>>, s: &mut ExactSums<N>) {
     if let Some(sp) = split {
         comm::merge_exact_over(&*sp.comm, s);
     }
@@ -97,15 +121,9 @@ fn cell_of(x: [f64; 3], width: f64, dims: usize) -> [i64; 3] {
 }
 
 impl<D: Dim> World<D> {
-    /// Splits an initialized world among the ranks of `comm`: every rank calls it on the
-    /// same world (built from the same case), right after `initialize`, and keeps its own
-    /// chunks and their ghosts. (It lists the pairs again over the rank's share, at the
-    /// positions of `initialize`'s list: called later, that would be a rebuild one process
-    /// does not make.)
-    pub fn distribute(&mut self, comm: Arc<dyn Comm>) -> Result<(), DistributeError> {
-        if !self.initialized || self.steps > 0 || self.split.is_some() {
-            return Err(DistributeError::NotInitialized);
-        }
+    /// Whether a split run holds what this world has (not yet: tools, finite elements,
+    /// periodic directions, contact dashpots).
+    pub fn can_distribute(&self) -> Result<(), DistributeError> {
         let refuse = |what| Err(DistributeError::Unsupported { what });
         if !self.tools.is_empty() {
             return refuse("tools");
@@ -119,28 +137,162 @@ impl<D: Dim> World<D> {
         if self.model.contacts.damped() {
             return refuse("contact dashpots");
         }
-        let n_chunks = self.particles.len().div_ceil(CHUNK);
-        let (r, size) = (comm.rank(), comm.size());
-        let chunks = r * n_chunks / size..(r + 1) * n_chunks / size;
-        let cell = 2.0 * self.particles.max_radius() + self.model.skin;
-        let owned = self
+        Ok(())
+    }
+
+    /// Splits a whole world among the ranks of `comm`: every rank calls it on the same world
+    /// (built from the same case, initialized, perhaps restored from a checkpoint at any step)
+    /// and keeps its own chunks, the ghosts its last neighbour build would have found, and the
+    /// pairs, bonds, wall contacts and breaks of its own particles, histories and all. No
+    /// message is sent: every rank holds the whole world until here. The run goes on with the
+    /// bits of one process; `undistribute` makes it whole again.
+    pub fn distribute(&mut self, comm: Arc<dyn Comm>) -> Result<(), DistributeError> {
+        if !self.initialized || self.split.is_some() {
+            return Err(DistributeError::NotInitialized);
+        }
+        self.can_distribute()?;
+        let n = self.particles.len();
+        debug_assert!(self
             .particles
             .slot
             .iter()
-            .map(|&s| chunks.contains(&(s as usize / CHUNK)))
+            .enumerate()
+            .all(|(k, &s)| s as usize == k));
+        let n_chunks = n.div_ceil(CHUNK);
+        let (me, size) = (comm.rank(), comm.size());
+        // the rank of each chunk of the run
+        let mut chunk_owner = vec![0usize; n_chunks];
+        for r in 0..size {
+            for c in chunk_range(r, size, n_chunks) {
+                chunk_owner[c] = r;
+            }
+        }
+        let owner = |k: usize| chunk_owner[k / CHUNK];
+        let cell = 2.0 * self.particles.max_radius() + self.model.skin;
+        // The ghosts are those the last neighbour build would have found (`refresh_ghosts`
+        // at the positions of that build): what a run split since its start holds now.
+        let cells: Vec<[i64; 3]> = (self.x_at_build.iter())
+            .map(|x| cell_of(x.to3(), cell, D::D))
             .collect();
+        let mut ranks_in: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+        for (k, c) in cells.iter().enumerate() {
+            let list = ranks_in.entry(*c).or_default();
+            // particles in slot order: each cell's ranks come sorted
+            if list.last() != Some(&owner(k)) {
+                list.push(owner(k));
+            }
+        }
+        let mut send: Vec<Vec<u32>> = vec![vec![]; size];
+        let mut ghost_of: Vec<Option<usize>> = vec![None; n];
+        for k in 0..n {
+            let o = owner(k);
+            for_each_neighbour_cell(cells[k], D::D, |c| {
+                for &q in ranks_in.get(&c).into_iter().flatten() {
+                    if q == o {
+                        continue;
+                    }
+                    if o == me && send[q].last() != Some(&(k as u32)) {
+                        send[q].push(k as u32);
+                    }
+                    if q == me {
+                        ghost_of[k] = Some(o);
+                    }
+                }
+            });
+        }
+        // the local set: owned particles and ghosts, in slot order
+        let mut new_of = vec![u32::MAX; n];
+        let mut next = Particles::<D>::default();
+        let mut x_at_build = vec![];
+        let mut recv: Vec<Vec<u32>> = vec![vec![]; size];
+        for k in 0..n {
+            if owner(k) != me && ghost_of[k].is_none() {
+                continue;
+            }
+            new_of[k] = next.len() as u32;
+            if let Some(o) = ghost_of[k] {
+                recv[o].push(next.len() as u32);
+            }
+            next.push_from(&self.particles, k);
+            x_at_build.push(self.x_at_build[k]);
+        }
+        let held = |k: u32| new_of[k as usize] != u32::MAX;
+        let mine = |k: u32| owner(k as usize) == me;
+        // bonds with both particles here and one of them owned; a broken one whose partner
+        // is out of reach is kept aside by the owner of its first particle (`Split::detached`)
+        let mut new_bond = vec![u32::MAX; self.bonds.len()];
+        let mut kept = vec![];
+        let mut detached = vec![];
+        for (b, bond) in self.bonds.iter().enumerate() {
+            if held(bond.i) && held(bond.j) && (mine(bond.i) || mine(bond.j)) {
+                new_bond[b] = kept.len() as u32;
+                kept.push(b);
+            } else if mine(bond.i) {
+                debug_assert!(!bond.intact, "an intact bond reaches out of its cells");
+                detached.push((bond.i, bond.j, bond.clone()));
+            }
+        }
+        self.bonds.permute(&kept);
+        for b in self.bonds.iter_mut() {
+            (b.i, b.j) = (new_of[b.i as usize], new_of[b.j as usize]);
+        }
+        // the pairs with an owned particle, as listed (springs, bonds, events)
+        let pp = &self.pairs;
+        let rows: Vec<usize> = (0..pp.len())
+            .filter(|&k| mine(pp.i[k]) || mine(pp.j[k]))
+            .collect();
+        debug_assert!(rows.iter().all(|&k| held(pp.i[k]) && held(pp.j[k])));
+        let map_bond = |b: u32| {
+            if b == crate::dem::pairs::NO_BOND {
+                b
+            } else {
+                new_bond[b as usize]
+            }
+        };
+        self.pairs = crate::dem::pairs::Pairs::from_parts(
+            rows.iter().map(|&k| new_of[pp.i[k] as usize]).collect(),
+            rows.iter().map(|&k| new_of[pp.j[k] as usize]).collect(),
+            rows.iter().map(|&k| map_bond(pp.bond[k])).collect(),
+            rows.iter().map(|&k| pp.shear[k]).collect(),
+            rows.iter().map(|&k| pp.event[k]).collect(),
+            next.len(),
+        );
+        self.pairs.cut_chunks_by_slot(&next.slot);
+        // the walls list the owned particles' contacts
+        let own_only: Vec<u32> = (0..n as u32)
+            .map(|k| {
+                if mine(k) {
+                    new_of[k as usize]
+                } else {
+                    u32::MAX
+                }
+            })
+            .collect();
+        for w in self.walls.iter_mut() {
+            w.keep_mapped(&own_only);
+        }
+        let chunks = chunk_range(me, size, n_chunks);
+        // each break stays in the log of the owner of its pair's first particle
+        let breaks_total = self.breaks.len();
+        self.breaks
+            .retain(|b| chunks.contains(&(b.slots.0 as usize / CHUNK)));
+        let owned = next.slot.iter().map(|&s| mine(s)).collect();
         self.split = Some(Split {
             comm,
             owned,
             chunks,
-            send: vec![vec![]; size],
-            recv: vec![vec![]; size],
+            send: send
+                .into_iter()
+                .map(|l| l.into_iter().map(|k| new_of[k as usize]).collect())
+                .collect(),
+            recv,
             cell,
+            detached,
+            breaks_total,
         });
-        // the list over the rank's share, at the positions of the last build (the one the
-        // single process made): not a rebuild of the run's
-        self.rebuild_neighbours();
-        self.timers.rebuilds -= 1;
+        self.particles = next;
+        self.x_at_build = x_at_build;
+        self.cut_particle_chunks();
         Ok(())
     }
 
@@ -159,6 +311,20 @@ impl<D: Dim> World<D> {
         match &self.split {
             Some(sp) => comm::all_max(&*sp.comm, x),
             None => x,
+        }
+    }
+
+    /// The particles in overlap with wall `k`, over the ranks (each lists its own).
+    pub fn wall_contacts_in_overlap(&self, k: usize) -> usize {
+        let mut n = [self.walls[k].contacts_in_overlap(&self.particles).count() as i64];
+        self.sum_over_ranks(&mut n);
+        n[0] as usize
+    }
+
+    /// Every rank's `v` added, element by element, into `v` (nothing on one process).
+    pub(crate) fn sum_over_ranks(&self, v: &mut [i64]) {
+        if let Some(sp) = &self.split {
+            sp.comm.all_sum_i64(v);
         }
     }
 
@@ -260,24 +426,14 @@ impl<D: Dim> World<D> {
         }
         // what each rank needs of ours: particles in or next to one of its cells
         let mut send: Vec<Vec<u32>> = vec![vec![]; size];
-        let reach: i64 = 1;
-        let span = |d: usize| if d < D::D { -reach..=reach } else { 0..=0 };
         for &k in &owned {
-            let c = cells(k);
-            for dx in span(0) {
-                for dy in span(1) {
-                    for dz in span(2) {
-                        let Some(qs) = ranks_of.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) else {
-                            continue;
-                        };
-                        for &q in qs {
-                            if send[q].last() != Some(&(k as u32)) {
-                                send[q].push(k as u32);
-                            }
-                        }
+            for_each_neighbour_cell(cells(k), D::D, |c| {
+                for &q in ranks_of.get(&c).into_iter().flatten() {
+                    if send[q].last() != Some(&(k as u32)) {
+                        send[q].push(k as u32);
                     }
                 }
-            }
+            });
         }
         let out: Vec<Vec<u8>> = send
             .iter()
@@ -340,15 +496,18 @@ impl<D: Dim> World<D> {
         // the bonds with both ends here and one of them owned, renumbered (a bond's partner
         // stays within reach while it holds; a broken one leaves the list at this rebuild);
         // the pair list's indices to them are the rebuild's to make
-        let kept: Vec<usize> = (0..self.bonds.len())
-            .filter(|&b| {
-                let (i, j) = (
-                    new_of[self.bonds[b].i as usize],
-                    new_of[self.bonds[b].j as usize],
-                );
-                i != u32::MAX && j != u32::MAX && (sp.owned[i as usize] || sp.owned[j as usize])
-            })
-            .collect();
+        let mut kept = vec![];
+        for (b, bond) in self.bonds.iter().enumerate() {
+            let (i, j) = (new_of[bond.i as usize], new_of[bond.j as usize]);
+            if i != u32::MAX && j != u32::MAX && (sp.owned[i as usize] || sp.owned[j as usize]) {
+                kept.push(b);
+            } else if i != u32::MAX && sp.owned[i as usize] {
+                // broken, its partner gone: aside, for the whole world's list
+                debug_assert!(!bond.intact, "an intact bond reaches out of its cells");
+                let slots = (p.slot[bond.i as usize], p.slot[bond.j as usize]);
+                sp.detached.push((slots.0, slots.1, bond.clone()));
+            }
+        }
         self.bonds.permute(&kept);
         for b in self.bonds.iter_mut() {
             (b.i, b.j) = (new_of[b.i as usize], new_of[b.j as usize]);

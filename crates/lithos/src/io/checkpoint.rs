@@ -111,7 +111,6 @@ pub fn write<T: Serialize>(
     header: &Header,
     body: &T,
 ) -> Result<(PathBuf, usize), CheckpointError> {
-    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
     let path = dir.join(format!("checkpoint_{:012}.lck", header.step));
     let damaged = |e: postcard::Error| CheckpointError::Damaged {
         path: path.clone(),
@@ -120,6 +119,10 @@ pub fn write<T: Serialize>(
     let mut bytes = MAGIC.to_vec();
     bytes.extend(postcard::to_stdvec(header).map_err(damaged)?);
     bytes.extend(postcard::to_stdvec(body).map_err(damaged)?);
+    if !super::writes_files() {
+        return Ok((path, bytes.len()));
+    }
+    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
     super::atomic_write(&path, &bytes).map_err(io_err(&path))?;
     let all = list(dir);
     for (_, old) in all.iter().take(all.len().saturating_sub(KEEP)) {

@@ -10,10 +10,29 @@ pub mod vtu;
 
 use std::io::{self, Write};
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Whether this process writes files (`set_writes_files`).
+static WRITES_FILES: AtomicBool = AtomicBool::new(true);
+
+/// Sets whether this process writes files, for all it runs: the processes of a split run
+/// but the first compute every output alike and write none of them (the first writes them
+/// once). Every writer of lithos' outputs asks `writes_files`.
+pub fn set_writes_files(on: bool) {
+    WRITES_FILES.store(on, Ordering::Relaxed);
+}
+
+/// Whether this process writes files (true unless `set_writes_files(false)`).
+pub fn writes_files() -> bool {
+    WRITES_FILES.load(Ordering::Relaxed)
+}
 
 /// Writes a file through a temporary in the same folder and a rename, so that a reader never
 /// sees a half-written file and a crash leaves the previous version intact.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    if !writes_files() {
+        return Ok(());
+    }
     let dir = path.parent().unwrap_or(Path::new("."));
     let name = path
         .file_name()

@@ -45,6 +45,9 @@ pub enum OutDirError {
 /// when the case has been read and built, so that a run refused before its first step leaves
 /// no folder behind.
 pub fn prepare(dir: &Path) -> Result<(), OutDirError> {
+    if !super::writes_files() {
+        return Ok(());
+    }
     let manifest = dir.join(MANIFEST);
     let keep: BTreeSet<PathBuf> = if manifest.exists() {
         let text = std::fs::read_to_string(&manifest)?;

@@ -111,6 +111,9 @@ fn write_png(
     draw: impl FnOnce(&Area) -> Result<(), PlotError>,
 ) -> Result<(), PlotError> {
     use plotters::prelude::*;
+    if !super::writes_files() {
+        return Ok(());
+    }
     register_font();
     let name = path
         .file_name()

@@ -10,12 +10,14 @@ pub mod output;
 pub mod scripted;
 pub mod wave;
 
+use crate::distributed::comm::Comm;
 use crate::io::case::{or, CaseError, CaseFile, Job};
 use crate::math::{Dim, Vector, D2, D3};
 use crate::world::{SimError, TimeStepChoice, World};
 use output::Output;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Where a run stands, for progress displays.
@@ -89,6 +91,31 @@ pub struct RunOptions<'a> {
     /// Continue from the newest checkpoint in `out_dir` (its outputs are kept and continued)
     /// instead of starting afresh.
     pub resume: bool,
+    /// The processes the run is split among (`World::distribute`), each calling `run_case`
+    /// alike; none: this process alone. Only the first writes files (`io::set_writes_files`).
+    pub ranks: Option<Arc<dyn Comm>>,
+}
+
+/// Splits `world` among the run's ranks, if it has several (nothing otherwise): right
+/// before its loop, every output of the start written from the whole world.
+fn split<D: Dim>(world: &mut World<D>, opts: &RunOptions) -> Result<(), RunError> {
+    match &opts.ranks {
+        Some(c) => world
+            .distribute(c.clone())
+            .map_err(|e| RunError::Split(e.to_string())),
+        None => Ok(()),
+    }
+}
+
+/// Refuses, before any output, a case a split run does not hold (tools, finite elements,
+/// periodic directions, contact dashpots), if the run has ranks.
+fn check_split<D: Dim>(world: &World<D>, opts: &RunOptions) -> Result<(), RunError> {
+    match &opts.ranks {
+        Some(_) => world
+            .can_distribute()
+            .map_err(|e| RunError::Split(e.to_string())),
+        None => Ok(()),
+    }
 }
 
 pub use crate::driver::StopRequest;
@@ -117,6 +144,9 @@ pub enum RunError {
     /// (the report says the range reached and what would be needed).
     #[error("{0}")]
     OutOfReach(String),
+    /// A case or job that a run split among processes does not hold yet: exit code 2.
+    #[error("{0}")]
+    Split(String),
     /// A calibration sweep whose tests did not give usable numbers (a property not measured,
     /// NaN): exit code 3, like a run gone unstable; its runs are kept in `OUT/runs/`.
     #[error("a calibration sweep cannot be fitted: {0} (see runs.csv and runs/)")]
@@ -126,7 +156,7 @@ pub enum RunError {
 impl RunError {
     pub fn exit_code(&self) -> i32 {
         match self {
-            RunError::Case(_) | RunError::Output(_) | RunError::State(_) => 2,
+            RunError::Case(_) | RunError::Output(_) | RunError::State(_) | RunError::Split(_) => 2,
             RunError::Checkpoint(crate::io::checkpoint::CheckpointError::Io { .. }) => 1,
             RunError::Checkpoint(_) => 2,
             RunError::Sim(_) => 3,
@@ -221,6 +251,13 @@ pub fn run_case_file(path: &Path, opts: &RunOptions) -> Result<Value, RunError> 
 
 /// Runs a case read already (the calibration's virtual tests are cases it writes).
 pub fn run_case(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunError> {
+    if opts.ranks.is_some() && matches!(cf.case.job, Job::Calibrate | Job::Specimen) {
+        return Err(RunError::Split(format!(
+            "job = \"{}\" does not run split among processes yet; run it on one process \
+             (simulations and laboratory tests do)",
+            cf.case.job
+        )));
+    }
     if cf.case.job == Job::Calibrate {
         return match cf.case.dimension {
             2 => calibrate::run_calibration::<D2>(cf, opts),
@@ -286,6 +323,7 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
     if let Some(c) = &cf.case.cutting {
         check_cutting(cf, c, &world)?;
     }
+    check_split(&world, opts)?;
     let checkpoints = checkpoint::Checkpoints::new(cf, opts, D::D)?;
     prepare_out_dir(opts)?;
     let out = Output::new(&opts.out_dir, &world, o.bonds, o.vtu)?;
@@ -319,7 +357,11 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         job.waves.after_step(&world).map_err(RunError::Sim)?;
     }
     let loop_start = Instant::now();
-    let outcome = crate::driver::drive(&mut world, &mut job, &opts.stop)?;
+    split(&mut world, opts)?;
+    let outcome = crate::driver::drive(&mut world, &mut job, &opts.stop);
+    // (what follows reads the whole world)
+    world.undistribute();
+    let outcome = outcome?;
     let (mut status, failure) = (outcome.status, outcome.failure);
     let loop_time = loop_start.elapsed().as_secs_f64();
     if failure.is_none() {
@@ -400,6 +442,7 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         }
     }
     checkpoint_summary(&checkpoints, &mut summary);
+    ranks_summary(opts, &mut summary);
     if !message.is_empty() {
         summary["message"] = json!(message);
     }
@@ -474,6 +517,11 @@ impl<D: Dim> crate::driver::Job<D> for ParticleRun<'_, D> {
         (w.steps >= self.total_steps).then_some("completed")
     }
 
+    fn reads_particles(&self, w: &World<D>) -> bool {
+        self.waves.reads_particles()
+            || (w.steps.is_multiple_of(self.snap_every) && w.steps < self.total_steps)
+    }
+
     fn end_of_step(&mut self, world: &World<D>) -> Result<crate::driver::Control, RunError> {
         use crate::driver::Control;
         if let Err(e) = self.waves.after_step(world) {
@@ -497,7 +545,7 @@ impl<D: Dim> crate::driver::Job<D> for ParticleRun<'_, D> {
         }
         if let Some(n) = self.cf.case.stop.bonds_broken {
             let lp = &mut self.lp;
-            if lp.stop_time.is_none() && world.breaks.len() >= n {
+            if lp.stop_time.is_none() && world.bonds_broken() >= n {
                 lp.stop_time = Some(world.time + self.cf.case.stop.delay);
             }
             if lp.stop_time.is_some_and(|ts| world.time >= ts) {
@@ -568,6 +616,14 @@ fn checkpoint_summary(c: &checkpoint::Checkpoints, s: &mut Value) {
         s["stage_time_s"]["checkpoints"] = json!(c.write_time.as_secs_f64());
         s["stage_time_s"]["checkpoints_written"] = json!(c.written);
         s["stage_time_s"]["checkpoint_bytes"] = json!(c.last_bytes);
+    }
+}
+
+/// The processes a split run ran on, under `stage_time_s` (the run's circumstances, like its
+/// timings and threads: the outputs are the same on any number).
+pub(crate) fn ranks_summary(opts: &RunOptions, s: &mut Value) {
+    if let Some(c) = &opts.ranks {
+        s["stage_time_s"]["ranks"] = json!(c.size());
     }
 }
 

@@ -73,11 +73,13 @@ impl Output {
         write_bonds: bool,
         vtu: bool,
     ) -> io::Result<Self> {
-        std::fs::create_dir_all(if vtu {
-            dir.join("vtk")
-        } else {
-            dir.to_path_buf()
-        })?;
+        if crate::io::writes_files() {
+            std::fs::create_dir_all(if vtu {
+                dir.join("vtk")
+            } else {
+                dir.to_path_buf()
+            })?;
+        }
         let mut h: Vec<String> = [
             "time",
             "step",
@@ -229,7 +231,7 @@ impl Output {
             e.released_breakage,
             w.energy.balance_error(),
             w.energy.residual(),
-            w.breaks.len() as f64,
+            w.bonds_broken() as f64,
         ];
         if let Some(fe) = &w.fem {
             row.extend([
@@ -438,7 +440,7 @@ impl Output {
             .chain(&self.mesh_pvd)
             .chain(&self.tools_pvd)
         {
-            if gone(t) {
+            if gone(t) && crate::io::writes_files() {
                 std::fs::remove_file(self.dir.join(name))?;
             }
         }

@@ -292,6 +292,14 @@ impl<D: Dim> WaveMeasurements<D> {
     }
 
     /// After each step of the run (and once before the first).
+    /// Whether `after_step` reads the particles (profiles to take, probes, a reference).
+    pub fn reads_particles(&self) -> bool {
+        !self.profile_times.is_empty()
+            || self.particle_probes.is_some()
+            || self.mesh_probes.is_some()
+            || self.reference.is_some()
+    }
+
     pub fn after_step(&mut self, w: &World<D>) -> Result<(), crate::world::SimError> {
         let half = 0.5 * w.dt;
         while self

@@ -262,3 +262,191 @@ fn a_split_bonded_run_breaks_the_bonds_of_one_process() {
         assert_eq!(diff, 0, "{ranks} ranks: {diff} discs differ");
     }
 }
+
+/// `world`'s state as bytes (the checkpoint's encoding): equal bytes, equal bits.
+fn state_bytes<D: lithos::Dim>(s: &lithos::state::WorldState<D>) -> Vec<u8> {
+    postcard::to_stdvec(s).unwrap()
+}
+
+/// The world `build` makes, restored from `state` (a checkpoint's, none: as built), split
+/// among `ranks` ranks and `steps` steps on; each rank's gathered state (collective).
+fn resume_on_ranks<D: lithos::Dim>(
+    ranks: usize,
+    build: fn() -> World<D>,
+    state: Option<&lithos::state::WorldState<D>>,
+    steps: u64,
+) -> Vec<Vec<u8>> {
+    std::thread::scope(|sc| {
+        let hs: Vec<_> = Threads::new(ranks)
+            .into_iter()
+            .map(|c| {
+                sc.spawn(move || {
+                    let mut w = build();
+                    if let Some(s) = state {
+                        w.restore(s.clone()).unwrap();
+                    }
+                    w.distribute(Arc::new(c)).unwrap();
+                    lithos::driver::advance(&mut w, steps).unwrap();
+                    state_bytes(&w.gathered_state())
+                })
+            })
+            .collect();
+        hs.into_iter().map(|h| h.join().unwrap()).collect()
+    })
+}
+
+/// The ranks' shares gathered are the state one process holds at the same step, to the
+/// byte: particles, pairs with their springs and bond links, bonds with the broken ones,
+/// wall contacts, the neighbour list's reference, the ledger and the break log.
+#[test]
+fn a_split_world_gathers_to_the_state_of_one_process() {
+    let mut one = column();
+    lithos::driver::advance(&mut one, STEPS).unwrap();
+    let want = state_bytes(&one.state());
+    for ranks in [2, 3] {
+        for got in resume_on_ranks(ranks, column, None, STEPS) {
+            assert!(
+                got == want,
+                "{ranks} ranks: the column's gathered state differs"
+            );
+        }
+    }
+    let mut one = bonded_block();
+    lithos::driver::advance(&mut one, 800).unwrap();
+    assert!(one.bonds.iter().any(|b| !b.intact));
+    let want = state_bytes(&one.state());
+    for got in resume_on_ranks(3, bonded_block, None, 800) {
+        assert!(got == want, "the bonded block's gathered state differs");
+    }
+}
+
+/// A checkpoint (the gathered state) of a run on 2 ranks resumes on 3 ranks and on one
+/// process, and each ends where the run on one process from the start ends, to the byte;
+/// one on one process resumes on 2 ranks alike. The bonded block breaks bonds before and
+/// after the checkpoint.
+#[test]
+fn a_checkpoint_of_n_ranks_resumes_on_m() {
+    const HALF: u64 = 400;
+    let mut one = bonded_block();
+    lithos::driver::advance(&mut one, HALF).unwrap();
+    let at_half = one.state();
+    let broken_half = one.breaks.len();
+    lithos::driver::advance(&mut one, HALF).unwrap();
+    assert!(broken_half > 0 && one.breaks.len() > broken_half);
+    let want = state_bytes(&one.state());
+    let saved: lithos::state::WorldState<D2> =
+        postcard::from_bytes(&resume_on_ranks(2, bonded_block, None, HALF)[0]).unwrap();
+    assert!(state_bytes(&saved) == state_bytes(&at_half));
+    for got in resume_on_ranks(3, bonded_block, Some(&saved), HALF) {
+        assert!(got == want, "2 ranks -> 3 ranks differs");
+    }
+    let mut alone = bonded_block();
+    alone.restore(saved).unwrap();
+    lithos::driver::advance(&mut alone, HALF).unwrap();
+    assert!(state_bytes(&alone.state()) == want, "2 ranks -> 1 differs");
+    for got in resume_on_ranks(2, bonded_block, Some(&at_half), HALF) {
+        assert!(got == want, "1 -> 2 ranks differs");
+    }
+}
+
+/// Every file under `dir`, by its path there, with its bytes; summary.json without its
+/// timing keys (as the determinism check compares them).
+fn outputs(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    fn walk(root: &std::path::Path, d: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        for e in std::fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                out.push(p.strip_prefix(root).unwrap().to_path_buf());
+            }
+        }
+    }
+    let mut files = vec![];
+    walk(dir, dir, &mut files);
+    files
+        .into_iter()
+        .map(|f| {
+            let bytes = std::fs::read(dir.join(&f)).unwrap();
+            let name = f.to_string_lossy().into_owned();
+            if name != "summary.json" {
+                return (name, bytes);
+            }
+            let mut s: serde_json::Map<String, serde_json::Value> =
+                serde_json::from_slice(&bytes).unwrap();
+            s.retain(|k, _| {
+                !(["wall_time_s", "loop_time_s", "stage_time_s", "threads"].contains(&k.as_str())
+                    || k.ends_with("_per_s"))
+            });
+            (name, serde_json::to_vec_pretty(&s).unwrap())
+        })
+        .collect()
+}
+
+/// `lithos run` of a laboratory test split among 2 and 3 ranks (threads here, each writing
+/// into a folder of its own: under MPI only the first writes): every file every rank writes
+/// (the history, the break log, the test's curve, the VTU frames, the pictures, the summary
+/// but for its timings) is the one process's, byte for byte.
+#[test]
+fn a_split_lab_test_writes_the_files_of_one_process() {
+    use lithos::run::{run_case_file, RunOptions, StopRequest};
+    let case = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/ucs_2d.toml");
+    let tmp = std::env::temp_dir().join(format!("lithos_split_run_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let opts = |dir: std::path::PathBuf, ranks| RunOptions {
+        out_dir: dir,
+        progress: None,
+        stop: StopRequest::default(),
+        resume: false,
+        ranks,
+    };
+    let s = run_case_file(&case, &opts(tmp.join("one"), None)).unwrap();
+    assert_eq!(s["status"], "completed");
+    assert!(
+        s["bonds_broken"].as_u64().unwrap() > 20,
+        "{}",
+        s["bonds_broken"]
+    );
+    let want = outputs(&tmp.join("one"));
+    for f in [
+        "history.csv",
+        "bond_breaks.csv",
+        "lab_curve.csv",
+        "summary.json",
+    ] {
+        assert!(want.contains_key(f), "{f} missing: {:?}", want.keys());
+    }
+    assert!(want.keys().filter(|f| f.ends_with(".vtu")).count() > 10);
+    for ranks in [2, 3] {
+        let got: Vec<_> = std::thread::scope(|sc| {
+            let hs: Vec<_> = Threads::new(ranks)
+                .into_iter()
+                .map(|c| {
+                    let dir = tmp.join(format!("{ranks}_{}", c.rank()));
+                    let o = opts(dir.clone(), Some(Arc::new(c) as Arc<dyn Comm>));
+                    let case = &case;
+                    sc.spawn(move || {
+                        let s = run_case_file(case, &o).unwrap();
+                        assert_eq!(s["stage_time_s"]["ranks"], ranks);
+                        outputs(&dir)
+                    })
+                })
+                .collect();
+            hs.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        for (r, files) in got.iter().enumerate() {
+            assert_eq!(
+                files.keys().collect::<Vec<_>>(),
+                want.keys().collect::<Vec<_>>(),
+                "{ranks} ranks, rank {r}: the files"
+            );
+            for (name, bytes) in files {
+                assert!(
+                    bytes == &want[name],
+                    "{ranks} ranks, rank {r}: {name} differs"
+                );
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+}

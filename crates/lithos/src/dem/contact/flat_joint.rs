@@ -233,6 +233,21 @@ impl JointCells {
     pub fn len(&self) -> usize {
         self.words.len()
     }
+
+    /// The words of the joint at `joint` with `springs` spring words: header and springs.
+    pub fn words(&self, joint: u32, springs: usize) -> Vec<u64> {
+        let o = joint as usize;
+        (self.words[o..o + HEADER + springs].iter())
+            .map(|w| w.load(Ordering::Relaxed))
+            .collect()
+    }
+
+    /// Sets the words of the joint at `joint` (as `words` gave them).
+    pub fn set_words(&self, joint: u32, words: &[u64]) {
+        for (w, &v) in self.words[joint as usize..].iter().zip(words) {
+            w.store(v, Ordering::Relaxed);
+        }
+    }
     pub fn is_empty(&self) -> bool {
         self.words.is_empty()
     }

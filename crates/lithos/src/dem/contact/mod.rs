@@ -267,6 +267,31 @@ impl<D: Dim> Bonds<D> {
         }
     }
 
+    /// Bonds of the given list, models and flat-joint words (the whole list gathered from a
+    /// split run's shares).
+    pub fn from_parts(
+        list: Vec<Bond<D>>,
+        models: Vec<BondModel>,
+        joints: flat_joint::JointCells,
+    ) -> Self {
+        Self {
+            list,
+            models,
+            joints,
+        }
+    }
+
+    /// The words of bond `b`'s flat joint (none for other models): its elements' bonds,
+    /// gaps and springs.
+    pub fn joint_words(&self, b: &Bond<D>) -> Vec<u64> {
+        match self.model(b) {
+            BondModel::FlatJoint(fj) if b.joint != NO_JOINT => {
+                self.joints.words(b.joint, fj.elements::<D>() * D::D)
+            }
+            _ => vec![],
+        }
+    }
+
     /// Reorders the bonds: new slot `k` takes old slot `order[k]` (their flat-joint cells stay
     /// where they are, each bond keeping its index to them).
     pub fn permute(&mut self, order: &[usize]) {

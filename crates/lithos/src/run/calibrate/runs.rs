@@ -167,6 +167,7 @@ impl Calibration<'_> {
                             progress: None,
                             stop: self.opts.stop.clone(),
                             resume: false,
+                            ranks: None,
                         };
                         run_case(&cf, &opts)?
                     }

@@ -51,6 +51,10 @@ impl<D: Dim> crate::driver::Job<D> for IsotropicStage<'_> {
         }
     }
 
+    fn reads_particles(&self, _w: &World<D>) -> bool {
+        false
+    }
+
     fn before_forces(&mut self, w: &mut World<D>) {
         let f = crate::dem::particles::ramp_factor(w.time, self.ramp);
         servo_walls(w, 0..w.walls.len(), self.stress * f, self.r_min);
@@ -113,6 +117,13 @@ impl<D: Dim> crate::driver::Job<D> for AxialLoading<'_, D> {
             let sides = 2..world.walls.len();
             servo_walls(world, sides, s * f, self.r_min);
         }
+    }
+
+    /// At frames and recorded rows (the peak's contact width reads the walls' contacts,
+    /// which every rank lists for its own particles: `platen_contact_width`).
+    fn reads_particles(&self, w: &World<D>) -> bool {
+        (self.snapshots > 0 && w.steps.is_multiple_of(self.lab.snap_every))
+            || w.steps.is_multiple_of(self.every)
     }
 
     fn end_of_step(&mut self, world: &World<D>) -> Result<crate::driver::Control, RunError> {
@@ -261,15 +272,7 @@ pub(super) fn servo_walls<D: Dim>(
         let target = stress * face_area(w, k);
         let wall = &w.walls[k];
         let pushed = wall.force_on_particles.dot(wall.normal);
-        let n_c = wall
-            .contacts
-            .iter()
-            .filter(|&&c| {
-                let c = c as usize;
-                w.particles.radius[c] > wall.distance(w.particles.x[c])
-            })
-            .count()
-            .max(1);
+        let n_c = w.wall_contacts_in_overlap(k).max(1);
         let kn = wall.law.bound_stiffness(0.0, r_min).0;
         let speed = (0.5 * (target - pushed) / (kn * n_c as f64 * dt)).clamp(-vmax, vmax);
         let n = wall.normal;

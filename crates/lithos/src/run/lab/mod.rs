@@ -172,6 +172,7 @@ pub fn run_lab_test<D: Dim>(
         ..
     } = setup;
     super::initialize(cf, &mut world, choice)?;
+    super::check_split(&world, opts)?;
     let mut checkpoints = super::checkpoint::Checkpoints::new(cf, opts, d)?;
     // a resumed test continues the stage it was in
     let (mut saved, mut saved_stage) = (None, None);
@@ -218,7 +219,10 @@ pub fn run_lab_test<D: Dim>(
             stage.held = held;
             cf.set_notes(notes);
         }
-        let o = crate::driver::drive(&mut world, &mut stage, &opts.stop)?;
+        super::split(&mut world, opts)?;
+        let o = crate::driver::drive(&mut world, &mut stage, &opts.stop);
+        world.undistribute();
+        let o = o?;
         stage_failure = o.failure;
         // stopped from outside: the loading does not start (the stage's last checkpoint
         // resumes it)
@@ -327,7 +331,10 @@ pub fn run_lab_test<D: Dim>(
         (Some(e), _) => ("unstable", Some(e)),
         (None, Some(why)) => (why, None),
         (None, None) => {
-            let o = crate::driver::drive(&mut world, &mut job, &opts.stop)?;
+            super::split(&mut world, opts)?;
+            let o = crate::driver::drive(&mut world, &mut job, &opts.stop);
+            world.undistribute();
+            let o = o?;
             (o.status, o.failure)
         }
     };
@@ -377,6 +384,7 @@ pub fn run_lab_test<D: Dim>(
         },
     )?;
     super::checkpoint_summary(&checkpoints, &mut s);
+    super::ranks_summary(opts, &mut s);
     write_summary(cf, &opts.out_dir, &mut s)?;
     match failure {
         Some(e) => Err(RunError::Sim(e)),

@@ -137,17 +137,15 @@ pub(super) fn record<D: Dim>(
 }
 
 /// The lateral extent of the particles touching wall `k` (the contact width of a disc).
+/// Collective in a split run (each rank's contacts are its own particles').
 pub(super) fn platen_contact_width<D: Dim>(w: &World<D>, k: usize) -> f64 {
-    let wall = &w.walls[k];
     let (mut a, mut b) = (f64::INFINITY, f64::NEG_INFINITY);
-    for &c in &wall.contacts {
-        let c = c as usize;
-        if w.particles.radius[c] > wall.distance(w.particles.x[c]) {
-            let x = w.particles.x[c].to3()[0];
-            a = a.min(x);
-            b = b.max(x);
-        }
+    for c in w.walls[k].contacts_in_overlap(&w.particles) {
+        let x = w.particles.x[c].to3()[0];
+        a = a.min(x);
+        b = b.max(x);
     }
+    let (a, b) = (-w.max_over_ranks(-a), w.max_over_ranks(b));
     if b >= a {
         b - a
     } else {

@@ -1,0 +1,223 @@
+//! A split world made whole: the state one process would hold at this step, to the bit,
+//! from the ranks' shares. It serves the outputs (a job's measurements and frames read the
+//! whole world: `World::whole`), the checkpoints (written in the one-process format, so
+//! that they resume on any number of ranks) and the end of a split run (`undistribute`).
+//!
+//! Every rank sends what it owns: its particles (in slot order), their positions at the
+//! last build, the pairs and bonds whose first particle is its own (a pair or bond between
+//! two ranks is held by both, counted by one), its particles' wall contacts and its breaks.
+//! Ranks own consecutive runs of slots in rank order, so the shares laid end to end are in
+//! the whole world's order: particles by slot, pairs by `(i, j)`, bonds by `(i, j)` (the
+//! order `World::renumber` gives them, which nothing changes after), contacts by particle.
+
+use crate::dem::contact::{Bond, Bonds, PairEvent};
+use crate::dem::pairs::{Pairs, NO_BOND};
+use crate::dem::particles::Particles;
+use crate::math::Dim;
+use crate::state::WorldState;
+use crate::world::{BreakEvent, World};
+use serde::{Deserialize, Serialize};
+
+/// What one rank sends of its own (slots in place of local indices).
+#[derive(Serialize, Deserialize)]
+#[serde(bound = "")]
+struct Share<D: Dim> {
+    particles: Particles<D>,
+    x_at_build: Vec<D::V>,
+    /// `(slot i, slot j, index in `bonds` or NO_BOND, spring, event)`.
+    pairs: Vec<(u32, u32, u32, D::V, PairEvent)>,
+    /// By slots.
+    bonds: Vec<SharedBond<D>>,
+    /// Per wall, the contacts (slots) and their springs.
+    walls: Vec<(Vec<u32>, Vec<D::V>)>,
+    breaks: Vec<BreakEvent<D>>,
+}
+
+/// A bond as a share sends it: its particles' slots, the bond, its flat joint's words.
+#[derive(Serialize, Deserialize)]
+#[serde(bound = "")]
+struct SharedBond<D: Dim> {
+    i: u32,
+    j: u32,
+    bond: Bond<D>,
+    words: Vec<u64>,
+}
+
+impl<D: Dim> World<D> {
+    /// Whether this world is a rank's share of a split run.
+    pub fn is_split(&self) -> bool {
+        self.split.is_some()
+    }
+
+    /// The breaks logged so far in the whole run (`breaks.len()` on one process; a split
+    /// run's logs hold each rank's own).
+    pub fn bonds_broken(&self) -> usize {
+        self.split
+            .as_ref()
+            .map_or(self.breaks.len(), |s| s.breaks_total)
+    }
+
+    /// This rank's share, slots in place of local indices.
+    fn share(&self) -> Share<D> {
+        let sp = self.split.as_ref().expect("a split world");
+        let p = &self.particles;
+        let mut particles = Particles::<D>::default();
+        let mut x_at_build = vec![];
+        for k in (0..p.len()).filter(|&k| sp.owned[k]) {
+            particles.push_from(p, k);
+            x_at_build.push(self.x_at_build[k]);
+        }
+        let slot = |k: u32| p.slot[k as usize];
+        // the bonds of owned first particles, with those set aside, by slots (each with its
+        // local index, none for those aside)
+        let mut bonds: Vec<(SharedBond<D>, u32)> = (self.bonds.iter())
+            .enumerate()
+            .filter(|(_, b)| sp.owned[b.i as usize])
+            .map(|(k, b)| ((slot(b.i), slot(b.j), b.clone()), k as u32))
+            .chain(sp.detached.iter().map(|b| (b.clone(), NO_BOND)))
+            .map(|((i, j, b), k)| ((i, j, self.bonds.joint_words(&b), b), k))
+            .map(|((i, j, words, b), k)| {
+                (
+                    SharedBond {
+                        i,
+                        j,
+                        bond: b,
+                        words,
+                    },
+                    k,
+                )
+            })
+            .collect();
+        bonds.sort_by_key(|(b, _)| (b.i, b.j));
+        let mut index_of = vec![NO_BOND; self.bonds.len()];
+        for (n, (_, k)) in bonds.iter().enumerate() {
+            if *k != NO_BOND {
+                index_of[*k as usize] = n as u32;
+            }
+        }
+        let pp = &self.pairs;
+        let pairs = (0..pp.len())
+            .filter(|&k| sp.owned[pp.i[k] as usize])
+            .map(|k| {
+                let b = pp.bond[k];
+                let b = if b == NO_BOND {
+                    b
+                } else {
+                    index_of[b as usize]
+                };
+                (slot(pp.i[k]), slot(pp.j[k]), b, pp.shear[k], pp.event[k])
+            })
+            .collect();
+        let walls = (self.walls.iter())
+            .map(|w| {
+                (
+                    w.contacts.iter().map(|&c| slot(c)).collect(),
+                    w.shear.clone(),
+                )
+            })
+            .collect();
+        Share {
+            particles,
+            x_at_build,
+            pairs,
+            bonds: bonds.into_iter().map(|(b, _)| b).collect(),
+            walls,
+            breaks: self.breaks.clone(),
+        }
+    }
+
+    /// The state of the whole run at this step, as one process would hold it (`state`), bit
+    /// for bit. Collective: every rank calls it and gets it. On one process `state()`.
+    pub fn gathered_state(&self) -> WorldState<D> {
+        let Some(sp) = &self.split else {
+            return self.state();
+        };
+        let mine = postcard::to_stdvec(&self.share()).expect("a share encodes");
+        let shares: Vec<Share<D>> = (sp.comm.all_gather(mine).iter())
+            .map(|b| postcard::from_bytes(b).expect("a rank's share decodes"))
+            .collect();
+        let mut particles = Particles::<D>::default();
+        let mut x_at_build = vec![];
+        let (mut pi, mut pj, mut pb, mut ps, mut pe) = (vec![], vec![], vec![], vec![], vec![]);
+        let mut bonds = vec![];
+        // every rank holds the joints' words of the whole run, current for its own bonds
+        let joints = self.bonds.joints.clone();
+        let mut walls = self.walls.clone();
+        for w in walls.iter_mut() {
+            w.contacts.clear();
+            w.shear.clear();
+        }
+        let mut breaks = vec![];
+        for s in shares {
+            for k in 0..s.particles.len() {
+                particles.push_from(&s.particles, k);
+            }
+            x_at_build.extend(s.x_at_build);
+            let first_bond = bonds.len() as u32;
+            for (i, j, b, sh, ev) in s.pairs {
+                pi.push(i);
+                pj.push(j);
+                pb.push(if b == NO_BOND { b } else { first_bond + b });
+                ps.push(sh);
+                pe.push(ev);
+            }
+            for SharedBond {
+                i,
+                j,
+                mut bond,
+                words,
+            } in s.bonds
+            {
+                (bond.i, bond.j) = (i, j);
+                if !words.is_empty() {
+                    joints.set_words(bond.joint, &words);
+                }
+                bonds.push(bond);
+            }
+            for (w, (c, sh)) in walls.iter_mut().zip(s.walls) {
+                w.contacts.extend(c);
+                w.shear.extend(sh);
+            }
+            breaks.extend(s.breaks);
+        }
+        debug_assert!(
+            (particles.slot.iter().enumerate()).all(|(k, &s)| s as usize == k),
+            "the ranks own every slot once"
+        );
+        // the order one process logs them in: by step, then the pair's (stable: a flat
+        // joint's elements keep theirs)
+        breaks.sort_by_key(|e| (e.step, e.slots));
+        let n = particles.len();
+        let mut state = self.state();
+        state.pairs = Pairs::from_parts(pi, pj, pb, ps, pe, n);
+        state.bonds = Bonds::from_parts(bonds, self.bonds.models.clone(), joints);
+        state.particles = particles;
+        state.x_at_build = x_at_build;
+        state.walls = walls;
+        state.breaks = breaks;
+        state
+    }
+
+    /// Makes a split world whole again (every rank the whole run's state, as one process
+    /// at this step). Collective; nothing on one process.
+    pub fn undistribute(&mut self) {
+        if self.split.is_none() {
+            return;
+        }
+        let s = self.gathered_state();
+        self.split = None;
+        self.set_state(s);
+    }
+
+    /// The whole run at this step as a world of its own, for what reads every particle (a
+    /// job's measurements, frames, checkpoints): collective in a split run; on one process
+    /// a copy. Its scratch is fresh: it is read, not stepped.
+    pub fn whole(&self) -> World<D> {
+        let mut w = World::<D>::new(crate::dem::contact::ContactLaw::linear(1.0, 1.0, 0.0));
+        w.model = self.model.clone();
+        w.set_state(self.gathered_state());
+        w.initialized = true;
+        w.timers = self.timers;
+        w
+    }
+}
