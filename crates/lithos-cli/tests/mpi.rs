@@ -2,6 +2,8 @@
 //! of one process. Built and run by `.ci/run` with `--features mpi`, which installs Open MPI.
 #![cfg(feature = "mpi")]
 
+mod common;
+use common::{lab_case, summary, summary_without_timing, tmp};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -72,7 +74,8 @@ fn b1_and_b2_split_among_processes_have_the_bits_of_one() {
             assert_eq!(owned.iter().sum::<u64>(), a["particles"].as_u64().unwrap());
             let ghosts: Vec<u64> = serde_json::from_value(b["rank_ghosts"].clone()).unwrap();
             assert!(ghosts.iter().all(|&g| g > 0), "{ghosts:?}");
-            let imbalance = b["particle_imbalance"].as_f64().unwrap();
+            // dealt out by work: the pairs each rank evaluates within a tenth of the mean
+            let imbalance = b["pair_imbalance"].as_f64().unwrap();
             assert!((1.0..1.1).contains(&imbalance), "{imbalance}");
             for key in [
                 "state_digest",
@@ -92,74 +95,73 @@ fn b1_and_b2_split_among_processes_have_the_bits_of_one() {
     }
 }
 
-/// Every file under `dir` by its path there, with its bytes; summary.json without its
-/// timing keys (those the determinism check leaves out).
+/// Every file under `dir` but its checkpoints and summary.json, by its path there, with its
+/// bytes.
 fn outputs(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    fn walk(root: &Path, d: &Path, out: &mut Vec<PathBuf>) {
+    fn walk(root: &Path, d: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
         for e in std::fs::read_dir(d).unwrap() {
             let p = e.unwrap().path();
+            let rel = p.strip_prefix(root).unwrap();
+            if rel.starts_with("checkpoints") || rel == Path::new("summary.json") {
+                continue;
+            }
             if p.is_dir() {
                 walk(root, &p, out);
             } else {
-                out.push(p.strip_prefix(root).unwrap().to_path_buf());
+                let bytes = std::fs::read(&p).unwrap();
+                out.insert(rel.to_string_lossy().into_owned(), bytes);
             }
         }
     }
-    let mut files = vec![];
-    walk(dir, dir, &mut files);
-    files
-        .into_iter()
-        .map(|f| {
-            let bytes = std::fs::read(dir.join(&f)).unwrap();
-            let name = f.to_string_lossy().into_owned();
-            if name != "summary.json" {
-                return (name, bytes);
-            }
-            let mut s: serde_json::Map<String, serde_json::Value> =
-                serde_json::from_slice(&bytes).unwrap();
-            s.retain(|k, _| {
-                !(["wall_time_s", "loop_time_s", "stage_time_s", "threads"].contains(&k.as_str())
-                    || k.ends_with("_per_s"))
-            });
-            (name, serde_json::to_vec_pretty(&s).unwrap())
-        })
-        .collect()
+    let mut out = BTreeMap::new();
+    walk(dir, dir, &mut out);
+    out
+}
+
+/// `lithos run CASE --out DIR --quiet` on `np` processes: requires success and nothing
+/// printed (nothing went wrong), returns DIR.
+fn run(np: Option<usize>, case: &Path, out: &Path, more: &[&str]) -> PathBuf {
+    let mut args = vec![
+        "run",
+        case.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.push("--quiet");
+    args.extend(more);
+    let (code, _, err) = lithos(np, &args);
+    assert_eq!(code, 0, "{np:?} processes: {err}");
+    assert!(err.trim().is_empty(), "{np:?} processes: {err}");
+    out.to_path_buf()
+}
+
+/// The UCS example (387 bonded discs that break), checkpoints every 300 steps.
+fn ucs_case(dir: &Path) -> PathBuf {
+    let case = dir.join("ucs.toml");
+    let text = lab_case("ucs_2d.toml", "");
+    let text = text.replace("[output]\n", "[output]\ncheckpoint_every_steps = 300\n");
+    std::fs::write(&case, text).unwrap();
+    case
 }
 
 /// `mpirun -np N lithos run CASE --out DIR` of a bonded UCS test that breaks its bonds, on
 /// 2 and 4 processes: the folder holds the files of one process's run, once (written by
 /// rank 0), byte for byte: history.csv, bond_breaks.csv, lab_curve.csv, every VTU frame and
-/// .pvd, the pictures, summary.json but for its timings.
+/// .pvd, the pictures, summary.json but for its timings (which say the processes).
 #[test]
 fn a_split_run_writes_the_files_of_one_process() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let case = root.join("examples/ucs_2d.toml");
-    let tmp = std::env::temp_dir().join(format!("lithos_mpi_run_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&tmp);
-    let run = |np: Option<usize>, name: &str| {
-        let out = tmp.join(name);
-        let args = [
-            "run",
-            case.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ];
-        let (code, _, err) = lithos(np, &args);
-        assert_eq!(code, 0, "{np:?} processes: {err}");
-        (outputs(&out), err)
-    };
-    let (want, _) = run(None, "one");
-    let summary: serde_json::Value = serde_json::from_slice(&want["summary.json"]).unwrap();
-    assert!(summary["bonds_broken"].as_u64().unwrap() > 20, "{summary}");
+    let d = tmp("mpi-run");
+    let case = ucs_case(&d);
+    let one = run(None, &case, &d.join("one"), &[]);
+    let want = outputs(&one);
+    assert!(summary(&one)["bonds_broken"].as_u64().unwrap() > 20);
     for f in ["history.csv", "bond_breaks.csv", "lab_curve.csv"] {
         assert!(want.contains_key(f), "{f}: {:?}", want.keys());
     }
     for np in [2, 4] {
-        let (got, err) = run(Some(np), &format!("np{np}"));
-        let raw = std::fs::read(tmp.join(format!("np{np}/summary.json"))).unwrap();
-        let raw: serde_json::Value = serde_json::from_slice(&raw).unwrap();
-        assert_eq!(raw["stage_time_s"]["ranks"], np, "{raw}");
+        let split = run(Some(np), &case, &d.join(format!("np{np}")), &[]);
+        assert_eq!(summary(&split)["stage_time_s"]["ranks"], np);
+        let got = outputs(&split);
         assert_eq!(
             got.keys().collect::<Vec<_>>(),
             want.keys().collect::<Vec<_>>(),
@@ -168,10 +170,41 @@ fn a_split_run_writes_the_files_of_one_process() {
         for (name, bytes) in &got {
             assert!(bytes == &want[name], "{np} processes: {name} differs");
         }
-        // (--quiet: nothing but what went wrong, and nothing did)
-        assert!(err.trim().is_empty(), "{np} processes: {err}");
+        assert_eq!(summary_without_timing(&split), summary_without_timing(&one));
     }
-    let _ = std::fs::remove_dir_all(&tmp);
+}
+
+/// A checkpoint written by 2 processes (the whole world's state, as one process writes it)
+/// resumes on 4 processes and on one: from a folder holding nothing but that checkpoint,
+/// `--resume` ends with the history, break log, curve and summary of the run never stopped.
+#[test]
+fn a_checkpoint_of_two_processes_resumes_on_four_and_on_one() {
+    let d = tmp("mpi-resume");
+    let case = ucs_case(&d);
+    let one = run(None, &case, &d.join("one"), &[]);
+    let two = run(Some(2), &case, &d.join("two"), &[]);
+    let newest = std::fs::read_dir(two.join("checkpoints"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .max()
+        .expect("checkpoints written");
+    let steps = summary(&one)["steps"].as_u64().unwrap();
+    for (np, name) in [(Some(4), "four"), (None, "alone")] {
+        let dir = d.join(name);
+        std::fs::create_dir_all(dir.join("checkpoints")).unwrap();
+        std::fs::copy(
+            &newest,
+            dir.join("checkpoints").join(newest.file_name().unwrap()),
+        )
+        .unwrap();
+        run(np, &case, &dir, &["--resume"]);
+        let (got, want) = (outputs(&dir), outputs(&one));
+        for f in ["history.csv", "bond_breaks.csv", "lab_curve.csv"] {
+            assert!(got[f] == want[f], "resumed on {name}: {f} differs");
+        }
+        assert_eq!(summary(&dir)["steps"].as_u64(), Some(steps));
+        assert_eq!(summary_without_timing(&dir), summary_without_timing(&one));
+    }
 }
 
 /// What a split run does not hold yet is refused with exit code 2 and one message, before
@@ -187,7 +220,7 @@ fn what_cannot_be_split_is_refused() {
         "{err}"
     );
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let tmp = std::env::temp_dir().join(format!("lithos_mpi_refused_{}", std::process::id()));
+    let tmp = tmp("mpi-refused");
     for (case, says) in [
         ("cutting_2d.toml", "does not hold tools yet"),
         ("specimen_2d.toml", "does not run split among processes yet"),

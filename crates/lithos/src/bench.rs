@@ -347,32 +347,7 @@ fn time_run<D: Dim>(
     let own_pairs = (0..w.pairs.len()).filter(|&k| owned_pair(k)).count() as u64;
     let listed_pairs = total(own_pairs);
     // the load of each rank: its particles, its ghosts and the pairs it evaluates
-    let owned = (0..w.particles.len()).filter(|&k| w.owns(k)).count() as u64;
-    let load = [
-        owned,
-        w.particles.len() as u64 - owned,
-        w.pairs.len() as u64,
-    ];
-    let loads: Vec<[u64; 3]> = match comm {
-        Some(c) => c
-            .all_gather(load.iter().flat_map(|x| x.to_le_bytes()).collect())
-            .iter()
-            .map(|b| {
-                let g = |k: usize| u64::from_le_bytes(b[8 * k..8 * k + 8].try_into().expect("8"));
-                [g(0), g(1), g(2)]
-            })
-            .collect(),
-        None => vec![load],
-    };
-    let imbalance = |k: usize| {
-        let max = loads.iter().map(|l| l[k]).max().unwrap_or(0) as f64;
-        let mean = loads.iter().map(|l| l[k]).sum::<u64>() as f64 / loads.len() as f64;
-        if mean > 0.0 {
-            max / mean
-        } else {
-            1.0
-        }
-    };
+    let balance = w.balance();
     let digest = state_digest(&w, comm);
     Ok(json!({
         "workload": name,
@@ -394,11 +369,12 @@ fn time_run<D: Dim>(
         "ranks": comm.map_or(1, |c| c.size()),
         // per rank: owned particles, ghosts, pairs evaluated (owned-ghost pairs on both
         // ranks); the imbalance is the largest over the mean
-        "rank_particles": loads.iter().map(|l| l[0]).collect::<Vec<_>>(),
-        "rank_ghosts": loads.iter().map(|l| l[1]).collect::<Vec<_>>(),
-        "rank_pairs": loads.iter().map(|l| l[2]).collect::<Vec<_>>(),
-        "particle_imbalance": imbalance(0),
-        "pair_imbalance": imbalance(2),
+        "rank_particles": balance.column(0),
+        "rank_ghosts": balance.column(1),
+        "rank_pairs": balance.column(2),
+        "particle_imbalance": balance.imbalance(0),
+        "pair_imbalance": balance.imbalance(2),
+        "rebalances": balance.rebalances,
         // the final state's bits: the same on any number of threads and ranks
         "state_digest": format!("{digest:016x}"),
         "contacts_per_mobile_particle": ends_on_mobile as f64 / mobile.max(1) as f64,

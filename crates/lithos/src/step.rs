@@ -361,6 +361,8 @@ impl<D: Dim> World<D> {
         if max_disp2.sqrt() + wall_move + self.radius_growth_since_build > 0.5 * self.model.skin {
             self.rebuild_neighbours();
             self.check_tool_breach()?;
+            // a split run whose work has moved deals its chunks out again
+            self.rebalance();
             // The bound moves with the geometry; a step chosen at the bound itself (factor
             // 1) must not trip on round-off-sized changes of it.
             if self.dt > self.critical_time_step * (1.0 + 1e-3) && !self.model.force_time_step {

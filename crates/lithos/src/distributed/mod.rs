@@ -75,11 +75,79 @@ pub struct Split<D: Dim> {
     pub(crate) detached: Vec<(u32, u32, crate::dem::contact::Bond<D>)>,
     /// The breaks logged by every rank so far: the whole log's length.
     pub(crate) breaks_total: usize,
+    /// Every rank's chunks: rank r's are `bounds[r]..bounds[r + 1]`.
+    bounds: Vec<usize>,
+    balance: Balance,
 }
 
-/// The chunks rank `r` of `size` owns among `n_chunks`: consecutive runs, in rank order.
-pub(crate) fn chunk_range(r: usize, size: usize, n_chunks: usize) -> std::ops::Range<usize> {
-    r * n_chunks / size..(r + 1) * n_chunks / size
+/// How a split run is shared out (`World::balance`).
+#[derive(Clone, Debug)]
+pub struct BalanceReport {
+    /// Per rank: owned particles, ghosts, pairs evaluated.
+    pub loads: Vec<[u64; 3]>,
+    pub rebalances: u64,
+}
+
+impl BalanceReport {
+    /// The largest rank's load `k` (0 particles, 1 ghosts, 2 pairs) over the mean (1 when
+    /// there is none).
+    pub fn imbalance(&self, k: usize) -> f64 {
+        let max = self.loads.iter().map(|l| l[k]).max().unwrap_or(0) as f64;
+        let mean = self.loads.iter().map(|l| l[k]).sum::<u64>() as f64 / self.loads.len() as f64;
+        if mean > 0.0 {
+            max / mean
+        } else {
+            1.0
+        }
+    }
+
+    /// Rank r's load `k`, for every rank.
+    pub fn column(&self, k: usize) -> Vec<u64> {
+        self.loads.iter().map(|l| l[k]).collect()
+    }
+}
+
+/// When a split run deals its chunks out again (`World::rebalance`), and how often it has.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Balance {
+    /// The largest rank's work over the mean past which it does (`REBALANCE_ABOVE`).
+    pub(crate) above: f64,
+    pub(crate) rebalances: u64,
+}
+
+/// The imbalance past which a split run deals its chunks out again: a fifth more work than
+/// the mean on one rank costs every rank a fifth of its time at each step; the gather and
+/// split it costs (a few steps' worth) are paid once per rebuild at most.
+pub const REBALANCE_ABOVE: f64 = 1.2;
+
+impl Default for Balance {
+    fn default() -> Self {
+        Balance {
+            above: REBALANCE_ABOVE,
+            rebalances: 0,
+        }
+    }
+}
+
+/// The chunks of `size` ranks as runs of consecutive chunks of about equal work
+/// (`bounds[r]..bounds[r + 1]` rank r's): rank r's run ends at the first chunk where the
+/// work so far reaches `(r + 1) / size` of the whole.
+fn balanced_bounds(work: &[u64], size: usize) -> Vec<usize> {
+    let total: u64 = work.iter().sum();
+    let mut bounds = vec![0];
+    let mut so_far = 0u64;
+    let mut c = 0;
+    for r in 1..size {
+        // (u128: no overflow for any total)
+        let target = (total as u128 * r as u128 / size as u128) as u64;
+        while c < work.len() && so_far + work[c] / 2 < target {
+            so_far += work[c];
+            c += 1;
+        }
+        bounds.push(c);
+    }
+    bounds.push(work.len());
+    bounds
 }
 
 /// Calls `visit` with the cell `c` and each of its neighbours (3^D cells).
@@ -146,11 +214,42 @@ impl<D: Dim> World<D> {
     /// pairs, bonds, wall contacts and breaks of its own particles, histories and all. No
     /// message is sent: every rank holds the whole world until here. The run goes on with the
     /// bits of one process; `undistribute` makes it whole again.
+    ///
+    /// The chunks are dealt out in runs of equal work (`chunk_work`), and dealt out again
+    /// at a neighbour rebuild where the work has moved (`rebalance`).
     pub fn distribute(&mut self, comm: Arc<dyn Comm>) -> Result<(), DistributeError> {
         if !self.initialized || self.split.is_some() {
             return Err(DistributeError::NotInitialized);
         }
         self.can_distribute()?;
+        let work = self.chunk_work((0..self.particles.len()).collect::<Vec<_>>().as_slice());
+        let bounds = balanced_bounds(&work, comm.size());
+        self.distribute_with(comm, bounds, Balance::default());
+        Ok(())
+    }
+
+    /// The work of each chunk of `particles` (local indices, whole chunks in slot order): its
+    /// particles and the ends of their listed pairs, the two costs of a step that grow with
+    /// them (integration, the pair pass).
+    fn chunk_work(&self, particles: &[usize]) -> Vec<u64> {
+        let (p, o) = (&self.particles, &self.pairs.offsets);
+        let mut work: Vec<u64> = vec![];
+        let mut last = usize::MAX;
+        for &k in particles {
+            let c = p.slot[k] as usize / CHUNK;
+            if c != last {
+                work.push(0);
+                last = c;
+            }
+            let ends = o.get(k + 1).map_or(0, |e| e - o[k]) as u64;
+            *work.last_mut().expect("a chunk") += 1 + ends;
+        }
+        work
+    }
+
+    /// `distribute` with the chunks `bounds[r]..bounds[r + 1]` rank r's (every rank holds
+    /// the whole world).
+    fn distribute_with(&mut self, comm: Arc<dyn Comm>, bounds: Vec<usize>, balance: Balance) {
         let n = self.particles.len();
         debug_assert!(self
             .particles
@@ -160,12 +259,11 @@ impl<D: Dim> World<D> {
             .all(|(k, &s)| s as usize == k));
         let n_chunks = n.div_ceil(CHUNK);
         let (me, size) = (comm.rank(), comm.size());
+        debug_assert!(bounds.len() == size + 1 && bounds[size] == n_chunks);
         // the rank of each chunk of the run
         let mut chunk_owner = vec![0usize; n_chunks];
         for r in 0..size {
-            for c in chunk_range(r, size, n_chunks) {
-                chunk_owner[c] = r;
-            }
+            chunk_owner[bounds[r]..bounds[r + 1]].fill(r);
         }
         let owner = |k: usize| chunk_owner[k / CHUNK];
         let cell = 2.0 * self.particles.max_radius() + self.model.skin;
@@ -271,7 +369,7 @@ impl<D: Dim> World<D> {
         for w in self.walls.iter_mut() {
             w.keep_mapped(&own_only);
         }
-        let chunks = chunk_range(me, size, n_chunks);
+        let chunks = bounds[me]..bounds[me + 1];
         // each break stays in the log of the owner of its pair's first particle
         let breaks_total = self.breaks.len();
         self.breaks
@@ -289,11 +387,99 @@ impl<D: Dim> World<D> {
             cell,
             detached,
             breaks_total,
+            bounds,
+            balance,
         });
         self.particles = next;
         self.x_at_build = x_at_build;
         self.cut_particle_chunks();
-        Ok(())
+    }
+
+    /// At a neighbour rebuild of a split run: where the ranks' work (`chunk_work`) has come
+    /// out of balance by more than `Balance::above` (the largest over the mean) and a new deal
+    /// lowers the largest by half that margin, the chunks are dealt out again in runs of equal
+    /// work: the world made whole and split anew, which
+    /// changes no bit of the run (who holds a particle does not). Collective; nothing on one
+    /// process.
+    pub(crate) fn rebalance(&mut self) {
+        let Some(sp) = &self.split else {
+            return;
+        };
+        let owned: Vec<usize> = (0..self.particles.len()).filter(|&k| sp.owned[k]).collect();
+        let mine = self.chunk_work(&owned);
+        let bytes = mine.iter().flat_map(|w| w.to_le_bytes()).collect();
+        // every rank's chunks, in rank order: the run's chunks in order
+        let work: Vec<u64> = (sp.comm.all_gather(bytes).iter())
+            .flat_map(|b| {
+                b.chunks_exact(8)
+                    .map(|c| u64::from_le_bytes(c.try_into().expect("8")))
+            })
+            .collect();
+        let size = sp.comm.size();
+        let load = |r: usize| work[sp.bounds[r]..sp.bounds[r + 1]].iter().sum::<u64>();
+        let max = (0..size).map(load).max().unwrap_or(0) as f64;
+        let mean = work.iter().sum::<u64>() as f64 / size as f64;
+        if max <= sp.balance.above * mean {
+            return;
+        }
+        let bounds = balanced_bounds(&work, size);
+        // only for a real gain (chunks are coarse: a deal no better than this one would be
+        // made again at the next rebuild, and back)
+        let new_max = (0..size)
+            .map(|r| work[bounds[r]..bounds[r + 1]].iter().sum::<u64>())
+            .max()
+            .unwrap_or(0) as f64;
+        if new_max * (1.0 + 0.5 * (sp.balance.above - 1.0)) > max {
+            return;
+        }
+        let (comm, mut balance) = (sp.comm.clone(), sp.balance);
+        balance.rebalances += 1;
+        self.undistribute();
+        self.distribute_with(comm, bounds, balance);
+    }
+
+    /// Sets the imbalance (largest rank's work over the mean) past which a split run deals its
+    /// chunks out again at a neighbour rebuild (`Balance::above`; infinity: never).
+    pub fn set_rebalance_above(&mut self, above: f64) {
+        if let Some(sp) = self.split.as_mut() {
+            sp.balance.above = above;
+        }
+    }
+
+    /// How many times the split run dealt its chunks out again (0 on one process).
+    pub fn rebalances(&self) -> u64 {
+        self.split.as_ref().map_or(0, |s| s.balance.rebalances)
+    }
+
+    /// How the run is shared out now (collective): each rank's load, how often it was
+    /// dealt out again.
+    pub fn balance(&self) -> BalanceReport {
+        BalanceReport {
+            loads: self.rank_loads(),
+            rebalances: self.rebalances(),
+        }
+    }
+
+    /// Each rank's load (collective; one row on one process): its particles, its ghosts and
+    /// the pairs it evaluates (those between two ranks on both).
+    pub fn rank_loads(&self) -> Vec<[u64; 3]> {
+        let owned = (0..self.particles.len()).filter(|&k| self.owns(k)).count() as u64;
+        let load = [
+            owned,
+            self.particles.len() as u64 - owned,
+            self.pairs.len() as u64,
+        ];
+        let Some(sp) = &self.split else {
+            return vec![load];
+        };
+        (sp.comm
+            .all_gather(load.iter().flat_map(|x| x.to_le_bytes()).collect()))
+        .iter()
+        .map(|b| {
+            let g = |k: usize| u64::from_le_bytes(b[8 * k..8 * k + 8].try_into().expect("8"));
+            [g(0), g(1), g(2)]
+        })
+        .collect()
     }
 
     /// Whether local particle `k` is owned here (every particle on one process).

@@ -359,6 +359,7 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
     let loop_start = Instant::now();
     split(&mut world, opts)?;
     let outcome = crate::driver::drive(&mut world, &mut job, &opts.stop);
+    let balance = opts.ranks.as_ref().map(|_| world.balance());
     // (what follows reads the whole world)
     world.undistribute();
     let outcome = outcome?;
@@ -442,7 +443,7 @@ fn run_particles<D: Dim>(cf: &CaseFile, opts: &RunOptions) -> Result<Value, RunE
         }
     }
     checkpoint_summary(&checkpoints, &mut summary);
-    ranks_summary(opts, &mut summary);
+    ranks_summary(balance.as_ref(), &mut summary);
     if !message.is_empty() {
         summary["message"] = json!(message);
     }
@@ -619,11 +620,18 @@ fn checkpoint_summary(c: &checkpoint::Checkpoints, s: &mut Value) {
     }
 }
 
-/// The processes a split run ran on, under `stage_time_s` (the run's circumstances, like its
-/// timings and threads: the outputs are the same on any number).
-pub(crate) fn ranks_summary(opts: &RunOptions, s: &mut Value) {
-    if let Some(c) = &opts.ranks {
-        s["stage_time_s"]["ranks"] = json!(c.size());
+/// How a split run was shared out at its end, under `stage_time_s` (the run's
+/// circumstances, like its timings and threads: the outputs are the same on any number of
+/// processes): the processes, each one's particles, ghosts and pairs, the largest over the
+/// mean, how often the chunks were dealt out again.
+pub(crate) fn ranks_summary(b: Option<&crate::distributed::BalanceReport>, s: &mut Value) {
+    if let Some(b) = b {
+        s["stage_time_s"]["ranks"] = json!(b.loads.len());
+        s["stage_time_s"]["rank_particles"] = json!(b.column(0));
+        s["stage_time_s"]["rank_ghosts"] = json!(b.column(1));
+        s["stage_time_s"]["rank_pairs"] = json!(b.column(2));
+        s["stage_time_s"]["pair_imbalance"] = json!(b.imbalance(2));
+        s["stage_time_s"]["rebalances"] = json!(b.rebalances);
     }
 }
 

@@ -450,3 +450,101 @@ fn a_split_lab_test_writes_the_files_of_one_process() {
     }
     let _ = std::fs::remove_dir_all(&tmp);
 }
+
+/// A loose lattice of spheres in a box (nothing listed: they are further apart than the
+/// skin reaches) compacted by a lid coming down at 1 m/s: the compacted layers under the
+/// lid hold the step's work (the pairs), their front running down the column, so that the
+/// work starts in the top chunks and moves into the lower ones.
+fn compacted_by_a_lid() -> World<D3> {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+    let mut w = World::<D3>::new(ContactLaw::linear(1e5, 4e4, 0.4));
+    let (nx, ny, nz) = (8, 8, 24);
+    let (r, spacing) = (0.01, 0.025);
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let x = glam::DVec3::new(i as f64, j as f64, k as f64) * spacing;
+                let radius = r * (0.95 + 0.05 * rng.random::<f64>());
+                w.particles.push(x, radius, 2600.0, false);
+            }
+        }
+    }
+    let law = ContactLaw::linear(2e5, 8e4, 0.3);
+    let (lo, hi) = (-1.25 * r, spacing * (nx - 1) as f64 + 1.25 * r);
+    let top = spacing * (nz - 1) as f64 + 1.25 * r;
+    let mut lid = Wall::new("lid", glam::DVec3::new(0.0, 0.0, top), -glam::DVec3::Z, law);
+    lid.velocity = glam::DVec3::new(0.0, 0.0, -1.0);
+    for (name, point, normal) in [
+        ("floor", glam::DVec3::new(0.0, 0.0, lo), glam::DVec3::Z),
+        ("x0", glam::DVec3::new(lo, 0.0, 0.0), glam::DVec3::X),
+        ("x1", glam::DVec3::new(hi, 0.0, 0.0), -glam::DVec3::X),
+        ("y0", glam::DVec3::new(0.0, lo, 0.0), glam::DVec3::Y),
+        ("y1", glam::DVec3::new(0.0, hi, 0.0), -glam::DVec3::Y),
+    ] {
+        w.walls.push(Wall::new(name, point, normal, law));
+    }
+    w.walls.push(lid);
+    w.model.skin = 0.2 * r;
+    // (nothing touches yet to bound the step: a fifth of the contacts' bound)
+    w.initialize(TimeStepChoice::Fixed(1e-4)).unwrap();
+    w
+}
+
+/// The compacted lattice on 2 and 3 ranks: the chunks are dealt out again as the work moves
+/// (the imbalance passes `REBALANCE_ABOVE` as the front runs down), which lowers the ranks'
+/// imbalance of pairs averaged over the run against the same run never dealt out again; both
+/// keep the bits of one process.
+#[test]
+fn a_split_run_deals_its_chunks_out_again_as_the_work_moves() {
+    const STEPS: u64 = 1000;
+    let mut one = compacted_by_a_lid();
+    let pairs_at_start = one.pairs.len();
+    lithos::driver::advance(&mut one, STEPS).unwrap();
+    // nothing listed at the start, the top compacted at the end
+    assert!(
+        pairs_at_start == 0 && 2 * one.pairs.len() > one.particles.len(),
+        "{pairs_at_start} -> {}",
+        one.pairs.len()
+    );
+    let want = state_bytes(&one.state());
+    for ranks in [2, 3] {
+        // (rebalancing: the mean over the run of the largest rank's pairs over the mean, and
+        // the deals made)
+        let mut imbalance = [0.0; 2];
+        for (k, above) in [lithos::distributed::REBALANCE_ABOVE, f64::INFINITY]
+            .into_iter()
+            .enumerate()
+        {
+            let got: Vec<(Vec<u8>, u64, f64)> = std::thread::scope(|sc| {
+                let hs: Vec<_> = Threads::new(ranks)
+                    .into_iter()
+                    .map(|c| {
+                        sc.spawn(move || {
+                            let mut w = compacted_by_a_lid();
+                            w.distribute(Arc::new(c)).unwrap();
+                            w.set_rebalance_above(above);
+                            let mut sum = 0.0;
+                            for _ in 0..20 {
+                                lithos::driver::advance(&mut w, STEPS / 20).unwrap();
+                                sum += w.balance().imbalance(2) / 20.0;
+                            }
+                            (state_bytes(&w.gathered_state()), w.rebalances(), sum)
+                        })
+                    })
+                    .collect();
+                hs.into_iter().map(|h| h.join().unwrap()).collect()
+            });
+            for (bytes, rebalances, mean) in got {
+                assert!(bytes == want, "{ranks} ranks: the state differs");
+                assert_eq!(rebalances > 0, k == 0, "{ranks} ranks: {rebalances} deals");
+                imbalance[k] = mean;
+            }
+        }
+        assert!(
+            imbalance[0] < imbalance[1] - 0.05,
+            "{ranks} ranks: the mean imbalance {} rebalanced, {} not",
+            imbalance[0],
+            imbalance[1]
+        );
+    }
+}

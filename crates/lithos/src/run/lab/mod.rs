@@ -327,12 +327,14 @@ pub fn run_lab_test<D: Dim>(
         checkpoints,
     };
     let loop_start = Instant::now();
+    let mut balance = None;
     let (status, failure) = match (stage_failure, stage_stopped) {
         (Some(e), _) => ("unstable", Some(e)),
         (None, Some(why)) => (why, None),
         (None, None) => {
             super::split(&mut world, opts)?;
             let o = crate::driver::drive(&mut world, &mut job, &opts.stop);
+            balance = opts.ranks.as_ref().map(|_| world.balance());
             world.undistribute();
             let o = o?;
             (o.status, o.failure)
@@ -384,7 +386,7 @@ pub fn run_lab_test<D: Dim>(
         },
     )?;
     super::checkpoint_summary(&checkpoints, &mut s);
-    super::ranks_summary(opts, &mut s);
+    super::ranks_summary(balance.as_ref(), &mut s);
     write_summary(cf, &opts.out_dir, &mut s)?;
     match failure {
         Some(e) => Err(RunError::Sim(e)),
