@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs="${1:-600}"
-cargo build --release --example fuzz_inputs
+cargo build --release --example fuzz_inputs --features lithos/fuzz
 bin=target/release/examples/fuzz_inputs
 # a mutated case may ask for millions of particles: keep each fuzzer to a gigabyte
 export LITHOS_MAX_MEMORY_GB=1

@@ -11,7 +11,8 @@
 //! mesh read as 2D and 3D), `particles` (a `kind = "file"` particle list), `bonds` (a bond
 //! file of `[bonds] file`).
 //!
-//! Usage: `cargo run --release --example fuzz_inputs -- TARGET SECONDS [--save]`; `fuzz/run.sh`
+//! Usage: `cargo run --release --features lithos/fuzz --example fuzz_inputs -- TARGET SECONDS
+//! [--save]`; `fuzz/run.sh`
 //! runs every target for ten minutes.
 
 use lithos::io::case::CaseFile;
