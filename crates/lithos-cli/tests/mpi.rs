@@ -207,8 +207,9 @@ fn a_checkpoint_of_two_processes_resumes_on_four_and_on_one() {
     }
 }
 
-/// What a split run does not hold yet is refused with exit code 2 and one message, before
-/// any output folder is made.
+/// What a split run does not hold yet (finite elements, and so the coupled cases; the
+/// specimen job) is refused with exit code 2 and one message, before any output folder is
+/// made.
 #[test]
 fn what_cannot_be_split_is_refused() {
     let (code, lines, err) = bench(Some(2), &["--workloads", "F1_H8", "--steps", "2"]);
@@ -222,7 +223,7 @@ fn what_cannot_be_split_is_refused() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let tmp = tmp("mpi-refused");
     for (case, says) in [
-        ("cutting_2d.toml", "does not hold tools yet"),
+        ("wave_coupled_2d.toml", "does not hold finite elements yet"),
         ("specimen_2d.toml", "does not run split among processes yet"),
     ] {
         let case = root.join("examples").join(case);

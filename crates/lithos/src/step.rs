@@ -435,9 +435,11 @@ impl<D: Dim> World<D> {
             we.1 += e.friction_dissipated;
         }
         for tl in self.tools.iter_mut() {
-            let e = tl.compute_forces(
+            let mut s = tl.compute_forces(
                 &p.x, &p.v, &p.w, &p.radius, v_half, self.dt, &mut p.f, &mut p.t,
             );
+            crate::distributed::merge(self.split.as_ref(), &mut s);
+            let e = tl.finish(&s);
             we.0 += e.elastic;
             we.1 += e.friction_dissipated;
         }

@@ -468,7 +468,9 @@ impl<D: Dim> World<D> {
             w.rebuild(p, self.model.skin, |k| held.is_none_or(|h| h[k]));
         }
         for t in self.tools.iter_mut() {
-            if let Some(gid) = t.rebuild(p, &self.scratch.cells, self.model.skin) {
+            let held = self.split.as_ref().map(|s| &s.owned[..]);
+            let own = |k: usize| held.is_none_or(|h| h[k]);
+            if let Some(gid) = t.rebuild(p, &self.scratch.cells, self.model.skin, own) {
                 self.tool_breach.get_or_insert(ToolBreach::Particle {
                     tool: t.name.clone(),
                     gid,
@@ -550,7 +552,8 @@ impl<D: Dim> World<D> {
 
     /// A tool that went through a particle or reached the elements (`tool_breach`).
     pub(crate) fn check_tool_breach(&self) -> Result<(), SimError> {
-        let what = match &self.tool_breach {
+        let breach = self.tool_breach_over_ranks();
+        let what = match &breach {
             None => return Ok(()),
             Some(ToolBreach::Node { tool, node }) => format!(
                 "tool \"{tool}\" reached finite element node {node}: tools touch particles \

@@ -891,8 +891,15 @@ impl<D: Dim> Tool<D> {
 
     /// Lists the particles within `radius + skin` of the surface, found through the cell
     /// list `cells` (built on the current positions), keeping surviving histories. Returns
-    /// the id of a particle found inside the body beyond the reach, if any.
-    pub fn rebuild(&mut self, p: &Particles<D>, cells: &CellList, skin: f64) -> Option<u64> {
+    /// the least id of the particles found inside the body beyond the reach, if any.
+    /// Only the particles that pass `held` are listed (a split run's own, not its ghosts).
+    pub fn rebuild(
+        &mut self,
+        p: &Particles<D>,
+        cells: &CellList,
+        skin: f64,
+        held: impl Fn(usize) -> bool,
+    ) -> Option<u64> {
         let rmax = p.max_radius();
         if rmax + skin > self.index.reach || self.index.start.is_empty() {
             self.build_index((rmax + skin) * 1.25);
@@ -913,7 +920,7 @@ impl<D: Dim> Tool<D> {
         let mut found: Vec<u32> = vec![];
         let mut deep = None;
         cells.visit_box(lo, hi, |k| {
-            if p.motion[k] == Motion::Fixed {
+            if p.motion[k] == Motion::Fixed || !held(k) {
                 return;
             }
             let c = p.x[k].to3();
@@ -922,7 +929,8 @@ impl<D: Dim> Tool<D> {
             }
             match self.index.near(&self.shape, self.to_body(q, p.x[k])) {
                 Near::Surface(d, _) if d < p.radius[k] + skin => found.push(k as u32),
-                Near::Deep => deep = deep.or(Some(p.gid[k])),
+                // (the least id: the same whoever holds which particles)
+                Near::Deep => deep = Some(deep.map_or(p.gid[k], |d: u64| d.min(p.gid[k]))),
                 _ => {}
             }
         });
@@ -939,9 +947,17 @@ impl<D: Dim> Tool<D> {
         super::walls::renumber_contacts::<D>(&mut s.contacts, &mut s.shear, new_of);
     }
 
-    /// Adds the tool's contact forces at x^n to `f`, `t` and returns their energies. The
-    /// surface moves with the tool's velocity at `t_half` = t^(n-1/2), like the particles'
-    /// `v`. Keeps the total force and its moment about the centre.
+    /// Keeps the contacts of the particles that map (`new_of[k] != u32::MAX`), as
+    /// `Wall::keep_mapped`.
+    pub fn keep_mapped(&mut self, new_of: &[u32]) {
+        let s = &mut self.state;
+        super::walls::keep_mapped_contacts::<D>(&mut s.contacts, &mut s.shear, new_of);
+    }
+
+    /// Adds the tool's contact forces at x^n to `f`, `t` and returns the exact sums of its
+    /// force and moment on the particles (about the centre) and its energies, which `finish`
+    /// takes (a split run merges them over the ranks between, as a wall's). The surface moves
+    /// with the tool's velocity at `t_half` = t^(n-1/2), like the particles' `v`.
     #[allow(clippy::too_many_arguments)]
     pub fn compute_forces(
         &mut self,
@@ -953,7 +969,7 @@ impl<D: Dim> Tool<D> {
         dt: f64,
         f: &mut [D::V],
         t: &mut [D::A],
-    ) -> WallEnergy {
+    ) -> ExactSums<8> {
         let (vc, omega) = self.velocity_at(t_half);
         let q = self.orientation();
         let centre = self.state.centre;
@@ -999,7 +1015,14 @@ impl<D: Dim> Tool<D> {
                 (r.f.to3(), D::cross(x[k] + lever - centre, r.f).to3());
             sums.add([fx, fy, fz, mx, my, mz, r.energy, r.dissipated]);
         }
+        sums
+    }
+
+    /// Keeps the total force and moment of `compute_forces`' sums (every rank's, merged) and
+    /// returns their energies.
+    pub fn finish(&mut self, sums: &ExactSums<8>) -> WallEnergy {
         let v = sums.values();
+        let s = &mut self.state;
         s.force_on_particles = D::v_from(&v[..D::D]);
         // the moment's components as `to3` gave them: in 2D the one about z, the last
         s.moment_on_particles = D::a_from(&v[6 - D::DR..6]);

@@ -105,16 +105,7 @@ impl<D: Dim> Wall<D> {
     /// Keeps the contacts of the particles that map (`new_of[k] != u32::MAX`; the map keeps
     /// the order), renumbered, with their springs: a split run's share of them.
     pub fn keep_mapped(&mut self, new_of: &[u32]) {
-        let mut w = 0;
-        for k in 0..self.contacts.len() {
-            let c = new_of[self.contacts[k] as usize];
-            if c != u32::MAX {
-                (self.contacts[w], self.shear[w]) = (c, self.shear[k]);
-                w += 1;
-            }
-        }
-        self.contacts.truncate(w);
-        self.shear.truncate(w);
+        keep_mapped_contacts::<D>(&mut self.contacts, &mut self.shear, new_of);
     }
 
     /// Calls `visit(particle, force on it, lever)` for every contact in overlap, its force
@@ -224,6 +215,25 @@ pub(crate) fn keep_springs<D: Dim>(contacts: &mut Vec<u32>, shear: &mut Vec<D::V
         contacts.push(k);
         shear.push(sh);
     }
+}
+
+/// Keeps the contacts of a rigid body (walls and tools) whose particles map
+/// (`new_of[k] != u32::MAX`, a map that keeps the order), renumbered, with their springs.
+pub(crate) fn keep_mapped_contacts<D: Dim>(
+    contacts: &mut Vec<u32>,
+    shear: &mut Vec<D::V>,
+    new_of: &[u32],
+) {
+    let mut w = 0;
+    for k in 0..contacts.len() {
+        let c = new_of[contacts[k] as usize];
+        if c != u32::MAX {
+            (contacts[w], shear[w]) = (c, shear[k]);
+            w += 1;
+        }
+    }
+    contacts.truncate(w);
+    shear.truncate(w);
 }
 
 /// Renumbers a rigid body's contact list (`new_of[old]`) with its springs, kept in

@@ -28,8 +28,9 @@ struct Share<D: Dim> {
     pairs: Vec<(u32, u32, u32, D::V, PairEvent)>,
     /// By slots.
     bonds: Vec<SharedBond<D>>,
-    /// Per wall, the contacts (slots) and their springs.
+    /// Per wall, then per tool, the contacts (slots) and their springs.
     walls: Vec<(Vec<u32>, Vec<D::V>)>,
+    tools: Vec<(Vec<u32>, Vec<D::V>)>,
     breaks: Vec<BreakEvent<D>>,
 }
 
@@ -108,13 +109,12 @@ impl<D: Dim> World<D> {
                 (slot(pp.i[k]), slot(pp.j[k]), b, pp.shear[k], pp.event[k])
             })
             .collect();
+        let in_slots = |c: &[u32], sh: &[D::V]| (c.iter().map(|&c| slot(c)).collect(), sh.to_vec());
         let walls = (self.walls.iter())
-            .map(|w| {
-                (
-                    w.contacts.iter().map(|&c| slot(c)).collect(),
-                    w.shear.clone(),
-                )
-            })
+            .map(|w| in_slots(&w.contacts, &w.shear))
+            .collect();
+        let tools = (self.tools.iter())
+            .map(|t| in_slots(&t.state.contacts, &t.state.shear))
             .collect();
         Share {
             particles,
@@ -122,6 +122,7 @@ impl<D: Dim> World<D> {
             pairs,
             bonds: bonds.into_iter().map(|(b, _)| b).collect(),
             walls,
+            tools,
             breaks: self.breaks.clone(),
         }
     }
@@ -146,6 +147,11 @@ impl<D: Dim> World<D> {
         for w in walls.iter_mut() {
             w.contacts.clear();
             w.shear.clear();
+        }
+        let mut tools: Vec<_> = self.tools.iter().map(|t| t.state.clone()).collect();
+        for t in tools.iter_mut() {
+            t.contacts.clear();
+            t.shear.clear();
         }
         let mut breaks = vec![];
         for s in shares {
@@ -178,6 +184,10 @@ impl<D: Dim> World<D> {
                 w.contacts.extend(c);
                 w.shear.extend(sh);
             }
+            for (t, (c, sh)) in tools.iter_mut().zip(s.tools) {
+                t.contacts.extend(c);
+                t.shear.extend(sh);
+            }
             breaks.extend(s.breaks);
         }
         debug_assert!(
@@ -194,6 +204,7 @@ impl<D: Dim> World<D> {
         state.particles = particles;
         state.x_at_build = x_at_build;
         state.walls = walls;
+        state.tools = tools;
         state.breaks = breaks;
         state
     }
@@ -215,6 +226,8 @@ impl<D: Dim> World<D> {
     pub fn whole(&self) -> World<D> {
         let mut w = World::<D>::new(crate::dem::contact::ContactLaw::linear(1.0, 1.0, 0.0));
         w.model = self.model.clone();
+        // (the tools' shapes and motions are the model's; their state comes with the rest)
+        w.tools = self.tools.clone();
         w.set_state(self.gathered_state());
         w.initialized = true;
         w.timers = self.timers;

@@ -31,8 +31,12 @@
 //! pair's first particle (the break log is the ranks' logs merged in the order of their
 //! pairs: `breaks_in_run_order`).
 //!
-//! **What it does not hold yet.** Tools, finite elements, contact dashpots and periodic
-//! directions are refused (`DistributeError`); the outputs are the caller's to gather.
+//! **Tools** are every rank's, as walls: each lists its own particles' contacts, their force,
+//! moment and energies exact sums merged over the ranks; a particle found inside a tool is the
+//! least id over the ranks.
+//!
+//! **What it does not hold yet.** Finite elements, contact dashpots and periodic directions
+//! are refused (`DistributeError`). The outputs read the whole world (`gather`).
 
 pub mod comm;
 mod gather;
@@ -189,13 +193,10 @@ fn cell_of(x: [f64; 3], width: f64, dims: usize) -> [i64; 3] {
 }
 
 impl<D: Dim> World<D> {
-    /// Whether a split run holds what this world has (not yet: tools, finite elements,
-    /// periodic directions, contact dashpots).
+    /// Whether a split run holds what this world has (not yet: finite elements, periodic
+    /// directions, contact dashpots).
     pub fn can_distribute(&self) -> Result<(), DistributeError> {
         let refuse = |what| Err(DistributeError::Unsupported { what });
-        if !self.tools.is_empty() {
-            return refuse("tools");
-        }
         if self.fem.is_some() {
             return refuse("finite elements");
         }
@@ -369,6 +370,9 @@ impl<D: Dim> World<D> {
         for w in self.walls.iter_mut() {
             w.keep_mapped(&own_only);
         }
+        for t in self.tools.iter_mut() {
+            t.keep_mapped(&own_only);
+        }
         let chunks = bounds[me]..bounds[me + 1];
         // each break stays in the log of the owner of its pair's first particle
         let breaks_total = self.breaks.len();
@@ -505,6 +509,31 @@ impl<D: Dim> World<D> {
         let mut n = [self.walls[k].contacts_in_overlap(&self.particles).count() as i64];
         self.sum_over_ranks(&mut n);
         n[0] as usize
+    }
+
+    /// What a tool went through at the last rebuild on any rank: the particle of least id
+    /// (as one process finds it). This rank's on one process.
+    pub(crate) fn tool_breach_over_ranks(&self) -> Option<crate::world::ToolBreach> {
+        use crate::world::ToolBreach;
+        let Some(sp) = &self.split else {
+            return self.tool_breach.clone();
+        };
+        // (particles only: a split run has no finite elements)
+        let mine = match &self.tool_breach {
+            Some(ToolBreach::Particle { tool, gid }) => Some((*gid, tool.clone())),
+            _ => None,
+        };
+        let all = sp
+            .comm
+            .all_gather(postcard::to_stdvec(&mine).expect("a breach encodes"));
+        (all.iter())
+            .filter_map(|b| {
+                postcard::from_bytes::<Option<(u64, String)>>(b)
+                    .ok()
+                    .flatten()
+            })
+            .min()
+            .map(|(gid, tool)| ToolBreach::Particle { tool, gid })
     }
 
     /// Every rank's `v` added, element by element, into `v` (nothing on one process).
@@ -703,6 +732,9 @@ impl<D: Dim> World<D> {
         let new_index: Vec<usize> = new_of.iter().map(|&k| k as usize).collect();
         for w in self.walls.iter_mut() {
             w.renumber(&new_index);
+        }
+        for t in self.tools.iter_mut() {
+            t.renumber(&new_index);
         }
         self.particles = next;
     }

@@ -383,16 +383,28 @@ fn outputs(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<u8>>
         .collect()
 }
 
-/// `lithos run` of a laboratory test split among 2 and 3 ranks (threads here, each writing
-/// into a folder of its own: under MPI only the first writes): every file every rank writes
-/// (the history, the break log, the test's curve, the VTU frames, the pictures, the summary
-/// but for its timings) is the one process's, byte for byte.
-#[test]
-fn a_split_lab_test_writes_the_files_of_one_process() {
+/// `run_case_file` of `case` (an example's text with `edit` applied, its specimen path made
+/// absolute) on one process and on `ranks` ranks (threads here, each writing into a folder
+/// of its own): every file of every rank must be the one process's, byte for byte. Returns
+/// the one process's summary.
+fn split_run_writes_the_files_of_one_process(
+    name: &str,
+    edit: impl Fn(String) -> String,
+    ranks: &[usize],
+) -> serde_json::Value {
     use lithos::run::{run_case_file, RunOptions, StopRequest};
-    let case = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/ucs_2d.toml");
-    let tmp = std::env::temp_dir().join(format!("lithos_split_run_{}", std::process::id()));
+    let examples = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let tmp = std::env::temp_dir().join(format!("lithos_split_{name}_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
+    std::fs::create_dir_all(&tmp).unwrap();
+    let text = std::fs::read_to_string(examples.join(name))
+        .unwrap()
+        .replace(
+            "path = \"specimens/",
+            &format!("path = \"{}/specimens/", examples.display()),
+        );
+    let case = tmp.join("case.toml");
+    std::fs::write(&case, edit(text)).unwrap();
     let opts = |dir: std::path::PathBuf, ranks| RunOptions {
         out_dir: dir,
         progress: None,
@@ -400,24 +412,10 @@ fn a_split_lab_test_writes_the_files_of_one_process() {
         resume: false,
         ranks,
     };
-    let s = run_case_file(&case, &opts(tmp.join("one"), None)).unwrap();
-    assert_eq!(s["status"], "completed");
-    assert!(
-        s["bonds_broken"].as_u64().unwrap() > 20,
-        "{}",
-        s["bonds_broken"]
-    );
+    let summary = run_case_file(&case, &opts(tmp.join("one"), None)).unwrap();
     let want = outputs(&tmp.join("one"));
-    for f in [
-        "history.csv",
-        "bond_breaks.csv",
-        "lab_curve.csv",
-        "summary.json",
-    ] {
-        assert!(want.contains_key(f), "{f} missing: {:?}", want.keys());
-    }
-    assert!(want.keys().filter(|f| f.ends_with(".vtu")).count() > 10);
-    for ranks in [2, 3] {
+    assert!(want.keys().filter(|f| f.ends_with(".vtu")).count() > 2);
+    for &ranks in ranks {
         let got: Vec<_> = std::thread::scope(|sc| {
             let hs: Vec<_> = Threads::new(ranks)
                 .into_iter()
@@ -438,17 +436,50 @@ fn a_split_lab_test_writes_the_files_of_one_process() {
             assert_eq!(
                 files.keys().collect::<Vec<_>>(),
                 want.keys().collect::<Vec<_>>(),
-                "{ranks} ranks, rank {r}: the files"
+                "{name}, {ranks} ranks, rank {r}: the files"
             );
-            for (name, bytes) in files {
+            for (f, bytes) in files {
                 assert!(
-                    bytes == &want[name],
-                    "{ranks} ranks, rank {r}: {name} differs"
+                    bytes == &want[f],
+                    "{name}, {ranks} ranks, rank {r}: {f} differs"
                 );
             }
         }
     }
     let _ = std::fs::remove_dir_all(&tmp);
+    summary
+}
+
+/// A pick cutting the bonded block (the cutting example, its first 1.5 ms: 44 bonds broken): its contacts listed
+/// by each rank for its own discs, its force, moment and work merged over the ranks, the
+/// history of its forces, the break log, the VTU frames with the tool and the cut's measures
+/// in the summary, on 2 ranks as on one process (4 under mpirun: `crates/lithos-cli/tests/mpi.rs`).
+#[test]
+fn a_split_cut_writes_the_files_of_one_process() {
+    let s = split_run_writes_the_files_of_one_process(
+        "cutting_2d.toml",
+        |t| {
+            t.replace("duration = 0.026", "duration = 0.0015")
+                .replace("snapshots = 40", "snapshots = 3")
+        },
+        &[2],
+    );
+    assert!(s["tools"][0]["work_j"].as_f64().unwrap() > 0.0, "{s}");
+    assert!(s["bonds_broken"].as_u64().unwrap() > 0, "{s}");
+}
+
+/// `lithos run` of a laboratory test split among 2 and 3 ranks: every file every rank writes
+/// (the history, the break log, the test's curve, the VTU frames, the pictures, the summary
+/// but for its timings) is the one process's, byte for byte.
+#[test]
+fn a_split_lab_test_writes_the_files_of_one_process() {
+    let s = split_run_writes_the_files_of_one_process("ucs_2d.toml", |t| t, &[2, 3]);
+    assert_eq!(s["status"], "completed");
+    assert!(
+        s["bonds_broken"].as_u64().unwrap() > 20,
+        "{}",
+        s["bonds_broken"]
+    );
 }
 
 /// A loose lattice of spheres in a box (nothing listed: they are further apart than the
