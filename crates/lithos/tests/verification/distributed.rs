@@ -109,6 +109,19 @@ fn bits(w: &World<D3>) -> (Vec<(u32, [u64; 13])>, Vec<u64>) {
 
 const STEPS: u64 = 300;
 
+/// `rank(comm)` on `ranks` threads of this test, one a rank, each with its end of the ranks'
+/// communicator; the results in rank order.
+fn on_threads<T: Send>(ranks: usize, rank: impl Fn(Arc<dyn Comm>) -> T + Sync) -> Vec<T> {
+    let rank = &rank;
+    std::thread::scope(|sc| {
+        let hs: Vec<_> = Threads::new(ranks)
+            .into_iter()
+            .map(|c| sc.spawn(move || rank(Arc::new(c))))
+            .collect();
+        hs.into_iter().map(|h| h.join().unwrap()).collect()
+    })
+}
+
 /// The world `build` makes, split among `ranks` ranks (threads of this test), `steps` steps
 /// on; `report` of each rank's world (a collective call may be in it), in rank order.
 fn on_ranks<D: lithos::Dim, T: Send>(
@@ -117,21 +130,11 @@ fn on_ranks<D: lithos::Dim, T: Send>(
     steps: u64,
     report: impl Fn(&World<D>) -> T + Sync,
 ) -> Vec<T> {
-    let report = &report;
-    std::thread::scope(|sc| {
-        let hs: Vec<_> = Threads::new(ranks)
-            .into_iter()
-            .map(|c| {
-                sc.spawn(move || {
-                    let mut w = build();
-                    let comm: Arc<dyn Comm> = Arc::new(c);
-                    w.distribute(comm).unwrap();
-                    lithos::driver::advance(&mut w, steps).unwrap();
-                    report(&w)
-                })
-            })
-            .collect();
-        hs.into_iter().map(|h| h.join().unwrap()).collect()
+    on_threads(ranks, |comm| {
+        let mut w = build();
+        w.distribute(comm).unwrap();
+        lithos::driver::advance(&mut w, steps).unwrap();
+        report(&w)
     })
 }
 
@@ -276,22 +279,14 @@ fn resume_on_ranks<D: lithos::Dim>(
     state: Option<&lithos::state::WorldState<D>>,
     steps: u64,
 ) -> Vec<Vec<u8>> {
-    std::thread::scope(|sc| {
-        let hs: Vec<_> = Threads::new(ranks)
-            .into_iter()
-            .map(|c| {
-                sc.spawn(move || {
-                    let mut w = build();
-                    if let Some(s) = state {
-                        w.restore(s.clone()).unwrap();
-                    }
-                    w.distribute(Arc::new(c)).unwrap();
-                    lithos::driver::advance(&mut w, steps).unwrap();
-                    state_bytes(&w.gathered_state())
-                })
-            })
-            .collect();
-        hs.into_iter().map(|h| h.join().unwrap()).collect()
+    on_threads(ranks, |comm| {
+        let mut w = build();
+        if let Some(s) = state {
+            w.restore(s.clone()).unwrap();
+        }
+        w.distribute(comm).unwrap();
+        lithos::driver::advance(&mut w, steps).unwrap();
+        state_bytes(&w.gathered_state())
     })
 }
 
@@ -416,21 +411,11 @@ fn split_run_writes_the_files_of_one_process(
     let want = outputs(&tmp.join("one"));
     assert!(want.keys().filter(|f| f.ends_with(".vtu")).count() > 2);
     for &ranks in ranks {
-        let got: Vec<_> = std::thread::scope(|sc| {
-            let hs: Vec<_> = Threads::new(ranks)
-                .into_iter()
-                .map(|c| {
-                    let dir = tmp.join(format!("{ranks}_{}", c.rank()));
-                    let o = opts(dir.clone(), Some(Arc::new(c) as Arc<dyn Comm>));
-                    let case = &case;
-                    sc.spawn(move || {
-                        let s = run_case_file(case, &o).unwrap();
-                        assert_eq!(s["stage_time_s"]["ranks"], ranks);
-                        outputs(&dir)
-                    })
-                })
-                .collect();
-            hs.into_iter().map(|h| h.join().unwrap()).collect()
+        let got = on_threads(ranks, |comm| {
+            let dir = tmp.join(format!("{ranks}_{}", comm.rank()));
+            let s = run_case_file(&case, &opts(dir.clone(), Some(comm))).unwrap();
+            assert_eq!(s["stage_time_s"]["ranks"], ranks);
+            outputs(&dir)
         });
         for (r, files) in got.iter().enumerate() {
             assert_eq!(
@@ -546,24 +531,16 @@ fn a_split_run_deals_its_chunks_out_again_as_the_work_moves() {
             .into_iter()
             .enumerate()
         {
-            let got: Vec<(Vec<u8>, u64, f64)> = std::thread::scope(|sc| {
-                let hs: Vec<_> = Threads::new(ranks)
-                    .into_iter()
-                    .map(|c| {
-                        sc.spawn(move || {
-                            let mut w = compacted_by_a_lid();
-                            w.distribute(Arc::new(c)).unwrap();
-                            w.set_rebalance_above(above);
-                            let mut sum = 0.0;
-                            for _ in 0..20 {
-                                lithos::driver::advance(&mut w, STEPS / 20).unwrap();
-                                sum += w.balance().imbalance(2) / 20.0;
-                            }
-                            (state_bytes(&w.gathered_state()), w.rebalances(), sum)
-                        })
-                    })
-                    .collect();
-                hs.into_iter().map(|h| h.join().unwrap()).collect()
+            let got = on_threads(ranks, |comm| {
+                let mut w = compacted_by_a_lid();
+                w.distribute(comm).unwrap();
+                w.set_rebalance_above(above);
+                let mut sum = 0.0;
+                for _ in 0..20 {
+                    lithos::driver::advance(&mut w, STEPS / 20).unwrap();
+                    sum += w.balance().imbalance(2) / 20.0;
+                }
+                (state_bytes(&w.gathered_state()), w.rebalances(), sum)
             });
             for (bytes, rebalances, mean) in got {
                 assert!(bytes == want, "{ranks} ranks: the state differs");
@@ -578,4 +555,16 @@ fn a_split_run_deals_its_chunks_out_again_as_the_work_moves() {
             imbalance[1]
         );
     }
+}
+
+/// A biaxial test (its isotropic stage, then the axial loading with the side walls held by
+/// the servo, whose count of contacts in overlap is summed over the ranks) and a Brazilian
+/// test (the contact width at the peak, the least and largest abscissa over the ranks) on 2
+/// ranks write the files of one process.
+#[test]
+fn split_confined_and_brazilian_tests_write_the_files_of_one_process() {
+    let s = split_run_writes_the_files_of_one_process("biaxial_2d.toml", |t| t, &[2]);
+    assert!(s["confining_stress_pa"].as_f64().unwrap() > 0.0, "{s}");
+    let s = split_run_writes_the_files_of_one_process("brazilian_2d.toml", |t| t, &[2]);
+    assert!(s["contact_width_at_peak_m"].as_f64().unwrap() > 0.0, "{s}");
 }
