@@ -65,8 +65,6 @@ pub struct Split<D: Dim> {
     pub comm: Arc<dyn Comm>,
     /// Per local particle: owned here (not a ghost).
     pub(crate) owned: Vec<bool>,
-    /// The chunks this rank owns, `first..end` of the run's.
-    chunks: std::ops::Range<usize>,
     /// Per rank: the local indices of owned particles whose copies it holds, in slot order.
     send: Vec<Vec<u32>>,
     /// Per rank: the local indices of the ghosts it owns, in the order it sends them.
@@ -169,7 +167,8 @@ fn for_each_neighbour_cell(c: [i64; 3], dims: usize, mut visit: impl FnMut([i64;
 impl<D: Dim> Split<D> {
     /// Whether run chunk `c` (a slot's `slot / CHUNK`) is this rank's.
     fn owns_chunk(&self, c: usize) -> bool {
-        self.chunks.contains(&c)
+        let r = self.comm.rank();
+        (self.bounds[r]..self.bounds[r + 1]).contains(&c)
     }
 }
 
@@ -382,7 +381,6 @@ impl<D: Dim> World<D> {
         self.split = Some(Split {
             comm,
             owned,
-            chunks,
             send: send
                 .into_iter()
                 .map(|l| l.into_iter().map(|k| new_of[k as usize]).collect())
