@@ -3,8 +3,7 @@
 #![cfg(feature = "mpi")]
 
 mod common;
-use common::{lab_case, summary, summary_without_timing, tmp};
-use std::collections::BTreeMap;
+use common::{lab_case, same_outputs, summary, summary_without_timing, tmp};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -95,29 +94,6 @@ fn b1_and_b2_split_among_processes_have_the_bits_of_one() {
     }
 }
 
-/// Every file under `dir` but its checkpoints and summary.json, by its path there, with its
-/// bytes.
-fn outputs(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    fn walk(root: &Path, d: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
-        for e in std::fs::read_dir(d).unwrap() {
-            let p = e.unwrap().path();
-            let rel = p.strip_prefix(root).unwrap();
-            if rel.starts_with("checkpoints") || rel == Path::new("summary.json") {
-                continue;
-            }
-            if p.is_dir() {
-                walk(root, &p, out);
-            } else {
-                let bytes = std::fs::read(&p).unwrap();
-                out.insert(rel.to_string_lossy().into_owned(), bytes);
-            }
-        }
-    }
-    let mut out = BTreeMap::new();
-    walk(dir, dir, &mut out);
-    out
-}
-
 /// `lithos run CASE --out DIR --quiet` on `np` processes: requires success and nothing
 /// printed (nothing went wrong), returns DIR.
 fn run(np: Option<usize>, case: &Path, out: &Path, more: &[&str]) -> PathBuf {
@@ -153,24 +129,14 @@ fn a_split_run_writes_the_files_of_one_process() {
     let d = tmp("mpi-run");
     let case = ucs_case(&d);
     let one = run(None, &case, &d.join("one"), &[]);
-    let want = outputs(&one);
     assert!(summary(&one)["bonds_broken"].as_u64().unwrap() > 20);
     for f in ["history.csv", "bond_breaks.csv", "lab_curve.csv"] {
-        assert!(want.contains_key(f), "{f}: {:?}", want.keys());
+        assert!(one.join(f).exists(), "{f}");
     }
     for np in [2, 4] {
         let split = run(Some(np), &case, &d.join(format!("np{np}")), &[]);
         assert_eq!(summary(&split)["stage_time_s"]["ranks"], np);
-        let got = outputs(&split);
-        assert_eq!(
-            got.keys().collect::<Vec<_>>(),
-            want.keys().collect::<Vec<_>>(),
-            "{np} processes: the files"
-        );
-        for (name, bytes) in &got {
-            assert!(bytes == &want[name], "{np} processes: {name} differs");
-        }
-        assert_eq!(summary_without_timing(&split), summary_without_timing(&one));
+        same_outputs(&one, &split, &format!("{np} processes"));
     }
 }
 
@@ -198,9 +164,9 @@ fn a_checkpoint_of_two_processes_resumes_on_four_and_on_one() {
         )
         .unwrap();
         run(np, &case, &dir, &["--resume"]);
-        let (got, want) = (outputs(&dir), outputs(&one));
         for f in ["history.csv", "bond_breaks.csv", "lab_curve.csv"] {
-            assert!(got[f] == want[f], "resumed on {name}: {f} differs");
+            let bytes = |d: &Path| std::fs::read(d.join(f)).unwrap();
+            assert!(bytes(&dir) == bytes(&one), "resumed on {name}: {f} differs");
         }
         assert_eq!(summary(&dir)["steps"].as_u64(), Some(steps));
         assert_eq!(summary_without_timing(&dir), summary_without_timing(&one));

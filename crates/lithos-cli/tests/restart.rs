@@ -5,7 +5,6 @@
 
 mod common;
 use common::*;
-use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -30,50 +29,6 @@ fn with_output(text: &str, lines: &str) -> String {
     } else {
         format!("{text}\n[output]\n{lines}\n")
     }
-}
-
-/// Every file of a run's folder but its checkpoints, relative to it.
-fn outputs(dir: &Path) -> BTreeSet<PathBuf> {
-    let mut out = BTreeSet::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            let rel = p.strip_prefix(dir).unwrap().to_path_buf();
-            if rel.starts_with("checkpoints") {
-                continue;
-            }
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                out.insert(rel);
-            }
-        }
-    }
-    out
-}
-
-/// Both folders hold the same files with the same bytes; summary.json the same keys and
-/// values but the timing ones.
-fn same_outputs(a: &Path, b: &Path, what: &str) {
-    let (fa, fb) = (outputs(a), outputs(b));
-    assert_eq!(fa, fb, "{what}: the files differ");
-    assert!(fa.len() > 5, "{what}: {fa:?}");
-    for f in &fa {
-        if f == Path::new("summary.json") {
-            continue;
-        }
-        assert!(
-            std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(),
-            "{what}: {} differs",
-            f.display()
-        );
-    }
-    assert_eq!(
-        summary_without_timing(a),
-        summary_without_timing(b),
-        "{what}: summary.json"
-    );
 }
 
 /// The newest checkpoint's step in a run's folder.

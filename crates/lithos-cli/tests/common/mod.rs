@@ -196,3 +196,47 @@ pub fn resume(case: &Path, out: &Path, global: &[&str]) {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+/// Every file of a run's folder but its checkpoints, relative to it.
+pub fn outputs(dir: &Path) -> std::collections::BTreeSet<PathBuf> {
+    let mut out = std::collections::BTreeSet::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            let rel = p.strip_prefix(dir).unwrap().to_path_buf();
+            if rel.starts_with("checkpoints") {
+                continue;
+            }
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.insert(rel);
+            }
+        }
+    }
+    out
+}
+
+/// Both folders hold the same files with the same bytes; summary.json the same keys and
+/// values but the timing ones.
+pub fn same_outputs(a: &Path, b: &Path, what: &str) {
+    let (fa, fb) = (outputs(a), outputs(b));
+    assert_eq!(fa, fb, "{what}: the files differ");
+    assert!(fa.len() > 5, "{what}: {fa:?}");
+    for f in &fa {
+        if f == Path::new("summary.json") {
+            continue;
+        }
+        assert!(
+            std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(),
+            "{what}: {} differs",
+            f.display()
+        );
+    }
+    assert_eq!(
+        summary_without_timing(a),
+        summary_without_timing(b),
+        "{what}: summary.json"
+    );
+}

@@ -194,9 +194,7 @@ impl<D: Dim> World<D> {
             (particles.slot.iter().enumerate()).all(|(k, &s)| s as usize == k),
             "the ranks own every slot once"
         );
-        // the order one process logs them in: by step, then the pair's (stable: a flat
-        // joint's elements keep theirs)
-        breaks.sort_by_key(|e| (e.step, e.slots));
+        super::in_run_order(&mut breaks);
         let n = particles.len();
         let mut state = self.state();
         state.pairs = Pairs::from_parts(pi, pj, pb, ps, pe, n);

@@ -182,6 +182,12 @@ pub(crate) fn merge<D: Dim, const N: usize>(split: Option<&Split<D>>, s: &mut Ex
     }
 }
 
+/// Sorts breaks merged from the ranks' logs into the order one process logs them in: by step,
+/// then by the pair's slots (stable: a flat joint's elements keep their order).
+pub(crate) fn in_run_order<D: Dim>(breaks: &mut [crate::world::BreakEvent<D>]) {
+    breaks.sort_by_key(|e| (e.step, e.slots));
+}
+
 /// The cell of a position for the ghosts' search: integer coordinates from the origin.
 fn cell_of(x: [f64; 3], width: f64, dims: usize) -> [i64; 3] {
     let mut c = [0i64; 3];
@@ -566,8 +572,7 @@ impl<D: Dim> World<D> {
                     .expect("a rank's breaks decode")
             })
             .collect();
-        // stable: a flat joint's elements keep their order
-        merged.sort_by_key(|e| (e.step, e.slots));
+        in_run_order(&mut merged);
         merged
     }
 
