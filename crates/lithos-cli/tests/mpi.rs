@@ -95,7 +95,7 @@ fn b1_and_b2_split_among_processes_have_the_bits_of_one() {
 }
 
 /// `lithos run CASE --out DIR --quiet` on `np` processes: requires success and nothing
-/// printed (nothing went wrong), returns DIR.
+/// printed (nothing went wrong) but the case's notes, once each, returns DIR.
 fn run(np: Option<usize>, case: &Path, out: &Path, more: &[&str]) -> PathBuf {
     let mut args = vec![
         "run",
@@ -107,7 +107,12 @@ fn run(np: Option<usize>, case: &Path, out: &Path, more: &[&str]) -> PathBuf {
     args.extend(more);
     let (code, _, err) = lithos(np, &args);
     assert_eq!(code, 0, "{np:?} processes: {err}");
-    assert!(err.trim().is_empty(), "{np:?} processes: {err}");
+    let lines: Vec<&str> = err.lines().collect();
+    let once: std::collections::BTreeSet<&str> = lines.iter().copied().collect();
+    assert!(
+        lines.iter().all(|l| l.starts_with("note: ")) && once.len() == lines.len(),
+        "{np:?} processes: {err}"
+    );
     out.to_path_buf()
 }
 
@@ -133,6 +138,25 @@ fn a_split_run_writes_the_files_of_one_process() {
     for f in ["history.csv", "bond_breaks.csv", "lab_curve.csv"] {
         assert!(one.join(f).exists(), "{f}");
     }
+    for np in [2, 4] {
+        let split = run(Some(np), &case, &d.join(format!("np{np}")), &[]);
+        assert_eq!(summary(&split)["stage_time_s"]["ranks"], np);
+        same_outputs(&one, &split, &format!("{np} processes"));
+    }
+}
+
+/// The paper's wave test across the DEM/FEM overlap (Sec. 7), on 2 and 4 processes: the
+/// mesh every process's, the constrained particles' forces shared; the folder holds one
+/// process's files byte for byte (history.csv with the coupling forces and probes, the
+/// wave's profiles, every particle and mesh frame, summary.json but for its timings, with
+/// its reflection and wave speeds).
+#[test]
+fn a_split_coupled_wave_writes_the_files_of_one_process() {
+    let d = tmp("mpi-wave");
+    let case = d.join("wave.toml");
+    std::fs::write(&case, lab_case("wave_coupled_2d.toml", "")).unwrap();
+    let one = run(None, &case, &d.join("one"), &[]);
+    assert!(summary(&one)["wave_speed_fem_m_per_s"].as_f64().unwrap() > 5000.0);
     for np in [2, 4] {
         let split = run(Some(np), &case, &d.join(format!("np{np}")), &[]);
         assert_eq!(summary(&split)["stage_time_s"]["ranks"], np);
@@ -173,24 +197,28 @@ fn a_checkpoint_of_two_processes_resumes_on_four_and_on_one() {
     }
 }
 
-/// What a split run does not hold yet (finite elements, and so the coupled cases; the
-/// specimen job) is refused with exit code 2 and one message, before any output folder is
-/// made.
+/// What a split run does not hold yet (a finite element benchmark, whose elements it would
+/// not divide; the specimen and calibration jobs) is refused with exit code 2 and one message, before any
+/// output folder is made.
 #[test]
 fn what_cannot_be_split_is_refused() {
     let (code, lines, err) = bench(Some(2), &["--workloads", "F1_H8", "--steps", "2"]);
     assert_eq!(code, 2);
     assert!(lines.is_empty());
     assert_eq!(
-        err.matches("does not hold finite elements yet").count(),
+        err.matches("does not hold a finite element benchmark")
+            .count(),
         1,
         "{err}"
     );
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let tmp = tmp("mpi-refused");
     for (case, says) in [
-        ("wave_coupled_2d.toml", "does not hold finite elements yet"),
         ("specimen_2d.toml", "does not run split among processes yet"),
+        (
+            "calibrate_2d.toml",
+            "does not run split among processes yet",
+        ),
     ] {
         let case = root.join("examples").join(case);
         let out = tmp.join("out");

@@ -508,8 +508,9 @@ pub fn run_workload_on(
 ) -> Result<Value, BenchError> {
     let fem = name.starts_with("F1_");
     if fem && comm.is_some_and(|c| c.size() > 1) {
+        // (a split run holds its mesh whole on every rank: the elements' time is not divided)
         return Err(BenchError::Split(DistributeError::Unsupported {
-            what: "finite elements",
+            what: "a finite element benchmark (its elements are every rank's)",
         }));
     }
     let once = || match name {

@@ -151,7 +151,7 @@ pub fn drive<D: Dim, J: Job<D>>(
             Ok(()) => {
                 let t0 = Instant::now();
                 let c = if w.is_split() && job.reads_particles(w) {
-                    job.end_of_step(&w.whole())
+                    w.with_whole(|whole| job.end_of_step(whole))
                 } else {
                     job.end_of_step(w)
                 };
@@ -223,10 +223,10 @@ fn agree<D: Dim>(w: &World<D>, failed: bool, stop: &StopRequest) -> (bool, Optio
 
 /// The job's checkpoint of the world, whole (gathered, in a split run: written once, in the
 /// format of one process, it resumes on any number of ranks).
-fn checkpoint<D: Dim, J: Job<D>>(w: &World<D>, job: &mut J, last: bool) -> Result<(), J::Error> {
-    if w.is_split() {
-        job.checkpoint(&w.whole(), last)
-    } else {
-        job.checkpoint(w, last)
-    }
+fn checkpoint<D: Dim, J: Job<D>>(
+    w: &mut World<D>,
+    job: &mut J,
+    last: bool,
+) -> Result<(), J::Error> {
+    w.with_whole(|whole| job.checkpoint(whole, last))
 }

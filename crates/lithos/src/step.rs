@@ -172,12 +172,23 @@ impl<D: Dim> World<D> {
     /// The coupling's exchange of forces at level n (none without a coupling); returns the
     /// penalty springs' energy.
     fn exchange_coupling_forces(&mut self) -> f64 {
-        match (self.coupling.as_mut(), self.fem.as_mut()) {
-            (Some(c), Some(fe)) => {
-                c.exchange(&mut self.particles, &fe.solid.u, &mut fe.driver.f_coupling)
+        let (Some(c), Some(fe)) = (self.coupling.as_mut(), self.fem.as_mut()) else {
+            return 0.0;
+        };
+        // a split run's ranks each compute their own particles' shares, then every rank has
+        // them all (the nodes are every rank's)
+        let split = self.split.as_ref();
+        let share = |mine: &[bool], to_nodes: &mut [D::V], energy: &mut [f64]| {
+            if let Some(sp) = split {
+                crate::distributed::share_coupled(&*sp.comm, mine, to_nodes, energy);
             }
-            _ => 0.0,
-        }
+        };
+        c.exchange_shared(
+            &mut self.particles,
+            &fe.solid.u,
+            &mut fe.driver.f_coupling,
+            share,
+        )
     }
 
     /// The finite element subdomain's step and the coupled particles' following of its
@@ -201,7 +212,8 @@ impl<D: Dim> World<D> {
             );
         }
         self.timers.fem += t_fe.elapsed();
-        (e, d2)
+        // (a split run's ranks each move the constrained particles they hold)
+        (e, self.max_over_ranks(d2))
     }
 
     /// The energy ledger at level n: the running works and dissipations take the halves of

@@ -151,9 +151,19 @@ pub struct Coupling<D: Dim> {
     /// What the set-up found.
     pub report: CouplingReport,
     v_prev: Vec<D::V>,
+    /// In a split run (`distributed`): each constrained particle's index in the whole run
+    /// (its slot), while `particle` holds its local index here, `NOT_HELD` where this rank
+    /// holds no copy of it; empty on one process.
+    pub(crate) slot: Vec<u32>,
+    /// In a split run: whether this rank owns each constrained particle (its forces and
+    /// multiplier are this rank's to compute); empty on one process (all of them).
+    pub(crate) mine: Vec<bool>,
     /// Scratch of the parallel exchange (`exchange`, `follow_nodes`).
     scratch: ExchangeScratch<D>,
 }
+
+/// `Coupling::particle` of a constrained particle this rank of a split run does not hold.
+pub(crate) const NOT_HELD: u32 = u32::MAX;
 
 /// The exchange's per-particle results, computed in parallel and then written to the
 /// particles and nodes in a fixed order; and which constrained particles act on each node.
@@ -292,6 +302,20 @@ impl<D: Dim> Coupling<D> {
     /// spring k (x_F - x_p), x_F = X + N u (eq. 89), and its reaction N^T on the nodes.
     /// Returns the springs' energy.
     pub fn exchange(&mut self, p: &mut Particles<D>, u: &[D::V], f_coupling: &mut [D::V]) -> f64 {
+        self.exchange_shared(p, u, f_coupling, |_, _, _| {})
+    }
+
+    /// `exchange` in a split run: every rank computes what its own constrained particles
+    /// pass to the nodes (`mine`), `share` fills in the other ranks' (`mine`, the shares,
+    /// the springs' energies), and every rank then sums each node's shares in the order of
+    /// one process: the nodes' forces have its bits on every rank.
+    pub(crate) fn exchange_shared(
+        &mut self,
+        p: &mut Particles<D>,
+        u: &[D::V],
+        f_coupling: &mut [D::V],
+        share: impl FnOnce(&[bool], &mut [D::V], &mut [f64]),
+    ) -> f64 {
         // per constrained particle in parallel: what it passes to its nodes, with the sign
         // of the serial sum (x - y and x + (-y) are the same bits)
         let nc = self.particle.len();
@@ -302,6 +326,7 @@ impl<D: Dim> Coupling<D> {
         sc.force.resize(nc, D::V::zero());
         let (nodes, shape, x_ref) = (&self.nodes, &self.shape, &self.x_ref);
         let (particle, penalty, weight) = (&self.particle, &self.penalty, &self.force_weight);
+        let mine = &self.mine;
         let pp: &Particles<D> = p;
         sc.to_nodes
             .par_iter_mut()
@@ -310,6 +335,9 @@ impl<D: Dim> Coupling<D> {
             .zip(self.lambda.par_iter_mut())
             .enumerate()
             .for_each(|(c, (((to_nodes, energy), force), lambda))| {
+                if !mine.is_empty() && !mine[c] {
+                    return; // another rank's (`share`)
+                }
                 let k = particle[c] as usize;
                 let kp = penalty[c];
                 if kp == 0.0 {
@@ -332,11 +360,14 @@ impl<D: Dim> Coupling<D> {
                 *lambda = f;
                 *to_nodes = -f;
             });
+        share(&self.mine, &mut sc.to_nodes, &mut sc.energy);
         let mut energy = 0.0;
         for c in 0..nc {
             if self.penalty[c] != 0.0 {
                 energy += sc.energy[c];
-                p.f[self.particle[c] as usize] = sc.force[c];
+                if self.mine.is_empty() || self.mine[c] {
+                    p.f[self.particle[c] as usize] = sc.force[c];
+                }
             }
         }
         // per node in parallel, its particles' shares in increasing particle order (that of
@@ -462,7 +493,11 @@ impl<D: Dim> Coupling<D> {
             .zip(self.v_prev.par_iter_mut())
             .enumerate()
             .for_each(|(c, ((out, lambda), v_prev))| {
-                let k = particle[c] as usize;
+                let k = particle[c];
+                if k == NOT_HELD {
+                    return; // in a split run, held by other ranks only
+                }
+                let k = k as usize;
                 if !pp.motion[k].is_constrained() {
                     return; // a penalty particle moves on its own
                 }
@@ -504,7 +539,7 @@ impl<D: Dim> Coupling<D> {
         let mut d2max: f64 = 0.0;
         for (c, &k) in self.particle.iter().enumerate() {
             let k = k as usize;
-            if !p.motion[k].is_constrained() {
+            if k == NOT_HELD as usize || !p.motion[k].is_constrained() {
                 continue;
             }
             let o = &sc.follow[c];
@@ -550,12 +585,12 @@ impl<D: Dim> Coupling<D> {
         }
     }
 
-    /// Follows a reordering of the bonds (new slot `k` takes old slot `order[k]`).
+    /// Follows a reordering of the bonds (new slot `k` takes old slot `order[k]`; a split
+    /// run's rank keeps some of them).
     pub fn permute_bonds(&mut self, order: &[usize]) {
         if self.bond_weight.is_empty() {
             return;
         }
-        debug_assert_eq!(self.bond_weight.len(), order.len(), "a weight a bond");
         crate::math::permute(&mut self.bond_weight, order);
     }
 
@@ -604,6 +639,62 @@ impl<D: Dim> Coupling<D> {
             Some(&dofs),
             &crate::dem::timestep::RowSelection::ALL,
         )
+    }
+
+    /// alpha at a bond's reference contact point (its weight is 1 - alpha): a function of
+    /// the bond's reference geometry alone, the same bits wherever it is evaluated.
+    fn bond_alpha(
+        &self,
+        mesh: &crate::fem::mesh::Mesh,
+        p: &Particles<D>,
+        b: &crate::dem::contact::Bond<D>,
+    ) -> f64 {
+        let (i, j) = (b.i as usize, b.j as usize);
+        let branch = p.x_ref[j] - p.x_ref[i];
+        let g = crate::dem::contact::PairGeometry::<D>::with_norm2(
+            branch,
+            branch.norm2(),
+            p.radius[i],
+            p.radius[j],
+        );
+        let xc = p.x_ref[i] + g.n * (0.5 * (b.d0 + p.radius[i] - p.radius[j]));
+        self.blend.alpha(mesh, &self.locator, p3(xc))
+    }
+
+    /// In a split run, after the rank's particles changed (split, ghosts found again): each
+    /// constrained particle's local index among `slots` (the local particles' slots, in
+    /// increasing order), `NOT_HELD` where it is not here, and whether `owned` says it is
+    /// this rank's. The first call (on the whole world, whose indices are the slots) keeps
+    /// the slots.
+    pub(crate) fn hold(&mut self, slots: &[u32], owned: &[bool]) {
+        if self.slot.is_empty() {
+            self.slot = self.particle.clone();
+        }
+        for (k, s) in self.particle.iter_mut().zip(&self.slot) {
+            *k = slots.binary_search(s).map_or(NOT_HELD, |k| k as u32);
+        }
+        self.mine = (self.particle.iter())
+            .map(|&k| k != NOT_HELD && owned[k as usize])
+            .collect();
+    }
+
+    /// A split run's coupling made whole again with the gathered state (`particle` by the
+    /// whole run's indices) and bond weights.
+    pub(crate) fn whole_again(&mut self, s: CouplingState<D>, bond_weight: Vec<f64>) {
+        self.restore(s)
+            .expect("the gathered coupling has every particle");
+        self.bond_weight = bond_weight;
+        self.slot.clear();
+        self.mine.clear();
+    }
+
+    /// The multipliers and previous velocities of this rank's own constrained particles, by
+    /// their index among the constrained ones (what a split run's gather collects).
+    pub(crate) fn own_state(&self) -> Vec<(u32, D::V, D::V)> {
+        (0..self.particle.len())
+            .filter(|&c| self.mine.is_empty() || self.mine[c])
+            .map(|c| (c as u32, self.lambda[c], self.v_prev[c]))
+            .collect()
     }
 
     /// Sum of the coupling forces (Lagrange multipliers).
@@ -667,6 +758,8 @@ pub(crate) fn build<D: Dim>(
         spring_energy: 0.0,
         report: CouplingReport::default(),
         v_prev: vec![],
+        slot: vec![],
+        mine: vec![],
         scratch: ExchangeScratch::default(),
     };
     for k in 0..p.len() {
@@ -775,16 +868,7 @@ pub(crate) fn build<D: Dim>(
     fe.driver.f_coupling = vec![D::V::zero(); nn];
     // 5. bonds: weights at their reference contact point; those in the overlap unbreakable
     for b in bonds.iter_mut() {
-        let (i, j) = (b.i as usize, b.j as usize);
-        let branch = p.x_ref[j] - p.x_ref[i];
-        let g = crate::dem::contact::PairGeometry::<D>::with_norm2(
-            branch,
-            branch.norm2(),
-            p.radius[i],
-            p.radius[j],
-        );
-        let xc = p.x_ref[i] + g.n * (0.5 * (b.d0 + p.radius[i] - p.radius[j]));
-        let alpha = c.blend.alpha(mesh, &c.locator, p3(xc));
+        let alpha = c.bond_alpha(mesh, p, b);
         c.bond_weight.push(1.0 - alpha);
         if alpha > 0.0 && !b.unbreakable {
             b.unbreakable = true;

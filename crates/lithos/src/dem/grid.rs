@@ -111,6 +111,10 @@ impl CellList {
         out_j.clear();
         let n = x.len();
         if n == 0 {
+            // no cells either: what visits them (the tools) finds nothing, not the last
+            // build's particles (a split run's rank may come to hold none)
+            self.cell_start.clear();
+            self.items.clear();
             return;
         }
         let rmax = radius.iter().cloned().fold(0.0, f64::max);

@@ -335,24 +335,28 @@ impl<D: Dim> Pairs<D> {
         self.plan.valid = false;
     }
 
-    /// A list made of its columns (sorted by `(i, j)`), over `n_particles` particles, without
-    /// weights: a split run's share of a whole list, or the whole list gathered from the
-    /// shares (`distributed`).
+    /// A list made of its columns (sorted by `(i, j)`; `weight` empty where every pair
+    /// counts fully), over `n_particles` particles: a split run's share of a whole list, or
+    /// the whole list gathered from the shares (`distributed`).
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn from_parts(
         i: Vec<u32>,
         j: Vec<u32>,
         bond: Vec<u32>,
         shear: Vec<D::V>,
         event: Vec<PairEvent>,
+        weight: Vec<f64>,
         n_particles: usize,
     ) -> Self {
         debug_assert!((1..i.len()).all(|k| (i[k - 1], j[k - 1]) < (i[k], j[k])));
+        debug_assert!(weight.is_empty() || weight.len() == i.len());
         let mut p = Self {
             i,
             j,
             bond,
             shear,
             event,
+            weight,
             ..Self::default()
         };
         p.cut_chunks();

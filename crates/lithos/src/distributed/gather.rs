@@ -26,6 +26,11 @@ struct Share<D: Dim> {
     x_at_build: Vec<D::V>,
     /// `(slot i, slot j, index in `bonds` or NO_BOND, spring, event)`.
     pairs: Vec<(u32, u32, u32, D::V, PairEvent)>,
+    /// Their coupling weights (none without a coupling).
+    pair_weights: Vec<f64>,
+    /// The multipliers and previous velocities of its constrained particles, by their
+    /// index among the constrained ones (none without a coupling).
+    coupled: Vec<(u32, D::V, D::V)>,
     /// By slots.
     bonds: Vec<SharedBond<D>>,
     /// Per wall, then per tool, the contacts (slots) and their springs.
@@ -34,7 +39,8 @@ struct Share<D: Dim> {
     breaks: Vec<BreakEvent<D>>,
 }
 
-/// A bond as a share sends it: its particles' slots, the bond, its flat joint's words.
+/// A bond as a share sends it: its particles' slots, the bond, its flat joint's words, its
+/// coupling weight (1 without a coupling).
 #[derive(Serialize, Deserialize)]
 #[serde(bound = "")]
 struct SharedBond<D: Dim> {
@@ -42,6 +48,7 @@ struct SharedBond<D: Dim> {
     j: u32,
     bond: Bond<D>,
     words: Vec<u64>,
+    weight: f64,
 }
 
 impl<D: Dim> World<D> {
@@ -74,19 +81,21 @@ impl<D: Dim> World<D> {
         let mut bonds: Vec<(SharedBond<D>, u32)> = (self.bonds.iter())
             .enumerate()
             .filter(|(_, b)| sp.owned[b.i as usize])
-            .map(|(k, b)| ((slot(b.i), slot(b.j), b.clone()), k as u32))
+            .map(|(k, b)| {
+                let w = self.bond_weight(k);
+                ((slot(b.i), slot(b.j), b.clone(), w), k as u32)
+            })
             .chain(sp.detached.iter().map(|b| (b.clone(), NO_BOND)))
-            .map(|((i, j, b), k)| ((i, j, self.bonds.joint_words(&b), b), k))
-            .map(|((i, j, words, b), k)| {
-                (
-                    SharedBond {
-                        i,
-                        j,
-                        bond: b,
-                        words,
-                    },
-                    k,
-                )
+            .map(|((i, j, bond, weight), k)| {
+                let words = self.bonds.joint_words(&bond);
+                let b = SharedBond {
+                    i,
+                    j,
+                    bond,
+                    words,
+                    weight,
+                };
+                (b, k)
             })
             .collect();
         bonds.sort_by_key(|(b, _)| (b.i, b.j));
@@ -97,8 +106,11 @@ impl<D: Dim> World<D> {
             }
         }
         let pp = &self.pairs;
-        let pairs = (0..pp.len())
-            .filter(|&k| sp.owned[pp.i[k] as usize])
+        let own_pairs = || (0..pp.len()).filter(|&k| sp.owned[pp.i[k] as usize]);
+        let pair_weights = own_pairs()
+            .filter_map(|k| pp.weight.get(k).copied())
+            .collect();
+        let pairs = own_pairs()
             .map(|k| {
                 let b = pp.bond[k];
                 let b = if b == NO_BOND {
@@ -120,6 +132,8 @@ impl<D: Dim> World<D> {
             particles,
             x_at_build,
             pairs,
+            pair_weights,
+            coupled: self.coupling.as_ref().map_or(vec![], |c| c.own_state()),
             bonds: bonds.into_iter().map(|(b, _)| b).collect(),
             walls,
             tools,
@@ -130,8 +144,17 @@ impl<D: Dim> World<D> {
     /// The state of the whole run at this step, as one process would hold it (`state`), bit
     /// for bit. Collective: every rank calls it and gets it. On one process `state()`.
     pub fn gathered_state(&self) -> WorldState<D> {
+        self.gathered().0
+    }
+
+    /// `gathered_state`, and the whole list's bond weights of a coupling (empty without).
+    fn gathered(&self) -> (WorldState<D>, Vec<f64>) {
         let Some(sp) = &self.split else {
-            return self.state();
+            let weights = self
+                .coupling
+                .as_ref()
+                .map_or(vec![], |c| c.bond_weight.clone());
+            return (self.state(), weights);
         };
         let mine = postcard::to_stdvec(&self.share()).expect("a share encodes");
         let shares: Vec<Share<D>> = (sp.comm.all_gather(mine).iter())
@@ -140,7 +163,15 @@ impl<D: Dim> World<D> {
         let mut particles = Particles::<D>::default();
         let mut x_at_build = vec![];
         let (mut pi, mut pj, mut pb, mut ps, mut pe) = (vec![], vec![], vec![], vec![], vec![]);
+        let mut weights = vec![];
+        // the coupling's state: its particles by their slots, each multiplier from its owner
+        let mut coupling = self.coupling.as_ref().map(|c| {
+            let mut cs = c.state();
+            cs.particle = c.slot.clone();
+            cs
+        });
         let mut bonds = vec![];
+        let mut bond_weights = vec![];
         // every rank holds the joints' words of the whole run, current for its own bonds
         let joints = self.bonds.joints.clone();
         let mut walls = self.walls.clone();
@@ -172,8 +203,10 @@ impl<D: Dim> World<D> {
                 j,
                 mut bond,
                 words,
+                weight,
             } in s.bonds
             {
+                bond_weights.push(weight);
                 (bond.i, bond.j) = (i, j);
                 if !words.is_empty() {
                     joints.set_words(bond.joint, &words);
@@ -188,6 +221,12 @@ impl<D: Dim> World<D> {
                 t.contacts.extend(c);
                 t.shear.extend(sh);
             }
+            weights.extend(s.pair_weights);
+            if let Some(cs) = coupling.as_mut() {
+                for (c, lambda, v_prev) in s.coupled {
+                    (cs.lambda[c as usize], cs.v_prev[c as usize]) = (lambda, v_prev);
+                }
+            }
             breaks.extend(s.breaks);
         }
         debug_assert!(
@@ -197,14 +236,18 @@ impl<D: Dim> World<D> {
         super::in_run_order(&mut breaks);
         let n = particles.len();
         let mut state = self.state();
-        state.pairs = Pairs::from_parts(pi, pj, pb, ps, pe, n);
+        state.pairs = Pairs::from_parts(pi, pj, pb, ps, pe, weights, n);
+        state.coupling = coupling;
         state.bonds = Bonds::from_parts(bonds, self.bonds.models.clone(), joints);
         state.particles = particles;
         state.x_at_build = x_at_build;
         state.walls = walls;
         state.tools = tools;
         state.breaks = breaks;
-        state
+        if self.coupling.is_none() {
+            bond_weights.clear();
+        }
+        (state, bond_weights)
     }
 
     /// Makes a split world whole again (every rank the whole run's state, as one process
@@ -213,22 +256,46 @@ impl<D: Dim> World<D> {
         if self.split.is_none() {
             return;
         }
-        let s = self.gathered_state();
+        let (mut s, bond_weights) = self.gathered();
+        let coupled = s.coupling.take();
         self.split = None;
         self.set_state(s);
+        if let (Some(c), Some(cs)) = (self.coupling.as_mut(), coupled) {
+            c.whole_again(cs, bond_weights);
+        }
     }
 
-    /// The whole run at this step as a world of its own, for what reads every particle (a
-    /// job's measurements, frames, checkpoints): collective in a split run; on one process
-    /// a copy. Its scratch is fresh: it is read, not stepped.
-    pub fn whole(&self) -> World<D> {
+    /// Calls `f` with the whole run at this step as a world of its own, for what reads every
+    /// particle (a job's measurements, frames, checkpoints): collective in a split run (its
+    /// scratch fresh: it is read, not stepped), this world itself on one process. The finite
+    /// element body, every rank's whole, is lent to it for the call.
+    pub fn with_whole<R>(&mut self, f: impl FnOnce(&World<D>) -> R) -> R {
+        if self.split.is_none() {
+            return f(self);
+        }
+        let mut s = self.gathered_state();
         let mut w = World::<D>::new(crate::dem::contact::ContactLaw::linear(1.0, 1.0, 0.0));
         w.model = self.model.clone();
         // (the tools' shapes and motions are the model's; their state comes with the rest)
         w.tools = self.tools.clone();
-        w.set_state(self.gathered_state());
+        let coupled = s.coupling.take();
+        w.set_state(s);
         w.initialized = true;
         w.timers = self.timers;
-        w
+        w.fem = self.fem.take();
+        // the coupling's evolving state by the whole run's indices, for the call
+        let mine = self.coupling.as_ref().map(|c| c.state());
+        w.coupling = self.coupling.take();
+        if let (Some(c), Some(cs)) = (w.coupling.as_mut(), coupled) {
+            c.restore(cs)
+                .expect("the gathered coupling has every particle");
+        }
+        let r = f(&w);
+        self.fem = w.fem.take();
+        self.coupling = w.coupling.take();
+        if let (Some(c), Some(cs)) = (self.coupling.as_mut(), mine) {
+            c.restore(cs).expect("the rank's own coupling state");
+        }
+        r
     }
 }

@@ -35,8 +35,18 @@
 //! moment and energies exact sums merged over the ranks; a particle found inside a tool is the
 //! least id over the ranks.
 //!
-//! **What it does not hold yet.** Finite elements, contact dashpots and periodic directions
-//! are refused (`DistributeError`). The outputs read the whole world (`gather`).
+//! **Finite elements and the coupling.** The finite element body is every rank's, whole:
+//! each steps every element and node with the same inputs, so each holds the same bits.
+//! What the nodes take from the particles (eq. 86: the constrained particles' resultants
+//! N^T F_DC, or the penalty springs' reactions) is computed by each constrained particle's
+//! owner and shared among the ranks every step (`share_coupled`, one gather of the overlap's
+//! particles); every rank then sums each node's shares in the order of one process
+//! (`Coupling::exchange_shared`). Each rank moves the constrained particles it holds, owned
+//! or ghosts, from the nodes (eqs. 72-74). The elements' time is therefore not divided among
+//! the ranks: the particles' is.
+//!
+//! **What it does not hold yet.** Contact dashpots and periodic directions are refused
+//! (`DistributeError`). The outputs read the whole world (`gather`).
 
 pub mod comm;
 mod gather;
@@ -72,9 +82,9 @@ pub struct Split<D: Dim> {
     /// Width of the ghosts' cells, `2 r_max + skin` of the whole run.
     cell: f64,
     /// The broken bonds of owned first particles whose partners left this rank's reach, by
-    /// their particles' slots: no force acts through them, the whole world's list keeps
-    /// them (`gathered_state`).
-    pub(crate) detached: Vec<(u32, u32, crate::dem::contact::Bond<D>)>,
+    /// their particles' slots, with their coupling weights (1 without a coupling): no force
+    /// acts through them, the whole world's list keeps them (`gathered_state`).
+    pub(crate) detached: Vec<(u32, u32, crate::dem::contact::Bond<D>, f64)>,
     /// The breaks logged by every rank so far: the whole log's length.
     pub(crate) breaks_total: usize,
     /// Every rank's chunks: rank r's are `bounds[r]..bounds[r + 1]`.
@@ -188,6 +198,30 @@ pub(crate) fn in_run_order<D: Dim>(breaks: &mut [crate::world::BreakEvent<D>]) {
     breaks.sort_by_key(|e| (e.step, e.slots));
 }
 
+/// The coupling's shares of the other ranks' constrained particles
+/// (`Coupling::exchange_shared`): each rank sends those of its own (`mine`), by index among
+/// the constrained particles, what each passes to its nodes and its spring's energy; every
+/// rank fills in the others'. One gather a step, of the overlap's particles only.
+pub(crate) fn share_coupled<V>(
+    comm: &dyn Comm,
+    mine: &[bool],
+    to_nodes: &mut [V],
+    energy: &mut [f64],
+) where
+    V: Copy + serde::Serialize + serde::de::DeserializeOwned,
+{
+    let rows: Vec<(u32, V, f64)> = (0..mine.len())
+        .filter(|&c| mine[c])
+        .map(|c| (c as u32, to_nodes[c], energy[c]))
+        .collect();
+    for b in comm.all_gather(postcard::to_stdvec(&rows).expect("shares encode")) {
+        let rows: Vec<(u32, V, f64)> = postcard::from_bytes(&b).expect("a rank's shares decode");
+        for (c, t, e) in rows {
+            (to_nodes[c as usize], energy[c as usize]) = (t, e);
+        }
+    }
+}
+
 /// The cell of a position for the ghosts' search: integer coordinates from the origin.
 fn cell_of(x: [f64; 3], width: f64, dims: usize) -> [i64; 3] {
     let mut c = [0i64; 3];
@@ -198,13 +232,10 @@ fn cell_of(x: [f64; 3], width: f64, dims: usize) -> [i64; 3] {
 }
 
 impl<D: Dim> World<D> {
-    /// Whether a split run holds what this world has (not yet: finite elements, periodic
-    /// directions, contact dashpots).
+    /// Whether a split run holds what this world has (not yet: periodic directions, contact
+    /// dashpots).
     pub fn can_distribute(&self) -> Result<(), DistributeError> {
         let refuse = |what| Err(DistributeError::Unsupported { what });
-        if self.fem.is_some() {
-            return refuse("finite elements");
-        }
         if self.model.domain.any_periodic() {
             return refuse("periodic directions");
         }
@@ -333,10 +364,10 @@ impl<D: Dim> World<D> {
                 kept.push(b);
             } else if mine(bond.i) {
                 debug_assert!(!bond.intact, "an intact bond reaches out of its cells");
-                detached.push((bond.i, bond.j, bond.clone()));
+                detached.push((bond.i, bond.j, bond.clone(), self.bond_weight(b)));
             }
         }
-        self.bonds.permute(&kept);
+        self.keep_bonds(&kept);
         for b in self.bonds.iter_mut() {
             (b.i, b.j) = (new_of[b.i as usize], new_of[b.j as usize]);
         }
@@ -359,6 +390,9 @@ impl<D: Dim> World<D> {
             rows.iter().map(|&k| map_bond(pp.bond[k])).collect(),
             rows.iter().map(|&k| pp.shear[k]).collect(),
             rows.iter().map(|&k| pp.event[k]).collect(),
+            (rows.iter())
+                .filter_map(|&k| pp.weight.get(k).copied())
+                .collect(),
             next.len(),
         );
         self.pairs.cut_chunks_by_slot(&next.slot);
@@ -401,6 +435,31 @@ impl<D: Dim> World<D> {
         self.particles = next;
         self.x_at_build = x_at_build;
         self.cut_particle_chunks();
+        self.hold_coupled();
+    }
+
+    /// A split run's coupling after the rank's particles changed: the constrained particles'
+    /// local indices, and which are this rank's. The finite element body is every rank's,
+    /// whole (`Coupling::exchange_shared`).
+    fn hold_coupled(&mut self) {
+        if let (Some(c), Some(sp)) = (self.coupling.as_mut(), &self.split) {
+            c.hold(&self.particles.slot, &sp.owned);
+        }
+    }
+
+    /// Keeps the bonds `kept` (in that order), their coupling weights with them.
+    fn keep_bonds(&mut self, kept: &[usize]) {
+        self.bonds.permute(kept);
+        if let Some(c) = self.coupling.as_mut() {
+            c.permute_bonds(kept);
+        }
+    }
+
+    /// Bond `b`'s coupling weight (1 without a coupling).
+    pub(crate) fn bond_weight(&self, b: usize) -> f64 {
+        (self.coupling.as_ref())
+            .and_then(|c| c.bond_weight.get(b).copied())
+            .unwrap_or(1.0)
     }
 
     /// At a neighbour rebuild of a split run: where the ranks' work (`chunk_work`) has come
@@ -522,7 +581,8 @@ impl<D: Dim> World<D> {
         let Some(sp) = &self.split else {
             return self.tool_breach.clone();
         };
-        // (particles only: a split run has no finite elements)
+        // a particle first, as one process checks them (each rank its own); a node is found
+        // alike by every rank, which holds the whole mesh
         let mine = match &self.tool_breach {
             Some(ToolBreach::Particle { tool, gid }) => Some((*gid, tool.clone())),
             _ => None,
@@ -538,6 +598,29 @@ impl<D: Dim> World<D> {
             })
             .min()
             .map(|(gid, tool)| ToolBreach::Particle { tool, gid })
+            .or_else(|| (self.tool_breach.clone()).filter(|b| matches!(b, ToolBreach::Node { .. })))
+    }
+
+    /// Sum of the coupling forces (the Lagrange multipliers, `Coupling::total_coupling_force`)
+    /// in the order of one process: in a split run each rank's own gathered (collective).
+    /// None without a coupling.
+    pub fn total_coupling_force(&self) -> Option<D::V> {
+        let c = self.coupling.as_ref()?;
+        let Some(sp) = &self.split else {
+            return Some(c.total_coupling_force());
+        };
+        let mut lambda = c.lambda.clone();
+        let all = sp
+            .comm
+            .all_gather(postcard::to_stdvec(&c.own_state()).expect("multipliers encode"));
+        for b in &all {
+            let rows: Vec<(u32, D::V, D::V)> =
+                postcard::from_bytes(b).expect("a rank's multipliers decode");
+            for (k, l, _) in rows {
+                lambda[k as usize] = l;
+            }
+        }
+        Some(lambda.iter().fold(D::V::zero(), |s, l| s + *l))
     }
 
     /// Every rank's `v` added, element by element, into `v` (nothing on one process).
@@ -723,10 +806,13 @@ impl<D: Dim> World<D> {
                 // broken, its partner gone: aside, for the whole world's list
                 debug_assert!(!bond.intact, "an intact bond reaches out of its cells");
                 let slots = (p.slot[bond.i as usize], p.slot[bond.j as usize]);
-                sp.detached.push((slots.0, slots.1, bond.clone()));
+                let weight = (self.coupling.as_ref())
+                    .and_then(|c| c.bond_weight.get(b).copied())
+                    .unwrap_or(1.0);
+                sp.detached.push((slots.0, slots.1, bond.clone(), weight));
             }
         }
-        self.bonds.permute(&kept);
+        self.keep_bonds(&kept);
         for b in self.bonds.iter_mut() {
             (b.i, b.j) = (new_of[b.i as usize], new_of[b.j as usize]);
         }
@@ -740,6 +826,7 @@ impl<D: Dim> World<D> {
             t.renumber(&new_index);
         }
         self.particles = next;
+        self.hold_coupled();
     }
 
     /// Drops from the candidate pairs `(new_i, new_j)` those of two ghosts (nothing on one

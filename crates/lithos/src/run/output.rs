@@ -241,9 +241,10 @@ impl Output {
                 e.fe_dissipated_damping,
             ]);
             row.extend(fe.reactions().iter().map(|r| r.1));
-            if let Some(c) = &w.coupling {
+            // (collective in a split run: every rank records the same rows)
+            if let Some(f) = w.total_coupling_force() {
                 row.push(e.coupling_elastic);
-                row.extend_from_slice(&c.total_coupling_force().to3()[..D::D]);
+                row.extend_from_slice(&f.to3()[..D::D]);
             }
             for (_, a) in &fe.probes {
                 row.extend_from_slice(&fe.solid.u[*a as usize].to3()[..D::D]);

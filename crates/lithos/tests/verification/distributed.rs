@@ -344,6 +344,49 @@ fn a_checkpoint_of_n_ranks_resumes_on_m() {
     }
 }
 
+/// The hybrid cut's world (`examples/cutting_hybrid_2d.toml`: a pick in bonded discs,
+/// finite elements below them, coupled by Lagrange multipliers), as `lithos run` builds it,
+/// the pick 0.05 mm before the block.
+fn hybrid_cut() -> World<D2> {
+    let examples = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let text = std::fs::read_to_string(examples.join("cutting_hybrid_2d.toml"))
+        .unwrap()
+        .replace(
+            "path = \"specimens/",
+            &format!("path = \"{}/specimens/", examples.display()),
+        );
+    let text = pick_at_the_block(text);
+    let cf = lithos::io::case::CaseFile::parse(&text, "cutting_hybrid_2d.toml", &examples).unwrap();
+    lithos::run::scripted::build::<D2>(&cf).unwrap()
+}
+
+/// A checkpoint of the coupled run on 2 ranks (the multipliers gathered from their owners,
+/// the mesh every rank's) resumes on 3 ranks and on one process, and each ends where one
+/// process from the start ends, to the byte; one of one process resumes on 2 ranks alike.
+#[test]
+fn a_coupled_checkpoint_of_n_ranks_resumes_on_m() {
+    const HALF: u64 = 1500;
+    let mut one = hybrid_cut();
+    lithos::driver::advance(&mut one, HALF).unwrap();
+    let at_half = one.state();
+    lithos::driver::advance(&mut one, HALF).unwrap();
+    assert!(one.tools[0].state.work > 0.0, "the pick cuts");
+    let want = state_bytes(&one.state());
+    let saved: lithos::state::WorldState<D2> =
+        postcard::from_bytes(&resume_on_ranks(2, hybrid_cut, None, HALF)[0]).unwrap();
+    assert!(state_bytes(&saved) == state_bytes(&at_half));
+    for got in resume_on_ranks(3, hybrid_cut, Some(&saved), HALF) {
+        assert!(got == want, "2 ranks -> 3 ranks differs");
+    }
+    let mut alone = hybrid_cut();
+    alone.restore(saved).unwrap();
+    lithos::driver::advance(&mut alone, HALF).unwrap();
+    assert!(state_bytes(&alone.state()) == want, "2 ranks -> 1 differs");
+    for got in resume_on_ranks(2, hybrid_cut, Some(&at_half), HALF) {
+        assert!(got == want, "1 -> 2 ranks differs");
+    }
+}
+
 /// Every file under `dir`, by its path there, with its bytes; summary.json without its
 /// timing keys (as the determinism check compares them).
 fn outputs(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<u8>> {
@@ -445,6 +488,55 @@ fn a_split_cut_writes_the_files_of_one_process() {
         "cutting_2d.toml",
         |t| {
             t.replace("duration = 0.026", "duration = 0.0015")
+                .replace("snapshots = 40", "snapshots = 3")
+        },
+        &[2],
+    );
+    assert!(s["tools"][0]["work_j"].as_f64().unwrap() > 0.0, "{s}");
+    assert!(s["bonds_broken"].as_u64().unwrap() > 0, "{s}");
+}
+
+/// The paper's wave across the DEM/FEM overlap (Sec. 7) split among 2 and 3 ranks: the
+/// finite elements every rank's whole, the constrained particles' forces passed to the
+/// nodes by their owners and shared, the nodes' sums in one process's order; every file
+/// (history with the coupling forces and probes, the wave's profiles and measures, the
+/// particle and mesh frames, the summary but for its timings) is the one process's, byte
+/// for byte.
+#[test]
+fn a_split_coupled_wave_writes_the_files_of_one_process() {
+    let s = split_run_writes_the_files_of_one_process(
+        "wave_coupled_2d.toml",
+        |t| t.replace("snapshots = 20", "snapshots = 3"),
+        &[2, 3],
+    );
+    assert_eq!(s["status"], "completed", "{s}");
+    // the same in 3D (H8 elements, five chunks of spheres)
+    let s = split_run_writes_the_files_of_one_process(
+        "wave_coupled_3d.toml",
+        |t| t.replace("snapshots = 10", "snapshots = 3"),
+        &[2, 3],
+    );
+    assert_eq!(s["status"], "completed", "{s}");
+}
+
+/// The pick of the hybrid cut 0.05 mm before the block instead of 1 mm (`hybrid_cut`).
+fn pick_at_the_block(case: String) -> String {
+    case.replace(
+        "[[-0.001, 0.0098], [-0.00241, 0.0178], [-0.013, 0.0178], [-0.011, 0.0116]]",
+        "[[-0.00005, 0.0098], [-0.00146, 0.0178], [-0.01205, 0.0178], [-0.01005, 0.0116]]",
+    )
+}
+
+/// The hybrid cut (a pick in the particles, finite elements below them, coupled) split
+/// among 2 ranks, the pick started at the block and cutting for 0.8 ms: tool, coupling and
+/// breaks together, the files of one process.
+#[test]
+fn a_split_hybrid_cut_writes_the_files_of_one_process() {
+    let s = split_run_writes_the_files_of_one_process(
+        "cutting_hybrid_2d.toml",
+        |t| {
+            pick_at_the_block(t)
+                .replace("duration = 0.026", "duration = 0.0008")
                 .replace("snapshots = 40", "snapshots = 3")
         },
         &[2],
