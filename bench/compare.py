@@ -61,29 +61,32 @@ def rows_of(text):
 
 
 def write_b1(gen, name, tiles):
-    """B1_s tiled `tiles` times per axis: the xyzr state and the LAMMPS data file."""
+    """B1_s tiled `tiles` times per axis (or (nx, ny, nz) times): the xyzr state and the
+    LAMMPS data file."""
+    t = tiles if isinstance(tiles, tuple) else (tiles,) * 3
     text = shipped("B1_s.xyzr")
     box = [float(v) for v in text.splitlines()[0].split()[2:8]]
     cell = box[1] - MARGIN  # the periodic cell, from 0
     base = [tuple(float(v) for v in r[:4]) for r in rows_of(text)]
-    w = tiles * cell
+    w = [n * cell for n in t]
     atoms = []
-    for a in range(tiles):
-        for b in range(tiles):
-            for c in range(tiles):
+    for a in range(t[0]):
+        for b in range(t[1]):
+            for c in range(t[2]):
                 for x, y, z, r in base:
                     p = (x + a * cell, y + b * cell, z + c * cell)
-                    atoms.append(p + (r, int(min(min(p), w - max(p)) < FROZEN_SHELL)))
-    lo, hi = -MARGIN, w + MARGIN
+                    near = min(min(p[k], w[k] - p[k]) for k in range(3))
+                    atoms.append(p + (r, int(near < FROZEN_SHELL)))
+    bounds = tuple(v for k in range(3) for v in (-MARGIN, w[k] + MARGIN))
     with open(os.path.join(gen, name + ".xyzr"), "w") as f:
-        if tiles == 1:
+        if t == (1, 1, 1):
             f.write(text)  # the shipped file itself
         else:
-            f.write("# box %.9e %.9e %.9e %.9e %.9e %.9e  columns: x y z r frozen\n" % ((lo, hi) * 3))
+            f.write("# box %.9e %.9e %.9e %.9e %.9e %.9e  columns: x y z r frozen\n" % bounds)
             f.writelines("%.9e %.9e %.9e %.9e %d\n" % a for a in atoms)
     with open(os.path.join(gen, name + ".data"), "w") as f:
         f.write("lithos B1 state %s (type 2: frozen shell)\n\n%d atoms\n2 atom types\n\n" % (name, len(atoms)))
-        f.write("%.9e %.9e xlo xhi\n%.9e %.9e ylo yhi\n%.9e %.9e zlo zhi\n\nAtoms\n\n" % ((lo, hi) * 3))
+        f.write("%.9e %.9e xlo xhi\n%.9e %.9e ylo yhi\n%.9e %.9e zlo zhi\n\nAtoms\n\n" % bounds)
         f.writelines("%d %d %.9e 2500 %.9e %.9e %.9e\n" % (k + 1, 1 + a[4], 2 * a[3], a[0], a[1], a[2])
                      for k, a in enumerate(atoms))
     return len(atoms)

@@ -85,7 +85,7 @@ enum Command {
         /// shipped with lithos (B1_s, B2, B3).
         #[arg(long)]
         data: Option<PathBuf>,
-        /// Workloads: B1_s, B1_l, B1_t4, B1_t5, B2, B3, B2_parallel, B3_parallel (particles, the last two with parallel bonds; B1_l, B1_t4 and B1_t5 need --data), F1_H8, F1_T4, F1_Q4, F1_T3 (finite
+        /// Workloads: B1_s, B1_l, B1_t4, B1_t5, B1_w2, B2, B2_w2, B3, B2_parallel, B3_parallel (particles, the last two with parallel bonds; B1_l, B1_t4, B1_t5, B1_w2 and B2_w2 need --data: bench/compare.py and bench/weak_scaling.py write them), F1_H8, F1_T4, F1_Q4, F1_T3 (finite
         /// elements; F1_H8_1pt, F1_Q4_1pt one-point with hourglass springs), comma separated.
         #[arg(long, default_value = "B1_s,B2,B3")]
         workloads: String,

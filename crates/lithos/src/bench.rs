@@ -33,7 +33,7 @@ pub enum BenchError {
         line: usize,
         what: &'static str,
     },
-    #[error("unknown workload {name}; known: B1_s, B1_l, B1_t4, B1_t5, B2, B3, B2_parallel, B3_parallel, B2_flat_joint, B3_flat_joint, F1_H8, F1_T4, F1_Q4, F1_T3, F1_H8_1pt, F1_Q4_1pt")]
+    #[error("unknown workload {name}; known: B1_s, B1_l, B1_t4, B1_t5, B1_w2, B2, B2_w2, B3, B2_parallel, B3_parallel, B2_flat_joint, B3_flat_joint, F1_H8, F1_T4, F1_Q4, F1_T3, F1_H8_1pt, F1_Q4_1pt")]
     UnknownWorkload { name: String },
     #[error(transparent)]
     Mesh(#[from] MeshError),
@@ -258,6 +258,10 @@ fn build<D: Dim>(data: Option<&Path>, name: &str) -> Result<(World<D>, u64), Ben
         "B1_t5" => ("B1_t5", 50),
         "B2" => ("B2", 1000),
         "B3" => ("B3", 1000),
+        // weak scaling (bench/weak_scaling.py writes them): B1_s tiled twice along z, two
+        // B2 specimens side by side
+        "B1_w2" => ("B1_w2", 2000),
+        "B2_w2" => ("B2_w2", 1000),
         // the bonded states with parallel bonds (the cost of the section)
         "B2_parallel" => ("B2", 1000),
         "B3_parallel" => ("B3", 1000),
@@ -275,7 +279,7 @@ fn build<D: Dim>(data: Option<&Path>, name: &str) -> Result<(World<D>, u64), Ben
             w.particles.motion[k] = Motion::Fixed;
         }
     }
-    if file == "B2" || file == "B3" {
+    if file.starts_with("B2") || file == "B3" {
         read_bonds(&mut w, data, &format!("{file}.bonds"), name)?;
         // platens normal to the last axis: fixed at lo, moving down at 0.25 m/s from hi
         let ax = D::D - 1;
