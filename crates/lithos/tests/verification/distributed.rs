@@ -321,27 +321,37 @@ fn a_split_world_gathers_to_the_state_of_one_process() {
 /// after the checkpoint.
 #[test]
 fn a_checkpoint_of_n_ranks_resumes_on_m() {
-    const HALF: u64 = 400;
-    let mut one = bonded_block();
-    lithos::driver::advance(&mut one, HALF).unwrap();
+    let (at_half, end) = resumes_on_any_rank_count(bonded_block, 400);
+    assert!(!at_half.breaks.is_empty() && end.breaks.len() > at_half.breaks.len());
+}
+
+/// `build`'s run of `2 half` steps on one process, and at its half a checkpoint gathered from
+/// 2 ranks (one process's state, to the byte) resumed on 3 ranks and on one process, and one
+/// process's resumed on 2 ranks: each must end with the bytes of the uninterrupted run.
+/// Returns that run's state at the half and its world at the end.
+fn resumes_on_any_rank_count<D: lithos::Dim>(
+    build: fn() -> World<D>,
+    half: u64,
+) -> (lithos::state::WorldState<D>, World<D>) {
+    let mut one = build();
+    lithos::driver::advance(&mut one, half).unwrap();
     let at_half = one.state();
-    let broken_half = one.breaks.len();
-    lithos::driver::advance(&mut one, HALF).unwrap();
-    assert!(broken_half > 0 && one.breaks.len() > broken_half);
+    lithos::driver::advance(&mut one, half).unwrap();
     let want = state_bytes(&one.state());
-    let saved: lithos::state::WorldState<D2> =
-        postcard::from_bytes(&resume_on_ranks(2, bonded_block, None, HALF)[0]).unwrap();
+    let saved: lithos::state::WorldState<D> =
+        postcard::from_bytes(&resume_on_ranks(2, build, None, half)[0]).unwrap();
     assert!(state_bytes(&saved) == state_bytes(&at_half));
-    for got in resume_on_ranks(3, bonded_block, Some(&saved), HALF) {
+    for got in resume_on_ranks(3, build, Some(&saved), half) {
         assert!(got == want, "2 ranks -> 3 ranks differs");
     }
-    let mut alone = bonded_block();
+    let mut alone = build();
     alone.restore(saved).unwrap();
-    lithos::driver::advance(&mut alone, HALF).unwrap();
+    lithos::driver::advance(&mut alone, half).unwrap();
     assert!(state_bytes(&alone.state()) == want, "2 ranks -> 1 differs");
-    for got in resume_on_ranks(2, bonded_block, Some(&at_half), HALF) {
+    for got in resume_on_ranks(2, build, Some(&at_half), half) {
         assert!(got == want, "1 -> 2 ranks differs");
     }
+    (at_half, one)
 }
 
 /// The hybrid cut's world (`examples/cutting_hybrid_2d.toml`: a pick in bonded discs,
@@ -365,26 +375,8 @@ fn hybrid_cut() -> World<D2> {
 /// process from the start ends, to the byte; one of one process resumes on 2 ranks alike.
 #[test]
 fn a_coupled_checkpoint_of_n_ranks_resumes_on_m() {
-    const HALF: u64 = 1500;
-    let mut one = hybrid_cut();
-    lithos::driver::advance(&mut one, HALF).unwrap();
-    let at_half = one.state();
-    lithos::driver::advance(&mut one, HALF).unwrap();
-    assert!(one.tools[0].state.work > 0.0, "the pick cuts");
-    let want = state_bytes(&one.state());
-    let saved: lithos::state::WorldState<D2> =
-        postcard::from_bytes(&resume_on_ranks(2, hybrid_cut, None, HALF)[0]).unwrap();
-    assert!(state_bytes(&saved) == state_bytes(&at_half));
-    for got in resume_on_ranks(3, hybrid_cut, Some(&saved), HALF) {
-        assert!(got == want, "2 ranks -> 3 ranks differs");
-    }
-    let mut alone = hybrid_cut();
-    alone.restore(saved).unwrap();
-    lithos::driver::advance(&mut alone, HALF).unwrap();
-    assert!(state_bytes(&alone.state()) == want, "2 ranks -> 1 differs");
-    for got in resume_on_ranks(2, hybrid_cut, Some(&at_half), HALF) {
-        assert!(got == want, "1 -> 2 ranks differs");
-    }
+    let (_, end) = resumes_on_any_rank_count(hybrid_cut, 1500);
+    assert!(end.tools[0].state.work > 0.0, "the pick cuts");
 }
 
 /// Every file under `dir`, by its path there, with its bytes; summary.json without its
