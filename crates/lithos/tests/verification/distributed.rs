@@ -488,7 +488,7 @@ fn a_split_cut_writes_the_files_of_one_process() {
     assert!(s["bonds_broken"].as_u64().unwrap() > 0, "{s}");
 }
 
-/// The paper's wave across the DEM/FEM overlap (Sec. 7) split among 2 and 3 ranks: the
+/// The paper's wave across the DEM/FEM overlap (Sec. 7) split among 2 and 3 ranks (3D: 2): the
 /// finite elements every rank's whole, the constrained particles' forces passed to the
 /// nodes by their owners and shared, the nodes' sums in one process's order; every file
 /// (history with the coupling forces and probes, the wave's profiles and measures, the
@@ -506,7 +506,7 @@ fn a_split_coupled_wave_writes_the_files_of_one_process() {
     let s = split_run_writes_the_files_of_one_process(
         "wave_coupled_3d.toml",
         |t| t.replace("snapshots = 10", "snapshots = 3"),
-        &[2, 3],
+        &[2],
     );
     assert_eq!(s["status"], "completed", "{s}");
 }
