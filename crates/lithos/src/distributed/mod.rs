@@ -222,6 +222,38 @@ pub(crate) fn share_coupled<V>(
     }
 }
 
+/// The ranks (but this one) whose box of occupied cells, one cell wider, meets the box of
+/// `cells` (this rank's occupied cells, along the first `dims` axes): those that may hold
+/// particles in or next to our cells, and we in or next to theirs. Collective: every rank's
+/// box gathered, none for a rank that holds no particle.
+fn near_ranks(comm: &dyn Comm, cells: &[[i64; 3]], dims: usize) -> Vec<usize> {
+    let bounds = |cs: &[[i64; 3]]| -> Option<([i64; 3], [i64; 3])> {
+        let first = *cs.first()?;
+        Some(cs.iter().fold((first, first), |(lo, hi), c| {
+            (
+                [0, 1, 2].map(|k| lo[k].min(c[k])),
+                [0, 1, 2].map(|k| hi[k].max(c[k])),
+            )
+        }))
+    };
+    let mine = bounds(cells);
+    let all = comm.all_gather(postcard::to_stdvec(&mine).expect("a box encodes"));
+    let Some((lo, hi)) = mine else {
+        return vec![];
+    };
+    (all.iter().enumerate())
+        .filter(|&(q, _)| q != comm.rank())
+        .filter_map(|(q, b)| {
+            let theirs: Option<([i64; 3], [i64; 3])> =
+                postcard::from_bytes(b).expect("a box decodes");
+            let (a, z) = theirs?;
+            (0..dims)
+                .all(|k| a[k] - 1 <= hi[k] && lo[k] - 1 <= z[k])
+                .then_some(q)
+        })
+        .collect()
+}
+
 /// The cell of a position for the ghosts' search: integer coordinates from the origin.
 fn cell_of(x: [f64; 3], width: f64, dims: usize) -> [i64; 3] {
     let mut c = [0i64; 3];
@@ -705,22 +737,23 @@ impl<D: Dim> World<D> {
             return;
         };
         let p = &self.particles;
-        let (size, me) = (sp.comm.size(), sp.comm.rank());
+        let size = sp.comm.size();
         let owned: Vec<usize> = (0..p.len()).filter(|&k| sp.owned[k]).collect();
-        // every rank's occupied cells
+        // our occupied cells
         let cells = |k: usize| cell_of(p.x[k].to3(), sp.cell, D::D);
         let mut mine: Vec<[i64; 3]> = owned.iter().map(|&k| cells(k)).collect();
         mine.sort_unstable();
         mine.dedup();
-        let all = sp
-            .comm
-            .all_gather(postcard::to_stdvec(&mine).expect("cells encode"));
+        // Every rank's box of occupied cells (a few bytes a rank): only the ranks whose box,
+        // one cell wider, meets ours can hold particles next to ours (the relation is
+        // mutual), and only with them are the cells and the copies exchanged, point to point.
+        let near = near_ranks(&*sp.comm, &mine, D::D);
+        let out = (near.iter())
+            .map(|&q| (q, postcard::to_stdvec(&mine).expect("cells encode")))
+            .collect();
         let mut ranks_of: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
-        for (q, b) in all.iter().enumerate() {
-            if q == me {
-                continue;
-            }
-            let theirs: Vec<[i64; 3]> = postcard::from_bytes(b).expect("cells decode");
+        for (&q, b) in near.iter().zip(sp.comm.exchange(out, &near)) {
+            let theirs: Vec<[i64; 3]> = postcard::from_bytes(&b).expect("cells decode");
             for c in theirs {
                 ranks_of.entry(c).or_default().push(q);
             }
@@ -736,17 +769,16 @@ impl<D: Dim> World<D> {
                 }
             });
         }
-        let out: Vec<Vec<u8>> = send
-            .iter()
-            .map(|list| {
+        let out: Vec<(usize, Vec<u8>)> = (near.iter())
+            .map(|&q| {
                 let mut sub = Particles::<D>::default();
-                for &k in list {
+                for &k in &send[q] {
                     sub.push_from(p, k as usize);
                 }
-                postcard::to_stdvec(&sub).expect("particles encode")
+                (q, postcard::to_stdvec(&sub).expect("particles encode"))
             })
             .collect();
-        let got = sp.comm.all_to_all(out);
+        let got = sp.comm.exchange(out, &near);
         // the new local set: owned particles and the ghosts received, in slot order
         let mut next = Particles::<D>::default();
         // the rank each ghost came from (none: owned)
@@ -755,7 +787,7 @@ impl<D: Dim> World<D> {
             next.push_from(p, k);
             from.push(None);
         }
-        for (q, b) in got.iter().enumerate() {
+        for (&q, b) in near.iter().zip(&got) {
             let sub: Particles<D> = postcard::from_bytes(b).expect("a rank's particles decode");
             for row in 0..sub.len() {
                 next.push_from(&sub, row);
@@ -847,5 +879,32 @@ impl<D: Dim> World<D> {
         }
         s.new_i.truncate(w);
         s.new_j.truncate(w);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Three ranks along x (cells 0-2, 3-5 and 10-12, the second also up to y = 4) and a
+    /// fourth with no particle: the first two are near each other (adjacent cells 2 and 3),
+    /// the third is near neither, the empty one near none.
+    #[test]
+    fn near_ranks_are_those_whose_cells_may_touch() {
+        let cells: [Vec<[i64; 3]>; 4] = [
+            vec![[0, 0, 0], [2, 1, 0]],
+            vec![[3, 0, 0], [5, 4, 0]],
+            vec![[10, 0, 0], [12, 0, 0]],
+            vec![],
+        ];
+        let cells = &cells;
+        let ends = comm::Threads::new(4);
+        let near: Vec<Vec<usize>> = std::thread::scope(|sc| {
+            let hs: Vec<_> = (ends.iter())
+                .map(|c| sc.spawn(move || near_ranks(c, &cells[c.rank()], 2)))
+                .collect();
+            hs.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        assert_eq!(near, vec![vec![1], vec![0], vec![], vec![]]);
     }
 }
