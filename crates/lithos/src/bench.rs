@@ -379,6 +379,8 @@ fn time_run<D: Dim>(
         "particle_imbalance": balance.imbalance(0),
         "pair_imbalance": balance.imbalance(2),
         "rebalances": balance.rebalances,
+        // per rank: seconds in messages and waits for the others since the split
+        "rank_messages_s": balance.messages_s,
         // the final state's bits: the same on any number of threads and ranks
         "state_digest": format!("{digest:016x}"),
         "contacts_per_mobile_particle": ends_on_mobile as f64 / mobile.max(1) as f64,

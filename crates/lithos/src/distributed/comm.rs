@@ -42,6 +42,12 @@ pub trait Comm: Send + Sync {
         }
     }
 
+    /// The time this end has spent in the calls above (sending, receiving and waiting for
+    /// the others), where it keeps it (`Timed`); zero otherwise.
+    fn busy(&self) -> std::time::Duration {
+        std::time::Duration::ZERO
+    }
+
     /// The largest of every rank's `x` (NaN if any is).
     fn all_max_f64(&self, x: f64) -> f64 {
         self.all_gather(x.to_le_bytes().to_vec())
@@ -75,6 +81,59 @@ pub fn all_any(comm: &dyn Comm, x: bool) -> bool {
     let mut v = [x as i64];
     comm.all_sum_i64(&mut v);
     v[0] > 0
+}
+
+/// A communicator that keeps the time its calls take (`Comm::busy`): a split run's messages,
+/// and the waits for the slowest rank they include. Each call is passed on as it is.
+pub struct Timed {
+    inner: Arc<dyn Comm>,
+    nanos: std::sync::atomic::AtomicU64,
+}
+
+impl Timed {
+    pub fn new(inner: Arc<dyn Comm>) -> Self {
+        Timed {
+            inner,
+            nanos: Default::default(),
+        }
+    }
+
+    fn timed<R>(&self, f: impl FnOnce(&dyn Comm) -> R) -> R {
+        let t0 = std::time::Instant::now();
+        let r = f(&*self.inner);
+        let ns = t0.elapsed().as_nanos() as u64;
+        self.nanos
+            .fetch_add(ns, std::sync::atomic::Ordering::Relaxed);
+        r
+    }
+}
+
+impl Comm for Timed {
+    fn rank(&self) -> usize {
+        self.inner.rank()
+    }
+    fn size(&self) -> usize {
+        self.inner.size()
+    }
+    fn all_gather(&self, mine: Vec<u8>) -> Vec<Vec<u8>> {
+        self.timed(|c| c.all_gather(mine))
+    }
+    fn all_to_all(&self, out: Vec<Vec<u8>>) -> Vec<Vec<u8>> {
+        self.timed(|c| c.all_to_all(out))
+    }
+    fn exchange(&self, out: Vec<(usize, Vec<u8>)>, from: &[usize]) -> Vec<Vec<u8>> {
+        self.timed(|c| c.exchange(out, from))
+    }
+    fn all_sum_i64(&self, v: &mut [i64]) {
+        self.timed(|c| c.all_sum_i64(v))
+    }
+    fn all_max_f64(&self, x: f64) -> f64 {
+        self.timed(|c| c.all_max_f64(x))
+    }
+    fn busy(&self) -> std::time::Duration {
+        let ns = self.nanos.load(std::sync::atomic::Ordering::Relaxed);
+        std::time::Duration::from_nanos(ns) + self.inner.busy()
+    }
 }
 
 /// Ranks as threads of one process: `Threads::new(n)` gives the n ranks' ends, one for each
@@ -139,6 +198,33 @@ impl Comm for Threads {
 mod tests {
     use super::*;
     use crate::reduce::ExactSums;
+
+    /// The time in messages includes the wait for a late rank: rank 1 comes to the gather
+    /// 60 ms late, rank 0 has waited that long in it, rank 1 hardly at all; the results are
+    /// those of the plain ends.
+    #[test]
+    fn timed_ends_keep_their_time_in_messages() {
+        let ends: Vec<Timed> = (Threads::new(2).into_iter())
+            .map(|c| Timed::new(Arc::new(c)))
+            .collect();
+        let busy: Vec<f64> = std::thread::scope(|sc| {
+            let hs: Vec<_> = (ends.iter())
+                .map(|c| {
+                    sc.spawn(move || {
+                        if c.rank() == 1 {
+                            std::thread::sleep(std::time::Duration::from_millis(60));
+                        }
+                        let got = c.all_gather(vec![c.rank() as u8]);
+                        assert_eq!(got, vec![vec![0], vec![1]]);
+                        c.busy().as_secs_f64()
+                    })
+                })
+                .collect();
+            hs.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        assert!(busy[0] >= 0.055, "{busy:?}");
+        assert!(busy[1] < 0.5 * busy[0], "{busy:?}");
+    }
 
     #[test]
     fn threads_exchange_and_reduce() {

@@ -98,6 +98,9 @@ pub struct BalanceReport {
     /// Per rank: owned particles, ghosts, pairs evaluated.
     pub loads: Vec<[u64; 3]>,
     pub rebalances: u64,
+    /// Per rank: the time spent in messages since the split, waits for the others included
+    /// (`comm::Timed`; zero on one process).
+    pub messages_s: Vec<f64>,
 }
 
 impl BalanceReport {
@@ -293,6 +296,8 @@ impl<D: Dim> World<D> {
         self.can_distribute()?;
         let work = self.chunk_work((0..self.particles.len()).collect::<Vec<_>>().as_slice());
         let bounds = balanced_bounds(&work, comm.size());
+        // the time in messages kept, for the summary (`BalanceReport::messages_s`)
+        let comm: Arc<dyn Comm> = Arc::new(comm::Timed::new(comm));
         self.distribute_with(comm, bounds, Balance::default());
         Ok(())
     }
@@ -553,9 +558,20 @@ impl<D: Dim> World<D> {
     /// How the run is shared out now (collective): each rank's load, how often it was
     /// dealt out again.
     pub fn balance(&self) -> BalanceReport {
+        let busy = self
+            .split
+            .as_ref()
+            .map_or(0, |s| s.comm.busy().as_nanos() as u64);
+        let messages_s = match &self.split {
+            Some(sp) => (sp.comm.all_gather(busy.to_le_bytes().to_vec()).iter())
+                .map(|b| u64::from_le_bytes(b[..8].try_into().expect("8")) as f64 * 1e-9)
+                .collect(),
+            None => vec![0.0],
+        };
         BalanceReport {
             loads: self.rank_loads(),
             rebalances: self.rebalances(),
+            messages_s,
         }
     }
 
