@@ -116,6 +116,17 @@ fn run(np: Option<usize>, case: &Path, out: &Path, more: &[&str]) -> PathBuf {
     out.to_path_buf()
 }
 
+/// `lithos run CASE` on 2 and 4 processes (folders `np2`, `np4` under `dir`): each folder
+/// must hold the files of `one`, the one-process run's folder, byte for byte (summary.json
+/// but for its timing keys, which say the ranks).
+fn leave_the_folder_of_one_process(case: &Path, one: &Path, dir: &Path) {
+    for np in [2, 4] {
+        let split = run(Some(np), case, &dir.join(format!("np{np}")), &[]);
+        assert_eq!(summary(&split)["stage_time_s"]["ranks"], np);
+        same_outputs(one, &split, &format!("{np} processes"));
+    }
+}
+
 /// The UCS example (387 bonded discs that break), checkpoints every 300 steps.
 fn ucs_case(dir: &Path) -> PathBuf {
     let case = dir.join("ucs.toml");
@@ -138,11 +149,7 @@ fn a_split_run_writes_the_files_of_one_process() {
     for f in ["history.csv", "bond_breaks.csv", "lab_curve.csv"] {
         assert!(one.join(f).exists(), "{f}");
     }
-    for np in [2, 4] {
-        let split = run(Some(np), &case, &d.join(format!("np{np}")), &[]);
-        assert_eq!(summary(&split)["stage_time_s"]["ranks"], np);
-        same_outputs(&one, &split, &format!("{np} processes"));
-    }
+    leave_the_folder_of_one_process(&case, &one, &d);
 }
 
 /// The paper's wave test across the DEM/FEM overlap (Sec. 7), on 2 and 4 processes: the
@@ -157,11 +164,7 @@ fn a_split_coupled_wave_writes_the_files_of_one_process() {
     std::fs::write(&case, lab_case("wave_coupled_2d.toml", "")).unwrap();
     let one = run(None, &case, &d.join("one"), &[]);
     assert!(summary(&one)["wave_speed_fem_m_per_s"].as_f64().unwrap() > 5000.0);
-    for np in [2, 4] {
-        let split = run(Some(np), &case, &d.join(format!("np{np}")), &[]);
-        assert_eq!(summary(&split)["stage_time_s"]["ranks"], np);
-        same_outputs(&one, &split, &format!("{np} processes"));
-    }
+    leave_the_folder_of_one_process(&case, &one, &d);
 }
 
 /// A checkpoint written by 2 processes (the whole world's state, as one process writes it)

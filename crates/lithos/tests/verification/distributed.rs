@@ -476,12 +476,17 @@ fn split_run_writes_the_files_of_one_process(
 /// in the summary, on 2 ranks as on one process (4 under mpirun: `crates/lithos-cli/tests/mpi.rs`).
 #[test]
 fn a_split_cut_writes_the_files_of_one_process() {
+    split_cut_writes_the_files_of_one_process("cutting_2d.toml", |t| {
+        t.replace("duration = 0.026", "duration = 0.0015")
+    });
+}
+
+/// `split_run_writes_the_files_of_one_process` of a cut (`edit` applied, 3 frames) on 2
+/// ranks; the pick must do work and break bonds.
+fn split_cut_writes_the_files_of_one_process(name: &str, edit: impl Fn(String) -> String) {
     let s = split_run_writes_the_files_of_one_process(
-        "cutting_2d.toml",
-        |t| {
-            t.replace("duration = 0.026", "duration = 0.0015")
-                .replace("snapshots = 40", "snapshots = 3")
-        },
+        name,
+        |t| edit(t).replace("snapshots = 40", "snapshots = 3"),
         &[2],
     );
     assert!(s["tools"][0]["work_j"].as_f64().unwrap() > 0.0, "{s}");
@@ -524,17 +529,9 @@ fn pick_at_the_block(case: String) -> String {
 /// breaks together, the files of one process.
 #[test]
 fn a_split_hybrid_cut_writes_the_files_of_one_process() {
-    let s = split_run_writes_the_files_of_one_process(
-        "cutting_hybrid_2d.toml",
-        |t| {
-            pick_at_the_block(t)
-                .replace("duration = 0.026", "duration = 0.0008")
-                .replace("snapshots = 40", "snapshots = 3")
-        },
-        &[2],
-    );
-    assert!(s["tools"][0]["work_j"].as_f64().unwrap() > 0.0, "{s}");
-    assert!(s["bonds_broken"].as_u64().unwrap() > 0, "{s}");
+    split_cut_writes_the_files_of_one_process("cutting_hybrid_2d.toml", |t| {
+        pick_at_the_block(t).replace("duration = 0.026", "duration = 0.0008")
+    });
 }
 
 /// `lithos run` of a laboratory test split among 2 and 3 ranks: every file every rank writes
