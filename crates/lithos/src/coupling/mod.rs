@@ -641,8 +641,10 @@ impl<D: Dim> Coupling<D> {
         )
     }
 
-    /// alpha at a bond's reference contact point (its weight is 1 - alpha): a function of
-    /// the bond's reference geometry alone, the same bits wherever it is evaluated.
+    /// alpha at a bond's reference contact point (its weight is 1 - alpha), reached from its
+    /// first particle. Computed once, at the set-up: after a renumbering has swapped a bond's
+    /// ends the same point rounds differently, so the weights travel with the bonds (a split
+    /// run's shares included) rather than being computed again.
     fn bond_alpha(
         &self,
         mesh: &crate::fem::mesh::Mesh,
