@@ -68,7 +68,7 @@ pub trait Job<D: Dim> {
     fn end_of_step(&mut self, w: &World<D>) -> Result<Control, Self::Error>;
     /// Whether `end_of_step` after this step reads the particles, pairs or bonds (records,
     /// frames, probes). In a split run the driver then hands it the whole world
-    /// (`World::whole`, a collective gather); at the other steps it gets the rank's share,
+    /// (`World::with_whole`, a collective gather); at the other steps it gets the rank's share,
     /// and reads only what every rank holds whole: time, steps, the ledger, the walls'
     /// forces and motions, `bonds_broken`. Always, by default.
     fn reads_particles(&self, _w: &World<D>) -> bool {

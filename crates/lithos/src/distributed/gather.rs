@@ -1,6 +1,6 @@
 //! A split world made whole: the state one process would hold at this step, to the bit,
 //! from the ranks' shares. It serves the outputs (a job's measurements and frames read the
-//! whole world: `World::whole`), the checkpoints (written in the one-process format, so
+//! whole world: `World::with_whole`), the checkpoints (written in the one-process format, so
 //! that they resume on any number of ranks) and the end of a split run (`undistribute`).
 //!
 //! Every rank sends what it owns: its particles (in slot order), their positions at the
