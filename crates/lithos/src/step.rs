@@ -212,8 +212,11 @@ impl<D: Dim> World<D> {
             );
         }
         self.timers.fem += t_fe.elapsed();
-        // (a split run's ranks each move the constrained particles they hold)
-        (e, self.max_over_ranks(d2))
+        if self.coupling.is_some() {
+            // a split run's ranks each move the constrained particles they hold
+            d2 = self.max_over_ranks(d2);
+        }
+        (e, d2)
     }
 
     /// The energy ledger at level n: the running works and dissipations take the halves of

@@ -63,6 +63,17 @@ pub trait Comm: Send + Sync {
     }
 }
 
+/// Every rank's `mine`, in rank order (collective): `Comm::all_gather` of its encoding.
+pub fn gather<T: serde::Serialize + serde::de::DeserializeOwned>(
+    comm: &dyn Comm,
+    mine: &T,
+) -> Vec<T> {
+    let all = comm.all_gather(postcard::to_stdvec(mine).expect("a rank's value encodes"));
+    (all.iter())
+        .map(|b| postcard::from_bytes(b).expect("a rank's value decodes"))
+        .collect()
+}
+
 /// The exact sums of every rank merged (`ExactSum::merge`: the same bits whatever the ranks
 /// held): their digits added as integers over the ranks (`Comm::all_sum_i64`).
 pub fn merge_exact_over<const N: usize>(comm: &dyn Comm, s: &mut ExactSums<N>) {

@@ -156,10 +156,7 @@ impl<D: Dim> World<D> {
                 .map_or(vec![], |c| c.bond_weight.clone());
             return (self.state(), weights);
         };
-        let mine = postcard::to_stdvec(&self.share()).expect("a share encodes");
-        let shares: Vec<Share<D>> = (sp.comm.all_gather(mine).iter())
-            .map(|b| postcard::from_bytes(b).expect("a rank's share decodes"))
-            .collect();
+        let shares = super::comm::gather(&*sp.comm, &self.share());
         let mut particles = Particles::<D>::default();
         let mut x_at_build = vec![];
         let (mut pi, mut pj, mut pb, mut ps, mut pe) = (vec![], vec![], vec![], vec![], vec![]);

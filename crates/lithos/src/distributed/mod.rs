@@ -217,8 +217,7 @@ pub(crate) fn share_coupled<V>(
         .filter(|&c| mine[c])
         .map(|c| (c as u32, to_nodes[c], energy[c]))
         .collect();
-    for b in comm.all_gather(postcard::to_stdvec(&rows).expect("shares encode")) {
-        let rows: Vec<(u32, V, f64)> = postcard::from_bytes(&b).expect("a rank's shares decode");
+    for rows in comm::gather(comm, &rows) {
         for (c, t, e) in rows {
             (to_nodes[c as usize], energy[c as usize]) = (t, e);
         }
@@ -240,21 +239,26 @@ fn near_ranks(comm: &dyn Comm, cells: &[[i64; 3]], dims: usize) -> Vec<usize> {
         }))
     };
     let mine = bounds(cells);
-    let all = comm.all_gather(postcard::to_stdvec(&mine).expect("a box encodes"));
+    let all = comm::gather(comm, &mine);
     let Some((lo, hi)) = mine else {
         return vec![];
     };
-    (all.iter().enumerate())
+    (all.into_iter().enumerate())
         .filter(|&(q, _)| q != comm.rank())
-        .filter_map(|(q, b)| {
-            let theirs: Option<([i64; 3], [i64; 3])> =
-                postcard::from_bytes(b).expect("a box decodes");
+        .filter_map(|(q, theirs)| {
             let (a, z) = theirs?;
             (0..dims)
                 .all(|k| a[k] - 1 <= hi[k] && lo[k] - 1 <= z[k])
                 .then_some(q)
         })
         .collect()
+}
+
+/// Bond `b`'s weight in `coupling` (1 without one).
+fn bond_weight<D: Dim>(coupling: Option<&crate::coupling::Coupling<D>>, b: usize) -> f64 {
+    coupling
+        .and_then(|c| c.bond_weight.get(b).copied())
+        .unwrap_or(1.0)
 }
 
 /// The cell of a position for the ghosts' search: integer coordinates from the origin.
@@ -494,9 +498,7 @@ impl<D: Dim> World<D> {
 
     /// Bond `b`'s coupling weight (1 without a coupling).
     pub(crate) fn bond_weight(&self, b: usize) -> f64 {
-        (self.coupling.as_ref())
-            .and_then(|c| c.bond_weight.get(b).copied())
-            .unwrap_or(1.0)
+        bond_weight(self.coupling.as_ref(), b)
     }
 
     /// At a neighbour rebuild of a split run: where the ranks' work (`chunk_work`) has come
@@ -510,14 +512,10 @@ impl<D: Dim> World<D> {
             return;
         };
         let owned: Vec<usize> = (0..self.particles.len()).filter(|&k| sp.owned[k]).collect();
-        let mine = self.chunk_work(&owned);
-        let bytes = mine.iter().flat_map(|w| w.to_le_bytes()).collect();
         // every rank's chunks, in rank order: the run's chunks in order
-        let work: Vec<u64> = (sp.comm.all_gather(bytes).iter())
-            .flat_map(|b| {
-                b.chunks_exact(8)
-                    .map(|c| u64::from_le_bytes(c.try_into().expect("8")))
-            })
+        let work: Vec<u64> = comm::gather(&*sp.comm, &self.chunk_work(&owned))
+            .into_iter()
+            .flatten()
             .collect();
         let size = sp.comm.size();
         let load = |r: usize| work[sp.bounds[r]..sp.bounds[r + 1]].iter().sum::<u64>();
@@ -558,14 +556,8 @@ impl<D: Dim> World<D> {
     /// How the run is shared out now (collective): each rank's load, how often it was
     /// dealt out again.
     pub fn balance(&self) -> BalanceReport {
-        let busy = self
-            .split
-            .as_ref()
-            .map_or(0, |s| s.comm.busy().as_nanos() as u64);
         let messages_s = match &self.split {
-            Some(sp) => (sp.comm.all_gather(busy.to_le_bytes().to_vec()).iter())
-                .map(|b| u64::from_le_bytes(b[..8].try_into().expect("8")) as f64 * 1e-9)
-                .collect(),
+            Some(sp) => comm::gather(&*sp.comm, &sp.comm.busy().as_secs_f64()),
             None => vec![0.0],
         };
         BalanceReport {
@@ -587,14 +579,7 @@ impl<D: Dim> World<D> {
         let Some(sp) = &self.split else {
             return vec![load];
         };
-        (sp.comm
-            .all_gather(load.iter().flat_map(|x| x.to_le_bytes()).collect()))
-        .iter()
-        .map(|b| {
-            let g = |k: usize| u64::from_le_bytes(b[8 * k..8 * k + 8].try_into().expect("8"));
-            [g(0), g(1), g(2)]
-        })
-        .collect()
+        comm::gather(&*sp.comm, &load)
     }
 
     /// Whether local particle `k` is owned here (every particle on one process).
@@ -635,15 +620,8 @@ impl<D: Dim> World<D> {
             Some(ToolBreach::Particle { tool, gid }) => Some((*gid, tool.clone())),
             _ => None,
         };
-        let all = sp
-            .comm
-            .all_gather(postcard::to_stdvec(&mine).expect("a breach encodes"));
-        (all.iter())
-            .filter_map(|b| {
-                postcard::from_bytes::<Option<(u64, String)>>(b)
-                    .ok()
-                    .flatten()
-            })
+        (comm::gather(&*sp.comm, &mine).into_iter())
+            .flatten()
             .min()
             .map(|(gid, tool)| ToolBreach::Particle { tool, gid })
             .or_else(|| (self.tool_breach.clone()).filter(|b| matches!(b, ToolBreach::Node { .. })))
@@ -658,12 +636,7 @@ impl<D: Dim> World<D> {
             return Some(c.total_coupling_force());
         };
         let mut lambda = c.lambda.clone();
-        let all = sp
-            .comm
-            .all_gather(postcard::to_stdvec(&c.own_state()).expect("multipliers encode"));
-        for b in &all {
-            let rows: Vec<(u32, D::V, D::V)> =
-                postcard::from_bytes(b).expect("a rank's multipliers decode");
+        for rows in comm::gather(&*sp.comm, &c.own_state()) {
             for (k, l, _) in rows {
                 lambda[k as usize] = l;
             }
@@ -693,15 +666,9 @@ impl<D: Dim> World<D> {
         let Some(sp) = &self.split else {
             return self.breaks.clone();
         };
-        let all = sp
-            .comm
-            .all_gather(postcard::to_stdvec(&self.breaks).expect("breaks encode"));
-        let mut merged: Vec<crate::world::BreakEvent<D>> = all
-            .iter()
-            .flat_map(|b| {
-                postcard::from_bytes::<Vec<crate::world::BreakEvent<D>>>(b)
-                    .expect("a rank's breaks decode")
-            })
+        let mut merged: Vec<crate::world::BreakEvent<D>> = comm::gather(&*sp.comm, &self.breaks)
+            .into_iter()
+            .flatten()
             .collect();
         in_run_order(&mut merged);
         merged
@@ -854,9 +821,7 @@ impl<D: Dim> World<D> {
                 // broken, its partner gone: aside, for the whole world's list
                 debug_assert!(!bond.intact, "an intact bond reaches out of its cells");
                 let slots = (p.slot[bond.i as usize], p.slot[bond.j as usize]);
-                let weight = (self.coupling.as_ref())
-                    .and_then(|c| c.bond_weight.get(b).copied())
-                    .unwrap_or(1.0);
+                let weight = bond_weight(self.coupling.as_ref(), b);
                 sp.detached.push((slots.0, slots.1, bond.clone(), weight));
             }
         }
